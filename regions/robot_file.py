@@ -1,0 +1,245 @@
+"""Robot files: TOML in, a validated :class:`symbolic.robot.Robot` out.
+
+A robot file names its design, gives its legs either by the symmetric
+shorthand (``[geometry]``) or one by one (three ``[[legs]]`` tables), a home
+pose and a default workspace box.  Lengths in metres, geometry angles in
+degrees (keys ending ``_deg``), poses in metres and radians, curvatures in 1/m.
+
+Every problem is reported as one :class:`RobotFileError` naming the file,
+the key and what was expected; nothing is half-loaded.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+
+from flint import arb
+
+from symbolic.designs import DESIGNS, normalize_design_name
+from symbolic.robot import Leg, Robot, full_circle_curvature, symmetric_legs
+
+__all__ = ["RobotFileError", "load_robot", "robot_from_dict", "robot_to_dict"]
+
+
+class RobotFileError(ValueError):
+    """A robot file that cannot be used, said in one line."""
+
+    def __init__(self, path, key: str, expected: str, got=None):
+        self.path, self.key, self.expected = str(path), key, expected
+        tail = "" if got is None else f", got {_show(got)}"
+        super().__init__(f"{self.path}: {key}: expected {expected}{tail}")
+
+
+def _show(value) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+_TOP_KEYS = {"design", "name", "geometry", "legs", "home", "workspace"}
+_GEOMETRY_KEYS = {"base_radius", "platform_radius", "leg_angles_deg", "twist_deg", "link_length",
+                  "rigid_length", "link_angle_offset_deg", "prismatic_angle_offset_deg",
+                  "curvature_limits", "stroke_limits"}
+_LEG_KEYS = {"a", "b", "link_length", "link_angle_deg", "rigid_length", "prismatic_angle_deg",
+             "curvature_limits", "stroke_limits"}
+_HOME_KEYS = {"pose", "curvatures"}
+_WORKSPACE_KEYS = {"x", "y", "phi"}
+
+
+class _Reader:
+    """Typed access to one table of the file, every failure a RobotFileError."""
+
+    def __init__(self, path, table: dict, prefix: str):
+        self.path, self.table, self.prefix = path, table, prefix
+
+    def key(self, name: str) -> str:
+        return f"{self.prefix}{name}"
+
+    def check_keys(self, allowed: set[str], required: set[str] = frozenset()):
+        for name in self.table:
+            if name not in allowed:
+                raise RobotFileError(self.path, self.key(name), "no such key (allowed: "
+                                     + ", ".join(sorted(allowed)) + ")")
+        for name in sorted(required):
+            if name not in self.table:
+                raise RobotFileError(self.path, self.key(name), "a value (the key is missing)")
+
+    def number(self, name: str, *, positive=False, default=None):
+        if name not in self.table:
+            return default
+        return _as_number(self.path, self.key(name), self.table[name], positive=positive)
+
+    def vector(self, name: str, n: int, *, default=None, positive=False):
+        if name not in self.table:
+            return default
+        value = self.table[name]
+        if not isinstance(value, list) or len(value) != n:
+            raise RobotFileError(self.path, self.key(name), f"a list of {n} numbers", value)
+        return tuple(_as_number(self.path, f"{self.key(name)}[{i}]", v, positive=positive)
+                     for i, v in enumerate(value))
+
+    def interval(self, name: str, *, default=None):
+        v = self.vector(name, 2, default=None)
+        if v is None:
+            return default
+        if not v[0] < v[1]:
+            raise RobotFileError(self.path, self.key(name), "[lower, upper] with lower < upper", list(v))
+        return v
+
+
+def _as_number(path, key, value, *, positive=False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise RobotFileError(path, key, "a number", value)
+    value = float(value)
+    if not math.isfinite(value):
+        raise RobotFileError(path, key, "a finite number", value)
+    if positive and not value > 0:
+        raise RobotFileError(path, key, "a positive number", value)
+    return value
+
+
+def load_robot(path) -> Robot:
+    """Read and validate a robot file."""
+    path = Path(path)
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise RobotFileError(path, "(file)", "a readable UTF-8 TOML file", type(exc).__name__) from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise RobotFileError(path, "(syntax)", "valid TOML", str(exc)) from None
+    return robot_from_dict(data, path)
+
+
+def robot_from_dict(data: dict, path="<robot>") -> Robot:
+    top = _Reader(path, data, "")
+    top.check_keys(_TOP_KEYS, {"design", "home", "workspace"})
+    if not isinstance(data["design"], str):
+        raise RobotFileError(path, "design", "a design name such as '3-RFR'", data["design"])
+    try:
+        word = normalize_design_name(data["design"])
+    except KeyError:
+        raise RobotFileError(path, "design", "one of " + ", ".join(f"3-{w}" for w in DESIGNS),
+                             data["design"]) from None
+    name = data.get("name", "")
+    if not isinstance(name, str):
+        raise RobotFileError(path, "name", "a string", name)
+
+    if ("geometry" in data) == ("legs" in data):
+        raise RobotFileError(path, "geometry/legs", "exactly one of a [geometry] table or three [[legs]]")
+    if "geometry" in data:
+        legs = _symmetric(path, word, _table(path, data, "geometry"))
+    else:
+        raw = data["legs"]
+        if not isinstance(raw, list) or len(raw) != 3 or not all(isinstance(t, dict) for t in raw):
+            raise RobotFileError(path, "legs", "three [[legs]] tables", raw)
+        legs = tuple(_explicit_leg(path, word, t, i) for i, t in enumerate(raw))
+    for i, leg in enumerate(legs):
+        _check_leg_limits(path, "geometry" if "geometry" in data else f"legs[{i}]", leg)
+
+    home = _Reader(path, _table(path, data, "home"), "home.")
+    home.check_keys(_HOME_KEYS, {"pose"})
+    home_pose = home.vector("pose", 3)
+    home_curvatures = home.vector("curvatures", 3)
+
+    ws = _Reader(path, _table(path, data, "workspace"), "workspace.")
+    ws.check_keys(_WORKSPACE_KEYS, _WORKSPACE_KEYS)
+    workspace = tuple(ws.interval(axis) for axis in ("x", "y", "phi"))
+    for axis, (lo, hi), h in zip(("x", "y", "phi"), workspace, home_pose):
+        if not lo <= h <= hi:
+            raise RobotFileError(path, f"home.pose ({axis})", f"a pose inside workspace.{axis} = [{lo}, {hi}]", h)
+    return Robot(word, legs, home_pose, workspace, home_curvatures, name, source=data)
+
+
+def _table(path, data, name) -> dict:
+    value = data[name]
+    if not isinstance(value, dict):
+        raise RobotFileError(path, name, "a table", value)
+    return value
+
+
+def _symmetric(path, word: str, table: dict):
+    d = DESIGNS[word]
+    r = _Reader(path, table, "geometry.")
+    allowed = set(_GEOMETRY_KEYS)
+    if not d.has_rigid_length:
+        allowed.discard("rigid_length")
+    if d.link_frame == "free":
+        allowed.discard("link_angle_offset_deg")
+    if d.prismatic is None:
+        allowed -= {"prismatic_angle_offset_deg", "stroke_limits"}
+    required = {"base_radius", "platform_radius", "link_length"} | ({"rigid_length"} if d.has_rigid_length else set())
+    r.check_keys(allowed, required)
+    angles = r.vector("leg_angles_deg", 3, default=(90.0, 210.0, 330.0))
+    offset = r.number("link_angle_offset_deg")
+    p_offset = r.number("prismatic_angle_offset_deg")
+    return symmetric_legs(
+        word,
+        base_radius=r.number("base_radius", positive=True),
+        platform_radius=r.number("platform_radius", positive=True),
+        link_length=r.number("link_length", positive=True),
+        leg_angles=tuple(math.radians(a) for a in angles),
+        twist=math.radians(r.number("twist_deg", default=0.0)),
+        rigid_length=r.number("rigid_length", positive=True),
+        link_angle_offset=None if offset is None else math.radians(offset),
+        prismatic_angle_offset=None if p_offset is None else math.radians(p_offset),
+        curvature_limits=r.interval("curvature_limits"),
+        stroke_limits=r.interval("stroke_limits"),
+    )
+
+
+def _explicit_leg(path, word: str, table: dict, i: int) -> Leg:
+    d = DESIGNS[word]
+    r = _Reader(path, table, f"legs[{i}].")
+    allowed = {"a", "b", "link_length", "curvature_limits"}
+    required = {"a", "b", "link_length"}
+    if d.link_frame != "free":
+        allowed.add("link_angle_deg"); required.add("link_angle_deg")
+    if d.has_rigid_length:
+        allowed.add("rigid_length"); required.add("rigid_length")
+    if d.prismatic is not None:
+        allowed |= {"prismatic_angle_deg", "stroke_limits"}; required.add("prismatic_angle_deg")
+    r.check_keys(allowed, required)
+    psi = r.number("link_angle_deg")
+    sigma = r.number("prismatic_angle_deg")
+    return Leg(word=word, a=r.vector("a", 2), b=r.vector("b", 2),
+               link_length=r.number("link_length", positive=True),
+               link_angle=None if psi is None else math.radians(psi),
+               rigid_length=r.number("rigid_length", positive=True),
+               prismatic_angle=None if sigma is None else math.radians(sigma),
+               curvature_limits=r.interval("curvature_limits"),
+               stroke_limits=r.interval("stroke_limits"))
+
+
+def _check_leg_limits(path, prefix: str, leg: Leg) -> None:
+    """|k| <= 2 pi / l, checked exactly: beyond it the arc overlaps itself."""
+    if leg.curvature_limits is None:
+        return
+    for bound in leg.curvature_limits:
+        if arb(abs(bound)) * arb(leg.link_length) > 2 * arb.pi():
+            raise RobotFileError(path, f"{prefix}.curvature_limits",
+                                 f"|k| <= 2 pi / link_length = {full_circle_curvature(leg.link_length)!r}",
+                                 list(leg.curvature_limits))
+
+
+def robot_to_dict(robot: Robot) -> dict:
+    """The robot's full parameter set, per leg, as plain data (what maps store)."""
+    legs = []
+    for leg in robot.legs:
+        entry = {"a": list(leg.a), "b": list(leg.b), "link_length": leg.link_length,
+                 "curvature_limits": list(leg.k_range)}
+        if leg.link_angle is not None:
+            entry["link_angle"] = leg.link_angle
+        if leg.rigid_length is not None:
+            entry["rigid_length"] = leg.rigid_length
+        if leg.prismatic_angle is not None:
+            entry["prismatic_angle"] = leg.prismatic_angle
+        if leg.stroke_limits is not None:
+            entry["stroke_limits"] = list(leg.stroke_limits)
+        legs.append(entry)
+    return {"design": robot.design_name, "name": robot.name, "legs": legs,
+            "home": {"pose": list(robot.home_pose),
+                     **({"curvatures": list(robot.home_curvatures)} if robot.home_curvatures else {})},
+            "workspace": {axis: list(iv) for axis, iv in zip(("x", "y", "phi"), robot.workspace)}}

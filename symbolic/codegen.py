@@ -1,0 +1,154 @@
+"""Generate the evaluators from the SymPy model: one text, two back ends.
+
+Every generated function takes a back end ``m`` as its first argument and
+uses only ``m``'s names (``m.sin``, ``m.cos``, ``m.F``, ``m.sqr``,
+``m.frac``, ``m.pi``) besides ``+ - * /``.  With ``m = symbolic.numeric.NUMPY``
+it evaluates vectorised floats; with ``m = certify.interval.ARB`` it evaluates
+python-flint ``arb`` balls, outward rounded.  So the float and the interval
+evaluators are the same generated code, and both are the SymPy derivation.
+
+Run ``python -m symbolic.codegen`` to rewrite ``symbolic/_generated.py``;
+a test checks that the committed file is exactly what this produces.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import sympy as sp
+from sympy.printing.str import StrPrinter
+
+from .designs import DESIGNS
+from .model import POSE, K, leg_model
+from .special import F
+
+GENERATED = Path(__file__).with_name("_generated.py")
+
+
+class BackendPrinter(StrPrinter):
+    """Prints SymPy expressions as Python over a back end ``m``."""
+
+    def _print_Function(self, expr):
+        name = type(expr).__name__
+        if name in ("sin", "cos"):
+            return f"m.{name}({self._print(expr.args[0])})"
+        raise ValueError(f"no back end for {name}")
+
+    def _print_F(self, expr):
+        order, arg = expr.args
+        return f"m.F({int(order)}, {self._print(arg)})"
+
+    def _print_Pow(self, expr, rational=False):
+        base, exp = expr.as_base_exp()
+        if exp == 2:
+            return f"m.sqr({self._print(base)})"
+        if exp.is_Integer and exp > 2:
+            return "(" + " * ".join([self.parenthesize(base, 100)] * int(exp)) + ")"
+        if exp == -1:
+            return f"(1 / {self.parenthesize(base, 100)})"
+        raise ValueError(f"no back end for power {expr}")
+
+    def _print_Rational(self, expr):
+        return f"m.frac({expr.p}, {expr.q})"
+
+    def _print_Half(self, expr):
+        return "m.frac(1, 2)"
+
+    def _print_Pi(self, expr):
+        return "m.pi"
+
+    def _print_Integer(self, expr):
+        return str(int(expr))
+
+    def _print_Float(self, expr):  # pragma: no cover - the model has no floats
+        raise ValueError("the model must be exact: no floats")
+
+
+def _function_source(name: str, args: list[sp.Symbol], exprs: list[sp.Expr], doc: str) -> str:
+    printer = BackendPrinter()
+    replacements, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("t"), optimizations="basic")
+    lines = [f"def {name}(m, {', '.join(str(a) for a in args)}):", f'    """{doc}"""']
+    for sym, value in replacements:
+        lines.append(f"    {sym} = {printer.doprint(value)}")
+    body = [printer.doprint(e) for e in reduced]
+    if len(body) == 1:
+        lines.append(f"    return {body[0]}")
+    else:
+        lines.append("    return (")
+        lines += [f"        {b}," for b in body]
+        lines.append("    )")
+    return "\n".join(lines)
+
+
+def determinant_functions() -> list[str]:
+    """det of a 3x3 matrix (rows r1, r2, r3) and its cofactor matrix.
+
+    det J = det3(row_1, row_2, row_3) of the derived rows; by Jacobi's formula
+    d(det J)/dz = sum over rows r and columns j of d(row_r[j])/dz * cofactor[r][j],
+    and d(row_r)/dz is c times second derivatives of the closure, so det J and
+    its gradient need nothing but the generated rows and closure Hessians.
+    """
+    a = sp.Matrix(3, 3, lambda r, c: sp.Symbol(f"a{r + 1}{c + 1}", real=True))
+    args = list(a)
+    cof = a.adjugate().T
+    return [
+        _function_source("det3", args, [a.det(method="berkowitz").expand()], "det of [[a11, a12, a13], ...]."),
+        _function_source("cofactors3", args, list(cof), "Cofactor matrix, row by row: d det / d a_rc."),
+    ]
+
+
+def design_functions(word: str) -> list[str]:
+    model = leg_model(word)
+    args = [*POSE, K, *model.params]
+    g = model.closure
+    out = [
+        _function_source(f"{word}_closure", args, [g], "g(x, y, phi, k): the leg's closure."),
+        _function_source(f"{word}_closure_gradient", args, [g, *model.gradient],
+                         "(g, dg/dx, dg/dy, dg/dphi, dg/dk)."),
+        _function_source(f"{word}_closure_hessian", args, list(model.hessian),
+                         "Second derivatives of g: xx xy xphi xk yy yphi yk phiphi phik kk."),
+        _function_source(f"{word}_row_entry", args, [*model.row, model.entry],
+                         "(J_i1, J_i2, J_i3, k_i): the paper's row of J and entry of K, derived."),
+    ]
+    points = [model.vectors["B"][0], model.vectors["B"][1]]
+    if "C" in model.vectors:
+        points += [model.vectors["C"][0], model.vectors["C"][1]]
+    out.append(_function_source(f"{word}_joint_points", args, points,
+                                "(Bx, By[, Cx, Cy]): platform point and link/rest-of-leg joint."))
+    if model.stroke is not None:
+        s = model.stroke
+        out.append(_function_source(f"{word}_stroke_gradient", args,
+                                    [s, *(sp.diff(s, v) for v in (*POSE, K))],
+                                    "(s, ds/dx, ds/dy, ds/dphi, ds/dk): signed prismatic stroke d^T v."))
+
+    return out
+
+
+HEADER = '''"""GENERATED by ``python -m symbolic.codegen`` from ``symbolic.model``. Do not edit.
+
+SymPy {version}.  Every function takes a back end ``m`` first (see
+``symbolic.codegen``); leg functions take (x, y, phi, k, *leg parameters),
+det J is composed from the rows by ``det3`` and ``cofactors3``.
+"""
+# fmt: off
+# ruff: noqa
+'''
+
+
+def generate() -> str:
+    parts = [HEADER.format(version=sp.__version__), *determinant_functions()]
+    for word in DESIGNS:
+        parts.extend(design_functions(word))
+    return "\n\n\n".join(parts) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    text = generate()
+    GENERATED.write_text(text)
+    print(f"wrote {GENERATED} ({len(text.splitlines())} lines)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

@@ -1,0 +1,82 @@
+"""Float evaluators of the model: the generated code over numpy.
+
+Floats steer (which root to try, where to split, what to draw); they never
+certify anything.  Every function here broadcasts over numpy arrays of
+poses and curvatures.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import _generated
+
+__all__ = ["NUMPY", "F_float", "leg_function"]
+
+
+# Below this |x| the float evaluator sums the power series (the closed forms
+# cancel catastrophically near 0); above it, the upward recurrence from
+# cos and sinc loses at most a few digits for the m <= 4 the model uses.
+SERIES_RADIUS = 2.0
+_SERIES_TERMS = 24
+
+
+def _F_series(m: int, x: np.ndarray) -> np.ndarray:
+    z = -(x * x) / 4.0
+    term = np.ones_like(x)
+    total = np.ones_like(x)
+    for n in range(1, _SERIES_TERMS):
+        term = term * z / (n * (m + 0.5 + n - 1))
+        total = total + term
+    return total
+
+
+def _F_recurrence(m: int, x: np.ndarray) -> np.ndarray:
+    prev, cur = np.cos(x), np.sin(x) / x
+    if m == 0:
+        return prev
+    for j in range(1, m):
+        prev, cur = cur, (2 * j + 1) * (2 * j - 1) * (cur - prev) / (x * x)
+    return cur
+
+
+def F_float(m, x):
+    """Vectorised float F(m, x) = 0F1(; m + 1/2; -x^2/4) (see symbolic.special); scalar in, scalar out."""
+    m = int(m)
+    scalar = np.ndim(x) == 0
+    x = np.asarray(x, dtype=float)
+    small = np.abs(x) < SERIES_RADIUS
+    out = np.empty_like(x)
+    if np.any(small):
+        out[small] = _F_series(m, x[small])
+    if not np.all(small):
+        big = ~small
+        with np.errstate(invalid="ignore", divide="ignore"):
+            out[big] = _F_recurrence(m, x[big])
+    return float(out) if scalar else out
+
+
+class _NumpyBackend:
+    """The back end ``m`` of the generated code, for floats."""
+
+    sin = staticmethod(np.sin)
+    cos = staticmethod(np.cos)
+    F = staticmethod(F_float)
+    pi = np.pi
+
+    @staticmethod
+    def sqr(v):
+        return v * v
+
+    @staticmethod
+    def frac(p, q):
+        return p / q
+
+
+NUMPY = _NumpyBackend()
+
+
+def leg_function(word: str, name: str):
+    """The generated leg function ``{word}_{name}`` (takes m first)."""
+    return getattr(_generated, f"{word}_{name}")
+
