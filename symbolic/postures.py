@@ -122,7 +122,7 @@ def leg_roots(leg: Leg, pose, k_range: tuple[float, float] | None = None) -> lis
             roots.append(a)  # a critical point on the axis: a (near-)double root
     if values[-1] == 0:
         roots.append(hi)
-    return _dedupe(sorted(roots), hi - lo)
+    return _dedupe(sorted(float(r) for r in roots), hi - lo)
 
 
 def _dedupe(roots: list[float], width: float) -> list[float]:
@@ -203,7 +203,7 @@ def leg_postures(leg: Leg, pose) -> list[Posture]:
         if stroke is not None and leg.stroke_limits is not None:
             ok = ok and leg.stroke_limits[0] <= stroke <= leg.stroke_limits[1]
         out.append(Posture(kappa, entry, (j1, j2, j3), stroke, _revolute_angles(leg, pose, kappa, pts),
-                           named, ok))
+                           named, bool(ok)))
     return out
 
 

@@ -1,0 +1,109 @@
+"""Robot files: the nine examples load; every kind of bad file is one line, exit 2."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from pcr_certify.cli import main
+from regions.robot_file import RobotFileError, load_robot
+from symbolic.designs import DESIGNS
+from tests.helpers import EXAMPLES, reference_robot
+
+BASE = """design = "3-FRR"
+[geometry]
+base_radius = 0.20
+platform_radius = 0.05
+link_length = 0.10
+rigid_length = 0.10
+[home]
+pose = [0.0, 0.0, 0.0]
+[workspace]
+x = [-0.03, 0.03]
+y = [-0.03, 0.03]
+phi = [-0.3, 0.3]
+"""
+
+
+@pytest.mark.parametrize("word", list(DESIGNS))
+def test_reference_robot_matches_kinematics_md(word):
+    robot = reference_robot(word)
+    assert robot.design == word
+    d = DESIGNS[word]
+    for leg, theta in zip(robot.legs, (90, 210, 330)):
+        t = math.radians(theta)
+        assert leg.a == pytest.approx((0.2 * math.cos(t), 0.2 * math.sin(t)))
+        tau = math.radians(10) if word in ("RFR", "PFR") else 0.0
+        assert leg.b == pytest.approx((0.05 * math.cos(t + tau), 0.05 * math.sin(t + tau)))
+        assert leg.link_length == (0.18 if word in ("RFR", "PFR", "PRF") else 0.10)
+        assert leg.k_range[1] * leg.link_length <= 2 * math.pi
+        if d.link_frame == "base":        # points inward
+            assert leg.link_angle == pytest.approx(t + math.pi / 2)
+        elif d.link_frame == "platform":  # points outward, moving frame
+            assert leg.link_angle == pytest.approx(t + tau - math.pi / 2)
+        if d.has_rigid_length:
+            assert leg.rigid_length == 0.10
+
+
+def test_shorthand_and_explicit_legs_give_the_same_robot(tmp_path):
+    robot = load_robot(_write(tmp_path, BASE))
+    legs = "\n".join(
+        f"[[legs]]\na = [{leg.a[0]!r}, {leg.a[1]!r}]\nb = [{leg.b[0]!r}, {leg.b[1]!r}]\n"
+        f"link_length = 0.10\nrigid_length = 0.10\nlink_angle_deg = {math.degrees(leg.link_angle)!r}\n"
+        for leg in robot.legs)
+    text = BASE.split("[geometry]")[0] + legs + "[home]" + BASE.split("[home]")[1]
+    explicit = load_robot(_write(tmp_path, text, "explicit.toml"))
+    for l1, l2 in zip(robot.legs, explicit.legs):
+        assert l1.a == l2.a and l1.b == l2.b
+        assert l1.link_angle == pytest.approx(l2.link_angle, abs=1e-15)
+
+
+def _write(tmp_path, text, name="robot.toml"):
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+BAD = {
+    "unknown design": (BASE.replace('"3-FRR"', '"3-XYZ"'), "design"),
+    "missing key": (BASE.replace("rigid_length = 0.10\n", ""), "geometry.rigid_length"),
+    "extra key": (BASE.replace("link_length = 0.10\n", "link_length = 0.10\ncolour = 3\n"), "geometry.colour"),
+    "wrong type": (BASE.replace("base_radius = 0.20", 'base_radius = "big"'), "geometry.base_radius"),
+    "negative length": (BASE.replace("link_length = 0.10", "link_length = -0.10"), "geometry.link_length"),
+    "k_max > 2 pi / l": (BASE.replace("rigid_length = 0.10\n", "rigid_length = 0.10\ncurvature_limits = [-70.0, 70.0]\n"),
+                         "geometry.curvature_limits"),
+    "wrong vector length": (BASE.replace("pose = [0.0, 0.0, 0.0]", "pose = [0.0, 0.0]"), "home.pose"),
+    "key of another design": (BASE.replace("rigid_length = 0.10\n", "rigid_length = 0.10\nstroke_limits = [0.0, 1.0]\n"),
+                              "geometry.stroke_limits"),
+    "empty interval": (BASE.replace("x = [-0.03, 0.03]", "x = [0.03, -0.03]"), "workspace.x"),
+    "nan": (BASE.replace("base_radius = 0.20", "base_radius = nan"), "geometry.base_radius"),
+    "home outside box": (BASE.replace("pose = [0.0, 0.0, 0.0]", "pose = [0.5, 0.0, 0.0]"), "home.pose"),
+    "not toml": ("design = 3-FRR [[[", "(syntax)"),
+}
+
+
+@pytest.mark.parametrize("case", list(BAD))
+def test_bad_robot_file_is_one_line_naming_file_and_key(case, tmp_path, capsys):
+    text, key = BAD[case]
+    path = _write(tmp_path, text)
+    with pytest.raises(RobotFileError) as err:
+        load_robot(path)
+    assert err.value.key.startswith(key) and err.value.path == str(path)
+    assert main(["ik", str(path), "--pose", "0", "0", "0"]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and str(path) in lines[0] and key in lines[0] and "expected" in lines[0]
+
+
+def test_unreadable_file_is_one_line(tmp_path, capsys):
+    missing = tmp_path / "nope.toml"
+    assert main(["ik", str(missing), "--pose", "0", "0", "0"]) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert str(missing) in line
+    binary = _write(tmp_path, "", "binary.toml")
+    binary.write_bytes(b"\xff\xfe\x00garbage")
+    assert main(["ik", str(binary), "--pose", "0", "0", "0"]) == 2
+
+
+def test_examples_are_exactly_the_nine_designs():
+    assert sorted(p.stem for p in EXAMPLES.glob("3-*.toml")) == sorted(f"3-{w}" for w in DESIGNS)
