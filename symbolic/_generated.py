@@ -29,6 +29,10 @@ def cofactors3(m, a11, a12, a13, a21, a22, a23, a31, a32, a33):
     )
 
 
+# J_i = c dg/d(x, y, phi), k_i = -c dg/dk with c = p / q:
+RFR_FACTOR = (1, 2)
+
+
 def RFR_closure(m, x, y, phi, k, ax, ay, bx, by, l):
     """g(x, y, phi, k): the leg's closure."""
     t0 = m.sin(phi)
@@ -107,6 +111,10 @@ def RFR_joint_points(m, x, y, phi, k, ax, ay, bx, by, l):
         bx*t0 - by*t1 + x,
         bx*t1 + by*t0 + y,
     )
+
+
+# J_i = c dg/d(x, y, phi), k_i = -c dg/dk with c = p / q:
+RRF_FACTOR = (1, 2)
 
 
 def RRF_closure(m, x, y, phi, k, ax, ay, bx, by, l, psi, L):
@@ -278,6 +286,10 @@ def RRF_joint_points(m, x, y, phi, k, ax, ay, bx, by, l, psi, L):
         bx*t0 - t10*t9 - t2 - t6*t8 + x,
         t10*t6 + t3 - t8*t9,
     )
+
+
+# J_i = c dg/d(x, y, phi), k_i = -c dg/dk with c = p / q:
+RFP_FACTOR = (1, 1)
 
 
 def RFP_closure(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
@@ -477,6 +489,10 @@ def RFP_stroke_gradient(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
         -t19*t21/2 + t20*t21/2 + t23*t4/2 + t24*t4/2,
         t13*(t21*(t12*t25 - t22*t27 + t26*t9) - t4*(-t12*t26 + t14*t27 + t25*t9))/12,
     )
+
+
+# J_i = c dg/d(x, y, phi), k_i = -c dg/dk with c = p / q:
+RPF_FACTOR = (1, 1)
 
 
 def RPF_closure(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
@@ -749,6 +765,10 @@ def RPF_stroke_gradient(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     )
 
 
+# J_i = c dg/d(x, y, phi), k_i = -c dg/dk with c = p / q:
+PFR_FACTOR = (1, 1)
+
+
 def PFR_closure(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     """g(x, y, phi, k): the leg's closure."""
     t0 = m.cos(phi)
@@ -904,6 +924,10 @@ def PFR_stroke_gradient(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
         -t0*(t16 + t17) + t15*(t2 - t4),
         t9*(-t0*(-t10*t21 + t19*t5 + t20*t8) + t15*(t18*t21 + t19*t8 - t20*t5))/12,
     )
+
+
+# J_i = c dg/d(x, y, phi), k_i = -c dg/dk with c = p / q:
+PRF_FACTOR = (1, 1)
 
 
 def PRF_closure(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
@@ -1101,6 +1125,10 @@ def PRF_stroke_gradient(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     )
 
 
+# J_i = c dg/d(x, y, phi), k_i = -c dg/dk with c = p / q:
+FRR_FACTOR = (1, 2)
+
+
 def FRR_closure(m, x, y, phi, k, ax, ay, bx, by, l, psi, L):
     """g(x, y, phi, k): the leg's closure."""
     t0 = m.cos(phi)
@@ -1260,6 +1288,10 @@ def FRR_joint_points(m, x, y, phi, k, ax, ay, bx, by, l, psi, L):
         ax - t2*t4 + t5*t6,
         ay + t2*t6 + t4*t5,
     )
+
+
+# J_i = c dg/d(x, y, phi), k_i = -c dg/dk with c = p / q:
+FRP_FACTOR = (1, 1)
 
 
 def FRP_closure(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
@@ -1457,6 +1489,10 @@ def FRP_stroke_gradient(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
         t17*t18/2 + t18*(t5 - t6) + t22*t4/2 + t4*(t19 + t20),
         t11*(t18*(t10*t23 + t21*t25 - t24*t7) + t4*(t10*t24 - t12*t25 + t23*t7))/12,
     )
+
+
+# J_i = c dg/d(x, y, phi), k_i = -c dg/dk with c = p / q:
+FPR_FACTOR = (1, 1)
 
 
 def FPR_closure(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):

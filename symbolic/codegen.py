@@ -102,7 +102,9 @@ def design_functions(word: str) -> list[str]:
     model = leg_model(word)
     args = [*POSE, K, *model.params]
     g = model.closure
+    c = sp.Rational(model.factor)
     out = [
+        f"# J_i = c dg/d(x, y, phi), k_i = -c dg/dk with c = p / q:\n{word}_FACTOR = ({c.p}, {c.q})",
         _function_source(f"{word}_closure", args, [g], "g(x, y, phi, k): the leg's closure."),
         _function_source(f"{word}_closure_gradient", args, [g, *model.gradient],
                          "(g, dg/dx, dg/dy, dg/dphi, dg/dk)."),

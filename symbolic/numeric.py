@@ -11,7 +11,9 @@ import numpy as np
 
 from . import _generated
 
-__all__ = ["NUMPY", "F_float", "leg_function"]
+import math
+
+__all__ = ["NUMPY", "SCALAR", "F_float", "F_scalar", "leg_function"]
 
 
 # Below this |x| the float evaluator sums the power series (the closed forms
@@ -74,6 +76,43 @@ class _NumpyBackend:
 
 
 NUMPY = _NumpyBackend()
+
+
+def F_scalar(m: int, x: float) -> float:
+    """F(m, x) for one Python float: the same series/recurrence as F_float, without numpy."""
+    if abs(x) < SERIES_RADIUS:
+        z = -(x * x) / 4.0
+        term = total = 1.0
+        for n in range(1, _SERIES_TERMS):
+            term *= z / (n * (m + n - 0.5))
+            total += term
+        return total
+    prev, cur = math.cos(x), math.sin(x) / x
+    if m == 0:
+        return prev
+    for j in range(1, m):
+        prev, cur = cur, (2 * j + 1) * (2 * j - 1) * (cur - prev) / (x * x)
+    return cur
+
+
+class _ScalarBackend:
+    """The back end ``m`` for single Python floats: the cheapest way to steer one point."""
+
+    sin = staticmethod(math.sin)
+    cos = staticmethod(math.cos)
+    F = staticmethod(F_scalar)
+    pi = math.pi
+
+    @staticmethod
+    def sqr(v):
+        return v * v
+
+    @staticmethod
+    def frac(p, q):
+        return p / q
+
+
+SCALAR = _ScalarBackend()
 
 
 def leg_function(word: str, name: str):

@@ -32,7 +32,7 @@ from itertools import product
 import numpy as np
 from numpy.polynomial import Chebyshev
 
-from .numeric import NUMPY, F_float, leg_function
+from .numeric import NUMPY, SCALAR, F_float, leg_function
 from .robot import Leg, Robot
 from ._generated import det3
 
@@ -99,15 +99,15 @@ def leg_roots(leg: Leg, pose, k_range: tuple[float, float] | None = None) -> lis
     lo, hi = k_range if k_range is not None else leg.k_range
     closure = leg_function(leg.word, "closure_gradient")
     params = leg.parameters()
-    x, y, phi = pose
+    x, y, phi = (float(v) for v in pose)
 
     def g(k):
-        return float(closure(NUMPY, x, y, phi, k, *params)[0])
+        return closure(SCALAR, x, y, phi, k, *params)[0]
 
     def g_scale(k):
         # the size of the terms that cancel in g, for a rounding-level test
-        v = closure(NUMPY, x, y, phi, k, *params)
-        return float(abs(v[0]) + abs(v[4]) * (hi - lo) * 1e-3) + 1e-300
+        v = closure(SCALAR, x, y, phi, k, *params)
+        return abs(v[0]) + abs(v[4]) * (hi - lo) * 1e-3 + 1e-300
 
     points = [lo, *critical_points(leg, pose, lo, hi), hi]
     values = [g(k) for k in points]

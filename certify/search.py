@@ -1,0 +1,294 @@
+"""The branch-and-bound search: bisect X0 until every working mode is decided or eps is reached.
+
+Each box inherits what its parent proved (a claim over a box holds over
+every sub-box): proven leg cells, and the modes already ``regular`` or
+``unreachable``.  Only what is still open is re-examined, so the work per
+box is proportional to what is undecided there.  A box is a leaf when every
+mode of it is ``regular`` or ``unreachable`` (or it has no working mode at
+all), or when it is no wider than ``eps`` on every axis; at that size the
+presence proofs are tried on what is left (``type1``, ``type2``, ``limit``),
+and anything still unproven is ``undecided``.
+
+Statuses of a mode in a leaf:
+
+``regular``      postures proven, within limits, ``det J`` of proven sign over the box;
+``unreachable``  a posture proven outside its stroke limits over the whole box;
+``type1``        a type I singularity of a posture of the mode is proven inside;
+``type2``        ``det J`` proven to take both signs at two poses of the box on the mode's branches;
+``limit``        a posture proven to cross its curvature or stroke limit inside the box;
+``undecided``    nothing of the above proven (only at ``eps``).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from itertools import product
+
+from flint import arb
+
+from symbolic.robot import Robot
+
+from .box import Box
+from .enclosure import Branch, branch, det_at_point, det_range
+from .interval import ball, precision, sign
+from .legs import FOLD, FREE, LIMIT, POSTURE, UNRESOLVED, BoxContext, Cell, LegSolver
+
+REGULAR, UNREACHABLE, TYPE1, TYPE2, LIMIT_STATUS, UNDECIDED = (
+    "regular", "unreachable", "type1", "type2", "limit", "undecided")
+STATUSES = (REGULAR, TYPE1, TYPE2, LIMIT_STATUS, UNREACHABLE, UNDECIDED)
+FINAL = (REGULAR, UNREACHABLE)
+
+ENGINE_VERSION = "1"
+
+
+@dataclass(frozen=True)
+class Settings:
+    eps: tuple[float, float, float]
+    precision: int = 53
+    postures: frozenset[tuple[int, int, int]] | None = None   # restrict the map to these modes
+    max_boxes: int | None = None
+    time_limit: float | None = None
+
+    def as_json(self) -> dict:
+        return {"eps": list(self.eps), "precision": self.precision,
+                "postures": None if self.postures is None else sorted(list(p) for p in self.postures),
+                "max_boxes": self.max_boxes, "time_limit": self.time_limit}
+
+
+@dataclass
+class ModeResult:
+    postures: tuple[int, int, int]      # 0-based, into each leg's non-free cells of the leaf
+    status: str
+    sign: int = 0                       # regular: the sign of det J
+    witness: tuple | None = None        # type2: ((pose, +1), (pose, -1))
+
+
+@dataclass
+class Leaf:
+    box: Box
+    legs: list[list[Cell]]              # each leg's full partition of its curvature range
+    modes: list[ModeResult]
+    precision: int
+
+    @property
+    def reachable(self) -> bool:
+        return all(any(c.kind != FREE for c in leg) for leg in self.legs)
+
+
+@dataclass
+class _Node:
+    box: Box
+    legs: list[list[Cell]]
+    inherited: dict = field(default_factory=dict)   # mode key -> ModeResult (final statuses only)
+
+
+@dataclass
+class RunStats:
+    boxes: int = 0
+    leaves: int = 0
+    seconds: float = 0.0
+    stopped_early: str | None = None
+
+
+def open_cells(leg: list[Cell]) -> list[Cell]:
+    """The cells a mode can pick: all but the root-free ones, in increasing k."""
+    return [c for c in leg if c.kind != FREE]
+
+
+class Engine:
+    """Certifies a robot's pose boxes; the robot and the settings are data passed in."""
+
+    def __init__(self, robot: Robot, settings: Settings):
+        self.robot = robot
+        self.settings = settings
+        self.solvers = [LegSolver(leg) for leg in robot.legs]
+        self.stats = RunStats()
+
+    # -- the search -----------------------------------------------------------
+    def run(self, root: Box, progress=None) -> list[Leaf]:
+        start = time.monotonic()
+        leaves: list[Leaf] = []
+        stack = [_Node(root, [s.initial() for s in self.solvers])]
+        s = self.settings
+        with precision(s.precision):
+            while stack:
+                if self._budget_spent(start):
+                    leaves.extend(self._undecided_leaf(n) for n in stack)
+                    break
+                node = stack.pop()
+                self.stats.boxes += 1
+                leaf, children = self.process(node)
+                if leaf is not None:
+                    leaves.append(leaf)
+                    if progress is not None:
+                        progress(leaf)
+                stack.extend(reversed(children))
+        leaves.sort(key=lambda lf: _path_key(lf.box.path))
+        self.stats.leaves = len(leaves)
+        self.stats.seconds = time.monotonic() - start
+        return leaves
+
+    def _budget_spent(self, start) -> bool:
+        s = self.settings
+        if s.max_boxes is not None and self.stats.boxes >= s.max_boxes:
+            self.stats.stopped_early = f"--max-boxes {s.max_boxes}"
+            return True
+        if s.time_limit is not None and time.monotonic() - start >= s.time_limit:
+            self.stats.stopped_early = f"--time-limit {s.time_limit}"
+            return True
+        return False
+
+    def _undecided_leaf(self, node: _Node) -> Leaf:
+        """A box the budget did not reach: everything not already final is undecided."""
+        lists = [open_cells(leg) for leg in node.legs]
+        modes = []
+        for idx in product(*(range(len(lst)) for lst in lists)):
+            key = tuple(lists[i][j].key for i, j in enumerate(idx))
+            prior = node.inherited.get(key)
+            if self._wanted(idx):
+                modes.append(ModeResult(idx, prior.status, prior.sign) if prior else ModeResult(idx, UNDECIDED))
+        return Leaf(node.box, node.legs, modes, self.settings.precision)
+
+    def _wanted(self, idx) -> bool:
+        return self.settings.postures is None or idx in self.settings.postures
+
+    def at_eps(self, box: Box) -> bool:
+        return all(w <= e for w, e in zip(box.widths, self.settings.eps))
+
+    def process(self, node: _Node) -> tuple[Leaf | None, list[_Node]]:
+        box = node.box
+        ctx = BoxContext.of(box)
+        hints: list = []
+        finest = self.at_eps(box)
+        legs = [solver.analyse(ctx, cells, hints, thorough=finest) for solver, cells in zip(self.solvers, node.legs)]
+        if finest:
+            legs = [solver.prove_presence(ctx, box, cells) for solver, cells in zip(self.solvers, legs)]
+        lists = [open_cells(leg) for leg in legs]
+        if any(not lst for lst in lists):        # some leg cannot close anywhere in the box
+            return Leaf(box, legs, [], self.settings.precision), []
+
+        branches: dict = {}
+        modes: list[ModeResult] = []
+        finals: dict = {}
+        points = None
+        for idx in product(*(range(len(lst)) for lst in lists)):
+            if not self._wanted(idx):
+                continue
+            cells = [lists[i][j] for i, j in enumerate(idx)]
+            key = tuple(c.key for c in cells)
+            prior = node.inherited.get(key)
+            if prior is not None:
+                result = ModeResult(idx, prior.status, prior.sign)
+            else:
+                result = self._mode(idx, cells, ctx, branches, hints)
+                if result.status == UNDECIDED and finest:
+                    if points is None:
+                        points = [box.centre, *box.corners()]
+                    result = self._type2_witness(idx, cells, points, branches) or result
+            modes.append(result)
+            if result.status in FINAL:
+                finals[key] = result
+        # postures tightened in this box pass their tighter hulls on to the leaf and the children
+        legs = [[branches.get(("tight", i, c.key), c) for c in leg] for i, leg in enumerate(legs)]
+        all_final = all(m.status in FINAL for m in modes) and all(c.proven for leg in legs for c in leg)
+        if all_final or finest:
+            return Leaf(box, legs, modes, self.settings.precision), []
+        axis = self._split_axis(box, hints)
+        return None, [_Node(child, legs, finals) for child in box.split(axis)]
+
+    # -- one working mode -----------------------------------------------------
+    def _mode(self, idx, cells: list[Cell], ctx: BoxContext, branches: dict, hints) -> ModeResult:
+        kinds = {c.kind for c in cells}
+        if UNRESOLVED in kinds:
+            return ModeResult(idx, UNDECIDED)
+        if FOLD in kinds:
+            return ModeResult(idx, TYPE1)
+        if LIMIT in kinds:
+            return ModeResult(idx, LIMIT_STATUS)
+        limits = [self._stroke_status(i, c, ctx) for i, c in enumerate(cells)]
+        if UNREACHABLE in limits:
+            return ModeResult(idx, UNREACHABLE)
+        if UNDECIDED in limits:
+            return ModeResult(idx, UNDECIDED)
+        bs = tuple(self._branch(i, c, ctx, branches) for i, c in enumerate(cells))
+        D, grad = det_range(bs, ctx.deltas)
+        s = sign(D)
+        if s:
+            return ModeResult(idx, REGULAR, s)
+        if all(g.is_finite() for g in grad):
+            hints.append(tuple(float(g.abs_upper()) * w for g, w in zip(grad, ctx.widths)))
+        return ModeResult(idx, UNDECIDED)
+
+    def _branch(self, i: int, cell: Cell, ctx: BoxContext, cache: dict) -> Branch:
+        """det J's view of one posture over this box, after tightening its root hull to the box."""
+        key = (i, cell.key)
+        if key not in cache:
+            solver = self.solvers[i]
+            tight = solver.tighten(ctx, cell)
+            k_centre = solver.root_at(ctx.centre, tight)
+            cache[key] = branch(solver.enc, ctx.X, ctx.centre, ctx.deltas, tight.tight, k_centre)
+            cache[("tight", i, cell.key)] = tight
+        return cache[key]
+
+    def _stroke_status(self, i: int, cell: Cell, ctx: BoxContext) -> str:
+        leg = self.robot.legs[i]
+        if leg.stroke_limits is None:
+            return REGULAR
+        enc = self.solvers[i].enc
+        T = ball(*cell.tight)
+        s_box = enc.stroke_gradient(*ctx.X, T)[0]
+        lo, hi = (arb(v) for v in leg.stroke_limits)
+        if s_box > lo and s_box < hi:
+            return REGULAR
+        if s_box < lo or s_box > hi:
+            return UNREACHABLE
+        return UNDECIDED
+
+    def _type2_witness(self, idx, cells, points, branches) -> ModeResult | None:
+        """det J of the mode proven > 0 at one pose of the box and < 0 at another."""
+        if any(c.kind != POSTURE for c in cells):
+            return None
+        found: dict[int, tuple] = {}
+        for p in points:
+            rows = []
+            for i, c in enumerate(cells):
+                solver = self.solvers[i]
+                kp = solver.root_at(p, c)
+                g = solver.enc.gradient(*(arb(v) for v in p), kp)
+                rows += [solver.enc.factor * g[1 + j] for j in range(3)]
+            s = sign(det_at_point(rows))
+            if s:
+                found.setdefault(s, p)
+            if 1 in found and -1 in found:
+                return ModeResult(idx, TYPE2, witness=((found[1], 1), (found[-1], -1)))
+        return None
+
+    def _split_axis(self, box: Box, hints) -> int:
+        eps = self.settings.eps
+        open_axes = [a for a in range(3) if box.width(a) > eps[a]]
+        score = [0.0, 0.0, 0.0]
+        for h in hints:
+            total = sum(h)
+            if total > 0:
+                for a in range(3):
+                    score[a] += h[a] / total
+        if any(score[a] > 0 for a in open_axes):
+            return max(open_axes, key=lambda a: score[a])
+        return max(open_axes, key=lambda a: box.width(a) / eps[a])
+
+
+def _path_key(path: str) -> tuple:
+    """Depth-first order of the bisection tree: lower halves first."""
+    return tuple(0 if ch.islower() else 1 for ch in path), path
+
+
+def certify(robot: Robot, box: Box | None = None, settings: Settings | None = None, eps_fraction: float = 1 / 32,
+            progress=None) -> tuple[list[Leaf], Engine]:
+    """Certify ``robot`` over ``box`` (default: its workspace) at resolution ``eps``."""
+    if box is None:
+        box = Box(*zip(*robot.workspace))
+    if settings is None:
+        settings = Settings(eps=tuple(w * eps_fraction for w in box.widths))
+    engine = Engine(robot, settings)
+    return engine.run(box, progress), engine
