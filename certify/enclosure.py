@@ -136,8 +136,10 @@ class Branch:
     """One proven posture over a box, ready for det J: rows and their derivatives."""
 
     rows: tuple[arb, arb, arb]                 # J row over X x T
-    drows: tuple[tuple[arb, arb, arb], ...]    # d row / d(x, y, phi), total (through k(p))
-    dk: tuple[arb, arb, arb]                   # dk/d(x, y, phi) over the box
+    drows: tuple[tuple[arb, arb, arb], ...]    # d row / d(x, y, phi) along the branch (through k(p))
+    drows_fixed_k: tuple[tuple[arb, arb, arb], ...]  # d row / d(x, y, phi) at fixed k
+    drows_dk: tuple[arb, arb, arb]             # d row / dk
+    k_offset: arb                              # T - k(centre): the root's range about its centre value
     rows_centre: tuple[arb, arb, arb]          # J row at the centre, on its root
 
 
@@ -147,30 +149,106 @@ def branch(enc: LegEnclosures, X, centre, deltas, T: tuple[float, float], k_cent
     e = enc.over(X, centre, deltas, ball(*T), 0.5 * (T[0] + T[1]))
     g = (None, *(e.partial(z) for z in range(4)))
     h = e.hessian
-    gk = g[4]
-    dk = tuple(-g[1 + j] / gk for j in range(3))
+    dk = tuple(-g[1 + z] / g[4] for z in range(3))
     rows = tuple(c * g[1 + j] for j in range(3))
+    fixed = tuple(tuple(c * hess(h, j, z) for j in range(3)) for z in range(3))
+    along_k = tuple(c * hess(h, j, 3) for j in range(3))
     # d(row_j)/dz along the branch = c (g_jz + g_jk dk/dz)
-    drows = tuple(tuple(c * (hess(h, j, z) + hess(h, j, 3) * dk[z]) for j in range(3)) for z in range(3))
+    drows = tuple(tuple(fixed[z][j] + along_k[j] * dk[z] for j in range(3)) for z in range(3))
     gc = enc.gradient(*(arb(v) for v in centre), k_centre)
     rows_centre = tuple(c * gc[1 + j] for j in range(3))
-    return Branch(rows, drows, dk, rows_centre)
+    return Branch(rows, drows, fixed, along_k, ball(*T) - k_centre, rows_centre)
 
 
 def det_range(branches: tuple[Branch, Branch, Branch], deltas) -> tuple[arb, tuple[arb, arb, arb]]:
-    """det J over the box along three branches: centred form with the total gradient, and natural."""
+    """det J over the box along three posture branches; also its total gradient (for splitting).
+
+    det J is multilinear in its rows, so with r_i the rows at the box centre
+    (on the centre's roots, tight balls) and d_i(p) = row_i(p) - r_i the
+    rows' variation over the box, exactly
+
+        D = D(r) + sum_i cof(r)_i . d_i + sum_{i<j} det(.., d_i, .., d_j, ..) + det(d_1, d_2, d_3).
+
+    The first-order terms are scalar functions of the pose whose weights
+    cof(r)_i are tight, so each is enclosed by its own centred form (through
+    k_i(p) by the implicit function theorem, and in (pose, k_i) with the
+    root's range T_i - k_i(c), whichever is tighter); the remaining terms are
+    second and third order in the box size.  The natural extension over
+    X x T is intersected in as well.
+    """
+    r = [b.rows_centre for b in branches]
+    flat_c = [v for row in r for v in row]
+    cof = _generated.cofactors3(ARB, *flat_c)
+    natural = _generated.det3(ARB, *(v for b in branches for v in b.rows))
+    zero = arb(0)
+    variations, first, grad = [], zero, [zero, zero, zero]
+    for i, b in enumerate(branches):
+        w = cof[3 * i: 3 * i + 3]
+        split_deltas = (*deltas, b.k_offset)
+        d = []
+        for j in range(3):
+            along = centred(zero, [b.drows[z][j] for z in range(3)], deltas)
+            split = centred(zero, [b.drows_fixed_k[z][j] for z in range(3)] + [b.drows_dk[j]], split_deltas)
+            d.append(tighter(tighter(b.rows[j] - r[i][j], along), split))
+        variations.append(d)
+        total_i = [sum((w[j] * b.drows[z][j] for j in range(3)), zero) for z in range(3)]
+        split_i = [sum((w[j] * b.drows_fixed_k[z][j] for j in range(3)), zero) for z in range(3)]
+        split_i.append(sum((w[j] * b.drows_dk[j] for j in range(3)), zero))
+        lin = tighter(tighter(centred(zero, total_i, deltas), centred(zero, split_i, split_deltas)),
+                      sum((w[j] * d[j] for j in range(3)), zero))
+        first = first + lin
+        grad = [g + t for g, t in zip(grad, total_i)]
+    at_centre = _generated.det3(ARB, *flat_c)
+    cubic = _generated.det3(ARB, *(v for d in variations for v in d))
+    estimate = tighter(natural, at_centre + first + _second_order_naive(r, variations) + cubic)
+    if sign(estimate):
+        return estimate, tuple(grad)
+    # the mean value form with the total gradient, cofactors over the whole box
     flat = [v for b in branches for v in b.rows]
-    natural = _generated.det3(ARB, *flat)
-    cof = _generated.cofactors3(ARB, *flat)
-    at_c = _generated.det3(ARB, *(v for b in branches for v in b.rows_centre))
-    grad = []
-    for z in range(3):
-        total = arb(0)
-        for i, b in enumerate(branches):
-            for j in range(3):
-                total = total + b.drows[z][j] * cof[3 * i + j]
-        grad.append(total)
-    return tighter(natural, centred(at_c, grad, deltas)), tuple(grad)
+    cof_box = _generated.cofactors3(ARB, *flat)
+    grad_box = [sum((b.drows[z][j] * cof_box[3 * i + j] for i, b in enumerate(branches) for j in range(3)), zero)
+                for z in range(3)]
+    estimate = tighter(estimate, centred(at_centre, grad_box, deltas))
+    if not sign(estimate):
+        estimate = tighter(estimate, at_centre + first + _second_order(branches, r, deltas) + cubic)
+    return estimate, tuple(grad)
+
+
+def _with_rows(r, replaced: dict):
+    rows = [replaced.get(i, r[i]) for i in range(3)]
+    return _generated.det3(ARB, *rows[0], *rows[1], *rows[2])
+
+
+_PAIRS = ((0, 1), (0, 2), (1, 2))
+
+
+def _second_order_naive(r, variations) -> arb:
+    """sum over pairs i < j of det with rows i, j replaced by their variations (as plain balls)."""
+    return sum((_with_rows(r, {i: variations[i], j: variations[j]}) for i, j in _PAIRS), arb(0))
+
+
+def _second_order(branches, r, deltas) -> arb:
+    """The same second-order terms, as a quadratic form in the box offsets.
+
+    Each row's variation is d_i = sum_z A_iz dz + b_i dk_i (mean value form in
+    (pose, k_i)), so det(.., d_i, .., d_j, ..) is a sum of products of two
+    offsets with coefficients det(.., U, .., V, ..); collecting equal
+    products before enclosing them (and squares as squares) keeps the
+    correlations that plain ball products lose.
+    """
+    coeff: dict = {}
+    for i, j in _PAIRS:
+        dirs_i = [(b, z) for z, b in enumerate(branches[i].drows_fixed_k)] + [(branches[i].drows_dk, 3 + i)]
+        dirs_j = [(b, z) for z, b in enumerate(branches[j].drows_fixed_k)] + [(branches[j].drows_dk, 3 + j)]
+        for U, a in dirs_i:
+            for V, b in dirs_j:
+                key = (a, b) if a <= b else (b, a)
+                coeff[key] = coeff.get(key, arb(0)) + _with_rows(r, {i: U, j: V})
+    offsets = (*deltas, *(b.k_offset for b in branches))
+    total = arb(0)
+    for (a, b), c in coeff.items():
+        total = total + c * (ARB.sqr(offsets[a]) if a == b else offsets[a] * offsets[b])
+    return total
 
 
 def det_at_point(rows_at_point) -> arb:

@@ -241,60 +241,59 @@ class LegSolver:
         """A proven posture cell, with a tight hull of its root over the box."""
         return self.tighten(ctx, Cell(a, b, POSTURE, sign=s, tight=(a, b)))
 
-    def tighten(self, ctx: BoxContext, cell: Cell) -> Cell:
-        """The posture cell with ``tight`` shrunk to the hull of its root over this box.
+    def tighten(self, ctx: BoxContext, cell: Cell, steps: int = 3) -> Cell:
+        """The posture cell with ``tight`` contracted to a hull of its root over this box.
 
-        g runs from sign -s to +s across ``tight`` for every pose.  Bisection
-        keeps the half with the sign change while g at the midpoint has a
-        proven sign; once a midpoint falls inside the root's range over the box,
-        each end is pulled in separately by bisection against that midpoint;
-        then interval Newton steps contract the hull (every root over X lies in
-        N(T) = m - g(X, m) / g_k(X x T)).  The hull keeps its end signs proven,
-        so it can be re-checked on its own.
+        While g at the midpoint m of T has a proven sign, the root range lies
+        on one side: keep that half.  Once m falls inside it, interval Newton:
+        for every pose p the root r(p) = m - g(p, m) / g_k(p, xi) for some xi
+        in T, so T & N(T), N(T) = m - g(X, m) / g_k(X x T), still holds every
+        root.  Where Newton does not contract (g_k's enclosure near 0), each
+        end is pulled in by bisection against m instead.
         """
         enc, s = self.enc, cell.sign
-        at = lambda k: sign(enc.closure_at_k(ctx.X, ctx.centre, ctx.deltas, k))  # noqa: E731
         lo, hi = cell.tight
-        inside = None
-        for _ in range(20):
+        pulled = False
+        for _ in range(24):
             m = midpoint(lo, hi)
-            sm = at(m)
-            if not sm:
-                inside = m
-                break
-            lo, hi = (lo, m) if sm == s else (m, hi)
-        if inside is not None:   # pull each end towards a point the root range covers
-            a, b = lo, inside
-            for _ in range(6):
-                m = midpoint(a, b)
-                if at(m) == -s:
-                    a = m
-                else:
-                    b = m
-            c, d = inside, hi
-            for _ in range(6):
-                m = midpoint(c, d)
-                if at(m) == s:
-                    d = m
-                else:
-                    c = m
-            lo, hi = a, d
-        for _ in range(2):
-            m = midpoint(lo, hi)
+            gm = enc.closure_at_k(ctx.X, ctx.centre, ctx.deltas, m)
+            sm = sign(gm)
+            if sm:
+                lo, hi = (lo, m) if sm == s else (m, hi)
+                continue
             gk = enc.over(ctx.X, ctx.centre, ctx.deltas, ball(lo, hi), m).partial(3)
-            if not sign(gk):
+            if sign(gk):
+                N = arb(m) - gm / gk
+                new_lo, new_hi = max(lo, lower(N)), min(hi, upper(N))
+                if new_lo <= new_hi and new_hi - new_lo < 0.7 * (hi - lo):
+                    lo, hi = new_lo, new_hi
+                    steps -= 1
+                    if steps <= 0:
+                        break
+                    continue
+            if pulled:
                 break
-            N = arb(m) - enc.closure_at_k(ctx.X, ctx.centre, ctx.deltas, m) / gk
-            new_lo, new_hi = max(lo, lower(N)), min(hi, upper(N))
-            if new_lo > new_hi or new_hi - new_lo > 0.7 * (hi - lo):
-                break
-            # Newton's hull holds every root; pad it a little and re-prove its end signs
-            pad = 1e-3 * (new_hi - new_lo) + 4 * math.ulp(max(abs(new_lo), abs(new_hi), 1.0))
-            tlo, thi = max(lo, new_lo - pad), min(hi, new_hi + pad)
-            if not ((tlo == lo or at(tlo) == -s) and (thi == hi or at(thi) == s)):
-                break
-            lo, hi = tlo, thi
+            lo, hi = self._pull_ends(ctx, lo, m, hi, s)
+            pulled = True
         return replace(cell, tight=(lo, hi))
+
+    def _pull_ends(self, ctx: BoxContext, lo: float, inside: float, hi: float, s: int, steps: int = 6):
+        """Shrink [lo, hi] around the root range over the box, which covers ``inside``.
+
+        g has sign -s at lo and +s at hi over the whole box; each end moves
+        inward by bisection against ``inside`` while the new point keeps its
+        proven sign.
+        """
+        at = lambda k: sign(self.enc.closure_at_k(ctx.X, ctx.centre, ctx.deltas, k))  # noqa: E731
+        a, b = lo, inside
+        for _ in range(steps):
+            m = midpoint(a, b)
+            a, b = (m, b) if at(m) == -s else (a, m)
+        c, d = inside, hi
+        for _ in range(steps):
+            m = midpoint(c, d)
+            c, d = (c, m) if at(m) == s else (m, d)
+        return a, d
 
     # -- points -------------------------------------------------------------
     def float_root(self, pose, lo: float, hi: float) -> float:

@@ -79,11 +79,15 @@ NUMPY = _NumpyBackend()
 
 
 def F_scalar(m: int, x: float) -> float:
-    """F(m, x) for one Python float: the same series/recurrence as F_float, without numpy."""
-    if abs(x) < SERIES_RADIUS:
+    """F(m, x) for one Python float, for steering: short series near 0, recurrence elsewhere.
+
+    The recurrence loses about m decimal digits at |x| = 1/2, which steering
+    does not mind; the vectorised ``F_float`` is the accurate one.
+    """
+    if abs(x) < 0.5:
         z = -(x * x) / 4.0
         term = total = 1.0
-        for n in range(1, _SERIES_TERMS):
+        for n in range(1, 9):
             term *= z / (n * (m + n - 0.5))
             total += term
         return total
