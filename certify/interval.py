@@ -118,11 +118,11 @@ def F_arb(m: int, v: arb) -> arb:
     the hypergeometric series where |v| < 1; both are intersected with
     the a-priori bound |F(m, v)| <= 1, valid for every real v.
     """
+    if m == 1:
+        return v.sinc()   # Arb's own, rigorous and tight through 0
     if m == 0:
         return v.cos()
-    if m == 1:
-        r = v.sinc()
-    elif v.abs_lower() >= 1:
+    if v.abs_lower() >= 1:
         prev, cur = v.cos(), v.sinc()
         inv_sq = 1 / ARB.sqr(v)
         for j in range(1, m):

@@ -42,8 +42,9 @@ import numpy as np
 
 from flint import arb
 
+from symbolic import _generated
 from symbolic.numeric import NUMPY, SCALAR, leg_function
-from symbolic.postures import critical_points, leg_roots
+from symbolic.postures import roots_and_critical_points
 from symbolic.robot import Leg
 
 from .enclosure import LegEnclosures
@@ -101,6 +102,8 @@ class LegSolver:
         self.k_min_width = (self.k_hi - self.k_lo) * k_resolution
         self._g_scalar = leg_function(leg.word, "closure_gradient")
         self._params = leg.parameters()
+        p, q = getattr(_generated, f"{leg.word}_FACTOR")
+        self._factor = p / q
 
     # -- the cells over a box ----------------------------------------------
     def initial(self) -> list[Cell]:
@@ -124,9 +127,16 @@ class LegSolver:
         return _merge_unresolved(out)
 
     def _isolate(self, ctx: BoxContext, a: float, b: float, hints, known=(0, 0), thorough=False) -> list[Cell]:
-        """Cells for [a, b] over the box: the whole range first, then cuts where it is not decided."""
-        budget = 64 if thorough else 16
-        features = None
+        """Cells for [a, b] over the box: the whole range first, then cuts where it is not decided.
+
+        The effort is bounded: an open core inherited from the parent (most
+        often a fold's neighbourhood, which only smaller boxes resolve) gets a
+        few cuts; the whole range of a first look more; the finest boxes, the
+        last chance, the most.
+        """
+        wide = b - a > (self.k_hi - self.k_lo) / 8
+        budget = 48 if thorough else (24 if wide else 6)
+        features = None if wide or thorough else []
         end_signs = {a: known[0], b: known[1]}
         stack, out = [(a, b)], []
         while stack:
@@ -213,8 +223,8 @@ class LegSolver:
         if b - a <= self.k_min_width:
             return []
         try:
-            return sorted(set(leg_roots(self.leg, ctx.centre, (a, b)))
-                          | set(float(c) for c in critical_points(self.leg, ctx.centre, a, b)))
+            roots, critical = roots_and_critical_points(self.leg, ctx.centre, (a, b))
+            return sorted(set(roots) | set(critical))
         except (ValueError, FloatingPointError, ZeroDivisionError, np.linalg.LinAlgError):
             return []
 
@@ -241,40 +251,46 @@ class LegSolver:
         """A proven posture cell, with a tight hull of its root over the box."""
         return self.tighten(ctx, Cell(a, b, POSTURE, sign=s, tight=(a, b)))
 
-    def tighten(self, ctx: BoxContext, cell: Cell, steps: int = 3) -> Cell:
-        """The posture cell with ``tight`` contracted to a hull of its root over this box.
+    def tighten(self, ctx: BoxContext, cell: Cell, steps: int = 2) -> Cell:
+        """The posture cell with ``tight`` contracted towards the hull of its root over this box.
 
         While g at the midpoint m of T has a proven sign, the root range lies
         on one side: keep that half.  Once m falls inside it, interval Newton:
         for every pose p the root r(p) = m - g(p, m) / g_k(p, xi) for some xi
         in T, so T & N(T), N(T) = m - g(X, m) / g_k(X x T), still holds every
-        root.  Where Newton does not contract (g_k's enclosure near 0), each
-        end is pulled in by bisection against m instead.
+        root.  Where g_k's enclosure is not sign-definite, each end is pulled
+        in by bisection against m instead.
         """
         enc, s = self.enc, cell.sign
+        at = lambda k: sign(enc.closure_at_k(ctx.X, ctx.centre, ctx.deltas, k))  # noqa: E731
         lo, hi = cell.tight
-        pulled = False
-        for _ in range(24):
+        for _ in range(20):
             m = midpoint(lo, hi)
             gm = enc.closure_at_k(ctx.X, ctx.centre, ctx.deltas, m)
             sm = sign(gm)
-            if sm:
+            if sm:                              # the kept half's new end has a proven sign
                 lo, hi = (lo, m) if sm == s else (m, hi)
                 continue
-            gk = enc.over(ctx.X, ctx.centre, ctx.deltas, ball(lo, hi), m).partial(3)
-            if sign(gk):
-                N = arb(m) - gm / gk
-                new_lo, new_hi = max(lo, lower(N)), min(hi, upper(N))
-                if new_lo <= new_hi and new_hi - new_lo < 0.7 * (hi - lo):
-                    lo, hi = new_lo, new_hi
-                    steps -= 1
-                    if steps <= 0:
-                        break
-                    continue
-            if pulled:
+            gk = enc.gradient(*ctx.X, ball(lo, hi))[4]
+            if not sign(gk):
+                gk = enc.over(ctx.X, ctx.centre, ctx.deltas, ball(lo, hi), m).partial(3)
+            if not sign(gk):
+                return replace(cell, tight=self._pull_ends(ctx, lo, m, hi, s))
+            N = arb(m) - gm / gk
+            new_lo, new_hi = max(lo, lower(N)), min(hi, upper(N))
+            if new_lo > new_hi:
                 break
-            lo, hi = self._pull_ends(ctx, lo, m, hi, s)
-            pulled = True
+            # Newton's hull holds every root, but its ends are not yet signed: pad a
+            # little and prove them, so the hull can be re-checked on its own
+            pad = 1e-2 * (new_hi - new_lo) + 4 * math.ulp(max(abs(new_lo), abs(new_hi), 1.0))
+            t_lo, t_hi = max(lo, new_lo - pad), min(hi, new_hi + pad)
+            if not ((t_lo == lo or at(t_lo) == -s) and (t_hi == hi or at(t_hi) == s)):
+                break
+            contraction = (t_hi - t_lo) / (hi - lo) if hi > lo else 1.0
+            lo, hi = t_lo, t_hi
+            steps -= 1
+            if steps <= 0 or contraction > 0.5:
+                break
         return replace(cell, tight=(lo, hi))
 
     def _pull_ends(self, ctx: BoxContext, lo: float, inside: float, hi: float, s: int, steps: int = 6):
@@ -316,6 +332,11 @@ class LegSolver:
                 return k_new
             k = k_new
         return k
+
+    def float_row(self, pose, k: float) -> list[float]:
+        """The leg's row of J at one pose and curvature, in floats (steering only)."""
+        g = self._g_scalar(SCALAR, *pose, k, *self._params)
+        return [self._factor * g[1], self._factor * g[2], self._factor * g[3]]
 
     def root_at(self, pose, cell: Cell) -> arb:
         """A tight ball holding the posture's root at one exact pose of the cell's box."""

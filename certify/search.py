@@ -27,11 +27,13 @@ from itertools import product
 
 from flint import arb
 
+from symbolic._generated import det3
+from symbolic.numeric import SCALAR
 from symbolic.robot import Robot
 
 from .box import Box
 from .enclosure import Branch, branch, det_at_point, det_range
-from .interval import ball, precision, sign
+from .interval import ball, midpoint, precision, sign
 from .legs import FOLD, FREE, LIMIT, POSTURE, UNRESOLVED, BoxContext, Cell, LegSolver
 
 REGULAR, UNREACHABLE, TYPE1, TYPE2, LIMIT_STATUS, UNDECIDED = (
@@ -184,7 +186,7 @@ class Engine:
                 result = self._mode(idx, cells, ctx, branches, hints)
                 if result.status == UNDECIDED and finest:
                     if points is None:
-                        points = [box.centre, *box.corners()]
+                        points = _witness_grid(box)
                     result = self._type2_witness(idx, cells, points, branches) or result
             modes.append(result)
             if result.status in FINAL:
@@ -245,24 +247,49 @@ class Engine:
             return UNREACHABLE
         return UNDECIDED
 
-    def _type2_witness(self, idx, cells, points, branches) -> ModeResult | None:
-        """det J of the mode proven > 0 at one pose of the box and < 0 at another."""
+    def _type2_witness(self, idx, cells, points, cache) -> ModeResult | None:
+        """det J of the mode proven > 0 at one pose of the box and < 0 at another.
+
+        Float det J at every candidate pose picks the most positive and the
+        most negative; Arb then proves the two signs (roots enclosed at those
+        poses inside the mode's proven posture cells, det J at them).  Along
+        the segment between them the branches are continuous (the cells'
+        proofs cover the whole box), so det J vanishes in between.
+        """
         if any(c.kind != POSTURE for c in cells):
             return None
-        found: dict[int, tuple] = {}
+        values = []
         for p in points:
             rows = []
             for i, c in enumerate(cells):
-                solver = self.solvers[i]
-                kp = solver.root_at(p, c)
-                g = solver.enc.gradient(*(arb(v) for v in p), kp)
-                rows += [solver.enc.factor * g[1 + j] for j in range(3)]
-            s = sign(det_at_point(rows))
-            if s:
-                found.setdefault(s, p)
-            if 1 in found and -1 in found:
-                return ModeResult(idx, TYPE2, witness=((found[1], 1), (found[-1], -1)))
+                k = self._float_root(i, c, p, cache)
+                rows += self.solvers[i].float_row(p, k)
+            values.append(float(det3(SCALAR, *rows)))
+        hi_i = max(range(len(points)), key=lambda n: values[n])
+        lo_i = min(range(len(points)), key=lambda n: values[n])
+        if not (values[hi_i] > 0 > values[lo_i]):
+            return None
+        found = {}
+        for n in (hi_i, lo_i):
+            p = points[n]
+            rows = []
+            for i, c in enumerate(cells):
+                key = ("root", i, c.key, p)
+                if key not in cache:
+                    cache[key] = self.solvers[i].root_at(p, c)
+                g = self.solvers[i].enc.gradient(*(arb(v) for v in p), cache[key])
+                rows += [self.solvers[i].enc.factor * g[1 + j] for j in range(3)]
+            found[sign(det_at_point(rows))] = p
+        if 1 in found and -1 in found:
+            return ModeResult(idx, TYPE2, witness=((found[1], 1), (found[-1], -1)))
         return None
+
+    def _float_root(self, i, cell, p, cache) -> float:
+        key = ("float-root", i, cell.key, p)
+        if key not in cache:
+            lo, hi = cell.tight
+            cache[key] = self.solvers[i].float_root(p, lo, hi)
+        return cache[key]
 
     def _split_axis(self, box: Box, hints) -> int:
         eps = self.settings.eps
@@ -276,6 +303,12 @@ class Engine:
         if any(score[a] > 0 for a in open_axes):
             return max(open_axes, key=lambda a: score[a])
         return max(open_axes, key=lambda a: box.width(a) / eps[a])
+
+
+def _witness_grid(box: Box) -> list[tuple[float, float, float]]:
+    """27 candidate poses: the corners, edge and face midpoints and the centre of the box."""
+    axes = [(lo, midpoint(lo, hi), hi) for lo, hi in zip(box.lo, box.hi)]
+    return [(x, y, p) for x in axes[0] for y in axes[1] for p in axes[2]]
 
 
 def _path_key(path: str) -> tuple:

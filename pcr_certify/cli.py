@@ -86,6 +86,99 @@ def cmd_ik(args) -> int:
     return 0
 
 
+def _load_map(path):
+    from regions.mapfile import MapError, read_map
+
+    try:
+        return read_map(path)
+    except MapError as exc:
+        raise UserError(str(exc)) from None
+
+
+def _box_arg(values, flag):
+    lo_hi = [float(v) for v in values]
+    box = [(lo_hi[2 * i], lo_hi[2 * i + 1]) for i in range(3)]
+    for axis, (lo, hi) in zip(("x", "y", "phi"), box):
+        if not lo < hi:
+            raise UserError(f"{flag}: expected XLO XHI YLO YHI PHILO PHIHI with each lower < upper ({axis}: {lo} {hi})")
+    return box
+
+
+def _postures_arg(texts):
+    modes = []
+    for text in texts:
+        try:
+            idx = tuple(int(v) for v in text.split(","))
+        except ValueError:
+            idx = ()
+        if len(idx) != 3 or min(idx) < 0:
+            raise UserError(f"--postures {text}: expected three 0-based posture indices like 1,1,1")
+        modes.append(idx)
+    return modes
+
+
+def cmd_run(args) -> int:
+    from certify.box import Box
+    from regions.jobs import DEFAULT_EPS_FRACTION, certify_robot
+    from regions.mapfile import write_map, write_npz
+    from regions.summary import summary_text, volumes
+
+    robot = _robot(args.robot)
+    box = Box(*zip(*_box_arg(args.box, "--box"))) if args.box else Box(*zip(*robot.workspace))
+    if args.eps is not None:
+        if len(args.eps) not in (1, 3) or min(args.eps) <= 0:
+            raise UserError("--eps: expected one positive fraction of X0, or three positive widths EX EY EPHI")
+        eps = tuple(w * args.eps[0] for w in box.widths) if len(args.eps) == 1 else tuple(args.eps)
+    else:
+        eps = tuple(w * DEFAULT_EPS_FRACTION for w in box.widths)
+    doc, leaves, engine = certify_robot(robot, box, eps, _postures_arg(args.postures) if args.postures else None,
+                                        precision=args.precision, max_boxes=args.max_boxes,
+                                        time_limit=args.time_limit)
+    write_map(args.out, doc)
+    if args.npz:
+        write_npz(args.npz, leaves)
+    print(summary_text(doc["run"], volumes(leaves, box.volume()), args.out,
+                       f"{robot.design_name} {robot.name}".rstrip()))
+    return 0
+
+
+def cmd_verify(args) -> int:
+    from regions.mapfile import MapError
+    from regions.verify import VerifyError, verify_document
+
+    doc = _load_map(args.map)
+    try:
+        report = verify_document(doc, args.map)
+    except MapError as exc:
+        raise UserError(str(exc)) from None
+    except VerifyError as exc:
+        print(f"pcr-certify: REJECTED {args.map}: {exc}", file=sys.stderr)
+        return 1
+    print(f"{args.map}: verified: {report['leaves']} leaves of {report['design']}, every claim re-proven at "
+          f"{report['precision']} bits")
+    return 0
+
+
+def cmd_query(args) -> int:
+    from regions.mapfile import MapError
+    from regions.query import leaf_at
+
+    doc = _load_map(args.map)
+    try:
+        entry = leaf_at(doc, tuple(args.pose), args.map)
+    except MapError as exc:
+        raise UserError(str(exc)) from None
+    if entry is None:
+        raise UserError(f"--pose {' '.join(map(str, args.pose))}: expected a pose inside the map's X0")
+    if args.json:
+        print(json.dumps(entry, indent=1))
+        return 0
+    from regions.query import describe
+
+    print(describe(entry))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="pcr-certify",
@@ -105,6 +198,30 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--pose", nargs=3, type=float, required=True, metavar=("X", "Y", "PHI"))
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(func=cmd_ik)
+
+    p = sub.add_parser("run", help="certify a robot's workspace box: write a region map")
+    p.add_argument("robot", help="robot file (TOML)")
+    p.add_argument("--box", nargs=6, type=float, metavar=("XLO", "XHI", "YLO", "YHI", "PHILO", "PHIHI"),
+                   help="the box X0 (default: the robot file's workspace)")
+    p.add_argument("--eps", nargs="+", type=float,
+                   help="resolution: a fraction of X0 per axis (one number, default 1/32) or EX EY EPHI")
+    p.add_argument("--postures", nargs="+", metavar="I,J,K", help="map only these working modes")
+    p.add_argument("--precision", type=int, default=53, help="Arb working precision in bits (default 53)")
+    p.add_argument("--max-boxes", type=int, help="stop after this many boxes (the rest: undecided)")
+    p.add_argument("--time-limit", type=float, help="stop after this many seconds (the rest: undecided)")
+    p.add_argument("--out", required=True, help="the map file to write (JSON)")
+    p.add_argument("--npz", help="also write the leaves as numpy arrays")
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("verify", help="re-prove every claim of a region map, independently")
+    p.add_argument("map")
+    p.set_defaults(func=cmd_verify)
+
+    p = sub.add_parser("query", help="the map's entry for the leaf that holds a pose")
+    p.add_argument("map")
+    p.add_argument("--pose", nargs=3, type=float, required=True, metavar=("X", "Y", "PHI"))
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_query)
     return parser
 
 

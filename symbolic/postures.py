@@ -96,6 +96,11 @@ def _bracketed_root(f, a: float, b: float, fa: float, fb: float) -> float:
 
 def leg_roots(leg: Leg, pose, k_range: tuple[float, float] | None = None) -> list[float]:
     """Every root of g(pose, k) = 0 with k in k_range (default: the leg's curvature limits), sorted."""
+    return roots_and_critical_points(leg, pose, k_range)[0]
+
+
+def roots_and_critical_points(leg: Leg, pose, k_range=None) -> tuple[list[float], list[float]]:
+    """The roots of g(pose, .) in k_range, and the critical points of g found on the way."""
     lo, hi = k_range if k_range is not None else leg.k_range
     closure = leg_function(leg.word, "closure_gradient")
     params = leg.parameters()
@@ -109,7 +114,8 @@ def leg_roots(leg: Leg, pose, k_range: tuple[float, float] | None = None) -> lis
         v = closure(SCALAR, x, y, phi, k, *params)
         return abs(v[0]) + abs(v[4]) * (hi - lo) * 1e-3 + 1e-300
 
-    points = [lo, *critical_points(leg, pose, lo, hi), hi]
+    critical = [float(c) for c in critical_points(leg, pose, lo, hi)]
+    points = [lo, *critical, hi]
     values = [g(k) for k in points]
     tol = 1e-12 * max(g_scale(k) for k in (lo, 0.5 * (lo + hi), hi))
     roots: list[float] = []
@@ -122,7 +128,7 @@ def leg_roots(leg: Leg, pose, k_range: tuple[float, float] | None = None) -> lis
             roots.append(a)  # a critical point on the axis: a (near-)double root
     if values[-1] == 0:
         roots.append(hi)
-    return _dedupe(sorted(float(r) for r in roots), hi - lo)
+    return _dedupe(sorted(float(r) for r in roots), hi - lo), critical
 
 
 def _dedupe(roots: list[float], width: float) -> list[float]:

@@ -1,0 +1,389 @@
+"""An independent checker for region maps: re-prove every claim from what the map stores.
+
+It shares with the engine only the formulas (the generated evaluators of
+``symbolic._generated``), the ball helpers of ``certify.interval`` and the
+box of ``certify.box``; the search, its enclosures and its heuristics are
+not used.  It runs at a higher Arb precision than the run, and where one
+enclosure over a box is too wide it covers the box by sub-boxes (or the
+curvature cell by sub-cells) and proves the claim on each: a claim over a box
+is proven when it is proven on a cover of it.  Nothing is searched for:
+every interval, sign and witness it checks is read from the map.
+
+What is checked, leaf by leaf (the first failure is reported, with its leaf):
+
+* the leaves tile ``X0``: each leaf's bounds are what its bisection path from
+  ``X0`` gives, the paths are prefix-free and their volumes add up to 1;
+* per leg, the cells partition the curvature range; a ``free`` cell has g of
+  the stated sign on leaf x cell; a ``posture`` cell has dg/dk of the stated
+  sign on it and g of opposite strict signs at its two ends (exactly one root
+  for every pose, no type I there); its ``hull`` has the same end signs;
+  a ``fold`` has strictly signed ends and root counts at its two witness
+  poses, counted here, that differ; a ``limit`` cell touches a curvature
+  limit, is monotone, and holds one root at one witness and none at the other;
+* the modes are exactly the products of the legs' non-free cells (or the
+  run's ``postures`` selection); ``regular`` has det J of the stated sign
+  along the three postures over the leaf; ``type2`` has det J of the two
+  stated signs at its two witness poses; ``type1``/``limit`` contain a
+  fold/limit cell; ``unreachable`` has a posture whose stroke is outside its
+  limits over the leaf.
+"""
+
+from __future__ import annotations
+
+from fractions import Fraction
+from itertools import product
+
+from flint import arb
+
+from certify.box import Box, box_from_path
+from certify.interval import ARB, ball, midpoint, precision, sign
+from symbolic import _generated
+
+from .mapfile import MapError, leaf_from_json, number, robot_from_map
+
+EXTRA_BITS = 32          # verify above the run's precision
+MAX_DEPTH = 4            # how finely a claim's box may be covered
+
+
+class VerifyError(Exception):
+    def __init__(self, where: str, why: str):
+        self.where, self.why = where, why
+        super().__init__(f"{where}: {why}")
+
+
+def _balls(v):
+    return tuple(e if isinstance(e, arb) else arb(e) for e in (v if isinstance(v, tuple) else (v,)))
+
+
+class _Leg:
+    """One leg's generated functions with its parameters as balls."""
+
+    def __init__(self, leg):
+        w = leg.word
+        self.leg = leg
+        self.grad = getattr(_generated, f"{w}_closure_gradient")
+        self.hess = getattr(_generated, f"{w}_closure_hessian")
+        self.stroke = getattr(_generated, f"{w}_stroke_gradient", None)
+        p, q = getattr(_generated, f"{w}_FACTOR")
+        self.c = arb(p) / q
+        self.params = tuple(ball(v) for v in leg.parameters())
+
+    def gradient(self, X, K):
+        return _balls(self.grad(ARB, *X, K, *self.params))
+
+    def hessian(self, X, K):
+        return _balls(self.hess(ARB, *X, K, *self.params))
+
+
+def _box_balls(lo, hi):
+    X = tuple(ball(a, b) for a, b in zip(lo, hi))
+    c = tuple(midpoint(a, b) if b > a else a for a, b in zip(lo, hi))
+    return X, c, tuple(x - ci for x, ci in zip(X, c))
+
+
+def _g_range(leg: _Leg, lo, hi, k_lo, k_hi) -> arb:
+    """g over [lo, hi] x [k_lo, k_hi]: natural extension intersected with the mean value form."""
+    X, c, d = _box_balls(lo, hi)
+    K = ball(k_lo, k_hi)
+    kc = midpoint(k_lo, k_hi) if k_hi > k_lo else k_lo
+    g = leg.gradient(X, K)
+    gc = leg.gradient(tuple(arb(v) for v in c), arb(kc))[0]
+    mv = gc + sum((gi * di for gi, di in zip(g[1:], (*d, K - kc))), arb(0))
+    return g[0].intersection(mv) if g[0].overlaps(mv) else g[0]
+
+
+def _gk_range(leg: _Leg, lo, hi, k_lo, k_hi) -> arb:
+    X, c, d = _box_balls(lo, hi)
+    K = ball(k_lo, k_hi)
+    kc = midpoint(k_lo, k_hi) if k_hi > k_lo else k_lo
+    natural = leg.gradient(X, K)[4]
+    h = leg.hessian(X, K)
+    row = (h[3], h[6], h[8], h[9])       # d(g_k)/d(x, y, phi, k)
+    gkc = leg.gradient(tuple(arb(v) for v in c), arb(kc))[4]
+    mv = gkc + sum((r * di for r, di in zip(row, (*d, K - kc))), arb(0))
+    return natural.intersection(mv) if natural.overlaps(mv) else natural
+
+
+def _halves(lo, hi):
+    """Split a pose box across its widest (relative) side."""
+    a = max(range(3), key=lambda i: hi[i] - lo[i])
+    m = midpoint(lo[a], hi[a])
+    left_hi, right_lo = list(hi), list(lo)
+    left_hi[a] = m
+    right_lo[a] = m
+    return (lo, tuple(left_hi)), (tuple(right_lo), hi)
+
+
+def _covered(test, lo, hi, depth=0) -> bool:
+    """test(lo, hi) on the pose box, or on a cover of it by halves, up to MAX_DEPTH."""
+    if test(lo, hi):
+        return True
+    if depth >= MAX_DEPTH or lo == hi:
+        return False
+    return all(_covered(test, a, b, depth + 1) for a, b in _halves(lo, hi))
+
+
+def _sign_on(leg, lo, hi, k_lo, k_hi, want: int, of="g", depth=0) -> bool:
+    """g (or dg/dk) has sign `want` on box x [k_lo, k_hi], on a cover in k and pose if need be."""
+    rng = (_g_range if of == "g" else _gk_range)(leg, lo, hi, k_lo, k_hi)
+    if sign(rng) == want:
+        return True
+    if depth >= 2 * MAX_DEPTH:
+        return False
+    if k_hi > k_lo and (depth % 2 == 0 or lo == hi):
+        m = midpoint(k_lo, k_hi)
+        return all(_sign_on(leg, lo, hi, a, b, want, of, depth + 1) for a, b in ((k_lo, m), (m, k_hi)))
+    return all(_sign_on(leg, a, b, k_lo, k_hi, want, of, depth + 1) for a, b in _halves(lo, hi))
+
+
+def _signed(leg, lo, hi, k) -> bool:
+    """g at curvature k proven nonzero (of either sign) over the pose box."""
+    return _sign_on(leg, lo, hi, k, k, 1) or _sign_on(leg, lo, hi, k, k, -1)
+
+
+def _count_at(leg: _Leg, pose, k_lo, k_hi, budget=512) -> int | None:
+    """Roots of g(pose, .) in [k_lo, k_hi], counted by bisection into free and monotone pieces."""
+    stack, count = [(k_lo, k_hi)], 0
+    while stack:
+        budget -= 1
+        if budget < 0:
+            return None
+        a, b = stack.pop()
+        if sign(_g_range(leg, pose, pose, a, b)):
+            continue
+        s = sign(_gk_range(leg, pose, pose, a, b))
+        if s:
+            ga, gb = (sign(_g_range(leg, pose, pose, k, k)) for k in (a, b))
+            if ga and gb:
+                count += ga != gb
+                continue
+        m = midpoint(a, b)
+        if not a < m < b:
+            return None
+        stack += [(a, m), (m, b)]
+    return count
+
+
+def _root_ball(leg: _Leg, pose, k_lo, k_hi, s) -> arb:
+    """The unique root in a posture cell at one pose, by bisection on the sign of g."""
+    for _ in range(60):
+        m = midpoint(k_lo, k_hi)
+        sm = sign(_g_range(leg, pose, pose, m, m))
+        if not sm or not k_lo < m < k_hi:
+            break
+        k_lo, k_hi = (k_lo, m) if sm == s else (m, k_hi)
+    return ball(k_lo, k_hi)
+
+
+def _hull(leg: _Leg, lo, hi, cell) -> tuple[float, float]:
+    """A hull of the posture's root over the box, by bisection from both ends of the cell."""
+    a, b, s = cell.lo, cell.hi, cell.sign
+    for _ in range(40):                  # while the midpoint is off the root range, halve
+        m = midpoint(a, b)
+        sm = sign(_g_range(leg, lo, hi, m, m))
+        if not sm:
+            break
+        a, b = (a, m) if sm == s else (m, b)
+    for _ in range(8):                   # then pull each end in
+        m = midpoint(a, 0.5 * (a + b))
+        if sign(_g_range(leg, lo, hi, m, m)) == -s:
+            a = m
+        m = midpoint(0.5 * (a + b), b)
+        if sign(_g_range(leg, lo, hi, m, m)) == s:
+            b = m
+    return a, b
+
+
+def _det_sign_over(legs, cells, lo, hi) -> int:
+    """The sign of det J along three postures over a pose box (0 when not proven on this box)."""
+    X, c, d = _box_balls(lo, hi)
+    rows, drows_z, drows_k, k_off, rows_c = [], [], [], [], []
+    for leg, cell in zip(legs, cells):
+        t_lo, t_hi = _hull(leg, lo, hi, cell)
+        T = ball(t_lo, t_hi)
+        g = leg.gradient(X, T)
+        h = leg.hessian(X, T)
+        rows.append([leg.c * g[1 + j] for j in range(3)])
+        # d row_j / d z at fixed k (z = x, y, phi) and d row_j / dk, from the Hessian
+        idx = {(0, 0): 0, (0, 1): 1, (0, 2): 2, (0, 3): 3, (1, 1): 4, (1, 2): 5, (1, 3): 6, (2, 2): 7, (2, 3): 8,
+               (3, 3): 9}
+        H = lambda i, j: h[idx[(min(i, j), max(i, j))]]  # noqa: E731
+        drows_z.append([[leg.c * H(j, z) for j in range(3)] for z in range(3)])
+        drows_k.append([leg.c * H(j, 3) for j in range(3)])
+        kc = _root_ball(leg, c, t_lo, t_hi, cell.sign)
+        k_off.append(T - kc)
+        gc = leg.gradient(tuple(arb(v) for v in c), kc)
+        rows_c.append([leg.c * gc[1 + j] for j in range(3)])
+    flat = [v for r in rows for v in r]
+    natural = _generated.det3(ARB, *flat)
+    cof = _generated.cofactors3(ARB, *flat)
+    at_c = _generated.det3(ARB, *(v for r in rows_c for v in r))
+    # mean value form in (x, y, phi, k1, k2, k3): (p, k(p)) and (c, k(c)) both lie in X x T
+    terms = at_c
+    for z in range(3):
+        dz = sum((drows_z[i][z][j] * cof[3 * i + j] for i in range(3) for j in range(3)), arb(0))
+        terms = terms + dz * d[z]
+    for i in range(3):
+        dk = sum((drows_k[i][j] * cof[3 * i + j] for j in range(3)), arb(0))
+        terms = terms + dk * k_off[i]
+    D = natural.intersection(terms) if natural.overlaps(terms) else natural
+    return sign(D)
+
+
+def _det_sign_at(legs, cells, pose) -> int:
+    rows = []
+    for leg, cell in zip(legs, cells):
+        k = _root_ball(leg, pose, cell.lo, cell.hi, cell.sign)
+        g = leg.gradient(tuple(arb(v) for v in pose), k)
+        rows += [leg.c * g[1 + j] for j in range(3)]
+    return sign(_generated.det3(ARB, *rows))
+
+
+def _inside(box: Box, pose) -> bool:
+    return all(lo <= p <= hi for lo, p, hi in zip(box.lo, pose, box.hi))
+
+
+def _check_leg(leg: _Leg, box: Box, cells, where: str) -> None:
+    lo, hi = box.lo, box.hi
+    k_lo, k_hi = leg.leg.k_range
+    if not cells or cells[0].lo != k_lo or cells[-1].hi != k_hi:
+        raise VerifyError(where, f"cells do not span the curvature range [{k_lo!r}, {k_hi!r}]")
+    for a, b in zip(cells, cells[1:]):
+        if a.hi != b.lo:
+            raise VerifyError(where, f"cells [{a.lo!r}, {a.hi!r}] and [{b.lo!r}, {b.hi!r}] do not abut")
+    for j, cell in enumerate(cells):
+        here = f"{where}, cell {j} [{cell.lo!r}, {cell.hi!r}] ({cell.kind})"
+        if not cell.lo < cell.hi:
+            raise VerifyError(here, "empty cell")
+        if cell.kind == "free":
+            if cell.sign not in (1, -1) or not _sign_on(leg, lo, hi, cell.lo, cell.hi, cell.sign):
+                raise VerifyError(here, "g not proven of the stated sign (a posture may hide here)")
+        elif cell.kind == "posture":
+            s = cell.sign
+            if s not in (1, -1) or not _sign_on(leg, lo, hi, cell.lo, cell.hi, s, of="dg/dk"):
+                raise VerifyError(here, "dg/dk not proven of the stated sign")
+            t_lo, t_hi = cell.tight
+            if not cell.lo <= t_lo <= t_hi <= cell.hi:
+                raise VerifyError(here, "the hull is not inside its cell")
+            for k, want in ((cell.lo, -s), (cell.hi, s), (t_lo, -s), (t_hi, s)):
+                if not _sign_on(leg, lo, hi, k, k, want):
+                    raise VerifyError(here, f"g at k = {k!r} not proven of sign {want:+d}")
+        elif cell.kind in ("fold", "limit"):
+            if not cell.witness or len(cell.witness) != 2:
+                raise VerifyError(here, "no witness poses")
+            (p1, n1), (p2, n2) = cell.witness
+            if not (_inside(box, p1) and _inside(box, p2)):
+                raise VerifyError(here, "a witness pose lies outside the leaf")
+            if cell.kind == "fold":
+                if not all(_signed(leg, lo, hi, k) for k in (cell.lo, cell.hi)):
+                    raise VerifyError(here, "g at the cell's ends not proven nonzero")
+            else:
+                at_lo, at_hi = cell.lo == k_lo, cell.hi == k_hi
+                inner = cell.hi if at_lo else cell.lo
+                if at_lo == at_hi or cell.sign not in (1, -1) \
+                        or not _sign_on(leg, lo, hi, cell.lo, cell.hi, cell.sign, of="dg/dk") \
+                        or not _signed(leg, lo, hi, inner):
+                    raise VerifyError(here, "not a monotone cell at a curvature limit with a signed inner end")
+                if sorted((n1, n2)) != [0, 1]:
+                    raise VerifyError(here, "a limit crossing needs counts 0 and 1")
+            c1, c2 = _count_at(leg, p1, cell.lo, cell.hi), _count_at(leg, p2, cell.lo, cell.hi)
+            if c1 != n1 or c2 != n2 or n1 == n2:
+                raise VerifyError(here, f"root counts at the witnesses are {c1}, {c2}, not {n1}, {n2} (and must differ)")
+        elif cell.kind != "unresolved":
+            raise VerifyError(here, "unknown cell kind")
+
+
+def _stroke_outside(leg: _Leg, box: Box, cell) -> bool:
+    limits = leg.leg.stroke_limits
+    if limits is None or leg.stroke is None:
+        return False
+    X, _, _ = _box_balls(box.lo, box.hi)
+    s = _balls(leg.stroke(ARB, *X, ball(*cell.tight), *leg.params))[0]
+    return bool(s < arb(limits[0]) or s > arb(limits[1]))
+
+
+def _check_modes(legs, leaf, selection, where: str) -> None:
+    opens = [[c for c in cells if c.kind != "free"] for cells in leaf.legs]
+    expected = {idx for idx in product(*(range(len(o)) for o in opens))
+                if selection is None or idx in selection}
+    seen = [m.postures for m in leaf.modes]
+    if len(seen) != len(set(seen)) or set(seen) != expected:
+        raise VerifyError(where, "the modes listed are not the products of the legs' postures")
+    box = leaf.box
+    for m in leaf.modes:
+        cells = [opens[i][j] for i, j in enumerate(m.postures)]
+        kinds = {c.kind for c in cells}
+        here = f"{where}, mode {list(m.postures)} ({m.status})"
+        if m.status == "undecided":
+            continue
+        if m.status == "type1":
+            if "fold" not in kinds:
+                raise VerifyError(here, "no proven fold among its postures")
+        elif m.status == "limit":
+            if "limit" not in kinds:
+                raise VerifyError(here, "no proven limit crossing among its postures")
+        elif m.status == "unreachable":
+            if kinds != {"posture"} or not any(_stroke_outside(lg, box, c) for lg, c in zip(legs, cells)):
+                raise VerifyError(here, "no posture proven outside its stroke limits")
+        elif m.status == "regular":
+            if kinds != {"posture"} or m.sign not in (1, -1):
+                raise VerifyError(here, "a regular mode needs three proven postures and a sign")
+            if not _covered(lambda a, b: _det_sign_over(legs, cells, a, b) == m.sign, box.lo, box.hi):
+                raise VerifyError(here, f"det J not proven of sign {m.sign:+d} over the leaf")
+        elif m.status == "type2":
+            if kinds != {"posture"} or not m.witness or len(m.witness) != 2:
+                raise VerifyError(here, "a type2 claim needs three proven postures and two witnesses")
+            signs = set()
+            for pose, s in m.witness:
+                if not _inside(box, pose) or _det_sign_at(legs, cells, pose) != s:
+                    raise VerifyError(here, f"det J at witness {list(pose)} not proven of sign {s:+d}")
+                signs.add(s)
+            if signs != {1, -1}:
+                raise VerifyError(here, "the witnesses must have opposite signs")
+        else:
+            raise VerifyError(here, "unknown status")
+
+
+def check_tiling(root: Box, leaves) -> None:
+    total = Fraction(0)
+    paths = sorted(lf.box.path for lf in leaves)
+    for a, b in zip(paths, paths[1:]):
+        if b.startswith(a):
+            raise VerifyError(f"leaf {b!r}", f"overlaps leaf {a!r}")
+    for lf in leaves:
+        try:
+            expected = box_from_path(root, lf.box.path)
+        except ValueError as exc:
+            raise VerifyError(f"leaf {lf.box.path!r}", str(exc)) from None
+        if expected.lo != lf.box.lo or expected.hi != lf.box.hi:
+            raise VerifyError(f"leaf {lf.box.path!r}", "bounds are not those of its bisection path")
+        total += Fraction(1, 2 ** len(lf.box.path))
+    if total != 1:
+        raise VerifyError("leaves", f"do not tile X0 (they cover {float(total):.6g} of it)")
+
+
+def verify_document(doc: dict, path="<map>", progress=None) -> dict:
+    """Check a map document; raise VerifyError at the first failing leaf, return a summary."""
+    robot = robot_from_map(doc["robot"], path)
+    root = Box(tuple(number(iv[0], path, "X0") for iv in doc["X0"]),
+               tuple(number(iv[1], path, "X0") for iv in doc["X0"]))
+    settings = doc["engine"].get("settings", {})
+    selection = settings.get("postures")
+    selection = None if selection is None else {tuple(p) for p in selection}
+    run_bits = int(settings.get("precision", 53))
+    leaves = [leaf_from_json(lf, path, f"leaves[{n}]") for n, lf in enumerate(doc["leaves"])]
+    check_tiling(root, leaves)
+    legs = [_Leg(leg) for leg in robot.legs]
+    bits = max(run_bits, max((lf.precision for lf in leaves), default=run_bits)) + EXTRA_BITS
+    with precision(bits):
+        for n, leaf in enumerate(leaves):
+            where = f"leaf {n} (path {leaf.box.path!r})"
+            for i, (leg, cells) in enumerate(zip(legs, leaf.legs)):
+                _check_leg(leg, leaf.box, cells, f"{where}, leg {i + 1}")
+            _check_modes(legs, leaf, selection, where)
+            if progress is not None:
+                progress(leaf)
+    return {"leaves": len(leaves), "precision": bits, "design": robot.design_name}
+
+
+__all__ = ["VerifyError", "MapError", "verify_document", "check_tiling"]
