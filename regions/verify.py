@@ -36,7 +36,7 @@ from itertools import product
 from flint import arb
 
 from certify.box import Box, box_from_path
-from certify.interval import ARB, ball, midpoint, precision, sign
+from certify.interval import ARB, ball, lower, midpoint, precision, sign, upper
 from symbolic import _generated
 
 from .mapfile import MapError, leaf_from_json, number, robot_from_map
@@ -83,6 +83,8 @@ def _box_balls(lo, hi):
 
 def _g_range(leg: _Leg, lo, hi, k_lo, k_hi) -> arb:
     """g over [lo, hi] x [k_lo, k_hi]: natural extension intersected with the mean value form."""
+    if lo == hi and k_lo == k_hi:
+        return leg.gradient(tuple(arb(v) for v in lo), arb(k_lo))[0]
     X, c, d = _box_balls(lo, hi)
     K = ball(k_lo, k_hi)
     kc = midpoint(k_lo, k_hi) if k_hi > k_lo else k_lo
@@ -165,11 +167,23 @@ def _count_at(leg: _Leg, pose, k_lo, k_hi, budget=512) -> int | None:
 
 
 def _root_ball(leg: _Leg, pose, k_lo, k_hi, s) -> arb:
-    """The unique root in a posture cell at one pose, by bisection on the sign of g."""
-    for _ in range(60):
+    """The unique root in a posture cell at one pose: interval Newton, bisection where it stalls."""
+    P = tuple(arb(v) for v in pose)
+    for _ in range(40):
+        width = k_hi - k_lo
+        if width <= 1e-12 * max(1.0, abs(k_lo), abs(k_hi)):
+            break
         m = midpoint(k_lo, k_hi)
-        sm = sign(_g_range(leg, pose, pose, m, m))
-        if not sm or not k_lo < m < k_hi:
+        gm = leg.gradient(P, arb(m))[0]
+        gk = leg.gradient(P, ball(k_lo, k_hi))[4]
+        if sign(gk):
+            N = arb(m) - gm / gk        # holds the root: m - g(m) / g_k(xi)
+            new_lo, new_hi = max(k_lo, lower(N)), min(k_hi, upper(N))
+            if new_lo <= new_hi and new_hi - new_lo <= 0.5 * width:
+                k_lo, k_hi = new_lo, new_hi
+                continue
+        sm = sign(gm)
+        if not sm:
             break
         k_lo, k_hi = (k_lo, m) if sm == s else (m, k_hi)
     return ball(k_lo, k_hi)
@@ -178,7 +192,7 @@ def _root_ball(leg: _Leg, pose, k_lo, k_hi, s) -> arb:
 def _hull(leg: _Leg, lo, hi, cell) -> tuple[float, float]:
     """A hull of the posture's root over the box, by bisection from both ends of the cell."""
     a, b, s = cell.lo, cell.hi, cell.sign
-    for _ in range(40):                  # while the midpoint is off the root range, halve
+    for _ in range(30):                  # while the midpoint is off the root range, halve
         m = midpoint(a, b)
         sm = sign(_g_range(leg, lo, hi, m, m))
         if not sm:
@@ -194,12 +208,16 @@ def _hull(leg: _Leg, lo, hi, cell) -> tuple[float, float]:
     return a, b
 
 
-def _det_sign_over(legs, cells, lo, hi) -> int:
+def _det_sign_over(legs, cells, lo, hi, cache: dict) -> int:
     """The sign of det J along three postures over a pose box (0 when not proven on this box)."""
     X, c, d = _box_balls(lo, hi)
     rows, drows_z, drows_k, k_off, rows_c = [], [], [], [], []
-    for leg, cell in zip(legs, cells):
-        t_lo, t_hi = _hull(leg, lo, hi, cell)
+    for i, (leg, cell) in enumerate(zip(legs, cells)):
+        key = (i, cell.lo, cell.hi, lo, hi)
+        if key not in cache:
+            hull = _hull(leg, lo, hi, cell)
+            cache[key] = (hull, _root_ball(leg, c, *hull, cell.sign))
+        (t_lo, t_hi), kc = cache[key]
         T = ball(t_lo, t_hi)
         g = leg.gradient(X, T)
         h = leg.hessian(X, T)
@@ -210,7 +228,6 @@ def _det_sign_over(legs, cells, lo, hi) -> int:
         H = lambda i, j: h[idx[(min(i, j), max(i, j))]]  # noqa: E731
         drows_z.append([[leg.c * H(j, z) for j in range(3)] for z in range(3)])
         drows_k.append([leg.c * H(j, 3) for j in range(3)])
-        kc = _root_ball(leg, c, t_lo, t_hi, cell.sign)
         k_off.append(T - kc)
         gc = leg.gradient(tuple(arb(v) for v in c), kc)
         rows_c.append([leg.c * gc[1 + j] for j in range(3)])
@@ -310,6 +327,7 @@ def _check_modes(legs, leaf, selection, where: str) -> None:
     if len(seen) != len(set(seen)) or set(seen) != expected:
         raise VerifyError(where, "the modes listed are not the products of the legs' postures")
     box = leaf.box
+    cache: dict = {}
     for m in leaf.modes:
         cells = [opens[i][j] for i, j in enumerate(m.postures)]
         kinds = {c.kind for c in cells}
@@ -328,7 +346,7 @@ def _check_modes(legs, leaf, selection, where: str) -> None:
         elif m.status == "regular":
             if kinds != {"posture"} or m.sign not in (1, -1):
                 raise VerifyError(here, "a regular mode needs three proven postures and a sign")
-            if not _covered(lambda a, b: _det_sign_over(legs, cells, a, b) == m.sign, box.lo, box.hi):
+            if not _covered(lambda a, b: _det_sign_over(legs, cells, a, b, cache) == m.sign, box.lo, box.hi):
                 raise VerifyError(here, f"det J not proven of sign {m.sign:+d} over the leaf")
         elif m.status == "type2":
             if kinds != {"posture"} or not m.witness or len(m.witness) != 2:

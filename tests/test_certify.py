@@ -1,0 +1,224 @@
+"""Soundness of the certification engine, checked from outside with floats.
+
+The maps here are small (a box around home, coarse eps) so the suite stays
+fast; the properties are the ones a wrong claim would break:
+
+* inside a ``regular`` leaf, det J along the mode's postures keeps the
+  claimed sign and no K entry vanishes, at densely sampled poses;
+* a pose found on det J = 0 or on a double root (k_i = 0) by float root
+  finding never lies in a leaf that calls that mode regular, or that proves a
+  posture or a root-free cell where the double root is;
+* posture counts agree with the float IK wherever the map proves them;
+* presence claims (type1, type2) hold at their witnesses in floats too.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from certify.box import Box
+from certify.search import Settings, Engine
+from symbolic.numeric import NUMPY, SCALAR, leg_function
+from symbolic.postures import det_J, leg_roots
+from tests.helpers import reference_robot
+
+CASES = {  # design: (half-widths of X0 around home, eps fraction)
+    "RFR": ((0.012, 0.012, 0.12), 1 / 4),
+    "FRR": ((0.006, 0.006, 0.06), 1 / 4),
+    "RPF": ((0.006, 0.006, 0.06), 1 / 4),
+    "PRF": ((0.01, 0.01, 0.1), 1 / 4),
+}
+
+
+def small_map(word):
+    robot = reference_robot(word)
+    half, frac = CASES[word]
+    box = Box(tuple(h - w for h, w in zip(robot.home_pose, half)), tuple(h + w for h, w in zip(robot.home_pose, half)))
+    engine = Engine(robot, Settings(eps=tuple(w * frac for w in box.widths)))
+    return robot, box, engine.run(box)
+
+
+@pytest.fixture(scope="module", params=list(CASES))
+def mapped(request):
+    return small_map(request.param)
+
+
+def open_cells(leg):
+    return [c for c in leg if c.kind != "free"]
+
+
+def root_in_cell(leg, pose, lo, hi):
+    """The root of g(pose, .) in [lo, hi] by bisection on a sign change (None without one)."""
+    g = lambda k: float(leg_function(leg.word, "closure")(SCALAR, *pose, k, *leg.parameters()))  # noqa: E731
+    ga, gb = g(lo), g(hi)
+    if ga == 0:
+        return lo
+    if gb == 0:
+        return hi
+    if (ga > 0) == (gb > 0):
+        return None
+    for _ in range(80):
+        m = 0.5 * (lo + hi)
+        gm = g(m)
+        if gm == 0 or m in (lo, hi):
+            return m
+        lo, hi, ga = (m, hi, gm) if (gm > 0) == (ga > 0) else (lo, m, ga)
+    return 0.5 * (lo + hi)
+
+
+def branch_roots(robot, pose, cells):
+    """The float root of each leg inside its posture cell (None when the floats find none)."""
+    return [root_in_cell(leg, pose, c.lo, c.hi) for leg, c in zip(robot.legs, cells)]
+
+
+def sample(box, n, rng):
+    return [tuple(rng.uniform(lo, hi) for lo, hi in zip(box.lo, box.hi)) for _ in range(n)]
+
+
+def test_regular_leaves_keep_their_sign_under_dense_sampling(mapped):
+    robot, _, leaves = mapped
+    rng = np.random.default_rng(1)
+    claims = [(leaf, m) for leaf in leaves for m in leaf.modes if m.status == "regular"]
+    checked = 0
+    for n in rng.choice(len(claims), size=min(120, len(claims)), replace=False):
+        leaf, m = claims[n]
+        opens = [open_cells(leg) for leg in leaf.legs]
+        cells = [opens[i][j] for i, j in enumerate(m.postures)]
+        for pose in sample(leaf.box, 4, rng) + list(leaf.box.corners()):
+            ks = branch_roots(robot, pose, cells)
+            assert all(k is not None for k in ks), "a proven posture has no float root"
+            assert np.sign(det_J(robot, pose, ks)) == m.sign
+            for leg, k in zip(robot.legs, ks):
+                entry = leg_function(leg.word, "row_entry")(SCALAR, *pose, k, *leg.parameters())[3]
+                assert entry != 0.0
+            checked += 1
+    assert checked > 0
+
+
+def test_posture_counts_agree_with_float_ik(mapped):
+    robot, _, leaves = mapped
+    rng = np.random.default_rng(2)
+    for leaf in leaves:
+        for i, leg in enumerate(leaf.legs):
+            if not all(c.kind in ("free", "posture") for c in leg):
+                continue
+            proven = sum(c.kind == "posture" for c in leg)
+            for pose in sample(leaf.box, 3, rng):
+                assert len(leg_roots(robot.legs[i], pose)) == proven
+
+
+def leaf_at(leaves, pose):
+    return next(lf for lf in leaves if lf.box.contains(pose))
+
+
+def track(robot, a, b, ks0, n=64):
+    """Follow one root per leg from pose a to pose b by Newton continuation (floats)."""
+    grads = [leg_function(leg.word, "closure_gradient") for leg in robot.legs]
+    poses, branches, ks = [], [], list(ks0)
+    for t in np.linspace(0.0, 1.0, n + 1):
+        p = tuple(u + t * (v - u) for u, v in zip(a, b))
+        for i, leg in enumerate(robot.legs):
+            for _ in range(30):
+                g, *_, gk = grads[i](NUMPY, *p, ks[i], *leg.parameters())
+                if gk == 0:
+                    return poses, branches
+                ks[i] -= g / gk
+        poses.append(p)
+        branches.append(tuple(ks))
+    return poses, branches
+
+
+def test_singular_poses_found_by_floats_are_never_in_a_regular_leaf_of_their_mode(mapped):
+    """det J = 0 on a branch followed by continuation lies in no leaf that calls that branch regular.
+
+    Segments are drawn through the type II claims of the map (from one
+    witness, through the other, and on across the neighbouring leaves), so
+    they cross singular surfaces where regular claims are closest.
+    """
+    robot, box, leaves = mapped
+    rng = np.random.default_rng(3)
+    seeds = [(lf, m) for lf in leaves for m in lf.modes if m.status == "type2"]
+    if not seeds:
+        pytest.skip("no type II singularity in this map")
+    found = 0
+    for idx in rng.choice(len(seeds), size=min(12, len(seeds)), replace=False):
+        leaf, m = seeds[idx]
+        (p_plus, _), (p_minus, _) = m.witness
+        mid = np.add(p_plus, p_minus) / 2
+        span = np.subtract(p_minus, p_plus) * 4 + np.asarray(leaf.box.widths) * rng.uniform(-1, 1, 3)
+        a = tuple(np.clip(mid - span, box.lo, box.hi))
+        b = tuple(np.clip(mid + span, box.lo, box.hi))
+        opens = [open_cells(leg) for leg in leaf.legs]
+        ks0 = branch_roots(robot, tuple(mid), [opens[i][j] for i, j in enumerate(m.postures)])
+        if None in ks0:
+            continue
+        for end in (a, b):
+            poses, ks = track(robot, tuple(mid), end, ks0)
+            dets = [det_J(robot, p, k) for p, k in zip(poses, ks)]
+            for n in range(len(dets) - 1):
+                if dets[n] * dets[n + 1] >= 0:
+                    continue
+                for q in (poses[n], poses[n + 1]):   # the zero lies between: no leaf there may claim regular
+                    here = leaf_at(leaves, q)
+                    hopens = [open_cells(leg) for leg in here.legs]
+                    for hm in here.modes:
+                        cells = [hopens[i][j] for i, j in enumerate(hm.postures)]
+                        if all(c.lo <= kk <= c.hi for c, kk in zip(cells, ks[n])):
+                            assert hm.status != "regular", (q, hm)
+                            found += 1
+    assert found > 0, "no singular pose was found to test the claims against"
+
+
+def box_meets(box, p, q):
+    """The closed leaf box meets the segment from p to q (both within one sample step)."""
+    return all(min(a, b) <= hi and max(a, b) >= lo for a, b, lo, hi in zip(p, q, box.lo, box.hi))
+
+
+def test_double_roots_found_by_floats_are_never_inside_a_proven_cell(mapped):
+    """A fold (two postures meeting, k_i = 0), located in floats, lies in no posture or free cell."""
+    robot, box, leaves = mapped
+    rng = np.random.default_rng(4)
+    for _ in range(30):
+        a, b = sample(box, 2, rng)
+        for i, leg in enumerate(robot.legs):
+            n = lambda t: len(leg_roots(leg, tuple(u + t * (v - u) for u, v in zip(a, b))))  # noqa: E731
+            if n(0.0) == n(1.0):
+                continue
+            t0, t1 = 0.0, 1.0
+            n0 = n(t0)
+            for _ in range(40):
+                tm = 0.5 * (t0 + t1)
+                t0, t1 = (tm, t1) if n(tm) == n0 else (t0, tm)
+            # just across the fold the two merging roots sit close together: their midpoint is k*
+            p_before = tuple(u + t0 * (v - u) for u, v in zip(a, b))
+            p_after = tuple(u + t1 * (v - u) for u, v in zip(a, b))
+            r0, r1 = leg_roots(leg, p_before), leg_roots(leg, p_after)
+            more, fewer = (r0, r1) if len(r0) > len(r1) else (r1, r0)
+            pair = [k for k in more if min((abs(k - q) for q in fewer), default=np.inf) > 1e-3]
+            if len(pair) != 2:
+                continue  # a root left through a curvature limit, not a fold
+            k_star = 0.5 * sum(pair)
+            for p in (p_before, p_after):
+                leaf = leaf_at(leaves, p)
+                for cell in leaf.legs[i]:
+                    if cell.lo < k_star < cell.hi:
+                        assert cell.kind not in ("posture", "free"), (p, k_star, cell)
+
+
+def test_presence_witnesses_hold_in_floats(mapped):
+    robot, _, leaves = mapped
+    for leaf in leaves:
+        opens = [open_cells(leg) for leg in leaf.legs]
+        for m in leaf.modes:
+            if m.status == "type2":
+                cells = [opens[i][j] for i, j in enumerate(m.postures)]
+                signs = {np.sign(det_J(robot, p, branch_roots(robot, p, cells))) for p, _ in m.witness}
+                assert signs == {1.0, -1.0}
+        for i, leg in enumerate(leaf.legs):
+            for cell in leg:
+                if cell.kind == "fold":
+                    (p1, n1), (p2, n2) = cell.witness
+                    assert n1 != n2
+                    assert len(leg_roots(robot.legs[i], p1, (cell.lo, cell.hi))) == n1
+                    assert len(leg_roots(robot.legs[i], p2, (cell.lo, cell.hi))) == n2
