@@ -1,9 +1,14 @@
 """Boxes of poses (x, y, phi) with exact double bounds, bisected into a tree.
 
 A box remembers the path of bisections that made it from the root box
-``X0`` (one letter per split: ``a``/``A`` for the lower/upper half in x,
+``X0`` (one letter per split: ``a``/``A`` for the lower/upper part in x,
 ``b``/``B`` in y, ``c``/``C`` in phi), so a map's leaves can be checked to
 tile ``X0`` exactly, and every bound to be the one its path implies.
+
+A box is cut at ``lo + r (hi - lo)`` with ``r = SPLIT_RATIO``, a little off
+the middle: symmetric robots have singular sets on round values (phi = 0,
+x = 0), and a cut exactly there would leave the singular plane on the face of
+two boxes, neither of which could then be proven regular.
 """
 
 from __future__ import annotations
@@ -15,6 +20,7 @@ from .interval import ball, midpoint
 
 AXES = ("x", "y", "phi")
 _LOW, _HIGH = "abc", "ABC"
+SPLIT_RATIO = 127 / 256   # exact in binary
 
 
 @dataclass(frozen=True)
@@ -22,6 +28,7 @@ class Box:
     lo: tuple[float, float, float]
     hi: tuple[float, float, float]
     path: str = ""
+    cuts: tuple[int, int, int] = (0, 0, 0)   # how many times the root was cut along each axis
 
     def width(self, axis: int) -> float:
         return self.hi[axis] - self.lo[axis]
@@ -52,24 +59,49 @@ class Box:
     def contains(self, pose) -> bool:
         return all(l <= p <= h for l, p, h in zip(self.lo, pose, self.hi))
 
-    def split(self, axis: int) -> tuple["Box", "Box"]:
-        m = midpoint(self.lo[axis], self.hi[axis])
+    def depth(self, axis: int) -> int:
+        """How many times the root box was cut along this axis to make this box."""
+        return self.cuts[axis]
+
+    def split(self, axis: int, ratio: float = SPLIT_RATIO) -> tuple["Box", "Box"]:
+        lo, hi = self.lo[axis], self.hi[axis]
+        m = lo + ratio * (hi - lo)
+        if not lo < m < hi:
+            m = midpoint(lo, hi)
         lo_hi = list(self.hi)
         lo_hi[axis] = m
         hi_lo = list(self.lo)
         hi_lo[axis] = m
-        return (Box(self.lo, tuple(lo_hi), self.path + _LOW[axis]),
-                Box(tuple(hi_lo), self.hi, self.path + _HIGH[axis]))
+        cuts = tuple(c + (a == axis) for a, c in enumerate(self.cuts))
+        return (Box(self.lo, tuple(lo_hi), self.path + _LOW[axis], cuts),
+                Box(tuple(hi_lo), self.hi, self.path + _HIGH[axis], cuts))
 
 
-def box_from_path(root: Box, path: str) -> Box:
+def depths_for(root: Box, eps) -> tuple[int, int, int]:
+    """Cuts per axis to reach resolution eps: the least d with width / 2^d <= eps.
+
+    Cuts are not exactly halves, so a box after d cuts is at most
+    (2 (1 - SPLIT_RATIO))^d = (129/128)^d times width / 2^d wide: within a few
+    per cent of eps for the depths used.
+    """
+    out = []
+    for lo, hi, e in zip(root.lo, root.hi, eps):
+        d, w = 0, hi - lo
+        while w > e * (1 + 1e-9):
+            w /= 2
+            d += 1
+        out.append(d)
+    return tuple(out)
+
+
+def box_from_path(root: Box, path: str, ratio: float = SPLIT_RATIO) -> Box:
     """Replay a bisection path from the root box."""
     box = root
     for step in path:
         if step in _LOW:
-            box = box.split(_LOW.index(step))[0]
+            box = box.split(_LOW.index(step), ratio)[0]
         elif step in _HIGH:
-            box = box.split(_HIGH.index(step))[1]
+            box = box.split(_HIGH.index(step), ratio)[1]
         else:
             raise ValueError(f"bad path letter {step!r}")
     return box

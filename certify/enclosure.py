@@ -160,6 +160,20 @@ def branch(enc: LegEnclosures, X, centre, deltas, T: tuple[float, float], k_cent
     return Branch(rows, drows, fixed, along_k, ball(*T) - k_centre, rows_centre)
 
 
+def pose_branch(enc: LegEnclosures, X, centre, deltas) -> Branch:
+    """The rows of J of a design whose rows do not depend on k (det J is then a pose function)."""
+    c = enc.factor
+    k0 = arb(0)   # any curvature: the rows do not see it
+    natural = enc.gradient(*X, k0)
+    h = enc.hessian(*X, k0)
+    at_c = enc.gradient(*(arb(v) for v in centre), k0)
+    fixed = tuple(tuple(c * hess(h, j, z) for j in range(3)) for z in range(3))
+    rows = tuple(tighter(c * natural[1 + j], c * centred(at_c[1 + j], [hess(h, j, z) for z in range(3)], deltas))
+                 for j in range(3))
+    zero = (arb(0), arb(0), arb(0))
+    return Branch(rows, fixed, fixed, zero, arb(0), tuple(c * at_c[1 + j] for j in range(3)))
+
+
 def det_range(branches: tuple[Branch, Branch, Branch], deltas) -> tuple[arb, tuple[arb, arb, arb]]:
     """det J over the box along three posture branches; also its total gradient (for splitting).
 
@@ -204,11 +218,7 @@ def det_range(branches: tuple[Branch, Branch, Branch], deltas) -> tuple[arb, tup
     if sign(estimate):
         return estimate, tuple(grad)
     # the mean value form with the total gradient, cofactors over the whole box
-    flat = [v for b in branches for v in b.rows]
-    cof_box = _generated.cofactors3(ARB, *flat)
-    grad_box = [sum((b.drows[z][j] * cof_box[3 * i + j] for i, b in enumerate(branches) for j in range(3)), zero)
-                for z in range(3)]
-    estimate = tighter(estimate, centred(at_centre, grad_box, deltas))
+    estimate = tighter(estimate, centred(at_centre, gradient_over(branches), deltas))
     if not sign(estimate):
         estimate = tighter(estimate, at_centre + first + _second_order(branches, r, deltas) + cubic)
     return estimate, tuple(grad)
@@ -249,6 +259,52 @@ def _second_order(branches, r, deltas) -> arb:
     for (a, b), c in coeff.items():
         total = total + c * (ARB.sqr(offsets[a]) if a == b else offsets[a] * offsets[b])
     return total
+
+
+def row_variations(branches, deltas) -> list[list[arb]]:
+    """row_i(p) - row_i(centre) over the box: natural, and centred along the branch."""
+    out = []
+    for b in branches:
+        d = []
+        for j in range(3):
+            along = centred(arb(0), [b.drows[z][j] for z in range(3)], deltas)
+            split = centred(arb(0), [b.drows_fixed_k[z][j] for z in range(3)] + [b.drows_dk[j]],
+                            (*deltas, b.k_offset))
+            d.append(tighter(tighter(b.rows[j] - b.rows_centre[j], along), split))
+        out.append(d)
+    return out
+
+
+def gradient_over(branches, deltas=None) -> tuple[arb, arb, arb]:
+    """d(det J)/d(x, y, phi) over the whole box, along the branches.
+
+    By Jacobi's formula dD/dz = sum_i det(rows with row i replaced by
+    d row_i / dz).  With cofactors over the box that is loose; expanding each
+    determinant's other two rows about the centre (r_j + d_j, multilinearity)
+    keeps most of the cancellation, and both are intersected.
+    """
+    cof = _generated.cofactors3(ARB, *(v for b in branches for v in b.rows))
+    plain = [sum((b.drows[z][j] * cof[3 * i + j] for i, b in enumerate(branches) for j in range(3)), arb(0))
+             for z in range(3)]
+    if deltas is None:
+        return tuple(plain)
+    r = [b.rows_centre for b in branches]
+    d = row_variations(branches, deltas)
+
+    def det_rows(rows):
+        return _generated.det3(ARB, *rows[0], *rows[1], *rows[2])
+
+    out = []
+    for z in range(3):
+        total = arb(0)
+        for i, b in enumerate(branches):
+            j, k = [m for m in range(3) if m != i]
+            for pick_j, pick_k in ((r[j], r[k]), (d[j], r[k]), (r[j], d[k]), (d[j], d[k])):
+                rows = [None, None, None]
+                rows[i], rows[j], rows[k] = b.drows[z], pick_j, pick_k
+                total = total + det_rows(rows)
+        out.append(tighter(plain[z], total))
+    return tuple(out)
 
 
 def det_at_point(rows_at_point) -> arb:

@@ -27,14 +27,16 @@ from itertools import product
 
 from flint import arb
 
+from symbolic import _generated
 from symbolic._generated import det3
 from symbolic.numeric import SCALAR
 from symbolic.robot import Robot
 
-from .box import Box
-from .enclosure import Branch, branch, det_at_point, det_range
+from .box import SPLIT_RATIO, Box, depths_for
+from .enclosure import Branch, branch, det_at_point, det_range, pose_branch
 from .interval import ball, midpoint, precision, sign
 from .legs import FOLD, FREE, LIMIT, POSTURE, UNRESOLVED, BoxContext, Cell, LegSolver
+from .paving import PoseDetJ, pave_sign
 
 REGULAR, UNREACHABLE, TYPE1, TYPE2, LIMIT_STATUS, UNDECIDED = (
     "regular", "unreachable", "type1", "type2", "limit", "undecided")
@@ -51,11 +53,12 @@ class Settings:
     postures: frozenset[tuple[int, int, int]] | None = None   # restrict the map to these modes
     max_boxes: int | None = None
     time_limit: float | None = None
+    type2_only: bool = False      # pose-only det J designs: map det J's sign alone, no postures
 
     def as_json(self) -> dict:
-        return {"eps": list(self.eps), "precision": self.precision,
+        return {"eps": list(self.eps), "precision": self.precision, "split_ratio": SPLIT_RATIO,
                 "postures": None if self.postures is None else sorted(list(p) for p in self.postures),
-                "max_boxes": self.max_boxes, "time_limit": self.time_limit}
+                "max_boxes": self.max_boxes, "time_limit": self.time_limit, "type2_only": self.type2_only}
 
 
 @dataclass
@@ -106,10 +109,15 @@ class Engine:
         self.settings = settings
         self.solvers = [LegSolver(leg) for leg in robot.legs]
         self.stats = RunStats()
+        self.depths = (0, 0, 0)
+        self.pose_only = not getattr(_generated, f"{robot.design}_ROW_USES_K")
 
     # -- the search -----------------------------------------------------------
     def run(self, root: Box, progress=None) -> list[Leaf]:
+        if self.settings.type2_only:
+            return self._run_type2_only(root, progress)
         start = time.monotonic()
+        self.depths = depths_for(root, self.settings.eps)
         leaves: list[Leaf] = []
         stack = [_Node(root, [s.initial() for s in self.solvers])]
         s = self.settings
@@ -126,6 +134,22 @@ class Engine:
                     if progress is not None:
                         progress(leaf)
                 stack.extend(reversed(children))
+        leaves.sort(key=lambda lf: _path_key(lf.box.path))
+        self.stats.leaves = len(leaves)
+        self.stats.seconds = time.monotonic() - start
+        return leaves
+
+    def _run_type2_only(self, root: Box, progress=None) -> list[Leaf]:
+        """det J's sign alone, for designs where it is a function of the pose (certify.paving)."""
+        if not self.pose_only:
+            raise ValueError(f"{self.robot.design_name}: det J depends on the postures; type2_only needs "
+                             "3-RFR, 3-RFP or 3-PFR")
+        start = time.monotonic()
+        self.depths = depths_for(root, self.settings.eps)
+        with precision(self.settings.precision):
+            paved, self.stats.boxes = pave_sign(PoseDetJ(self.robot), root, self.depths, SPLIT_RATIO)
+        leaves = [Leaf(p.box, [], [ModeResult(None, p.status, p.sign, p.witness)], self.settings.precision)
+                  for p in paved]
         leaves.sort(key=lambda lf: _path_key(lf.box.path))
         self.stats.leaves = len(leaves)
         self.stats.seconds = time.monotonic() - start
@@ -156,7 +180,7 @@ class Engine:
         return self.settings.postures is None or idx in self.settings.postures
 
     def at_eps(self, box: Box) -> bool:
-        return all(w <= e for w, e in zip(box.widths, self.settings.eps))
+        return all(box.depth(a) >= d for a, d in enumerate(self.depths))
 
     def process(self, node: _Node) -> tuple[Leaf | None, list[_Node]]:
         box = node.box
@@ -213,8 +237,14 @@ class Engine:
             return ModeResult(idx, UNREACHABLE)
         if UNDECIDED in limits:
             return ModeResult(idx, UNDECIDED)
-        bs = tuple(self._branch(i, c, ctx, branches) for i, c in enumerate(cells))
-        D, grad = det_range(bs, ctx.deltas)
+        if self.pose_only:       # det J is one function of the pose for every mode: once per box
+            if "pose-only" not in branches:
+                bs = tuple(pose_branch(solver.enc, ctx.X, ctx.centre, ctx.deltas) for solver in self.solvers)
+                branches["pose-only"] = det_range(bs, ctx.deltas)
+            D, grad = branches["pose-only"]
+        else:
+            bs = tuple(self._branch(i, c, ctx, branches) for i, c in enumerate(cells))
+            D, grad = det_range(bs, ctx.deltas)
         s = sign(D)
         if s:
             return ModeResult(idx, REGULAR, s)
@@ -258,6 +288,18 @@ class Engine:
         """
         if any(c.kind != POSTURE for c in cells):
             return None
+        if self.pose_only:
+            if "pose-only witness" not in cache:
+                cache["pose-only witness"] = self._witness(cells, points, cache)
+            found = cache["pose-only witness"]
+        else:
+            found = self._witness(cells, points, cache)
+        if found is None:
+            return None
+        return ModeResult(idx, TYPE2, witness=((found[1], 1), (found[-1], -1)))
+
+    def _witness(self, cells, points, cache):
+        """Two poses of the box with det J proven > 0 and < 0 on these postures, or None."""
         values = []
         for p in points:
             rows = []
@@ -280,9 +322,7 @@ class Engine:
                 g = self.solvers[i].enc.gradient(*(arb(v) for v in p), cache[key])
                 rows += [self.solvers[i].enc.factor * g[1 + j] for j in range(3)]
             found[sign(det_at_point(rows))] = p
-        if 1 in found and -1 in found:
-            return ModeResult(idx, TYPE2, witness=((found[1], 1), (found[-1], -1)))
-        return None
+        return found if 1 in found and -1 in found else None
 
     def _float_root(self, i, cell, p, cache) -> float:
         key = ("float-root", i, cell.key, p)
@@ -292,8 +332,7 @@ class Engine:
         return cache[key]
 
     def _split_axis(self, box: Box, hints) -> int:
-        eps = self.settings.eps
-        open_axes = [a for a in range(3) if box.width(a) > eps[a]]
+        open_axes = [a for a in range(3) if box.depth(a) < self.depths[a]]
         score = [0.0, 0.0, 0.0]
         for h in hints:
             total = sum(h)
@@ -302,7 +341,7 @@ class Engine:
                     score[a] += h[a] / total
         if any(score[a] > 0 for a in open_axes):
             return max(open_axes, key=lambda a: score[a])
-        return max(open_axes, key=lambda a: box.width(a) / eps[a])
+        return max(open_axes, key=lambda a: self.depths[a] - box.depth(a))
 
 
 def _witness_grid(box: Box) -> list[tuple[float, float, float]]:

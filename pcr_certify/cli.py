@@ -124,6 +124,12 @@ def cmd_run(args) -> int:
     from regions.summary import summary_text, volumes
 
     robot = _robot(args.robot)
+    if args.type2_only:
+        from certify.paving import pose_only
+
+        if not pose_only(robot):
+            raise UserError(f"--type2-only: expected a design whose det J ignores the postures "
+                            f"(3-RFR, 3-RFP, 3-PFR), got {robot.design_name}")
     box = Box(*zip(*_box_arg(args.box, "--box"))) if args.box else Box(*zip(*robot.workspace))
     if args.eps is not None:
         if len(args.eps) not in (1, 3) or min(args.eps) <= 0:
@@ -133,7 +139,7 @@ def cmd_run(args) -> int:
         eps = tuple(w * DEFAULT_EPS_FRACTION for w in box.widths)
     doc, leaves, engine = certify_robot(robot, box, eps, _postures_arg(args.postures) if args.postures else None,
                                         precision=args.precision, max_boxes=args.max_boxes,
-                                        time_limit=args.time_limit)
+                                        time_limit=args.time_limit, type2_only=args.type2_only)
     write_map(args.out, doc)
     if args.npz:
         write_npz(args.npz, leaves)
@@ -211,6 +217,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--time-limit", type=float, help="stop after this many seconds (the rest: undecided)")
     p.add_argument("--out", required=True, help="the map file to write (JSON)")
     p.add_argument("--npz", help="also write the leaves as numpy arrays")
+    p.add_argument("--type2-only", action="store_true",
+                   help="3-RFR, 3-RFP, 3-PFR: map det J's sign alone (it ignores the postures); much faster")
     p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("verify", help="re-prove every claim of a region map, independently")

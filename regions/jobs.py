@@ -16,12 +16,12 @@ def default_eps(box: Box, fraction: float = DEFAULT_EPS_FRACTION) -> tuple[float
 
 
 def certify_robot(robot, box: Box | None = None, eps=None, postures=None, precision: int = 53,
-                  max_boxes=None, time_limit=None, progress=None):
+                  max_boxes=None, time_limit=None, progress=None, type2_only: bool = False):
     """Run the engine over ``box`` (default: the robot's workspace) and build the map document."""
     root = box if box is not None else Box(*zip(*robot.workspace))
     settings = Settings(eps=tuple(eps) if eps is not None else default_eps(root), precision=precision,
                         postures=None if postures is None else frozenset(tuple(p) for p in postures),
-                        max_boxes=max_boxes, time_limit=time_limit)
+                        max_boxes=max_boxes, time_limit=time_limit, type2_only=type2_only)
     engine = Engine(robot, settings)
     leaves = engine.run(root, progress)
     doc = map_document(robot, root, settings, leaves, engine.stats, __version__, ENGINE_VERSION)

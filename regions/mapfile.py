@@ -17,7 +17,10 @@ that parses back to the same double, so nothing is rounded on the way.
 A leg's ``cells`` partition its curvature range; kinds are ``free`` (sign:
 of g), ``posture`` (sign: of dg/dk; hull: an interval holding the root),
 ``fold``, ``limit`` and ``unresolved``.  A mode's ``postures`` are 0-based
-indices into the leg's non-free cells, in increasing curvature.
+indices into the leg's non-free cells, in increasing curvature; in a
+``type2_only`` map (designs whose det J ignores the postures) legs are not
+mapped and the one mode of each leaf has ``postures: null``: its status is
+det J's, for every working mode.
 
 Writes are atomic: a temporary file in the same folder, then a rename.
 """
@@ -133,7 +136,7 @@ def _cell_json(c: Cell) -> list:
 
 
 def _mode_json(m: ModeResult) -> dict:
-    out = {"postures": list(m.postures), "status": m.status}
+    out = {"postures": None if m.postures is None else list(m.postures), "status": m.status}
     if m.status == "regular":
         out["sign"] = m.sign
     if m.witness is not None:
@@ -177,8 +180,8 @@ def leaf_from_json(doc: dict, path="<map>", where="leaf") -> Leaf:
             witness = None
             if "witness" in m:
                 witness = tuple((tuple(number(v, path, key) for v in pose), int(s)) for pose, s in m["witness"])
-            modes.append(ModeResult(tuple(int(v) for v in m["postures"]), m["status"], int(m.get("sign", 0)),
-                                    witness))
+            postures = None if m["postures"] is None else tuple(int(v) for v in m["postures"])
+            modes.append(ModeResult(postures, m["status"], int(m.get("sign", 0)), witness))
         return Leaf(box, legs, modes, int(doc.get("precision", 53)))
     except MapError:
         raise
@@ -261,7 +264,8 @@ def write_npz(path, leaves) -> None:
     box_hi = np.array([lf.box.hi for lf in leaves], dtype=float).reshape(-1, 3)
     cells = [(n, i, c.lo, c.hi, _KIND_CODE[c.kind], c.sign) for n, lf in enumerate(leaves)
              for i, leg in enumerate(lf.legs) for c in leg if c.kind != FREE]
-    modes = [(n, *m.postures, _STATUS_CODE[m.status], m.sign) for n, lf in enumerate(leaves) for m in lf.modes]
+    modes = [(n, *(m.postures or (-1, -1, -1)), _STATUS_CODE[m.status], m.sign)
+             for n, lf in enumerate(leaves) for m in lf.modes]
 
     def write(fh):
         np.savez_compressed(fh, box_lo=box_lo, box_hi=box_hi,

@@ -57,7 +57,7 @@ def summary_text(doc_run: dict, vols: dict, out_path: str | None, robot_name: st
                      "within a leaf):")
         for label, st in modes[:max_modes]:
             cells = ", ".join(f"{s} {float(v):.1%}" for s, v in sorted(st.items(), key=lambda kv: STATUSES.index(kv[0])))
-            lines.append(f"  {list(label)}: {cells}")
+            lines.append(f"  {'every mode (det J ignores the postures)' if label is None else list(label)}: {cells}")
         if len(modes) > max_modes:
             lines.append(f"  ... and {len(modes) - max_modes} more modes")
     if out_path:

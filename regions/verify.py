@@ -235,7 +235,7 @@ def _det_sign_over(legs, cells, lo, hi, cache: dict) -> int:
     natural = _generated.det3(ARB, *flat)
     cof = _generated.cofactors3(ARB, *flat)
     at_c = _generated.det3(ARB, *(v for r in rows_c for v in r))
-    # mean value form in (x, y, phi, k1, k2, k3): (p, k(p)) and (c, k(c)) both lie in X x T
+    # (1) mean value form in (x, y, phi, k1, k2, k3): (p, k(p)) and (c, k(c)) both lie in X x T
     terms = at_c
     for z in range(3):
         dz = sum((drows_z[i][z][j] * cof[3 * i + j] for i in range(3) for j in range(3)), arb(0))
@@ -243,8 +243,91 @@ def _det_sign_over(legs, cells, lo, hi, cache: dict) -> int:
     for i in range(3):
         dk = sum((drows_k[i][j] * cof[3 * i + j] for j in range(3)), arb(0))
         terms = terms + dk * k_off[i]
-    D = natural.intersection(terms) if natural.overlaps(terms) else natural
-    return sign(D)
+    D = _meet(natural, terms)
+    if sign(D):
+        return sign(D)
+    # (2) det is multilinear in its rows r_i + v_i (r_i at the centre, v_i the variation over the
+    # box): D = D(r) + sum_i cof(r)_i . v_i + (products of two or three variations), exactly.
+    cof_c = _generated.cofactors3(ARB, *(v for r in rows_c for v in r))
+    variation = []
+    for i in range(3):
+        v = []
+        for j in range(3):
+            lin = sum((drows_z[i][z][j] * d[z] for z in range(3)), drows_k[i][j] * k_off[i])
+            v.append(_meet(rows[i][j] - rows_c[i][j], lin))
+        variation.append(v)
+    first = arb(0)
+    for i in range(3):
+        w = cof_c[3 * i: 3 * i + 3]
+        lin = sum((sum((w[j] * drows_z[i][z][j] for j in range(3)), arb(0)) * d[z] for z in range(3)),
+                  sum((w[j] * drows_k[i][j] for j in range(3)), arb(0)) * k_off[i])
+        first = first + _meet(lin, sum((w[j] * variation[i][j] for j in range(3)), arb(0)))
+    second = arb(0)
+    for i, j in ((0, 1), (0, 2), (1, 2)):
+        rows2 = [list(r) for r in rows_c]
+        rows2[i], rows2[j] = variation[i], variation[j]
+        second = second + _generated.det3(ARB, *(v for r in rows2 for v in r))
+    third = _generated.det3(ARB, *(v for r in variation for v in r))
+    return sign(_meet(D, at_c + first + second + third))
+
+
+def _meet(a: arb, b: arb) -> arb:
+    """Two enclosures of one value: their intersection."""
+    return a.intersection(b) if a.overlaps(b) else a
+
+
+def _pose_det(legs, lo, hi):
+    """det J of a design whose rows ignore k, over a pose box: (enclosure, gradient enclosures)."""
+    X, c, d = _box_balls(lo, hi)
+    k0 = arb(0)
+    rows, drows, rows_c = [], [], []
+    for leg in legs:
+        g = leg.gradient(X, k0)
+        h = leg.hessian(X, k0)
+        H = ((h[0], h[1], h[2]), (h[1], h[4], h[5]), (h[2], h[5], h[7]))   # d(g_j)/d(z), j, z in x, y, phi
+        rows += [leg.c * g[1 + j] for j in range(3)]
+        drows.append([[leg.c * H[j][z] for j in range(3)] for z in range(3)])
+        gc = leg.gradient(tuple(arb(v) for v in c), k0)
+        rows_c += [leg.c * gc[1 + j] for j in range(3)]
+    cof = _generated.cofactors3(ARB, *rows)
+    grad = [sum((drows[i][z][j] * cof[3 * i + j] for i in range(3) for j in range(3)), arb(0)) for z in range(3)]
+    mv = _generated.det3(ARB, *rows_c) + sum((g * dz for g, dz in zip(grad, d)), arb(0))
+    natural = _generated.det3(ARB, *rows)
+    return (natural.intersection(mv) if natural.overlaps(mv) else natural), grad
+
+
+def _pose_det_sign_over(legs, lo, hi) -> int:
+    """Its sign over the box; where it is monotone along some axes, from the two extreme faces."""
+    D, grad = _pose_det(legs, lo, hi)
+    if sign(D):
+        return sign(D)
+    s = [sign(g) for g in grad]
+    if not any(s):
+        return 0
+    low = (tuple(hi[a] if s[a] < 0 else lo[a] for a in range(3)), tuple(lo[a] if s[a] > 0 else hi[a] for a in range(3)))
+    high = (tuple(hi[a] if s[a] > 0 else lo[a] for a in range(3)), tuple(lo[a] if s[a] < 0 else hi[a] for a in range(3)))
+    s_low, s_high = sign(_pose_det(legs, *low)[0]), sign(_pose_det(legs, *high)[0])
+    return s_low if s_low == s_high else 0
+
+
+def _check_type2_only(legs, leaf, where: str) -> None:
+    """A leaf of a type2_only map: det J (a function of the pose) has the claimed sign, or both."""
+    if leaf.legs or len(leaf.modes) != 1 or leaf.modes[0].postures is not None:
+        raise VerifyError(where, "a type2_only leaf has no legs and one mode for every posture")
+    m, box = leaf.modes[0], leaf.box
+    here = f"{where} ({m.status})"
+    if m.status == "regular":
+        if m.sign not in (1, -1) or not _covered(lambda a, b: _pose_det_sign_over(legs, a, b) == m.sign,
+                                                 box.lo, box.hi):
+            raise VerifyError(here, f"det J not proven of sign {m.sign:+d} over the leaf")
+    elif m.status == "type2":
+        if not m.witness or {s for _, s in m.witness} != {1, -1}:
+            raise VerifyError(here, "a type2 claim needs two witnesses of opposite signs")
+        for pose, s in m.witness:
+            if not _inside(box, pose) or sign(_pose_det(legs, pose, pose)[0]) != s:
+                raise VerifyError(here, f"det J at witness {list(pose)} not proven of sign {s:+d}")
+    elif m.status != "undecided":
+        raise VerifyError(here, "a type2_only map has regular, type2 and undecided leaves only")
 
 
 def _det_sign_at(legs, cells, pose) -> int:
@@ -362,7 +445,7 @@ def _check_modes(legs, leaf, selection, where: str) -> None:
             raise VerifyError(here, "unknown status")
 
 
-def check_tiling(root: Box, leaves) -> None:
+def check_tiling(root: Box, leaves, ratio: float) -> None:
     total = Fraction(0)
     paths = sorted(lf.box.path for lf in leaves)
     for a, b in zip(paths, paths[1:]):
@@ -370,13 +453,20 @@ def check_tiling(root: Box, leaves) -> None:
             raise VerifyError(f"leaf {b!r}", f"overlaps leaf {a!r}")
     for lf in leaves:
         try:
-            expected = box_from_path(root, lf.box.path)
+            expected = box_from_path(root, lf.box.path, ratio)
         except ValueError as exc:
             raise VerifyError(f"leaf {lf.box.path!r}", str(exc)) from None
         if expected.lo != lf.box.lo or expected.hi != lf.box.hi:
             raise VerifyError(f"leaf {lf.box.path!r}", "bounds are not those of its bisection path")
         total += Fraction(1, 2 ** len(lf.box.path))
     if total != 1:
+        known = set(paths)
+        prefixes = {p[:n] for p in paths for n in range(len(p))}
+        for p in paths:
+            if p:
+                sibling = p[:-1] + p[-1].swapcase()
+                if sibling not in known and sibling not in prefixes:
+                    raise VerifyError(f"leaf {sibling!r}", "missing: its box is covered by no leaf")
         raise VerifyError("leaves", f"do not tile X0 (they cover {float(total):.6g} of it)")
 
 
@@ -390,12 +480,22 @@ def verify_document(doc: dict, path="<map>", progress=None) -> dict:
     selection = None if selection is None else {tuple(p) for p in selection}
     run_bits = int(settings.get("precision", 53))
     leaves = [leaf_from_json(lf, path, f"leaves[{n}]") for n, lf in enumerate(doc["leaves"])]
-    check_tiling(root, leaves)
+    check_tiling(root, leaves, float(settings.get("split_ratio", 0.5)))
     legs = [_Leg(leg) for leg in robot.legs]
     bits = max(run_bits, max((lf.precision for lf in leaves), default=run_bits)) + EXTRA_BITS
+    type2_only = bool(settings.get("type2_only"))
+    if type2_only and getattr(_generated, f"{robot.design}_ROW_USES_K"):
+        raise VerifyError("settings", f"type2_only, but det J of {robot.design_name} depends on the postures")
     with precision(bits):
         for n, leaf in enumerate(leaves):
             where = f"leaf {n} (path {leaf.box.path!r})"
+            if type2_only:
+                _check_type2_only(legs, leaf, where)
+                if progress is not None:
+                    progress(leaf)
+                continue
+            if len(leaf.legs) != 3:
+                raise VerifyError(where, "three legs expected")
             for i, (leg, cells) in enumerate(zip(legs, leaf.legs)):
                 _check_leg(leg, leaf.box, cells, f"{where}, leg {i + 1}")
             _check_modes(legs, leaf, selection, where)

@@ -33,6 +33,10 @@ def cofactors3(m, a11, a12, a13, a21, a22, a23, a31, a32, a33):
 RFR_FACTOR = (1, 2)
 
 
+# whether the row of J depends on the curvature (if not, det J is a function of the pose only):
+RFR_ROW_USES_K = False
+
+
 def RFR_closure(m, x, y, phi, k, ax, ay, bx, by, l):
     """g(x, y, phi, k): the leg's closure."""
     t0 = m.sin(phi)
@@ -103,6 +107,47 @@ def RFR_row_entry(m, x, y, phi, k, ax, ay, bx, by, l):
     )
 
 
+def RFR_row(m, x, y, phi, k, ax, ay, bx, by, l):
+    """(J_i1, J_i2, J_i3): the row of J alone."""
+    t0 = m.sin(phi)
+    t1 = by*t0
+    t2 = m.cos(phi)
+    t3 = ax - bx*t2 + t1 - x
+    t4 = bx*t0 + by*t2
+    t5 = -ay + t4 + y
+    return (
+        -t3,
+        t5,
+        t3*t4 + t5*(bx*t2 - t1),
+    )
+
+
+def RFR_row_jacobian(m, x, y, phi, k, ax, ay, bx, by, l):
+    """(J_i1, J_i2, J_i3, then d(J_i1, J_i2, J_i3)/dx, /dy, /dphi) at fixed k."""
+    t0 = m.sin(phi)
+    t1 = by*t0
+    t2 = m.cos(phi)
+    t3 = ax - bx*t2 + t1 - x
+    t4 = bx*t0 + by*t2
+    t5 = -ay + t4 + y
+    t6 = bx*t2 - t1
+    t7 = -t4
+    return (
+        -t3,
+        t5,
+        t3*t4 + t5*t6,
+        1,
+        0,
+        t7,
+        0,
+        1,
+        t6,
+        t7,
+        t6,
+        t3*t6 + m.sqr(t4) - t4*t5 + m.sqr(t6),
+    )
+
+
 def RFR_joint_points(m, x, y, phi, k, ax, ay, bx, by, l):
     """(Bx, By[, Cx, Cy]): platform point and link/rest-of-leg joint."""
     t0 = m.cos(phi)
@@ -113,8 +158,80 @@ def RFR_joint_points(m, x, y, phi, k, ax, ay, bx, by, l):
     )
 
 
+def RFR_det_mean_value(m, x, y, phi, xc, yc, phic, dx, dy, dphi, ax1, ay1, bx1, by1, l1, ax2, ay2, bx2, by2, l2, ax3, ay3, bx3, by3, l3):
+    """(det J over the box, its mean value form, dD/dx, dD/dy, dD/dphi over the box)."""
+    t0 = -x
+    t1 = m.sin(phi)
+    t2 = by1*t1
+    t3 = m.cos(phi)
+    t4 = ax1 - bx1*t3 + t0 + t2
+    t5 = -ay1
+    t6 = bx1*t1 + by1*t3
+    t7 = t5 + t6 + y
+    t8 = bx1*t3 - t2
+    t9 = by2*t1
+    t10 = ax2 - bx2*t3 + t0 + t9
+    t11 = -ay2
+    t12 = bx2*t1 + by2*t3
+    t13 = t11 + t12 + y
+    t14 = bx2*t3 - t9
+    t15 = by3*t1
+    t16 = ax3 - bx3*t3 + t0 + t15
+    t17 = -ay3
+    t18 = bx3*t1 + by3*t3
+    t19 = t17 + t18 + y
+    t20 = bx3*t3 - t15
+    t21 = -t6
+    t22 = -t12
+    t23 = -t18
+    t24 = -xc
+    t25 = m.sin(phic)
+    t26 = by1*t25
+    t27 = m.cos(phic)
+    t28 = ax1 - bx1*t27 + t24 + t26
+    t29 = bx1*t25 + by1*t27
+    t30 = t29 + t5 + yc
+    t31 = by2*t25
+    t32 = ax2 - bx2*t27 + t24 + t31
+    t33 = bx2*t25 + by2*t27
+    t34 = t11 + t33 + yc
+    t35 = by3*t25
+    t36 = ax3 - bx3*t27 + t24 + t35
+    t37 = bx3*t25 + by3*t27
+    t38 = t17 + t37 + yc
+    a0 = -t4
+    a1 = t7
+    a2 = t4*t6 + t7*t8
+    a3 = -t10
+    a4 = t13
+    a5 = t10*t12 + t13*t14
+    a6 = -t16
+    a7 = t19
+    a8 = t16*t18 + t19*t20
+    c0 = -t28
+    c1 = t30
+    c2 = t28*t29 + t30*(bx1*t27 - t26)
+    c3 = -t32
+    c4 = t34
+    c5 = t32*t33 + t34*(bx2*t27 - t31)
+    c6 = -t36
+    c7 = t38
+    c8 = t36*t37 + t38*(bx3*t27 - t35)
+    cof = cofactors3(m, a0, a1, a2, a3, a4, a5, a6, a7, a8)
+    gx = cof[0] + (t21) * cof[2] + cof[3] + (t22) * cof[5] + cof[6] + (t23) * cof[8]
+    gy = cof[1] + (t8) * cof[2] + cof[4] + (t14) * cof[5] + cof[7] + (t20) * cof[8]
+    gp = (t21) * cof[0] + (t8) * cof[1] + (t4*t8 + m.sqr(t6) - t6*t7 + m.sqr(t8)) * cof[2] + (t22) * cof[3] + (t14) * cof[4] + (t10*t14 + m.sqr(t12) - t12*t13 + m.sqr(t14)) * cof[5] + (t23) * cof[6] + (t20) * cof[7] + (t16*t20 + m.sqr(t18) - t18*t19 + m.sqr(t20)) * cof[8]
+    natural = det3(m, a0, a1, a2, a3, a4, a5, a6, a7, a8)
+    centre = det3(m, c0, c1, c2, c3, c4, c5, c6, c7, c8)
+    return natural, centre + gx * dx + gy * dy + gp * dphi, gx, gy, gp
+
+
 # J_i = c dg/d(x, y, phi), k_i = -c dg/dk with c = p / q:
 RRF_FACTOR = (1, 2)
+
+
+# whether the row of J depends on the curvature (if not, det J is a function of the pose only):
+RRF_ROW_USES_K = True
 
 
 def RRF_closure(m, x, y, phi, k, ax, ay, bx, by, l, psi, L):
@@ -267,6 +384,75 @@ def RRF_row_entry(m, x, y, phi, k, ax, ay, bx, by, l, psi, L):
     )
 
 
+def RRF_row(m, x, y, phi, k, ax, ay, bx, by, l, psi, L):
+    """(J_i1, J_i2, J_i3): the row of J alone."""
+    t0 = m.sin(phi)
+    t1 = by*t0
+    t2 = m.cos(phi)
+    t3 = m.cos(psi)
+    t4 = m.sin(psi)
+    t5 = t0*t3 + t2*t4
+    t6 = k*l
+    t7 = l*m.F(1, t6)
+    t8 = t5*t7
+    t9 = t0*t4 - t2*t3
+    t10 = k*m.sqr(l)*m.sqr(m.F(1, t6/2))
+    t11 = t10*t9
+    t12 = bx*t0
+    t13 = by*t2
+    t14 = t7*t9
+    t15 = t10*t5
+    t16 = 2*t12 + 2*t13 - 2*t14 + t15
+    t17 = -2*bx*t2 + 2*t1 + t11 + 2*t8
+    return (
+        -ax + bx*t2 - t1 - t11/2 - t8 + x,
+        -ay + t12 + t13 - t14 + t15/2 + y,
+        t16*(2*ax + t17 - 2*x)/4 + t17*(2*ay - t16 - 2*y)/4,
+    )
+
+
+def RRF_row_jacobian(m, x, y, phi, k, ax, ay, bx, by, l, psi, L):
+    """(J_i1, J_i2, J_i3, then d(J_i1, J_i2, J_i3)/dx, /dy, /dphi) at fixed k."""
+    t0 = m.sin(phi)
+    t1 = by*t0
+    t2 = m.cos(phi)
+    t3 = m.cos(psi)
+    t4 = m.sin(psi)
+    t5 = t0*t3 + t2*t4
+    t6 = k*l
+    t7 = l*m.F(1, t6)
+    t8 = t5*t7
+    t9 = t0*t4 - t2*t3
+    t10 = k*m.sqr(l)*m.sqr(m.F(1, t6/2))
+    t11 = t10*t9
+    t12 = -bx*t2 + t1 + t11/2 + t8
+    t13 = bx*t0
+    t14 = by*t2
+    t15 = t7*t9
+    t16 = t10*t5
+    t17 = t13 + t14 - t15 + t16/2
+    t18 = 2*t13 + 2*t14 - 2*t15 + t16
+    t19 = -2*bx*t2 + 2*t1 + t11 + 2*t8
+    t20 = 2*ax + t19 - 2*x
+    t21 = 2*ay - t18 - 2*y
+    t22 = -t17
+    t23 = -t12
+    return (
+        -ax - t12 + x,
+        -ay + t17 + y,
+        t18*t20/4 + t19*t21/4,
+        1,
+        0,
+        t22,
+        0,
+        1,
+        t23,
+        t22,
+        t23,
+        m.sqr(t18)/4 + t18*t21/4 + m.sqr(t19)/4 - t19*t20/4,
+    )
+
+
 def RRF_joint_points(m, x, y, phi, k, ax, ay, bx, by, l, psi, L):
     """(Bx, By[, Cx, Cy]): platform point and link/rest-of-leg joint."""
     t0 = m.cos(phi)
@@ -290,6 +476,10 @@ def RRF_joint_points(m, x, y, phi, k, ax, ay, bx, by, l, psi, L):
 
 # J_i = c dg/d(x, y, phi), k_i = -c dg/dk with c = p / q:
 RFP_FACTOR = (1, 1)
+
+
+# whether the row of J depends on the curvature (if not, det J is a function of the pose only):
+RFP_ROW_USES_K = False
 
 
 def RFP_closure(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
@@ -433,6 +623,76 @@ def RFP_row_entry(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     )
 
 
+def RFP_row(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
+    """(J_i1, J_i2, J_i3): the row of J alone."""
+    t0 = m.sin(phi)
+    t1 = m.cos(sigma)
+    t2 = m.sin(sigma)
+    t3 = m.cos(phi)
+    t4 = t0*t1 + t2*t3
+    t5 = t0*t2 - t1*t3
+    t6 = 2*bx
+    t7 = 2*by
+    t8 = m.sin(psi)
+    t9 = m.cos(psi)
+    t10 = t0*t8 - t3*t9
+    t11 = k*l
+    t12 = 2*l*m.F(1, t11)
+    t13 = t0*t9 + t3*t8
+    t14 = k*m.sqr(l)*m.sqr(m.F(1, t11/2))
+    t15 = t0*t6 - t10*t12 + t13*t14 + t3*t7
+    t16 = t0*t7 + t10*t14 + t12*t13 - t3*t6
+    return (
+        -t4,
+        -t5,
+        t15*t4/2 + t16*t5/2 + t4*(2*ay - t15 - 2*y)/2 - t5*(2*ax + t16 - 2*x)/2,
+    )
+
+
+def RFP_row_jacobian(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
+    """(J_i1, J_i2, J_i3, then d(J_i1, J_i2, J_i3)/dx, /dy, /dphi) at fixed k."""
+    t0 = m.sin(phi)
+    t1 = m.cos(sigma)
+    t2 = m.sin(sigma)
+    t3 = m.cos(phi)
+    t4 = t0*t1 + t2*t3
+    t5 = -t4
+    t6 = t0*t2 - t1*t3
+    t7 = m.sin(psi)
+    t8 = m.cos(psi)
+    t9 = t0*t7 - t3*t8
+    t10 = k*l
+    t11 = 2*l*m.F(1, t10)
+    t12 = 2*bx
+    t13 = 2*by
+    t14 = t0*t8 + t3*t7
+    t15 = k*m.sqr(l)*m.sqr(m.F(1, t10/2))
+    t16 = t0*t12 + t13*t3 + t14*t15
+    t17 = -t11*t9 + t16
+    t18 = t12*t3
+    t19 = t0*t13
+    t20 = t11*t14
+    t21 = t15*t9 - t18 + t19 + t20
+    t22 = 2*ay - t17 - 2*y
+    t23 = 2*ax + t21 - 2*x
+    t24 = -t9
+    t25 = t6/2
+    return (
+        t5,
+        -t6,
+        t17*t4/2 + t21*t6/2 + t22*t4/2 - t23*t6/2,
+        0,
+        0,
+        t6,
+        0,
+        0,
+        t5,
+        t6,
+        t5,
+        t21*t4 - t22*t25 - t23*t4/2 - t25*(t11*t24 + t16) + t4*(t15*t24 + t18 - t19 - t20)/2,
+    )
+
+
 def RFP_joint_points(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     """(Bx, By[, Cx, Cy]): platform point and link/rest-of-leg joint."""
     t0 = m.cos(phi)
@@ -493,6 +753,10 @@ def RFP_stroke_gradient(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
 
 # J_i = c dg/d(x, y, phi), k_i = -c dg/dk with c = p / q:
 RPF_FACTOR = (1, 1)
+
+
+# whether the row of J depends on the curvature (if not, det J is a function of the pose only):
+RPF_ROW_USES_K = True
 
 
 def RPF_closure(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
@@ -693,6 +957,89 @@ def RPF_row_entry(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     )
 
 
+def RPF_row(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
+    """(J_i1, J_i2, J_i3): the row of J alone."""
+    t0 = m.cos(sigma)
+    t1 = k*l
+    t2 = m.sin(t1)
+    t3 = m.sin(phi)
+    t4 = m.sin(psi)
+    t5 = m.cos(phi)
+    t6 = m.cos(psi)
+    t7 = t3*t4 - t5*t6
+    t8 = m.cos(t1)
+    t9 = t3*t6 + t4*t5
+    t10 = t8*t9
+    t11 = m.sin(sigma)
+    t12 = -t2*t9 + t7*t8
+    t13 = -t12
+    t14 = t0*(-t10 - t2*t7) - t11*t13
+    t15 = t10 + t2*t7
+    t16 = t11*t15
+    t17 = t0*t12 + t16
+    t18 = 2*bx
+    t19 = 2*by
+    t20 = 2*l*m.F(1, t1)
+    t21 = k*m.sqr(l)*m.sqr(m.F(1, t1/2))
+    t22 = -t18*t5 + t19*t3 + t20*t9 + t21*t7
+    t23 = t18*t3 + t19*t5 - t20*t7 + t21*t9
+    return (
+        t14,
+        -t17,
+        -t14*t23/2 + t17*t22/2 + (t0*t13 - t16)*(2*ax + t22 - 2*x)/2 + (t0*t15 - t11*t12)*(2*ay - t23 - 2*y)/2,
+    )
+
+
+def RPF_row_jacobian(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
+    """(J_i1, J_i2, J_i3, then d(J_i1, J_i2, J_i3)/dx, /dy, /dphi) at fixed k."""
+    t0 = m.cos(sigma)
+    t1 = k*l
+    t2 = m.sin(t1)
+    t3 = m.sin(phi)
+    t4 = m.sin(psi)
+    t5 = m.cos(phi)
+    t6 = m.cos(psi)
+    t7 = t3*t4 - t5*t6
+    t8 = m.cos(t1)
+    t9 = t3*t6 + t4*t5
+    t10 = t8*t9
+    t11 = m.sin(sigma)
+    t12 = -t2*t9 + t7*t8
+    t13 = -t12
+    t14 = t0*(-t10 - t2*t7) - t11*t13
+    t15 = t10 + t2*t7
+    t16 = t11*t15
+    t17 = t0*t12 + t16
+    t18 = 2*bx
+    t19 = 2*by
+    t20 = 2*l*m.F(1, t1)
+    t21 = k*m.sqr(l)*m.sqr(m.F(1, t1/2))
+    t22 = -t18*t5 + t19*t3 + t20*t9 + t21*t7
+    t23 = t18*t3 + t19*t5 - t20*t7 + t21*t9
+    t24 = -t14
+    t25 = 2*ax + t22 - 2*x
+    t26 = -t0*t13 + t16
+    t27 = -t26
+    t28 = 2*ay - t23 - 2*y
+    t29 = t0*t15 - t11*t12
+    t30 = -t29
+    t31 = t17/2
+    return (
+        t14,
+        -t17,
+        t17*t22/2 + t23*t24/2 + t25*t27/2 + t28*t29/2,
+        0,
+        0,
+        t26,
+        0,
+        0,
+        t30,
+        t26,
+        t30,
+        -t22*t24/2 + t22*t29 + t23*t27 + t23*t31 + t25*t30/2 - t28*t31,
+    )
+
+
 def RPF_joint_points(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     """(Bx, By[, Cx, Cy]): platform point and link/rest-of-leg joint."""
     t0 = m.cos(phi)
@@ -767,6 +1114,10 @@ def RPF_stroke_gradient(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
 
 # J_i = c dg/d(x, y, phi), k_i = -c dg/dk with c = p / q:
 PFR_FACTOR = (1, 1)
+
+
+# whether the row of J depends on the curvature (if not, det J is a function of the pose only):
+PFR_ROW_USES_K = False
 
 
 def PFR_closure(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
@@ -874,6 +1225,43 @@ def PFR_row_entry(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     )
 
 
+def PFR_row(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
+    """(J_i1, J_i2, J_i3): the row of J alone."""
+    t0 = m.sin(sigma)
+    t1 = m.cos(sigma)
+    t2 = m.sin(phi)
+    t3 = m.cos(phi)
+    return (
+        -t0,
+        t1,
+        t0*(bx*t2 + by*t3) + t1*(bx*t3 - by*t2),
+    )
+
+
+def PFR_row_jacobian(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
+    """(J_i1, J_i2, J_i3, then d(J_i1, J_i2, J_i3)/dx, /dy, /dphi) at fixed k."""
+    t0 = m.sin(sigma)
+    t1 = m.cos(sigma)
+    t2 = m.sin(phi)
+    t3 = m.cos(phi)
+    t4 = bx*t2 + by*t3
+    t5 = bx*t3 - by*t2
+    return (
+        -t0,
+        t1,
+        t0*t4 + t1*t5,
+        0,
+        0,
+        0,
+        0,
+        0,
+        0,
+        0,
+        0,
+        t0*t5 - t1*t4,
+    )
+
+
 def PFR_joint_points(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     """(Bx, By[, Cx, Cy]): platform point and link/rest-of-leg joint."""
     t0 = m.cos(phi)
@@ -926,8 +1314,60 @@ def PFR_stroke_gradient(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     )
 
 
+def PFR_det_mean_value(m, x, y, phi, xc, yc, phic, dx, dy, dphi, ax1, ay1, bx1, by1, l1, psi1, sigma1, ax2, ay2, bx2, by2, l2, psi2, sigma2, ax3, ay3, bx3, by3, l3, psi3, sigma3):
+    """(det J over the box, its mean value form, dD/dx, dD/dy, dD/dphi over the box)."""
+    t0 = m.sin(sigma1)
+    t1 = -t0
+    t2 = m.cos(sigma1)
+    t3 = m.sin(phi)
+    t4 = m.cos(phi)
+    t5 = bx1*t3 + by1*t4
+    t6 = bx1*t4 - by1*t3
+    t7 = m.sin(sigma2)
+    t8 = -t7
+    t9 = m.cos(sigma2)
+    t10 = bx2*t3 + by2*t4
+    t11 = bx2*t4 - by2*t3
+    t12 = m.sin(sigma3)
+    t13 = -t12
+    t14 = m.cos(sigma3)
+    t15 = bx3*t3 + by3*t4
+    t16 = bx3*t4 - by3*t3
+    t17 = m.sin(phic)
+    t18 = m.cos(phic)
+    a0 = t1
+    a1 = t2
+    a2 = t0*t5 + t2*t6
+    a3 = t8
+    a4 = t9
+    a5 = t10*t7 + t11*t9
+    a6 = t13
+    a7 = t14
+    a8 = t12*t15 + t14*t16
+    c0 = t1
+    c1 = t2
+    c2 = t0*(bx1*t17 + by1*t18) + t2*(bx1*t18 - by1*t17)
+    c3 = t8
+    c4 = t9
+    c5 = t7*(bx2*t17 + by2*t18) + t9*(bx2*t18 - by2*t17)
+    c6 = t13
+    c7 = t14
+    c8 = t12*(bx3*t17 + by3*t18) + t14*(bx3*t18 - by3*t17)
+    cof = cofactors3(m, a0, a1, a2, a3, a4, a5, a6, a7, a8)
+    gx = 0
+    gy = 0
+    gp = (t0*t6 - t2*t5) * cof[2] + (-t10*t9 + t11*t7) * cof[5] + (t12*t16 - t14*t15) * cof[8]
+    natural = det3(m, a0, a1, a2, a3, a4, a5, a6, a7, a8)
+    centre = det3(m, c0, c1, c2, c3, c4, c5, c6, c7, c8)
+    return natural, centre + gx * dx + gy * dy + gp * dphi, gx, gy, gp
+
+
 # J_i = c dg/d(x, y, phi), k_i = -c dg/dk with c = p / q:
 PRF_FACTOR = (1, 1)
+
+
+# whether the row of J depends on the curvature (if not, det J is a function of the pose only):
+PRF_ROW_USES_K = True
 
 
 def PRF_closure(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
@@ -1068,6 +1508,64 @@ def PRF_row_entry(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     )
 
 
+def PRF_row(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
+    """(J_i1, J_i2, J_i3): the row of J alone."""
+    t0 = m.sin(sigma)
+    t1 = m.cos(sigma)
+    t2 = m.sin(phi)
+    t3 = 2*bx
+    t4 = m.cos(phi)
+    t5 = 2*by
+    t6 = m.sin(psi)
+    t7 = m.cos(psi)
+    t8 = t2*t6 - t4*t7
+    t9 = k*l
+    t10 = 2*l*m.F(1, t9)
+    t11 = t2*t7 + t4*t6
+    t12 = k*m.sqr(l)*m.sqr(m.F(1, t9/2))
+    return (
+        -t0,
+        t1,
+        t0*(-t10*t8 + t11*t12 + t2*t3 + t4*t5)/2 - t1*(t10*t11 + t12*t8 + t2*t5 - t3*t4)/2,
+    )
+
+
+def PRF_row_jacobian(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
+    """(J_i1, J_i2, J_i3, then d(J_i1, J_i2, J_i3)/dx, /dy, /dphi) at fixed k."""
+    t0 = m.sin(sigma)
+    t1 = m.cos(sigma)
+    t2 = m.sin(phi)
+    t3 = 2*bx
+    t4 = m.cos(phi)
+    t5 = 2*by
+    t6 = m.sin(psi)
+    t7 = m.cos(psi)
+    t8 = t2*t6 - t4*t7
+    t9 = -t8
+    t10 = k*l
+    t11 = 2*l*m.F(1, t10)
+    t12 = t2*t7 + t4*t6
+    t13 = k*m.sqr(l)*m.sqr(m.F(1, t10/2))
+    t14 = t11*t9 + t12*t13 + t2*t3 + t4*t5
+    t15 = t3*t4
+    t16 = t2*t5
+    t17 = t11*t12
+    return (
+        -t0,
+        t1,
+        t0*t14/2 - t1*(t13*t8 - t15 + t16 + t17)/2,
+        0,
+        0,
+        0,
+        0,
+        0,
+        0,
+        0,
+        0,
+        t0*(t13*t9 + t15 - t16 - t17)/2 - t1*t14/2,
+    )
+
+
 def PRF_joint_points(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     """(Bx, By[, Cx, Cy]): platform point and link/rest-of-leg joint."""
     t0 = m.cos(phi)
@@ -1127,6 +1625,10 @@ def PRF_stroke_gradient(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
 
 # J_i = c dg/d(x, y, phi), k_i = -c dg/dk with c = p / q:
 FRR_FACTOR = (1, 2)
+
+
+# whether the row of J depends on the curvature (if not, det J is a function of the pose only):
+FRR_ROW_USES_K = True
 
 
 def FRR_closure(m, x, y, phi, k, ax, ay, bx, by, l, psi, L):
@@ -1273,6 +1775,68 @@ def FRR_row_entry(m, x, y, phi, k, ax, ay, bx, by, l, psi, L):
     )
 
 
+def FRR_row(m, x, y, phi, k, ax, ay, bx, by, l, psi, L):
+    """(J_i1, J_i2, J_i3): the row of J alone."""
+    t0 = m.sin(phi)
+    t1 = by*t0
+    t2 = m.cos(phi)
+    t3 = m.sin(psi)
+    t4 = k*l
+    t5 = m.F(1, t4)
+    t6 = m.cos(psi)
+    t7 = k*m.sqr(l)*m.sqr(m.F(1, t4/2))
+    t8 = t6*t7
+    t9 = l*t5
+    t10 = t6*t9
+    t11 = t3*t7
+    t12 = bx*t0
+    t13 = by*t2
+    t14 = bx*t2
+    return (
+        -ax + bx*t2 + l*t3*t5 - t1 - t8/2 + x,
+        -ay + bx*t0 + by*t2 - t10 - t11/2 + y,
+        -(-t1 + t14)*(2*ay + 2*t10 + t11 - 2*t12 - 2*t13 - 2*y)/2 + (t12 + t13)*(2*ax + 2*t1 - 2*t14 - 2*t3*t9 + t8 - 2*x)/2,
+    )
+
+
+def FRR_row_jacobian(m, x, y, phi, k, ax, ay, bx, by, l, psi, L):
+    """(J_i1, J_i2, J_i3, then d(J_i1, J_i2, J_i3)/dx, /dy, /dphi) at fixed k."""
+    t0 = m.sin(phi)
+    t1 = by*t0
+    t2 = m.cos(phi)
+    t3 = m.sin(psi)
+    t4 = k*l
+    t5 = m.F(1, t4)
+    t6 = m.cos(psi)
+    t7 = k*m.sqr(l)*m.sqr(m.F(1, t4/2))
+    t8 = t6*t7
+    t9 = l*t5
+    t10 = t6*t9
+    t11 = t3*t7
+    t12 = bx*t0
+    t13 = by*t2
+    t14 = t12 + t13
+    t15 = bx*t2
+    t16 = 2*ax + 2*t1 - 2*t15 - 2*t3*t9 + t8 - 2*x
+    t17 = -t1 + t15
+    t18 = 2*ay + 2*t10 + t11 - 2*t12 - 2*t13 - 2*y
+    t19 = -t14
+    return (
+        -ax + bx*t2 + l*t3*t5 - t1 - t8/2 + x,
+        -ay + bx*t0 + by*t2 - t10 - t11/2 + y,
+        t14*t16/2 - t17*t18/2,
+        1,
+        0,
+        t19,
+        0,
+        1,
+        t17,
+        t19,
+        t17,
+        m.sqr(t14) + t14*t18/2 + t16*t17/2 + m.sqr(t17),
+    )
+
+
 def FRR_joint_points(m, x, y, phi, k, ax, ay, bx, by, l, psi, L):
     """(Bx, By[, Cx, Cy]): platform point and link/rest-of-leg joint."""
     t0 = m.cos(phi)
@@ -1292,6 +1856,10 @@ def FRR_joint_points(m, x, y, phi, k, ax, ay, bx, by, l, psi, L):
 
 # J_i = c dg/d(x, y, phi), k_i = -c dg/dk with c = p / q:
 FRP_FACTOR = (1, 1)
+
+
+# whether the row of J depends on the curvature (if not, det J is a function of the pose only):
+FRP_ROW_USES_K = True
 
 
 def FRP_closure(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
@@ -1437,6 +2005,70 @@ def FRP_row_entry(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     )
 
 
+def FRP_row(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
+    """(J_i1, J_i2, J_i3): the row of J alone."""
+    t0 = m.sin(phi)
+    t1 = m.cos(sigma)
+    t2 = m.sin(sigma)
+    t3 = m.cos(phi)
+    t4 = t0*t1 + t2*t3
+    t5 = t0*t2 - t1*t3
+    t6 = bx*t0
+    t7 = by*t3
+    t8 = bx*t3
+    t9 = by*t0
+    t10 = m.cos(psi)
+    t11 = k*l
+    t12 = 2*l*m.F(1, t11)
+    t13 = m.sin(psi)
+    t14 = k*m.sqr(l)*m.sqr(m.F(1, t11/2))
+    return (
+        -t4,
+        -t5,
+        t4*(t6 + t7) + t4*(2*ay + t10*t12 + t13*t14 - 2*t6 - 2*t7 - 2*y)/2 - t5*(t8 - t9) - t5*(2*ax + t10*t14 - t12*t13 - 2*t8 + 2*t9 - 2*x)/2,
+    )
+
+
+def FRP_row_jacobian(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
+    """(J_i1, J_i2, J_i3, then d(J_i1, J_i2, J_i3)/dx, /dy, /dphi) at fixed k."""
+    t0 = m.sin(phi)
+    t1 = m.cos(sigma)
+    t2 = m.sin(sigma)
+    t3 = m.cos(phi)
+    t4 = t0*t1 + t2*t3
+    t5 = -t4
+    t6 = t0*t2 - t1*t3
+    t7 = bx*t0
+    t8 = by*t3
+    t9 = t7 + t8
+    t10 = bx*t3
+    t11 = by*t0
+    t12 = t10 - t11
+    t13 = m.cos(psi)
+    t14 = k*l
+    t15 = 2*l*m.F(1, t14)
+    t16 = m.sin(psi)
+    t17 = k*m.sqr(l)*m.sqr(m.F(1, t14/2))
+    t18 = 2*ay + t13*t15 + t16*t17 - 2*t7 - 2*t8 - 2*y
+    t19 = t4/2
+    t20 = 2*ax - 2*t10 + 2*t11 + t13*t17 - t15*t16 - 2*x
+    t21 = t6/2
+    return (
+        t5,
+        -t6,
+        -t12*t6 + t18*t19 - t20*t21 + t4*t9,
+        0,
+        0,
+        t6,
+        0,
+        0,
+        t5,
+        t6,
+        t5,
+        -t12*t4 - t18*t21 - t19*t20 - t6*t9,
+    )
+
+
 def FRP_joint_points(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     """(Bx, By[, Cx, Cy]): platform point and link/rest-of-leg joint."""
     t0 = m.cos(phi)
@@ -1493,6 +2125,10 @@ def FRP_stroke_gradient(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
 
 # J_i = c dg/d(x, y, phi), k_i = -c dg/dk with c = p / q:
 FPR_FACTOR = (1, 1)
+
+
+# whether the row of J depends on the curvature (if not, det J is a function of the pose only):
+FPR_ROW_USES_K = True
 
 
 def FPR_closure(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
@@ -1653,6 +2289,61 @@ def FPR_row_entry(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
         t10,
         t10*(t15 - t16) + t9*(t12 + t14),
         l*(-l*t10*(-t1*t26 + t23*t27 + t25*t4) - l*t9*(t1*t25 - t24*t27 + t26*t4) + 6*t10*(2*ax - t1*t17 - 2*t15 + 2*t16 + t21*t24 - 2*x) + 6*t9*(2*ay - 2*t12 - 2*t14 + t17*t4 + t21*t23 - 2*y))/12,
+    )
+
+
+def FPR_row(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
+    """(J_i1, J_i2, J_i3): the row of J alone."""
+    t0 = m.sin(sigma)
+    t1 = m.sin(psi)
+    t2 = k*l
+    t3 = m.sin(t2)
+    t4 = m.cos(psi)
+    t5 = m.cos(t2)
+    t6 = t1*t3 + t4*t5
+    t7 = m.cos(sigma)
+    t8 = t1*t5 - t3*t4
+    t9 = t0*t6 + t7*t8
+    t10 = -t0*t8 + t6*t7
+    t11 = m.sin(phi)
+    t12 = m.cos(phi)
+    return (
+        -t9,
+        t10,
+        t10*(bx*t12 - by*t11) + t9*(bx*t11 + by*t12),
+    )
+
+
+def FPR_row_jacobian(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
+    """(J_i1, J_i2, J_i3, then d(J_i1, J_i2, J_i3)/dx, /dy, /dphi) at fixed k."""
+    t0 = m.sin(sigma)
+    t1 = m.sin(psi)
+    t2 = k*l
+    t3 = m.sin(t2)
+    t4 = m.cos(psi)
+    t5 = m.cos(t2)
+    t6 = t1*t3 + t4*t5
+    t7 = m.cos(sigma)
+    t8 = t1*t5 - t3*t4
+    t9 = t0*t6 + t7*t8
+    t10 = -t0*t8 + t6*t7
+    t11 = m.sin(phi)
+    t12 = m.cos(phi)
+    t13 = bx*t11 + by*t12
+    t14 = bx*t12 - by*t11
+    return (
+        -t9,
+        t10,
+        t10*t14 + t13*t9,
+        0,
+        0,
+        0,
+        0,
+        0,
+        0,
+        0,
+        0,
+        -t10*t13 + t14*t9,
     )
 
 

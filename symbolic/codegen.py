@@ -98,13 +98,63 @@ def determinant_functions() -> list[str]:
     ]
 
 
+def pose_det_function(word: str) -> list[str]:
+    """For designs whose rows ignore k: det J's mean value form over a box, fused for three legs.
+
+    Returns (det3 of the rows over the box, D(centre) + sum_z D_z(box) * d_z,
+    D_x, D_y, D_phi over the box), D_z from Jacobi's formula with the rows'
+    cofactors over the box.  The box enters as (x, y, phi), its centre as
+    (xc, yc, phic), the offsets X - c as (dx, dy, dphi): one call, with the
+    rows' shared subexpressions (sin and cos of phi) computed once, instead
+    of six calls per box.
+    """
+    model = leg_model(word)
+    if any(sp.diff(e, K) != 0 for e in model.row):
+        return []
+    xc, yc, phic, dx, dy, dphi = sp.symbols("xc yc phic dx dy dphi", real=True)
+    centre = {POSE[0]: xc, POSE[1]: yc, POSE[2]: phic}
+    rows, drows, rows_c, leg_args = [], [], [], []
+    for i in (1, 2, 3):
+        subs = {p: sp.Symbol(f"{p.name}{i}", **p.assumptions0) for p in model.params}
+        leg_args += [subs[p] for p in model.params]
+        row = [e.subs(subs, simultaneous=True) for e in model.row]
+        rows += row
+        drows += [sp.diff(e, v) for v in POSE for e in row]       # leg i: d(row)/dx, /dy, /dphi
+        rows_c += [e.subs(centre) for e in row]
+    args = [*POSE, xc, yc, phic, dx, dy, dphi, *leg_args]
+    text = _function_source(f"{word}_det_mean_value", args, rows + drows + rows_c,
+                            "(det J over the box, its mean value form, dD/dx, dD/dy, dD/dphi over the box).")
+    head, ret = text.split("    return (\n")
+    values = [v.strip().rstrip(",") for v in ret.strip().rstrip(")").strip().splitlines()]
+    r, dr, rc = values[:9], values[9:36], values[36:45]
+    lines = [head.rstrip("\n")]
+    lines += [f"    a{n} = {v}" for n, v in enumerate(r)]
+    lines += [f"    c{n} = {v}" for n, v in enumerate(rc)]
+    lines.append("    cof = cofactors3(m, " + ", ".join(f"a{n}" for n in range(9)) + ")")
+    for z, name in enumerate(("gx", "gy", "gp")):
+        terms = []
+        for i in range(3):
+            for j in range(3):
+                d = dr[9 * i + 3 * z + j]
+                if d != "0":
+                    terms.append(f"cof[{3 * i + j}]" if d == "1" else f"({d}) * cof[{3 * i + j}]")
+        lines.append(f"    {name} = " + (" + ".join(terms) or "0"))
+    lines.append("    natural = det3(m, " + ", ".join(f"a{n}" for n in range(9)) + ")")
+    lines.append("    centre = det3(m, " + ", ".join(f"c{n}" for n in range(9)) + ")")
+    lines.append("    return natural, centre + gx * dx + gy * dy + gp * dphi, gx, gy, gp")
+    return ["\n".join(lines)]
+
+
 def design_functions(word: str) -> list[str]:
     model = leg_model(word)
     args = [*POSE, K, *model.params]
     g = model.closure
     c = sp.Rational(model.factor)
+    rows_use_k = any(sp.simplify(sp.diff(e, K)) != 0 for e in model.row)
     out = [
         f"# J_i = c dg/d(x, y, phi), k_i = -c dg/dk with c = p / q:\n{word}_FACTOR = ({c.p}, {c.q})",
+        f"# whether the row of J depends on the curvature (if not, det J is a function of the pose only):\n"
+        f"{word}_ROW_USES_K = {rows_use_k}",
         _function_source(f"{word}_closure", args, [g], "g(x, y, phi, k): the leg's closure."),
         _function_source(f"{word}_closure_gradient", args, [g, *model.gradient],
                          "(g, dg/dx, dg/dy, dg/dphi, dg/dk)."),
@@ -112,6 +162,10 @@ def design_functions(word: str) -> list[str]:
                          "Second derivatives of g: xx xy xphi xk yy yphi yk phiphi phik kk."),
         _function_source(f"{word}_row_entry", args, [*model.row, model.entry],
                          "(J_i1, J_i2, J_i3, k_i): the paper's row of J and entry of K, derived."),
+        _function_source(f"{word}_row", args, list(model.row), "(J_i1, J_i2, J_i3): the row of J alone."),
+        _function_source(f"{word}_row_jacobian", args,
+                         [*model.row, *(sp.diff(e, v) for v in POSE for e in model.row)],
+                         "(J_i1, J_i2, J_i3, then d(J_i1, J_i2, J_i3)/dx, /dy, /dphi) at fixed k."),
     ]
     points = [model.vectors["B"][0], model.vectors["B"][1]]
     if "C" in model.vectors:
@@ -142,6 +196,7 @@ def generate() -> str:
     parts = [HEADER.format(version=sp.__version__), *determinant_functions()]
     for word in DESIGNS:
         parts.extend(design_functions(word))
+        parts.extend(pose_det_function(word))
     return "\n\n\n".join(parts) + "\n"
 
 

@@ -52,8 +52,11 @@ def tampered(doc, how):
         leaf = doc["leaves"][len(doc["leaves"]) // 2]
         leaf["box"][0][1] = repr(float(leaf["box"][0][1]) + 1e-4)
     elif how == "status":
-        n, m = first(doc, lambda m: m["status"] in ("undecided", "type2"))
+        # a proven sign change called regular is false whatever the sign (an undecided one
+        # turned regular might happen to be true, and the checker would rightly accept it)
+        n, m = first(doc, lambda m: m["status"] == "type2")
         m["status"], m["sign"] = "regular", 1
+        m.pop("witness")
     elif how == "sign":
         n, m = first(doc, lambda m: m["status"] == "regular")
         m["sign"] = -m["sign"]
