@@ -395,7 +395,8 @@ def codac_pave(box, eps, *, depth_matched=False, audit=True, return_leaves=False
     return out
 
 
-GRIDS = ("midpoint", "codac-depth", "codac-eps")
+GRIDS = ("midpoint", "codac-depth", "codac-eps", "pcr-certify")
+PCR_SPLIT_RATIO = 127 / 256  # certify.box.SPLIT_RATIO
 
 
 def grid_edges(lo, hi, n, grid="midpoint"):
@@ -412,6 +413,8 @@ def grid_edges(lo, hi, n, grid="midpoint"):
         grid of ``n`` cells.  ``"codac-depth"``: ``log2 n`` levels of
         bisection at 0.49 (:data:`CODAC_SPLIT_RATIO`), ``n`` unequal cells,
         the grid of :func:`codac_pave` with ``depth_matched=True``.
+        ``"pcr-certify"``: ``log2 n`` levels of cuts at 127/256, the finest
+        leaves of pcr-certify's engine (``certify.box``).
         ``"codac-eps"``: bisect at 0.49 while a cell is wider than
         ``(hi - lo) / n``, the grid of :func:`codac_pave` by default (more
         than ``n`` cells: 48 for n = 32, 86 for 64, 192 for 128).  In both
@@ -431,7 +434,7 @@ def grid_edges(lo, hi, n, grid="midpoint"):
     if grid not in GRIDS:
         raise ValueError(f"grid must be one of {GRIDS}")
     e = (hi - lo) / n
-    ratio = 0.5 if grid == "midpoint" else CODAC_SPLIT_RATIO
+    ratio = {"midpoint": 0.5, "pcr-certify": PCR_SPLIT_RATIO}.get(grid, CODAC_SPLIT_RATIO)
     cells = [(0.0, (hi - lo) / e)]  # normalised
     for level in range(64):
         done = level >= depth if grid != "codac-eps" else all(b - a <= 1.0 for a, b in cells)

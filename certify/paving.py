@@ -45,6 +45,7 @@ class PoseDetJ:
     def __init__(self, robot: Robot):
         if not pose_only(robot):
             raise ValueError(f"{robot.design_name}: det J depends on the curvatures")
+        self.robot = robot
         self.jacobian = getattr(_generated, f"{robot.design}_row_jacobian")
         self.row = getattr(_generated, f"{robot.design}_row")
         self.mean_value = getattr(_generated, f"{robot.design}_det_mean_value")
@@ -146,45 +147,127 @@ def _variation(values: np.ndarray) -> np.ndarray:
                      np.abs(v[:, :, :, 2] - v[:, :, :, 0]).mean(axis=(1, 2))], axis=1)
 
 
-def pave_sign(f: PoseDetJ, root: Box, depths, ratio: float = SPLIT_RATIO,
-              progress=None) -> tuple[list[PavedBox], int]:
+def _last_chance(f: PoseDetJ, box: Box, pts, values) -> PavedBox:
+    """A finest box that neither proof settled: a finer float look, then a cover by halves.
+
+    A sign change the 27 samples missed may show on a 5 x 5 x 5 grid (then
+    two Arb point values prove it); a regular box whose enclosure is a little
+    too wide is often proven on its two halves (a claim over a box is proven
+    on a cover of it).
+    """
+    t = np.linspace(0.0, 1.0, 5)
+    grid = np.stack(np.meshgrid(*[lo + (hi - lo) * t for lo, hi in zip(box.lo, box.hi)], indexing="ij"), -1)
+    grid = grid.reshape(-1, 3)
+    v = f.floats(grid[:, 0], grid[:, 1], grid[:, 2])
+    if v.min() < 0 < v.max():
+        hi_p, lo_p = tuple(grid[v.argmax()]), tuple(grid[v.argmin()])
+        if sign(f.at(hi_p)) == 1 and sign(f.at(lo_p)) == -1:
+            return PavedBox(box, "type2", 0, ((hi_p, 1), (lo_p, -1)))
+        return PavedBox(box, "undecided")
+    s = _covered_sign(f, box, _variation(values[None, :])[0], COVER_DEPTH)
+    return PavedBox(box, "regular", s) if s else PavedBox(box, "undecided")
+
+
+COVER_DEPTH = 3   # a finest box may be covered by up to 2^3 pieces to prove it regular
+
+
+def _covered_sign(f: PoseDetJ, box: Box, variation, depth: int) -> int:
+    """The sign of det J over the box, proven on the box or on a cover of it by halves; 0 if not."""
+    s = sign(f.over(box, True))
+    if s or depth == 0:
+        return s
+    axis = int(np.argmax(variation / np.maximum(np.asarray(box.widths), 1e-300) * np.asarray(box.widths)))
+    a, b = box.split(axis, 0.5)
+    sa = _covered_sign(f, a, variation, depth - 1)
+    return sa if sa and _covered_sign(f, b, variation, depth - 1) == sa else 0
+
+
+def _level(f: PoseDetJ, frontier: list[Box], depths, ratio: float) -> tuple[list[PavedBox], list[Box]]:
+    """One level of the search over a list of boxes: their leaves, and the boxes cut for the next."""
+    leaves: list[PavedBox] = []
+    pts = _sample(frontier)
+    values = f.floats(pts[..., 0], pts[..., 1], pts[..., 2])
+    vmin, vmax = values.min(axis=1), values.max(axis=1)
+    variation = _variation(values)
+    nxt: list[Box] = []
+    for n, box in enumerate(frontier):
+        finest = all(box.depth(a) >= d for a, d in enumerate(depths))
+        if vmin[n] > 0 or vmax[n] < 0:
+            # an Arb proof is worth trying when det J stays clear of 0 compared with how
+            # much it varies over the box, or when the box cannot be cut any more
+            clearance = min(abs(vmin[n]), abs(vmax[n])) / (vmax[n] - vmin[n] + 1e-300)
+            if finest or clearance > CLEARANCE:
+                s = sign(f.over(box, finest))
+                if s:
+                    leaves.append(PavedBox(box, "regular", s))
+                    continue
+        elif finest:
+            hi_p, lo_p = tuple(pts[n, values[n].argmax()]), tuple(pts[n, values[n].argmin()])
+            if sign(f.at(hi_p)) == 1 and sign(f.at(lo_p)) == -1:
+                leaves.append(PavedBox(box, "type2", 0, ((hi_p, 1), (lo_p, -1))))
+                continue
+        if finest:
+            leaves.append(_last_chance(f, box, pts[n], values[n]))
+            continue
+        open_axes = [a for a in range(3) if box.depth(a) < depths[a]]
+        axis = max(open_axes, key=lambda a: (variation[n, a], depths[a] - box.depth(a)))
+        nxt.extend(box.split(axis, ratio))
+    return leaves, nxt
+
+
+_WORKER: dict = {}
+
+
+def _worker_init(robot, bits):
+    from flint import ctx
+
+    ctx.prec = bits
+    _WORKER["f"] = PoseDetJ(robot)
+
+
+def _worker_level(args):
+    frontier, depths, ratio = args
+    return _level(_WORKER["f"], frontier, depths, ratio)
+
+
+CHUNK = 256   # boxes per task: large enough that pickling costs little next to the Arb work
+
+
+def pave_sign(f: PoseDetJ, root: Box, depths, ratio: float = SPLIT_RATIO, progress=None,
+              workers: int = 1) -> tuple[list[PavedBox], int]:
     """Pave ``root`` by the proven sign of det J down to ``depths`` cuts per axis.
 
-    Returns the leaves and the number of boxes examined.
+    With ``workers > 1`` every level is shared out in chunks to a pool of
+    processes; the leaves are the same, in the same order, for any number of
+    workers.  Returns the leaves and the number of boxes examined.
     """
     leaves: list[PavedBox] = []
     frontier = [root]
     inner = 0
-    while frontier:
-        inner += len(frontier)
-        pts = _sample(frontier)
-        values = f.floats(pts[..., 0], pts[..., 1], pts[..., 2])
-        vmin, vmax = values.min(axis=1), values.max(axis=1)
-        variation = _variation(values)
-        nxt = []
-        for n, box in enumerate(frontier):
-            finest = all(box.depth(a) >= d for a, d in enumerate(depths))
-            if vmin[n] > 0 or vmax[n] < 0:
-                # an Arb proof is worth trying when det J stays clear of 0 compared with how
-                # much it varies over the box, or when the box cannot be cut any more
-                clearance = min(abs(vmin[n]), abs(vmax[n])) / (vmax[n] - vmin[n] + 1e-300)
-                if finest or clearance > CLEARANCE:
-                    s = sign(f.over(box, finest))
-                    if s:
-                        leaves.append(PavedBox(box, "regular", s))
-                        continue
-            elif finest:
-                hi_p, lo_p = tuple(pts[n, values[n].argmax()]), tuple(pts[n, values[n].argmin()])
-                if sign(f.at(hi_p)) == 1 and sign(f.at(lo_p)) == -1:
-                    leaves.append(PavedBox(box, "type2", 0, ((hi_p, 1), (lo_p, -1))))
-                    continue
-            if finest:
-                leaves.append(PavedBox(box, "undecided"))
-                continue
-            open_axes = [a for a in range(3) if box.depth(a) < depths[a]]
-            axis = max(open_axes, key=lambda a: (variation[n, a], depths[a] - box.depth(a)))
-            nxt.extend(box.split(axis, ratio))
-        if progress is not None:
-            progress(len(leaves), len(nxt))
-        frontier = nxt
+    pool = None
+    if workers > 1:
+        import multiprocessing as mp
+
+        from flint import ctx
+
+        pool = mp.get_context("fork").Pool(workers, _worker_init, (f.robot, ctx.prec))
+    try:
+        while frontier:
+            inner += len(frontier)
+            if pool is None or len(frontier) < 2 * CHUNK:
+                new_leaves, nxt = _level(f, frontier, depths, ratio)
+            else:
+                chunks = [frontier[i:i + CHUNK] for i in range(0, len(frontier), CHUNK)]
+                new_leaves, nxt = [], []
+                for lv, nx in pool.imap(_worker_level, [(c, depths, ratio) for c in chunks]):
+                    new_leaves += lv
+                    nxt += nx
+            leaves += new_leaves
+            if progress is not None:
+                progress(len(leaves), len(nxt))
+            frontier = nxt
+    finally:
+        if pool is not None:
+            pool.close()
+            pool.join()
     return leaves, inner

@@ -1,0 +1,99 @@
+"""Benchmark: det J of the untwisted 3-RFR, paved by Codac 2's SIVIA and by pcr-certify, in one run.
+
+    python bench/bench_rfr_codac.py [n ...]        (default: 32 64 128)
+
+For each n, the box x, y in [-0.12, 0.12], phi in [-pi/2, pi/2] is paved at
+eps = side / n on each axis by
+
+* Codac 2 ``sivia`` on the same det J (cofactor-expanded; see
+  ``bench/codac_side.py``), run in a child process because importing codac
+  switches the process's floating-point rounding mode;
+* pcr-certify's engine on the same robot with ``type2_only`` (det J of 3-RFR
+  does not depend on the postures), every claim proven in Arb;
+
+and prints wall times, their ratio, leaf counts, the volume each leaves not
+proven sign-definite ("undecided" for Codac's boundary; "type2 + undecided"
+for ours, type2 being proven to contain det J = 0), and the oracle: the
+fraction of the finest cells that truly meet det J = 0, estimated by dense
+sampling, for the same stopping rule as each engine (ours: log2 n cuts per
+axis at 127/256; Codac's: cut at 0.49 while wider than eps).  No paving with
+that stopping rule can leave less than its oracle undecided.
+
+The machine is shared and noisy: compare the ratios, not the seconds.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from fractions import Fraction
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent))
+sys.path.insert(0, str(HERE))
+
+from certify.box import Box  # noqa: E402
+from codac_side import BENCH_BOX, oracle_boundary_fraction  # noqa: E402
+from regions.jobs import certify_robot  # noqa: E402
+from regions.robot_file import load_robot  # noqa: E402
+
+CODAC_CHILD = """
+import json, sys
+sys.path.insert(0, {here!r})
+from codac_side import codac_pave
+r = codac_pave({box!r}, {eps!r}, audit=False)
+print(json.dumps({{k: r[k] for k in ("seconds", "leaves", "boundary_fraction", "codac_version")}}))
+"""
+
+
+def codac(box, eps) -> dict:
+    out = subprocess.run([sys.executable, "-c", CODAC_CHILD.format(here=str(HERE), box=box, eps=eps)],
+                         check=True, capture_output=True, text=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def ours(robot, box, eps) -> dict:
+    root = Box(*zip(*box))
+    t = time.perf_counter()
+    doc, leaves, engine = certify_robot(robot, root, eps, type2_only=True)
+    seconds = time.perf_counter() - t
+    vol = {s: Fraction(0) for s in ("regular", "type2", "undecided")}
+    V = root.volume()
+    for lf in leaves:
+        vol[lf.modes[0].status] += lf.box.volume() / V
+    return {"seconds": seconds, "leaves": len(leaves), "boxes": engine.stats.boxes,
+            **{f"{k}_fraction": float(v) for k, v in vol.items()}}
+
+
+def main(argv) -> int:
+    ns = [int(a) for a in argv] or [32, 64, 128]
+    robot = load_robot(HERE / "3-RFR-untwisted.toml")
+    print(f"# {' '.join(['python', 'bench/bench_rfr_codac.py', *map(str, ns)])}   (cpus: {os.cpu_count()})")
+    print("# box x, y in [-0.12, 0.12], phi in [-pi/2, pi/2]; eps = side/n per axis; times are wall seconds")
+    header = (f"{'n':>4} {'codac s':>8} {'ours s':>7} {'speed-up':>8} {'codac leaves':>12} {'our leaves':>10} "
+              f"{'codac undec.':>12} {'ours undec.':>11} {'(proven t2)':>11} {'oracle ours':>11} "
+              f"{'ours/oracle':>11} {'oracle codac':>12} {'codac/oracle':>12}")
+    print(header)
+    for n in ns:
+        eps = tuple((hi - lo) / n for lo, hi in BENCH_BOX)
+        c = codac(BENCH_BOX, eps)
+        o = ours(robot, BENCH_BOX, eps)
+        oracle_ours = oracle_boundary_fraction(BENCH_BOX, n, grid="pcr-certify")["fraction"]
+        oracle_codac = oracle_boundary_fraction(BENCH_BOX, n, grid="codac-eps")["fraction"]
+        not_regular = o["type2_fraction"] + o["undecided_fraction"]
+        print(f"{n:>4} {c['seconds']:>8.2f} {o['seconds']:>7.2f} {c['seconds'] / o['seconds']:>7.1f}x "
+              f"{c['leaves']:>12} {o['leaves']:>10} {c['boundary_fraction']:>12.3%} {not_regular:>11.3%} "
+              f"{o['type2_fraction']:>11.3%} {oracle_ours:>11.3%} {not_regular / oracle_ours:>10.2f}x "
+              f"{oracle_codac:>12.3%} {c['boundary_fraction'] / oracle_codac:>11.2f}x", flush=True)
+    print("# undecided: volume not proven of one sign (Codac: boundary leaves; ours: type2, proven to hold a")
+    print("# singularity, plus undecided).  oracle: cells of the engine's own finest grid that meet det J = 0.")
+    print(f"# Codac {c['codac_version']}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
