@@ -113,33 +113,81 @@ class Engine:
         self.pose_only = not getattr(_generated, f"{robot.design}_ROW_USES_K")
 
     # -- the search -----------------------------------------------------------
-    def run(self, root: Box, progress=None) -> list[Leaf]:
+    def run(self, root: Box, progress=None, workers: int = 1) -> list[Leaf]:
+        """The whole map of ``root``, in this process (see ``certify.distribute`` for many)."""
         if self.settings.type2_only:
-            return self._run_type2_only(root, progress)
+            return self._run_type2_only(root, progress, workers)
         start = time.monotonic()
+        self.prepare(root)
+        deadline = None if self.settings.time_limit is None else time.time() + self.settings.time_limit
+        leaves, boxes = self.subtree(self.root_node(root), deadline, self.settings.max_boxes, progress)
+        self.stats.boxes = boxes
+        return self.finish(leaves, start)
+
+    def prepare(self, root: Box) -> None:
         self.depths = depths_for(root, self.settings.eps)
-        leaves: list[Leaf] = []
-        stack = [_Node(root, [s.initial() for s in self.solvers])]
-        s = self.settings
-        with precision(s.precision):
-            while stack:
-                if self._budget_spent(start):
-                    leaves.extend(self._undecided_leaf(n) for n in stack)
-                    break
-                node = stack.pop()
-                self.stats.boxes += 1
-                leaf, children = self.process(node)
-                if leaf is not None:
-                    leaves.append(leaf)
-                    if progress is not None:
-                        progress(leaf)
-                stack.extend(reversed(children))
+
+    def root_node(self, root: Box) -> "_Node":
+        return _Node(root, [s.initial() for s in self.solvers])
+
+    def finish(self, leaves: list[Leaf], start: float) -> list[Leaf]:
+        """Leaves in depth-first order of the bisection tree, whatever order they came in."""
         leaves.sort(key=lambda lf: _path_key(lf.box.path))
         self.stats.leaves = len(leaves)
         self.stats.seconds = time.monotonic() - start
         return leaves
 
-    def _run_type2_only(self, root: Box, progress=None) -> list[Leaf]:
+    def subtree(self, node: "_Node", deadline: float | None = None, max_boxes: int | None = None,
+                progress=None) -> tuple[list[Leaf], int]:
+        """Depth-first search below ``node``: its leaves and the number of boxes examined.
+
+        A box's outcome depends on the box and what its parent proved only, so
+        subtrees are independent: searched here or anywhere else, in any
+        order, they give the same leaves.  ``deadline`` (``time.time()``) and
+        ``max_boxes`` end the search early; what is left is ``undecided``.
+        """
+        leaves: list[Leaf] = []
+        stack = [node]
+        boxes = 0
+        with precision(self.settings.precision):
+            while stack:
+                spent = self._budget_spent(boxes, max_boxes, deadline)
+                if spent:
+                    self.stats.stopped_early = spent
+                    leaves.extend(self._undecided_leaf(n) for n in stack)
+                    break
+                n = stack.pop()
+                boxes += 1
+                leaf, children = self.process(n)
+                if leaf is not None:
+                    leaves.append(leaf)
+                    if progress is not None:
+                        progress(leaf)
+                stack.extend(reversed(children))
+        return leaves, boxes
+
+    def frontier(self, root: Box, size: int) -> tuple[list[Leaf], list["_Node"], int]:
+        """Breadth-first from ``root`` until ``size`` open subtrees (or none) are left.
+
+        Returns the leaves met on the way, the open nodes in tree order, and
+        the boxes examined.  The nodes are the units of work handed out.
+        """
+        leaves: list[Leaf] = []
+        nodes = [self.root_node(root)]
+        boxes = 0
+        with precision(self.settings.precision):
+            while nodes and len(nodes) < size:
+                nxt = []
+                for n in nodes:
+                    boxes += 1
+                    leaf, children = self.process(n)
+                    if leaf is not None:
+                        leaves.append(leaf)
+                    nxt.extend(children)
+                nodes = nxt
+        return leaves, nodes, boxes
+
+    def _run_type2_only(self, root: Box, progress=None, workers: int = 1) -> list[Leaf]:
         """det J's sign alone, for designs where it is a function of the pose (certify.paving)."""
         if not self.pose_only:
             raise ValueError(f"{self.robot.design_name}: det J depends on the postures; type2_only needs "
@@ -147,7 +195,8 @@ class Engine:
         start = time.monotonic()
         self.depths = depths_for(root, self.settings.eps)
         with precision(self.settings.precision):
-            paved, self.stats.boxes = pave_sign(PoseDetJ(self.robot), root, self.depths, SPLIT_RATIO)
+            paved, self.stats.boxes = pave_sign(PoseDetJ(self.robot), root, self.depths, SPLIT_RATIO,
+                                                  workers=workers)
         leaves = [Leaf(p.box, [], [ModeResult(None, p.status, p.sign, p.witness)], self.settings.precision)
                   for p in paved]
         leaves.sort(key=lambda lf: _path_key(lf.box.path))
@@ -155,15 +204,13 @@ class Engine:
         self.stats.seconds = time.monotonic() - start
         return leaves
 
-    def _budget_spent(self, start) -> bool:
-        s = self.settings
-        if s.max_boxes is not None and self.stats.boxes >= s.max_boxes:
-            self.stats.stopped_early = f"--max-boxes {s.max_boxes}"
-            return True
-        if s.time_limit is not None and time.monotonic() - start >= s.time_limit:
-            self.stats.stopped_early = f"--time-limit {s.time_limit}"
-            return True
-        return False
+    @staticmethod
+    def _budget_spent(boxes: int, max_boxes: int | None, deadline: float | None) -> str | None:
+        if max_boxes is not None and boxes >= max_boxes:
+            return "max_boxes"
+        if deadline is not None and time.time() >= deadline:
+            return "time_limit"
+        return None
 
     def _undecided_leaf(self, node: _Node) -> Leaf:
         """A box the budget did not reach: everything not already final is undecided."""
@@ -211,7 +258,8 @@ class Engine:
                 if result.status == UNDECIDED and finest:
                     if points is None:
                         points = _witness_grid(box)
-                    result = self._type2_witness(idx, cells, points, branches) or result
+                    result = (self._type2_witness(idx, cells, points, branches)
+                              or self._covered_regular(idx, cells, box, points, branches) or result)
             modes.append(result)
             if result.status in FINAL:
                 finals[key] = result
@@ -298,15 +346,54 @@ class Engine:
             return None
         return ModeResult(idx, TYPE2, witness=((found[1], 1), (found[-1], -1)))
 
+    def _float_dets(self, cells, points, cache) -> list[float]:
+        """det J (floats, steering only) at the candidate poses, on these postures."""
+        key = ("float-dets", "pose-only" if self.pose_only else tuple(c.key for c in cells))
+        if key not in cache:
+            values = []
+            for p in points:
+                rows = []
+                for i, c in enumerate(cells):
+                    k = self._float_root(i, c, p, cache)
+                    rows += self.solvers[i].float_row(p, k)
+                values.append(float(det3(SCALAR, *rows)))
+            cache[key] = values
+        return cache[key]
+
+    def _covered_regular(self, idx, cells, box: Box, points, cache) -> ModeResult | None:
+        """``regular`` proven on a cover of the leaf by its 2 x 2 x 2 sub-boxes, all of one sign.
+
+        A leaf at eps is not split further, but its claim may be proven piece
+        by piece: each sub-box gets its own tightened posture hulls and det J
+        enclosure (the cells' proofs hold on every sub-box).  Tried only when
+        the floats show no sign change; the verifier re-proves it on its own
+        cover.
+        """
+        if any(c.kind != POSTURE for c in cells):
+            return None
+        values = self._float_dets(cells, points, cache)
+        if not (min(values) > 0 or max(values) < 0):
+            return None
+        want = 1 if values[0] > 0 else -1
+        for sub in _cover(box):
+            ctx = BoxContext.of(sub)
+            if self.pose_only:
+                key = ("cover", sub.lo, sub.hi)
+                if key not in cache:
+                    bs = tuple(pose_branch(solver.enc, ctx.X, ctx.centre, ctx.deltas) for solver in self.solvers)
+                    cache[key] = det_range(bs, ctx.deltas)[0]
+                D = cache[key]
+            else:
+                sub_cache = cache.setdefault(("cover", sub.lo, sub.hi), {})
+                bs = tuple(self._branch(i, c, ctx, sub_cache) for i, c in enumerate(cells))
+                D = det_range(bs, ctx.deltas)[0]
+            if sign(D) != want:
+                return None
+        return ModeResult(idx, REGULAR, want)
+
     def _witness(self, cells, points, cache):
         """Two poses of the box with det J proven > 0 and < 0 on these postures, or None."""
-        values = []
-        for p in points:
-            rows = []
-            for i, c in enumerate(cells):
-                k = self._float_root(i, c, p, cache)
-                rows += self.solvers[i].float_row(p, k)
-            values.append(float(det3(SCALAR, *rows)))
+        values = self._float_dets(cells, points, cache)
         hi_i = max(range(len(points)), key=lambda n: values[n])
         lo_i = min(range(len(points)), key=lambda n: values[n])
         if not (values[hi_i] > 0 > values[lo_i]):
@@ -342,6 +429,14 @@ class Engine:
         if any(score[a] > 0 for a in open_axes):
             return max(open_axes, key=lambda a: score[a])
         return max(open_axes, key=lambda a: self.depths[a] - box.depth(a))
+
+
+def _cover(box: Box) -> list[Box]:
+    """The box cut once across each axis: 8 sub-boxes."""
+    boxes = [box]
+    for axis in range(3):
+        boxes = [half for b in boxes for half in b.split(axis)]
+    return boxes
 
 
 def _witness_grid(box: Box) -> list[tuple[float, float, float]]:

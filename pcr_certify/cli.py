@@ -119,8 +119,10 @@ def _postures_arg(texts):
 
 def cmd_run(args) -> int:
     from certify.box import Box
-    from regions.jobs import DEFAULT_EPS_FRACTION, certify_robot
-    from regions.mapfile import write_map, write_npz
+    from certify.distribute import default_workers
+    from regions.checkpoint import CheckpointError
+    from regions.jobs import DEFAULT_EPS_FRACTION, certify_to_file
+    from regions.progress import progress_bar
     from regions.summary import summary_text, volumes
 
     robot = _robot(args.robot)
@@ -137,12 +139,23 @@ def cmd_run(args) -> int:
         eps = tuple(w * args.eps[0] for w in box.widths) if len(args.eps) == 1 else tuple(args.eps)
     else:
         eps = tuple(w * DEFAULT_EPS_FRACTION for w in box.widths)
-    doc, leaves, engine = certify_robot(robot, box, eps, _postures_arg(args.postures) if args.postures else None,
-                                        precision=args.precision, max_boxes=args.max_boxes,
-                                        time_limit=args.time_limit, type2_only=args.type2_only)
-    write_map(args.out, doc)
-    if args.npz:
-        write_npz(args.npz, leaves)
+    workers = args.workers if args.workers is not None else default_workers()
+    if workers < 1:
+        raise UserError(f"--workers {workers}: expected a positive number of processes")
+    try:
+        with progress_bar(enabled=not args.quiet, label=robot.design_name) as progress:
+            doc, leaves, _ = certify_to_file(
+                robot, args.out, npz=args.npz, box=box, eps=eps,
+                postures=_postures_arg(args.postures) if args.postures else None, precision=args.precision,
+                max_boxes=args.max_boxes, time_limit=args.time_limit, type2_only=args.type2_only,
+                workers=workers, scheduler=args.scheduler, resume=args.resume, progress=progress,
+                checkpoint_every=args.checkpoint_every)
+    except CheckpointError as exc:
+        raise UserError(str(exc)) from None
+    except KeyboardInterrupt:
+        print(f"pcr-certify: interrupted; the finished work is in {args.out}.checkpoint "
+              "(run again with --resume)", file=sys.stderr)
+        return 130
     print(summary_text(doc["run"], volumes(leaves, box.volume()), args.out,
                        f"{robot.design_name} {robot.name}".rstrip()))
     return 0
@@ -217,6 +230,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--time-limit", type=float, help="stop after this many seconds (the rest: undecided)")
     p.add_argument("--out", required=True, help="the map file to write (JSON)")
     p.add_argument("--npz", help="also write the leaves as numpy arrays")
+    p.add_argument("--workers", type=int, help="processes sharing the search (default: all cores)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="a Dask scheduler (tcp://HOST:PORT), or 'local' for a LocalCluster (needs pcr-certify[dask])")
+    p.add_argument("--resume", action="store_true", help="continue an interrupted run from OUT.checkpoint")
+    p.add_argument("--checkpoint-every", type=float, default=5.0, metavar="SECONDS",
+                   help="save the finished work to OUT.checkpoint this often (default 5)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--type2-only", action="store_true",
                    help="3-RFR, 3-RFP, 3-PFR: map det J's sign alone (it ignores the postures); much faster")
     p.set_defaults(func=cmd_run)

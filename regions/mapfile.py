@@ -28,7 +28,9 @@ Writes are atomic: a temporary file in the same folder, then a rename.
 from __future__ import annotations
 
 import json
+import math
 import os
+import re
 import tempfile
 from pathlib import Path
 
@@ -43,15 +45,36 @@ SCHEMA = "pcr-region-map/1"
 KINDS = ("free", "posture", "fold", "limit", "unresolved")
 
 __all__ = ["SCHEMA", "MapError", "map_document", "write_map", "read_map", "write_npz", "robot_from_map",
-           "leaf_from_json", "exact", "number"]
+           "leaf_from_json", "exact", "number", "atomic_write"]
+
+
+MAX_PRECISION = 4096      # bits: a map asking for more is refused (verifying at it would take for ever)
+MAX_DEPTH = 100           # nesting of JSON arrays and objects (a map needs 6)
 
 
 class MapError(ValueError):
     """A map file that is not a valid pcr-region-map/1, said in one line."""
 
     def __init__(self, path, key: str, expected: str):
-        self.path, self.key = str(path), key
-        super().__init__(f"{path}: {key}: expected {expected}")
+        self.path, self.key = str(path), _printable(key)
+        super().__init__(f"{_printable(path)}: {self.key}: expected {_printable(expected)}")
+
+
+def _printable(text) -> str:
+    """The text on one line: characters that would break or colour it (newlines, escapes) spelled out."""
+    text = str(text)
+    return text if text.isprintable() else "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+
+
+def _show(value) -> str:
+    """A value from the file, short, for a message."""
+    if isinstance(value, (dict, list)):
+        return f"a JSON {'object' if isinstance(value, dict) else 'array'}"
+    try:
+        text = repr(value)
+    except ValueError:                 # an int past str()'s digit limit
+        text = "a huge integer"
+    return text if len(text) <= 40 else text[:37] + "..."
 
 
 def exact(v: float) -> str:
@@ -59,16 +82,75 @@ def exact(v: float) -> str:
     return repr(float(v))
 
 
+_DECIMAL = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
+
+
 def number(text, path="<map>", key="?") -> float:
+    """A finite real: a decimal string (what maps write), or a JSON number."""
     if isinstance(text, bool) or not isinstance(text, (str, int, float)):
-        raise MapError(path, key, "a number written as a string")
+        raise MapError(path, key, f"a number written as a string, got {_show(text)}")
+    if isinstance(text, str) and not _DECIMAL.fullmatch(text):
+        raise MapError(path, key, f"a decimal number, got {_show(text)}")
     try:
         v = float(text)
-    except ValueError:
-        raise MapError(path, key, f"a number, got {text!r}") from None
-    if v != v or v in (float("inf"), float("-inf")):
-        raise MapError(path, key, "a finite number")
+    except (ValueError, OverflowError):
+        raise MapError(path, key, f"a finite number, got {_show(text)}") from None
+    if not math.isfinite(v):
+        raise MapError(path, key, f"a finite number, got {_show(text)}")
     return v
+
+
+def integer(value, path="<map>", key="?", lo=None, hi=None) -> int:
+    """A JSON integer (not a boolean, not a float) in [lo, hi]."""
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise MapError(path, key, f"an integer, got {_show(value)}")
+    if (lo is not None and value < lo) or (hi is not None and value > hi):
+        rng = f"at least {lo}" if hi is None else f"at most {hi}" if lo is None else f"in {lo} ... {hi}"
+        raise MapError(path, key, f"an integer {rng}, got {_show(value)}")
+    return value
+
+
+def _table(value, path, key) -> dict:
+    if not isinstance(value, dict):
+        raise MapError(path, key, f"a JSON object, got {_show(value)}")
+    return value
+
+
+def _array(value, path, key, n=None, what="") -> list:
+    if not isinstance(value, list) or (n is not None and len(value) != n):
+        raise MapError(path, key, (f"a list of {n} {what}" if n is not None else "a list").rstrip()
+                       + f", got {_show(value) if not isinstance(value, list) else f'{len(value)} entries'}")
+    return value
+
+
+def numbers(value, path, key, n) -> tuple[float, ...]:
+    """A list of exactly n numbers."""
+    return tuple(number(v, path, f"{key}[{i}]") for i, v in enumerate(_array(value, path, key, n, "numbers")))
+
+
+def interval(value, path, key, *, strict=False) -> tuple[float, float]:
+    """[lo, hi] with lo <= hi (lo < hi if strict)."""
+    lo, hi = numbers(value, path, key, 2)
+    if not (lo < hi if strict else lo <= hi):
+        raise MapError(path, key, f"[lower, upper] with lower {'<' if strict else '<='} upper, got [{lo!r}, {hi!r}]")
+    return lo, hi
+
+
+def box_bounds(value, path, key) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """Three [lo, hi] pairs (x, y, phi), lo <= hi: the box's (lo, hi) corners."""
+    pairs = [interval(iv, path, f"{key}[{a}]") for a, iv in enumerate(_array(value, path, key, 3, "[lo, hi] pairs"))]
+    return tuple(lo for lo, _ in pairs), tuple(hi for _, hi in pairs)
+
+
+def pose(value, path, key) -> tuple[float, float, float]:
+    return numbers(value, path, key, 3)
+
+
+def postures_index(value, path, key) -> tuple[int, int, int] | None:
+    """A mode's postures: three 0-based indices, or null (a type2_only map)."""
+    if value is None:
+        return None
+    return tuple(integer(v, path, f"{key}[{i}]", lo=0) for i, v in enumerate(_array(value, path, key, 3, "indices")))
 
 
 # -- robot ----------------------------------------------------------------------
@@ -191,19 +273,20 @@ def leaf_from_json(doc: dict, path="<map>", where="leaf") -> Leaf:
 
 # -- whole maps -------------------------------------------------------------------
 
-def map_document(robot: Robot, root: Box, settings, leaves, stats, version: str, engine_version: str) -> dict:
+def map_document(robot: Robot, root: Box, settings, leaves, stats: dict, version: str, engine_version: str) -> dict:
     return {"schema": SCHEMA,
             "engine": {"name": "pcr-certify", "version": version, "engine": engine_version,
                        "settings": settings.as_json()},
             "robot": robot_document(robot),
             "X0": [[exact(lo), exact(hi)] for lo, hi in zip(root.lo, root.hi)],
             "eps": [exact(e) for e in settings.eps],
-            "run": {"boxes": stats.boxes, "leaves": len(leaves), "seconds": round(stats.seconds, 3),
-                    "stopped_early": stats.stopped_early},
+            "run": {"boxes": stats["boxes"], "leaves": len(leaves), "seconds": round(stats["seconds"], 3),
+                    "stopped_early": stats["stopped_early"]},
             "leaves": [leaf_json(lf) for lf in leaves]}
 
 
-def _atomic_write(path: Path, write) -> None:
+def atomic_write(path: Path, write) -> None:
+    """Call ``write(fh)`` on a temporary file beside ``path``, then rename it over ``path``."""
     path = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")
     try:
@@ -232,7 +315,7 @@ def write_map(path, document: dict) -> None:
             fh.write(json.dumps(leaf, separators=(",", ":")).encode())
             fh.write(b",\n" if i + 1 < len(leaves) else b"\n")
         fh.write(b" ]\n}\n")
-    _atomic_write(Path(path), write)
+    atomic_write(Path(path), write)
 
 
 def read_map(path) -> dict:
@@ -272,4 +355,4 @@ def write_npz(path, leaves) -> None:
                             cells=np.array(cells, dtype=float).reshape(-1, 6),
                             modes=np.array(modes, dtype=np.int64).reshape(-1, 6),
                             statuses=np.array(STATUSES), kinds=np.array(KINDS))
-    _atomic_write(Path(path), write)
+    atomic_write(Path(path), write)

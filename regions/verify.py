@@ -106,9 +106,10 @@ def _gk_range(leg: _Leg, lo, hi, k_lo, k_hi) -> arb:
     return natural.intersection(mv) if natural.overlaps(mv) else natural
 
 
-def _halves(lo, hi):
-    """Split a pose box across its widest (relative) side."""
-    a = max(range(3), key=lambda i: hi[i] - lo[i])
+def _halves(lo, hi, scale=None):
+    """Split a pose box across its widest side, relative to ``scale`` (the claim's box) if given."""
+    scale = scale or (1.0, 1.0, 1.0)
+    a = max(range(3), key=lambda i: (hi[i] - lo[i]) / scale[i])
     m = midpoint(lo[a], hi[a])
     left_hi, right_lo = list(hi), list(lo)
     left_hi[a] = m
@@ -116,13 +117,19 @@ def _halves(lo, hi):
     return (lo, tuple(left_hi)), (tuple(right_lo), hi)
 
 
-def _covered(test, lo, hi, depth=0) -> bool:
-    """test(lo, hi) on the pose box, or on a cover of it by halves, up to MAX_DEPTH."""
+def _covered(test, lo, hi, depth=0, scale=None) -> bool:
+    """test(lo, hi) on the pose box, or on a cover of it by halves, up to MAX_DEPTH.
+
+    Halves are cut across the side widest relative to the claim's own box, so
+    that metres and radians take turns: three levels make the 2 x 2 x 2 cover.
+    """
+    if scale is None:
+        scale = tuple((h - l) or 1.0 for l, h in zip(lo, hi))
     if test(lo, hi):
         return True
     if depth >= MAX_DEPTH or lo == hi:
         return False
-    return all(_covered(test, a, b, depth + 1) for a, b in _halves(lo, hi))
+    return all(_covered(test, a, b, depth + 1, scale) for a, b in _halves(lo, hi, scale))
 
 
 def _sign_on(leg, lo, hi, k_lo, k_hi, want: int, of="g", depth=0) -> bool:
@@ -189,8 +196,37 @@ def _root_ball(leg: _Leg, pose, k_lo, k_hi, s) -> arb:
     return ball(k_lo, k_hi)
 
 
-def _hull(leg: _Leg, lo, hi, cell) -> tuple[float, float]:
-    """A hull of the posture's root over the box, by bisection from both ends of the cell."""
+def _hull(leg: _Leg, lo, hi, cell, start=None) -> tuple[float, float]:
+    """A hull of the posture's root over the box.
+
+    g is monotone in k on the cell (sign ``cell.sign`` of dg/dk, proven by the
+    leg check), so [a, b] holds the root at every pose of the box as soon as
+    g(X, a) has sign -s and g(X, b) sign s.  ``start`` (the map's own hull, or
+    the leaf's hull for a piece of a cover) is used when it passes that test;
+    otherwise bisection from the cell's ends.  Then interval Newton.
+    """
+    s = cell.sign
+    if start is not None and cell.lo <= start[0] <= start[1] <= cell.hi and \
+            sign(_g_range(leg, lo, hi, start[0], start[0])) == -s and \
+            sign(_g_range(leg, lo, hi, start[1], start[1])) == s:
+        a, b = start
+    else:
+        a, b = _bisected_hull(leg, lo, hi, cell)
+    # interval Newton: for every pose p, r(p) = m - g(p, m) / g_k(p, xi) with xi in [a, b]
+    for _ in range(3):
+        m = midpoint(a, b)
+        gk = _gk_range(leg, lo, hi, a, b)
+        if not sign(gk):
+            break
+        N = arb(m) - _g_range(leg, lo, hi, m, m) / gk
+        new_a, new_b = max(a, lower(N)), min(b, upper(N))
+        if not new_a <= new_b or new_b - new_a > 0.9 * (b - a):
+            break
+        a, b = new_a, new_b
+    return a, b
+
+
+def _bisected_hull(leg: _Leg, lo, hi, cell) -> tuple[float, float]:
     a, b, s = cell.lo, cell.hi, cell.sign
     for _ in range(30):                  # while the midpoint is off the root range, halve
         m = midpoint(a, b)
@@ -211,11 +247,14 @@ def _hull(leg: _Leg, lo, hi, cell) -> tuple[float, float]:
 def _det_sign_over(legs, cells, lo, hi, cache: dict) -> int:
     """The sign of det J along three postures over a pose box (0 when not proven on this box)."""
     X, c, d = _box_balls(lo, hi)
-    rows, drows_z, drows_k, k_off, rows_c = [], [], [], [], []
+    rows, drows_z, drows_k, k_off, rows_c, dk_dz = [], [], [], [], [], []
     for i, (leg, cell) in enumerate(zip(legs, cells)):
         key = (i, cell.lo, cell.hi, lo, hi)
         if key not in cache:
-            hull = _hull(leg, lo, hi, cell)
+            # the first box asked about is the leaf itself: its hull seeds those of a cover's pieces
+            leaf_key = ("leaf", i, cell.lo, cell.hi)
+            hull = _hull(leg, lo, hi, cell, cache.get(leaf_key, cell.tight))
+            cache.setdefault(leaf_key, hull)
             cache[key] = (hull, _root_ball(leg, c, *hull, cell.sign))
         (t_lo, t_hi), kc = cache[key]
         T = ball(t_lo, t_hi)
@@ -229,6 +268,8 @@ def _det_sign_over(legs, cells, lo, hi, cache: dict) -> int:
         drows_z.append([[leg.c * H(j, z) for j in range(3)] for z in range(3)])
         drows_k.append([leg.c * H(j, 3) for j in range(3)])
         k_off.append(T - kc)
+        # k(p) is C^1 on the box (dg/dk proven nonzero): dk/dz = -g_z / g_k, over X x T
+        dk_dz.append([-g[1 + z] / g[4] for z in range(3)])
         gc = leg.gradient(tuple(arb(v) for v in c), kc)
         rows_c.append([leg.c * gc[1 + j] for j in range(3)])
     flat = [v for r in rows for v in r]
@@ -244,6 +285,16 @@ def _det_sign_over(legs, cells, lo, hi, cache: dict) -> int:
         dk = sum((drows_k[i][j] * cof[3 * i + j] for j in range(3)), arb(0))
         terms = terms + dk * k_off[i]
     D = _meet(natural, terms)
+    if sign(D):
+        return sign(D)
+    # (1b) the same along the postures: det J(p, k(p)) is a function of the pose alone, and its
+    # total derivative is sum_ij cof_ij (d row_ij/dz + d row_ij/dk_i dk_i/dz)
+    total = at_c
+    for z in range(3):
+        dz = sum(((drows_z[i][z][j] + drows_k[i][j] * dk_dz[i][z]) * cof[3 * i + j]
+                  for i in range(3) for j in range(3)), arb(0))
+        total = total + dz * d[z]
+    D = _meet(D, total)
     if sign(D):
         return sign(D)
     # (2) det is multilinear in its rows r_i + v_i (r_i at the centre, v_i the variation over the
