@@ -411,6 +411,29 @@ class Engine:
             found[sign(det_at_point(rows))] = p
         return found if 1 in found and -1 in found else None
 
+    def det_sign_at(self, cells: list[Cell], pose) -> int:
+        """det J's proven sign at one exact pose of a leaf, on the postures of ``cells`` (0: unproven).
+
+        Each root is enclosed at the pose inside its proven posture cell, then
+        the rows and det J are evaluated on those balls.
+        """
+        with precision(self.settings.precision):
+            rows = []
+            for i, c in enumerate(cells):
+                k = self.solvers[i].root_at(pose, c) if c.kind == POSTURE else arb(0)
+                g = self.solvers[i].enc.gradient(*(arb(v) for v in pose), k)
+                rows += [self.solvers[i].enc.factor * g[1 + j] for j in range(3)]
+            return sign(det_at_point(rows))
+
+    def float_det_at(self, cells: list[Cell], pose) -> float:
+        """The same in floats (steering only)."""
+        rows = []
+        for i, c in enumerate(cells):
+            lo, hi = c.tight or (c.lo, c.hi)
+            k = self.solvers[i].float_root(pose, lo, hi) if c.kind == POSTURE else 0.0
+            rows += self.solvers[i].float_row(pose, k)
+        return float(det3(SCALAR, *rows))
+
     def _float_root(self, i, cell, p, cache) -> float:
         key = ("float-root", i, cell.key, p)
         if key not in cache:

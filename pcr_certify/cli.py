@@ -158,6 +158,56 @@ def cmd_run(args) -> int:
         return 130
     print(summary_text(doc["run"], volumes(leaves, box.volume()), args.out,
                        f"{robot.design_name} {robot.name}".rstrip()))
+    if args.aspect:
+        from regions.report import analyse, analysis_text
+
+        print(analysis_text(analyse(doc, args.out, verify=False)))
+    return 0
+
+
+def cmd_report(args) -> int:
+    from regions.mapfile import MapError
+    from regions.report import analyse, write_report
+
+    doc = _load_map(args.map)
+    try:
+        analysis = analyse(doc, args.map, verify=not args.no_verify)
+    except MapError as exc:
+        raise UserError(str(exc)) from None
+    write_report(analysis, args.out, args.pdf)
+    print(f"report written to {args.out}" + (f" and {args.pdf}" if args.pdf else "")
+          + f" ({analysis.verification or 'verification not run'})")
+    return 0 if not (analysis.verification or "").startswith("REJECTED") else 1
+
+
+def cmd_plot(args) -> int:
+    from regions import plots
+    from regions.mapfile import MapError
+
+    doc = _load_map(args.map)
+    phi = args.phi
+    try:
+        if args.kind == "robot":
+            from regions.mapfile import robot_from_map
+
+            robot = robot_from_map(doc["robot"], args.map)
+            pose = tuple(args.pose) if args.pose else robot.home_pose
+            fig = plots.robot_figure(robot, pose)
+        else:
+            if phi is None:
+                phi = float(doc["robot"]["home"]["pose"][2])
+            if args.kind == "slice":
+                fig = plots.slice_figure(doc, phi, mode=tuple(_postures_arg([args.mode])[0]) if args.mode else None)
+            elif args.kind == "postures":
+                fig = plots.posture_count_figure(doc, args.leg - 1, phi)
+            else:
+                fig = plots.singular_boxes_3d(doc)
+        plots.save(fig, args.out)
+    except MapError as exc:
+        raise UserError(str(exc)) from None
+    except ValueError as exc:
+        raise UserError(f"{args.map}: {exc}") from None
+    print(f"{args.kind} picture written to {args.out}")
     return 0
 
 
@@ -240,6 +290,26 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--type2-only", action="store_true",
                    help="3-RFR, 3-RFP, 3-PFR: map det J's sign alone (it ignores the postures); much faster")
     p.set_defaults(func=cmd_run)
+
+    p.add_argument("--aspect", choices=["home"],
+                   help="after the run, report the home aspect and the singularity-free zones about home")
+
+    p = sub.add_parser("report", help="the design verification report of a map (self-contained HTML, or PDF)")
+    p.add_argument("map")
+    p.add_argument("--out", required=True, help="the HTML file to write")
+    p.add_argument("--pdf", help="also write a PDF")
+    p.add_argument("--no-verify", action="store_true", help="skip re-proving the map (the report says so)")
+    p.set_defaults(func=cmd_report)
+
+    p = sub.add_parser("plot", help="a picture of a map or of its robot (PNG or SVG by the suffix of --out)")
+    p.add_argument("map")
+    p.add_argument("kind", choices=["slice", "postures", "singular", "robot"], nargs="?", default="slice")
+    p.add_argument("--phi", type=float, help="slice orientation in rad (default: the home orientation)")
+    p.add_argument("--mode", metavar="I,J,K", help="slice: colour by this mode label instead of the worst mode")
+    p.add_argument("--leg", type=int, default=1, choices=[1, 2, 3], help="postures: which leg")
+    p.add_argument("--pose", nargs=3, type=float, metavar=("X", "Y", "PHI"), help="robot: the pose (default home)")
+    p.add_argument("--out", required=True)
+    p.set_defaults(func=cmd_plot)
 
     p = sub.add_parser("verify", help="re-prove every claim of a region map, independently")
     p.add_argument("map")

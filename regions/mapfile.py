@@ -49,7 +49,6 @@ __all__ = ["SCHEMA", "MapError", "map_document", "write_map", "read_map", "write
 
 
 MAX_PRECISION = 4096      # bits: a map asking for more is refused (verifying at it would take for ever)
-MAX_DEPTH = 100           # nesting of JSON arrays and objects (a map needs 6)
 
 
 class MapError(ValueError):
@@ -177,33 +176,59 @@ def robot_document(robot: Robot) -> dict:
 
 
 def robot_from_map(doc: dict, path="<map>") -> Robot:
+    """The map's robot, every parameter the design needs present and typed (MapError otherwise)."""
     from symbolic.designs import DESIGNS, normalize_design_name
 
+    doc = _table(doc, path, "robot")
+    design = doc.get("design")
+    if not isinstance(design, str):
+        raise MapError(path, "robot.design", f"a design name such as '3-RFR', got {_show(design)}")
     try:
-        word = normalize_design_name(doc["design"])
-        legs = []
-        for i, entry in enumerate(doc["legs"]):
-            d = DESIGNS[word]
-            get = lambda k: number(entry[k], path, f"robot.legs[{i}].{k}") if k in entry else None  # noqa: E731
-            pair = lambda k: tuple(number(v, path, f"robot.legs[{i}].{k}") for v in entry[k]) \
-                if entry.get(k) is not None else None  # noqa: E731
-            legs.append(Leg(word, a=pair("a"), b=pair("b"), link_length=get("link_length"),
-                            link_angle=get("link_angle") if d.link_frame != "free" else None,
-                            rigid_length=get("rigid_length") if d.has_rigid_length else None,
-                            prismatic_angle=get("prismatic_angle") if d.prismatic else None,
-                            curvature_limits=pair("curvature_limits"),
-                            stroke_limits=pair("stroke_limits") if d.prismatic else None))
-        if len(legs) != 3:
-            raise MapError(path, "robot.legs", "three legs")
-        home = doc["home"]
-        return Robot(word, tuple(legs),
-                     tuple(number(v, path, "robot.home.pose") for v in home["pose"]),
-                     tuple(tuple(number(v, path, "robot.workspace") for v in iv) for iv in doc["workspace"]),
-                     None if home.get("curvatures") is None
-                     else tuple(number(v, path, "robot.home.curvatures") for v in home["curvatures"]),
-                     doc.get("name", ""))
-    except (KeyError, TypeError, IndexError) as exc:
-        raise MapError(path, "robot", f"a complete robot parameter set ({type(exc).__name__}: {exc})") from None
+        word = normalize_design_name(design)
+    except KeyError:
+        raise MapError(path, "robot.design", "one of " + ", ".join(f"3-{w}" for w in DESIGNS)
+                       + f", got {_show(design)}") from None
+    d = DESIGNS[word]
+    legs = []
+    for i, entry in enumerate(_array(doc.get("legs"), path, "robot.legs", 3, "legs")):
+        where = f"robot.legs[{i}]"
+        entry = _table(entry, path, where)
+
+        def given(k, needed):
+            if entry.get(k) is None and needed:
+                raise MapError(path, f"{where}.{k}", f"a value for a {d.name} leg (the key is missing)")
+            return entry.get(k) is not None and needed
+
+        def length(k, needed=True):
+            if not given(k, needed):
+                return None
+            v = number(entry[k], path, f"{where}.{k}")
+            if not v > 0:
+                raise MapError(path, f"{where}.{k}", f"a positive length, got {v!r}")
+            return v
+
+        legs.append(Leg(word,
+                        a=numbers(entry.get("a"), path, f"{where}.a", 2),
+                        b=numbers(entry.get("b"), path, f"{where}.b", 2),
+                        link_length=length("link_length"),
+                        link_angle=number(entry["link_angle"], path, f"{where}.link_angle")
+                        if given("link_angle", d.link_frame != "free") else None,
+                        rigid_length=length("rigid_length", d.has_rigid_length),
+                        prismatic_angle=number(entry["prismatic_angle"], path, f"{where}.prismatic_angle")
+                        if given("prismatic_angle", d.prismatic is not None) else None,
+                        curvature_limits=interval(entry["curvature_limits"], path, f"{where}.curvature_limits",
+                                                  strict=True) if entry.get("curvature_limits") is not None else None,
+                        stroke_limits=interval(entry["stroke_limits"], path, f"{where}.stroke_limits", strict=True)
+                        if d.prismatic is not None and entry.get("stroke_limits") is not None else None))
+    home = _table(doc.get("home"), path, "robot.home")
+    curvatures = home.get("curvatures")
+    name = doc.get("name") or ""
+    if not isinstance(name, str):
+        raise MapError(path, "robot.name", f"a string, got {_show(name)}")
+    return Robot(word, tuple(legs), pose(home.get("pose"), path, "robot.home.pose"),
+                 tuple(interval(iv, path, f"robot.workspace[{a}]")
+                       for a, iv in enumerate(_array(doc.get("workspace"), path, "robot.workspace", 3, "intervals"))),
+                 None if curvatures is None else numbers(curvatures, path, "robot.home.curvatures", 3), name)
 
 
 # -- leaves ---------------------------------------------------------------------
@@ -234,41 +259,66 @@ def leaf_json(leaf: Leaf) -> dict:
             "modes": [_mode_json(m) for m in leaf.modes]}
 
 
+_PATH = re.compile(r"[abcABC]*")
+
+
+def _witnesses(value, path, key, lo, hi) -> tuple:
+    """[[pose, n], ...]: poses of three numbers, each with an integer n in [lo, hi]."""
+    out = []
+    for w, item in enumerate(_array(value, path, key)):
+        here = f"{key}[{w}]"
+        p, n = _array(item, path, here, 2, "entries, [pose, integer]")
+        out.append((pose(p, path, f"{here}[0]"), integer(n, path, f"{here}[1]", lo, hi)))
+    return tuple(out)
+
+
+def _cell(c, path, key) -> Cell:
+    c = _array(c, path, key)
+    if len(c) not in (4, 5):
+        raise MapError(path, key, f"[lo, hi, kind, sign, hull or witness?], got {len(c)} entries")
+    kind = c[2]
+    if kind not in KINDS:
+        raise MapError(path, f"{key}[2]", f"a cell kind in {KINDS}, got {_show(kind)}")
+    tight = witness = None
+    if kind == "posture":
+        if len(c) != 5:
+            raise MapError(path, f"{key}[4]", "the hull [lo, hi] of a posture cell (it is missing)")
+        tight = numbers(c[4], path, f"{key}[4]", 2)
+    elif len(c) == 5 and c[4] is not None:
+        witness = _witnesses(c[4], path, f"{key}[4]", 0, None)
+    return Cell(number(c[0], path, f"{key}[0]"), number(c[1], path, f"{key}[1]"), kind,
+                integer(c[3], path, f"{key}[3]", -1, 1), tight, witness)
+
+
+def _mode(m, path, key) -> ModeResult:
+    m = _table(m, path, key)
+    status = m.get("status")
+    if status not in STATUSES:
+        raise MapError(path, f"{key}.status", f"a status in {STATUSES}, got {_show(status)}")
+    if "postures" not in m:
+        raise MapError(path, f"{key}.postures", "three posture indices or null (the key is missing)")
+    witness = None if m.get("witness") is None else _witnesses(m["witness"], path, f"{key}.witness", -1, 1)
+    return ModeResult(postures_index(m["postures"], path, f"{key}.postures"), status,
+                      integer(m.get("sign", 0), path, f"{key}.sign", -1, 1), witness)
+
+
 def leaf_from_json(doc: dict, path="<map>", where="leaf") -> Leaf:
     """A leaf back from its JSON form (types checked; the claims are the verifier's business)."""
-    try:
-        box = Box(tuple(number(iv[0], path, f"{where}.box") for iv in doc["box"]),
-                  tuple(number(iv[1], path, f"{where}.box") for iv in doc["box"]), str(doc["path"]))
-        legs = []
-        for i, leg in enumerate(doc["legs"]):
-            cells = []
-            for j, c in enumerate(leg["cells"]):
-                key = f"{where}.legs[{i}].cells[{j}]"
-                kind = c[2]
-                if kind not in KINDS:
-                    raise MapError(path, key, f"a cell kind in {KINDS}")
-                tight = witness = None
-                if kind == "posture":
-                    tight = (number(c[4][0], path, key), number(c[4][1], path, key))
-                elif len(c) > 4 and c[4] is not None:
-                    witness = tuple((tuple(number(v, path, key) for v in pose), int(n)) for pose, n in c[4])
-                cells.append(Cell(number(c[0], path, key), number(c[1], path, key), kind, int(c[3]), tight, witness))
-            legs.append(cells)
-        modes = []
-        for j, m in enumerate(doc["modes"]):
-            key = f"{where}.modes[{j}]"
-            if m["status"] not in STATUSES:
-                raise MapError(path, key, f"a status in {STATUSES}")
-            witness = None
-            if "witness" in m:
-                witness = tuple((tuple(number(v, path, key) for v in pose), int(s)) for pose, s in m["witness"])
-            postures = None if m["postures"] is None else tuple(int(v) for v in m["postures"])
-            modes.append(ModeResult(postures, m["status"], int(m.get("sign", 0)), witness))
-        return Leaf(box, legs, modes, int(doc.get("precision", 53)))
-    except MapError:
-        raise
-    except (KeyError, TypeError, IndexError, ValueError) as exc:
-        raise MapError(path, where, f"a leaf of {SCHEMA} ({type(exc).__name__}: {exc})") from None
+    doc = _table(doc, path, where)
+    for key in ("path", "box", "legs", "modes"):
+        if key not in doc:
+            raise MapError(path, f"{where}.{key}", "a value (the key is missing)")
+    if not isinstance(doc["path"], str) or not _PATH.fullmatch(doc["path"]):
+        raise MapError(path, f"{where}.path", f"a bisection path of letters a b c A B C, got {_show(doc['path'])}")
+    lo, hi = box_bounds(doc["box"], path, f"{where}.box")
+    legs = []
+    for i, leg in enumerate(_array(doc["legs"], path, f"{where}.legs")):
+        here = f"{where}.legs[{i}]"
+        cells = _array(_table(leg, path, here).get("cells"), path, f"{here}.cells")
+        legs.append([_cell(c, path, f"{here}.cells[{j}]") for j, c in enumerate(cells)])
+    modes = [_mode(m, path, f"{where}.modes[{j}]") for j, m in enumerate(_array(doc["modes"], path, f"{where}.modes"))]
+    return Leaf(Box(lo, hi, doc["path"]), legs, modes,
+                integer(doc.get("precision", 53), path, f"{where}.precision", 2, MAX_PRECISION))
 
 
 # -- whole maps -------------------------------------------------------------------
@@ -325,7 +375,9 @@ def read_map(path) -> dict:
             doc = json.load(fh)
     except OSError as exc:
         raise MapError(path, "(file)", f"a readable map ({type(exc).__name__})") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+    except RecursionError:
+        raise MapError(path, "(syntax)", "JSON nested less deeply") from None
+    except ValueError as exc:        # JSONDecodeError, UnicodeDecodeError, an int past Python's digit limit
         raise MapError(path, "(syntax)", f"JSON ({exc})") from None
     if not isinstance(doc, dict) or doc.get("schema") != SCHEMA:
         raise MapError(path, "schema", f'"{SCHEMA}"')

@@ -2,23 +2,29 @@
 
 from __future__ import annotations
 
-from .mapfile import MapError, number
+from .mapfile import MapError, box_bounds, leaf_from_json
 
 
 def leaf_at(doc: dict, pose, path="<map>") -> dict | None:
-    """The (first) leaf whose closed box holds the pose, as stored in the map; None outside X0."""
-    for n, leaf in enumerate(doc["leaves"]):
-        try:
-            box = [(number(lo, path, f"leaves[{n}].box"), number(hi, path, f"leaves[{n}].box"))
-                   for lo, hi in leaf["box"]]
-        except (KeyError, TypeError, ValueError):
-            raise MapError(path, f"leaves[{n}].box", "three [lo, hi] pairs") from None
-        if all(lo <= p <= hi for (lo, hi), p in zip(box, pose)):
+    """The (first) leaf whose closed box holds the pose, as stored in the map; None outside X0.
+
+    The leaf returned is well formed (MapError otherwise), so :func:`describe` can print it.
+    """
+    leaves = doc.get("leaves") if isinstance(doc, dict) else None
+    if not isinstance(leaves, list):
+        raise MapError(path, "leaves", "a list")
+    for n, leaf in enumerate(leaves):
+        if not isinstance(leaf, dict):
+            raise MapError(path, f"leaves[{n}]", "a leaf (a JSON object)")
+        lo, hi = box_bounds(leaf.get("box"), path, f"leaves[{n}].box")
+        if all(a <= p <= b for a, p, b in zip(lo, pose, hi)):
+            leaf_from_json(leaf, path, f"leaves[{n}]")
             return leaf
     return None
 
 
 def describe(leaf: dict) -> str:
+    """A leaf returned by :func:`leaf_at`, in words."""
     lines = [f"leaf {leaf['path'] or '(root)'}: x [{leaf['box'][0][0]}, {leaf['box'][0][1]}], "
              f"y [{leaf['box'][1][0]}, {leaf['box'][1][1]}], phi [{leaf['box'][2][0]}, {leaf['box'][2][1]}]"]
     for i, leg in enumerate(leaf["legs"], start=1):
@@ -28,6 +34,7 @@ def describe(leaf: dict) -> str:
     if not leaf["modes"]:
         lines.append("  no working mode: some leg closes nowhere in this box")
     for m in leaf["modes"]:
-        extra = f" (det J {'+' if m['sign'] > 0 else '-'})" if m["status"] == "regular" else ""
+        s = m.get("sign", 0)
+        extra = f" (det J {'+' if s > 0 else '-' if s < 0 else '?'})" if m["status"] == "regular" else ""
         lines.append(f"  mode {m['postures']}: {m['status']}{extra}")
     return "\n".join(lines)

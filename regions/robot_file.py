@@ -27,14 +27,23 @@ class RobotFileError(ValueError):
     """A robot file that cannot be used, said in one line."""
 
     def __init__(self, path, key: str, expected: str, got=None):
-        self.path, self.key, self.expected = str(path), key, expected
+        self.path, self.key, self.expected = str(path), _printable(key), _printable(expected)
         tail = "" if got is None else f", got {_show(got)}"
-        super().__init__(f"{self.path}: {key}: expected {expected}{tail}")
+        super().__init__(f"{_printable(self.path)}: {self.key}: expected {self.expected}{tail}")
+
+
+def _printable(text) -> str:
+    """The text on one line: characters that would break or colour it (newlines, escapes) spelled out."""
+    text = str(text)
+    return text if text.isprintable() else "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
 
 
 def _show(value) -> str:
-    text = repr(value)
-    return text if len(text) <= 60 else text[:57] + "..."
+    try:
+        text = repr(value)
+    except (RecursionError, ValueError):   # nested past the recursion limit; an int past str()'s digit limit
+        text = f"<a {type(value).__name__}>"
+    return _printable(text if len(text) <= 60 else text[:57] + "...")
 
 
 _TOP_KEYS = {"design", "name", "geometry", "legs", "home", "workspace"}
@@ -91,7 +100,10 @@ class _Reader:
 def _as_number(path, key, value, *, positive=False) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise RobotFileError(path, key, "a number", value)
-    value = float(value)
+    try:
+        value = float(value)
+    except OverflowError:                  # an integer beyond the largest double
+        raise RobotFileError(path, key, "a finite number", value) from None
     if not math.isfinite(value):
         raise RobotFileError(path, key, "a finite number", value)
     if positive and not value > 0:
@@ -109,6 +121,10 @@ def load_robot(path) -> Robot:
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
+        raise RobotFileError(path, "(syntax)", "valid TOML", str(exc)) from None
+    except RecursionError:
+        raise RobotFileError(path, "(syntax)", "valid TOML nested less deeply") from None
+    except ValueError as exc:              # e.g. an integer past Python's digit limit for int(str)
         raise RobotFileError(path, "(syntax)", "valid TOML", str(exc)) from None
     return robot_from_dict(data, path)
 

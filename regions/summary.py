@@ -15,7 +15,7 @@ def leaf_class(leaf) -> str:
     if not leaf.modes:
         return NO_MODE
     statuses = {m.status for m in leaf.modes}
-    for s in ("undecided", "type1", "type2", "limit"):
+    for s in ("undecided", "type2", "type1", "limit"):   # worst first (the pictures use this order too)
         if s in statuses:
             return s
     return "unreachable" if statuses == {"unreachable"} else "regular"

@@ -39,7 +39,8 @@ from certify.box import Box, box_from_path
 from certify.interval import ARB, ball, lower, midpoint, precision, sign, upper
 from symbolic import _generated
 
-from .mapfile import MapError, leaf_from_json, number, robot_from_map
+from .mapfile import (MAX_PRECISION, MapError, box_bounds, integer, leaf_from_json, number, postures_index,
+                      robot_from_map)
 
 EXTRA_BITS = 32          # verify above the run's precision
 MAX_DEPTH = 4            # how finely a claim's box may be covered
@@ -407,7 +408,8 @@ def _check_leg(leg: _Leg, box: Box, cells, where: str) -> None:
         if not cell.lo < cell.hi:
             raise VerifyError(here, "empty cell")
         if cell.kind == "free":
-            if cell.sign not in (1, -1) or not _sign_on(leg, lo, hi, cell.lo, cell.hi, cell.sign):
+            if cell.sign not in (1, -1) or not (_sign_on(leg, lo, hi, cell.lo, cell.hi, cell.sign)
+                                                or _monotone_without_root(leg, lo, hi, cell)):
                 raise VerifyError(here, "g not proven of the stated sign (a posture may hide here)")
         elif cell.kind == "posture":
             s = cell.sign
@@ -442,6 +444,12 @@ def _check_leg(leg: _Leg, box: Box, cells, where: str) -> None:
                 raise VerifyError(here, f"root counts at the witnesses are {c1}, {c2}, not {n1}, {n2} (and must differ)")
         elif cell.kind != "unresolved":
             raise VerifyError(here, "unknown cell kind")
+
+
+def _monotone_without_root(leg: _Leg, lo, hi, cell) -> bool:
+    """g monotone in k on the cell (dg/dk of one sign) with g of the cell's sign at both ends: no root."""
+    return (any(_sign_on(leg, lo, hi, cell.lo, cell.hi, s, of="dg/dk") for s in (1, -1))
+            and all(_sign_on(leg, lo, hi, k, k, cell.sign) for k in (cell.lo, cell.hi)))
 
 
 def _stroke_outside(leg: _Leg, box: Box, cell) -> bool:
@@ -521,20 +529,47 @@ def check_tiling(root: Box, leaves, ratio: float) -> None:
         raise VerifyError("leaves", f"do not tile X0 (they cover {float(total):.6g} of it)")
 
 
+def _read_document(doc: dict, path):
+    """Everything the checks read, typed and shaped (MapError otherwise): robot, X0, settings, leaves."""
+    if not isinstance(doc, dict):
+        raise MapError(path, "(document)", "a JSON object")
+    for key in ("engine", "robot", "X0", "leaves"):
+        if key not in doc:
+            raise MapError(path, key, "a value (the key is missing)")
+    robot = robot_from_map(doc["robot"], path)
+    root = Box(*box_bounds(doc["X0"], path, "X0"))
+    engine = doc["engine"]
+    if not isinstance(engine, dict) or not isinstance(engine.get("settings") or {}, dict):
+        raise MapError(path, "engine.settings", "a JSON object")
+    raw = engine.get("settings") or {}
+    selection = raw.get("postures")
+    if selection is not None:
+        if not isinstance(selection, list):
+            raise MapError(path, "engine.settings.postures", "null or a list of [i, j, k] posture indices")
+        selection = {postures_index(p, path, f"engine.settings.postures[{n}]") for n, p in enumerate(selection)}
+    ratio = number(raw.get("split_ratio", 0.5), path, "engine.settings.split_ratio")
+    if not 0 < ratio < 1:
+        raise MapError(path, "engine.settings.split_ratio", f"a ratio strictly between 0 and 1, got {ratio!r}")
+    type2_only = raw.get("type2_only")
+    if type2_only is not None and not isinstance(type2_only, bool):
+        raise MapError(path, "engine.settings.type2_only", "true, false or null")
+    settings = {"postures": selection, "split_ratio": ratio, "type2_only": bool(type2_only),
+                "precision": integer(raw.get("precision", 53), path, "engine.settings.precision", 2, MAX_PRECISION)}
+    if not isinstance(doc["leaves"], list):
+        raise MapError(path, "leaves", "a list")
+    leaves = [leaf_from_json(lf, path, f"leaves[{n}]") for n, lf in enumerate(doc["leaves"])]
+    return robot, root, settings, leaves
+
+
 def verify_document(doc: dict, path="<map>", progress=None) -> dict:
     """Check a map document; raise VerifyError at the first failing leaf, return a summary."""
-    robot = robot_from_map(doc["robot"], path)
-    root = Box(tuple(number(iv[0], path, "X0") for iv in doc["X0"]),
-               tuple(number(iv[1], path, "X0") for iv in doc["X0"]))
-    settings = doc["engine"].get("settings", {})
-    selection = settings.get("postures")
-    selection = None if selection is None else {tuple(p) for p in selection}
-    run_bits = int(settings.get("precision", 53))
-    leaves = [leaf_from_json(lf, path, f"leaves[{n}]") for n, lf in enumerate(doc["leaves"])]
-    check_tiling(root, leaves, float(settings.get("split_ratio", 0.5)))
+    robot, root, settings, leaves = _read_document(doc, path)
+    selection = settings["postures"]
+    run_bits = settings["precision"]
+    check_tiling(root, leaves, settings["split_ratio"])
     legs = [_Leg(leg) for leg in robot.legs]
     bits = max(run_bits, max((lf.precision for lf in leaves), default=run_bits)) + EXTRA_BITS
-    type2_only = bool(settings.get("type2_only"))
+    type2_only = settings["type2_only"]
     if type2_only and getattr(_generated, f"{robot.design}_ROW_USES_K"):
         raise VerifyError("settings", f"type2_only, but det J of {robot.design_name} depends on the postures")
     with precision(bits):

@@ -1,0 +1,228 @@
+"""Maximal singularity-free zones around home, certified from below and from above.
+
+Three families of nested closed convex zones ``Z(s)`` about the home pose h:
+
+* ``disc``: the disc of radius s in (x, y) at the home orientation;
+* ``box``: the box h +- s * ratios in (x, y, phi) (ratios default: X0's half widths);
+* ``orientation``: the orientations phi in [phi0 - s_minus, phi0 + s_plus] at the home position.
+
+**Lower bound** (every pose of Z(s_lo) is regular in the home mode): s_lo is
+the least s at which Z(s) meets a leaf outside the home aspect, or leaves
+X0.  For s below it, Z(s) lies in the aspect's leaves, and at s_lo too (the
+union of closed leaves is closed).  Computed in exact rationals, rounded
+down to a double.
+
+**Upper bound** (Z(s_hi) holds a proven singular pose of the home mode): a
+leaf across the aspect's boundary where the followed mode is ``type2``
+contains two poses, inside one zone Z(s), at which det J is proven of
+opposite signs along the continued postures; det J vanishes on the segment
+between them, and Z(s) is convex.  s_hi is the least such s, rounded up.
+The poses are chosen by floats and proven with Arb
+(``certify.search.Engine.det_sign_at``); they are reported, so anyone can
+re-check them.  Where no such pair is found, the upper bound is None.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from fractions import Fraction
+from itertools import product
+
+from certify.box import Box
+from certify.legs import Cell
+from certify.search import Engine, Leaf
+
+from .aspect import Aspect
+
+__all__ = ["Zone", "disc_zone", "box_zone", "orientation_zone", "zones"]
+
+GRID = 5     # candidate witness poses per axis inside a boundary leaf
+
+
+@dataclass
+class Zone:
+    kind: str
+    lower: float                        # proven: every pose of Z(lower) is regular in the home mode
+    upper: float | None                 # proven: Z(upper) holds a singular pose of it (None: none found)
+    witness: tuple | None = None        # the two poses of opposite det J sign behind ``upper``
+    detail: dict = field(default_factory=dict)
+
+    def as_json(self) -> dict:
+        return {"kind": self.kind, "lower": self.lower, "upper": self.upper,
+                "witness": None if self.witness is None else [list(p) for p in self.witness], **self.detail}
+
+
+def _down(q: Fraction) -> float:
+    """The largest double <= q."""
+    v = float(q)
+    return v if Fraction(v) <= q else math.nextafter(v, -math.inf)
+
+
+def _up(q: Fraction) -> float:
+    v = float(q)
+    return v if Fraction(v) >= q else math.nextafter(v, math.inf)
+
+
+def _sqrt_bounds(q: Fraction) -> tuple[float, float]:
+    """The largest double <= sqrt(q) and the smallest >= it, checked in exact rationals."""
+    v = math.sqrt(float(q))
+    lo = hi = v
+    while Fraction(lo) ** 2 > q:
+        lo = math.nextafter(lo, -math.inf)
+    while Fraction(hi) ** 2 < q:
+        hi = math.nextafter(hi, math.inf)
+    while Fraction(math.nextafter(lo, math.inf)) ** 2 <= q and math.nextafter(lo, math.inf) <= hi:
+        lo = math.nextafter(lo, math.inf)
+    return lo, hi
+
+
+def _gap(lo: float, hi: float, h: float) -> Fraction:
+    """Distance from h to the closed interval [lo, hi], exactly."""
+    return max(Fraction(0), Fraction(lo) - Fraction(h), Fraction(h) - Fraction(hi))
+
+
+class _Witnesses:
+    """Arb proofs of det J's sign at poses of boundary leaves, along the followed mode's postures."""
+
+    def __init__(self, robot, leaves: list[Leaf], precision: int):
+        from certify.search import Settings
+
+        self.engine = Engine(robot, Settings(eps=(1.0, 1.0, 1.0), precision=precision))
+        self.leaves = leaves
+
+    def cells(self, n: int, postures) -> list[Cell]:
+        lf = self.leaves[n]
+        if postures is None:
+            return [Cell(0.0, 0.0, "free")] * 3
+        return [[c for c in lf.legs[i] if c.kind != "free"][j] for i, j in enumerate(postures)]
+
+    def pair(self, n: int, postures, candidates) -> tuple | None:
+        """Two of the candidate poses with det J proven > 0 and < 0, or None."""
+        cells = self.cells(n, postures)
+        values = []
+        for p in candidates:
+            try:
+                values.append((self.engine.float_det_at(cells, p), p))
+            except (ValueError, ZeroDivisionError, FloatingPointError):
+                continue
+        if not values:
+            return None
+        hi, lo = max(values), min(values)
+        if not hi[0] > 0 > lo[0]:
+            return None
+        if self.engine.det_sign_at(cells, hi[1]) == 1 and self.engine.det_sign_at(cells, lo[1]) == -1:
+            return hi[1], lo[1]
+        return None
+
+
+def _type2_boundary(aspect: Aspect):
+    return [(m, mode) for m, mode, status in aspect.boundary if status == "type2"]
+
+
+def _grid(lo: float, hi: float) -> list[float]:
+    return sorted({lo + (hi - lo) * t / (GRID - 1) for t in range(GRID)} | {hi})
+
+
+def disc_zone(aspect: Aspect, leaves: list[Leaf], root: Box, home, witnesses: _Witnesses | None = None) -> Zone:
+    x0, y0, phi0 = home
+    blockers = [Fraction(0)] if not root.contains(home) else []
+    d2 = [min(_gap_in(root, 0, x0), _gap_in(root, 1, y0)) ** 2]           # to X0's edge in the plane
+    for n, lf in enumerate(leaves):
+        if n in aspect.leaves or not lf.box.lo[2] <= phi0 <= lf.box.hi[2]:
+            continue
+        d2.append(_gap(lf.box.lo[0], lf.box.hi[0], x0) ** 2 + _gap(lf.box.lo[1], lf.box.hi[1], y0) ** 2)
+    lower = _sqrt_bounds(min(blockers + d2))[0]
+    best = None
+    if witnesses is not None:
+        for m, mode in _type2_boundary(aspect):
+            b = leaves[m].box
+            if not b.lo[2] <= phi0 <= b.hi[2]:
+                continue
+            pair = witnesses.pair(m, mode, [(x, y, phi0) for x, y in product(_grid(b.lo[0], b.hi[0]),
+                                                                               _grid(b.lo[1], b.hi[1]))])
+            if pair is None:
+                continue
+            r = max(_sqrt_bounds((Fraction(p[0]) - Fraction(x0)) ** 2 + (Fraction(p[1]) - Fraction(y0)) ** 2)[1]
+                    for p in pair)
+            if best is None or r < best[0]:
+                best = (r, pair)
+    return Zone("disc", lower, None if best is None else best[0], None if best is None else best[1],
+                {"centre": [x0, y0], "phi": phi0})
+
+
+def _gap_in(root: Box, axis: int, h: float) -> Fraction:
+    """Distance from h to the boundary of X0 along one axis (0 outside)."""
+    return max(Fraction(0), min(Fraction(h) - Fraction(root.lo[axis]), Fraction(root.hi[axis]) - Fraction(h)))
+
+
+def box_zone(aspect: Aspect, leaves: list[Leaf], root: Box, home, ratios=None, witnesses=None) -> Zone:
+    """Z(s) = home +- s * ratios; ``s`` is reported, and the half widths s * ratios."""
+    ratios = tuple(ratios) if ratios is not None else tuple(w / 2 for w in root.widths)
+    r = [Fraction(v) for v in ratios]
+    scales = [min(_gap_in(root, a, home[a]) / r[a] for a in range(3))]
+    for n, lf in enumerate(leaves):
+        if n in aspect.leaves:
+            continue
+        scales.append(max(_gap(lf.box.lo[a], lf.box.hi[a], home[a]) / r[a] for a in range(3)))
+    lower = _down(min(scales))
+    best = None
+    for m, mode in _type2_boundary(aspect):
+        stored = next((md.witness for md in leaves[m].modes if md.postures == mode), None)
+        pair = tuple(p for p, _ in stored) if stored else None
+        if pair is None and witnesses is not None:
+            b = leaves[m].box
+            pair = witnesses.pair(m, mode, list(product(*(_grid(lo, hi) for lo, hi in zip(b.lo, b.hi)))))
+        if pair is None:
+            continue
+        s = _up(max(max(abs(Fraction(p[a]) - Fraction(home[a])) / r[a] for a in range(3)) for p in pair))
+        if best is None or s < best[0]:
+            best = (s, pair)
+    return Zone("box", lower, None if best is None else best[0], None if best is None else best[1],
+                {"centre": list(home), "ratios": list(ratios),
+                 "half_widths_lower": [_down(Fraction(lower) * q) for q in r]})
+
+
+def orientation_zone(aspect: Aspect, leaves: list[Leaf], root: Box, home, witnesses=None) -> Zone:
+    """[phi0 - minus, phi0 + plus] at the home position; ``lower``/``upper`` are min(minus, plus)."""
+    x0, y0, phi0 = home
+    plus = [Fraction(root.hi[2]) - Fraction(phi0)]
+    minus = [Fraction(phi0) - Fraction(root.lo[2])]
+    for n, lf in enumerate(leaves):
+        b = lf.box
+        if n in aspect.leaves or not (b.lo[0] <= x0 <= b.hi[0] and b.lo[1] <= y0 <= b.hi[1]):
+            continue
+        if b.hi[2] >= phi0:
+            plus.append(max(Fraction(0), Fraction(b.lo[2]) - Fraction(phi0)))
+        if b.lo[2] <= phi0:
+            minus.append(max(Fraction(0), Fraction(phi0) - Fraction(b.hi[2])))
+    lo_plus, lo_minus = _down(min(plus)), _down(min(minus))
+    up = {1: None, -1: None}
+    if witnesses is not None:
+        for m, mode in _type2_boundary(aspect):
+            b = leaves[m].box
+            if not (b.lo[0] <= x0 <= b.hi[0] and b.lo[1] <= y0 <= b.hi[1]):
+                continue
+            pair = witnesses.pair(m, mode, [(x0, y0, p) for p in _grid(b.lo[2], b.hi[2])])
+            if pair is None:
+                continue
+            side = 1 if b.lo[2] >= phi0 else -1 if b.hi[2] <= phi0 else 0
+            if side == 0:
+                continue
+            reach = _up(max(abs(Fraction(p[2]) - Fraction(phi0)) for p in pair))
+            if up[side] is None or reach < up[side][0]:
+                up[side] = (reach, pair)
+    uppers = [u[0] for u in up.values() if u is not None]
+    return Zone("orientation", min(lo_plus, lo_minus), min(uppers) if uppers else None,
+                next((u[1] for u in up.values() if u is not None and u[0] == min(uppers)), None) if uppers else None,
+                {"centre": [x0, y0], "phi": phi0, "minus_lower": lo_minus, "plus_lower": lo_plus,
+                 "minus_upper": None if up[-1] is None else up[-1][0],
+                 "plus_upper": None if up[1] is None else up[1][0]})
+
+
+def zones(robot, aspect: Aspect, leaves: list[Leaf], root: Box, precision: int = 53, ratios=None) -> dict:
+    """The three zones about the robot's home pose."""
+    home = robot.home_pose
+    w = _Witnesses(robot, leaves, precision)
+    return {"disc": disc_zone(aspect, leaves, root, home, w), "box": box_zone(aspect, leaves, root, home, ratios, w),
+            "orientation": orientation_zone(aspect, leaves, root, home, w)}
