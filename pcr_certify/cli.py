@@ -171,7 +171,9 @@ def cmd_report(args) -> int:
 
     doc = _load_map(args.map)
     try:
-        analysis = analyse(doc, args.map, verify=not args.no_verify)
+        from certify.distribute import default_workers
+
+        analysis = analyse(doc, args.map, verify=not args.no_verify, workers=default_workers())
     except MapError as exc:
         raise UserError(str(exc)) from None
     write_report(analysis, args.out, args.pdf)
@@ -211,13 +213,46 @@ def cmd_plot(args) -> int:
     return 0
 
 
+def cmd_sweep(args) -> int:
+    from certify.distribute import default_workers
+    from regions.sweep import SweepError, load_sweep, run_sweep, sweep_figure, write_table
+
+    try:
+        candidates, opts = load_sweep(args.sweep)
+    except SweepError as exc:
+        raise UserError(str(exc)) from None
+    workers = args.workers or opts["workers"] or default_workers()
+    eps = args.eps or opts["eps"]
+
+    def progress(done, total, row):
+        if not args.quiet:
+            print(f"[{done}/{total}] {row['candidate']}: aspect {row['aspect_volume_fraction']:.2%} of X0, "
+                  f"free disc {row['disc_lower_m']:.4g} m ({row['seconds']:.1f} s)", file=sys.stderr)
+
+    rows = run_sweep(candidates, eps, workers, opts["zone_ratios"], progress)
+    write_table(rows, args.out)
+    if args.plot:
+        from regions.plots import save
+
+        save(sweep_figure(rows), args.plot)
+    print(f"{'rank':>4}  {'candidate':<40} {'aspect':>8} {'disc >=':>9} {'box >=':>8} {'phi >=':>8}")
+    for r in rows:
+        print(f"{r['rank']:>4}  {r['candidate']:<40} {r['aspect_volume_fraction']:>8.2%} {r['disc_lower_m']:>9.4g} "
+              f"{r['box_lower']:>8.4g} {r['orientation_lower_rad']:>8.4g}")
+    print(f"largest certified home aspect: {rows[0]['candidate']}; table written to {args.out}"
+          + (f", plot to {args.plot}" if args.plot else ""))
+    return 0
+
+
 def cmd_verify(args) -> int:
     from regions.mapfile import MapError
     from regions.verify import VerifyError, verify_document
 
     doc = _load_map(args.map)
     try:
-        report = verify_document(doc, args.map)
+        from certify.distribute import default_workers
+
+        report = verify_document(doc, args.map, workers=args.workers or default_workers())
     except MapError as exc:
         raise UserError(str(exc)) from None
     except VerifyError as exc:
@@ -311,8 +346,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True)
     p.set_defaults(func=cmd_plot)
 
+    p = sub.add_parser("sweep", help="certify many candidate designs; rank them by certified home aspect")
+    p.add_argument("sweep", help="sweep file (TOML)")
+    p.add_argument("--out", required=True, help="the table to write (CSV)")
+    p.add_argument("--plot", help="also a picture of the ranking (PNG or SVG)")
+    p.add_argument("--eps", type=float, help="resolution as a fraction of each candidate's X0 (default: the file's)")
+    p.add_argument("--workers", type=int, help="processes per candidate (default: the file's, else all cores)")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=cmd_sweep)
+
     p = sub.add_parser("verify", help="re-prove every claim of a region map, independently")
     p.add_argument("map")
+    p.add_argument("--workers", type=int, help="processes checking leaves (default: all cores)")
     p.set_defaults(func=cmd_verify)
 
     p = sub.add_parser("query", help="the map's entry for the leaf that holds a pose")

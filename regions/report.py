@@ -41,7 +41,7 @@ class Analysis:
     verification: str | None = None     # None: not run; "verified: ..." or "REJECTED: ..."
 
 
-def analyse(doc: dict, path="<map>", verify: bool = True, ratios=None) -> Analysis:
+def analyse(doc: dict, path="<map>", verify: bool = True, ratios=None, workers: int = 1) -> Analysis:
     robot = robot_from_map(doc["robot"], path)
     root = Box(*zip(*((float(lo), float(hi)) for lo, hi in doc["X0"])))
     leaves = [leaf_from_json(lf, path, f"leaves[{n}]") for n, lf in enumerate(doc["leaves"])]
@@ -50,7 +50,7 @@ def analyse(doc: dict, path="<map>", verify: bool = True, ratios=None) -> Analys
         from .verify import VerifyError, verify_document
 
         try:
-            r = verify_document(doc, path)
+            r = verify_document(doc, path, workers=workers)
             verification = f"verified: {r['leaves']} leaves, every claim re-proven at {r['precision']} bits"
         except VerifyError as exc:
             verification = f"REJECTED: {exc}"

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 from fractions import Fraction
 from itertools import product
+from math import prod
 
 from flint import arb
 
@@ -463,10 +464,15 @@ def _stroke_outside(leg: _Leg, box: Box, cell) -> bool:
 
 def _check_modes(legs, leaf, selection, where: str) -> None:
     opens = [[c for c in cells if c.kind != "free"] for cells in leaf.legs]
-    expected = {idx for idx in product(*(range(len(o)) for o in opens))
-                if selection is None or idx in selection}
+    sizes = [len(o) for o in opens]
     seen = [m.postures for m in leaf.modes]
-    if len(seen) != len(set(seen)) or set(seen) != expected:
+    if selection is None:
+        # the product is only built once the map lists as many modes (thousands of cells per leg would
+        # otherwise make billions of them before the comparison)
+        expected = set(product(*map(range, sizes))) if len(seen) == prod(sizes) else None
+    else:
+        expected = {idx for idx in selection if all(0 <= i < n for i, n in zip(idx, sizes))}
+    if expected is None or len(seen) != len(set(seen)) or set(seen) != expected:
         raise VerifyError(where, "the modes listed are not the products of the legs' postures")
     box = leaf.box
     cache: dict = {}
@@ -561,8 +567,41 @@ def _read_document(doc: dict, path):
     return robot, root, settings, leaves
 
 
-def verify_document(doc: dict, path="<map>", progress=None) -> dict:
-    """Check a map document; raise VerifyError at the first failing leaf, return a summary."""
+def _check_leaf(legs, leaf, n: int, selection, type2_only: bool) -> None:
+    where = f"leaf {n} (path {leaf.box.path!r})"
+    if type2_only:
+        _check_type2_only(legs, leaf, where)
+        return
+    if len(leaf.legs) != 3:
+        raise VerifyError(where, "three legs expected")
+    for i, (leg, cells) in enumerate(zip(legs, leaf.legs)):
+        _check_leg(leg, leaf.box, cells, f"{where}, leg {i + 1}")
+    _check_modes(legs, leaf, selection, where)
+
+
+_JOB: dict = {}
+
+
+def _check_chunk(bounds) -> tuple[int, str, str] | None:
+    """Worker side: the first failing leaf of leaves[start:stop] as (index, where, why), or None."""
+    start, stop = bounds
+    job = _JOB
+    with precision(job["bits"]):
+        for n in range(start, stop):
+            try:
+                _check_leaf(job["legs"], job["leaves"][n], n, job["selection"], job["type2_only"])
+            except VerifyError as exc:
+                return n, exc.where, exc.why
+    return None
+
+
+def verify_document(doc: dict, path="<map>", progress=None, workers: int = 1) -> dict:
+    """Check a map document; raise VerifyError at the first failing leaf, return a summary.
+
+    Leaves are independent claims: with ``workers > 1`` they are checked in
+    chunks by forked processes, and the first failing leaf (in map order) is
+    reported, as in a serial check.
+    """
     robot, root, settings, leaves = _read_document(doc, path)
     selection = settings["postures"]
     run_bits = settings["precision"]
@@ -572,22 +611,28 @@ def verify_document(doc: dict, path="<map>", progress=None) -> dict:
     type2_only = settings["type2_only"]
     if type2_only and getattr(_generated, f"{robot.design}_ROW_USES_K"):
         raise VerifyError("settings", f"type2_only, but det J of {robot.design_name} depends on the postures")
+    summary = {"leaves": len(leaves), "precision": bits, "design": robot.design_name}
+    if workers > 1 and len(leaves) > 64:
+        import multiprocessing as mp
+
+        _JOB.update(legs=legs, leaves=leaves, selection=selection, type2_only=type2_only, bits=bits)
+        size = max(16, len(leaves) // (8 * workers))
+        chunks = [(i, min(i + size, len(leaves))) for i in range(0, len(leaves), size)]
+        try:
+            with mp.get_context("fork").Pool(workers) as pool:
+                failures = [f for f in pool.map(_check_chunk, chunks) if f is not None]
+        finally:
+            _JOB.clear()
+        if failures:
+            _, where, why = min(failures)
+            raise VerifyError(where, why)
+        return summary
     with precision(bits):
         for n, leaf in enumerate(leaves):
-            where = f"leaf {n} (path {leaf.box.path!r})"
-            if type2_only:
-                _check_type2_only(legs, leaf, where)
-                if progress is not None:
-                    progress(leaf)
-                continue
-            if len(leaf.legs) != 3:
-                raise VerifyError(where, "three legs expected")
-            for i, (leg, cells) in enumerate(zip(legs, leaf.legs)):
-                _check_leg(leg, leaf.box, cells, f"{where}, leg {i + 1}")
-            _check_modes(legs, leaf, selection, where)
+            _check_leaf(legs, leaf, n, selection, type2_only)
             if progress is not None:
                 progress(leaf)
-    return {"leaves": len(leaves), "precision": bits, "design": robot.design_name}
+    return summary
 
 
 __all__ = ["VerifyError", "MapError", "verify_document", "check_tiling"]
