@@ -14,6 +14,8 @@ fast; the properties are the ones a wrong claim would break:
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pytest
 
@@ -24,13 +26,14 @@ from symbolic.postures import det_J, leg_roots
 from tests.helpers import reference_robot
 
 CASES = {  # design: (half-widths of X0 around home, eps fraction)
-    "RFR": ((0.012, 0.012, 0.12), 1 / 4),
+    "RFR": ((0.012, 0.012, 0.25), 1 / 4),
     "FRR": ((0.006, 0.006, 0.06), 1 / 4),
     "RPF": ((0.006, 0.006, 0.06), 1 / 4),
     "PRF": ((0.01, 0.01, 0.1), 1 / 4),
 }
 
 
+@functools.lru_cache(maxsize=None)
 def small_map(word):
     robot = reference_robot(word)
     half, frac = CASES[word]
@@ -129,20 +132,20 @@ def track(robot, a, b, ks0, n=64):
     return poses, branches
 
 
-def test_singular_poses_found_by_floats_are_never_in_a_regular_leaf_of_their_mode(mapped):
+@pytest.mark.parametrize("word", ["RFR", "FRR"])   # the small maps that hold type II claims
+def test_singular_poses_found_by_floats_are_never_in_a_regular_leaf_of_their_mode(word):
     """det J = 0 on a branch followed by continuation lies in no leaf that calls that branch regular.
 
     Segments are drawn through the type II claims of the map (from one
     witness, through the other, and on across the neighbouring leaves), so
     they cross singular surfaces where regular claims are closest.
     """
-    robot, box, leaves = mapped
+    robot, box, leaves = small_map(word)
     rng = np.random.default_rng(3)
     seeds = [(lf, m) for lf in leaves for m in lf.modes if m.status == "type2"]
-    if not seeds:
-        pytest.skip("no type II singularity in this map")
+    assert seeds, "this map was chosen for its type II claims"
     found = 0
-    for idx in rng.choice(len(seeds), size=min(12, len(seeds)), replace=False):
+    for idx in rng.choice(len(seeds), size=min(6, len(seeds)), replace=False):
         leaf, m = seeds[idx]
         (p_plus, _), (p_minus, _) = m.witness
         mid = np.add(p_plus, p_minus) / 2

@@ -117,7 +117,10 @@ def test_rfr_postures_come_in_opposite_curvature_pairs(data):
         if len(roots) == 1:
             assert abs(roots[0]) < 1e-6 * leg.k_range[1]   # |B - a| = l: the two postures meet at k = 0
         else:
-            assert len(roots) == 2 and math.isclose(roots[0], -roots[1], rel_tol=1e-9, abs_tol=1e-9)
+            # near the fold g ~ c (k^2 - k0^2), so a rounding error d in g moves a root by d / (2 c k0):
+            # pairs of nearly straight links agree only to about sqrt(machine epsilon) of the range
+            assert len(roots) == 2 and math.isclose(roots[0], -roots[1], rel_tol=1e-9,
+                                                    abs_tol=1e-7 * leg.k_range[1])
 
 
 def test_rfr_type_I_at_the_straight_link():
