@@ -54,11 +54,13 @@ class Settings:
     max_boxes: int | None = None
     time_limit: float | None = None
     type2_only: bool = False      # pose-only det J designs: map det J's sign alone, no postures
+    escalate: bool = True         # retry undecided eps-leaves at twice the precision
 
     def as_json(self) -> dict:
         return {"eps": list(self.eps), "precision": self.precision, "split_ratio": SPLIT_RATIO,
                 "postures": None if self.postures is None else sorted(list(p) for p in self.postures),
-                "max_boxes": self.max_boxes, "time_limit": self.time_limit, "type2_only": self.type2_only}
+                "max_boxes": self.max_boxes, "time_limit": self.time_limit, "type2_only": self.type2_only,
+                "escalate": self.escalate}
 
 
 @dataclass
@@ -111,6 +113,7 @@ class Engine:
         self.stats = RunStats()
         self.depths = (0, 0, 0)
         self.pose_only = not getattr(_generated, f"{robot.design}_ROW_USES_K")
+        self._bits = settings.precision      # the working precision of the box being processed
 
     # -- the search -----------------------------------------------------------
     def run(self, root: Box, progress=None, workers: int = 1) -> list[Leaf]:
@@ -159,12 +162,30 @@ class Engine:
                 n = stack.pop()
                 boxes += 1
                 leaf, children = self.process(n)
+                if leaf is not None and self.settings.escalate and _undecided(leaf):
+                    leaf = self._escalated(n, leaf)
                 if leaf is not None:
                     leaves.append(leaf)
                     if progress is not None:
                         progress(leaf)
                 stack.extend(reversed(children))
         return leaves, boxes
+
+    def _escalated(self, node: "_Node", leaf: Leaf) -> Leaf:
+        """An eps-leaf with undecided modes, processed again at twice the precision; the better one.
+
+        Near a singularity the enclosures are sums of nearly cancelling terms,
+        and at 53 bits their rounding can be what keeps a sign from being
+        proven.  The leaf records the precision its claims were proven at.
+        """
+        bits = 2 * self.settings.precision
+        self._bits = bits
+        try:
+            with precision(bits):
+                again, _ = self.process(node)
+        finally:
+            self._bits = self.settings.precision
+        return again if _undecided(again) < _undecided(leaf) else leaf
 
     def frontier(self, root: Box, size: int) -> tuple[list[Leaf], list["_Node"], int]:
         """Breadth-first from ``root`` until ``size`` open subtrees (or none) are left.
@@ -239,7 +260,7 @@ class Engine:
             legs = [solver.prove_presence(ctx, box, cells) for solver, cells in zip(self.solvers, legs)]
         lists = [open_cells(leg) for leg in legs]
         if any(not lst for lst in lists):        # some leg cannot close anywhere in the box
-            return Leaf(box, legs, [], self.settings.precision), []
+            return Leaf(box, legs, [], self._bits), []
 
         branches: dict = {}
         modes: list[ModeResult] = []
@@ -267,7 +288,7 @@ class Engine:
         legs = [[branches.get(("tight", i, c.key), c) for c in leg] for i, leg in enumerate(legs)]
         all_final = all(m.status in FINAL for m in modes) and all(c.proven for leg in legs for c in leg)
         if all_final or finest:
-            return Leaf(box, legs, modes, self.settings.precision), []
+            return Leaf(box, legs, modes, self._bits), []
         axis = self._split_axis(box, hints)
         return None, [_Node(child, legs, finals) for child in box.split(axis)]
 
@@ -452,6 +473,10 @@ class Engine:
         if any(score[a] > 0 for a in open_axes):
             return max(open_axes, key=lambda a: score[a])
         return max(open_axes, key=lambda a: self.depths[a] - box.depth(a))
+
+
+def _undecided(leaf: Leaf) -> int:
+    return sum(m.status == UNDECIDED for m in leaf.modes)
 
 
 def _cover(box: Box) -> list[Box]:

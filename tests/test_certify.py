@@ -225,3 +225,19 @@ def test_presence_witnesses_hold_in_floats(mapped):
                     assert n1 != n2
                     assert len(leg_roots(robot.legs[i], p1, (cell.lo, cell.hi))) == n1
                     assert len(leg_roots(robot.legs[i], p2, (cell.lo, cell.hi))) == n2
+
+
+def test_undecided_leaves_are_retried_at_twice_the_precision_and_say_so():
+    """At 16 bits rounding hides signs; escalation to 32 bits proves more, records it, and verifies."""
+    from regions.jobs import certify_robot
+    from regions.verify import verify_document
+
+    robot = reference_robot("FRR")
+    box = Box((-0.003, -0.003, -0.03), (0.003, 0.003, 0.03))
+    eps = tuple(w / 4 for w in box.widths)
+    low = Engine(robot, Settings(eps=eps, precision=16, escalate=False)).run(box)
+    doc, high, _ = certify_robot(robot, box, eps, precision=16)
+    undecided = lambda leaves: sum(m.status == "undecided" for lf in leaves for m in lf.modes)  # noqa: E731
+    assert undecided(high) < undecided(low)
+    assert {lf.precision for lf in high} <= {16, 32} and any(lf.precision == 32 for lf in high)
+    assert verify_document(doc)["precision"] == 32 + 32
