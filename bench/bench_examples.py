@@ -33,10 +33,10 @@ def one(word: str, eps_fraction: float | None):
     root = Box(*zip(*robot.workspace))
     frac = eps_fraction or DEFAULT_EPS_FRACTION
     t = time.perf_counter()
-    doc, leaves, engine = certify_robot(robot, root, tuple(w * frac for w in root.widths))
+    doc, leaves, stats = certify_robot(robot, root, tuple(w * frac for w in root.widths))
     seconds = time.perf_counter() - t
     v = volumes(leaves, root.volume())
-    return {"design": robot.design_name, "seconds": seconds, "boxes": engine.stats.boxes, "leaves": len(leaves),
+    return {"design": robot.design_name, "seconds": seconds, "boxes": stats["boxes"], "leaves": len(leaves),
             "undecided_leaves": float(v["by_leaf"].get("undecided", 0)),
             "undecided_modes": float(v["mode_average"].get("undecided", 0)),
             "regular_leaves": float(v["by_leaf"].get("regular", 0)), "eps": frac}

@@ -59,13 +59,13 @@ def codac(box, eps) -> dict:
 def ours(robot, box, eps) -> dict:
     root = Box(*zip(*box))
     t = time.perf_counter()
-    doc, leaves, engine = certify_robot(robot, root, eps, type2_only=True)
+    doc, leaves, stats = certify_robot(robot, root, eps, type2_only=True)
     seconds = time.perf_counter() - t
     vol = {s: Fraction(0) for s in ("regular", "type2", "undecided")}
     V = root.volume()
     for lf in leaves:
         vol[lf.modes[0].status] += lf.box.volume() / V
-    return {"seconds": seconds, "leaves": len(leaves), "boxes": engine.stats.boxes,
+    return {"seconds": seconds, "leaves": len(leaves), "boxes": stats["boxes"],
             **{f"{k}_fraction": float(v) for k, v in vol.items()}}
 
 
