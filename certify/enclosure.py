@@ -65,7 +65,7 @@ class LegEnclosures:
         self.word = leg.word
         p, q = getattr(_generated, f"{leg.word}_FACTOR")
         self.factor = arb(p) / q
-        self.params = tuple(ball(*p) if isinstance(p, tuple) else ball(p) for p in leg.parameters())
+        self.params = tuple(ball(lo, hi) for lo, hi in leg.parameter_ranges())   # tolerances included
         self._g = getattr(_generated, f"{leg.word}_closure")
         self._grad = getattr(_generated, f"{leg.word}_closure_gradient")
         self._hess = getattr(_generated, f"{leg.word}_closure_hessian")

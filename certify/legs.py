@@ -349,7 +349,10 @@ class LegSolver:
             sa, sb = sign(self.enc.g(*P, arb(a))), sign(self.enc.g(*P, arb(b)))
             if sa and sb and sa != sb:
                 return ball(a, b)
-        return ball(lo, hi)   # still true: the cell's proof covers this pose
+        # no tiny bracket holds: the parameters' tolerances spread the root. Contract the cell's
+        # hull at this pose instead (bisection and interval Newton over the parameter balls).
+        at_pose = self.tighten(BoxContext.point(pose), replace(cell, tight=(lo, hi)), steps=8)
+        return ball(*at_pose.tight)   # still true: the cell's proof covers this pose
 
     def count_at(self, pose, a: float, b: float, budget: int = 256) -> int | None:
         """The number of roots in [a, b] at one exact pose, proven; None if not settled."""

@@ -50,7 +50,7 @@ class PoseDetJ:
         self.row = getattr(_generated, f"{robot.design}_row")
         self.mean_value = getattr(_generated, f"{robot.design}_det_mean_value")
         self.params = [leg.parameters() for leg in robot.legs]
-        self.balls = [tuple(ball(p) for p in ps) for ps in self.params]
+        self.balls = [tuple(ball(lo, hi) for lo, hi in leg.parameter_ranges()) for leg in robot.legs]
         self.flat_balls = tuple(b for ps in self.balls for b in ps)
 
     def floats(self, x, y, phi) -> np.ndarray:

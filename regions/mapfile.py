@@ -32,6 +32,7 @@ import math
 import os
 import re
 import tempfile
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -49,6 +50,7 @@ __all__ = ["SCHEMA", "MapError", "map_document", "write_map", "read_map", "write
 
 
 MAX_PRECISION = 4096      # bits: a map asking for more is refused (verifying at it would take for ever)
+MAX_PATH = 10_000         # letters of a bisection path: doubles cannot be cut ~2100 times along one axis
 
 
 class MapError(ValueError):
@@ -166,6 +168,8 @@ def robot_document(robot: Robot) -> dict:
                 entry[key] = exact(value)
         if leg.stroke_limits is not None:
             entry["stroke_limits"] = [exact(v) for v in leg.stroke_limits]
+        if leg.tolerances:
+            entry["tolerances"] = {name: [exact(lo), exact(hi)] for name, lo, hi in leg.tolerances}
         legs.append(entry)
     return {"design": robot.design_name, "name": robot.name, "legs": legs,
             "home": {"pose": [exact(v) for v in robot.home_pose],
@@ -207,7 +211,7 @@ def robot_from_map(doc: dict, path="<map>") -> Robot:
                 raise MapError(path, f"{where}.{k}", f"a positive length, got {v!r}")
             return v
 
-        legs.append(Leg(word,
+        legs.append(_with_tolerances(Leg(word,
                         a=numbers(entry.get("a"), path, f"{where}.a", 2),
                         b=numbers(entry.get("b"), path, f"{where}.b", 2),
                         link_length=length("link_length"),
@@ -219,7 +223,8 @@ def robot_from_map(doc: dict, path="<map>") -> Robot:
                         curvature_limits=interval(entry["curvature_limits"], path, f"{where}.curvature_limits",
                                                   strict=True) if entry.get("curvature_limits") is not None else None,
                         stroke_limits=interval(entry["stroke_limits"], path, f"{where}.stroke_limits", strict=True)
-                        if d.prismatic is not None and entry.get("stroke_limits") is not None else None))
+                        if d.prismatic is not None and entry.get("stroke_limits") is not None else None),
+                                         entry.get("tolerances"), path, where))
     home = _table(doc.get("home"), path, "robot.home")
     curvatures = home.get("curvatures")
     name = doc.get("name") or ""
@@ -229,6 +234,24 @@ def robot_from_map(doc: dict, path="<map>") -> Robot:
                  tuple(interval(iv, path, f"robot.workspace[{a}]")
                        for a, iv in enumerate(_array(doc.get("workspace"), path, "robot.workspace", 3, "intervals"))),
                  None if curvatures is None else numbers(curvatures, path, "robot.home.curvatures", 3), name)
+
+
+def _with_tolerances(leg: Leg, raw, path, where: str) -> Leg:
+    """The leg with its stored tolerances: each a parameter of the design, an interval holding the nominal."""
+    if raw is None:
+        return leg
+    raw = _table(raw, path, f"{where}.tolerances")
+    nominal = dict(zip(leg.design.parameters, leg.parameters()))
+    out = []
+    for name, iv in raw.items():
+        key = f"{where}.tolerances.{name}"
+        if name not in nominal:
+            raise MapError(path, key, f"a parameter of the design ({', '.join(leg.design.parameters)})")
+        lo, hi = interval(iv, path, key)
+        if not lo <= nominal[name] <= hi:
+            raise MapError(path, key, f"an interval holding the nominal value {nominal[name]!r}")
+        out.append((name, lo, hi))
+    return replace(leg, tolerances=tuple(out))
 
 
 # -- leaves ---------------------------------------------------------------------
@@ -308,8 +331,9 @@ def leaf_from_json(doc: dict, path="<map>", where="leaf") -> Leaf:
     for key in ("path", "box", "legs", "modes"):
         if key not in doc:
             raise MapError(path, f"{where}.{key}", "a value (the key is missing)")
-    if not isinstance(doc["path"], str) or not _PATH.fullmatch(doc["path"]):
-        raise MapError(path, f"{where}.path", f"a bisection path of letters a b c A B C, got {_show(doc['path'])}")
+    if not isinstance(doc["path"], str) or not _PATH.fullmatch(doc["path"]) or len(doc["path"]) > MAX_PATH:
+        raise MapError(path, f"{where}.path", f"a bisection path of at most {MAX_PATH} letters a b c A B C, "
+                       f"got {_show(doc['path'])}")
     lo, hi = box_bounds(doc["box"], path, f"{where}.box")
     legs = []
     for i, leg in enumerate(_array(doc["legs"], path, f"{where}.legs")):

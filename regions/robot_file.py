@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 import tomllib
+from dataclasses import replace
 from pathlib import Path
 
 from flint import arb
@@ -79,14 +80,31 @@ class _Reader:
             return default
         return _as_number(self.path, self.key(name), self.table[name], positive=positive)
 
-    def vector(self, name: str, n: int, *, default=None, positive=False):
+    def vector(self, name: str, n: int, *, default=None, positive=False, coordinate=False):
         if name not in self.table:
             return default
         value = self.table[name]
         if not isinstance(value, list) or len(value) != n:
             raise RobotFileError(self.path, self.key(name), f"a list of {n} numbers", value)
-        return tuple(_as_number(self.path, f"{self.key(name)}[{i}]", v, positive=positive)
+        return tuple(_as_number(self.path, f"{self.key(name)}[{i}]", v, positive=positive, coordinate=coordinate)
                      for i, v in enumerate(value))
+
+    def length(self, name: str):
+        """A length, or a toleranced one ``[lo, hi]``: (nominal, (lo, hi) or None); (None, None) if absent.
+
+        The nominal value of a tolerance is its midpoint: it only steers the
+        search, every proof covers the whole interval.
+        """
+        if name not in self.table:
+            return None, None
+        value = self.table[name]
+        if isinstance(value, list):
+            lo, hi = self.vector(name, 2, positive=True)
+            if not lo <= hi:
+                raise RobotFileError(self.path, self.key(name), "a tolerance [lower, upper] with lower <= upper",
+                                     value)
+            return (lo + hi) / 2, (lo, hi)
+        return self.number(name, positive=True), None
 
     def interval(self, name: str, *, default=None):
         v = self.vector(name, 2, default=None)
@@ -97,7 +115,13 @@ class _Reader:
         return v
 
 
-def _as_number(path, key, value, *, positive=False) -> float:
+# Lengths (and the coordinates of a and b) are kept to a range in which the float evaluators of `ik`
+# and the search cannot overflow: squares of 1e154 already do.
+MIN_LENGTH, MAX_LENGTH = 1e-6, 1e6   # metres
+
+
+def _as_number(path, key, value, *, positive=False, coordinate=False) -> float:
+    """A finite number; ``positive``: a length, in [MIN_LENGTH, MAX_LENGTH]; ``coordinate``: |v| <= MAX_LENGTH."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise RobotFileError(path, key, "a number", value)
     try:
@@ -108,6 +132,10 @@ def _as_number(path, key, value, *, positive=False) -> float:
         raise RobotFileError(path, key, "a finite number", value)
     if positive and not value > 0:
         raise RobotFileError(path, key, "a positive number", value)
+    if positive and not MIN_LENGTH <= value <= MAX_LENGTH:
+        raise RobotFileError(path, key, f"a length from {MIN_LENGTH:g} to {MAX_LENGTH:g} m", value)
+    if coordinate and not abs(value) <= MAX_LENGTH:
+        raise RobotFileError(path, key, f"a coordinate of at most {MAX_LENGTH:g} m in magnitude", value)
     return value
 
 
@@ -191,19 +219,46 @@ def _symmetric(path, word: str, table: dict):
     angles = r.vector("leg_angles_deg", 3, default=(90.0, 210.0, 330.0))
     offset = r.number("link_angle_offset_deg")
     p_offset = r.number("prismatic_angle_offset_deg")
-    return symmetric_legs(
+    base, base_tol = r.length("base_radius")
+    platform, platform_tol = r.length("platform_radius")
+    link, link_tol = r.length("link_length")
+    rigid, rigid_tol = r.length("rigid_length")
+    twist = math.radians(r.number("twist_deg", default=0.0))
+    legs = symmetric_legs(
         word,
-        base_radius=r.number("base_radius", positive=True),
-        platform_radius=r.number("platform_radius", positive=True),
-        link_length=r.number("link_length", positive=True),
+        base_radius=base,
+        platform_radius=platform,
+        link_length=link,
         leg_angles=tuple(math.radians(a) for a in angles),
-        twist=math.radians(r.number("twist_deg", default=0.0)),
-        rigid_length=r.number("rigid_length", positive=True),
+        twist=twist,
+        rigid_length=rigid,
         link_angle_offset=None if offset is None else math.radians(offset),
         prismatic_angle_offset=None if p_offset is None else math.radians(p_offset),
         curvature_limits=r.interval("curvature_limits"),
         stroke_limits=r.interval("stroke_limits"),
     )
+    out = []
+    for leg, t in zip(legs, (math.radians(a) for a in angles)):
+        tol = []
+        if base_tol:
+            tol += _coordinate_ranges(("ax", "ay"), base_tol, t, leg.a)
+        if platform_tol:
+            tol += _coordinate_ranges(("bx", "by"), platform_tol, t + twist, leg.b)
+        tol += [(name, *iv) for name, iv in (("l", link_tol), ("L", rigid_tol)) if iv]
+        out.append(replace(leg, tolerances=tuple(tol)) if tol else leg)
+    return tuple(out)
+
+
+def _coordinate_ranges(names, radius_range, angle: float, nominal) -> list:
+    """x, y of r (cos t, sin t) for r in the range: linear in r, so its ends, widened by an ulp
+    each way for the rounding of the products, and holding the nominal point."""
+    out = []
+    for name, f, v in zip(names, (math.cos(angle), math.sin(angle)), nominal):
+        ends = sorted((radius_range[0] * f, radius_range[1] * f))
+        lo = min(math.nextafter(ends[0], -math.inf), v)
+        hi = max(math.nextafter(ends[1], math.inf), v)
+        out.append((name, lo, hi))
+    return out
 
 
 def _explicit_leg(path, word: str, table: dict, i: int) -> Leg:
@@ -220,23 +275,28 @@ def _explicit_leg(path, word: str, table: dict, i: int) -> Leg:
     r.check_keys(allowed, required)
     psi = r.number("link_angle_deg")
     sigma = r.number("prismatic_angle_deg")
-    return Leg(word=word, a=r.vector("a", 2), b=r.vector("b", 2),
-               link_length=r.number("link_length", positive=True),
+    link, link_tol = r.length("link_length")
+    rigid, rigid_tol = r.length("rigid_length")
+    return Leg(word=word, a=r.vector("a", 2, coordinate=True), b=r.vector("b", 2, coordinate=True),
+               link_length=link,
                link_angle=None if psi is None else math.radians(psi),
-               rigid_length=r.number("rigid_length", positive=True),
+               rigid_length=rigid,
                prismatic_angle=None if sigma is None else math.radians(sigma),
                curvature_limits=r.interval("curvature_limits"),
-               stroke_limits=r.interval("stroke_limits"))
+               stroke_limits=r.interval("stroke_limits"),
+               tolerances=tuple((name, *iv) for name, iv in (("l", link_tol), ("L", rigid_tol)) if iv))
 
 
 def _check_leg_limits(path, prefix: str, leg: Leg) -> None:
     """|k| <= 2 pi / l, checked exactly: beyond it the arc overlaps itself."""
     if leg.curvature_limits is None:
         return
+    longest = max([leg.link_length] + [hi for name, _, hi in leg.tolerances if name == "l"])
     for bound in leg.curvature_limits:
-        if arb(abs(bound)) * arb(leg.link_length) > 2 * arb.pi():
+        if arb(abs(bound)) * arb(longest) > 2 * arb.pi():
             raise RobotFileError(path, f"{prefix}.curvature_limits",
-                                 f"|k| <= 2 pi / link_length = {full_circle_curvature(leg.link_length)!r}",
+                                 f"|k| <= 2 pi / link_length = {full_circle_curvature(longest)!r}"
+                                 + (" (the longest link in tolerance)" if longest != leg.link_length else ""),
                                  list(leg.curvature_limits))
 
 
@@ -254,6 +314,8 @@ def robot_to_dict(robot: Robot) -> dict:
             entry["prismatic_angle"] = leg.prismatic_angle
         if leg.stroke_limits is not None:
             entry["stroke_limits"] = list(leg.stroke_limits)
+        if leg.tolerances:
+            entry["tolerances"] = {name: [lo, hi] for name, lo, hi in leg.tolerances}
         legs.append(entry)
     return {"design": robot.design_name, "name": robot.name, "legs": legs,
             "home": {"pose": list(robot.home_pose),

@@ -68,7 +68,7 @@ class _Leg:
         self.stroke = getattr(_generated, f"{w}_stroke_gradient", None)
         p, q = getattr(_generated, f"{w}_FACTOR")
         self.c = arb(p) / q
-        self.params = tuple(ball(v) for v in leg.parameters())
+        self.params = tuple(ball(lo, hi) for lo, hi in leg.parameter_ranges())   # tolerances: every robot in them
 
     def gradient(self, X, K):
         return _balls(self.grad(ARB, *X, K, *self.params))

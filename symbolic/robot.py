@@ -38,6 +38,10 @@ class Leg:
     prismatic_angle: float | None = None     # sigma: angle of the prismatic axis in its body
     curvature_limits: tuple[float, float] | None = None  # [k_min, k_max]; None: +-2 pi / l
     stroke_limits: tuple[float, float] | None = None     # [s_min, s_max]; None: unlimited
+    # manufacturing / calibration tolerances: (parameter name, lo, hi) for parameters known only to
+    # lie in [lo, hi] (names as in Design.parameters: ax ay bx by l psi L sigma); the fields above
+    # then hold a nominal value inside, which only steers the search
+    tolerances: tuple[tuple[str, float, float], ...] = ()
 
     @property
     def design(self) -> Design:
@@ -45,17 +49,38 @@ class Leg:
 
     @property
     def k_range(self) -> tuple[float, float]:
+        """The curvature limits; by default the closed circle of the longest link in tolerance."""
         if self.curvature_limits is not None:
             return self.curvature_limits
-        k = full_circle_curvature(self.link_length)
+        longest = max([self.link_length] + [hi for name, _, hi in self.tolerances if name == "l"])
+        k = full_circle_curvature(longest)
         return (-k, k)
 
     def parameters(self) -> tuple[float, ...]:
-        """The values the generated evaluators take, in ``Design.parameters`` order."""
+        """The (nominal) values the generated evaluators take, in ``Design.parameters`` order."""
         values = {"ax": self.a[0], "ay": self.a[1], "bx": self.b[0], "by": self.b[1],
                   "l": self.link_length, "psi": self.link_angle, "L": self.rigid_length,
                   "sigma": self.prismatic_angle}
         return tuple(values[name] for name in self.design.parameters)
+
+    def parameter_ranges(self) -> tuple[tuple[float, float], ...]:
+        """Each parameter as [lo, hi]: its tolerance, or the point [v, v]; what every proof must cover."""
+        tol = {name: (lo, hi) for name, lo, hi in self.tolerances}
+        return tuple(tol.get(name, (v, v)) for name, v in zip(self.design.parameters, self.parameters()))
+
+    def with_parameters(self, values: dict) -> "Leg":
+        """The same leg with some parameters replaced by exact values (a robot inside the tolerances)."""
+        fields = {"l": "link_length", "psi": "link_angle", "L": "rigid_length", "sigma": "prismatic_angle"}
+        a, b = list(self.a), list(self.b)
+        changes: dict = {"tolerances": ()}
+        for name, v in values.items():
+            if name in ("ax", "ay"):
+                a["xy".index(name[1])] = v
+            elif name in ("bx", "by"):
+                b["xy".index(name[1])] = v
+            else:
+                changes[fields[name]] = v
+        return replace(self, a=tuple(a), b=tuple(b), **changes)
 
 
 @dataclass(frozen=True)
