@@ -245,14 +245,13 @@ def cmd_sweep(args) -> int:
 
 
 def cmd_verify(args) -> int:
-    from regions.mapfile import MapError
-    from regions.verify import VerifyError, verify_document
+    from certify.distribute import default_workers
+    from regions.mapfile import MapError, stream_map
+    from regions.verify import VerifyError, verify_stream
 
-    doc = _load_map(args.map)
     try:
-        from certify.distribute import default_workers
-
-        report = verify_document(doc, args.map, workers=args.workers or default_workers())
+        head, leaves = stream_map(args.map)       # one leaf at a time: maps need not fit in memory
+        report = verify_stream(head, leaves, args.map, workers=args.workers or default_workers())
     except MapError as exc:
         raise UserError(str(exc)) from None
     except VerifyError as exc:
@@ -264,12 +263,12 @@ def cmd_verify(args) -> int:
 
 
 def cmd_query(args) -> int:
-    from regions.mapfile import MapError
-    from regions.query import leaf_at
+    from regions.mapfile import MapError, stream_map
+    from regions.query import leaf_among
 
-    doc = _load_map(args.map)
     try:
-        entry = leaf_at(doc, tuple(args.pose), args.map)
+        _, leaves = stream_map(args.map)
+        entry = leaf_among(leaves, tuple(args.pose), args.map)
     except MapError as exc:
         raise UserError(str(exc)) from None
     if entry is None:

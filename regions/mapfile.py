@@ -45,11 +45,11 @@ from symbolic.robot import Leg, Robot
 SCHEMA = "pcr-region-map/1"
 KINDS = ("free", "posture", "fold", "limit", "unresolved")
 
-__all__ = ["SCHEMA", "MapError", "map_document", "write_map", "read_map", "write_npz", "robot_from_map",
+__all__ = ["SCHEMA", "MapError", "stream_map", "map_document", "write_map", "read_map", "write_npz", "robot_from_map",
            "leaf_from_json", "exact", "number", "atomic_write"]
 
 
-MAX_PRECISION = 4096      # bits: a map asking for more is refused (verifying at it would take for ever)
+MAX_PRECISION = 16384     # bits: a map asking for more is refused (10**6 bits took 283 s on a one-leaf map)
 MAX_PATH = 10_000         # letters of a bisection path: doubles cannot be cut ~2100 times along one axis
 
 
@@ -411,6 +411,72 @@ def read_map(path) -> dict:
     if not isinstance(doc["leaves"], list):
         raise MapError(path, "leaves", "a list")
     return doc
+
+
+LEAVES_LINE = b' "leaves": ['
+
+
+def stream_map(path):
+    """(head, leaves): the map without its leaves, and an iterator over the leaf objects.
+
+    Maps as ``write_map`` lays them out (one leaf per line) are read a line
+    at a time, so memory holds one leaf, not the map; the iterator raises
+    MapError if the file ends before the closing ``]``.  Any other layout of
+    valid JSON is read whole (``read_map``).
+    """
+    path = Path(path)
+    try:
+        fh = open(path, "rb")
+    except OSError as exc:
+        raise MapError(path, "(file)", f"a readable map ({type(exc).__name__})") from None
+    head_lines = []
+    with fh:
+        for line in fh:
+            if line.rstrip(b"\r\n") == LEAVES_LINE:
+                break
+            head_lines.append(line)
+            if len(head_lines) > 100_000:       # no head is that long: not our layout
+                break
+        else:
+            head_lines = None
+    if not head_lines:
+        doc = read_map(path)
+        return {k: v for k, v in doc.items() if k != "leaves"}, iter(doc["leaves"])
+    text = b"".join(head_lines).rstrip()
+    try:
+        head = json.loads(text.rstrip(b",") + b"}")
+    except (ValueError, RecursionError):
+        doc = read_map(path)
+        return {k: v for k, v in doc.items() if k != "leaves"}, iter(doc["leaves"])
+    if not isinstance(head, dict) or head.get("schema") != SCHEMA:
+        raise MapError(path, "schema", f'"{SCHEMA}"')
+    for key in ("engine", "robot", "X0", "eps"):
+        if key not in head:
+            raise MapError(path, key, "a value (the key is missing)")
+    return head, _leaf_lines(path, len(b"".join(head_lines)) + len(LEAVES_LINE))
+
+
+def _leaf_lines(path, offset: int):
+    with open(path, "rb") as fh:
+        fh.seek(offset)
+        fh.readline()                            # the rest of the "leaves": [ line
+        n = 0
+        for line in fh:
+            body = line.strip()
+            if body == b"]":
+                tail = fh.read().strip()
+                if tail != b"}":
+                    raise MapError(path, "(syntax)", "the map to end with ] } after the leaves")
+                return
+            if not body:
+                continue
+            try:
+                yield json.loads(body.rstrip(b","))
+            except (ValueError, RecursionError):
+                raise MapError(path, f"leaves[{n}]", "one leaf of JSON per line (the file is damaged or "
+                               "truncated)") from None
+            n += 1
+    raise MapError(path, "(syntax)", "the leaves to end with ] (the file is truncated)")
 
 
 _STATUS_CODE = {s: i for i, s in enumerate(STATUSES)}

@@ -13,6 +13,11 @@ def leaf_at(doc: dict, pose, path="<map>") -> dict | None:
     leaves = doc.get("leaves") if isinstance(doc, dict) else None
     if not isinstance(leaves, list):
         raise MapError(path, "leaves", "a list")
+    return leaf_among(leaves, pose, path)
+
+
+def leaf_among(leaves, pose, path="<map>") -> dict | None:
+    """The same over any iterable of leaf objects (``regions.mapfile.stream_map`` streams them)."""
     for n, leaf in enumerate(leaves):
         if not isinstance(leaf, dict):
             raise MapError(path, f"leaves[{n}]", "a leaf (a JSON object)")

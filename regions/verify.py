@@ -535,11 +535,11 @@ def check_tiling(root: Box, leaves, ratio: float) -> None:
         raise VerifyError("leaves", f"do not tile X0 (they cover {float(total):.6g} of it)")
 
 
-def _read_document(doc: dict, path):
-    """Everything the checks read, typed and shaped (MapError otherwise): robot, X0, settings, leaves."""
+def _read_head(doc: dict, path):
+    """Everything the checks read but the leaves, typed and shaped (MapError otherwise): robot, X0, settings."""
     if not isinstance(doc, dict):
         raise MapError(path, "(document)", "a JSON object")
-    for key in ("engine", "robot", "X0", "leaves"):
+    for key in ("engine", "robot", "X0"):
         if key not in doc:
             raise MapError(path, key, "a value (the key is missing)")
     robot = robot_from_map(doc["robot"], path)
@@ -561,10 +561,7 @@ def _read_document(doc: dict, path):
         raise MapError(path, "engine.settings.type2_only", "true, false or null")
     settings = {"postures": selection, "split_ratio": ratio, "type2_only": bool(type2_only),
                 "precision": integer(raw.get("precision", 53), path, "engine.settings.precision", 2, MAX_PRECISION)}
-    if not isinstance(doc["leaves"], list):
-        raise MapError(path, "leaves", "a list")
-    leaves = [leaf_from_json(lf, path, f"leaves[{n}]") for n, lf in enumerate(doc["leaves"])]
-    return robot, root, settings, leaves
+    return robot, root, settings
 
 
 def _check_leaf(legs, leaf, n: int, selection, type2_only: bool) -> None:
@@ -582,57 +579,106 @@ def _check_leaf(legs, leaf, n: int, selection, type2_only: bool) -> None:
 _JOB: dict = {}
 
 
-def _check_chunk(bounds) -> tuple[int, str, str] | None:
-    """Worker side: the first failing leaf of leaves[start:stop] as (index, where, why), or None."""
-    start, stop = bounds
+def _check_chunk(chunk) -> tuple[int, str, str] | None:
+    """Worker side: the first failing leaf of a chunk of (index, leaf) as (index, where, why), or None."""
     job = _JOB
-    with precision(job["bits"]):
-        for n in range(start, stop):
+    for n, leaf in chunk:
+        with precision(max(job["bits"], leaf.precision) + EXTRA_BITS):
             try:
-                _check_leaf(job["legs"], job["leaves"][n], n, job["selection"], job["type2_only"])
+                _check_leaf(job["legs"], leaf, n, job["selection"], job["type2_only"])
             except VerifyError as exc:
                 return n, exc.where, exc.why
     return None
 
 
 def verify_document(doc: dict, path="<map>", progress=None, workers: int = 1) -> dict:
-    """Check a map document; raise VerifyError at the first failing leaf, return a summary.
+    """Check a map document held in memory (see ``verify_stream``)."""
+    if not isinstance(doc, dict):
+        raise MapError(path, "(document)", "a JSON object")
+    if not isinstance(doc.get("leaves"), list):
+        raise MapError(path, "leaves", "a list")
+    return verify_stream({k: v for k, v in doc.items() if k != "leaves"}, iter(doc["leaves"]), path, progress,
+                         workers)
 
-    Leaves are independent claims: with ``workers > 1`` they are checked in
-    chunks by forked processes, and the first failing leaf (in map order) is
-    reported, as in a serial check.
+
+CHUNK = 64   # leaves per task when checking in parallel
+
+
+def verify_stream(head: dict, leaves, path="<map>", progress=None, workers: int = 1) -> dict:
+    """Check a map given as its head and an iterator of leaf objects; raise VerifyError at the first failing leaf.
+
+    Leaves are read one at a time (``regions.mapfile.stream_map``), so a map
+    need not fit in memory: only each leaf's box is kept, for the tiling
+    check at the end.  With ``workers > 1`` chunks of leaves are checked by
+    forked processes, a few chunks in flight at a time; the first failing
+    leaf in map order is reported, as in a serial check.
     """
-    robot, root, settings, leaves = _read_document(doc, path)
+    robot, root, settings = _read_head(head, path)
     selection = settings["postures"]
     run_bits = settings["precision"]
-    check_tiling(root, leaves, settings["split_ratio"])
     legs = [_Leg(leg) for leg in robot.legs]
-    bits = max(run_bits, max((lf.precision for lf in leaves), default=run_bits)) + EXTRA_BITS
     type2_only = settings["type2_only"]
     if type2_only and getattr(_generated, f"{robot.design}_ROW_USES_K"):
         raise VerifyError("settings", f"type2_only, but det J of {robot.design_name} depends on the postures")
-    summary = {"leaves": len(leaves), "precision": bits, "design": robot.design_name}
-    if workers > 1 and len(leaves) > 64:
+    boxes: list = []
+    bits_seen = [run_bits]
+
+    def parsed():
+        for n, raw in enumerate(leaves):
+            leaf = leaf_from_json(raw, path, f"leaves[{n}]")
+            boxes.append(_BoxOnly(leaf.box))
+            bits_seen.append(leaf.precision)
+            yield n, leaf
+
+    # each leaf is checked EXTRA_BITS above the run's precision, or above its own if it was escalated
+    failures = []
+    if workers > 1:
         import multiprocessing as mp
 
-        _JOB.update(legs=legs, leaves=leaves, selection=selection, type2_only=type2_only, bits=bits)
-        size = max(16, len(leaves) // (8 * workers))
-        chunks = [(i, min(i + size, len(leaves))) for i in range(0, len(leaves), size)]
+        _JOB.update(legs=legs, selection=selection, type2_only=type2_only, bits=run_bits)
         try:
             with mp.get_context("fork").Pool(workers) as pool:
-                failures = [f for f in pool.map(_check_chunk, chunks) if f is not None]
+                pending, chunk = [], []
+                for n, leaf in parsed():
+                    chunk.append((n, leaf))
+                    if len(chunk) == CHUNK:
+                        pending.append(pool.apply_async(_check_chunk, (chunk,)))
+                        chunk = []
+                    while len(pending) > 4 * workers:
+                        r = pending.pop(0).get()
+                        if r is not None:
+                            failures.append(r)
+                    if progress is not None:
+                        progress(leaf)
+                if chunk:
+                    pending.append(pool.apply_async(_check_chunk, (chunk,)))
+                failures += [r for r in (p.get() for p in pending) if r is not None]
         finally:
             _JOB.clear()
-        if failures:
-            _, where, why = min(failures)
-            raise VerifyError(where, why)
-        return summary
-    with precision(bits):
-        for n, leaf in enumerate(leaves):
-            _check_leaf(legs, leaf, n, selection, type2_only)
+    else:
+        for n, leaf in parsed():
+            with precision(max(run_bits, leaf.precision) + EXTRA_BITS):
+                try:
+                    _check_leaf(legs, leaf, n, selection, type2_only)
+                except VerifyError as exc:
+                    failures.append((n, exc.where, exc.why))
+                    break
             if progress is not None:
                 progress(leaf)
-    return summary
+    if failures:
+        _, where, why = min(failures)
+        raise VerifyError(where, why)
+    check_tiling(root, boxes, settings["split_ratio"])
+    return {"leaves": len(boxes), "precision": max(bits_seen) + EXTRA_BITS, "design": robot.design_name}
 
 
-__all__ = ["VerifyError", "MapError", "verify_document", "check_tiling"]
+class _BoxOnly:
+    """What the tiling check needs of a leaf: its box."""
+
+    __slots__ = ("box",)
+
+    def __init__(self, box):
+        self.box = box
+
+
+__all__ = ["VerifyError", "MapError", "verify_document", "verify_stream", "check_tiling"]

@@ -117,3 +117,24 @@ def test_run_command_writes_a_verified_map(tmp_path, capsys):
 
     arrays = np.load(tmp_path / "m.npz")
     assert arrays["box_lo"].shape[1] == 3 and len(arrays["box_lo"]) == len(read_map(out)["leaves"])
+
+
+def test_streamed_leaves_are_the_maps_leaves(frr_map):
+    from regions.mapfile import stream_map
+
+    head, leaves = stream_map(frr_map)
+    doc = read_map(frr_map)
+    assert list(leaves) == doc["leaves"]
+    assert head == {k: v for k, v in doc.items() if k != "leaves"}
+
+
+def test_a_truncated_map_is_refused_in_one_line_and_a_pretty_printed_one_still_verifies(frr_map, tmp_path, capsys):
+    raw = frr_map.read_bytes()
+    cut = tmp_path / "cut.json"
+    cut.write_bytes(raw[: len(raw) - len(raw) // 3])
+    assert main(["verify", str(cut), "--workers", "1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and str(cut) in err[0]
+    pretty = tmp_path / "pretty.json"
+    pretty.write_text(json.dumps(read_map(frr_map), indent=2))
+    assert main(["verify", str(pretty), "--workers", "2"]) == 0
