@@ -228,16 +228,16 @@ def test_presence_witnesses_hold_in_floats(mapped):
 
 
 def test_undecided_leaves_are_retried_at_twice_the_precision_and_say_so():
-    """At 16 bits rounding hides signs; escalation to 32 bits proves more, records it, and verifies."""
+    """At 12 bits rounding hides signs; escalation to 24 bits proves more, records it, and verifies."""
     from regions.jobs import certify_robot
     from regions.verify import verify_document
 
     robot = reference_robot("FRR")
     box = Box((-0.003, -0.003, -0.03), (0.003, 0.003, 0.03))
     eps = tuple(w / 4 for w in box.widths)
-    low = Engine(robot, Settings(eps=eps, precision=16, escalate=False)).run(box)
-    doc, high, _ = certify_robot(robot, box, eps, precision=16)
+    low = Engine(robot, Settings(eps=eps, precision=12, escalate=False)).run(box)
+    doc, high, _ = certify_robot(robot, box, eps, precision=12)
     undecided = lambda leaves: sum(m.status == "undecided" for lf in leaves for m in lf.modes)  # noqa: E731
     assert undecided(high) < undecided(low)
-    assert {lf.precision for lf in high} <= {16, 32} and any(lf.precision == 32 for lf in high)
-    assert verify_document(doc)["precision"] == 32 + 32
+    assert {lf.precision for lf in high} <= {12, 24} and any(lf.precision == 24 for lf in high)
+    assert verify_document(doc)["precision"] == 24 + 32

@@ -347,8 +347,9 @@ map_values = st.one_of(st.sampled_from(JSON_SPECIAL), _json_scalars, st.lists(_j
                        st.dictionaries(st.text(max_size=5), _json_scalars, max_size=3))
 
 
-def json_dumps(doc) -> str:
-    """json.dumps, with Raw tokens put in verbatim."""
+def json_dumps(doc, layout="line") -> str:
+    """json.dumps, with Raw tokens put in verbatim; layout "map": as write_map lays a map out (the head
+    indented, then one leaf per line: what verify and query stream), "line": all on one line."""
     raws = []
 
     def swap(v):
@@ -361,7 +362,13 @@ def json_dumps(doc) -> str:
             return [swap(x) for x in v]
         return v
 
-    text = json.dumps(swap(doc))
+    doc = swap(doc)
+    if layout == "map" and isinstance(doc, dict) and isinstance(doc.get("leaves"), list):
+        head = json.dumps({k: v for k, v in doc.items() if k != "leaves"}, indent=1)[:-2]
+        leaves = [json.dumps(leaf, separators=(",", ":")) for leaf in doc["leaves"]]
+        text = head + ',\n "leaves": [\n' + ",\n".join(leaves) + "\n ]\n}\n"
+    else:
+        text = json.dumps(doc)
     for i, token in enumerate(raws):
         text = text.replace(f'"@@RAW{i}@@"', token)
     return text
@@ -504,12 +511,12 @@ def test_mutated_map_is_one_line_or_verified(maps, name, examples, tmp_path, cap
     case = maps[name]
 
     @settings(max_examples=int(examples * SCALE), **FUZZ)
-    @given(mutated(case.doc, map_values))
-    def fuzz(doc_log):
+    @given(mutated(case.doc, map_values), st.sampled_from(["map", "line"]))
+    def fuzz(doc_log, layout):
         doc, log = doc_log
-        note(f"{name}: {log}")
+        note(f"{name}, {layout} layout: {log}")
         path = tmp_path / "map.json"
-        path.write_text(json_dumps(doc), encoding="utf-8")
+        path.write_text(json_dumps(doc, layout), encoding="utf-8")
         check_map_file(case, path, capsys)
 
     fuzz()
@@ -700,9 +707,10 @@ def test_hostile_map_cases(maps, name, tmp_path, capsys):
     doc = copy.deepcopy(case.doc)
     edit(doc)
     path = tmp_path / "map.json"
-    path.write_text(json_dumps(doc), encoding="utf-8")
-    code, _, err = run_cli(capsys, ["verify", path])
-    assert code == verify_code, err
-    code, _, err = run_cli(capsys, ["query", path, "--pose", *case.pose])
-    assert code == query_code, err
-    check_map_file(case, path, capsys)
+    for layout in ("map", "line"):
+        path.write_text(json_dumps(doc, layout), encoding="utf-8")
+        code, _, err = run_cli(capsys, ["verify", path])
+        assert code == verify_code, (layout, err)
+        code, _, err = run_cli(capsys, ["query", path, "--pose", *case.pose])
+        assert code == query_code, (layout, err)
+        check_map_file(case, path, capsys)
