@@ -139,6 +139,8 @@ def cmd_run(args) -> int:
         eps = tuple(w * args.eps[0] for w in box.widths) if len(args.eps) == 1 else tuple(args.eps)
     else:
         eps = tuple(w * DEFAULT_EPS_FRACTION for w in box.widths)
+    if not 16 <= args.precision <= 8192:      # escalation doubles it; maps above 16384 bits are refused
+        raise UserError(f"--precision {args.precision}: expected 16 to 8192 bits")
     workers = args.workers if args.workers is not None else default_workers()
     if workers < 1:
         raise UserError(f"--workers {workers}: expected a positive number of processes")
@@ -272,7 +274,7 @@ def cmd_query(args) -> int:
     except MapError as exc:
         raise UserError(str(exc)) from None
     if entry is None:
-        raise UserError(f"--pose {' '.join(map(str, args.pose))}: expected a pose inside the map's X0")
+        raise UserError(f"{args.map}: --pose {' '.join(map(str, args.pose))}: expected a pose inside the map's X0")
     if args.json:
         print(json.dumps(entry, indent=1))
         return 0

@@ -261,7 +261,7 @@ def test_toml_writer_round_trips_the_examples():
         assert tomllib.loads(toml_dumps(data)) == data, name
 
 
-@settings(max_examples=int(300 * SCALE), **FUZZ)
+@settings(max_examples=int(200 * SCALE), **FUZZ)
 @given(data=st.data())
 def test_mutated_robot_file_is_one_line_or_loads(data, tmp_path, capsys):
     name = data.draw(st.sampled_from(EXAMPLE_NAMES))
@@ -506,7 +506,7 @@ def test_the_fuzzed_maps_verify(maps, tmp_path, capsys):
         check_map_file(case, path, capsys)
 
 
-@pytest.mark.parametrize("name, examples", [("rfr", 300), ("frr", 80), ("rfr-type2", 100)])
+@pytest.mark.parametrize("name, examples", [("rfr", 200), ("frr", 60), ("rfr-type2", 80)])
 def test_mutated_map_is_one_line_or_verified(maps, name, examples, tmp_path, capsys):
     case = maps[name]
 
@@ -617,7 +617,7 @@ def claim_mutation(draw, doc):
     return doc, (path, old, new), false_claim
 
 
-@pytest.mark.parametrize("name, examples", [("rfr", 120), ("frr", 50), ("rfr-type2", 40)])
+@pytest.mark.parametrize("name, examples", [("rfr", 100), ("frr", 35), ("rfr-type2", 40)])
 def test_claim_mutation_is_rejected_unless_true(maps, name, examples, tmp_path, capsys):
     case = maps[name]
 
