@@ -145,3 +145,23 @@ def test_a_run_killed_at_a_random_moment_resumes_to_the_same_map(tmp_path):
     subprocess.run([*cmd, "--out", str(resumed), "--resume"], check=True, env=env, capture_output=True)
     assert without_timing(read_map(resumed)) == without_timing(read_map(whole))
     assert not checkpoint_path(resumed).exists()
+
+
+def test_a_damaged_or_foreign_checkpoint_is_refused_in_one_line(tmp_path, capsys):
+    from pcr_certify.cli import main
+    from regions.checkpoint import save_checkpoint
+
+    out = tmp_path / "m.json"
+    args = ["run", str(EXAMPLES / "3-FRR.toml"), "--box", "-0.004", "0.004", "-0.004", "0.004", "-0.04", "0.04",
+            "--eps", "0.5", "--workers", "1", "--quiet", "--out", str(out), "--resume"]
+    checkpoint_path(out).write_bytes(b"\x80\x05 not a pickle")
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "checkpoint" in err[0]
+    robot = reference_robot("FRR")
+    box = Box((-0.004, -0.004, -0.04), (0.004, 0.004, 0.04))
+    save_checkpoint(checkpoint_path(out), plan(robot, run_settings(box, tuple(w / 4 for w in box.widths)), box))
+    assert main(args) == 2                      # eps differs: another run's work
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "settings" in err[0]
+    assert not out.exists()
