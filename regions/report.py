@@ -79,8 +79,11 @@ def analysis_text(a: Analysis) -> str:
     if a.aspect is None:
         return "home aspect: none (the home mode is not proven regular at the home pose)"
     d = analysis_json(a)["aspect"]
+    type2_only = bool(a.leaves) and not a.leaves[0].legs
     lines = [f"home aspect: {d['volume']:.6g} m^2 rad = {d['volume_fraction']:.2%} of X0 in {d['leaves']} leaves, "
-             f"det J {'+' if d['sign'] > 0 else '-'}; undecided touching it {d['undecided_touching_fraction']:.2%}",
+             f"det J {'+' if d['sign'] > 0 else '-'}; undecided touching it {d['undecided_touching_fraction']:.2%}"
+             + (" (a --type2-only map: det J's sign alone; type I singularities and reachability are not mapped)"
+                if type2_only else ""),
              f"  bounding box x {d['bounds'][0]}, y {d['bounds'][1]}, phi {d['bounds'][2]}"]
     for name, z in a.zones.items():
         up = "no singularity proven in X0" if z.upper is None else f"singular pose proven within {z.upper:.6g}"
@@ -171,8 +174,11 @@ def _sections(a: Analysis) -> list[tuple[str, str]]:
             ["bounding box", data["bounds"]], ["leaves", data["leaves"]], ["sign of det J", f"{data['sign']:+d}"],
             ["undecided volume touching it (error bar)", _pct(data["undecided_touching_fraction"])],
             ["its neighbours across faces, by status", walls]])
-            + "<p>Leaves are joined only across faces where each posture provably continues "
-              "(same monotone root on the face).</p>"))
+            + ("<p><b>A --type2-only map:</b> the aspect follows det J's sign alone; type I singularities and "
+               "reachability are not mapped, so it may hold poses the robot cannot reach.</p>"
+               if not a.leaves[0].legs else
+               "<p>Leaves are joined only across faces where each posture provably continues "
+               "(same monotone root on the face).</p>")))
         zrows = []
         for name, z in a.zones.items():
             unit = {"disc": "m (radius)", "box": "(scale of the ratios)", "orientation": "rad"}[name]
