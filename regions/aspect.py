@@ -138,6 +138,7 @@ class Aspect:
     walls: dict[str, Fraction] = field(default_factory=dict)   # neighbour status -> its volume (fraction)
     boundary: list[tuple[int, tuple | None, str]] = field(default_factory=list)   # (leaf, mode, status)
     start: int = 0
+    reached_from: dict[int, int] = field(default_factory=dict)   # boundary leaf -> the aspect leaf beside it
 
     @property
     def undecided_touching(self) -> Fraction:
@@ -153,6 +154,7 @@ def aspect_from(leaves: list[Leaf], root: Box, start: int, postures, index: Face
     sign = first.sign
     members: dict[int, tuple | None] = {start: postures}
     boundary: dict[int, tuple] = {}
+    reached_from: dict[int, int] = {}
     queue = deque([start])
     while queue:
         n = queue.popleft()
@@ -162,7 +164,9 @@ def aspect_from(leaves: list[Leaf], root: Box, start: int, postures, index: Face
                 continue
             nxt = _follow(leaves[n], here, leaves[m])
             if isinstance(nxt, str):                # the postures do not provably continue
-                boundary.setdefault(m, (None, nxt))
+                if m not in boundary:
+                    boundary[m] = (None, nxt)
+                    reached_from[m] = n
                 continue
             mode = _mode_of(leaves[m], nxt)
             status = "unreachable" if mode is None else mode.status
@@ -175,6 +179,7 @@ def aspect_from(leaves: list[Leaf], root: Box, start: int, postures, index: Face
                 queue.append(m)
             else:
                 boundary[m] = (nxt, status)
+                reached_from[m] = n
     total = root.volume()
     volume = sum((leaves[n].box.volume() for n in members), Fraction(0)) / total
     walls: dict[str, Fraction] = defaultdict(Fraction)
@@ -183,7 +188,8 @@ def aspect_from(leaves: list[Leaf], root: Box, start: int, postures, index: Face
     bounds = tuple((min(leaves[n].box.lo[a] for n in members), max(leaves[n].box.hi[a] for n in members))
                    for a in range(3))
     return Aspect(members, sign, volume, bounds, dict(walls),
-                  [(m, mode, status) for m, (mode, status) in sorted(boundary.items())], start)
+                  [(m, mode, status) for m, (mode, status) in sorted(boundary.items())], start,
+                  {m: reached_from[m] for m in boundary})
 
 
 WALL_OF_KIND = {"fold": "type1", "limit": "limit", "unresolved": "undecided"}

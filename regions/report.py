@@ -182,11 +182,13 @@ def _sections(a: Analysis) -> list[tuple[str, str]]:
         zrows = []
         for name, z in a.zones.items():
             unit = {"disc": "m (radius)", "box": "(scale of the ratios)", "orientation": "rad"}[name]
+            kind = {"type2": "type II: det J + and - at", "type1": "type I: a fold between"}.get(
+                z.detail.get("upper_from"), "")
             zrows.append([name, f"{z.lower:.6g}", "none proven in X0" if z.upper is None else f"{z.upper:.6g}", unit,
-                          "" if z.witness is None else "; ".join(str(list(p)) for p in z.witness)])
+                          "" if z.witness is None else f"{kind} " + "; ".join(str(list(p)) for p in z.witness)])
         sec.append(("Singularity-free zones about home", _table(zrows, ["zone", "proven free up to",
                                                                          "singularity proven within", "unit",
-                                                                         "witness poses (det J +, -)"])
+                                                                         "the singularity behind the upper bound"])
                     + "<p>Box ratios: " + html.escape(str(a.zones['box'].detail.get('ratios'))) + "; "
                     "orientation range: " + html.escape(str({k: a.zones['orientation'].detail[k] for k in (
                         'minus_lower', 'plus_lower', 'minus_upper', 'plus_upper')})) + ".</p>"))

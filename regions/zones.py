@@ -12,11 +12,18 @@ X0.  For s below it, Z(s) lies in the aspect's leaves, and at s_lo too (the
 union of closed leaves is closed).  Computed in exact rationals, rounded
 down to a double.
 
-**Upper bound** (Z(s_hi) holds a proven singular pose of the home mode): a
-leaf across the aspect's boundary where the followed mode is ``type2``
-contains two poses, inside one zone Z(s), at which det J is proven of
-opposite signs along the continued postures; det J vanishes on the segment
-between them, and Z(s) is convex.  s_hi is the least such s, rounded up.
+**Upper bound** (Z(s_hi) holds a proven singular pose of the home mode),
+from either kind of wall across the aspect's boundary, both inside one zone
+Z(s), which is convex, so the segment between them is inside too:
+
+* type II: two poses of a leaf where the followed mode is ``type2``, with
+  det J proven of opposite signs along the continued postures; det J
+  vanishes between them;
+* type I: a pose on the face shared with the aspect and a pose of the
+  leaf where the followed posture's fold cell is proven root-free; the
+  posture folds between them (``_fold_walls`` gives the argument).
+
+s_hi is the least such s, rounded up.
 The poses are chosen by floats and proven with Arb
 (``certify.search.Engine.det_sign_at``); they are reported, so anyone can
 re-check them.  Where no such pair is found, the upper bound is None.
@@ -116,6 +123,67 @@ class _Witnesses:
         return None
 
 
+    def no_root_at(self, leg: int, cell: Cell, pose) -> bool:
+        """Arb proves that g of the leg has no root in the cell at this pose."""
+        from certify.interval import precision
+
+        with precision(self.engine.settings.precision):
+            return self.engine.solvers[leg].count_at(pose, cell.lo, cell.hi) == 0
+
+
+def _fold_walls(aspect: Aspect, leaves: list[Leaf]):
+    """(boundary leaf, its fold cell, the leg, the face shared with the aspect) where the followed posture
+    runs into a proven fold.
+
+    The followed posture cell ``a`` of the aspect leaf must meet, among the
+    boundary leaf's cells, only free ones and this one fold cell ``f`` (closed
+    intervals).  Free cells hold no root and ``f``'s ends are signed, so at
+    every pose q of the shared face the followed root r(q), unique in ``a``,
+    lies inside ``f``.  Roots cannot leave ``f`` through its ends anywhere in
+    the leaf; so along the segment from q to a pose p0 where ``f`` holds no
+    root, r must meet another root: a type I singularity of the followed
+    posture lies on [q, p0].
+    """
+    for m, _, status in aspect.boundary:
+        if status != "type1":
+            continue
+        n = aspect.reached_from[m]
+        a_leaf, b_leaf = leaves[n], leaves[m]
+        for i, j in enumerate(aspect.leaves[n]):
+            a = [c for c in a_leaf.legs[i] if c.kind != "free"][j]
+            met = [c for c in b_leaf.legs[i] if max(a.lo, c.lo) <= min(a.hi, c.hi)]
+            folds = [c for c in met if c.kind == "fold"]
+            if len(folds) == 1 and all(c.kind in ("free", "fold") for c in met) \
+                    and max(a.lo, folds[0].lo) < min(a.hi, folds[0].hi):
+                face = (tuple(max(p, q) for p, q in zip(a_leaf.box.lo, b_leaf.box.lo)),
+                        tuple(min(p, q) for p, q in zip(a_leaf.box.hi, b_leaf.box.hi)))
+                yield m, folds[0], i, face
+
+
+def _clamp(pose, face):
+    """The point of the closed face nearest the pose, axis by axis (None if a fixed coordinate misses it)."""
+    return tuple(min(max(p, lo), hi) for p, lo, hi in zip(pose, *face))
+
+
+def _fold_bound(aspect, leaves, witnesses, on_zone, candidates, reach):
+    """The least reach(q, p0) over fold walls: q on the shared face, p0 a pose of the boundary leaf with no
+    root in the fold cell (proven), both satisfying ``on_zone`` (the zone's slice or line)."""
+    best = None
+    for m, fold, leg, face in _fold_walls(aspect, leaves):
+        q = on_zone(face)
+        if q is None:
+            continue
+        stored = [tuple(p) for p, count in (fold.witness or ()) if count == 0 and on_zone((p, p)) == tuple(p)]
+        # nearest first: the first pose proven root-free gives this wall's bound
+        for p0 in sorted(set(stored) | set(candidates(leaves[m].box)), key=lambda p: reach(q, p)):
+            if witnesses.no_root_at(leg, fold, p0):
+                r = reach(q, p0)
+                if best is None or r < best[0]:
+                    best = (r, (q, p0))
+                break
+    return best
+
+
 def _type2_boundary(aspect: Aspect):
     return [(m, mode) for m, mode, status in aspect.boundary if status == "type2"]
 
@@ -146,9 +214,22 @@ def disc_zone(aspect: Aspect, leaves: list[Leaf], root: Box, home, witnesses: _W
             r = max(_sqrt_bounds((Fraction(p[0]) - Fraction(x0)) ** 2 + (Fraction(p[1]) - Fraction(y0)) ** 2)[1]
                     for p in pair)
             if best is None or r < best[0]:
-                best = (r, pair)
-    return Zone("disc", lower, None if best is None else best[0], None if best is None else best[1],
-                {"centre": [x0, y0], "phi": phi0})
+                best = (r, pair, "type2")
+
+        def on_slice(face):
+            lo, hi = face
+            return _clamp((x0, y0, phi0), face) if lo[2] <= phi0 <= hi[2] else None
+
+        def dist(q, p):
+            return max(_sqrt_bounds((Fraction(v[0]) - Fraction(x0)) ** 2 + (Fraction(v[1]) - Fraction(y0)) ** 2)[1]
+                       for v in (q, p))
+
+        fold = _fold_bound(aspect, leaves, witnesses, on_slice,
+                           lambda b: [(x, y, phi0) for x, y in product(_grid(b.lo[0], b.hi[0]), _grid(b.lo[1], b.hi[1]))]
+                           if b.lo[2] <= phi0 <= b.hi[2] else [], dist)
+        if fold is not None and (best is None or fold[0] < best[0]):
+            best = (*fold, "type1")
+    return _zone("disc", lower, best, {"centre": [x0, y0], "phi": phi0})
 
 
 def _gap_in(root: Box, axis: int, h: float) -> Fraction:
@@ -177,10 +258,23 @@ def box_zone(aspect: Aspect, leaves: list[Leaf], root: Box, home, ratios=None, w
             continue
         s = _up(max(max(abs(Fraction(p[a]) - Fraction(home[a])) / r[a] for a in range(3)) for p in pair))
         if best is None or s < best[0]:
-            best = (s, pair)
-    return Zone("box", lower, None if best is None else best[0], None if best is None else best[1],
-                {"centre": list(home), "ratios": list(ratios),
-                 "half_widths_lower": [_down(Fraction(lower) * q) for q in r]})
+            best = (s, pair, "type2")
+    if witnesses is not None:
+        fold = _fold_bound(aspect, leaves, witnesses, lambda face: _clamp(home, face),
+                           lambda b: list(product(*(_grid(lo, hi) for lo, hi in zip(b.lo, b.hi)))),
+                           lambda q, p: _up(max(max(abs(Fraction(v[a]) - Fraction(home[a])) / r[a] for a in range(3))
+                                                for v in (q, p))))
+        if fold is not None and (best is None or fold[0] < best[0]):
+            best = (*fold, "type1")
+    return _zone("box", lower, best, {"centre": list(home), "ratios": list(ratios),
+                                      "half_widths_lower": [_down(Fraction(lower) * q) for q in r]})
+
+
+def _zone(kind: str, lower: float, best, detail: dict) -> Zone:
+    """The zone, with its upper bound and witnesses from ``best`` = (bound, witnesses, "type1" | "type2")."""
+    if best is None:
+        return Zone(kind, lower, None, None, {**detail, "upper_from": None})
+    return Zone(kind, lower, best[0], best[1], {**detail, "upper_from": best[2]})
 
 
 def orientation_zone(aspect: Aspect, leaves: list[Leaf], root: Box, home, witnesses=None) -> Zone:
@@ -211,13 +305,28 @@ def orientation_zone(aspect: Aspect, leaves: list[Leaf], root: Box, home, witnes
                 continue
             reach = _up(max(abs(Fraction(p[2]) - Fraction(phi0)) for p in pair))
             if up[side] is None or reach < up[side][0]:
-                up[side] = (reach, pair)
-    uppers = [u[0] for u in up.values() if u is not None]
-    return Zone("orientation", min(lo_plus, lo_minus), min(uppers) if uppers else None,
-                next((u[1] for u in up.values() if u is not None and u[0] == min(uppers)), None) if uppers else None,
-                {"centre": [x0, y0], "phi": phi0, "minus_lower": lo_minus, "plus_lower": lo_plus,
-                 "minus_upper": None if up[-1] is None else up[-1][0],
-                 "plus_upper": None if up[1] is None else up[1][0]})
+                up[side] = (reach, pair, "type2")
+        for side in (1, -1):
+            def on_line(face, side=side):
+                lo, hi = face
+                inside = lo[0] <= x0 <= hi[0] and lo[1] <= y0 <= hi[1]
+                q = _clamp((x0, y0, phi0), face)
+                return q if inside and (q[2] - phi0) * side >= 0 else None
+
+            def line_points(b, side=side):
+                on_side = b.lo[2] >= phi0 if side > 0 else b.hi[2] <= phi0
+                inside = b.lo[0] <= x0 <= b.hi[0] and b.lo[1] <= y0 <= b.hi[1]
+                return [(x0, y0, p) for p in _grid(b.lo[2], b.hi[2])] if inside and on_side else []
+
+            fold = _fold_bound(aspect, leaves, witnesses, on_line, line_points,
+                               lambda q, p: _up(max(abs(Fraction(v[2]) - Fraction(phi0)) for v in (q, p))))
+            if fold is not None and (up[side] is None or fold[0] < up[side][0]):
+                up[side] = (*fold, "type1")
+    found = [u for u in up.values() if u is not None]
+    return _zone("orientation", min(lo_plus, lo_minus), min(found, key=lambda u: u[0]) if found else None,
+                 {"centre": [x0, y0], "phi": phi0, "minus_lower": lo_minus, "plus_lower": lo_plus,
+                  "minus_upper": None if up[-1] is None else up[-1][0],
+                  "plus_upper": None if up[1] is None else up[1][0]})
 
 
 def zones(robot, aspect: Aspect, leaves: list[Leaf], root: Box, precision: int = 53, ratios=None) -> dict:

@@ -145,20 +145,29 @@ def test_every_sampled_pose_of_a_proven_zone_is_regular_in_the_home_mode(rfr, r,
         assert home_det_sign(robot, leaves, asp, pose) == {asp.sign}
 
 
-def test_upper_bound_witnesses_show_det_j_of_both_signs_on_one_boundary_posture(rfr):
+def test_upper_bound_witnesses_show_the_singularity_they_claim(rfr):
+    """type2: float det J of both signs on one boundary posture; type1: the followed posture's fold cell
+    holds a root on the aspect's face and none at the far witness."""
     robot, _, leaves, asp, z = rfr
-    uppers = 0
+    kinds = set()
     for zone in z.values():
         if zone.upper is None:
             continue
-        uppers += 1
+        kinds.add(zone.detail["upper_from"])
         p, q = zone.witness
         assert zone.lower <= zone.upper
-        holders = [(m, mode) for m, mode, status in asp.boundary
-                   if status == "type2" and leaves[m].box.contains(p) and leaves[m].box.contains(q)]
-        assert any(mode_det(robot, leaves[m], mode, p) > 0 > mode_det(robot, leaves[m], mode, q)
-                   for m, mode in holders)
-    assert uppers >= 1       # this map has type II walls around home
+        if zone.detail["upper_from"] == "type2":
+            holders = [(m, mode) for m, mode, status in asp.boundary
+                       if status == "type2" and leaves[m].box.contains(p) and leaves[m].box.contains(q)]
+            assert any(mode_det(robot, leaves[m], mode, p) > 0 > mode_det(robot, leaves[m], mode, q)
+                       for m, mode in holders)
+        else:
+            walls = [(m, i, c) for m, _, status in asp.boundary if status == "type1"
+                     and leaves[m].box.contains(p) and leaves[m].box.contains(q)
+                     for i, leg in enumerate(leaves[m].legs) for c in leg if c.kind == "fold"]
+            assert any([r for r in leg_roots(robot.legs[i], p) if c.lo < r < c.hi]
+                       and not [r for r in leg_roots(robot.legs[i], q) if c.lo < r < c.hi] for _, i, c in walls)
+    assert kinds == {"type1", "type2"}       # this map has both kinds of walls around home
 
 
 def test_zone_upper_witnesses_are_inside_the_zone_they_bound(rfr):
