@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 from symbolic.robot import Robot
 
 from .box import Box
-from .search import Engine, Leaf, Settings
+from .search import Engine, Leaf, Settings, tree_order
 
 __all__ = ["Work", "plan", "search_subtree", "run_work", "local_pool", "dask_client", "default_workers"]
 
@@ -142,8 +142,7 @@ def run_work(work: Work, executor=None, on_done=None, progress=None) -> tuple[li
         sub, b = work.done[i]
         leaves.extend(sub)
         boxes += b
-    engine = Engine(work.robot, s)
-    engine.finish(leaves, 0.0)
+    tree_order(leaves)
     return leaves, {"boxes": boxes, "leaves": len(leaves), "seconds": work.seconds,
                     "stopped_early": stopped}
 

@@ -135,7 +135,7 @@ class Engine:
 
     def finish(self, leaves: list[Leaf], start: float) -> list[Leaf]:
         """Leaves in depth-first order of the bisection tree, whatever order they came in."""
-        leaves.sort(key=lambda lf: _path_key(lf.box.path))
+        tree_order(leaves)
         self.stats.leaves = len(leaves)
         self.stats.seconds = time.monotonic() - start
         return leaves
@@ -220,7 +220,7 @@ class Engine:
                                                   workers=workers)
         leaves = [Leaf(p.box, [], [ModeResult(None, p.status, p.sign, p.witness)], self.settings.precision)
                   for p in paved]
-        leaves.sort(key=lambda lf: _path_key(lf.box.path))
+        tree_order(leaves)
         self.stats.leaves = len(leaves)
         self.stats.seconds = time.monotonic() - start
         return leaves
@@ -493,17 +493,12 @@ def _witness_grid(box: Box) -> list[tuple[float, float, float]]:
     return [(x, y, p) for x in axes[0] for y in axes[1] for p in axes[2]]
 
 
+def tree_order(leaves: list[Leaf]) -> list[Leaf]:
+    """Sort leaves, in place, into depth-first order of the bisection tree (lower halves first)."""
+    leaves.sort(key=lambda lf: _path_key(lf.box.path))
+    return leaves
+
+
 def _path_key(path: str) -> tuple:
     """Depth-first order of the bisection tree: lower halves first."""
     return tuple(0 if ch.islower() else 1 for ch in path), path
-
-
-def certify(robot: Robot, box: Box | None = None, settings: Settings | None = None, eps_fraction: float = 1 / 32,
-            progress=None) -> tuple[list[Leaf], Engine]:
-    """Certify ``robot`` over ``box`` (default: its workspace) at resolution ``eps``."""
-    if box is None:
-        box = Box(*zip(*robot.workspace))
-    if settings is None:
-        settings = Settings(eps=tuple(w * eps_fraction for w in box.widths))
-    engine = Engine(robot, settings)
-    return engine.run(box, progress), engine

@@ -121,7 +121,7 @@ def cmd_run(args) -> int:
     from certify.box import Box
     from certify.distribute import default_workers
     from regions.checkpoint import CheckpointError
-    from regions.jobs import DEFAULT_EPS_FRACTION, certify_to_file
+    from regions.jobs import certify_to_file, default_eps
     from regions.progress import progress_bar
     from regions.summary import summary_text, volumes
 
@@ -138,7 +138,7 @@ def cmd_run(args) -> int:
             raise UserError("--eps: expected one positive fraction of X0, or three positive widths EX EY EPHI")
         eps = tuple(w * args.eps[0] for w in box.widths) if len(args.eps) == 1 else tuple(args.eps)
     else:
-        eps = tuple(w * DEFAULT_EPS_FRACTION for w in box.widths)
+        eps = default_eps(box)
     if not 16 <= args.precision <= 8192:      # escalation doubles it; maps above 16384 bits are refused
         raise UserError(f"--precision {args.precision}: expected 16 to 8192 bits")
     workers = args.workers if args.workers is not None else default_workers()

@@ -12,6 +12,9 @@ this robot.
   zero of det J in between; the map knows no interference, so a
   contradiction reads "det J = 0 is proven at a pose of X0; whether the
   robot can get there is a matter of its collision model".
+Verdicts are ``confirmed on X0`` only when nothing in the map is undecided;
+otherwise ``not contradicted on X0``.
+
 * Sec. 4.2: type I singularities occur at |kappa_i| = 2 pi / l (all designs
   but 3-FPR and 3-RPF, for which the paper says they do not).  A ``limit``
   cell is a posture proven to reach the end of the curvature range
@@ -35,6 +38,13 @@ from certify.legs import FOLD, LIMIT
 __all__ = ["check_claims"]
 
 CONFIRMED, CONTRADICTED, UNTESTABLE = "confirmed on X0", "contradicted", "not testable on X0"
+NOT_CONTRADICTED = "not contradicted on X0"   # no counterexample proven, but undecided volume could hide one
+AT_WITNESS = "confirmed at a witness"         # the claim is about particular poses: one is proven
+
+
+def _undecided(leaves) -> bool:
+    return any(m.status == "undecided" for lf in leaves for m in lf.modes) or \
+        any(c.kind == "unresolved" for lf in leaves for leg in lf.legs for c in leg)
 
 
 def _claim(claim: str, where: str, verdict: str, evidence: str) -> dict:
@@ -67,8 +77,8 @@ def _no_type2(robot, leaves) -> dict:
                               f"leaf {lf.box.path!r} {_box_text(lf)}, mode {list(m.postures) if m.postures else 'all'}: "
                               f"det J > 0 at {list(p)} and < 0 at {list(q)} (proven), so det J = 0 between them "
                               "(the map has no collision model: the paper's 'in praxis' caveat is not checked)")
-    if any(m.status in ("undecided",) for lf in leaves for m in lf.modes):
-        return _claim(claim, "Sec. 4.1", CONFIRMED,
+    if _undecided(leaves):
+        return _claim(claim, "Sec. 4.1", NOT_CONTRADICTED,
                       "no type II singularity proven in X0; some volume is undecided (see the volumes)")
     return _claim(claim, "Sec. 4.1", CONFIRMED, "every mode of every leaf is regular or not a working mode")
 
@@ -88,7 +98,7 @@ def _full_circle(robot, leaves) -> dict:
                     evidence = (f"leaf {lf.box.path!r} {_box_text(lf)}, leg {i + 1}: a posture reaches the curvature "
                                 f"limit inside the box with dg/dk of sign {c.sign:+d} proven on "
                                 f"[{c.lo!r}, {c.hi!r}], so k_{i + 1} != 0 there and K is regular")
-                    return _claim(claim, "Sec. 4.2", CONFIRMED if fpr_like else CONTRADICTED, evidence)
+                    return _claim(claim, "Sec. 4.2", AT_WITNESS if fpr_like else CONTRADICTED, evidence)
     return _claim(claim, "Sec. 4.2", UNTESTABLE, "no posture is proven to reach |kappa| = 2 pi / l inside X0")
 
 
@@ -106,7 +116,9 @@ def _rfr_folds_at_straight(leaves) -> dict:
                                       "away from kappa = 0")
     if not folds:
         return _claim(claim, "Sec. 4.2", UNTESTABLE, "no fold proven inside X0")
-    return _claim(claim, "Sec. 4.2", CONFIRMED, f"all {folds} proven fold cells contain kappa = 0")
+    return _claim(claim, "Sec. 4.2", NOT_CONTRADICTED if _undecided(leaves) else CONFIRMED,
+                  f"all {folds} proven fold cells contain kappa = 0"
+                  + ("; undecided volume remains, where others could hide" if _undecided(leaves) else ""))
 
 
 def _folds_change_counts(leaves) -> dict:

@@ -13,8 +13,6 @@ map's claims are the verifier's business, and the robot is drawn from floats.
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -29,6 +27,8 @@ from matplotlib import colormaps
 from symbolic.numeric import NUMPY, SCALAR, F_float, leg_function
 from symbolic.postures import home_postures, leg_roots
 from symbolic.robot import Robot
+
+from .mapfile import atomic_write
 
 __all__ = ["STATUS_KEYS", "COLOURS", "LABELS", "SEVERITY", "MAX_3D_BOXES", "leaf_status", "leaves_in_slice",
            "leaf_box", "posture_count", "slice_figure", "posture_count_figure", "singular_boxes_3d",
@@ -528,16 +528,4 @@ def save(fig: Figure, path) -> None:
     fmt = _FORMATS.get(path.suffix.lower())
     if fmt is None:
         raise ValueError(f"{path}: expected a .png or .svg file name")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fig.savefig(fh, format=fmt, dpi=150 if fmt == "png" else None)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
+    atomic_write(path, lambda fh: fig.savefig(fh, format=fmt, dpi=150 if fmt == "png" else None))

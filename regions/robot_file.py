@@ -21,7 +21,7 @@ from flint import arb
 from symbolic.designs import DESIGNS, normalize_design_name
 from symbolic.robot import Leg, Robot, full_circle_curvature, symmetric_legs
 
-__all__ = ["RobotFileError", "load_robot", "robot_from_dict", "robot_to_dict"]
+__all__ = ["RobotFileError", "load_robot", "robot_from_dict"]
 
 
 class RobotFileError(ValueError):
@@ -298,26 +298,3 @@ def _check_leg_limits(path, prefix: str, leg: Leg) -> None:
                                  f"|k| <= 2 pi / link_length = {full_circle_curvature(longest)!r}"
                                  + (" (the longest link in tolerance)" if longest != leg.link_length else ""),
                                  list(leg.curvature_limits))
-
-
-def robot_to_dict(robot: Robot) -> dict:
-    """The robot's full parameter set, per leg, as plain data (what maps store)."""
-    legs = []
-    for leg in robot.legs:
-        entry = {"a": list(leg.a), "b": list(leg.b), "link_length": leg.link_length,
-                 "curvature_limits": list(leg.k_range)}
-        if leg.link_angle is not None:
-            entry["link_angle"] = leg.link_angle
-        if leg.rigid_length is not None:
-            entry["rigid_length"] = leg.rigid_length
-        if leg.prismatic_angle is not None:
-            entry["prismatic_angle"] = leg.prismatic_angle
-        if leg.stroke_limits is not None:
-            entry["stroke_limits"] = list(leg.stroke_limits)
-        if leg.tolerances:
-            entry["tolerances"] = {name: [lo, hi] for name, lo, hi in leg.tolerances}
-        legs.append(entry)
-    return {"design": robot.design_name, "name": robot.name, "legs": legs,
-            "home": {"pose": list(robot.home_pose),
-                     **({"curvatures": list(robot.home_curvatures)} if robot.home_curvatures else {})},
-            "workspace": {axis: list(iv) for axis, iv in zip(("x", "y", "phi"), robot.workspace)}}

@@ -190,7 +190,10 @@ def test_zone_upper_witnesses_are_inside_the_zone_they_bound(rfr):
 def test_rfr_fold_claim_is_confirmed_on_a_real_map_and_refuted_by_a_fold_away_from_zero(rfr):
     robot, _, leaves, _, _ = rfr
     verdicts = {c["claim"]: c["verdict"] for c in check_claims(robot, leaves)}
-    assert verdicts["3-RFR: type I singularities at kappa_i = 0 (straight link)"] == "confirmed on X0"
+    undecided = any(m.status == "undecided" for lf in leaves for m in lf.modes) or \
+        any(c.kind == "unresolved" for lf in leaves for leg in lf.legs for c in leg)
+    assert verdicts["3-RFR: type I singularities at kappa_i = 0 (straight link)"] == (
+        "not contradicted on X0" if undecided else "confirmed on X0")
     fake = Leaf(BOX, [[Cell(1.0, 2.0, "fold", 0, None, (((0, 0, 0), 0), ((0, 0, 0), 2)))]] * 3, [], 53)
     verdicts = {c["claim"]: c["verdict"] for c in check_claims(robot, [fake])}
     assert verdicts["3-RFR: type I singularities at kappa_i = 0 (straight link)"] == "contradicted"
