@@ -24,10 +24,10 @@ DESIGNS = ["RFR", "RRF", "RFP", "RPF", "PFR", "PRF", "FRR", "FRP", "FPR"]
 
 
 def one(word: str, eps_fraction: float | None):
-    from certify.box import Box
-    from regions.jobs import DEFAULT_EPS_FRACTION, certify_robot
-    from regions.robot_file import load_robot
-    from regions.summary import volumes
+    from pcr_certify.certify.box import Box
+    from pcr_certify.jobs import DEFAULT_EPS_FRACTION, certify_robot
+    from pcr_certify.regions.robot_file import load_robot
+    from pcr_certify.regions.summary import volumes
 
     robot = load_robot(ROOT / "examples" / f"3-{word}.toml")
     root = Box(*zip(*robot.workspace))

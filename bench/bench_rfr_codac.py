@@ -36,10 +36,10 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 sys.path.insert(0, str(HERE))
 
-from certify.box import Box  # noqa: E402
 from codac_side import BENCH_BOX, oracle_boundary_fraction  # noqa: E402
-from regions.jobs import certify_robot  # noqa: E402
-from regions.robot_file import load_robot  # noqa: E402
+from pcr_certify.certify.box import Box  # noqa: E402
+from pcr_certify.jobs import certify_robot  # noqa: E402
+from pcr_certify.regions.robot_file import load_robot  # noqa: E402
 
 CODAC_CHILD = """
 import json, sys

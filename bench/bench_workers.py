@@ -21,10 +21,10 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from certify.box import Box  # noqa: E402
-from regions.jobs import certify_robot  # noqa: E402
-from regions.mapfile import leaf_json  # noqa: E402
-from regions.robot_file import load_robot  # noqa: E402
+from pcr_certify.certify.box import Box  # noqa: E402
+from pcr_certify.jobs import certify_robot  # noqa: E402
+from pcr_certify.regions.mapfile import leaf_json  # noqa: E402
+from pcr_certify.regions.robot_file import load_robot  # noqa: E402
 
 
 def main(argv=None) -> int:
@@ -49,7 +49,7 @@ def main(argv=None) -> int:
     tn, maps, _ = timed(workers=args.workers)
     print(f"{args.workers} workers (process pool) {tn:8.2f} s   speed-up {t1 / tn:.2f}x   same map: {maps == ref}")
 
-    from dask.distributed import Client, LocalCluster
+    from dask.distributed import LocalCluster
 
     t = time.perf_counter()
     cluster = LocalCluster(n_workers=args.workers, threads_per_worker=1, processes=True, host="127.0.0.1",

@@ -615,7 +615,7 @@ def _demo(ns):
         for matched in (False, True):
             r = codac_pave(BENCH_BOX, eps, depth_matched=matched, return_leaves=True)
             wrong, unsure, total = _check_inside_outside(r)
-            lo, hi = r["leaves_lo"], r["leaves_hi"]
+            lo, _hi = r["leaves_lo"], r["leaves_hi"]
             grid = "codac-depth" if matched else "codac-eps"
             on_grid = all(
                 np.isin(np.round(lo[:, k], 12), np.round(grid_edges(*BENCH_BOX[k], n, grid), 12)).all() for k in range(3)

@@ -25,7 +25,7 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 
-from symbolic.robot import Robot
+from pcr_certify.symbolic.robot import Robot
 
 from .box import Box
 from .search import Engine, Leaf, Settings, tree_order

@@ -24,9 +24,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from flint import arb
-
-from symbolic import _generated
-from symbolic.robot import Leg
+from pcr_certify.symbolic import _generated
+from pcr_certify.symbolic.robot import Leg
 
 from .interval import ARB, ball, sign
 

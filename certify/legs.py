@@ -39,36 +39,18 @@ import math
 from dataclasses import dataclass, replace
 
 import numpy as np
-
 from flint import arb
+from pcr_certify.symbolic import _generated
+from pcr_certify.symbolic.numeric import NUMPY, SCALAR, leg_function
+from pcr_certify.symbolic.postures import roots_and_critical_points
+from pcr_certify.symbolic.robot import Leg
 
-from symbolic import _generated
-from symbolic.numeric import NUMPY, SCALAR, leg_function
-from symbolic.postures import roots_and_critical_points
-from symbolic.robot import Leg
-
+from .data import Cell, CellKind
 from .enclosure import LegEnclosures
 from .interval import ball, lower, midpoint, sign, upper
 
-FREE, POSTURE, FOLD, LIMIT, UNRESOLVED = "free", "posture", "fold", "limit", "unresolved"
+FREE, POSTURE, FOLD, LIMIT, UNRESOLVED = CellKind
 
-
-@dataclass(frozen=True)
-class Cell:
-    lo: float
-    hi: float
-    kind: str
-    sign: int = 0                                   # posture/limit: the sign of dg/dk on the cell
-    tight: tuple[float, float] | None = None        # posture: a sub-interval holding the root
-    witness: tuple | None = None                    # fold/limit: ((pose, count), (pose, count))
-
-    @property
-    def key(self) -> tuple[float, float]:
-        return (self.lo, self.hi)
-
-    @property
-    def proven(self) -> bool:
-        return self.kind in (FREE, POSTURE)
 
 
 @dataclass

@@ -23,10 +23,9 @@ from dataclasses import dataclass
 
 import numpy as np
 from flint import arb
-
-from symbolic import _generated
-from symbolic.numeric import NUMPY
-from symbolic.robot import Robot
+from pcr_certify.symbolic import _generated
+from pcr_certify.symbolic.numeric import NUMPY
+from pcr_certify.symbolic.robot import Robot
 
 from .box import SPLIT_RATIO, Box
 from .enclosure import Branch, gradient_over, tighter

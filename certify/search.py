@@ -26,61 +26,21 @@ from dataclasses import dataclass, field
 from itertools import product
 
 from flint import arb
-
-from symbolic import _generated
-from symbolic._generated import det3
-from symbolic.numeric import SCALAR
-from symbolic.robot import Robot
+from pcr_certify.symbolic import _generated
+from pcr_certify.symbolic._generated import det3
+from pcr_certify.symbolic.numeric import SCALAR
+from pcr_certify.symbolic.robot import Robot
 
 from .box import SPLIT_RATIO, Box, depths_for
+from .data import FINAL, STATUSES, Leaf, ModeResult, RunStats, Settings, Status, open_cells  # noqa: F401
 from .enclosure import Branch, branch, det_at_point, det_range, pose_branch
 from .interval import ball, midpoint, precision, sign
-from .legs import FOLD, FREE, LIMIT, POSTURE, UNRESOLVED, BoxContext, Cell, LegSolver
+from .legs import FOLD, LIMIT, POSTURE, UNRESOLVED, BoxContext, Cell, LegSolver
 from .paving import PoseDetJ, pave_sign
 
-REGULAR, UNREACHABLE, TYPE1, TYPE2, LIMIT_STATUS, UNDECIDED = (
-    "regular", "unreachable", "type1", "type2", "limit", "undecided")
-STATUSES = (REGULAR, TYPE1, TYPE2, LIMIT_STATUS, UNREACHABLE, UNDECIDED)
-FINAL = (REGULAR, UNREACHABLE)
+REGULAR, TYPE1, TYPE2, LIMIT_STATUS, UNREACHABLE, UNDECIDED = Status
 
 ENGINE_VERSION = "1"
-
-
-@dataclass(frozen=True)
-class Settings:
-    eps: tuple[float, float, float]
-    precision: int = 53
-    postures: frozenset[tuple[int, int, int]] | None = None   # restrict the map to these modes
-    max_boxes: int | None = None
-    time_limit: float | None = None
-    type2_only: bool = False      # pose-only det J designs: map det J's sign alone, no postures
-    escalate: bool = True         # retry undecided eps-leaves at twice the precision
-
-    def as_json(self) -> dict:
-        return {"eps": list(self.eps), "precision": self.precision, "split_ratio": SPLIT_RATIO,
-                "postures": None if self.postures is None else sorted(list(p) for p in self.postures),
-                "max_boxes": self.max_boxes, "time_limit": self.time_limit, "type2_only": self.type2_only,
-                "escalate": self.escalate}
-
-
-@dataclass
-class ModeResult:
-    postures: tuple[int, int, int]      # 0-based, into each leg's non-free cells of the leaf
-    status: str
-    sign: int = 0                       # regular: the sign of det J
-    witness: tuple | None = None        # type2: ((pose, +1), (pose, -1))
-
-
-@dataclass
-class Leaf:
-    box: Box
-    legs: list[list[Cell]]              # each leg's full partition of its curvature range
-    modes: list[ModeResult]
-    precision: int
-
-    @property
-    def reachable(self) -> bool:
-        return all(any(c.kind != FREE for c in leg) for leg in self.legs)
 
 
 @dataclass
@@ -88,19 +48,6 @@ class _Node:
     box: Box
     legs: list[list[Cell]]
     inherited: dict = field(default_factory=dict)   # mode key -> ModeResult (final statuses only)
-
-
-@dataclass
-class RunStats:
-    boxes: int = 0
-    leaves: int = 0
-    seconds: float = 0.0
-    stopped_early: str | None = None
-
-
-def open_cells(leg: list[Cell]) -> list[Cell]:
-    """The cells a mode can pick: all but the root-free ones, in increasing k."""
-    return [c for c in leg if c.kind != FREE]
 
 
 class Engine:

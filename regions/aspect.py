@@ -25,9 +25,10 @@ from collections import defaultdict, deque
 from dataclasses import dataclass, field
 from fractions import Fraction
 
-from certify.box import Box
-from certify.legs import POSTURE, Cell
-from certify.search import Leaf
+from pcr_certify.certify.box import Box
+from pcr_certify.certify.data import Cell, CellKind, Leaf
+
+POSTURE = CellKind.POSTURE
 
 __all__ = ["FaceIndex", "continued_cell", "home_cells", "Aspect", "aspect_from", "home_aspect"]
 
@@ -227,7 +228,7 @@ def home_aspect(robot, leaves: list[Leaf], root: Box, index: FaceIndex | None = 
             if lf.box.contains(pose) and lf.modes and lf.modes[0].status == "regular":
                 return aspect_from(leaves, root, n, None, index)
         return None
-    from symbolic.postures import home_postures, leg_roots
+    from pcr_certify.symbolic.postures import home_postures, leg_roots
 
     chosen = home_postures(robot)
     if chosen is None:

@@ -33,7 +33,9 @@ from __future__ import annotations
 
 import math
 
-from certify.legs import FOLD, LIMIT
+from pcr_certify.certify.data import CellKind
+
+FOLD, LIMIT = CellKind.FOLD, CellKind.LIMIT
 
 __all__ = ["check_claims"]
 

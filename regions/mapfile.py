@@ -32,20 +32,18 @@ import math
 import os
 import re
 import tempfile
-from dataclasses import replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
-
-from certify.box import Box
-from certify.legs import FREE, Cell
-from certify.search import STATUSES, Leaf, ModeResult
-from symbolic.robot import Leg, Robot
+from pcr_certify.certify.box import Box
+from pcr_certify.certify.data import KINDS, STATUSES, Cell, CellKind, Leaf, ModeResult, Status
+from pcr_certify.symbolic.robot import Leg, Robot
 
 SCHEMA = "pcr-region-map/1"
-KINDS = ("free", "posture", "fold", "limit", "unresolved")
 
-__all__ = ["SCHEMA", "MapError", "stream_map", "map_document", "write_map", "read_map", "write_npz", "robot_from_map",
+__all__ = ["SCHEMA", "MapError", "RegionMap", "load_map", "map_from_document",
+           "stream_map", "map_document", "write_map", "read_map", "write_npz", "robot_from_map",
            "leaf_from_json", "exact", "number", "atomic_write"]
 
 
@@ -181,7 +179,7 @@ def robot_document(robot: Robot) -> dict:
 
 def robot_from_map(doc: dict, path="<map>") -> Robot:
     """The map's robot, every parameter the design needs present and typed (MapError otherwise)."""
-    from symbolic.designs import DESIGNS, normalize_design_name
+    from pcr_certify.symbolic.designs import DESIGNS, normalize_design_name
 
     doc = _table(doc, path, "robot")
     design = doc.get("design")
@@ -301,7 +299,8 @@ def _cell(c, path, key) -> Cell:
         raise MapError(path, key, f"[lo, hi, kind, sign, hull or witness?], got {len(c)} entries")
     kind = c[2]
     if kind not in KINDS:
-        raise MapError(path, f"{key}[2]", f"a cell kind in {KINDS}, got {_show(kind)}")
+        raise MapError(path, f"{key}[2]", f"a cell kind in {tuple(map(str, KINDS))}, got {_show(kind)}")
+    kind = CellKind(kind)
     tight = witness = None
     if kind == "posture":
         if len(c) != 5:
@@ -317,7 +316,8 @@ def _mode(m, path, key) -> ModeResult:
     m = _table(m, path, key)
     status = m.get("status")
     if status not in STATUSES:
-        raise MapError(path, f"{key}.status", f"a status in {STATUSES}, got {_show(status)}")
+        raise MapError(path, f"{key}.status", f"a status in {tuple(map(str, STATUSES))}, got {_show(status)}")
+    status = Status(status)
     if "postures" not in m:
         raise MapError(path, f"{key}.postures", "three posture indices or null (the key is missing)")
     witness = None if m.get("witness") is None else _witnesses(m["witness"], path, f"{key}.witness", -1, 1)
@@ -488,7 +488,7 @@ def write_npz(path, leaves) -> None:
     box_lo = np.array([lf.box.lo for lf in leaves], dtype=float).reshape(-1, 3)
     box_hi = np.array([lf.box.hi for lf in leaves], dtype=float).reshape(-1, 3)
     cells = [(n, i, c.lo, c.hi, _KIND_CODE[c.kind], c.sign) for n, lf in enumerate(leaves)
-             for i, leg in enumerate(lf.legs) for c in leg if c.kind != FREE]
+             for i, leg in enumerate(lf.legs) for c in leg if c.kind != CellKind.FREE]
     modes = [(n, *(m.postures or (-1, -1, -1)), _STATUS_CODE[m.status], m.sign)
              for n, lf in enumerate(leaves) for m in lf.modes]
 
@@ -498,3 +498,48 @@ def write_npz(path, leaves) -> None:
                             modes=np.array(modes, dtype=np.int64).reshape(-1, 6),
                             statuses=np.array(STATUSES), kinds=np.array(KINDS))
     atomic_write(Path(path), write)
+
+
+# -- the map in memory --------------------------------------------------------------
+
+@dataclass
+class RegionMap:
+    """A map read back: what every analysis, picture and report works on (never the raw JSON)."""
+
+    path: str
+    robot: Robot
+    root: Box
+    leaves: list[Leaf]
+    settings: dict                      # the engine's settings as stored (eps, precision, postures, ...)
+    engine: dict                        # name, version, engine version
+    run: dict                           # boxes, leaves, seconds, stopped_early
+    head: dict = field(default_factory=dict, repr=False)   # everything else the file's head holds
+
+    @property
+    def eps(self) -> tuple[float, float, float]:
+        return tuple(self.settings.get("eps") or self.head.get("eps"))
+
+    @property
+    def type2_only(self) -> bool:
+        """A map of det J's sign alone (designs whose det J ignores the postures): legs are not mapped."""
+        return bool(self.settings.get("type2_only")) or (bool(self.leaves) and all(not lf.legs for lf in self.leaves))
+
+    @property
+    def precision(self) -> int:
+        return int(self.settings.get("precision", 53))
+
+
+def map_from_document(doc: dict, path="<map>") -> RegionMap:
+    """A map document (as ``read_map`` returns it) in memory, every leaf parsed and typed."""
+    robot = robot_from_map(doc["robot"], path)
+    root = Box(*box_bounds(doc["X0"], path, "X0"))
+    leaves = [leaf_from_json(lf, path, f"leaves[{n}]") for n, lf in enumerate(doc["leaves"])]
+    engine = _table(doc["engine"], path, "engine")
+    settings = _table(engine.get("settings") or {}, path, "engine.settings")
+    head = {k: v for k, v in doc.items() if k != "leaves"}
+    return RegionMap(str(path), robot, root, leaves, settings, engine, doc.get("run") or {}, head)
+
+
+def load_map(path) -> RegionMap:
+    """Read a map file into memory (MapError, one line, if it is not a valid map)."""
+    return map_from_document(read_map(path), path)

@@ -16,17 +16,16 @@ import math
 from pathlib import Path
 
 import numpy as np
+from matplotlib import colormaps
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.cm import ScalarMappable
 from matplotlib.colors import BoundaryNorm, ListedColormap
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Patch, Rectangle
-from matplotlib import colormaps
-
-from symbolic.numeric import NUMPY, SCALAR, F_float, leg_function
-from symbolic.postures import home_postures, leg_roots
-from symbolic.robot import Robot
+from pcr_certify.symbolic.numeric import NUMPY, SCALAR, F_float, leg_function
+from pcr_certify.symbolic.postures import home_postures, leg_roots
+from pcr_certify.symbolic.robot import Robot
 
 from .mapfile import atomic_write
 

@@ -15,7 +15,7 @@ import io
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from certify.box import Box
+from pcr_certify.certify.box import Box
 
 from .aspect import home_aspect
 from .claims import check_claims

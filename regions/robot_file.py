@@ -17,9 +17,8 @@ from dataclasses import replace
 from pathlib import Path
 
 from flint import arb
-
-from symbolic.designs import DESIGNS, normalize_design_name
-from symbolic.robot import Leg, Robot, full_circle_curvature, symmetric_legs
+from pcr_certify.symbolic.designs import DESIGNS, normalize_design_name
+from pcr_certify.symbolic.robot import Leg, Robot, full_circle_curvature, symmetric_legs
 
 __all__ = ["RobotFileError", "load_robot", "robot_from_dict"]
 
@@ -267,11 +266,14 @@ def _explicit_leg(path, word: str, table: dict, i: int) -> Leg:
     allowed = {"a", "b", "link_length", "curvature_limits"}
     required = {"a", "b", "link_length"}
     if d.link_frame != "free":
-        allowed.add("link_angle_deg"); required.add("link_angle_deg")
+        allowed.add("link_angle_deg")
+        required.add("link_angle_deg")
     if d.has_rigid_length:
-        allowed.add("rigid_length"); required.add("rigid_length")
+        allowed.add("rigid_length")
+        required.add("rigid_length")
     if d.prismatic is not None:
-        allowed |= {"prismatic_angle_deg", "stroke_limits"}; required.add("prismatic_angle_deg")
+        allowed |= {"prismatic_angle_deg", "stroke_limits"}
+        required.add("prismatic_angle_deg")
     r.check_keys(allowed, required)
     psi = r.number("link_angle_deg")
     sigma = r.number("prismatic_angle_deg")

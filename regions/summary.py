@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections import defaultdict
 from fractions import Fraction
 
-from certify.search import STATUSES
+from pcr_certify.certify.data import STATUSES
 
 NO_MODE = "no working mode"   # a leaf where some leg closes nowhere: unreachable in every posture
 

@@ -35,13 +35,20 @@ from itertools import product
 from math import prod
 
 from flint import arb
+from pcr_certify.certify.box import Box, box_from_path
+from pcr_certify.certify.interval import ARB, ball, lower, midpoint, precision, sign, upper
+from pcr_certify.symbolic import _generated
 
-from certify.box import Box, box_from_path
-from certify.interval import ARB, ball, lower, midpoint, precision, sign, upper
-from symbolic import _generated
-
-from .mapfile import (MAX_PRECISION, MapError, box_bounds, integer, leaf_from_json, number, postures_index,
-                      robot_from_map)
+from .mapfile import (
+    MAX_PRECISION,
+    MapError,
+    box_bounds,
+    integer,
+    leaf_from_json,
+    number,
+    postures_index,
+    robot_from_map,
+)
 
 EXTRA_BITS = 32          # verify above the run's precision
 MAX_DEPTH = 4            # how finely a claim's box may be covered

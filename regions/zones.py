@@ -36,9 +36,9 @@ from dataclasses import dataclass, field
 from fractions import Fraction
 from itertools import product
 
-from certify.box import Box
-from certify.legs import Cell
-from certify.search import Engine, Leaf
+from pcr_certify.certify.box import Box
+from pcr_certify.certify.data import Cell, Leaf
+from pcr_certify.certify.search import Engine
 
 from .aspect import Aspect
 
@@ -93,7 +93,7 @@ class _Witnesses:
     """Arb proofs of det J's sign at poses of boundary leaves, along the followed mode's postures."""
 
     def __init__(self, robot, leaves: list[Leaf], precision: int):
-        from certify.search import Settings
+        from pcr_certify.certify.data import Settings
 
         self.engine = Engine(robot, Settings(eps=(1.0, 1.0, 1.0), precision=precision))
         self.leaves = leaves
@@ -125,7 +125,7 @@ class _Witnesses:
 
     def no_root_at(self, leg: int, cell: Cell, pose) -> bool:
         """Arb proves that g of the leg has no root in the cell at this pose."""
-        from certify.interval import precision
+        from pcr_certify.certify.interval import precision
 
         with precision(self.engine.settings.precision):
             return self.engine.solvers[leg].count_at(pose, cell.lo, cell.hi) == 0

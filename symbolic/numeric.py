@@ -7,11 +7,11 @@ poses and curvatures.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from . import _generated
-
-import math
 
 __all__ = ["NUMPY", "SCALAR", "F_float", "F_scalar", "leg_function"]
 

@@ -32,9 +32,9 @@ from itertools import product
 import numpy as np
 from numpy.polynomial import Chebyshev
 
+from ._generated import det3
 from .numeric import NUMPY, SCALAR, F_float, leg_function
 from .robot import Leg, Robot
-from ._generated import det3
 
 __all__ = ["leg_roots", "Posture", "Mode", "leg_postures", "working_modes", "det_J", "home_postures",
            "critical_points"]

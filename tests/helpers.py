@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from regions.robot_file import load_robot
+from pcr_certify.regions.robot_file import load_robot
 
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = ROOT / "examples"

@@ -13,9 +13,8 @@ import math
 from dataclasses import dataclass
 
 from hypothesis import strategies as st
-
-from symbolic.designs import DESIGNS
-from symbolic.robot import Leg, Robot
+from pcr_certify.symbolic.designs import DESIGNS
+from pcr_certify.symbolic.robot import Leg, Robot
 
 WORDS = tuple(DESIGNS)
 

@@ -9,18 +9,17 @@ import random
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-
-from certify.box import Box
-from certify.legs import Cell
-from certify.search import Leaf, ModeResult
+from pcr_certify.certify.box import Box
+from pcr_certify.certify.data import Cell, Leaf, ModeResult
 from pcr_certify.cli import main
-from regions.aspect import FaceIndex, aspect_from, continued_cell, home_aspect
-from regions.claims import check_claims
-from regions.jobs import certify_robot
-from regions.mapfile import write_map
-from regions.report import analyse, write_report
-from regions.zones import zones
-from symbolic.postures import leg_roots, working_modes
+from pcr_certify.jobs import certify_robot
+from pcr_certify.regions.aspect import FaceIndex, aspect_from, continued_cell, home_aspect
+from pcr_certify.regions.claims import check_claims
+from pcr_certify.regions.mapfile import write_map
+from pcr_certify.regions.report import analyse, write_report
+from pcr_certify.regions.zones import zones
+from pcr_certify.symbolic.postures import leg_roots, working_modes
+
 from tests.helpers import reference_robot
 
 BOX = Box((-0.02, -0.02, -0.2), (0.02, 0.02, 0.2))

@@ -18,11 +18,11 @@ import functools
 
 import numpy as np
 import pytest
+from pcr_certify.certify.box import Box
+from pcr_certify.certify.search import Engine, Settings
+from pcr_certify.symbolic.numeric import NUMPY, SCALAR, leg_function
+from pcr_certify.symbolic.postures import det_J, leg_roots
 
-from certify.box import Box
-from certify.search import Settings, Engine
-from symbolic.numeric import NUMPY, SCALAR, leg_function
-from symbolic.postures import det_J, leg_roots
 from tests.helpers import reference_robot
 
 CASES = {  # design: (half-widths of X0 around home, eps fraction)
@@ -229,8 +229,8 @@ def test_presence_witnesses_hold_in_floats(mapped):
 
 def test_undecided_leaves_are_retried_at_twice_the_precision_and_say_so():
     """At 12 bits rounding hides signs; escalation to 24 bits proves more, records it, and verifies."""
-    from regions.jobs import certify_robot
-    from regions.verify import verify_document
+    from pcr_certify.jobs import certify_robot
+    from pcr_certify.regions.verify import verify_document
 
     robot = reference_robot("FRR")
     box = Box((-0.003, -0.003, -0.03), (0.003, 0.003, 0.03))

@@ -6,10 +6,10 @@ import json
 
 import numpy as np
 import pytest
-
 from pcr_certify.cli import main
-from symbolic.designs import DESIGNS
-from symbolic.numeric import NUMPY, leg_function
+from pcr_certify.symbolic.designs import DESIGNS
+from pcr_certify.symbolic.numeric import NUMPY, leg_function
+
 from tests.helpers import EXAMPLES, reference_robot
 
 
@@ -44,7 +44,7 @@ def test_ik_json_at_home(word, capsys):
     assert len(out["legs"]) == 3 and all(len(leg) >= 1 for leg in out["legs"])
     sizes = [len(leg) for leg in out["legs"]]
     assert len(out["modes"]) == sizes[0] * sizes[1] * sizes[2]
-    for i, (leg, postures) in enumerate(zip(robot.legs, out["legs"])):
+    for _i, (leg, postures) in enumerate(zip(robot.legs, out["legs"])):
         kappas = [p["kappa"] for p in postures]
         assert kappas == sorted(kappas)
         for p in postures:

@@ -12,13 +12,13 @@ import sys
 import time
 
 import pytest
+from pcr_certify.certify.box import Box
+from pcr_certify.certify.distribute import plan, run_work
+from pcr_certify.certify.search import Engine
+from pcr_certify.jobs import certify_robot, run_settings
+from pcr_certify.regions.checkpoint import checkpoint_path
+from pcr_certify.regions.mapfile import leaf_json, read_map
 
-from certify.box import Box
-from certify.distribute import plan, run_work
-from certify.search import Engine
-from regions.checkpoint import checkpoint_path
-from regions.jobs import certify_robot, run_settings
-from regions.mapfile import leaf_json, read_map
 from tests.helpers import EXAMPLES, ROOT, reference_robot
 
 BOX = Box((-0.006, -0.006, -0.06), (0.006, 0.006, 0.06))
@@ -69,7 +69,7 @@ def test_subtrees_finishing_in_any_order_give_the_same_map(frr, serial_leaves):
             f.set_result(fn(*args))
             return f
 
-    import certify.distribute as distribute
+    import pcr_certify.certify.distribute as distribute
 
     original = distribute._as_completed
     distribute._as_completed = lambda executor, futures: random.Random(7).sample(list(futures), len(futures))
@@ -149,7 +149,7 @@ def test_a_run_killed_at_a_random_moment_resumes_to_the_same_map(tmp_path):
 
 def test_a_damaged_or_foreign_checkpoint_is_refused_in_one_line(tmp_path, capsys):
     from pcr_certify.cli import main
-    from regions.checkpoint import save_checkpoint
+    from pcr_certify.regions.checkpoint import save_checkpoint
 
     out = tmp_path / "m.json"
     args = ["run", str(EXAMPLES / "3-FRR.toml"), "--box", "-0.004", "0.004", "-0.004", "0.004", "-0.04", "0.04",

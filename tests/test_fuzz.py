@@ -31,15 +31,15 @@ from itertools import product
 import pytest
 from hypothesis import HealthCheck, given, note, settings
 from hypothesis import strategies as st
-
-from certify.box import Box
+from pcr_certify.certify.box import Box
 from pcr_certify.cli import main
-from regions.jobs import certify_robot
-from regions.mapfile import SCHEMA, leaf_from_json, number, read_map, robot_from_map, write_map
-from regions.robot_file import RobotFileError, load_robot
-from symbolic import _generated
-from symbolic.numeric import NUMPY, SCALAR, leg_function
-from symbolic.postures import leg_roots
+from pcr_certify.jobs import certify_robot
+from pcr_certify.regions.mapfile import SCHEMA, leaf_from_json, number, read_map, robot_from_map, write_map
+from pcr_certify.regions.robot_file import RobotFileError, load_robot
+from pcr_certify.symbolic import _generated
+from pcr_certify.symbolic.numeric import NUMPY, SCALAR, leg_function
+from pcr_certify.symbolic.postures import leg_roots
+
 from tests.helpers import EXAMPLES
 
 # PCR_FUZZ_SCALE=20 runs twenty times the examples (a longer hunt; the default keeps the file well under a minute)
@@ -571,7 +571,7 @@ def claim_fields(doc):
             yield mode + ("status",), "status"
             if m["status"] == "regular":
                 yield mode + ("sign",), "sign"
-            for w, (pose, _) in enumerate(m.get("witness") or ()):
+            for w, (_pose, _) in enumerate(m.get("witness") or ()):
                 for a in range(3):
                     yield mode + ("witness", w, 0, a), "number"
                 yield mode + ("witness", w, 1), "cell sign"

@@ -15,15 +15,14 @@ import sys
 
 import numpy as np
 import pytest
+from flint import arb
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
+from pcr_certify.certify.interval import ARB, ball
+from pcr_certify.symbolic import codegen
+from pcr_certify.symbolic.designs import DESIGNS
+from pcr_certify.symbolic.numeric import NUMPY, leg_function
 
-from flint import arb
-
-from certify.interval import ARB, ball
-from symbolic import codegen
-from symbolic.designs import DESIGNS
-from symbolic.numeric import NUMPY, leg_function
 from tests.helpers import reference_robot
 from tests.strategies import cases
 

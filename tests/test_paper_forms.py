@@ -11,9 +11,8 @@ from __future__ import annotations
 
 import pytest
 import sympy as sp
-
-from symbolic.designs import DESIGNS
-from symbolic.model import leg_model
+from pcr_certify.symbolic.designs import DESIGNS
+from pcr_certify.symbolic.model import leg_model
 
 pytestmark = pytest.mark.slow
 

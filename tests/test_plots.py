@@ -14,13 +14,13 @@ import numpy as np
 import pytest
 from matplotlib.colors import to_rgba
 from matplotlib.patches import Circle, Rectangle
+from pcr_certify.certify.box import Box
+from pcr_certify.jobs import certify_robot
+from pcr_certify.regions import plots
+from pcr_certify.regions.mapfile import read_map, write_map
+from pcr_certify.symbolic.designs import DESIGNS
+from pcr_certify.symbolic.postures import home_postures, leg_roots
 
-from certify.box import Box
-from regions import plots
-from regions.jobs import certify_robot
-from regions.mapfile import read_map, write_map
-from symbolic.designs import DESIGNS
-from symbolic.postures import home_postures, leg_roots
 from tests.helpers import ROOT, reference_robot
 
 ALL = ("regular+", "regular-", "type1", "type2", "limit", "unreachable", "undecided", "no working mode")

@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from pcr_certify.symbolic.designs import DESIGNS
+from pcr_certify.symbolic.numeric import NUMPY, leg_function
+from pcr_certify.symbolic.postures import home_postures, leg_postures, leg_roots, working_modes
+from pcr_certify.symbolic.robot import Leg
 
-from symbolic.designs import DESIGNS
-from symbolic.numeric import NUMPY, leg_function
-from symbolic.postures import home_postures, leg_postures, leg_roots, working_modes
-from symbolic.robot import Leg
 from tests.helpers import reference_robot
 from tests.strategies import arc_tip, cases, rot
 

@@ -5,10 +5,10 @@ from __future__ import annotations
 import math
 
 import pytest
-
 from pcr_certify.cli import main
-from regions.robot_file import RobotFileError, load_robot
-from symbolic.designs import DESIGNS
+from pcr_certify.regions.robot_file import RobotFileError, load_robot
+from pcr_certify.symbolic.designs import DESIGNS
+
 from tests.helpers import EXAMPLES, reference_robot
 
 BASE = """design = "3-FRR"

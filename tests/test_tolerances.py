@@ -3,18 +3,18 @@
 from __future__ import annotations
 
 import functools
-from dataclasses import replace
 import math
+from dataclasses import replace
 
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from pcr_certify.certify.box import Box
+from pcr_certify.jobs import certify_robot
+from pcr_certify.regions.mapfile import read_map, robot_from_map, write_map
+from pcr_certify.regions.verify import verify_document
+from pcr_certify.symbolic.postures import det_J, leg_roots
 
-from certify.box import Box
-from regions.jobs import certify_robot
-from regions.mapfile import read_map, robot_from_map, write_map
-from regions.verify import verify_document
-from symbolic.postures import det_J, leg_roots
 from tests.helpers import EXAMPLES, reference_robot
 
 BOX = Box((-0.006, -0.006, -0.06), (0.006, 0.006, 0.06))

@@ -13,9 +13,9 @@ import math
 import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
+from pcr_certify.symbolic.designs import DESIGNS
+from pcr_certify.symbolic.numeric import NUMPY, leg_function
 
-from symbolic.designs import DESIGNS
-from symbolic.numeric import NUMPY, leg_function
 from tests.strategies import cases
 
 

@@ -6,12 +6,12 @@ import copy
 import json
 
 import pytest
-
+from pcr_certify.certify.box import Box
 from pcr_certify.cli import main
-from regions.jobs import certify_robot
-from regions.mapfile import read_map, write_map
-from regions.verify import VerifyError, verify_document
-from certify.box import Box
+from pcr_certify.jobs import certify_robot
+from pcr_certify.regions.mapfile import read_map, write_map
+from pcr_certify.regions.verify import VerifyError, verify_document
+
 from tests.helpers import EXAMPLES, reference_robot
 
 
@@ -120,7 +120,7 @@ def test_run_command_writes_a_verified_map(tmp_path, capsys):
 
 
 def test_streamed_leaves_are_the_maps_leaves(frr_map):
-    from regions.mapfile import stream_map
+    from pcr_certify.regions.mapfile import stream_map
 
     head, leaves = stream_map(frr_map)
     doc = read_map(frr_map)

@@ -22,7 +22,7 @@ class UserError(Exception):
 
 
 def _robot(path):
-    from regions.robot_file import RobotFileError, load_robot
+    from pcr_certify.regions.robot_file import RobotFileError, load_robot
 
     try:
         return load_robot(path)
@@ -31,7 +31,7 @@ def _robot(path):
 
 
 def cmd_designs(args) -> int:
-    from symbolic.designs import DESIGNS, leg_words
+    from pcr_certify.symbolic.designs import DESIGNS, leg_words
 
     print("The twelve legs (one continuum link F, two passive joints R/P, base to platform):")
     for w in leg_words():
@@ -44,8 +44,8 @@ def cmd_designs(args) -> int:
 
 
 def cmd_derive(args) -> int:
-    from symbolic.derivation import derivation_text
-    from symbolic.designs import normalize_design_name
+    from pcr_certify.symbolic.derivation import derivation_text
+    from pcr_certify.symbolic.designs import normalize_design_name
 
     try:
         word = normalize_design_name(args.design)
@@ -56,7 +56,7 @@ def cmd_derive(args) -> int:
 
 
 def cmd_ik(args) -> int:
-    from symbolic.postures import working_modes
+    from pcr_certify.symbolic.postures import working_modes
 
     robot = _robot(args.robot)
     pose = tuple(args.pose)
@@ -87,7 +87,7 @@ def cmd_ik(args) -> int:
 
 
 def _load_map(path):
-    from regions.mapfile import MapError, read_map
+    from pcr_certify.regions.mapfile import MapError, read_map
 
     try:
         return read_map(path)
@@ -118,16 +118,16 @@ def _postures_arg(texts):
 
 
 def cmd_run(args) -> int:
-    from certify.box import Box
-    from certify.distribute import default_workers
-    from regions.checkpoint import CheckpointError
-    from regions.jobs import certify_to_file, default_eps
-    from regions.progress import progress_bar
-    from regions.summary import summary_text, volumes
+    from pcr_certify.certify.box import Box
+    from pcr_certify.certify.distribute import default_workers
+    from pcr_certify.jobs import certify_to_file, default_eps
+    from pcr_certify.progress import progress_bar
+    from pcr_certify.regions.checkpoint import CheckpointError
+    from pcr_certify.regions.summary import summary_text, volumes
 
     robot = _robot(args.robot)
     if args.type2_only:
-        from certify.paving import pose_only
+        from pcr_certify.certify.paving import pose_only
 
         if not pose_only(robot):
             raise UserError(f"--type2-only: expected a design whose det J ignores the postures "
@@ -161,19 +161,19 @@ def cmd_run(args) -> int:
     print(summary_text(doc["run"], volumes(leaves, box.volume()), args.out,
                        f"{robot.design_name} {robot.name}".rstrip()))
     if args.aspect:
-        from regions.report import analyse, analysis_text
+        from pcr_certify.regions.report import analyse, analysis_text
 
         print(analysis_text(analyse(doc, args.out, verify=False)))
     return 0
 
 
 def cmd_report(args) -> int:
-    from regions.mapfile import MapError
-    from regions.report import analyse, write_report
+    from pcr_certify.regions.mapfile import MapError
+    from pcr_certify.regions.report import analyse, write_report
 
     doc = _load_map(args.map)
     try:
-        from certify.distribute import default_workers
+        from pcr_certify.certify.distribute import default_workers
 
         analysis = analyse(doc, args.map, verify=not args.no_verify, workers=default_workers())
     except MapError as exc:
@@ -185,14 +185,14 @@ def cmd_report(args) -> int:
 
 
 def cmd_plot(args) -> int:
-    from regions import plots
-    from regions.mapfile import MapError
+    from pcr_certify.regions import plots
+    from pcr_certify.regions.mapfile import MapError
 
     doc = _load_map(args.map)
     phi = args.phi
     try:
         if args.kind == "robot":
-            from regions.mapfile import robot_from_map
+            from pcr_certify.regions.mapfile import robot_from_map
 
             robot = robot_from_map(doc["robot"], args.map)
             pose = tuple(args.pose) if args.pose else robot.home_pose
@@ -216,8 +216,8 @@ def cmd_plot(args) -> int:
 
 
 def cmd_sweep(args) -> int:
-    from certify.distribute import default_workers
-    from regions.sweep import SweepError, load_sweep, run_sweep, sweep_figure, write_table
+    from pcr_certify.certify.distribute import default_workers
+    from pcr_certify.sweep import SweepError, load_sweep, run_sweep, sweep_figure, write_table
 
     try:
         candidates, opts = load_sweep(args.sweep)
@@ -234,7 +234,7 @@ def cmd_sweep(args) -> int:
     rows = run_sweep(candidates, eps, workers, opts["zone_ratios"], progress)
     write_table(rows, args.out)
     if args.plot:
-        from regions.plots import save
+        from pcr_certify.regions.plots import save
 
         save(sweep_figure(rows), args.plot)
     print(f"{'rank':>4}  {'candidate':<40} {'aspect':>8} {'disc >=':>9} {'box >=':>8} {'phi >=':>8}")
@@ -247,9 +247,9 @@ def cmd_sweep(args) -> int:
 
 
 def cmd_verify(args) -> int:
-    from certify.distribute import default_workers
-    from regions.mapfile import MapError, stream_map
-    from regions.verify import VerifyError, verify_stream
+    from pcr_certify.certify.distribute import default_workers
+    from pcr_certify.regions.mapfile import MapError, stream_map
+    from pcr_certify.regions.verify import VerifyError, verify_stream
 
     try:
         head, leaves = stream_map(args.map)       # one leaf at a time: maps need not fit in memory
@@ -265,8 +265,8 @@ def cmd_verify(args) -> int:
 
 
 def cmd_query(args) -> int:
-    from regions.mapfile import MapError, stream_map
-    from regions.query import leaf_among
+    from pcr_certify.regions.mapfile import MapError, stream_map
+    from pcr_certify.regions.query import leaf_among
 
     try:
         _, leaves = stream_map(args.map)
@@ -278,7 +278,7 @@ def cmd_query(args) -> int:
     if args.json:
         print(json.dumps(entry, indent=1))
         return 0
-    from regions.query import describe
+    from pcr_certify.regions.query import describe
 
     print(describe(entry))
     return 0

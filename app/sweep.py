@@ -32,13 +32,13 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
-from certify.box import Box
+from pcr_certify.certify.box import Box
+from pcr_certify.regions.aspect import home_aspect
+from pcr_certify.regions.mapfile import atomic_write
+from pcr_certify.regions.robot_file import RobotFileError, load_robot, robot_from_dict
+from pcr_certify.regions.zones import zones as find_zones
 
-from .aspect import home_aspect
 from .jobs import certify_robot
-from .mapfile import atomic_write
-from .robot_file import RobotFileError, load_robot, robot_from_dict
-from .zones import zones as find_zones
 
 __all__ = ["SweepError", "Candidate", "load_sweep", "run_sweep", "write_table", "sweep_figure"]
 

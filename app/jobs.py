@@ -7,13 +7,13 @@ import threading
 import time
 from contextlib import contextmanager
 
-from certify.box import Box
-from certify.distribute import dask_client, local_pool, plan, run_work
-from certify.search import ENGINE_VERSION, Engine, Settings
 from pcr_certify import __version__
-
-from .checkpoint import load_checkpoint, save_checkpoint
-from .mapfile import map_document
+from pcr_certify.certify.box import Box
+from pcr_certify.certify.data import Settings
+from pcr_certify.certify.distribute import dask_client, local_pool, plan, run_work
+from pcr_certify.certify.search import ENGINE_VERSION, Engine
+from pcr_certify.regions.checkpoint import load_checkpoint, save_checkpoint
+from pcr_certify.regions.mapfile import map_document
 
 DEFAULT_EPS_FRACTION = 1 / 32   # the default resolution: this fraction of X0 on each axis
 CHECKPOINT_SECONDS = 5.0        # at most this much finished work is lost to a hard kill (plus running subtrees)
@@ -63,8 +63,8 @@ def certify_robot(robot, box: Box | None = None, eps=None, postures=None, precis
 
 def certify_to_file(robot, out, npz=None, **options):
     """``certify_robot``, then the map written atomically to ``out``; the checkpoint is removed after."""
-    from .checkpoint import checkpoint_path
-    from .mapfile import write_map, write_npz
+    from pcr_certify.regions.checkpoint import checkpoint_path
+    from pcr_certify.regions.mapfile import write_map, write_npz
 
     checkpoint = checkpoint_path(out)
     doc, leaves, stats = certify_robot(robot, checkpoint=checkpoint, **options)
