@@ -7,6 +7,31 @@ det J is composed from the rows by ``det3`` and ``cofactors3``.
 # fmt: off
 # ruff: noqa
 
+from typing import Callable, NamedTuple
+
+
+
+class LegFunctions(NamedTuple):
+    """One design's generated evaluators (each takes the back end ``m`` first)."""
+
+    word: str
+    factor: tuple[int, int]           # J_i = c dg/d(x, y, phi), k_i = -c dg/dk, c = p / q
+    row_uses_k: bool                  # False: det J is a function of the pose alone
+    leg_dim: int                      # how many coordinates of its own the leg sees the pose through
+    leg_parameters: tuple[str, ...]   # the parameters of the closure in those coordinates
+    closure: Callable
+    closure_gradient: Callable
+    closure_hessian: Callable
+    row_entry: Callable
+    row: Callable
+    row_jacobian: Callable
+    joint_points: Callable
+    leg_coordinates: Callable
+    leg_coordinates_jacobian: Callable
+    leg_closure_gradient: Callable
+    leg_closure_hessian: Callable
+    stroke_gradient: Callable | None  # the prismatic designs
+    det_mean_value: Callable | None   # the designs whose rows ignore k
 
 
 def det3(m, a11, a12, a13, a21, a22, a23, a31, a32, a33):
@@ -155,6 +180,59 @@ def RFR_joint_points(m, x, y, phi, k, ax, ay, bx, by, l):
     return (
         bx*t0 - by*t1 + x,
         bx*t1 + by*t0 + y,
+    )
+
+
+# the leg's own coordinates: how many, and the parameters its closure in them depends on:
+RFR_LEG_DIM = 1
+RFR_LEG_PARAMETERS = ('l',)
+
+
+def RFR_leg_coordinates(m, x, y, phi, ax, ay, bx, by, l):
+    """w(x, y, phi): the leg's own coordinates."""
+    t0 = m.sin(phi)
+    t1 = m.cos(phi)
+    return m.sqr(ax - bx*t1 + by*t0 - x) + m.sqr(-ay + bx*t0 + by*t1 + y)
+
+
+def RFR_leg_coordinates_jacobian(m, x, y, phi, ax, ay, bx, by, l):
+    """(w.., then dw_i/dx, dw_i/dy, dw_i/dphi for each coordinate i)."""
+    t0 = m.sin(phi)
+    t1 = m.cos(phi)
+    t2 = bx*t0 + by*t1
+    t3 = -ay + t2 + y
+    t4 = by*t0
+    t5 = bx*t1
+    t6 = ax + t4 - t5 - x
+    return (
+        m.sqr(t3) + m.sqr(t6),
+        -2*t6,
+        2*t3,
+        2*t2*t6 + 2*t3*(-t4 + t5),
+    )
+
+
+def RFR_leg_closure_gradient(m, w1, k, ax, ay, bx, by, l):
+    """(g, dg/dw.., dg/dk): the closure in the leg's own coordinates."""
+    t0 = k*l/2
+    t1 = m.F(1, t0)
+    return (
+        -m.sqr(l)*m.sqr(t1) + w1,
+        1,
+        k*(l * l * l * l)*t1*m.F(2, t0)/6,
+    )
+
+
+def RFR_leg_closure_hessian(m, w1, k, ax, ay, bx, by, l):
+    """Second derivatives of g(w.., k), upper triangle over (w.., k) row by row."""
+    t0 = k*l/2
+    t1 = m.F(1, t0)
+    t2 = m.F(2, t0)
+    t3 = m.sqr(k)*m.sqr(l)
+    return (
+        0,
+        0,
+        -(l * l * l * l)*(-60*t1*t2 + 3*t1*t3*m.F(3, t0) + 5*m.sqr(t2)*t3)/360,
     )
 
 
@@ -474,6 +552,97 @@ def RRF_joint_points(m, x, y, phi, k, ax, ay, bx, by, l, psi, L):
     )
 
 
+# the leg's own coordinates: how many, and the parameters its closure in them depends on:
+RRF_LEG_DIM = 2
+RRF_LEG_PARAMETERS = ('l', 'L')
+
+
+def RRF_leg_coordinates(m, x, y, phi, ax, ay, bx, by, l, psi, L):
+    """w(x, y, phi): the leg's own coordinates."""
+    t0 = m.sin(phi)
+    t1 = m.cos(psi)
+    t2 = m.sin(psi)
+    t3 = m.cos(phi)
+    t4 = t0*t1 + t2*t3
+    t5 = -ay + bx*t0 + by*t3 + y
+    t6 = t0*t2 - t1*t3
+    t7 = ax - bx*t3 + by*t0 - x
+    return (
+        t4*t5 + t6*t7,
+        t4*t7 - t5*t6,
+    )
+
+
+def RRF_leg_coordinates_jacobian(m, x, y, phi, ax, ay, bx, by, l, psi, L):
+    """(w.., then dw_i/dx, dw_i/dy, dw_i/dphi for each coordinate i)."""
+    t0 = m.sin(phi)
+    t1 = m.cos(psi)
+    t2 = m.sin(psi)
+    t3 = m.cos(phi)
+    t4 = t0*t1 + t2*t3
+    t5 = bx*t0 + by*t3
+    t6 = -ay + t5 + y
+    t7 = t0*t2 - t1*t3
+    t8 = by*t0
+    t9 = bx*t3
+    t10 = ax + t8 - t9 - x
+    t11 = t10*t7 + t4*t6
+    t12 = t6*t7
+    t13 = -t7
+    t14 = -t8 + t9
+    return (
+        t11,
+        t10*t4 - t12,
+        t13,
+        t4,
+        t10*t4 - t12 + t14*t4 + t5*t7,
+        -t4,
+        t13,
+        -t11 - t14*t7 + t4*t5,
+    )
+
+
+def RRF_leg_closure_gradient(m, w1, w2, k, ax, ay, bx, by, l, psi, L):
+    """(g, dg/dw.., dg/dk): the closure in the leg's own coordinates."""
+    t0 = k*l
+    t1 = l*m.F(1, t0) + w2
+    t2 = m.sqr(l)
+    t3 = t0/2
+    t4 = m.F(1, t3)
+    t5 = k*t2*m.sqr(t4) + 2*w1
+    return (
+        -m.sqr(L) + m.sqr(t1) + m.sqr(t5)/4,
+        t5,
+        2*t1,
+        -t2*(8*t0*t1*m.F(2, t0) + t4*t5*(m.sqr(k)*t2*m.F(2, t3) - 6*t4))/12,
+    )
+
+
+def RRF_leg_closure_hessian(m, w1, w2, k, ax, ay, bx, by, l, psi, L):
+    """Second derivatives of g(w.., k), upper triangle over (w.., k) row by row."""
+    t0 = k*l
+    t1 = t0/2
+    t2 = m.F(1, t1)
+    t3 = m.F(2, t1)
+    t4 = m.sqr(l)
+    t5 = m.sqr(k)
+    t6 = t4*t5
+    t7 = t3*t6
+    t8 = t2*t4
+    t9 = (l * l * l)
+    t10 = m.F(2, t0)
+    t11 = l*m.F(1, t0) + w2
+    t12 = m.sqr(t2)
+    return (
+        2,
+        0,
+        -t8*(-t2 + t7/6),
+        2,
+        -2*k*t10*t9/3,
+        t9*(5*l*t12*m.sqr(-6*t2 + t7) + t1*(k*t12*t4 + 2*w1)*(-180*t2*t3 + 5*m.sqr(t3)*t6 + 3*t5*t8*m.F(3, t1)) + 80*m.sqr(t10)*t5*t9 - 240*t10*t11 + 48*t11*t6*m.F(3, t0))/360,
+    )
+
+
 # J_i = c dg/d(x, y, phi), k_i = -c dg/dk with c = p / q:
 RFP_FACTOR = (1, 1)
 
@@ -709,6 +878,83 @@ def RFP_joint_points(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
         bx*t1 + by*t0 + y,
         ax + t4*t6 + t7*t8,
         ay - t4*t8 + t6*t7,
+    )
+
+
+# the leg's own coordinates: how many, and the parameters its closure in them depends on:
+RFP_LEG_DIM = 1
+RFP_LEG_PARAMETERS = ('l', 'psi', 'sigma')
+
+
+def RFP_leg_coordinates(m, x, y, phi, ax, ay, bx, by, l, psi, sigma):
+    """w(x, y, phi): the leg's own coordinates."""
+    t0 = m.sin(phi)
+    t1 = m.cos(phi)
+    t2 = ax - bx*t1 + by*t0 - x
+    t3 = -ay + bx*t0 + by*t1 + y
+    return -(-t0*t2 - t1*t3)*m.cos(sigma) - (t0*t3 - t1*t2)*m.sin(sigma)
+
+
+def RFP_leg_coordinates_jacobian(m, x, y, phi, ax, ay, bx, by, l, psi, sigma):
+    """(w.., then dw_i/dx, dw_i/dy, dw_i/dphi for each coordinate i)."""
+    t0 = m.cos(sigma)
+    t1 = m.sin(phi)
+    t2 = by*t1
+    t3 = m.cos(phi)
+    t4 = ax - bx*t3 + t2 - x
+    t5 = -t4
+    t6 = bx*t1 + by*t3
+    t7 = -ay + t6 + y
+    t8 = t3*t7
+    t9 = m.sin(sigma)
+    t10 = -t1*t7
+    t11 = bx*t3 - t2
+    return (
+        -t0*(t1*t5 - t8) - t9*(-t10 - t3*t4),
+        -t0*t1 - t3*t9,
+        t0*t3 - t1*t9,
+        -t0*(-t1*t6 - t10 - t11*t3 + t3*t5) - t9*(t1*t11 + t1*t4 - t3*t6 + t8),
+    )
+
+
+def RFP_leg_closure_gradient(m, w1, k, ax, ay, bx, by, l, psi, sigma):
+    """(g, dg/dw.., dg/dk): the closure in the leg's own coordinates."""
+    t0 = k*l
+    t1 = m.sin(psi)
+    t2 = m.sin(sigma)
+    t3 = m.cos(psi)
+    t4 = m.cos(sigma)
+    t5 = t1*t2 + t3*t4
+    t6 = m.sqr(l)
+    t7 = t0/2
+    t8 = m.F(1, t7)
+    t9 = m.sqr(t8)
+    t10 = t1*t4 - t2*t3
+    return (
+        k*t10*t6*t9/2 + l*t5*m.F(1, t0) + w1,
+        1,
+        t6*(-m.sqr(k)*t10*t6*t8*m.F(2, t7) - 4*t0*t5*m.F(2, t0) + 6*t10*t9)/12,
+    )
+
+
+def RFP_leg_closure_hessian(m, w1, k, ax, ay, bx, by, l, psi, sigma):
+    """Second derivatives of g(w.., k), upper triangle over (w.., k) row by row."""
+    t0 = (l * l * l)
+    t1 = k*l
+    t2 = m.sin(psi)
+    t3 = m.sin(sigma)
+    t4 = m.cos(psi)
+    t5 = m.cos(sigma)
+    t6 = t2*t3 + t4*t5
+    t7 = t1/2
+    t8 = m.F(2, t7)
+    t9 = t2*t5 - t3*t4
+    t10 = (k * k * k)*t0*t9
+    t11 = m.F(1, t7)
+    return (
+        0,
+        0,
+        t0*(48*m.sqr(k)*m.sqr(l)*t6*m.F(3, t1) - 180*t1*t11*t8*t9 + 3*t10*t11*m.F(3, t7) + 5*t10*m.sqr(t8) - 240*t6*m.F(2, t1))/720,
     )
 
 
@@ -1061,6 +1307,118 @@ def RPF_joint_points(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     )
 
 
+# the leg's own coordinates: how many, and the parameters its closure in them depends on:
+RPF_LEG_DIM = 2
+RPF_LEG_PARAMETERS = ('l', 'sigma')
+
+
+def RPF_leg_coordinates(m, x, y, phi, ax, ay, bx, by, l, psi, sigma):
+    """w(x, y, phi): the leg's own coordinates."""
+    t0 = m.sin(phi)
+    t1 = m.cos(psi)
+    t2 = m.sin(psi)
+    t3 = m.cos(phi)
+    t4 = t0*t1 + t2*t3
+    t5 = -ay + bx*t0 + by*t3 + y
+    t6 = t0*t2 - t1*t3
+    t7 = ax - bx*t3 + by*t0 - x
+    return (
+        t4*t5 + t6*t7,
+        t4*t7 - t5*t6,
+    )
+
+
+def RPF_leg_coordinates_jacobian(m, x, y, phi, ax, ay, bx, by, l, psi, sigma):
+    """(w.., then dw_i/dx, dw_i/dy, dw_i/dphi for each coordinate i)."""
+    t0 = m.sin(phi)
+    t1 = m.cos(psi)
+    t2 = m.sin(psi)
+    t3 = m.cos(phi)
+    t4 = t0*t1 + t2*t3
+    t5 = bx*t0 + by*t3
+    t6 = -ay + t5 + y
+    t7 = t0*t2 - t1*t3
+    t8 = by*t0
+    t9 = bx*t3
+    t10 = ax + t8 - t9 - x
+    t11 = t10*t7 + t4*t6
+    t12 = t6*t7
+    t13 = -t7
+    t14 = -t8 + t9
+    return (
+        t11,
+        t10*t4 - t12,
+        t13,
+        t4,
+        t10*t4 - t12 + t14*t4 + t5*t7,
+        -t4,
+        t13,
+        -t11 - t14*t7 + t4*t5,
+    )
+
+
+def RPF_leg_closure_gradient(m, w1, w2, k, ax, ay, bx, by, l, psi, sigma):
+    """(g, dg/dw.., dg/dk): the closure in the leg's own coordinates."""
+    t0 = m.cos(sigma)
+    t1 = k*l
+    t2 = m.cos(t1)
+    t3 = l*m.F(1, t1) + w2
+    t4 = 2*t3
+    t5 = m.sin(t1)
+    t6 = t1/2
+    t7 = m.F(1, t6)
+    t8 = m.sqr(l)
+    t9 = k*t8
+    t10 = m.sqr(t7)*t9 + 2*w1
+    t11 = t10*t5
+    t12 = m.sin(sigma)
+    t13 = t10*t2
+    t14 = 12*t3
+    t15 = m.F(2, t1)
+    t16 = m.sqr(k)*t8*m.F(2, t6) - 6*t7
+    t17 = l*t7
+    return (
+        t0*(t11 + t2*t4)/2 + t12*(-t13 + t4*t5)/2,
+        t0*t5 - t12*t2,
+        t0*t2 + t12*t5,
+        -l*(t0*(-6*t13 + t14*t5 + 4*t15*t2*t9 + t16*t17*t5) + t12*(4*k*t15*t5*t8 - 6*t11 - t14*t2 - t16*t17*t2))/12,
+    )
+
+
+def RPF_leg_closure_hessian(m, w1, w2, k, ax, ay, bx, by, l, psi, sigma):
+    """Second derivatives of g(w.., k), upper triangle over (w.., k) row by row."""
+    t0 = m.sin(sigma)
+    t1 = k*l
+    t2 = m.sin(t1)
+    t3 = m.cos(sigma)
+    t4 = m.cos(t1)
+    t5 = m.sqr(l)
+    t6 = l*t2
+    t7 = m.F(2, t1)
+    t8 = 240*t7
+    t9 = 720*l*m.F(1, t1) + 720*w2
+    t10 = k*t5
+    t11 = 480*t10*t7
+    t12 = m.sqr(k)
+    t13 = 48*(l * l * l)*t12*m.F(3, t1)
+    t14 = t1/2
+    t15 = m.F(1, t14)
+    t16 = 360*t10*m.sqr(t15) + 720*w1
+    t17 = m.F(2, t14)
+    t18 = t12*t5
+    t19 = 120*t15*(-6*t15 + t17*t18)
+    t20 = t10*(-180*t15*t17 + 3*t15*t18*m.F(3, t14) + 5*m.sqr(t17)*t18)
+    t21 = l*t4
+    return (
+        0,
+        0,
+        l*(t0*t2 + t3*t4),
+        0,
+        l*(t0*t4 - t2*t3),
+        -t5*(t0*(t11*t4 - t13*t2 - t16*t4 + t19*t6 + t2*t9 + t20*t4 + t6*t8) + t3*(-t11*t2 - t13*t4 + t16*t2 + t19*t21 - t2*t20 + t21*t8 + t4*t9))/720,
+    )
+
+
 def RPF_stroke_gradient(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     """(s, ds/dx, ds/dy, ds/dphi, ds/dk): signed prismatic stroke d^T v."""
     t0 = m.cos(phi)
@@ -1278,6 +1636,76 @@ def PFR_joint_points(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
         t3,
         t2 + t4*t6 - t7*t8,
         t3 - t4*t8 - t6*t7,
+    )
+
+
+# the leg's own coordinates: how many, and the parameters its closure in them depends on:
+PFR_LEG_DIM = 1
+PFR_LEG_PARAMETERS = ('l', 'psi', 'sigma')
+
+
+def PFR_leg_coordinates(m, x, y, phi, ax, ay, bx, by, l, psi, sigma):
+    """w(x, y, phi): the leg's own coordinates."""
+    t0 = m.sin(phi)
+    t1 = m.cos(phi)
+    return (ax - bx*t1 + by*t0 - x)*m.sin(sigma) + (-ay + bx*t0 + by*t1 + y)*m.cos(sigma)
+
+
+def PFR_leg_coordinates_jacobian(m, x, y, phi, ax, ay, bx, by, l, psi, sigma):
+    """(w.., then dw_i/dx, dw_i/dy, dw_i/dphi for each coordinate i)."""
+    t0 = m.cos(sigma)
+    t1 = m.sin(phi)
+    t2 = m.cos(phi)
+    t3 = bx*t1 + by*t2
+    t4 = m.sin(sigma)
+    t5 = by*t1
+    t6 = bx*t2
+    return (
+        t0*(-ay + t3 + y) + t4*(ax + t5 - t6 - x),
+        -t4,
+        t0,
+        t0*(-t5 + t6) + t3*t4,
+    )
+
+
+def PFR_leg_closure_gradient(m, w1, k, ax, ay, bx, by, l, psi, sigma):
+    """(g, dg/dw.., dg/dk): the closure in the leg's own coordinates."""
+    t0 = k*l
+    t1 = m.sin(psi)
+    t2 = m.sin(sigma)
+    t3 = m.cos(psi)
+    t4 = m.cos(sigma)
+    t5 = t1*t2 + t3*t4
+    t6 = m.sqr(l)
+    t7 = t0/2
+    t8 = m.F(1, t7)
+    t9 = t1*t4 - t2*t3
+    t10 = m.sqr(t8)*t9
+    return (
+        -k*t10*t6/2 - l*t5*m.F(1, t0) + w1,
+        1,
+        t6*(m.sqr(k)*t6*t8*t9*m.F(2, t7) + 4*t0*t5*m.F(2, t0) - 6*t10)/12,
+    )
+
+
+def PFR_leg_closure_hessian(m, w1, k, ax, ay, bx, by, l, psi, sigma):
+    """Second derivatives of g(w.., k), upper triangle over (w.., k) row by row."""
+    t0 = (l * l * l)
+    t1 = k*l
+    t2 = m.sin(psi)
+    t3 = m.sin(sigma)
+    t4 = m.cos(psi)
+    t5 = m.cos(sigma)
+    t6 = t2*t3 + t4*t5
+    t7 = t1/2
+    t8 = m.F(2, t7)
+    t9 = t2*t5 - t3*t4
+    t10 = (k * k * k)*t0*t9
+    t11 = m.F(1, t7)
+    return (
+        0,
+        0,
+        -t0*(48*m.sqr(k)*m.sqr(l)*t6*m.F(3, t1) - 180*t1*t11*t8*t9 + 3*t10*t11*m.F(3, t7) + 5*t10*m.sqr(t8) - 240*t6*m.F(2, t1))/720,
     )
 
 
@@ -1587,6 +2015,97 @@ def PRF_joint_points(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     )
 
 
+# the leg's own coordinates: how many, and the parameters its closure in them depends on:
+PRF_LEG_DIM = 2
+PRF_LEG_PARAMETERS = ('l', 'psi', 'sigma')
+
+
+def PRF_leg_coordinates(m, x, y, phi, ax, ay, bx, by, l, psi, sigma):
+    """w(x, y, phi): the leg's own coordinates."""
+    t0 = m.sin(phi)
+    t1 = m.cos(phi)
+    return (
+        (ax - bx*t1 + by*t0 - x)*m.sin(sigma) + (-ay + bx*t0 + by*t1 + y)*m.cos(sigma),
+        phi,
+    )
+
+
+def PRF_leg_coordinates_jacobian(m, x, y, phi, ax, ay, bx, by, l, psi, sigma):
+    """(w.., then dw_i/dx, dw_i/dy, dw_i/dphi for each coordinate i)."""
+    t0 = m.cos(sigma)
+    t1 = m.sin(phi)
+    t2 = m.cos(phi)
+    t3 = bx*t1 + by*t2
+    t4 = m.sin(sigma)
+    t5 = by*t1
+    t6 = bx*t2
+    return (
+        t0*(-ay + t3 + y) + t4*(ax + t5 - t6 - x),
+        phi,
+        -t4,
+        t0,
+        t0*(-t5 + t6) + t3*t4,
+        0,
+        0,
+        1,
+    )
+
+
+def PRF_leg_closure_gradient(m, w1, w2, k, ax, ay, bx, by, l, psi, sigma):
+    """(g, dg/dw.., dg/dk): the closure in the leg's own coordinates."""
+    t0 = k*l
+    t1 = m.F(1, t0)
+    t2 = m.sin(sigma)
+    t3 = psi + w2
+    t4 = m.sin(t3)
+    t5 = m.cos(sigma)
+    t6 = m.cos(t3)
+    t7 = t2*t4 + t5*t6
+    t8 = m.sqr(l)
+    t9 = t2*t6 - t4*t5
+    t10 = t0/2
+    t11 = m.F(1, t10)
+    t12 = m.sqr(t11)
+    t13 = t12*t9
+    return (
+        -k*t13*t8/2 + l*t1*t7 + w1,
+        1,
+        l*(t1*t9 + t10*t12*t7),
+        t8*(m.sqr(k)*t11*t8*t9*m.F(2, t10) - 4*t0*t7*m.F(2, t0) - 6*t13)/12,
+    )
+
+
+def PRF_leg_closure_hessian(m, w1, w2, k, ax, ay, bx, by, l, psi, sigma):
+    """Second derivatives of g(w.., k), upper triangle over (w.., k) row by row."""
+    t0 = k*l
+    t1 = m.sin(sigma)
+    t2 = psi + w2
+    t3 = m.sin(t2)
+    t4 = m.cos(sigma)
+    t5 = m.cos(t2)
+    t6 = t1*t3 + t4*t5
+    t7 = t0/2
+    t8 = m.F(1, t7)
+    t9 = m.sqr(t8)
+    t10 = t1*t5 - t3*t4
+    t11 = m.sqr(l)
+    t12 = m.F(2, t0)
+    t13 = t0*t10
+    t14 = m.F(2, t7)
+    t15 = t14*t8
+    t16 = m.sqr(k)*t11*t6
+    t17 = (l * l * l)
+    t18 = (k * k * k)*t10*t17
+    return (
+        0,
+        0,
+        0,
+        l*(t10*t7*t9 - t6*m.F(1, t0)),
+        -t11*(4*t12*t13 + t15*t16 - 6*t6*t9)/12,
+        -t17*(240*t12*t6 - 180*t13*t15 + 5*m.sqr(t14)*t18 - 48*t16*m.F(3, t0) + 3*t18*t8*m.F(3, t7))/720,
+    )
+
+
 def PRF_stroke_gradient(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     """(s, ds/dx, ds/dy, ds/dphi, ds/dk): signed prismatic stroke d^T v."""
     t0 = m.cos(sigma)
@@ -1854,6 +2373,90 @@ def FRR_joint_points(m, x, y, phi, k, ax, ay, bx, by, l, psi, L):
     )
 
 
+# the leg's own coordinates: how many, and the parameters its closure in them depends on:
+FRR_LEG_DIM = 2
+FRR_LEG_PARAMETERS = ('l', 'L')
+
+
+def FRR_leg_coordinates(m, x, y, phi, ax, ay, bx, by, l, psi, L):
+    """w(x, y, phi): the leg's own coordinates."""
+    t0 = m.cos(psi)
+    t1 = m.sin(phi)
+    t2 = m.cos(phi)
+    t3 = ax - bx*t2 + by*t1 - x
+    t4 = m.sin(psi)
+    t5 = -ay + bx*t1 + by*t2 + y
+    return (
+        -t0*t3 + t4*t5,
+        t0*t5 + t3*t4,
+    )
+
+
+def FRR_leg_coordinates_jacobian(m, x, y, phi, ax, ay, bx, by, l, psi, L):
+    """(w.., then dw_i/dx, dw_i/dy, dw_i/dphi for each coordinate i)."""
+    t0 = m.cos(psi)
+    t1 = m.sin(phi)
+    t2 = by*t1
+    t3 = m.cos(phi)
+    t4 = bx*t3
+    t5 = ax + t2 - t4 - x
+    t6 = m.sin(psi)
+    t7 = bx*t1 + by*t3
+    t8 = -ay + t7 + y
+    t9 = -t2 + t4
+    return (
+        -t0*t5 + t6*t8,
+        t0*t8 + t5*t6,
+        t0,
+        t6,
+        -t0*t7 + t6*t9,
+        -t6,
+        t0,
+        t0*t9 + t6*t7,
+    )
+
+
+def FRR_leg_closure_gradient(m, w1, w2, k, ax, ay, bx, by, l, psi, L):
+    """(g, dg/dw.., dg/dk): the closure in the leg's own coordinates."""
+    t0 = k*l
+    t1 = l*m.F(1, t0) - w2
+    t2 = m.sqr(l)
+    t3 = t0/2
+    t4 = m.F(1, t3)
+    t5 = k*t2*m.sqr(t4) - 2*w1
+    return (
+        -m.sqr(L) + m.sqr(t1) + m.sqr(t5)/4,
+        -t5,
+        -2*t1,
+        -t2*(8*t0*t1*m.F(2, t0) + t4*t5*(m.sqr(k)*t2*m.F(2, t3) - 6*t4))/12,
+    )
+
+
+def FRR_leg_closure_hessian(m, w1, w2, k, ax, ay, bx, by, l, psi, L):
+    """Second derivatives of g(w.., k), upper triangle over (w.., k) row by row."""
+    t0 = k*l
+    t1 = t0/2
+    t2 = m.F(1, t1)
+    t3 = m.F(2, t1)
+    t4 = m.sqr(l)
+    t5 = m.sqr(k)
+    t6 = t4*t5
+    t7 = t3*t6
+    t8 = t2*t4
+    t9 = (l * l * l)
+    t10 = m.F(2, t0)
+    t11 = l*m.F(1, t0) - w2
+    t12 = m.sqr(t2)
+    return (
+        2,
+        0,
+        t8*(-t2 + t7/6),
+        2,
+        2*k*t10*t9/3,
+        t9*(5*l*t12*m.sqr(-6*t2 + t7) + t1*(k*t12*t4 - 2*w1)*(-180*t2*t3 + 5*m.sqr(t3)*t6 + 3*t5*t8*m.F(3, t1)) + 80*m.sqr(t10)*t5*t9 - 240*t10*t11 + 48*t11*t6*m.F(3, t0))/360,
+    )
+
+
 # J_i = c dg/d(x, y, phi), k_i = -c dg/dk with c = p / q:
 FRP_FACTOR = (1, 1)
 
@@ -2083,6 +2686,104 @@ def FRP_joint_points(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
         bx*t1 + by*t0 + y,
         ax - t2*t4 + t5*t6,
         ay + t2*t6 + t4*t5,
+    )
+
+
+# the leg's own coordinates: how many, and the parameters its closure in them depends on:
+FRP_LEG_DIM = 2
+FRP_LEG_PARAMETERS = ('l', 'psi', 'sigma')
+
+
+def FRP_leg_coordinates(m, x, y, phi, ax, ay, bx, by, l, psi, sigma):
+    """w(x, y, phi): the leg's own coordinates."""
+    t0 = m.sin(phi)
+    t1 = m.cos(phi)
+    t2 = ax - bx*t1 + by*t0 - x
+    t3 = -ay + bx*t0 + by*t1 + y
+    return (
+        -(-t0*t2 - t1*t3)*m.cos(sigma) - (t0*t3 - t1*t2)*m.sin(sigma),
+        phi,
+    )
+
+
+def FRP_leg_coordinates_jacobian(m, x, y, phi, ax, ay, bx, by, l, psi, sigma):
+    """(w.., then dw_i/dx, dw_i/dy, dw_i/dphi for each coordinate i)."""
+    t0 = m.cos(sigma)
+    t1 = m.sin(phi)
+    t2 = by*t1
+    t3 = m.cos(phi)
+    t4 = ax - bx*t3 + t2 - x
+    t5 = -t4
+    t6 = bx*t1 + by*t3
+    t7 = -ay + t6 + y
+    t8 = t3*t7
+    t9 = m.sin(sigma)
+    t10 = -t1*t7
+    t11 = bx*t3 - t2
+    return (
+        -t0*(t1*t5 - t8) - t9*(-t10 - t3*t4),
+        phi,
+        -t0*t1 - t3*t9,
+        t0*t3 - t1*t9,
+        -t0*(-t1*t6 - t10 - t11*t3 + t3*t5) - t9*(t1*t11 + t1*t4 - t3*t6 + t8),
+        0,
+        0,
+        1,
+    )
+
+
+def FRP_leg_closure_gradient(m, w1, w2, k, ax, ay, bx, by, l, psi, sigma):
+    """(g, dg/dw.., dg/dk): the closure in the leg's own coordinates."""
+    t0 = k*l
+    t1 = m.F(1, t0)
+    t2 = m.sin(sigma)
+    t3 = psi - w2
+    t4 = m.sin(t3)
+    t5 = m.cos(sigma)
+    t6 = m.cos(t3)
+    t7 = t2*t4 + t5*t6
+    t8 = m.sqr(l)
+    t9 = t2*t6 - t4*t5
+    t10 = t0/2
+    t11 = m.F(1, t10)
+    t12 = m.sqr(t11)
+    t13 = t12*t9
+    return (
+        k*t13*t8/2 - l*t1*t7 + w1,
+        1,
+        l*(t1*t9 + t10*t12*t7),
+        t8*(-m.sqr(k)*t11*t8*t9*m.F(2, t10) + 4*t0*t7*m.F(2, t0) + 6*t13)/12,
+    )
+
+
+def FRP_leg_closure_hessian(m, w1, w2, k, ax, ay, bx, by, l, psi, sigma):
+    """Second derivatives of g(w.., k), upper triangle over (w.., k) row by row."""
+    t0 = k*l
+    t1 = m.sin(sigma)
+    t2 = psi - w2
+    t3 = m.sin(t2)
+    t4 = m.cos(sigma)
+    t5 = m.cos(t2)
+    t6 = t1*t3 + t4*t5
+    t7 = t0/2
+    t8 = m.F(1, t7)
+    t9 = m.sqr(t8)
+    t10 = t1*t5 - t3*t4
+    t11 = m.sqr(l)
+    t12 = m.F(2, t0)
+    t13 = t0*t10
+    t14 = m.F(2, t7)
+    t15 = t14*t8
+    t16 = m.sqr(k)*t11*t6
+    t17 = (l * l * l)
+    t18 = (k * k * k)*t10*t17
+    return (
+        0,
+        0,
+        0,
+        -l*(t10*t7*t9 - t6*m.F(1, t0)),
+        -t11*(4*t12*t13 + t15*t16 - 6*t6*t9)/12,
+        t17*(240*t12*t6 - 180*t13*t15 + 5*m.sqr(t14)*t18 - 48*t16*m.F(3, t0) + 3*t18*t8*m.F(3, t7))/720,
     )
 
 
@@ -2364,6 +3065,108 @@ def FPR_joint_points(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     )
 
 
+# the leg's own coordinates: how many, and the parameters its closure in them depends on:
+FPR_LEG_DIM = 2
+FPR_LEG_PARAMETERS = ('l', 'sigma')
+
+
+def FPR_leg_coordinates(m, x, y, phi, ax, ay, bx, by, l, psi, sigma):
+    """w(x, y, phi): the leg's own coordinates."""
+    t0 = m.cos(psi)
+    t1 = m.sin(phi)
+    t2 = m.cos(phi)
+    t3 = ax - bx*t2 + by*t1 - x
+    t4 = m.sin(psi)
+    t5 = -ay + bx*t1 + by*t2 + y
+    return (
+        -t0*t3 + t4*t5,
+        t0*t5 + t3*t4,
+    )
+
+
+def FPR_leg_coordinates_jacobian(m, x, y, phi, ax, ay, bx, by, l, psi, sigma):
+    """(w.., then dw_i/dx, dw_i/dy, dw_i/dphi for each coordinate i)."""
+    t0 = m.cos(psi)
+    t1 = m.sin(phi)
+    t2 = by*t1
+    t3 = m.cos(phi)
+    t4 = bx*t3
+    t5 = ax + t2 - t4 - x
+    t6 = m.sin(psi)
+    t7 = bx*t1 + by*t3
+    t8 = -ay + t7 + y
+    t9 = -t2 + t4
+    return (
+        -t0*t5 + t6*t8,
+        t0*t8 + t5*t6,
+        t0,
+        t6,
+        -t0*t7 + t6*t9,
+        -t6,
+        t0,
+        t0*t9 + t6*t7,
+    )
+
+
+def FPR_leg_closure_gradient(m, w1, w2, k, ax, ay, bx, by, l, psi, sigma):
+    """(g, dg/dw.., dg/dk): the closure in the leg's own coordinates."""
+    t0 = m.sin(sigma)
+    t1 = k*l
+    t2 = m.sin(t1)
+    t3 = l*m.F(1, t1) - w2
+    t4 = -t3
+    t5 = m.cos(t1)
+    t6 = t1/2
+    t7 = m.F(1, t6)
+    t8 = m.sqr(l)
+    t9 = k*t8
+    t10 = m.sqr(t7)*t9 - 2*w1
+    t11 = -t10
+    t12 = m.cos(sigma)
+    t13 = 4*t9*m.F(2, t1)
+    t14 = l*t7*(m.sqr(k)*t8*m.F(2, t6) - 6*t7)
+    return (
+        t0*(-t11*t5 + 2*t2*t4)/2 - t12*(t10*t2 + 2*t3*t5)/2,
+        -t0*t5 + t12*t2,
+        t0*t2 + t12*t5,
+        l*(t0*(6*t11*t2 + t13*t2 - t14*t5 + 12*t4*t5) + t12*(-6*t10*t5 + t13*t5 + t14*t2 + 12*t2*t3))/12,
+    )
+
+
+def FPR_leg_closure_hessian(m, w1, w2, k, ax, ay, bx, by, l, psi, sigma):
+    """Second derivatives of g(w.., k), upper triangle over (w.., k) row by row."""
+    t0 = m.sin(sigma)
+    t1 = k*l
+    t2 = m.sin(t1)
+    t3 = m.cos(sigma)
+    t4 = m.cos(t1)
+    t5 = m.sqr(l)
+    t6 = l*t2
+    t7 = m.F(2, t1)
+    t8 = 240*t7
+    t9 = k*t5
+    t10 = 480*t7*t9
+    t11 = 720*l*m.F(1, t1) - 720*w2
+    t12 = m.sqr(k)
+    t13 = 48*(l * l * l)*t12*m.F(3, t1)
+    t14 = t1/2
+    t15 = m.F(1, t14)
+    t16 = 360*m.sqr(t15)*t9 - 720*w1
+    t17 = m.F(2, t14)
+    t18 = t12*t5
+    t19 = 120*t15*(-6*t15 + t17*t18)
+    t20 = t9*(-180*t15*t17 + 3*t15*t18*m.F(3, t14) + 5*m.sqr(t17)*t18)
+    t21 = l*t4
+    return (
+        0,
+        0,
+        l*(t0*t2 + t3*t4),
+        0,
+        l*(t0*t4 - t2*t3),
+        t5*(t0*(t10*t4 + t11*t2 - t13*t2 - t16*t4 + t19*t6 + t20*t4 + t6*t8) + t3*(-t10*t2 + t11*t4 - t13*t4 + t16*t2 + t19*t21 - t2*t20 + t21*t8))/720,
+    )
+
+
 def FPR_stroke_gradient(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     """(s, ds/dx, ds/dy, ds/dphi, ds/dk): signed prismatic stroke d^T v."""
     t0 = m.sin(sigma)
@@ -2403,3 +3206,16 @@ def FPR_stroke_gradient(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
         -t22*(t11 + t13) + t9*(t23 - t24),
         l*(-l*t22*(t1*t27 - t25*t29 + t28*t4) + l*t9*(-t1*t28 + t20*t29 + t27*t4) + 6*t21*t22 - 6*t26*t9)/12,
     )
+
+
+LEGS = {
+    'RFR': LegFunctions(word='RFR', factor=RFR_FACTOR, row_uses_k=RFR_ROW_USES_K, leg_dim=RFR_LEG_DIM, leg_parameters=RFR_LEG_PARAMETERS, closure=RFR_closure, closure_gradient=RFR_closure_gradient, closure_hessian=RFR_closure_hessian, row_entry=RFR_row_entry, row=RFR_row, row_jacobian=RFR_row_jacobian, joint_points=RFR_joint_points, leg_coordinates=RFR_leg_coordinates, leg_coordinates_jacobian=RFR_leg_coordinates_jacobian, leg_closure_gradient=RFR_leg_closure_gradient, leg_closure_hessian=RFR_leg_closure_hessian, stroke_gradient=None, det_mean_value=RFR_det_mean_value),
+    'RRF': LegFunctions(word='RRF', factor=RRF_FACTOR, row_uses_k=RRF_ROW_USES_K, leg_dim=RRF_LEG_DIM, leg_parameters=RRF_LEG_PARAMETERS, closure=RRF_closure, closure_gradient=RRF_closure_gradient, closure_hessian=RRF_closure_hessian, row_entry=RRF_row_entry, row=RRF_row, row_jacobian=RRF_row_jacobian, joint_points=RRF_joint_points, leg_coordinates=RRF_leg_coordinates, leg_coordinates_jacobian=RRF_leg_coordinates_jacobian, leg_closure_gradient=RRF_leg_closure_gradient, leg_closure_hessian=RRF_leg_closure_hessian, stroke_gradient=None, det_mean_value=None),
+    'RFP': LegFunctions(word='RFP', factor=RFP_FACTOR, row_uses_k=RFP_ROW_USES_K, leg_dim=RFP_LEG_DIM, leg_parameters=RFP_LEG_PARAMETERS, closure=RFP_closure, closure_gradient=RFP_closure_gradient, closure_hessian=RFP_closure_hessian, row_entry=RFP_row_entry, row=RFP_row, row_jacobian=RFP_row_jacobian, joint_points=RFP_joint_points, leg_coordinates=RFP_leg_coordinates, leg_coordinates_jacobian=RFP_leg_coordinates_jacobian, leg_closure_gradient=RFP_leg_closure_gradient, leg_closure_hessian=RFP_leg_closure_hessian, stroke_gradient=RFP_stroke_gradient, det_mean_value=None),
+    'RPF': LegFunctions(word='RPF', factor=RPF_FACTOR, row_uses_k=RPF_ROW_USES_K, leg_dim=RPF_LEG_DIM, leg_parameters=RPF_LEG_PARAMETERS, closure=RPF_closure, closure_gradient=RPF_closure_gradient, closure_hessian=RPF_closure_hessian, row_entry=RPF_row_entry, row=RPF_row, row_jacobian=RPF_row_jacobian, joint_points=RPF_joint_points, leg_coordinates=RPF_leg_coordinates, leg_coordinates_jacobian=RPF_leg_coordinates_jacobian, leg_closure_gradient=RPF_leg_closure_gradient, leg_closure_hessian=RPF_leg_closure_hessian, stroke_gradient=RPF_stroke_gradient, det_mean_value=None),
+    'PFR': LegFunctions(word='PFR', factor=PFR_FACTOR, row_uses_k=PFR_ROW_USES_K, leg_dim=PFR_LEG_DIM, leg_parameters=PFR_LEG_PARAMETERS, closure=PFR_closure, closure_gradient=PFR_closure_gradient, closure_hessian=PFR_closure_hessian, row_entry=PFR_row_entry, row=PFR_row, row_jacobian=PFR_row_jacobian, joint_points=PFR_joint_points, leg_coordinates=PFR_leg_coordinates, leg_coordinates_jacobian=PFR_leg_coordinates_jacobian, leg_closure_gradient=PFR_leg_closure_gradient, leg_closure_hessian=PFR_leg_closure_hessian, stroke_gradient=PFR_stroke_gradient, det_mean_value=PFR_det_mean_value),
+    'PRF': LegFunctions(word='PRF', factor=PRF_FACTOR, row_uses_k=PRF_ROW_USES_K, leg_dim=PRF_LEG_DIM, leg_parameters=PRF_LEG_PARAMETERS, closure=PRF_closure, closure_gradient=PRF_closure_gradient, closure_hessian=PRF_closure_hessian, row_entry=PRF_row_entry, row=PRF_row, row_jacobian=PRF_row_jacobian, joint_points=PRF_joint_points, leg_coordinates=PRF_leg_coordinates, leg_coordinates_jacobian=PRF_leg_coordinates_jacobian, leg_closure_gradient=PRF_leg_closure_gradient, leg_closure_hessian=PRF_leg_closure_hessian, stroke_gradient=PRF_stroke_gradient, det_mean_value=None),
+    'FRR': LegFunctions(word='FRR', factor=FRR_FACTOR, row_uses_k=FRR_ROW_USES_K, leg_dim=FRR_LEG_DIM, leg_parameters=FRR_LEG_PARAMETERS, closure=FRR_closure, closure_gradient=FRR_closure_gradient, closure_hessian=FRR_closure_hessian, row_entry=FRR_row_entry, row=FRR_row, row_jacobian=FRR_row_jacobian, joint_points=FRR_joint_points, leg_coordinates=FRR_leg_coordinates, leg_coordinates_jacobian=FRR_leg_coordinates_jacobian, leg_closure_gradient=FRR_leg_closure_gradient, leg_closure_hessian=FRR_leg_closure_hessian, stroke_gradient=None, det_mean_value=None),
+    'FRP': LegFunctions(word='FRP', factor=FRP_FACTOR, row_uses_k=FRP_ROW_USES_K, leg_dim=FRP_LEG_DIM, leg_parameters=FRP_LEG_PARAMETERS, closure=FRP_closure, closure_gradient=FRP_closure_gradient, closure_hessian=FRP_closure_hessian, row_entry=FRP_row_entry, row=FRP_row, row_jacobian=FRP_row_jacobian, joint_points=FRP_joint_points, leg_coordinates=FRP_leg_coordinates, leg_coordinates_jacobian=FRP_leg_coordinates_jacobian, leg_closure_gradient=FRP_leg_closure_gradient, leg_closure_hessian=FRP_leg_closure_hessian, stroke_gradient=FRP_stroke_gradient, det_mean_value=None),
+    'FPR': LegFunctions(word='FPR', factor=FPR_FACTOR, row_uses_k=FPR_ROW_USES_K, leg_dim=FPR_LEG_DIM, leg_parameters=FPR_LEG_PARAMETERS, closure=FPR_closure, closure_gradient=FPR_closure_gradient, closure_hessian=FPR_closure_hessian, row_entry=FPR_row_entry, row=FPR_row, row_jacobian=FPR_row_jacobian, joint_points=FPR_joint_points, leg_coordinates=FPR_leg_coordinates, leg_coordinates_jacobian=FPR_leg_coordinates_jacobian, leg_closure_gradient=FPR_leg_closure_gradient, leg_closure_hessian=FPR_leg_closure_hessian, stroke_gradient=FPR_stroke_gradient, det_mean_value=None),
+}

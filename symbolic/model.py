@@ -30,12 +30,13 @@ import sympy as sp
 from .designs import DESIGNS, Design
 from .special import F
 
-__all__ = ["POSE", "K", "LegModel", "leg_model", "rot", "E", "link_tip", "link_tip_dk", "paper_u1", "paper_Ei"]
+__all__ = ["POSE", "K", "W", "LegModel", "leg_model", "rot", "E", "link_tip", "link_tip_dk", "paper_u1", "paper_Ei"]
 
 x, y, phi = sp.symbols("x y phi", real=True)
 k = sp.Symbol("k", real=True)
 POSE = (x, y, phi)
 K = k
+W = sp.symbols("w1 w2", real=True)   # a leg's own coordinates (one or two of them)
 
 E = sp.Matrix([[0, -1], [1, 0]])
 
@@ -81,6 +82,21 @@ class LegModel:
     stroke: sp.Expr | None = None
     paper_row: tuple[sp.Expr, sp.Expr, sp.Expr] | None = None
     paper_entry: sp.Expr | None = None  # with the paper's u1 and E_i: tests only
+    # The leg sees the pose only through its own coordinates w(pose) (one or two): the closure is
+    # g(pose, k) = leg_closure(w(pose), k) identically, so a leg's postures over a box of poses are
+    # those over the box of w its image fills, proven once for every pose box with that image.
+    leg_coordinates: tuple[sp.Expr, ...] = ()
+    leg_closure: sp.Expr | None = None      # in the symbols W[:len(leg_coordinates)] and k
+
+    @property
+    def leg_symbols(self) -> tuple[sp.Symbol, ...]:
+        return W[:len(self.leg_coordinates)]
+
+    @property
+    def leg_parameters(self) -> tuple[sp.Symbol, ...]:
+        """The parameters the closure in leg coordinates depends on (the rest only place w)."""
+        free = self.leg_closure.free_symbols
+        return tuple(p for p in self.params if p in free)
 
     @property
     def variables(self) -> tuple[sp.Symbol, ...]:
@@ -137,7 +153,9 @@ def leg_model(word: str) -> LegModel:
         alpha_p = l / k * sp.cos(l * k / 2) - rho_p / k
         return LegModel(d, params, g, sp.Rational(1, 2), {"u": u, "B": B},
                         paper_row=(u[0], u[1], _dot(u, E * Q * b)),
-                        paper_entry=rho_p * alpha_p)
+                        paper_entry=rho_p * alpha_p,
+                        leg_coordinates=(_dot(u, u),),                 # |B - a|^2: the chord's square
+                        leg_closure=W[0] - rho**2)
 
     psi = s["psi"]
     Q1 = rot(psi) if d.link_frame == "base" else Q * rot(psi)
@@ -160,9 +178,14 @@ def leg_model(word: str) -> LegModel:
             v_p = B - a - u_p
             row_p = (v_p[0], v_p[1], _dot(v_p, E * (Q * b - u_p)))  # Eq. 25
             entry_p = -_dot(v_p, Q1 * Eu1_paper)                     # Eq. 26
+        # |B - a -+ Q1 u1| = |Q1^T (B - a) -+ u1|: in the link frame the rigid link's base is w
+        w = Q1.T * (B - a)
+        wv = sp.Matrix(W[:2])
+        gw = _dot(wv - u1, wv - u1) if word == "FRR" else _dot(wv + u1, wv + u1)
         return LegModel(d, params, g, sp.Rational(1, 2),
                         {"u": u, "v": v, "C": C, "B": B, "Q1": Q1},
-                        paper_row=row_p, paper_entry=entry_p)
+                        paper_row=row_p, paper_entry=entry_p,
+                        leg_coordinates=tuple(w), leg_closure=gw - L**2)
 
     sigma = s["sigma"]
     axis = sp.Matrix([sp.cos(sigma), sp.sin(sigma)])  # the prismatic axis in its body
@@ -206,6 +229,29 @@ def leg_model(word: str) -> LegModel:
         row_p = (n[0], n[1], _dot(n, E * Q * b))                     # Eq. 74
         entry_p = _dot(n, Q1 * Eu1_paper - l * E * v_p)              # Eq. 73
 
+    w, gw = _prismatic_leg_coordinates(word, B - a, Q, Q1, E * axis, psi, u1, l)
     return LegModel(d, params, g, sp.Integer(1),
                     {"u": u, "v": v, "n": n, "d": dvec, "C": C, "B": B, "Q1": Q1},
-                    stroke=_dot(dvec, v), paper_row=row_p, paper_entry=entry_p)
+                    stroke=_dot(dvec, v), paper_row=row_p, paper_entry=entry_p,
+                    leg_coordinates=w, leg_closure=gw)
+
+
+def _prismatic_leg_coordinates(word, v, Q, Q1, n_body, psi, u1, l):
+    """(w(pose), closure in w) of the six designs with a prismatic joint.
+
+    ``v = B - a``; ``n_body`` is the axis normal in the body that carries the
+    axis (E times the axis at sigma).
+    """
+    w1, w2 = W
+    if word == "RFP":      # (Q n0)^T (v + Q R(psi) u1) = n0^T Q^T v + (R(-psi) n0)^T u1
+        return (_dot(n_body, Q.T * v),), w1 + _dot(rot(-psi) * n_body, u1)
+    if word == "PFR":      # n^T (v - R(psi) u1)
+        return (_dot(n_body, v),), w1 - _dot(rot(-psi) * n_body, u1)
+    if word == "PRF":      # n^T (v + Q R(psi) u1): the offset along n, and phi
+        return (_dot(n_body, v), phi), w1 + _dot(rot(-(w2 + psi)) * n_body, u1)
+    if word == "FRP":      # (Q n0)^T (v - R(psi) u1) = n0^T Q^T v - (R(phi - psi) n0)^T u1
+        return (_dot(n_body, Q.T * v), phi), w1 - _dot(rot(w2 - psi) * n_body, u1)
+    # RPF, FPR: n = Q1 R(-l k) n2, so n^T (v -+ Q1 u1) = n2^T R(l k) (Q1^T v -+ u1)
+    wv = sp.Matrix(W[:2])
+    inner = wv + u1 if word == "RPF" else wv - u1
+    return tuple(Q1.T * v), _dot(n_body, rot(l * k) * inner)
