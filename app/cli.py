@@ -87,10 +87,10 @@ def cmd_ik(args) -> int:
 
 
 def _load_map(path):
-    from pcr_certify.regions.mapfile import MapError, read_map
+    from pcr_certify.regions.mapfile import MapError, load_map
 
     try:
-        return read_map(path)
+        return load_map(path)
     except MapError as exc:
         raise UserError(str(exc)) from None
 
@@ -119,7 +119,7 @@ def _postures_arg(texts):
 
 def cmd_run(args) -> int:
     from pcr_certify.certify.box import Box
-    from pcr_certify.certify.distribute import default_workers
+    from pcr_certify.certify.parallel import default_workers
     from pcr_certify.jobs import certify_to_file, default_eps
     from pcr_certify.progress import progress_bar
     from pcr_certify.regions.checkpoint import CheckpointError
@@ -127,7 +127,7 @@ def cmd_run(args) -> int:
 
     robot = _robot(args.robot)
     if args.type2_only:
-        from pcr_certify.certify.paving import pose_only
+        from pcr_certify.certify.enclosure import pose_only
 
         if not pose_only(robot):
             raise UserError(f"--type2-only: expected a design whose det J ignores the postures "
@@ -146,7 +146,7 @@ def cmd_run(args) -> int:
         raise UserError(f"--workers {workers}: expected a positive number of processes")
     try:
         with progress_bar(enabled=not args.quiet, label=robot.design_name) as progress:
-            doc, leaves, _ = certify_to_file(
+            m, _ = certify_to_file(
                 robot, args.out, npz=args.npz, box=box, eps=eps,
                 postures=_postures_arg(args.postures) if args.postures else None, precision=args.precision,
                 max_boxes=args.max_boxes, time_limit=args.time_limit, type2_only=args.type2_only,
@@ -158,12 +158,12 @@ def cmd_run(args) -> int:
         print(f"pcr-certify: interrupted; the finished work is in {args.out}.checkpoint "
               "(run again with --resume)", file=sys.stderr)
         return 130
-    print(summary_text(doc["run"], volumes(leaves, box.volume()), args.out,
+    print(summary_text(m.run, volumes(m.leaves, box.volume()), args.out,
                        f"{robot.design_name} {robot.name}".rstrip()))
     if args.aspect:
         from pcr_certify.regions.report import analyse, analysis_text
 
-        print(analysis_text(analyse(doc, args.out, verify=False)))
+        print(analysis_text(analyse(m, verify=False)))
     return 0
 
 
@@ -171,11 +171,11 @@ def cmd_report(args) -> int:
     from pcr_certify.regions.mapfile import MapError
     from pcr_certify.regions.report import analyse, write_report
 
-    doc = _load_map(args.map)
+    m = _load_map(args.map)
     try:
-        from pcr_certify.certify.distribute import default_workers
+        from pcr_certify.certify.parallel import default_workers
 
-        analysis = analyse(doc, args.map, verify=not args.no_verify, workers=default_workers())
+        analysis = analyse(m, verify=not args.no_verify, workers=default_workers())
     except MapError as exc:
         raise UserError(str(exc)) from None
     write_report(analysis, args.out, args.pdf)
@@ -188,13 +188,12 @@ def cmd_plot(args) -> int:
     from pcr_certify.regions import plots
     from pcr_certify.regions.mapfile import MapError
 
-    doc = _load_map(args.map)
+    m = _load_map(args.map)
+    doc = plots.document(m)
     phi = args.phi
     try:
         if args.kind == "robot":
-            from pcr_certify.regions.mapfile import robot_from_map
-
-            robot = robot_from_map(doc["robot"], args.map)
+            robot = m.robot
             pose = tuple(args.pose) if args.pose else robot.home_pose
             fig = plots.robot_figure(robot, pose)
         else:
@@ -216,7 +215,7 @@ def cmd_plot(args) -> int:
 
 
 def cmd_sweep(args) -> int:
-    from pcr_certify.certify.distribute import default_workers
+    from pcr_certify.certify.parallel import default_workers
     from pcr_certify.sweep import SweepError, load_sweep, run_sweep, sweep_figure, write_table
 
     try:
@@ -247,13 +246,14 @@ def cmd_sweep(args) -> int:
 
 
 def cmd_verify(args) -> int:
-    from pcr_certify.certify.distribute import default_workers
+    from pcr_certify.certify.parallel import default_workers, executor
     from pcr_certify.regions.mapfile import MapError, stream_map
     from pcr_certify.regions.verify import VerifyError, verify_stream
 
     try:
         head, leaves = stream_map(args.map)       # one leaf at a time: maps need not fit in memory
-        report = verify_stream(head, leaves, args.map, workers=args.workers or default_workers())
+        with executor(args.workers or default_workers()) as ex:
+            report = verify_stream(head, leaves, args.map, executor=ex)
     except MapError as exc:
         raise UserError(str(exc)) from None
     except VerifyError as exc:
@@ -270,16 +270,16 @@ def cmd_query(args) -> int:
 
     try:
         _, leaves = stream_map(args.map)
-        entry = leaf_among(leaves, tuple(args.pose), args.map)
+        entry = leaf_among(leaves, tuple(args.pose))
     except MapError as exc:
         raise UserError(str(exc)) from None
     if entry is None:
         raise UserError(f"{args.map}: --pose {' '.join(map(str, args.pose))}: expected a pose inside the map's X0")
-    if args.json:
-        print(json.dumps(entry, indent=1))
-        return 0
-    from pcr_certify.regions.query import describe
+    from pcr_certify.regions.query import describe, leaf_summary
 
+    if args.json:
+        print(json.dumps(leaf_summary(entry), indent=1))
+        return 0
     print(describe(entry))
     return 0
 

@@ -1,4 +1,10 @@
-"""Certification jobs: a robot in, a region map document out (what ``pcr-certify run`` does)."""
+"""Certification jobs: a robot in, a region map out (what ``pcr-certify run`` does), wired from the layers.
+
+The engine (``certify.engine``) is handed the independent checker
+(``regions.verify``) so that what it writes is what ``verify`` accepts; the
+paver (``certify.paver``) shares the search out on an executor
+(``certify.parallel``); checkpoints are partial maps (``regions.checkpoint``).
+"""
 
 from __future__ import annotations
 
@@ -6,14 +12,19 @@ import signal
 import threading
 import time
 from contextlib import contextmanager
+from fractions import Fraction
 
 from pcr_certify import __version__
-from pcr_certify.certify.box import Box
+from pcr_certify.certify.box import SPLIT_RATIO, Box
 from pcr_certify.certify.data import Settings
-from pcr_certify.certify.distribute import dask_client, local_pool, plan, run_work
-from pcr_certify.certify.search import ENGINE_VERSION, Engine
-from pcr_certify.regions.checkpoint import load_checkpoint, save_checkpoint
-from pcr_certify.regions.mapfile import map_document
+from pcr_certify.certify.engine import ENGINE_VERSION, MapSpec
+from pcr_certify.certify.parallel import executor
+from pcr_certify.certify.paver import Subtree, pave, tree_order
+from pcr_certify.regions.checkpoint import CheckpointError, checkpoint_path, load_checkpoint, save_checkpoint
+from pcr_certify.regions.mapfile import RegionMap, make_map, write_map
+from pcr_certify.regions.verify import CheckerSpec
+
+__all__ = ["DEFAULT_EPS_FRACTION", "default_eps", "run_settings", "certify_robot", "certify_to_file"]
 
 DEFAULT_EPS_FRACTION = 1 / 32   # the default resolution: this fraction of X0 on each axis
 CHECKPOINT_SECONDS = 5.0        # at most this much finished work is lost to a hard kill (plus running subtrees)
@@ -33,86 +44,92 @@ def run_settings(root: Box, eps=None, postures=None, precision: int = 53, max_bo
 def certify_robot(robot, box: Box | None = None, eps=None, postures=None, precision: int = 53,
                   max_boxes=None, time_limit=None, type2_only: bool = False, workers: int = 1,
                   scheduler: str | None = None, checkpoint=None, resume: bool = False, progress=None,
-                  checkpoint_every: float = CHECKPOINT_SECONDS):
-    """Run the engine over ``box`` (default: the robot's workspace); return (document, leaves, stats).
+                  checkpoint_every: float = CHECKPOINT_SECONDS, validate: bool = True) -> tuple[RegionMap, dict]:
+    """Certify ``box`` (default: the robot's workspace): the map in memory, and the run's figures.
 
     ``workers`` processes share the subtrees (or ``scheduler``: a Dask
     address, or ``"local"``); the map is the same for any number of them.
     With ``checkpoint`` (a path) the finished work is saved there every few
-    seconds and on SIGINT/SIGTERM; ``resume`` continues from it (or starts
-    afresh when there is none yet).
+    seconds and on SIGINT/SIGTERM as a partial map; ``resume`` continues from
+    it (or starts afresh when there is none).  ``validate``: the engine runs
+    the checker on every leaf before it is written (off only for tests of the
+    engine itself).
     """
     root = box if box is not None else Box(*zip(*robot.workspace))
     settings = run_settings(root, eps, postures, precision, max_boxes, time_limit, type2_only)
-    if type2_only:
-        engine = Engine(robot, settings)
-        leaves = engine.run(root, workers=workers)
-        stats = {"boxes": engine.stats.boxes, "seconds": engine.stats.seconds, "stopped_early": None}
-    else:
-        work = load_checkpoint(checkpoint, robot, settings, root) if resume else None
-        with _executor(workers, scheduler) as executor:
-            saver = _Saver(checkpoint, checkpoint_every)
-            if work is None:
-                work = plan(robot, settings, root, 0 if executor is None else workers)
-                saver(work, force=True)
-            with saver.on_signals(work):
-                leaves, stats = run_work(work, executor, on_done=saver, progress=progress)
-    doc = map_document(robot, root, settings, leaves, stats, __version__, ENGINE_VERSION)
-    return doc, leaves, stats
+    checker = CheckerSpec(robot, root, settings.postures, type2_only, SPLIT_RATIO) if validate else None
+    spec = MapSpec(robot, settings, root, checker)
+    saved = load_checkpoint(checkpoint, robot, settings, root) if resume and checkpoint is not None else None
+    done, seconds_before = {}, 0.0
+    expect = None
+    if saved is not None:
+        frontier, finished, _ = saved
+        done = {i: Subtree(None, leaves, boxes) for i, (leaves, boxes) in finished.items()}
+
+        def expect(paths):
+            if paths != frontier:
+                raise CheckpointError(f"{checkpoint}: partial.frontier: expected the frontier this run cuts "
+                                      "(the checkpoint was written by another version of the engine)")
+    saver = _Saver(checkpoint, checkpoint_every, robot, root, settings, progress)
+    start = time.monotonic()
+    with executor(workers, scheduler) as ex, saver.on_signals():
+        paving = pave(spec, root, settings.eps, executor=ex, time_limit=time_limit, max_boxes=max_boxes,
+                      done=done, on_subtree=saver, expect_frontier=expect)
+    stats = {"boxes": paving.boxes, "leaves": len(paving.leaves),
+             "seconds": round(seconds_before + time.monotonic() - start, 3), "stopped_early": paving.stopped_early,
+             "resumed_subtrees": len(done), "subtrees": len(paving.subtrees)}
+    m = make_map(robot, root, settings, paving.leaves,
+                 {k: stats[k] for k in ("boxes", "leaves", "seconds", "stopped_early")}, __version__, ENGINE_VERSION)
+    return m, stats
 
 
-def certify_to_file(robot, out, npz=None, **options):
-    """``certify_robot``, then the map written atomically to ``out``; the checkpoint is removed after."""
-    from pcr_certify.regions.checkpoint import checkpoint_path
-    from pcr_certify.regions.mapfile import write_map, write_npz
-
+def certify_to_file(robot, out, npz=None, **options) -> tuple[RegionMap, dict]:
+    """``certify_robot``, then the map written atomically to ``out`` (and ``npz``); the checkpoint is removed after."""
     checkpoint = checkpoint_path(out)
-    doc, leaves, stats = certify_robot(robot, checkpoint=checkpoint, **options)
-    write_map(out, doc)
+    m, stats = certify_robot(robot, checkpoint=checkpoint, **options)
+    m.path = str(out)
+    write_map(out, m)
     if npz:
-        write_npz(npz, leaves)
+        write_map(npz, m)
     checkpoint.unlink(missing_ok=True)
-    return doc, leaves, stats
-
-
-@contextmanager
-def _executor(workers: int, scheduler: str | None):
-    if scheduler is not None:
-        client = dask_client(scheduler, workers)
-        try:
-            yield client
-        finally:
-            cluster = getattr(client, "cluster", None)
-            client.close()
-            if cluster is not None:
-                cluster.close()
-        return
-    pool = local_pool(workers)
-    try:
-        yield pool
-    finally:
-        if pool is not None:
-            pool.shutdown(cancel_futures=True)
+    return m, stats
 
 
 class _Saver:
-    """Writes the checkpoint at most every CHECKPOINT_SECONDS, and once more when interrupted."""
+    """After each subtree: progress, and at most every few seconds (and when interrupted) the checkpoint."""
 
-    def __init__(self, path, every: float = CHECKPOINT_SECONDS):
-        self.path = path
-        self.every = every
+    def __init__(self, path, every: float, robot, root: Box, settings: Settings, progress=None):
+        self.path, self.every = path, every
+        self.robot, self.root, self.settings = robot, root, settings
+        self.progress = progress
         self.last = time.monotonic()
+        self.paving = None
 
-    def __call__(self, work, force: bool = False) -> None:
+    def __call__(self, paving, force: bool = False) -> None:
+        self.paving = paving
+        if self.progress is not None:
+            self.progress(_Progress(paving, self.root))
         if self.path is None:
             return
         now = time.monotonic()
         if force or now - self.last >= self.every:
-            save_checkpoint(self.path, work)
+            self.save()
             self.last = now
 
+    def save(self) -> None:
+        p = self.paving
+        if p is None or self.path is None:
+            return
+        finished = [(i, st) for i, st in enumerate(p.subtrees) if st.leaves is not None]
+        leaves = list(p.leaves) + [lf for _, st in finished for lf in st.leaves]
+        partial = {"frontier": [st.node.box.path for st in p.subtrees], "done": [[i, st.boxes] for i, st in finished]}
+        m = make_map(self.robot, self.root, self.settings, tree_order(leaves),
+                     {"boxes": p.boxes, "leaves": len(leaves), "seconds": None, "stopped_early": None},
+                     __version__, ENGINE_VERSION, partial=partial)
+        save_checkpoint(self.path, m)
+
     @contextmanager
-    def on_signals(self, work):
+    def on_signals(self):
         """SIGTERM becomes KeyboardInterrupt; either saves the checkpoint before the run ends."""
         def terminate(signum, frame):
             raise KeyboardInterrupt
@@ -122,8 +139,35 @@ class _Saver:
         try:
             yield
         except KeyboardInterrupt:
-            self(work, force=True)
+            self.save()
             raise
         finally:
             if previous is not None:
                 signal.signal(signal.SIGTERM, previous)
+
+
+class _Progress:
+    """What a progress bar shows of a running paving: the fraction of X0 finished, subtrees and boxes."""
+
+    def __init__(self, paving, root: Box):
+        self.paving = paving
+        self.root = root
+
+    @property
+    def done(self) -> int:
+        return sum(st.leaves is not None for st in self.paving.subtrees)
+
+    @property
+    def total(self) -> int:
+        return len(self.paving.subtrees)
+
+    @property
+    def boxes(self) -> int:
+        return self.paving.boxes + sum(st.boxes for st in self.paving.subtrees if st.leaves is not None)
+
+    def volume_done(self) -> float:
+        total = self.root.volume()
+        vol = sum((lf.box.volume() for lf in self.paving.leaves), Fraction(0))
+        vol += sum((lf.box.volume() for st in self.paving.subtrees if st.leaves is not None for lf in st.leaves),
+                   Fraction(0))
+        return float(vol / total) if total > 0 else 1.0

@@ -18,10 +18,9 @@ def progress_bar(enabled: bool = True, label: str = "", stream=None):
     bar = tqdm(total=100.0, unit="%", desc=label or "certifying", file=stream, dynamic_ncols=True,
                bar_format="{desc}: {percentage:3.0f}%|{bar}| {postfix} [{elapsed}<{remaining}]")
 
-    def progress(work) -> None:
-        boxes = work.boxes + sum(b for _, b in work.done.values())
-        bar.n = 100.0 * work.volume_done()
-        bar.set_postfix_str(f"{len(work.done)}/{len(work.nodes)} subtrees, {boxes} boxes", refresh=False)
+    def progress(run) -> None:
+        bar.n = 100.0 * run.volume_done()
+        bar.set_postfix_str(f"{run.done}/{run.total} subtrees, {run.boxes} boxes", refresh=False)
         bar.refresh()
 
     try:

@@ -153,7 +153,8 @@ def run_sweep(candidates: list[Candidate], eps: float, workers: int = 1, zone_ra
     for n, c in enumerate(candidates):
         t = time.perf_counter()
         root = Box(*zip(*c.robot.workspace))
-        _, leaves, stats = certify_robot(c.robot, root, tuple(w * eps for w in root.widths), workers=workers)
+        m, stats = certify_robot(c.robot, root, tuple(w * eps for w in root.widths), workers=workers)
+        leaves = m.leaves
         asp = home_aspect(c.robot, leaves, root)
         z = find_zones(c.robot, asp, leaves, root, ratios=zone_ratios) if asp is not None else {}
         undecided = sum((lf.box.volume() for lf in leaves if any(m.status == "undecided" for m in lf.modes)),

@@ -14,8 +14,8 @@ from enum import StrEnum
 
 from .box import SPLIT_RATIO, Box
 
-__all__ = ["Status", "CellKind", "STATUSES", "FINAL", "SEVERITY", "KINDS", "Cell", "ModeResult", "Leaf",
-           "Settings", "RunStats", "open_cells", "NO_MODE"]
+__all__ = ["Status", "CellKind", "STATUSES", "FINAL", "SEVERITY", "KINDS", "LegBox", "RootCount", "Cell", "Piece",
+           "SignProof", "PointProof", "ModeResult", "Leaf", "Settings", "RunStats", "open_cells", "same_root", "NO_MODE"]
 
 
 class Status(StrEnum):
@@ -48,15 +48,52 @@ NO_MODE = "no working mode"     # a leaf where some leg closes nowhere: no mode 
 
 
 @dataclass(frozen=True)
+class LegBox:
+    """A box of one leg's own coordinates w (one or two of them: ``pcr_certify.symbolic`` says which).
+
+    A leg sees the pose only through w(pose), so what is proven of its
+    curvature cells over a leg box holds for every pose box whose image lies
+    inside it: one proof serves many pose boxes.
+    """
+
+    lo: tuple[float, ...]
+    hi: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class RootCount:
+    """The roots of one leg in a curvature cell at one exact pose, counted with their proof.
+
+    ``cuts`` split the cell into pieces, each proven at that pose either root-free (g of one sign)
+    or holding exactly one root (dg/dk of one sign, g of opposite signs at its ends).
+    """
+
+    pose: tuple[float, float, float]
+    count: int
+    cuts: tuple[float, ...] = ()
+
+
+@dataclass(frozen=True)
 class Cell:
-    """One piece of a leg's curvature range over a box, with what was proven of it."""
+    """One piece of a leg's curvature range over a box, with what was proven of it.
+
+    ``over`` is the leg box over which ``kind`` is proven (``free``: g of sign ``sign``;
+    ``posture``: dg/dk of sign ``sign`` and g of opposite signs at the ends, ``tight`` a
+    sub-interval whose ends have those signs too; ``fold``/``limit``: g of strict sign at the
+    ends), so the claim holds for every pose whose w lies in it.  A ``fold`` or ``limit`` cell
+    also carries two ``RootCount`` witnesses at poses of its leaf.  Where dg/dk's sign was proven
+    on pieces of the cell (a run of monotone pieces with one sign is monotone as a whole), ``cuts``
+    are the pieces' inner ends.
+    """
 
     lo: float
     hi: float
     kind: CellKind
     sign: int = 0                                   # free: of g; posture/limit: of dg/dk on the cell
     tight: tuple[float, float] | None = None        # posture: a sub-interval holding the root
-    witness: tuple | None = None                    # fold/limit: ((pose, count), (pose, count))
+    witness: tuple | None = None                    # fold/limit: (RootCount, RootCount) at poses of the leaf
+    over: LegBox | None = None                      # where it is proven (None: a legacy leaf's own box)
+    cuts: tuple[float, ...] = ()                    # dg/dk's sign proven piece by piece between these
 
     @property
     def key(self) -> tuple[float, float]:
@@ -73,12 +110,63 @@ def open_cells(leg: list[Cell]) -> list[Cell]:
     return [c for c in leg if c.kind != CellKind.FREE]
 
 
+def same_root(a: Cell, b: Cell) -> bool:
+    """Two posture cells, both proven over a set of poses, hold the same root at each of them.
+
+    Over those poses dg/dk has the sign s on a and on b; if the open intervals overlap, their
+    union is an interval on which g is strictly monotone, so it has one root there at most, and
+    each cell holds one: the same.  (Disjoint cells hold different roots.)
+    """
+    return (a.kind == CellKind.POSTURE and b.kind == CellKind.POSTURE and a.sign == b.sign
+            and max(a.lo, b.lo) < min(a.hi, b.hi))
+
+
+@dataclass(frozen=True)
+class Piece:
+    """One box of a cover: a bisection path below the claim's box, each root's hull on it, and at its centre.
+
+    ``hulls[i]`` holds leg i's root at every pose of the piece, ``roots[i]`` at the piece's centre
+    (both with ends of opposite proven signs there); k-dependent designs only.
+    """
+
+    path: str = ""
+    hulls: tuple[tuple[float, float], ...] | None = None
+    roots: tuple[tuple[float, float], ...] | None = None
+
+
+@dataclass(frozen=True)
+class SignProof:
+    """det J proven of one sign over a box along three postures: the certificate of ``regular``.
+
+    ``path`` is the box's bisection path (a leaf's, or an ancestor's: a claim over a box holds over
+    its sub-boxes), ``cells`` the three posture cells (None when det J ignores the postures), and
+    ``pieces`` a cover of the box on each of which the sign was proven, with the hull of every
+    root over the piece.  ``precision`` is the Arb precision the engine proved it at.
+    """
+
+    path: str
+    cells: tuple[Cell, Cell, Cell] | None
+    sign: int
+    pieces: tuple[Piece, ...] = (Piece(),)
+    precision: int = 53
+
+
+@dataclass(frozen=True)
+class PointProof:
+    """det J proven of sign ``sign`` at one exact pose, on roots enclosed in ``roots`` (one per leg)."""
+
+    pose: tuple[float, float, float]
+    sign: int
+    roots: tuple[tuple[float, float], ...] | None = None    # k-dependent designs
+
+
 @dataclass
 class ModeResult:
     postures: tuple[int, int, int] | None   # 0-based, into each leg's open cells of the leaf; None: every mode
     status: Status
     sign: int = 0                           # regular: the sign of det J
     witness: tuple | None = None            # type2: ((pose, +1), (pose, -1))
+    proof: SignProof | tuple[PointProof, PointProof] | None = None   # regular / type2: the certificate
 
 
 @dataclass

@@ -23,13 +23,17 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
 from flint import arb
 from pcr_certify.symbolic import _generated
-from pcr_certify.symbolic.robot import Leg
+from pcr_certify.symbolic._generated import LEGS
+from pcr_certify.symbolic.numeric import NUMPY
+from pcr_certify.symbolic.robot import Leg, Robot
 
-from .interval import ARB, ball, sign
+from .box import Box
+from .interval import ARB, ball, midpoint, sign
 
-__all__ = ["LegEnclosures", "centred", "Branch", "det_range"]
+__all__ = ["LegEnclosures", "centred", "Branch", "branch", "pose_branch", "det_range", "PoseDetJ", "pose_only"]
 
 # Hessian entries in the generated order: xx xy xphi xk yy yphi yk phiphi phik kk
 _H = {(0, 0): 0, (0, 1): 1, (0, 2): 2, (0, 3): 3, (1, 1): 4, (1, 2): 5, (1, 3): 6, (2, 2): 7, (2, 3): 8, (3, 3): 9}
@@ -62,14 +66,14 @@ class LegEnclosures:
     def __init__(self, leg: Leg):
         self.leg = leg
         self.word = leg.word
-        p, q = getattr(_generated, f"{leg.word}_FACTOR")
+        fns = LEGS[leg.word]
+        p, q = fns.factor
         self.factor = arb(p) / q
         self.params = tuple(ball(lo, hi) for lo, hi in leg.parameter_ranges())   # tolerances included
-        self._g = getattr(_generated, f"{leg.word}_closure")
-        self._grad = getattr(_generated, f"{leg.word}_closure_gradient")
-        self._hess = getattr(_generated, f"{leg.word}_closure_hessian")
-        stroke = getattr(_generated, f"{leg.word}_stroke_gradient", None)
-        self._stroke = stroke
+        self._g = fns.closure
+        self._grad = fns.closure_gradient
+        self._hess = fns.closure_hessian
+        self._stroke = fns.stroke_gradient
 
     # raw evaluations on balls -------------------------------------------------
     def g(self, x, y, phi, k) -> arb:
@@ -310,7 +314,84 @@ def det_at_point(rows_at_point) -> arb:
     return _generated.det3(ARB, *rows_at_point)
 
 
-def monotone_signs(gradient) -> tuple[int, ...] | None:
-    """Signs of all partials when each is proven nonzero, else None."""
-    s = tuple(sign(g) for g in gradient)
-    return s if all(s) else None
+def pose_only(robot: Robot) -> bool:
+    """det J ignores the postures (3-RFR, 3-RFP, 3-PFR): the rows of J do not depend on k."""
+    return not LEGS[robot.design].row_uses_k
+
+
+def _ball(v):
+    return v if isinstance(v, arb) else arb(v)
+
+
+class PoseDetJ:
+    """det J of a pose-only design: floats on arrays, Arb balls over boxes and at points."""
+
+    def __init__(self, robot: Robot):
+        if not pose_only(robot):
+            raise ValueError(f"{robot.design_name}: det J depends on the curvatures")
+        self.robot = robot
+        fns = LEGS[robot.design]
+        self.jacobian = fns.row_jacobian
+        self.row = fns.row
+        self.mean_value = fns.det_mean_value
+        self.params = [leg.parameters() for leg in robot.legs]
+        self.balls = [tuple(ball(lo, hi) for lo, hi in leg.parameter_ranges()) for leg in robot.legs]
+        self.flat_balls = tuple(b for ps in self.balls for b in ps)
+
+    def floats(self, x, y, phi) -> np.ndarray:
+        """Vectorised det J (float; steering only)."""
+        rows = []
+        for ps in self.params:
+            r = self.jacobian(NUMPY, x, y, phi, 0.0, *ps)
+            rows += [np.broadcast_to(np.asarray(v, dtype=float), np.shape(x)) for v in r[:3]]
+        return _generated.det3(NUMPY, *rows)
+
+    def at(self, pose) -> arb:
+        """det J at one exact pose."""
+        P = tuple(arb(v) for v in pose)
+        k0 = arb(0)
+        rows = [_ball(v) for ps in self.balls for v in self.row(ARB, *P, k0, *ps)]
+        return _generated.det3(ARB, *rows)
+
+    def over(self, box: Box, finest: bool = False) -> arb:
+        """A ball holding det J over the whole box.
+
+        The mean value form D(c) + sum_z D_z(X) (X_z - c_z), D_z by Jacobi's
+        formula over the box, met with the natural extension; where D is
+        proven monotone along some coordinates its extremes lie on two
+        opposite faces (or edges, corners), and those are enclosed instead.
+        """
+        D, grad = self._mean_value(box.lo, box.hi)
+        if sign(D):
+            return D
+        signs = [sign(g) for g in grad]
+        if not any(signs) and finest:   # Jacobi's formula expanded about the centre is tighter
+            signs = [sign(g) for g in self._expanded_gradient(box)]
+        if not any(signs):
+            return D
+        low = (tuple(box.hi[a] if signs[a] < 0 else box.lo[a] for a in range(3)),
+               tuple(box.lo[a] if signs[a] > 0 else box.hi[a] for a in range(3)))
+        high = (tuple(box.hi[a] if signs[a] > 0 else box.lo[a] for a in range(3)),
+                tuple(box.lo[a] if signs[a] < 0 else box.hi[a] for a in range(3)))
+        return self._mean_value(*low)[0].union(self._mean_value(*high)[0])
+
+    def _mean_value(self, lo, hi):
+        X = tuple(ball(a, b) for a, b in zip(lo, hi))
+        c = tuple(midpoint(a, b) if b > a else a for a, b in zip(lo, hi))
+        natural, mv, *grad = self.mean_value(ARB, *X, *(arb(v) for v in c), *(x - v for x, v in zip(X, c)),
+                                              *self.flat_balls)
+        return tighter(_ball(natural), _ball(mv)), [_ball(g) for g in grad]
+
+    def _expanded_gradient(self, box: Box):
+        X = box.balls()
+        c = box.centre
+        deltas = tuple(x - ci for x, ci in zip(X, c))
+        P = tuple(arb(v) for v in c)
+        branches = []
+        for ps in self.balls:
+            jac = [_ball(v) for v in self.jacobian(ARB, *X, arb(0), *ps)]
+            rc = tuple(_ball(v) for v in self.row(ARB, *P, arb(0), *ps))
+            fixed = tuple(tuple(jac[3 + 3 * z + j] for j in range(3)) for z in range(3))
+            zero = (arb(0), arb(0), arb(0))
+            branches.append(Branch(tuple(jac[:3]), fixed, fixed, zero, arb(0), rc))
+        return gradient_over(branches, deltas)

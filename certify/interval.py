@@ -12,9 +12,9 @@ from __future__ import annotations
 import contextlib
 import math
 
-from flint import arb, ctx
+from flint import arb, arb_poly, ctx
 
-__all__ = ["ARB", "ball", "hull", "precision", "lower", "upper", "sign", "midpoint"]
+__all__ = ["ARB", "ball", "precision", "lower", "upper", "sign", "midpoint", "F_arb"]
 
 
 def ball(lo: float, hi: float | None = None) -> arb:
@@ -24,10 +24,6 @@ def ball(lo: float, hi: float | None = None) -> arb:
     if not lo <= hi:
         raise ValueError(f"empty interval [{lo}, {hi}]")
     return arb(lo).union(arb(hi))
-
-
-def hull(a: arb, b: arb) -> arb:
-    return a.union(b)
 
 
 def lower(v: arb) -> float:
@@ -73,6 +69,7 @@ def precision(bits: int):
 
 
 _UNIT = arb(0, 1)  # the ball [-1, 1]
+_ONE = arb(1)
 
 
 class _ArbBackend:
@@ -115,21 +112,57 @@ def F_arb(m: int, v: arb) -> arb:
 
     F(1) is Arb's own rigorous sinc.  For m >= 2 the closed form by the
     upward recurrence is used where |v| >= 1 (no cancellation to speak of),
-    the hypergeometric series where |v| < 1; both are intersected with
-    the a-priori bound |F(m, v)| <= 1, valid for every real v.
+    the power series in z = -v^2/4 where |v| < 1 (:func:`_F_series`); both
+    are intersected with the a-priori bound |F(m, v)| <= 1, valid for every
+    real v.
     """
     if m == 1:
         return v.sinc()   # Arb's own, rigorous and tight through 0
     if m == 0:
         return v.cos()
-    if v.abs_lower() >= 1:
+    a, b = v.abs_lower(), v.abs_upper()
+    if a >= _ONE:
         prev, cur = v.cos(), v.sinc()
         inv_sq = 1 / ARB.sqr(v)
         for j in range(1, m):
             prev, cur = cur, (2 * j + 1) * (2 * j - 1) * (cur - prev) * inv_sq
         r = cur
+    elif b < _ONE:
+        # F(m, .) falls strictly with |v| on [0, 1] (dF/dv = -v F(m + 1, v) / (2m + 1), and F > 0
+        # there): its range over the ball is spanned by the values at the ends of |v|
+        r = _F_series(m, -a * a / 4) if a == b else _F_series(m, -b * b / 4).union(_F_series(m, -a * a / 4))
     else:
         r = (-ARB.sqr(v) / 4).hypgeom_0f1(arb(2 * m + 1) / 2)
     if not r.is_finite():
         return _UNIT
     return r.intersection(_UNIT)
+
+
+_SERIES: dict = {}
+
+
+def _F_series(m: int, z: arb) -> arb:
+    """F(m) as its power series sum_n z^n / (n! (m + 1/2)_n) for |z| < 1/4, with a rigorous tail.
+
+    The coefficients are exact rationals rounded to balls at the working
+    precision; N terms are kept so that the tail, bounded by its first term
+    |z|^N / (N! (m + 1/2)_N) times the geometric factor 1 / (1 - 1/4) (each
+    further ratio is below |z| / N^2 < 1/4), is below 2^-(prec + 8).  One
+    polynomial evaluation in C (Horner) instead of the generic 0F1.
+    """
+    key = (m, ctx.prec)
+    poly = _SERIES.get(key)
+    if poly is None:
+        coeffs, c, n = [], arb(1), 0
+        tail = 2.0 ** -(ctx.prec + 8)
+        while True:
+            coeffs.append(c)
+            n += 1
+            c = c / (n * (arb(2 * m - 1) / 2 + n))
+            # the first omitted term at |z| = 1/4, times 4/3 for the rest
+            if float((c * arb(4) ** -n * 4 / 3).abs_upper()) < tail:
+                break
+        poly = _SERIES[key] = (arb_poly(coeffs), c * 4 / 3, n)
+    p, first_omitted, n = poly
+    bound = first_omitted * z.abs_upper() ** n           # |tail| <= |z|^N c_N 4 / 3, |z| < 1/4
+    return p(z) + arb(0, bound.abs_upper())

@@ -1,36 +1,33 @@
-"""Leg postures over a box of poses, proven: the curvature range cut into cells.
+"""Leg postures, proven in the leg's own coordinates: the curvature range cut into cells.
 
-For one leg and one pose box ``X`` the curvature range ``[k_min, k_max]`` is
-partitioned into cells, each with a proof over all of ``X``:
+A leg sees the platform pose only through one or two coordinates of its own,
+``w(x, y, phi)`` (``pcr_certify.symbolic.model``: for 3-RFR the squared chord
+``|B - a|^2``, for 3-FRR the platform point in the link's frame, ...), and its
+closure is ``g(pose, k) = g~(w(pose), k)`` identically.  So the cells of its
+curvature range are proven over a box ``W`` of those coordinates, once, and
+hold for every pose box whose image lies in ``W``: the :class:`LegAtlas`
+keeps leg boxes on a grid and certifies each the first time a pose box needs
+it.  Over ``W x K`` a cell is
 
 ``free``
-    ``g(X x K)`` excludes 0: no posture there, for any pose of the box.
+    ``g~(W x K)`` excludes 0: no posture there.
 ``posture``
-    ``dg/dk`` keeps one sign on ``X x K`` (so ``g`` is strictly monotone in
-    ``k`` for every pose: at most one root, and no type I singularity of it)
-    and ``g(X, k_lo)``, ``g(X, k_hi)`` have strict opposite signs (so exactly
-    one root, for every pose).  This is the existence-and-uniqueness
-    conclusion of an interval Newton test, obtained directly.  A tighter
-    sub-interval ``tight`` holding the root for every pose comes from
-    interval Newton steps and is checked by the same sign test.
-``fold``
-    A type I singularity is proven inside: ``g(X, k_lo)`` and ``g(X, k_hi)``
-    exclude 0, and at two exact poses ``P1, P2`` of ``X`` the numbers of roots
-    in the cell (each counted rigorously) differ.  Along the segment from P1
-    to P2 (inside the convex box) no root can leave through the cell's ends,
-    so if ``dg/dk`` never vanished at a root, the implicit function theorem
-    would carry every root across the segment and the counts would agree:
-    some pose of ``X`` therefore has a double root, ``k_i = 0``.
-``limit``
-    ``dg/dk`` keeps its sign on the cell, which touches a curvature limit,
-    and the root is proven inside the cell at one exact pose of ``X`` and
-    absent at another: the posture crosses its curvature limit inside ``X``
-    (not a singularity, a workspace boundary).
+    ``dg~/dk`` keeps one sign on ``W x K`` (``g~`` strictly monotone in ``k``
+    for every ``w``: at most one root, no type I singularity) and
+    ``g~(W, k_lo)``, ``g~(W, k_hi)`` have strict opposite signs (exactly one
+    root, for every ``w``).  ``tight`` is a sub-interval whose ends have those
+    signs too.
 ``unresolved``
-    Nothing proven yet.
+    Nothing proven.  At the finest pose boxes an unresolved cell whose ends
+    are signed may still be proven a ``fold`` (two poses of the box with
+    different root counts in it: the roots cannot leave through the signed
+    ends, so some pose in between has a double root, ``k_i = 0``, a type I
+    singularity) or a ``limit`` (a monotone cell at the end of the curvature
+    range holding the root at one pose and not at another: the posture
+    crosses the curvature limit, a workspace boundary, not a singularity).
 
-Floats (the Chebyshev root finder at the box centre) only choose where to
-cut; every cell's kind is an Arb proof.
+Floats (the closure sampled at the box centre) only choose where to cut the
+curvature range; every cell's kind is an Arb proof over the leg box.
 """
 
 from __future__ import annotations
@@ -40,92 +37,208 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 from flint import arb
-from pcr_certify.symbolic import _generated
-from pcr_certify.symbolic.numeric import NUMPY, SCALAR, leg_function
-from pcr_certify.symbolic.postures import roots_and_critical_points
+from pcr_certify.symbolic._generated import LEGS
+from pcr_certify.symbolic.numeric import NUMPY, SCALAR
 from pcr_certify.symbolic.robot import Leg
 
-from .data import Cell, CellKind
-from .enclosure import LegEnclosures
-from .interval import ball, lower, midpoint, sign, upper
+from .box import Box
+from .data import Cell, CellKind, LegBox, RootCount
+from .interval import ARB, ball, lower, midpoint, sign, upper
 
-FREE, POSTURE, FOLD, LIMIT, UNRESOLVED = CellKind
+__all__ = ["WBox", "LegEvaluator", "LegCertifier", "LegAtlas", "end_sign", "merge_unresolved"]
 
+FREE, POSTURE, FOLD, LIMIT, UNRESOLVED = (CellKind.FREE, CellKind.POSTURE, CellKind.FOLD, CellKind.LIMIT,
+                                          CellKind.UNRESOLVED)
+
+
+def _arb(v) -> arb:
+    return v if isinstance(v, arb) else arb(v)
 
 
 @dataclass
-class BoxContext:
-    """A box's balls, centre and offsets, computed once and shared by every evaluation."""
+class WBox:
+    """A box in some coordinates as balls, with its centre and offsets, computed once per box."""
 
-    X: tuple[arb, arb, arb]
-    centre: tuple[float, float, float]
-    deltas: tuple[arb, arb, arb]
-    widths: tuple[float, float, float]
-
-    @classmethod
-    def of(cls, box) -> "BoxContext":
-        X = box.balls()
-        c = box.centre
-        return cls(X, c, tuple(x - ci for x, ci in zip(X, c)), box.widths)
+    X: tuple[arb, ...]
+    centre: tuple[float, ...]
+    deltas: tuple[arb, ...]
+    widths: tuple[float, ...]
 
     @classmethod
-    def point(cls, pose) -> "BoxContext":
-        X = tuple(arb(v) for v in pose)
-        return cls(X, tuple(pose), (arb(0), arb(0), arb(0)), (0.0, 0.0, 0.0))
+    def of(cls, lo, hi) -> "WBox":
+        X = tuple(ball(a, b) for a, b in zip(lo, hi))
+        c = tuple(midpoint(a, b) if b > a else a for a, b in zip(lo, hi))
+        return cls(X, c, tuple(x - v for x, v in zip(X, c)), tuple(b - a for a, b in zip(lo, hi)))
+
+    @classmethod
+    def of_box(cls, box: Box) -> "WBox":
+        return cls.of(box.lo, box.hi)
+
+    @classmethod
+    def of_leg_box(cls, W: LegBox) -> "WBox":
+        return cls.of(W.lo, W.hi)
 
 
-class LegSolver:
-    """Proves the cells of one leg over boxes; holds the leg as balls."""
+def outward(values: tuple[arb, ...]) -> LegBox:
+    """The smallest box of doubles holding every ball."""
+    return LegBox(tuple(lower(v) for v in values), tuple(upper(v) for v in values))
+
+
+def contains(W: LegBox, values: tuple[arb, ...]) -> bool:
+    """Every ball lies inside the leg box (exact comparisons)."""
+    return all(v.lower() >= lo and v.upper() <= hi for v, lo, hi in zip(values, W.lo, W.hi))
+
+
+class LegEvaluator:
+    """One leg's generated functions on balls, its parameters as balls (tolerances included)."""
+
+    def __init__(self, leg: Leg):
+        self.leg = leg
+        self.fns = LEGS[leg.word]
+        self.dim = self.fns.leg_dim
+        self.params = tuple(ball(lo, hi) for lo, hi in leg.parameter_ranges())
+        self.nominal = leg.parameters()
+        p, q = self.fns.factor
+        self.factor = arb(p) / q
+
+    # in the leg's own coordinates
+    def gradient(self, W, K) -> tuple[arb, ...]:
+        """(g, dg/dw.., dg/dk) over the balls W x K."""
+        return tuple(map(_arb, self.fns.leg_closure_gradient(_M, *W, K, *self.params)))
+
+    def hessian(self, W, K) -> tuple[arb, ...]:
+        return tuple(map(_arb, self.fns.leg_closure_hessian(_M, *W, K, *self.params)))
+
+    # the map from poses to the leg's coordinates
+    def image(self, ctx: WBox) -> tuple[arb, ...]:
+        """An enclosure of w over a pose box: natural extension met with the mean value form."""
+        jac = tuple(map(_arb, self.fns.leg_coordinates_jacobian(_M, *ctx.X, *self.params)))
+        at_c = self.image_at(ctx.centre)
+        out = []
+        for i in range(self.dim):
+            natural = jac[i]
+            grads = jac[self.dim + 3 * i: self.dim + 3 * i + 3]
+            mv = at_c[i] + sum((g * d for g, d in zip(grads, ctx.deltas)), arb(0))
+            out.append(natural.intersection(mv) if natural.overlaps(mv) else natural)
+        return tuple(out)
+
+    def image_at(self, pose) -> tuple[arb, ...]:
+        w = self.fns.leg_coordinates(_M, *(arb(v) for v in pose), *self.params)
+        return tuple(map(_arb, w)) if isinstance(w, tuple) else (_arb(w),)
+
+    def image_jacobian_floats(self, pose) -> np.ndarray:
+        """dw/d(x, y, phi) at a pose, in floats (steering: which pose axis moves the leg most)."""
+        jac = self.fns.leg_coordinates_jacobian(SCALAR, *pose, *self.nominal)
+        return np.array(jac[self.dim:], dtype=float).reshape(self.dim, 3)
+
+    # in pose coordinates (points, steering)
+    def pose_gradient(self, pose_balls, K) -> tuple[arb, ...]:
+        return tuple(map(_arb, self.fns.closure_gradient(_M, *pose_balls, K, *self.params)))
+
+
+_M = ARB
+
+
+def _centred(at_centre: arb, gradient, deltas) -> arb:
+    total = at_centre
+    for g, d in zip(gradient, deltas):
+        total = total + g * d
+    return total
+
+
+def _meet(a: arb, b: arb) -> arb:
+    return a.intersection(b) if a.overlaps(b) else a
+
+
+class _Over:
+    """g~, its gradient and dg~/dk over one box W x K: natural extensions tightened by centred forms."""
+
+    def __init__(self, ev: LegEvaluator, ctx: WBox, K: arb, k_centre: float):
+        self.ev, self.ctx, self.K = ev, ctx, K
+        self.deltas = (*ctx.deltas, K - k_centre)
+        self.natural = ev.gradient(ctx.X, K)
+        self.at_centre = ev.gradient(tuple(arb(v) for v in ctx.centre), arb(k_centre))
+        self._hessian = None
+
+    @property
+    def g(self) -> arb:
+        return _meet(self.natural[0], _centred(self.at_centre[0], self.natural[1:], self.deltas))
+
+    @property
+    def hessian(self):
+        if self._hessian is None:
+            self._hessian = self.ev.hessian(self.ctx.X, self.K)
+        return self._hessian
+
+    def k_row(self) -> tuple[arb, ...]:
+        """d(dg/dk)/d(w.., k) over the box."""
+        n = self.ev.dim + 1
+        return tuple(_hess(self.hessian, n, j, n - 1) for j in range(n))
+
+    def dk(self) -> arb:
+        """dg/dk over the box, centred with the Hessian."""
+        return _meet(self.natural[-1], _centred(self.at_centre[-1], self.k_row(), self.deltas))
+
+
+def _hess(h, n: int, i: int, j: int) -> arb:
+    """Entry (i, j) of a symmetric n x n Hessian stored as its upper triangle row by row."""
+    if i > j:
+        i, j = j, i
+    return h[i * n - i * (i - 1) // 2 + (j - i)]
+
+
+class LegCertifier:
+    """Proves one leg's cells over boxes of its own coordinates, and counts its roots at poses."""
 
     def __init__(self, leg: Leg, k_resolution: float = 2.0**-24):
         self.leg = leg
-        self.enc = LegEnclosures(leg)
+        self.ev = LegEvaluator(leg)
         self.k_lo, self.k_hi = leg.k_range
         self.k_min_width = (self.k_hi - self.k_lo) * k_resolution
-        self._g_scalar = leg_function(leg.word, "closure_gradient")
-        self._params = leg.parameters()
-        p, q = getattr(_generated, f"{leg.word}_FACTOR")
-        self._factor = p / q
+        self._pose_scalar = self.ev.fns.closure_gradient
+        self._leg_numpy = self.ev.fns.leg_closure_gradient
+        self._factor = self.ev.fns.factor[0] / self.ev.fns.factor[1]
 
-    # -- the cells over a box ----------------------------------------------
-    def initial(self) -> list[Cell]:
-        return [Cell(self.k_lo, self.k_hi, UNRESOLVED)]
+    # -- g~ at one curvature over a leg box -----------------------------------------------
+    def at_k(self, ctx: WBox, k: float) -> arb:
+        """g~ over W at one exact curvature: natural and centred."""
+        kb = arb(k)
+        grad = self.ev.gradient(ctx.X, kb)
+        at_c = self.ev.gradient(tuple(arb(v) for v in ctx.centre), kb)[0]
+        return _meet(grad[0], _centred(at_c, grad[1:-1], ctx.deltas))
 
-    def analyse(self, ctx: BoxContext, cells: list[Cell], hints: list | None = None,
-                thorough: bool = False) -> list[Cell]:
-        """Re-prove what the parent could not: proven cells carry over (a sub-box of a proof is proven).
+    def sign_at_k(self, ctx: WBox, k: float) -> int:
+        return sign(self.at_k(ctx, k))
 
-        The proven neighbours of an open cell also fix the sign of g at its two
-        ends, over the whole box, without another enclosure.
-        """
+    # -- the cells over a leg box ----------------------------------------------------------
+    def cells(self, W: LegBox, budget: int = 64) -> tuple[Cell, ...]:
+        """The whole curvature range over the leg box W, cut into proven cells (and unresolved ones)."""
+        ctx = WBox.of_leg_box(W)
+        return tuple(self._isolate(ctx, W, self.k_lo, self.k_hi, (0, 0), budget))
+
+    def refine(self, W: LegBox, cells, budget: int = 48) -> tuple[Cell, ...]:
+        """The same cells with the unresolved ones cut further over W (their proven neighbours fix end signs)."""
+        ctx = WBox.of_leg_box(W)
         out: list[Cell] = []
-        for i, cell in enumerate(cells):
-            if cell.proven:
-                out.append(cell)
+        for i, c in enumerate(cells):
+            if c.kind != UNRESOLVED:
+                out.append(c)
                 continue
-            known = (_end_sign(cells[i - 1], "hi") if i > 0 else 0,
-                     _end_sign(cells[i + 1], "lo") if i + 1 < len(cells) else 0)
-            out.extend(self._isolate(ctx, cell.lo, cell.hi, hints, known, thorough))
-        return _merge_unresolved(out)
+            known = (end_sign(cells[i - 1], "hi") if i > 0 else 0,
+                     end_sign(cells[i + 1], "lo") if i + 1 < len(cells) else 0)
+            out += self._isolate(ctx, W, c.lo, c.hi, known, budget)
+        return tuple(merge_unresolved(out))
 
-    def _isolate(self, ctx: BoxContext, a: float, b: float, hints, known=(0, 0), thorough=False) -> list[Cell]:
-        """Cells for [a, b] over the box: the whole range first, then cuts where it is not decided.
-
-        The effort is bounded: an open core inherited from the parent (most
-        often a fold's neighbourhood, which only smaller boxes resolve) gets a
-        few cuts; the whole range of a first look more; the finest boxes, the
-        last chance, the most.
-        """
-        wide = b - a > (self.k_hi - self.k_lo) / 8
-        budget = 48 if thorough else (24 if wide else 6)
-        features = None if wide or thorough else []
+    def _isolate(self, ctx: WBox, W: LegBox, a: float, b: float, known, budget: int) -> list[Cell]:
+        """Cells for [a, b] over W: the whole range first, then cuts where it is not decided."""
         end_signs = {a: known[0], b: known[1]}
+        features = None
         stack, out = [(a, b)], []
         while stack:
             lo, hi = stack.pop()
             budget -= 1
-            verdict, data = (self.classify(ctx, lo, hi, hints, (end_signs.get(lo, 0), end_signs.get(hi, 0)),
-                                           thorough) if budget >= 0 else (UNRESOLVED, None))
+            verdict, data = (self.classify(ctx, lo, hi, (end_signs.get(lo, 0), end_signs.get(hi, 0)))
+                             if budget >= 0 else (UNRESOLVED, None))
             if verdict == FREE:
                 end_signs.setdefault(lo, data)
                 end_signs.setdefault(hi, data)
@@ -142,81 +255,79 @@ class LegSolver:
                 end_signs[c] = sc
             stack.append((c, hi))
             stack.append((lo, c))
-        # Monotone pieces whose end signs were unknown when looked at: neighbours proven since
-        # may fix them, and a run of them with one sign of dg/dk is monotone as a whole.
+        # monotone pieces whose end signs were unknown when looked at: neighbours proven since may
+        # fix them, and a run of them with one sign of dg/dk is monotone as a whole
         cells = []
-        for c in _merge_unresolved([Cell(lo, hi, UNRESOLVED, sign=data or 0) if verdict == UNRESOLVED
-                                    else (lo, hi, verdict, data) for lo, hi, verdict, data in out]):
+        pieces = [Cell(lo, hi, UNRESOLVED, sign=data or 0) if verdict == UNRESOLVED else (lo, hi, verdict, data)
+                  for lo, hi, verdict, data in out]
+        for c in merge_unresolved(pieces):
             if isinstance(c, tuple):
-                cells.append(self._cell(ctx, *c))
+                cells.append(self._cell(ctx, W, *c))
                 continue
             sa, sb = end_signs.get(c.lo, 0), end_signs.get(c.hi, 0)
             if c.sign and sa and sb:
-                cells.append(self._cell(ctx, c.lo, c.hi, *((POSTURE, c.sign) if sa != sb else (FREE, sa))))
+                cell = self._cell(ctx, W, c.lo, c.hi, *((POSTURE, c.sign) if sa != sb else (FREE, sa)))
+                cells.append(replace(cell, cuts=c.cuts))     # dg/dk's sign was proven on these pieces
             else:
-                cells.append(c)
+                cells.append(replace(c, over=W))
         return cells
 
-    def _cell(self, ctx, lo, hi, verdict, data) -> Cell:
+    def _cell(self, ctx, W, lo, hi, verdict, data) -> Cell:
         if verdict == POSTURE:
-            return self._posture(ctx, lo, hi, data)
+            tight = self._tighten(ctx, lo, hi, data, (lo, hi))
+            return Cell(lo, hi, POSTURE, sign=data, tight=tight, over=W)
         if verdict == FREE:
-            return Cell(lo, hi, FREE, sign=data)
-        return Cell(lo, hi, UNRESOLVED, sign=data or 0)
+            return Cell(lo, hi, FREE, sign=data, over=W)
+        return Cell(lo, hi, UNRESOLVED, sign=data or 0, over=W)
 
-    def classify(self, ctx: BoxContext, a: float, b: float, hints=None, known=(0, 0), thorough=False):
-        """One cell's verdict over the box: free, posture, split (worth cutting k) or unresolved.
+    def classify(self, ctx: WBox, a: float, b: float, known=(0, 0)):
+        """One cell's verdict over W: free, posture, split (worth cutting k) or unresolved.
 
-        ``known`` are signs of g at the ends already proven over the box (0: not known).
+        ``known`` are signs of g~ at the ends already proven over W (0: not known).
         """
-        enc = self.enc
         kc = midpoint(a, b) if b > a else a
-        e = enc.over(ctx.X, ctx.centre, ctx.deltas, ball(a, b), kc)
+        e = _Over(self.ev, ctx, ball(a, b), kc)
         sg = sign(e.g)
         if sg:
             return FREE, sg
-        grad = e.natural
-        s = sign(e.partial(3))
+        s = sign(e.dk())
         if s:
-            sa = known[0] or sign(enc.closure_at_k(ctx.X, ctx.centre, ctx.deltas, a))
-            sb = known[1] or sign(enc.closure_at_k(ctx.X, ctx.centre, ctx.deltas, b))
+            sa = known[0] or self.sign_at_k(ctx, a)
+            sb = known[1] or self.sign_at_k(ctx, b)
             if sa and sb:
                 return (POSTURE, s) if sa != sb else (FREE, sa)
-            if hints is not None:
-                hints.append(tuple(abs(float(g.mid())) + float(g.rad()) for g in grad[1:4]))
-            return UNRESOLVED, s      # a root crosses an end of the cell inside the box
-        # Cutting k helps only while k, not the pose, makes both dg/dk straddle 0 and g's
-        # enclosure wide; near a genuine critical point g varies like w_k^2, so cuts stop paying.
+            return UNRESOLVED, s      # a root crosses an end of the cell for some w of the box
+        # Cutting k helps only while k, not w, makes dg/dk straddle 0 and g's enclosure wide;
+        # near a genuine critical point g varies like w_k^2, so cuts stop paying.
         krow = e.k_row()
         wk = b - a
-        gk_from_k = krow[3].abs_upper() * wk
-        gk_from_pose = sum(r.abs_upper() * w for r, w in zip(krow[:3], ctx.widths))
-        g_from_k = grad[4].abs_upper() * wk
-        g_from_pose = sum(r.abs_upper() * w for r, w in zip(grad[1:4], ctx.widths))
-        if hints is not None:
-            hints.append(tuple(float(r.abs_upper()) * w for r, w in zip(krow[:3], ctx.widths)))
-        worth = gk_from_k >= gk_from_pose / 2 and (thorough or g_from_k >= g_from_pose / 2)
-        if wk > self.k_min_width and worth:
+        gk_from_k = krow[-1].abs_upper() * wk
+        gk_from_w = sum((r.abs_upper() * w for r, w in zip(krow[:-1], ctx.widths)), arb(0))
+        if wk > self.k_min_width and gk_from_k >= gk_from_w / 2:
             return "split", None
         return UNRESOLVED, None
 
-    def _centre_features(self, ctx: BoxContext, a: float, b: float) -> list[float]:
-        """Float roots and critical points of g at the box centre in [a, b] (steering only)."""
+    def _centre_features(self, ctx: WBox, a: float, b: float, samples: int = 257) -> list[float]:
+        """Sign changes and extrema of g~ at the centre of W on a k grid (floats: steering only)."""
         if b - a <= self.k_min_width:
             return []
-        try:
-            roots, critical = roots_and_critical_points(self.leg, ctx.centre, (a, b))
-            return sorted(set(roots) | set(critical))
-        except (ValueError, FloatingPointError, ZeroDivisionError, np.linalg.LinAlgError):
+        ks = np.linspace(a, b, samples)
+        with np.errstate(all="ignore"):
+            g = np.broadcast_to(np.asarray(self._leg_numpy(NUMPY, *ctx.centre, ks, *self.ev.nominal)[0],
+                                           dtype=float), ks.shape)
+        if not np.all(np.isfinite(g)):
             return []
+        out = [float(ks[i]) for i in range(samples - 1) if (g[i] > 0) != (g[i + 1] > 0)]
+        d = np.diff(g)
+        out += [float(ks[i + 1]) for i in range(samples - 2) if (d[i] > 0) != (d[i + 1] > 0)]
+        return sorted(out)
 
-    def _good_cut(self, ctx: BoxContext, lo: float, hi: float, features: list[float]) -> float:
-        """A cut in (lo, hi) where g is proven nonzero over the whole box, if one is quickly found.
+    def _good_cut(self, ctx: WBox, lo: float, hi: float, features: list[float]) -> tuple[float, int]:
+        """A cut in (lo, hi) where g~ is proven nonzero over all of W, if one is quickly found.
 
-        A cut crossed by a root somewhere in the box leaves both halves
-        undecidable, so candidates are tried (between the centre's roots and
-        critical points first, then at fixed fractions) and the first one with
-        g(X, cut) of strict sign is taken.  Floats choose; Arb checks.
+        A cut crossed by a root for some w leaves both halves undecidable, so
+        candidates are tried (between the centre's roots and extrema first,
+        then at fixed fractions) and the first with a strictly signed g~ wins.
         """
         inner = [f for f in features if lo < f < hi]
         pts = [lo, *inner, hi]
@@ -224,84 +335,56 @@ class LegSolver:
         candidates += [lo + t * (hi - lo) for t in (0.5, 0.3, 0.7)]
         for c in candidates:
             if lo < c < hi:
-                sc = sign(self.enc.closure_at_k(ctx.X, ctx.centre, ctx.deltas, c))
+                sc = self.sign_at_k(ctx, c)
                 if sc:
                     return c, sc
         return midpoint(lo, hi), 0
 
-    def _posture(self, ctx: BoxContext, a: float, b: float, s: int) -> Cell:
-        """A proven posture cell, with a tight hull of its root over the box."""
-        return self.tighten(ctx, Cell(a, b, POSTURE, sign=s, tight=(a, b)))
+    # -- root hulls ------------------------------------------------------------------------
+    def hull(self, ctx: WBox, cell: Cell, start=None, steps: int = 2) -> tuple[float, float]:
+        """A sub-interval of a posture cell holding its root for every w of ``ctx`` (ends signed over it).
 
-    def tighten(self, ctx: BoxContext, cell: Cell, steps: int = 2) -> Cell:
-        """The posture cell with ``tight`` contracted towards the hull of its root over this box.
-
-        While g at the midpoint m of T has a proven sign, the root range lies
-        on one side: keep that half.  Once m falls inside it, interval Newton:
-        for every pose p the root r(p) = m - g(p, m) / g_k(p, xi) for some xi
-        in T, so T & N(T), N(T) = m - g(X, m) / g_k(X x T), still holds every
-        root.  Where g_k's enclosure is not sign-definite, each end is pulled
-        in by bisection against m instead.
+        ``start``: a hull over a box holding ``ctx`` (a child box starts from its parent's).
+        Where the root is proven monotone in every coordinate over the box, its extremes are the
+        roots at two opposite corners: those are found (floats) and bracketed, the ends padded
+        until g is proven of the right signs there over the whole box; else interval Newton.
         """
-        enc, s = self.enc, cell.sign
-        at = lambda k: sign(enc.closure_at_k(ctx.X, ctx.centre, ctx.deltas, k))  # noqa: E731
-        lo, hi = cell.tight
-        for _ in range(20):
-            m = midpoint(lo, hi)
-            gm = enc.closure_at_k(ctx.X, ctx.centre, ctx.deltas, m)
-            sm = sign(gm)
-            if sm:                              # the kept half's new end has a proven sign
-                lo, hi = (lo, m) if sm == s else (m, hi)
-                continue
-            gk = enc.gradient(*ctx.X, ball(lo, hi))[4]
-            if not sign(gk):
-                gk = enc.over(ctx.X, ctx.centre, ctx.deltas, ball(lo, hi), m).partial(3)
-            if not sign(gk):
-                return replace(cell, tight=self._pull_ends(ctx, lo, m, hi, s))
-            N = arb(m) - gm / gk
-            new_lo, new_hi = max(lo, lower(N)), min(hi, upper(N))
-            if new_lo > new_hi:
-                break
-            # Newton's hull holds every root, but its ends are not yet signed: pad a
-            # little and prove them, so the hull can be re-checked on its own
-            pad = 1e-2 * (new_hi - new_lo) + 4 * math.ulp(max(abs(new_lo), abs(new_hi), 1.0))
-            t_lo, t_hi = max(lo, new_lo - pad), min(hi, new_hi + pad)
-            if not ((t_lo == lo or at(t_lo) == -s) and (t_hi == hi or at(t_hi) == s)):
-                break
-            contraction = (t_hi - t_lo) / (hi - lo) if hi > lo else 1.0
-            lo, hi = t_lo, t_hi
-            steps -= 1
-            if steps <= 0 or contraction > 0.5:
-                break
-        return replace(cell, tight=(lo, hi))
+        start = start or cell.tight or (cell.lo, cell.hi)
+        found = self._monotone_hull(ctx, cell, start)
+        return found if found is not None else self._tighten(ctx, cell.lo, cell.hi, cell.sign, start, steps)
 
-    def _pull_ends(self, ctx: BoxContext, lo: float, inside: float, hi: float, s: int, steps: int = 6):
-        """Shrink [lo, hi] around the root range over the box, which covers ``inside``.
+    def _monotone_hull(self, ctx: WBox, cell: Cell, start) -> tuple[float, float] | None:
+        s = cell.sign
+        grad = self.ev.gradient(ctx.X, ball(*start))
+        dirs = [sign(g) for g in grad[1:-1]]            # dk/dw_j = -g_wj / g_k: sign -sign(g_wj) * s
+        if not all(dirs):
+            return None
+        lo_w = tuple(hi if d * s > 0 else lo for d, (lo, hi) in zip(dirs, zip(_los(ctx), _his(ctx))))
+        hi_w = tuple(lo if d * s > 0 else hi for d, (lo, hi) in zip(dirs, zip(_los(ctx), _his(ctx))))
+        r_lo, r_hi = self._float_root_w(lo_w, *start), self._float_root_w(hi_w, *start)
+        if not (math.isfinite(r_lo) and math.isfinite(r_hi)) or r_lo > r_hi:
+            return None
+        width = max(r_hi - r_lo, 0.0)
+        for rel in (1e-6, 1e-3, 3e-2, 0.3):
+            pad = rel * width + 8 * math.ulp(max(abs(r_lo), abs(r_hi), 1.0))
+            a, b = max(start[0], r_lo - pad), min(start[1], r_hi + pad)
+            if (a == cell.lo or self.sign_at_k(ctx, a) == -s) and (b == cell.hi or self.sign_at_k(ctx, b) == s):
+                return a, b
+        return None
 
-        g has sign -s at lo and +s at hi over the whole box; each end moves
-        inward by bisection against ``inside`` while the new point keeps its
-        proven sign.
-        """
-        at = lambda k: sign(self.enc.closure_at_k(ctx.X, ctx.centre, ctx.deltas, k))  # noqa: E731
-        a, b = lo, inside
-        for _ in range(steps):
-            m = midpoint(a, b)
-            a, b = (m, b) if at(m) == -s else (a, m)
-        c, d = inside, hi
-        for _ in range(steps):
-            m = midpoint(c, d)
-            c, d = (c, m) if at(m) == s else (m, d)
-        return a, d
+    def _float_root_w(self, w, lo: float, hi: float) -> float:
+        """Safeguarded Newton on floats for the root of g~(w, .) in [lo, hi] (steering only)."""
+        params = self.ev.nominal
+        f = self.ev.fns.leg_closure_gradient
 
-    # -- points -------------------------------------------------------------
-    def float_root(self, pose, lo: float, hi: float) -> float:
-        """Safeguarded Newton on floats for the unique root in [lo, hi] (steering only)."""
-        g = lambda k: self._g_scalar(SCALAR, *pose, k, *self._params)  # noqa: E731
+        def g(k):
+            v = f(SCALAR, *w, k, *params)
+            return v[0], v[-1]
+
         glo = g(lo)[0]
-        k = 0.5 * (lo + hi)
-        a, b = lo, hi
+        k, a, b = 0.5 * (lo + hi), lo, hi
         for _ in range(60):
-            val, *_, dk = g(k)
+            val, dk = g(k)
             if val == 0:
                 return k
             if (val > 0) == (glo > 0):
@@ -315,106 +398,230 @@ class LegSolver:
             k = k_new
         return k
 
+    def _tighten(self, ctx: WBox, a: float, b: float, s: int, start, steps: int = 2) -> tuple[float, float]:
+        """Contract [lo, hi] (ends of signs -s, +s over ctx) towards the hull of the root over ctx.
+
+        While g~ at the midpoint m has a proven sign, the root range lies on
+        one side: keep that half.  Once m falls inside it, interval Newton:
+        for every w the root r = m - g~(w, m) / g~_k(w, xi), xi in T, so
+        T & N(T) with N(T) = m - g~(W, m) / g~_k(W x T) still holds every root.
+        The new ends are padded and their signs proven, so the hull can be
+        re-checked on its own.
+        """
+        lo, hi = start
+        if not (lo == a or self.sign_at_k(ctx, lo) == -s) or not (hi == b or self.sign_at_k(ctx, hi) == s):
+            lo, hi = a, b
+        for _ in range(20):
+            m = midpoint(lo, hi)
+            if not lo < m < hi:
+                break
+            gm = self.at_k(ctx, m)
+            sm = sign(gm)
+            if sm:
+                lo, hi = (lo, m) if sm == s else (m, hi)
+                continue
+            gk = _Over(self.ev, ctx, ball(lo, hi), m).dk()
+            if not sign(gk):
+                return self._pull_ends(ctx, lo, m, hi, s)
+            N = arb(m) - gm / gk
+            new_lo, new_hi = max(lo, lower(N)), min(hi, upper(N))
+            if new_lo > new_hi:
+                break
+            pad = 1e-2 * (new_hi - new_lo) + 4 * math.ulp(max(abs(new_lo), abs(new_hi), 1.0))
+            t_lo, t_hi = max(lo, new_lo - pad), min(hi, new_hi + pad)
+            if not ((t_lo == lo or self.sign_at_k(ctx, t_lo) == -s) and (t_hi == hi or self.sign_at_k(ctx, t_hi) == s)):
+                break
+            contraction = (t_hi - t_lo) / (hi - lo) if hi > lo else 1.0
+            lo, hi = t_lo, t_hi
+            steps -= 1
+            if steps <= 0 or contraction > 0.5:
+                break
+        return lo, hi
+
+    def _pull_ends(self, ctx: WBox, lo: float, inside: float, hi: float, s: int, steps: int = 6):
+        """Shrink [lo, hi] around the root range over ctx, which covers ``inside``, by bisection of each end."""
+        a, b = lo, inside
+        for _ in range(steps):
+            m = midpoint(a, b)
+            a, b = (m, b) if self.sign_at_k(ctx, m) == -s else (a, m)
+        c, d = inside, hi
+        for _ in range(steps):
+            m = midpoint(c, d)
+            c, d = (c, m) if self.sign_at_k(ctx, m) == s else (m, d)
+        return a, d
+
+    # -- points ----------------------------------------------------------------------------
+    def float_root(self, pose, lo: float, hi: float) -> float:
+        """Safeguarded Newton on floats for the unique root in [lo, hi] (steering only)."""
+        params = self.ev.nominal
+
+        def g(k):
+            v = self._pose_scalar(SCALAR, *pose, k, *params)
+            return v[0], v[4]
+
+        glo = g(lo)[0]
+        k = 0.5 * (lo + hi)
+        a, b = lo, hi
+        for _ in range(60):
+            val, dk = g(k)
+            if val == 0:
+                return k
+            if (val > 0) == (glo > 0):
+                a = k
+            else:
+                b = k
+            step = k - val / dk if dk else 0.5 * (a + b)
+            k_new = step if a < step < b else 0.5 * (a + b)
+            if abs(k_new - k) <= 2e-16 * max(1.0, abs(k)):
+                return k_new
+            k = k_new
+        return k
+
+    def float_roots(self, points: np.ndarray, lo: float, hi: float, centre=None) -> np.ndarray:
+        """The root in [lo, hi] at each of many poses (rows of ``points``), roughly: steering only.
+
+        Newton from the root at ``centre`` (a pose near them all) moved along its gradient,
+        a few vectorised steps, kept inside [lo, hi]: accurate enough to pick witness poses,
+        which Arb then proves.
+        """
+        x, y, phi = points[:, 0], points[:, 1], points[:, 2]
+        params = self.ev.nominal
+        f = self._pose_scalar
+        c = tuple(points.mean(axis=0)) if centre is None else tuple(centre)
+        kc = self.float_root(c, lo, hi)
+        gc = f(SCALAR, *c, kc, *params)
+        with np.errstate(all="ignore"):
+            k = kc - (gc[1] * (x - c[0]) + gc[2] * (y - c[1]) + gc[3] * (phi - c[2])) / gc[4]
+            k = np.clip(np.where(np.isfinite(k), k, kc), lo, hi)
+            for _ in range(3):
+                v = f(NUMPY, x, y, phi, k, *params)
+                step = np.broadcast_to(v[0], k.shape) / np.broadcast_to(v[4], k.shape)
+                k = np.clip(np.where(np.isfinite(step), k - step, k), lo, hi)
+        return k
+
+    def float_rows(self, points: np.ndarray, ks: np.ndarray) -> np.ndarray:
+        """The leg's row of J at many (pose, curvature) pairs, in floats: an (n, 3) array."""
+        with np.errstate(all="ignore"):
+            g = self._pose_scalar(NUMPY, points[:, 0], points[:, 1], points[:, 2], ks, *self.ev.nominal)
+        return self._factor * np.stack([np.broadcast_to(g[j], ks.shape) for j in (1, 2, 3)], axis=1)
+
     def float_row(self, pose, k: float) -> list[float]:
         """The leg's row of J at one pose and curvature, in floats (steering only)."""
-        g = self._g_scalar(SCALAR, *pose, k, *self._params)
+        g = self._pose_scalar(SCALAR, *pose, k, *self.ev.nominal)
         return [self._factor * g[1], self._factor * g[2], self._factor * g[3]]
 
-    def root_at(self, pose, cell: Cell) -> arb:
-        """A tight ball holding the posture's root at one exact pose of the cell's box."""
+    def root_at(self, pose, cell: Cell) -> tuple[float, float]:
+        """A tight interval holding the posture's root at one exact pose of the cell's boxes (ends signed there)."""
         lo, hi = cell.tight or (cell.lo, cell.hi)
+        ctx = WBox(self.ev.image_at(pose), (), (), ())
         r = self.float_root(pose, lo, hi)
-        P = tuple(arb(v) for v in pose)
         for delta in (1e-13, 1e-10, 1e-7):
             d = delta * max(1.0, abs(r))
             a, b = max(lo, r - d), min(hi, r + d)
-            sa, sb = sign(self.enc.g(*P, arb(a))), sign(self.enc.g(*P, arb(b)))
-            if sa and sb and sa != sb:
-                return ball(a, b)
-        # no tiny bracket holds: the parameters' tolerances spread the root. Contract the cell's
-        # hull at this pose instead (bisection and interval Newton over the parameter balls).
-        at_pose = self.tighten(BoxContext.point(pose), replace(cell, tight=(lo, hi)), steps=8)
-        return ball(*at_pose.tight)   # still true: the cell's proof covers this pose
+            if self._point_sign(ctx, a) == -cell.sign and self._point_sign(ctx, b) == cell.sign:
+                return a, b
+        # no tiny bracket holds (the parameters' tolerances spread the root): contract the hull at the pose
+        ctx = WBox.of(outward(ctx.X).lo, outward(ctx.X).hi)
+        return self._tighten(ctx, cell.lo, cell.hi, cell.sign, (lo, hi), steps=8)
 
-    def count_at(self, pose, a: float, b: float, budget: int = 256) -> int | None:
-        """The number of roots in [a, b] at one exact pose, proven; None if not settled."""
-        ctx = BoxContext.point(pose)
+    def _point_sign(self, ctx: WBox, k: float) -> int:
+        return sign(self.ev.gradient(ctx.X, arb(k))[0])
+
+    def count_at(self, pose, a: float, b: float, budget: int = 256) -> RootCount | None:
+        """The roots in [a, b] at one exact pose, counted by bisection into proven pieces; None if not settled."""
+        ctx = WBox.of_leg_box(outward(self.ev.image_at(pose)))
         stack, count = [(a, b)], 0
+        done: list[tuple[float, float]] = []
         while stack:
             budget -= 1
             if budget < 0:
                 return None
             lo, hi = stack.pop()
-            verdict, _ = self.classify(ctx, lo, hi)
+            verdict, data = self.classify(ctx, lo, hi)
             if verdict == FREE:
+                done.append((lo, hi))
                 continue
             if verdict == POSTURE:
                 count += 1
+                done.append((lo, hi))
                 continue
-            if hi - lo <= self.k_min_width * 2.0**-16:
-                return None
             m = midpoint(lo, hi)
-            stack += [(lo, m), (m, hi)]
-        return count
+            if hi - lo <= self.k_min_width * 2.0**-16 or not lo < m < hi:
+                return None
+            stack += [(m, hi), (lo, m)]
+        cuts = sorted({x for piece in done for x in piece} - {a, b})
+        return RootCount(tuple(pose), count, tuple(cuts))
 
-    # -- presence proofs, at the finest boxes -------------------------------
-    def prove_presence(self, ctx: BoxContext, box, cells: list[Cell]) -> list[Cell]:
-        """Try to turn unresolved cells into proven folds (type I) or limit crossings."""
+    # -- presence proofs, at the finest pose boxes ------------------------------------------
+    def prove_presence(self, box: Box, cells: list[Cell]) -> list[Cell]:
+        """Unresolved cells with signed ends turned into proven folds (type I) or limit crossings."""
         out = []
         for i, cell in enumerate(cells):
             if cell.kind != UNRESOLVED:
                 out.append(cell)
                 continue
-            known = (_end_sign(cells[i - 1], "hi") if i > 0 else 0,
-                     _end_sign(cells[i + 1], "lo") if i + 1 < len(cells) else 0)
-            out.append(self._fold(ctx, box, cell, known) or self._limit(ctx, box, cell, known) or cell)
+            ctx = WBox.of_leg_box(cell.over)
+            ends = (end_sign(cells[i - 1], "hi") if i > 0 else 0) or self.sign_at_k(ctx, cell.lo), \
+                (end_sign(cells[i + 1], "lo") if i + 1 < len(cells) else 0) or self.sign_at_k(ctx, cell.hi)
+            out.append(self._fold(box, cell, ends) or self._limit(box, cell, ctx, ends) or cell)
         return out
 
-    def _fold(self, ctx, box, cell: Cell, known=(0, 0)) -> Cell | None:
-        ends = [known[0] or sign(self.enc.closure_at_k(ctx.X, ctx.centre, ctx.deltas, cell.lo)),
-                known[1] or sign(self.enc.closure_at_k(ctx.X, ctx.centre, ctx.deltas, cell.hi))]
+    def _fold(self, box: Box, cell: Cell, ends) -> Cell | None:
         if not all(ends):
             return None
         points = [box.centre, *box.corners()]
         predicted = dict(zip(points, self._predicted_counts(points, cell.lo, cell.hi)))
-        # try the pairs the floats predict to differ, most different first
         pairs = sorted(((p, q) for p in predicted for q in predicted if predicted[p] < predicted[q]),
                        key=lambda pq: predicted[pq[0]] - predicted[pq[1]])
         for p, q in pairs[:4]:
             n_p, n_q = self.count_at(p, cell.lo, cell.hi), self.count_at(q, cell.lo, cell.hi)
-            if n_p is not None and n_q is not None and n_p != n_q:
-                return replace(cell, kind=FOLD, witness=((p, n_p), (q, n_q)))
+            if n_p is not None and n_q is not None and n_p.count != n_q.count:
+                return replace(cell, kind=FOLD, witness=(n_p, n_q))
         return None
 
     def _predicted_counts(self, points, lo: float, hi: float, samples: int = 65) -> list[int]:
-        """Sign changes of g on a k grid, at each point: a float guess of the root count."""
+        """Sign changes of g on a k grid at each point: a float guess of the root count."""
         pts = np.asarray(points, dtype=float)
         ks = np.linspace(lo, hi, samples)
-        g = leg_function(self.leg.word, "closure")(NUMPY, pts[:, 0:1], pts[:, 1:2], pts[:, 2:3], ks[None, :],
-                                                   *self._params)
+        with np.errstate(all="ignore"):
+            g = self.ev.fns.closure(NUMPY, pts[:, 0:1], pts[:, 1:2], pts[:, 2:3], ks[None, :], *self.ev.nominal)
         g = np.broadcast_to(g, (len(points), samples))
         return [int(np.count_nonzero(np.sign(row[:-1]) * np.sign(row[1:]) < 0)) for row in g]
 
-    def _limit(self, ctx, box, cell: Cell, known=(0, 0)) -> Cell | None:
+    def _limit(self, box: Box, cell: Cell, ctx: WBox, ends) -> Cell | None:
         """A monotone cell at a curvature limit whose root enters the range inside the box."""
         at_lo, at_hi = cell.lo == self.k_lo, cell.hi == self.k_hi
-        if not cell.sign or at_lo == at_hi:
+        if at_lo == at_hi:
             return None
-        inner, inner_known = (cell.hi, known[1]) if at_lo else (cell.lo, known[0])
-        if not (inner_known or sign(self.enc.closure_at_k(ctx.X, ctx.centre, ctx.deltas, inner))):
+        s = cell.sign or sign(_Over(self.ev, ctx, ball(cell.lo, cell.hi), midpoint(cell.lo, cell.hi)).dk())
+        inner = ends[1] if at_lo else ends[0]
+        if not s or not inner:
             return None
-        found = {}
+        found: dict[int, RootCount] = {}
         for p in [box.centre, *box.corners()]:
-            n = self.count_at(p, cell.lo, cell.hi, budget=8)
+            n = self.count_at(p, cell.lo, cell.hi, budget=16)
             if n is not None:
-                found.setdefault(n, p)
+                found.setdefault(n.count, n)
             if 0 in found and 1 in found:
-                return replace(cell, kind=LIMIT, witness=((found[0], 0), (found[1], 1)))
+                return replace(cell, kind=LIMIT, sign=s, witness=(found[0], found[1]))
         return None
 
 
-def _end_sign(cell: Cell, side: str) -> int:
-    """The proven sign of g at one end of a proven cell, over its whole box (0 if none)."""
+def _padded(W: LegBox) -> LegBox:
+    pad = [2.0**-30 * (b - a) + 4 * math.ulp(max(abs(a), abs(b), 1e-300)) for a, b in zip(W.lo, W.hi)]
+    return LegBox(tuple(a - p for a, p in zip(W.lo, pad)), tuple(b + p for b, p in zip(W.hi, pad)))
+
+
+def _los(ctx: WBox):
+    return tuple(lower(x) for x in ctx.X)
+
+
+def _his(ctx: WBox):
+    return tuple(upper(x) for x in ctx.X)
+
+
+def end_sign(cell: Cell, side: str) -> int:
+    """The proven sign of g at one end of a proven cell, over its whole leg box (0 if none)."""
     if cell.kind == FREE:
         return cell.sign
     if cell.kind == POSTURE:   # g runs from -s to +s across the root
@@ -422,14 +629,99 @@ def _end_sign(cell: Cell, side: str) -> int:
     return 0
 
 
-def _merge_unresolved(cells: list) -> list:
-    """Adjacent unresolved cells become one (their outer ends are the proven neighbours')."""
+def merge_unresolved(cells: list) -> list:
+    """Adjacent unresolved cells become one (their outer ends are the proven neighbours').
+
+    The merged cell keeps a sign of dg/dk only when every piece was proven monotone with that
+    sign, and then the pieces' inner ends as its ``cuts`` (the certificate of its monotonicity).
+    """
     out: list = []
     for c in cells:
         if out and isinstance(c, Cell) and isinstance(out[-1], Cell) and c.kind == UNRESOLVED \
                 and out[-1].kind == UNRESOLVED:
             prev = out[-1]
-            out[-1] = Cell(prev.lo, c.hi, UNRESOLVED, sign=prev.sign if prev.sign == c.sign else 0)
+            s = prev.sign if prev.sign == c.sign else 0
+            out[-1] = Cell(prev.lo, c.hi, UNRESOLVED, sign=s, over=prev.over,
+                           cuts=(*prev.cuts, prev.hi, *c.cuts) if s else ())
         else:
             out.append(c)
     return out
+
+
+MAX_LEVEL = 48        # grid levels below the reference leg box (2^-48 of its width: far below any image)
+
+
+class LegAtlas:
+    """A leg's certified leg boxes, on a grid of its own coordinates, each certified the first time it is needed.
+
+    The grid at level n has cells of width h = R / 2^n (R: the reference box,
+    the image of X0) starting every h / 2, so an image of width at most h / 2
+    always lies in one of them; a pose box gets the finest such cell whose
+    width is at least twice its image's.  Every pose box with an image in the
+    same cell gets the same proven cells, computed once: the leg's work grows
+    with the size of its own one- or two-dimensional range, not with the
+    number of pose boxes.
+    """
+
+    def __init__(self, certifier: LegCertifier, reference: LegBox):
+        self.certifier = certifier
+        self.reference = reference
+        self.memo: dict = {}
+        self.hits = self.misses = 0
+
+    def grid_box(self, image: tuple[arb, ...]) -> tuple[tuple, LegBox] | None:
+        """(key, leg box) of the grid cell holding the image; None if none does (a huge or odd image)."""
+        key, lo, hi = [], [], []
+        for v, r_lo, r_hi in zip(image, self.reference.lo, self.reference.hi):
+            a, b = lower(v), upper(v)
+            width = b - a
+            span = r_hi - r_lo
+            if not span > 0 or not math.isfinite(a) or not math.isfinite(b):
+                return None
+            level = MAX_LEVEL if width <= 0 else max(0, min(MAX_LEVEL, math.floor(math.log2(span / (2 * width)))))
+            while level >= 0:
+                h = span / 2.0**level
+                step = h / 2
+                m = math.floor((a - r_lo) / step)
+                c_lo = r_lo + m * step
+                c_hi = c_lo + h
+                if c_lo <= a and b <= c_hi:
+                    break
+                if c_lo > a:                 # rounding put the cell's start a hair above the image
+                    c_lo2 = r_lo + (m - 1) * step
+                    if c_lo2 <= a and b <= c_lo2 + h:
+                        m, c_lo, c_hi = m - 1, c_lo2, c_lo2 + h
+                        break
+                level -= 1
+            else:
+                return None
+            key.append((level, m))
+            lo.append(c_lo)
+            hi.append(c_hi)
+        return tuple(key), LegBox(tuple(lo), tuple(hi))
+
+    def cells(self, image: tuple[arb, ...]) -> tuple[Cell, ...] | None:
+        """The proven cells of the grid leg box holding the image (certified now if not yet)."""
+        found = self.grid_box(image)
+        if found is None:
+            return None
+        key, W = found
+        cells = self.memo.get(key)
+        if cells is None:
+            self.misses += 1
+            cells = self.memo[key] = self.certifier.cells(W)
+        else:
+            self.hits += 1
+        return cells
+
+    def exact(self, image: tuple[arb, ...], start=None) -> tuple[Cell, ...]:
+        """Cells over the image's own box (not shared): the last resort where grid boxes are too wide.
+
+        The box is the image widened by a hair (2^-30 of its width and a few ulps), so that an
+        enclosure of the same image at another precision, the checker's, still lies inside it.
+        """
+        W = _padded(outward(image))
+        if start is None:
+            return self.certifier.cells(W, budget=96)
+        return self.certifier.refine(W, tuple(replace(c, over=W) if c.kind == UNRESOLVED else c for c in start),
+                                     budget=96)

@@ -1,23 +1,24 @@
-"""Checkpoints of a running certification: what is done survives an interruption.
+"""Checkpoints of a running certification: partial maps, so reading one can never run code.
 
-A checkpoint is the ``certify.distribute.Work`` of the run (the subtrees,
-the leaves of those finished), pickled and written atomically beside the
-map as ``MAP.checkpoint``.  ``--resume`` reads it back and searches only the
-subtrees still pending; since subtrees are independent the finished map is
-the same as an uninterrupted run's.  A checkpoint is only ever a cache of
-work: it is re-checked against the run's robot, box and settings before
-use, and the map made from it is verified like any other.  (Pickle runs
-code on load: resume only checkpoints you wrote yourself.)
+A checkpoint is a ``pcr-region-map/2`` map like any other, written
+atomically beside the map as ``MAP.checkpoint``, whose head's ``partial``
+says how far the run got: the bisection paths of the frontier of subtrees
+the search was cut into, and which of them are finished (with the boxes
+each took).  Its leaves are those of the finished subtrees (and those met
+while cutting the frontier), so ``verify`` checks them like any map's, only
+not the tiling.  ``--resume`` reads it back as data, checks that it belongs
+to the same robot, box and settings, cuts the same frontier again and
+searches only the subtrees still pending: the finished map is the same as
+an uninterrupted run's.
 """
 
 from __future__ import annotations
 
-import pickle
 from pathlib import Path
 
-from .mapfile import atomic_write
+from .mapfile import MapError, RegionMap, load_map, robot_document, write_map
 
-FORMAT = "pcr-certify-checkpoint/1"
+__all__ = ["CheckpointError", "checkpoint_path", "save_checkpoint", "load_checkpoint"]
 
 
 class CheckpointError(ValueError):
@@ -28,27 +29,44 @@ def checkpoint_path(map_path) -> Path:
     return Path(f"{map_path}.checkpoint")
 
 
-def save_checkpoint(path, work) -> None:
-    atomic_write(Path(path), lambda fh: pickle.dump({"format": FORMAT, "work": work}, fh,
-                                                     protocol=pickle.HIGHEST_PROTOCOL))
+def save_checkpoint(path, partial_map: RegionMap) -> None:
+    write_map(path, partial_map)
 
 
-def load_checkpoint(path, robot, settings, root):
-    """The saved work, if it belongs to this very run (same robot, box and settings); None if none."""
+def load_checkpoint(path, robot, settings, root) -> tuple[list[str], dict[int, tuple[list, int]], list] | None:
+    """(frontier paths, {subtree index: (its leaves, boxes)}, leaves met cutting the frontier), or None if none.
+
+    Raises CheckpointError if the file is damaged or belongs to another run.
+    """
     path = Path(path)
+    if not path.exists():
+        return None
     try:
-        with open(path, "rb") as fh:
-            data = pickle.load(fh)
-    except FileNotFoundError:
-        return None       # nothing saved yet: the run starts from the beginning
-    except Exception as exc:   # a truncated or foreign file: whatever unpickling raised
-        raise CheckpointError(f"{path}: (file): expected a {FORMAT} file ({type(exc).__name__})") from None
-    if not isinstance(data, dict) or data.get("format") != FORMAT:
-        raise CheckpointError(f"{path}: format: expected {FORMAT}")
-    work = data["work"]
-    for key, mine, theirs in (("robot", robot, work.robot), ("box", root, work.root),
-                              ("settings", settings, work.settings)):
+        m = load_map(path)
+    except MapError as exc:
+        raise CheckpointError(f"{exc} (a damaged checkpoint: delete it to start afresh)") from None
+    if m.partial is None:
+        raise CheckpointError(f"{path}: partial: expected a checkpoint (a partial map), got a finished map")
+    for key, mine, theirs in (("robot", robot_document(robot), robot_document(m.robot)),
+                              ("X0", (root.lo, root.hi), (m.root.lo, m.root.hi)),
+                              ("settings", _normal(settings.as_json()), _normal(m.settings))):
         if mine != theirs:
-            raise CheckpointError(f"{path}: {key}: expected the same {key} as this run (the checkpoint "
-                                  "belongs to another run)")
-    return work
+            raise CheckpointError(f"{path}: {key}: expected the same {key} as this run (the checkpoint belongs to "
+                                  "another run)")
+    frontier = list(m.partial["frontier"])
+    done = {int(i): int(boxes) for i, boxes in m.partial["done"]}
+    grouped: dict[int, list] = {i: [] for i in done}
+    loose = []
+    for leaf in m.leaves:
+        owner = next((i for i in done if leaf.box.path.startswith(frontier[i])), None)
+        (grouped[owner] if owner is not None else loose).append(leaf)
+    return frontier, {i: (grouped[i], done[i]) for i in done}, loose
+
+
+def _normal(settings: dict) -> dict:
+    """Settings as they read back from JSON (lists, floats), for comparison."""
+    out = dict(settings)
+    out["eps"] = [float(v) for v in out["eps"]]
+    if out.get("postures") is not None:
+        out["postures"] = sorted(list(p) for p in out["postures"])
+    return out

@@ -1,28 +1,24 @@
-"""Certified region maps: the ``pcr-region-map/1`` JSON format, and ``.npz`` for numpy users.
+"""Certified region maps: ``pcr-region-map/2``, as JSON lines or as compressed numpy columns (``.npz``).
 
-A map holds the robot's full parameter set, the root box ``X0``, ``eps``, the
-engine's version and settings, and every leaf box of the search:
+A map is its head (the robot's full parameter set, the root box ``X0``, the
+engine's version and settings, the run's figures) and its leaves, the boxes
+of the bisection of ``X0`` with everything proven over each and the
+certificates of the proofs.  What many leaves share is written once, in
+tables named by row numbers: leg boxes, curvature cells, leg states (each
+leaf's three lists of cells) and sign proofs of det J.  The README's map
+section documents every field; in short, one JSON record per line:
 
-    {"schema": "pcr-region-map/1",
-     "engine": {"name", "version", "engine", "settings"},
-     "robot": {...},  "X0": [[lo, hi] x3],  "eps": [..x3],
-     "run": {"boxes", "leaves", "seconds", "stopped_early"},
-     "leaves": [{"path", "box": [[lo, hi] x3], "precision",
-                 "legs": [{"cells": [[lo, hi, kind, sign, hull?, witness?], ...]} x3],
-                 "modes": [{"postures": [i, j, k], "status", "sign"?, "witness"?}, ...]}]}
+    {"schema": "pcr-region-map/2", "engine", "settings", "robot", "X0", "run", "partial", "counts"}
+    ["B", lo, hi]                                      a leg box (the leg's own coordinates)
+    ["C", leg, lo, hi, kind, sign, box, hull, witness, cuts]   a curvature cell proven over leg box ``box``
+    ["L", [cells of leg 1], [.. leg 2], [.. leg 3]]     a leg state
+    ["P", path, cells, sign, precision, pieces]         det J's sign proven over the box at ``path``
+    ["F", path, state, precision, modes]                a leaf: its box is the one its path cuts from X0
 
-Every real number that is part of a claim (box bounds, curvature cells,
-witness poses, robot parameters) is written as the shortest decimal string
-that parses back to the same double, so nothing is rounded on the way.
-A leg's ``cells`` partition its curvature range; kinds are ``free`` (sign:
-of g), ``posture`` (sign: of dg/dk; hull: an interval holding the root),
-``fold``, ``limit`` and ``unresolved``.  A mode's ``postures`` are 0-based
-indices into the leg's non-free cells, in increasing curvature; in a
-``type2_only`` map (designs whose det J ignores the postures) legs are not
-mapped and the one mode of each leaf has ``postures: null``: its status is
-det J's, for every working mode.
-
-Writes are atomic: a temporary file in the same folder, then a rename.
+Tables come before the leaves that use them, so a map is read a record at a
+time.  Every number is a JSON number written as the shortest decimal that
+reads back as the same double: nothing is rounded on the way.  Writes are
+atomic (a temporary file, then a rename) and honour the umask.
 """
 
 from __future__ import annotations
@@ -33,18 +29,33 @@ import os
 import re
 import tempfile
 from dataclasses import dataclass, field, replace
+from itertools import product
 from pathlib import Path
 
 import numpy as np
-from pcr_certify.certify.box import Box
-from pcr_certify.certify.data import KINDS, STATUSES, Cell, CellKind, Leaf, ModeResult, Status
+from pcr_certify.certify.box import SPLIT_RATIO, Box, box_from_path
+from pcr_certify.certify.data import (
+    KINDS,
+    STATUSES,
+    Cell,
+    CellKind,
+    Leaf,
+    LegBox,
+    ModeResult,
+    Piece,
+    PointProof,
+    RootCount,
+    SignProof,
+    Status,
+)
+from pcr_certify.symbolic._generated import LEGS
 from pcr_certify.symbolic.robot import Leg, Robot
 
-SCHEMA = "pcr-region-map/1"
+SCHEMA = "pcr-region-map/2"
+OLD_SCHEMAS = ("pcr-region-map/1",)
 
-__all__ = ["SCHEMA", "MapError", "RegionMap", "load_map", "map_from_document",
-           "stream_map", "map_document", "write_map", "read_map", "write_npz", "robot_from_map",
-           "leaf_from_json", "exact", "number", "atomic_write"]
+__all__ = ["SCHEMA", "MapError", "MapHead", "RegionMap", "make_map", "load_map", "stream_map", "write_map",
+           "write_npz", "robot_from_map", "robot_document", "exact", "number", "atomic_write"]
 
 
 MAX_PRECISION = 16384     # bits: a map asking for more is refused (10**6 bits took 283 s on a one-leaf map)
@@ -52,7 +63,7 @@ MAX_PATH = 10_000         # letters of a bisection path: doubles cannot be cut ~
 
 
 class MapError(ValueError):
-    """A map file that is not a valid pcr-region-map/1, said in one line."""
+    """A map file that is not a valid pcr-region-map/2, said in one line."""
 
     def __init__(self, path, key: str, expected: str):
         self.path, self.key = str(path), _printable(key)
@@ -252,118 +263,175 @@ def _with_tolerances(leg: Leg, raw, path, where: str) -> Leg:
     return replace(leg, tolerances=tuple(out))
 
 
-# -- leaves ---------------------------------------------------------------------
+# -- the tables a map is made of --------------------------------------------------------------
+#
+# Everything several leaves share is written once, in a table, and named by its row number: the
+# leg boxes, the curvature cells proven over them, each leaf's three lists of cells (a leg state:
+# consecutive leaves mostly share one), and the sign proofs of det J (a claim proven over a box
+# serves every leaf below it).  Rows are numbered in the order the leaves, in tree order, first
+# use them, so a map is the same bytes for the same leaves.
 
-def _cell_json(c: Cell) -> list:
-    out = [exact(c.lo), exact(c.hi), c.kind, c.sign]
-    if c.kind == "posture":
-        out.append([exact(v) for v in c.tight])
-    elif c.witness is not None:
-        out.append([[[exact(v) for v in pose], n] for pose, n in c.witness])
-    return out
-
-
-def _mode_json(m: ModeResult) -> dict:
-    out = {"postures": None if m.postures is None else list(m.postures), "status": m.status}
-    if m.status == "regular":
-        out["sign"] = m.sign
-    if m.witness is not None:
-        out["witness"] = [[[exact(v) for v in pose], s] for pose, s in m.witness]
-    return out
-
-
-def leaf_json(leaf: Leaf) -> dict:
-    return {"path": leaf.box.path,
-            "box": [[exact(lo), exact(hi)] for lo, hi in zip(leaf.box.lo, leaf.box.hi)],
-            "precision": leaf.precision,
-            "legs": [{"cells": [_cell_json(c) for c in leg]} for leg in leaf.legs],
-            "modes": [_mode_json(m) for m in leaf.modes]}
-
-
+TAGS = {"B": "leg box", "C": "cell", "L": "leg state", "P": "sign proof", "F": "leaf"}
 _PATH = re.compile(r"[abcABC]*")
 
 
-def _witnesses(value, path, key, lo, hi) -> tuple:
-    """[[pose, n], ...]: poses of three numbers, each with an integer n in [lo, hi]."""
-    out = []
-    for w, item in enumerate(_array(value, path, key)):
-        here = f"{key}[{w}]"
-        p, n = _array(item, path, here, 2, "entries, [pose, integer]")
-        out.append((pose(p, path, f"{here}[0]"), integer(n, path, f"{here}[1]", lo, hi)))
-    return tuple(out)
+@dataclass
+class Tables:
+    """Row numbers of the shared objects, assigned in order of first use."""
+
+    legboxes: dict = field(default_factory=dict)
+    cells: dict = field(default_factory=dict)
+    states: dict = field(default_factory=dict)
+    proofs: dict = field(default_factory=dict)
+
+    def legbox(self, W: LegBox) -> int:
+        return self.legboxes.setdefault(W, len(self.legboxes))
+
+    def cell(self, leg: int, c: Cell) -> int:
+        key = (leg, c)
+        if key not in self.cells:
+            if c.over is not None:
+                self.legbox(c.over)
+            self.cells[key] = len(self.cells)
+        return self.cells[key]
+
+    def state(self, legs) -> int | None:
+        if not legs:
+            return None
+        key = tuple(tuple(self.cell(i, c) for c in cells) for i, cells in enumerate(legs))
+        return self.states.setdefault(key, len(self.states))
+
+    def proof(self, p: SignProof) -> int:
+        if p not in self.proofs:
+            if p.cells is not None:
+                for i, c in enumerate(p.cells):
+                    self.cell(i, c)
+            self.proofs[p] = len(self.proofs)
+        return self.proofs[p]
 
 
-def _cell(c, path, key) -> Cell:
-    c = _array(c, path, key)
-    if len(c) not in (4, 5):
-        raise MapError(path, key, f"[lo, hi, kind, sign, hull or witness?], got {len(c)} entries")
-    kind = c[2]
-    if kind not in KINDS:
-        raise MapError(path, f"{key}[2]", f"a cell kind in {tuple(map(str, KINDS))}, got {_show(kind)}")
-    kind = CellKind(kind)
-    tight = witness = None
-    if kind == "posture":
-        if len(c) != 5:
-            raise MapError(path, f"{key}[4]", "the hull [lo, hi] of a posture cell (it is missing)")
-        tight = numbers(c[4], path, f"{key}[4]", 2)
-    elif len(c) == 5 and c[4] is not None:
-        witness = _witnesses(c[4], path, f"{key}[4]", 0, None)
-    return Cell(number(c[0], path, f"{key}[0]"), number(c[1], path, f"{key}[1]"), kind,
-                integer(c[3], path, f"{key}[3]", -1, 1), tight, witness)
+def _cell_record(leg: int, c: Cell, t: Tables) -> list:
+    witness = None if c.witness is None else [[list(w.pose), w.count, list(w.cuts)] for w in c.witness]
+    return ["C", leg, c.lo, c.hi, str(c.kind), c.sign, None if c.over is None else t.legboxes[c.over],
+            None if c.tight is None else list(c.tight), witness, list(c.cuts)]
 
 
-def _mode(m, path, key) -> ModeResult:
-    m = _table(m, path, key)
-    status = m.get("status")
-    if status not in STATUSES:
-        raise MapError(path, f"{key}.status", f"a status in {tuple(map(str, STATUSES))}, got {_show(status)}")
-    status = Status(status)
-    if "postures" not in m:
-        raise MapError(path, f"{key}.postures", "three posture indices or null (the key is missing)")
-    witness = None if m.get("witness") is None else _witnesses(m["witness"], path, f"{key}.witness", -1, 1)
-    return ModeResult(postures_index(m["postures"], path, f"{key}.postures"), status,
-                      integer(m.get("sign", 0), path, f"{key}.sign", -1, 1), witness)
+def _proof_record(p: SignProof, t: Tables) -> list:
+    cells = None if p.cells is None else [t.cells[(i, c)] for i, c in enumerate(p.cells)]
+    pieces = [[q.path, None if q.hulls is None else [list(h) for h in q.hulls],
+               None if q.roots is None else [list(r) for r in q.roots]] for q in p.pieces]
+    return ["P", p.path, cells, p.sign, p.precision, pieces]
 
 
-def leaf_from_json(doc: dict, path="<map>", where="leaf") -> Leaf:
-    """A leaf back from its JSON form (types checked; the claims are the verifier's business)."""
-    doc = _table(doc, path, where)
-    for key in ("path", "box", "legs", "modes"):
-        if key not in doc:
-            raise MapError(path, f"{where}.{key}", "a value (the key is missing)")
-    if not isinstance(doc["path"], str) or not _PATH.fullmatch(doc["path"]) or len(doc["path"]) > MAX_PATH:
-        raise MapError(path, f"{where}.path", f"a bisection path of at most {MAX_PATH} letters a b c A B C, "
-                       f"got {_show(doc['path'])}")
-    lo, hi = box_bounds(doc["box"], path, f"{where}.box")
-    legs = []
-    for i, leg in enumerate(_array(doc["legs"], path, f"{where}.legs")):
-        here = f"{where}.legs[{i}]"
-        cells = _array(_table(leg, path, here).get("cells"), path, f"{here}.cells")
-        legs.append([_cell(c, path, f"{here}.cells[{j}]") for j, c in enumerate(cells)])
-    modes = [_mode(m, path, f"{where}.modes[{j}]") for j, m in enumerate(_array(doc["modes"], path, f"{where}.modes"))]
-    return Leaf(Box(lo, hi, doc["path"]), legs, modes,
-                integer(doc.get("precision", 53), path, f"{where}.precision", 2, MAX_PRECISION))
+def _mode_record(m: ModeResult, t: Tables, with_postures: bool) -> list:
+    if m.status == Status.REGULAR:
+        out = [str(m.status), m.sign, t.proof(m.proof)]
+    elif m.status == Status.TYPE2:
+        out = [str(m.status), [[list(p.pose), p.sign, None if p.roots is None else [list(r) for r in p.roots]]
+                               for p in m.proof]]
+    else:
+        out = [str(m.status)]
+    return [list(m.postures), *out] if with_postures else out
 
 
-# -- whole maps -------------------------------------------------------------------
+def encode(leaves, with_postures: bool) -> tuple[Tables, list[list]]:
+    """The tables and the leaf records of leaves in tree order."""
+    t = Tables()
+    records = []
+    for lf in leaves:
+        state = t.state(lf.legs)
+        modes = [_mode_record(m, t, with_postures) for m in lf.modes]
+        records.append(["F", lf.box.path, state, lf.precision, modes])
+    return t, records
 
-def map_document(robot: Robot, root: Box, settings, leaves, stats: dict, version: str, engine_version: str) -> dict:
-    return {"schema": SCHEMA,
-            "engine": {"name": "pcr-certify", "version": version, "engine": engine_version,
-                       "settings": settings.as_json()},
-            "robot": robot_document(robot),
-            "X0": [[exact(lo), exact(hi)] for lo, hi in zip(root.lo, root.hi)],
-            "eps": [exact(e) for e in settings.eps],
-            "run": {"boxes": stats["boxes"], "leaves": len(leaves), "seconds": round(stats["seconds"], 3),
-                    "stopped_early": stats["stopped_early"]},
-            "leaves": [leaf_json(lf) for lf in leaves]}
 
+def table_records(t: Tables) -> list[list]:
+    out = [["B", list(W.lo), list(W.hi)] for W in t.legboxes]
+    out += [_cell_record(leg, c, t) for leg, c in t.cells]
+    out += [["L", *[list(ids) for ids in state]] for state in t.states]
+    out += [_proof_record(p, t) for p in t.proofs]
+    return out
+
+
+# -- the map in memory --------------------------------------------------------------
+
+@dataclass
+class MapHead:
+    """Everything a map says but its leaves and tables: robot, X0, settings, run, and a checkpoint's progress."""
+
+    path: str
+    robot: Robot
+    root: Box
+    settings: dict                      # the engine's settings as stored (eps, precision, postures, ...)
+    engine: dict                        # name, version, engine version
+    run: dict                           # boxes, leaves, seconds, stopped_early
+    partial: dict | None = None         # a checkpoint: {"frontier": [paths], "done": [[index, boxes], ...]}
+    raw: dict = field(default_factory=dict, repr=False)
+
+    @property
+    def eps(self) -> tuple[float, float, float]:
+        return tuple(self.settings["eps"])
+
+    @property
+    def precision(self) -> int:
+        return int(self.settings.get("precision", 53))
+
+    @property
+    def selection(self) -> frozenset | None:
+        sel = self.settings.get("postures")
+        return None if sel is None else frozenset(tuple(p) for p in sel)
+
+    @property
+    def type2_only(self) -> bool:
+        return bool(self.settings.get("type2_only"))
+
+    @property
+    def split_ratio(self) -> float:
+        return float(self.settings.get("split_ratio", SPLIT_RATIO))
+
+    def checker_spec(self):
+        from .verify import CheckerSpec
+
+        return CheckerSpec(self.robot, self.root, self.selection, self.type2_only, self.split_ratio)
+
+
+@dataclass
+class RegionMap(MapHead):
+    """A map: its head and its leaves (``certify.data.Leaf``, tree order). What analyses and pictures read."""
+
+    leaves: list = field(default_factory=list)
+
+    @property
+    def head(self) -> MapHead:
+        return MapHead(self.path, self.robot, self.root, self.settings, self.engine, self.run, self.partial, self.raw)
+
+
+def head_document(m: MapHead) -> dict:
+    return {"schema": SCHEMA, "engine": m.engine, "settings": m.settings, "robot": robot_document(m.robot),
+            "X0": [[lo, hi] for lo, hi in zip(m.root.lo, m.root.hi)], "run": m.run, "partial": m.partial}
+
+
+def make_map(robot: Robot, root: Box, settings, leaves, run: dict, version: str, engine_version: str,
+             partial: dict | None = None, path: str = "<map>") -> RegionMap:
+    """The map of a finished (or partial) run, in memory."""
+    engine = {"name": "pcr-certify", "version": version, "engine": engine_version}
+    return RegionMap(str(path), robot, root, settings.as_json(), engine, dict(run), partial, leaves=list(leaves))
+
+
+# -- writing --------------------------------------------------------------------------
 
 def atomic_write(path: Path, write) -> None:
-    """Call ``write(fh)`` on a temporary file beside ``path``, then rename it over ``path``."""
+    """Call ``write(fh)`` on a temporary file beside ``path``, then rename it over ``path``.
+
+    The file gets the mode a plain ``open()`` would give it (0666 less the umask), not the
+    0600 of a temporary file, so colleagues and web servers can read what the tool writes.
+    """
     path = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")
     try:
+        umask = os.umask(0)
+        os.umask(umask)
+        os.fchmod(fd, 0o666 & ~umask)
         with os.fdopen(fd, "wb") as fh:
             write(fh)
             fh.flush()
@@ -377,169 +445,494 @@ def atomic_write(path: Path, write) -> None:
         raise
 
 
-def write_map(path, document: dict) -> None:
-    """Write the JSON map atomically (one leaf per line, so it streams and diffs well)."""
+def _line(record) -> bytes:
+    return json.dumps(record, separators=(",", ":"), allow_nan=False).encode() + b"\n"
+
+
+def write_map(path, m: RegionMap) -> None:
+    """Write the map atomically: ``.npz`` by its suffix (columnar, compressed), else JSON lines."""
+    if str(path).endswith(".npz"):
+        write_npz(path, m)
+        return
+    t, leaves = encode(m.leaves, m.selection is not None)
+    tables = table_records(t)
+
     def write(fh):
-        head = {k: v for k, v in document.items() if k != "leaves"}
-        text = json.dumps(head, indent=1)[:-2]  # drop the closing brace: leaves follow
-        fh.write(text.encode())
-        fh.write(b',\n "leaves": [\n')
-        leaves = document["leaves"]
-        for i, leaf in enumerate(leaves):
-            fh.write(json.dumps(leaf, separators=(",", ":")).encode())
-            fh.write(b",\n" if i + 1 < len(leaves) else b"\n")
-        fh.write(b" ]\n}\n")
+        head = head_document(m)
+        head["counts"] = {"legboxes": len(t.legboxes), "cells": len(t.cells), "legstates": len(t.states),
+                          "proofs": len(t.proofs), "leaves": len(leaves)}
+        fh.write(_line(head))
+        for r in tables:
+            fh.write(_line(r))
+        for r in leaves:
+            fh.write(_line(r))
     atomic_write(Path(path), write)
 
 
-def read_map(path) -> dict:
-    path = Path(path)
+# -- reading ------------------------------------------------------------------------------
+
+def _reject_constant(name):
+    raise ValueError(f"{name} is not a number a map may hold")
+
+
+def _json(text: bytes, path, key):
     try:
-        with open(path, "rb") as fh:
-            doc = json.load(fh)
-    except OSError as exc:
-        raise MapError(path, "(file)", f"a readable map ({type(exc).__name__})") from None
+        return json.loads(text, parse_constant=_reject_constant)
     except RecursionError:
-        raise MapError(path, "(syntax)", "JSON nested less deeply") from None
+        raise MapError(path, key, "JSON nested less deeply") from None
     except ValueError as exc:        # JSONDecodeError, UnicodeDecodeError, an int past Python's digit limit
-        raise MapError(path, "(syntax)", f"JSON ({exc})") from None
+        raise MapError(path, key, f"one JSON record ({exc})") from None
+
+
+def _schema_error(path, found) -> MapError:
+    if found in OLD_SCHEMAS:
+        return MapError(path, "schema", f'"{SCHEMA}": this is a {found} map, whose claims carry no certificates; '
+                        f"re-certify it with `pcr-certify upgrade {path} --out NEW.json` (the same robot, box and "
+                        "settings, run by this engine)")
+    return MapError(path, "schema", f'"{SCHEMA}"')
+
+
+def read_head(doc, path) -> MapHead:
+    """The head record, typed (MapError otherwise)."""
     if not isinstance(doc, dict) or doc.get("schema") != SCHEMA:
-        raise MapError(path, "schema", f'"{SCHEMA}"')
-    for key in ("engine", "robot", "X0", "eps", "leaves"):
+        raise _schema_error(path, doc.get("schema") if isinstance(doc, dict) else None)
+    for key in ("engine", "settings", "robot", "X0"):
         if key not in doc:
             raise MapError(path, key, "a value (the key is missing)")
-    if not isinstance(doc["leaves"], list):
-        raise MapError(path, "leaves", "a list")
-    return doc
+    robot = robot_from_map(doc["robot"], path)
+    root = Box(*box_bounds(doc["X0"], path, "X0"))
+    engine = _table(doc["engine"], path, "engine")
+    settings = dict(_table(doc["settings"], path, "settings"))
+    settings["eps"] = list(numbers(settings.get("eps"), path, "settings.eps", 3))
+    if not all(e > 0 for e in settings["eps"]):
+        raise MapError(path, "settings.eps", "three positive widths")
+    settings["precision"] = integer(settings.get("precision", 53), path, "settings.precision", 2, MAX_PRECISION)
+    ratio = number(settings.get("split_ratio", SPLIT_RATIO), path, "settings.split_ratio")
+    if not 0 < ratio < 1:
+        raise MapError(path, "settings.split_ratio", f"a ratio strictly between 0 and 1, got {ratio!r}")
+    selection = settings.get("postures")
+    if selection is not None:
+        settings["postures"] = [list(postures_index(p, path, f"settings.postures[{n}]"))
+                                for n, p in enumerate(_array(selection, path, "settings.postures"))]
+    if settings.get("type2_only") not in (None, True, False):
+        raise MapError(path, "settings.type2_only", "true, false or null")
+    run = doc.get("run") or {}
+    partial = doc.get("partial")
+    if partial is not None:
+        partial = _table(partial, path, "partial")
+        frontier = _array(partial.get("frontier"), path, "partial.frontier")
+        if not all(isinstance(p, str) and _PATH.fullmatch(p) for p in frontier):
+            raise MapError(path, "partial.frontier", "bisection paths")
+        done = _array(partial.get("done"), path, "partial.done")
+        for n, d in enumerate(done):
+            d = _array(d, path, f"partial.done[{n}]", 2, "integers, [subtree, boxes]")
+            integer(d[0], path, f"partial.done[{n}][0]", 0, len(frontier) - 1)
+            integer(d[1], path, f"partial.done[{n}][1]", 0)
+    return MapHead(str(path), robot, root, settings, engine, _table(run, path, "run"), partial, doc)
 
 
-LEAVES_LINE = b' "leaves": ['
+class _Reader:
+    """Rebuilds the shared objects from their records, checking types and references as it goes."""
+
+    def __init__(self, head: MapHead):
+        self.head = head
+        self.path = head.path
+        self.dim = LEGS[head.robot.design].leg_dim
+        self.legboxes: list[LegBox] = []
+        self.cells: list[tuple[int, Cell]] = []
+        self.states: list = []
+        self.proofs: list[SignProof] = []
+        self.n_leaves = 0
+
+    def ref(self, table: list, value, key):
+        i = integer(value, self.path, key, 0)
+        if i >= len(table):
+            raise MapError(self.path, key, f"a row number below {len(table)} (the row must come first)")
+        return table[i]
+
+    def record(self, r, n: int):
+        """One record (a list with a tag); returns a Leaf for leaf records, None otherwise."""
+        key = f"record {n}"
+        if not isinstance(r, list) or not r or r[0] not in TAGS:
+            raise MapError(self.path, key, f"a record [tag, ...] with a tag in {''.join(TAGS)}, got {_show(r)}")
+        tag = r[0]
+        if tag == "F":
+            return self.leaf(r, key)
+        if tag == "B":
+            _array(r, self.path, key, 3, "entries ['B', lo, hi]")
+            lo, hi = numbers(r[1], self.path, f"{key}[1]", self.dim), numbers(r[2], self.path, f"{key}[2]", self.dim)
+            if not all(a <= b for a, b in zip(lo, hi)):
+                raise MapError(self.path, key, "a leg box with lo <= hi")
+            self.legboxes.append(LegBox(lo, hi))
+        elif tag == "C":
+            self.cells.append(self.cell(r, key))
+        elif tag == "L":
+            _array(r, self.path, key, 4, "entries ['L', cells of leg 1, 2, 3]")
+            state = []
+            for i in range(3):
+                ids = _array(r[1 + i], self.path, f"{key}[{1 + i}]")
+                cells = []
+                for j, v in enumerate(ids):
+                    leg, c = self.ref(self.cells, v, f"{key}[{1 + i}][{j}]")
+                    if leg != i:
+                        raise MapError(self.path, f"{key}[{1 + i}][{j}]", f"a cell of leg {i + 1}")
+                    cells.append(c)
+                state.append(cells)
+            self.states.append(state)
+        elif tag == "P":
+            self.proofs.append(self.proof(r, key))
+        return None
+
+    def cell(self, r, key):
+        _array(r, self.path, key, 10, "entries ['C', leg, lo, hi, kind, sign, leg box, hull, witness, cuts]")
+        leg = integer(r[1], self.path, f"{key}[1]", 0, 2)
+        lo, hi = number(r[2], self.path, f"{key}[2]"), number(r[3], self.path, f"{key}[3]")
+        if r[4] not in KINDS:
+            raise MapError(self.path, f"{key}[4]", f"a cell kind in {tuple(map(str, KINDS))}, got {_show(r[4])}")
+        kind = CellKind(r[4])
+        s = integer(r[5], self.path, f"{key}[5]", -1, 1)
+        over = None if r[6] is None else self.ref(self.legboxes, r[6], f"{key}[6]")
+        tight = None if r[7] is None else numbers(r[7], self.path, f"{key}[7]", 2)
+        witness = None
+        if r[8] is not None:
+            witness = []
+            for w, item in enumerate(_array(r[8], self.path, f"{key}[8]", 2, "witnesses")):
+                here = f"{key}[8][{w}]"
+                p, count, cuts = _array(item, self.path, here, 3, "entries [pose, count, cuts]")
+                witness.append(RootCount(pose(p, self.path, f"{here}[0]"), integer(count, self.path, f"{here}[1]", 0),
+                                         tuple(number(v, self.path, f"{here}[2]") for v in _array(cuts, self.path,
+                                                                                                  f"{here}[2]"))))
+            witness = tuple(witness)
+        cuts = tuple(number(v, self.path, f"{key}[9]") for v in _array(r[9], self.path, f"{key}[9]"))
+        return leg, Cell(lo, hi, kind, s, tight, witness, over, cuts)
+
+    def proof(self, r, key) -> SignProof:
+        _array(r, self.path, key, 6, "entries ['P', path, cells, sign, precision, pieces]")
+        path = self._path(r[1], f"{key}[1]")
+        cells = None
+        if r[2] is not None:
+            cells = []
+            for i, v in enumerate(_array(r[2], self.path, f"{key}[2]", 3, "cells")):
+                leg, c = self.ref(self.cells, v, f"{key}[2][{i}]")
+                if leg != i:
+                    raise MapError(self.path, f"{key}[2][{i}]", f"a cell of leg {i + 1}")
+                cells.append(c)
+            cells = tuple(cells)
+        s = integer(r[3], self.path, f"{key}[3]", -1, 1)
+        bits = integer(r[4], self.path, f"{key}[4]", 2, MAX_PRECISION)
+        pieces = []
+        for n, q in enumerate(_array(r[5], self.path, f"{key}[5]")):
+            here = f"{key}[5][{n}]"
+            q = _array(q, self.path, here, 3, "entries [path, hulls, roots]")
+            pieces.append(Piece(self._path(q[0], f"{here}[0]"), self._pairs(q[1], f"{here}[1]"),
+                                self._pairs(q[2], f"{here}[2]")))
+        return SignProof(path, cells, s, tuple(pieces), bits)
+
+    def _pairs(self, value, key):
+        if value is None:
+            return None
+        return tuple(numbers(v, self.path, f"{key}[{i}]", 2) for i, v in enumerate(_array(value, self.path, key, 3,
+                                                                                           "intervals")))
+
+    def _path(self, value, key) -> str:
+        if not isinstance(value, str) or not _PATH.fullmatch(value) or len(value) > MAX_PATH:
+            raise MapError(self.path, key, f"a bisection path of at most {MAX_PATH} letters a b c A B C, "
+                           f"got {_show(value)}")
+        return value
+
+    def leaf(self, r, key) -> Leaf:
+        _array(r, self.path, key, 5, "entries ['F', path, leg state, precision, modes]")
+        path = self._path(r[1], f"{key}[1]")
+        try:
+            box = box_from_path(self.head.root, path, self.head.split_ratio)
+        except ValueError as exc:
+            raise MapError(self.path, f"{key}[1]", f"a path that can be cut from X0 ({exc})") from None
+        legs = [] if r[2] is None else [list(c) for c in self.ref(self.states, r[2], f"{key}[2]")]
+        bits = integer(r[3], self.path, f"{key}[3]", 2, MAX_PRECISION)
+        with_postures = self.head.selection is not None
+        opens = [[c for c in cells if c.kind != CellKind.FREE] for cells in legs]
+        all_modes = list(product(*(range(len(o)) for o in opens))) if legs else [None]
+        modes = []
+        entries = _array(r[4], self.path, f"{key}[4]")
+        if not with_postures and legs and len(entries) != len(all_modes):
+            raise MapError(self.path, f"{key}[4]", f"{len(all_modes)} modes (the products of the legs' postures)")
+        for n, e in enumerate(entries):
+            here = f"{key}[4][{n}]"
+            e = _array(e, self.path, here)
+            if with_postures:
+                if not e:
+                    raise MapError(self.path, here, "[postures, status, ...]")
+                idx, e = postures_index(e[0], self.path, f"{here}[0]"), e[1:]
+            else:
+                idx = all_modes[n] if legs else None
+            modes.append(self.mode(idx, e, here))
+        self.n_leaves += 1
+        return Leaf(box, legs, modes, bits)
+
+    def mode(self, idx, e, key) -> ModeResult:
+        if not e or e[0] not in STATUSES:
+            raise MapError(self.path, f"{key}[0]", f"a status in {tuple(map(str, STATUSES))}, got {_show(e[:1])}")
+        status = Status(e[0])
+        if status == Status.REGULAR:
+            _array(e, self.path, key, 3, "entries [status, sign, proof]")
+            proof = self.ref(self.proofs, e[2], f"{key}[2]")
+            return ModeResult(idx, status, integer(e[1], self.path, f"{key}[1]", -1, 1), proof=proof)
+        if status == Status.TYPE2:
+            _array(e, self.path, key, 2, "entries [status, witnesses]")
+            proofs = []
+            for w, item in enumerate(_array(e[1], self.path, f"{key}[1]", 2, "witnesses")):
+                here = f"{key}[1][{w}]"
+                p, s, roots = _array(item, self.path, here, 3, "entries [pose, sign, roots]")
+                proofs.append(PointProof(pose(p, self.path, f"{here}[0]"), integer(s, self.path, f"{here}[1]", -1, 1),
+                                         self._pairs(roots, f"{here}[2]")))
+            return ModeResult(idx, status, witness=tuple((p.pose, p.sign) for p in proofs), proof=tuple(proofs))
+        _array(e, self.path, key, 1, "entries [status]")
+        return ModeResult(idx, status)
 
 
-def stream_map(path):
-    """(head, leaves): the map without its leaves, and an iterator over the leaf objects.
+def stream_map(path) -> tuple[MapHead, "object"]:
+    """(head, leaves): the map's head and an iterator over its leaves, read a record at a time.
 
-    Maps as ``write_map`` lays them out (one leaf per line) are read a line
-    at a time, so memory holds one leaf, not the map; the iterator raises
-    MapError if the file ends before the closing ``]``.  Any other layout of
-    valid JSON is read whole (``read_map``).
+    Only the shared tables and one leaf are in memory at once, so a map need
+    not fit in memory; the iterator raises MapError where the file is damaged
+    or ends early.  ``.npz`` maps are read by their arrays.
     """
+    if str(path).endswith(".npz"):
+        return stream_npz(path)
     path = Path(path)
     try:
         fh = open(path, "rb")
     except OSError as exc:
         raise MapError(path, "(file)", f"a readable map ({type(exc).__name__})") from None
-    head_lines = []
-    with fh:
-        for line in fh:
-            if line.rstrip(b"\r\n") == LEAVES_LINE:
-                break
-            head_lines.append(line)
-            if len(head_lines) > 100_000:       # no head is that long: not our layout
-                break
-        else:
-            head_lines = None
-    if not head_lines:
-        doc = read_map(path)
-        return {k: v for k, v in doc.items() if k != "leaves"}, iter(doc["leaves"])
-    text = b"".join(head_lines).rstrip()
+    first = fh.readline(1_000_000)
+    if first.lstrip().startswith(b"{") and not first.rstrip().endswith(b"}"):
+        fh.close()                       # one JSON document over many lines: a /1 map, or not ours
+        raise _schema_error(path, _sniff_schema(path))
+    head = read_head(_json(first, path, "(head)"), path)
+    counts = head.raw.get("counts") or {}
+
+    def leaves():
+        reader = _Reader(head)
+        with fh:
+            for n, line in enumerate(fh, start=1):
+                if not line.strip():
+                    continue
+                leaf = reader.record(_json(line, path, f"record {n}"), n)
+                if leaf is not None:
+                    yield leaf
+        expected = counts.get("leaves")
+        if isinstance(expected, int) and reader.n_leaves != expected:
+            raise MapError(path, "(file)", f"{expected} leaves, found {reader.n_leaves} (the file is truncated)")
+    return head, leaves()
+
+
+def _sniff_schema(path) -> str | None:
     try:
-        head = json.loads(text.rstrip(b",") + b"}")
-    except (ValueError, RecursionError):
-        doc = read_map(path)
-        return {k: v for k, v in doc.items() if k != "leaves"}, iter(doc["leaves"])
-    if not isinstance(head, dict) or head.get("schema") != SCHEMA:
-        raise MapError(path, "schema", f'"{SCHEMA}"')
-    for key in ("engine", "robot", "X0", "eps"):
-        if key not in head:
-            raise MapError(path, key, "a value (the key is missing)")
-    return head, _leaf_lines(path, len(b"".join(head_lines)) + len(LEAVES_LINE))
-
-
-def _leaf_lines(path, offset: int):
-    with open(path, "rb") as fh:
-        fh.seek(offset)
-        fh.readline()                            # the rest of the "leaves": [ line
-        n = 0
-        for line in fh:
-            body = line.strip()
-            if body == b"]":
-                tail = fh.read().strip()
-                if tail != b"}":
-                    raise MapError(path, "(syntax)", "the map to end with ] } after the leaves")
-                return
-            if not body:
-                continue
-            try:
-                yield json.loads(body.rstrip(b","))
-            except (ValueError, RecursionError):
-                raise MapError(path, f"leaves[{n}]", "one leaf of JSON per line (the file is damaged or "
-                               "truncated)") from None
-            n += 1
-    raise MapError(path, "(syntax)", "the leaves to end with ] (the file is truncated)")
-
-
-_STATUS_CODE = {s: i for i, s in enumerate(STATUSES)}
-_KIND_CODE = {k: i for i, k in enumerate(KINDS)}
-
-
-def write_npz(path, leaves) -> None:
-    """The same leaves as flat arrays: boxes, cells (leaf, leg, lo, hi, kind, sign), modes (leaf, i, j, k, status, sign)."""
-    box_lo = np.array([lf.box.lo for lf in leaves], dtype=float).reshape(-1, 3)
-    box_hi = np.array([lf.box.hi for lf in leaves], dtype=float).reshape(-1, 3)
-    cells = [(n, i, c.lo, c.hi, _KIND_CODE[c.kind], c.sign) for n, lf in enumerate(leaves)
-             for i, leg in enumerate(lf.legs) for c in leg if c.kind != CellKind.FREE]
-    modes = [(n, *(m.postures or (-1, -1, -1)), _STATUS_CODE[m.status], m.sign)
-             for n, lf in enumerate(leaves) for m in lf.modes]
-
-    def write(fh):
-        np.savez_compressed(fh, box_lo=box_lo, box_hi=box_hi,
-                            cells=np.array(cells, dtype=float).reshape(-1, 6),
-                            modes=np.array(modes, dtype=np.int64).reshape(-1, 6),
-                            statuses=np.array(STATUSES), kinds=np.array(KINDS))
-    atomic_write(Path(path), write)
-
-
-# -- the map in memory --------------------------------------------------------------
-
-@dataclass
-class RegionMap:
-    """A map read back: what every analysis, picture and report works on (never the raw JSON)."""
-
-    path: str
-    robot: Robot
-    root: Box
-    leaves: list[Leaf]
-    settings: dict                      # the engine's settings as stored (eps, precision, postures, ...)
-    engine: dict                        # name, version, engine version
-    run: dict                           # boxes, leaves, seconds, stopped_early
-    head: dict = field(default_factory=dict, repr=False)   # everything else the file's head holds
-
-    @property
-    def eps(self) -> tuple[float, float, float]:
-        return tuple(self.settings.get("eps") or self.head.get("eps"))
-
-    @property
-    def type2_only(self) -> bool:
-        """A map of det J's sign alone (designs whose det J ignores the postures): legs are not mapped."""
-        return bool(self.settings.get("type2_only")) or (bool(self.leaves) and all(not lf.legs for lf in self.leaves))
-
-    @property
-    def precision(self) -> int:
-        return int(self.settings.get("precision", 53))
-
-
-def map_from_document(doc: dict, path="<map>") -> RegionMap:
-    """A map document (as ``read_map`` returns it) in memory, every leaf parsed and typed."""
-    robot = robot_from_map(doc["robot"], path)
-    root = Box(*box_bounds(doc["X0"], path, "X0"))
-    leaves = [leaf_from_json(lf, path, f"leaves[{n}]") for n, lf in enumerate(doc["leaves"])]
-    engine = _table(doc["engine"], path, "engine")
-    settings = _table(engine.get("settings") or {}, path, "engine.settings")
-    head = {k: v for k, v in doc.items() if k != "leaves"}
-    return RegionMap(str(path), robot, root, leaves, settings, engine, doc.get("run") or {}, head)
+        with open(path, "rb") as fh:
+            m = re.search(rb'"schema"\s*:\s*"([^"]*)"', fh.read(4096))
+    except OSError:
+        return None
+    return m.group(1).decode(errors="replace") if m else None
 
 
 def load_map(path) -> RegionMap:
     """Read a map file into memory (MapError, one line, if it is not a valid map)."""
-    return map_from_document(read_map(path), path)
+    head, leaves = stream_map(path)
+    return RegionMap(**vars(head), leaves=list(leaves))
+
+
+# -- the binary, columnar form ------------------------------------------------------------------
+#
+# The same records as arrays (numpy .npz, compressed): strings (paths) as one byte buffer with
+# offsets, every list as a flat array with offsets, floats as float64 (exact), small integers as
+# int8/int32.  The head is the same JSON as the first line of the JSON form.
+
+def _offsets(rows):
+    """Where each of a list of lists starts in their concatenation (and where the last ends)."""
+    offsets = np.zeros(len(rows) + 1, dtype=np.int64)
+    offsets[1:] = np.cumsum([len(r) for r in rows])
+    return offsets
+
+
+def _flat(rows, dtype):
+    """A list of lists as (values, offsets)."""
+    return np.array([v for r in rows for v in r], dtype=dtype), _offsets(rows)
+
+
+def _nan_pairs(rows, n: int):
+    """Optional lists of n (lo, hi) pairs as an (m, n, 2) float array, NaN where absent."""
+    out = np.full((len(rows), n, 2), np.nan)
+    for i, r in enumerate(rows):
+        if r is not None:
+            out[i] = r
+    return out
+
+
+_KIND_CODE = {k: i for i, k in enumerate(KINDS)}
+_STATUS_CODE = {s: i for i, s in enumerate(STATUSES)}
+
+
+def write_npz(path, m: RegionMap) -> None:
+    """The map as compressed columns (see the README's map section, field by field)."""
+    t, leaves = encode(m.leaves, m.selection is not None)
+    legboxes = list(t.legboxes)
+    cells = list(t.cells)
+    arrays = {"head": np.frombuffer(json.dumps(head_document(m)).encode(), dtype=np.uint8)}
+    dim = LEGS[m.robot.design].leg_dim
+    arrays["legbox_lo"] = np.array([W.lo for W in legboxes], dtype=float).reshape(-1, dim)
+    arrays["legbox_hi"] = np.array([W.hi for W in legboxes], dtype=float).reshape(-1, dim)
+    arrays["cell_leg"] = np.array([leg for leg, _ in cells], dtype=np.int8)
+    arrays["cell_k"] = np.array([(c.lo, c.hi) for _, c in cells], dtype=float).reshape(-1, 2)
+    arrays["cell_kind"] = np.array([_KIND_CODE[c.kind] for _, c in cells], dtype=np.int8)
+    arrays["cell_sign"] = np.array([c.sign for _, c in cells], dtype=np.int8)
+    arrays["cell_over"] = np.array([-1 if c.over is None else t.legboxes[c.over] for _, c in cells], dtype=np.int32)
+    arrays["cell_hull"] = np.array([c.tight or (np.nan, np.nan) for _, c in cells], dtype=float).reshape(-1, 2)
+    arrays["cell_cuts"], arrays["cell_cuts_offsets"] = _flat([c.cuts for _, c in cells], float)
+    wit = [(n, w) for n, (_, c) in enumerate(cells) for w in (c.witness or ())]
+    arrays["witness_cell"] = np.array([n for n, _ in wit], dtype=np.int32)
+    arrays["witness_pose"] = np.array([w.pose for _, w in wit], dtype=float).reshape(-1, 3)
+    arrays["witness_count"] = np.array([w.count for _, w in wit], dtype=np.int32)
+    arrays["witness_cuts"], arrays["witness_cuts_offsets"] = _flat([w.cuts for _, w in wit], float)
+    states = list(t.states)
+    for i in range(3):
+        arrays[f"state_leg{i + 1}"], arrays[f"state_leg{i + 1}_offsets"] = _flat([s[i] for s in states], np.int32)
+    proofs = list(t.proofs)
+    arrays["proof_path"], arrays["proof_path_offsets"] = _strings([p.path for p in proofs])
+    arrays["proof_cells"] = np.array([[-1] * 3 if p.cells is None else [t.cells[(i, c)] for i, c in enumerate(p.cells)]
+                                      for p in proofs], dtype=np.int32).reshape(-1, 3)
+    arrays["proof_sign"] = np.array([p.sign for p in proofs], dtype=np.int8)
+    arrays["proof_precision"] = np.array([p.precision for p in proofs], dtype=np.int32)
+    pieces = [q for p in proofs for q in p.pieces]
+    arrays["proof_pieces_offsets"] = _offsets([p.pieces for p in proofs])
+    arrays["piece_path"], arrays["piece_path_offsets"] = _strings([q.path for q in pieces])
+    arrays["piece_hulls"] = _nan_pairs([q.hulls for q in pieces], 3)
+    arrays["piece_roots"] = _nan_pairs([q.roots for q in pieces], 3)
+    arrays["leaf_path"], arrays["leaf_path_offsets"] = _strings([r[1] for r in leaves])
+    arrays["leaf_state"] = np.array([-1 if r[2] is None else r[2] for r in leaves], dtype=np.int32)
+    arrays["leaf_precision"] = np.array([r[3] for r in leaves], dtype=np.int32)
+    modes = [(lf, mode) for lf in m.leaves for mode in lf.modes]
+    arrays["leaf_modes_offsets"] = _offsets([lf.modes for lf in m.leaves])
+    arrays["mode_status"] = np.array([_STATUS_CODE[md.status] for _, md in modes], dtype=np.int8)
+    arrays["mode_sign"] = np.array([md.sign for _, md in modes], dtype=np.int8)
+    arrays["mode_proof"] = np.array([t.proofs[md.proof] if md.status == Status.REGULAR else -1 for _, md in modes],
+                                    dtype=np.int32)
+    if m.selection is not None:
+        arrays["mode_postures"] = np.array([md.postures for _, md in modes], dtype=np.int32).reshape(-1, 3)
+    points = [(n, p) for n, (_, md) in enumerate(modes) if md.status == Status.TYPE2 for p in md.proof]
+    arrays["point_mode"] = np.array([n for n, _ in points], dtype=np.int32)
+    arrays["point_pose"] = np.array([p.pose for _, p in points], dtype=float).reshape(-1, 3)
+    arrays["point_sign"] = np.array([p.sign for _, p in points], dtype=np.int8)
+    arrays["point_roots"] = _nan_pairs([p.roots for _, p in points], 3)
+
+    def write(fh):
+        np.savez_compressed(fh, **arrays)
+    atomic_write(Path(path), write)
+
+
+def _strings(items):
+    data = "".join(items).encode()
+    offsets = np.zeros(len(items) + 1, dtype=np.int64)
+    offsets[1:] = np.cumsum([len(s) for s in items])
+    return np.frombuffer(data, dtype=np.uint8).copy(), offsets
+
+
+def _string(buf, offsets, i) -> str:
+    return bytes(buf[offsets[i]:offsets[i + 1]]).decode()
+
+
+def stream_npz(path):
+    """(head, leaves) of a map in the columnar form; the records are rebuilt and checked as from JSON lines."""
+    path = Path(path)
+    try:
+        z = np.load(path, allow_pickle=False)
+        a = {k: z[k] for k in z.files}
+    except (OSError, ValueError, KeyError, EOFError) as exc:   # zipfile.BadZipFile is an OSError? no: ValueError
+        raise MapError(path, "(file)", f"a readable .npz map ({type(exc).__name__})") from None
+    except Exception as exc:       # a damaged zip
+        raise MapError(path, "(file)", f"a readable .npz map ({type(exc).__name__})") from None
+    try:
+        head = read_head(_json(bytes(a["head"]), path, "head"), path)
+    except KeyError:
+        raise MapError(path, "head", "the map's head (the array is missing)") from None
+
+    def get(key):
+        if key not in a:
+            raise MapError(path, key, "an array of the map (it is missing)")
+        return a[key]
+
+    def f(v):
+        v = float(v)
+        return v
+
+    def pairs(arr):
+        return None if np.isnan(arr).all() else tuple((f(lo), f(hi)) for lo, hi in arr)
+
+    def records():
+        for lo, hi in zip(get("legbox_lo"), get("legbox_hi")):
+            yield ["B", [f(v) for v in lo], [f(v) for v in hi]]
+        wc, wp, wn = get("witness_cell"), get("witness_pose"), get("witness_count")
+        cuts, cut_off = get("witness_cuts"), get("witness_cuts_offsets")
+        by_cell: dict = {}
+        for n in range(len(wc)):
+            by_cell.setdefault(int(wc[n]), []).append([[f(v) for v in wp[n]], int(wn[n]),
+                                                        [f(v) for v in cuts[cut_off[n]:cut_off[n + 1]]]])
+        for n in range(len(get("cell_leg"))):
+            k = get("cell_k")[n]
+            hull = get("cell_hull")[n]
+            over = int(get("cell_over")[n])
+            kind = int(get("cell_kind")[n])
+            if not 0 <= kind < len(KINDS):
+                raise MapError(path, f"cell_kind[{n}]", f"a cell kind code below {len(KINDS)}")
+            cc, cco = get("cell_cuts"), get("cell_cuts_offsets")
+            yield ["C", int(get("cell_leg")[n]), f(k[0]), f(k[1]), str(KINDS[kind]), int(get("cell_sign")[n]),
+                   None if over < 0 else over, None if np.isnan(hull).any() else [f(hull[0]), f(hull[1])],
+                   by_cell.get(n), [f(v) for v in cc[cco[n]:cco[n + 1]]]]
+        legs = [(get(f"state_leg{i}"), get(f"state_leg{i}_offsets")) for i in (1, 2, 3)]
+        for n in range(len(legs[0][1]) - 1):
+            yield ["L", *[[int(v) for v in vals[off[n]:off[n + 1]]] for vals, off in legs]]
+        pp, ppo = get("proof_path"), get("proof_path_offsets")
+        qo = get("proof_pieces_offsets")
+        qp, qpo, qh, qr = get("piece_path"), get("piece_path_offsets"), get("piece_hulls"), get("piece_roots")
+        for n in range(len(get("proof_sign"))):
+            cells = [int(v) for v in get("proof_cells")[n]]
+            pieces = [[_string(qp, qpo, q), _listed(pairs(qh[q])), _listed(pairs(qr[q]))]
+                      for q in range(int(qo[n]), int(qo[n + 1]))]
+            yield ["P", _string(pp, ppo, n), None if cells[0] < 0 else cells, int(get("proof_sign")[n]),
+                   int(get("proof_precision")[n]), pieces]
+        lp, lpo, mo = get("leaf_path"), get("leaf_path_offsets"), get("leaf_modes_offsets")
+        status, msign, mproof = get("mode_status"), get("mode_sign"), get("mode_proof")
+        postures = a.get("mode_postures")
+        pm, ppose, psign, proots = get("point_mode"), get("point_pose"), get("point_sign"), get("point_roots")
+        points: dict = {}
+        for n in range(len(pm)):
+            points.setdefault(int(pm[n]), []).append([[f(v) for v in ppose[n]], int(psign[n]),
+                                                      _listed(pairs(proots[n]))])
+        for n in range(len(get("leaf_state"))):
+            modes = []
+            for j in range(int(mo[n]), int(mo[n + 1])):
+                code = int(status[j])
+                if not 0 <= code < len(STATUSES):
+                    raise MapError(path, f"mode_status[{j}]", f"a status code below {len(STATUSES)}")
+                s = STATUSES[code]
+                e = [str(s), int(msign[j]), int(mproof[j])] if s == Status.REGULAR else \
+                    [str(s), points.get(j, [])] if s == Status.TYPE2 else [str(s)]
+                modes.append([[int(v) for v in postures[j]], *e] if postures is not None else e)
+            state = int(get("leaf_state")[n])
+            yield ["F", _string(lp, lpo, n), None if state < 0 else state, int(get("leaf_precision")[n]), modes]
+
+    def leaves():
+        reader = _Reader(head)
+        try:
+            for n, r in enumerate(records(), start=1):
+                leaf = reader.record(r, n)
+                if leaf is not None:
+                    yield leaf
+        except (IndexError, ValueError, TypeError) as exc:
+            if isinstance(exc, MapError):
+                raise
+            raise MapError(path, "(arrays)", f"consistent arrays ({type(exc).__name__}: {exc})") from None
+    return head, leaves()
+
+
+def _listed(pairs):
+    return None if pairs is None else [list(p) for p in pairs]

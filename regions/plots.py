@@ -528,3 +528,20 @@ def save(fig: Figure, path) -> None:
     if fmt is None:
         raise ValueError(f"{path}: expected a .png or .svg file name")
     atomic_write(path, lambda fh: fig.savefig(fh, format=fmt, dpi=150 if fmt == "png" else None))
+
+
+def document(m) -> dict:
+    """A map in memory (``RegionMap``) as the plain nested data the pictures read.
+
+    Leaves as dicts: ``box`` [[lo, hi] x3], ``legs`` [{"cells": [[lo, hi, kind, sign], ...]}],
+    ``modes`` [{"postures", "status", "sign"}]; plus the head's ``robot``, ``X0``, ``eps``,
+    ``engine`` (with its ``settings``) and ``run``.
+    """
+    from .mapfile import robot_document
+
+    leaves = [{"path": lf.box.path, "box": [[lo, hi] for lo, hi in zip(lf.box.lo, lf.box.hi)],
+               "legs": [{"cells": [[c.lo, c.hi, str(c.kind), c.sign] for c in cells]} for cells in lf.legs],
+               "modes": [{"postures": None if md.postures is None else list(md.postures), "status": str(md.status),
+                          "sign": md.sign} for md in lf.modes]} for lf in m.leaves]
+    return {"robot": robot_document(m.robot), "X0": [[lo, hi] for lo, hi in zip(m.root.lo, m.root.hi)],
+            "eps": list(m.eps), "engine": {**m.engine, "settings": m.settings}, "run": m.run, "leaves": leaves}

@@ -2,44 +2,42 @@
 
 from __future__ import annotations
 
-from .mapfile import MapError, box_bounds, leaf_from_json
+from pcr_certify.certify.data import Status, open_cells
+
+__all__ = ["leaf_among", "leaf_summary", "describe"]
 
 
-def leaf_at(doc: dict, pose, path="<map>") -> dict | None:
-    """The (first) leaf whose closed box holds the pose, as stored in the map; None outside X0.
-
-    The leaf returned is well formed (MapError otherwise), so :func:`describe` can print it.
-    """
-    leaves = doc.get("leaves") if isinstance(doc, dict) else None
-    if not isinstance(leaves, list):
-        raise MapError(path, "leaves", "a list")
-    return leaf_among(leaves, pose, path)
-
-
-def leaf_among(leaves, pose, path="<map>") -> dict | None:
-    """The same over any iterable of leaf objects (``regions.mapfile.stream_map`` streams them)."""
-    for n, leaf in enumerate(leaves):
-        if not isinstance(leaf, dict):
-            raise MapError(path, f"leaves[{n}]", "a leaf (a JSON object)")
-        lo, hi = box_bounds(leaf.get("box"), path, f"leaves[{n}].box")
-        if all(a <= p <= b for a, p, b in zip(lo, pose, hi)):
-            leaf_from_json(leaf, path, f"leaves[{n}]")
+def leaf_among(leaves, pose):
+    """The first leaf (of any iterable, e.g. ``regions.mapfile.stream_map``'s) whose closed box holds the pose."""
+    for leaf in leaves:
+        if leaf.box.contains(pose):
             return leaf
     return None
 
 
-def describe(leaf: dict) -> str:
-    """A leaf returned by :func:`leaf_at`, in words."""
-    lines = [f"leaf {leaf['path'] or '(root)'}: x [{leaf['box'][0][0]}, {leaf['box'][0][1]}], "
-             f"y [{leaf['box'][1][0]}, {leaf['box'][1][1]}], phi [{leaf['box'][2][0]}, {leaf['box'][2][1]}]"]
-    for i, leg in enumerate(leaf["legs"], start=1):
-        opens = [c for c in leg["cells"] if c[2] != "free"]
-        text = ", ".join(f"[{j}] {c[2]} k in [{float(c[0]):.6g}, {float(c[1]):.6g}]" for j, c in enumerate(opens))
+def leaf_summary(leaf) -> dict:
+    """A leaf as plain data: its box, each leg's open cells and each mode's status (the --json answer)."""
+    return {"path": leaf.box.path, "box": [[lo, hi] for lo, hi in zip(leaf.box.lo, leaf.box.hi)],
+            "legs": [[{"kind": str(c.kind), "kappa": [c.lo, c.hi], "sign": c.sign} for c in open_cells(cells)]
+                     for cells in leaf.legs],
+            "modes": [{"postures": None if m.postures is None else list(m.postures), "status": str(m.status),
+                       **({"sign": m.sign} if m.status == Status.REGULAR else {})} for m in leaf.modes]}
+
+
+def describe(leaf) -> str:
+    """A leaf, in words."""
+    b = leaf.box
+    lines = [f"leaf {b.path or '(root)'}: x [{b.lo[0]}, {b.hi[0]}], y [{b.lo[1]}, {b.hi[1]}], "
+             f"phi [{b.lo[2]}, {b.hi[2]}]"]
+    for i, cells in enumerate(leaf.legs, start=1):
+        text = ", ".join(f"[{j}] {c.kind} kappa in [{c.lo:.6g}, {c.hi:.6g}]" for j, c in enumerate(open_cells(cells)))
         lines.append(f"  leg {i}: {text or 'no posture (unreachable)'}")
-    if not leaf["modes"]:
+    if not leaf.modes:
         lines.append("  no working mode: some leg closes nowhere in this box")
-    for m in leaf["modes"]:
-        s = m.get("sign", 0)
-        extra = f" (det J {'+' if s > 0 else '-' if s < 0 else '?'})" if m["status"] == "regular" else ""
-        lines.append(f"  mode {m['postures']}: {m['status']}{extra}")
+    for m in leaf.modes:
+        extra = f" (det J {'+' if m.sign > 0 else '-'})" if m.status == Status.REGULAR else ""
+        lines.append(f"  mode {'every' if m.postures is None else list(m.postures)}: {m.status}{extra}")
     return "\n".join(lines)
+
+
+

@@ -19,7 +19,7 @@ from pcr_certify.certify.box import Box
 
 from .aspect import home_aspect
 from .claims import check_claims
-from .mapfile import atomic_write, leaf_from_json, robot_from_map
+from .mapfile import atomic_write
 from .summary import volumes
 from .zones import zones as find_zones
 
@@ -41,23 +41,26 @@ class Analysis:
     verification: str | None = None     # None: not run; "verified: ..." or "REJECTED: ..."
 
 
-def analyse(doc: dict, path="<map>", verify: bool = True, ratios=None, workers: int = 1) -> Analysis:
-    robot = robot_from_map(doc["robot"], path)
-    root = Box(*zip(*((float(lo), float(hi)) for lo, hi in doc["X0"])))
-    leaves = [leaf_from_json(lf, path, f"leaves[{n}]") for n, lf in enumerate(doc["leaves"])]
+def analyse(m, verify: bool = True, ratios=None, workers: int = 1) -> Analysis:
+    """Everything the report says of a map (a ``regions.mapfile.RegionMap``), computed once."""
+    from . import plots
+
+    robot, root, leaves = m.robot, m.root, m.leaves
     verification = None
     if verify:
+        from pcr_certify.certify.parallel import executor
+
         from .verify import VerifyError, verify_document
 
         try:
-            r = verify_document(doc, path, workers=workers)
+            with executor(workers) as ex:
+                r = verify_document(m, ex)
             verification = f"verified: {r['leaves']} leaves, every claim re-proven at {r['precision']} bits"
         except VerifyError as exc:
             verification = f"REJECTED: {exc}"
     aspect = home_aspect(robot, leaves, root)
-    precision = int(doc["engine"]["settings"].get("precision", 53))
-    zones = find_zones(robot, aspect, leaves, root, precision, ratios) if aspect is not None else {}
-    return Analysis(doc, robot, root, leaves, volumes(leaves, root.volume()), aspect, zones,
+    zones = find_zones(robot, aspect, leaves, root, m.precision, ratios) if aspect is not None else {}
+    return Analysis(plots.document(m), robot, root, leaves, volumes(leaves, root.volume()), aspect, zones,
                     check_claims(robot, leaves), verification)
 
 

@@ -25,7 +25,7 @@ Z(s), which is convex, so the segment between them is inside too:
 
 s_hi is the least such s, rounded up.
 The poses are chosen by floats and proven with Arb
-(``certify.search.Engine.det_sign_at``); they are reported, so anyone can
+(``certify.points.det_sign_at``); they are reported, so anyone can
 re-check them.  Where no such pair is found, the upper bound is None.
 """
 
@@ -37,8 +37,8 @@ from fractions import Fraction
 from itertools import product
 
 from pcr_certify.certify.box import Box
-from pcr_certify.certify.data import Cell, Leaf
-from pcr_certify.certify.search import Engine
+from pcr_certify.certify.data import Cell, Leaf, open_cells
+from pcr_certify.certify.points import det_sign_at, float_det_at, root_count_at
 
 from .aspect import Aspect
 
@@ -93,16 +93,15 @@ class _Witnesses:
     """Arb proofs of det J's sign at poses of boundary leaves, along the followed mode's postures."""
 
     def __init__(self, robot, leaves: list[Leaf], precision: int):
-        from pcr_certify.certify.data import Settings
-
-        self.engine = Engine(robot, Settings(eps=(1.0, 1.0, 1.0), precision=precision))
+        self.robot = robot
         self.leaves = leaves
+        self.bits = precision
 
-    def cells(self, n: int, postures) -> list[Cell]:
+    def cells(self, n: int, postures) -> list:
         lf = self.leaves[n]
         if postures is None:
-            return [Cell(0.0, 0.0, "free")] * 3
-        return [[c for c in lf.legs[i] if c.kind != "free"][j] for i, j in enumerate(postures)]
+            return [None] * 3
+        return [open_cells(lf.legs[i])[j] for i, j in enumerate(postures)]
 
     def pair(self, n: int, postures, candidates) -> tuple | None:
         """Two of the candidate poses with det J proven > 0 and < 0, or None."""
@@ -110,7 +109,7 @@ class _Witnesses:
         values = []
         for p in candidates:
             try:
-                values.append((self.engine.float_det_at(cells, p), p))
+                values.append((float_det_at(self.robot, cells, p), p))
             except (ValueError, ZeroDivisionError, FloatingPointError):
                 continue
         if not values:
@@ -118,17 +117,14 @@ class _Witnesses:
         hi, lo = max(values), min(values)
         if not hi[0] > 0 > lo[0]:
             return None
-        if self.engine.det_sign_at(cells, hi[1]) == 1 and self.engine.det_sign_at(cells, lo[1]) == -1:
+        if det_sign_at(self.robot, cells, hi[1], self.bits) == 1 and det_sign_at(self.robot, cells, lo[1], self.bits) == -1:
             return hi[1], lo[1]
         return None
 
-
     def no_root_at(self, leg: int, cell: Cell, pose) -> bool:
         """Arb proves that g of the leg has no root in the cell at this pose."""
-        from pcr_certify.certify.interval import precision
-
-        with precision(self.engine.settings.precision):
-            return self.engine.solvers[leg].count_at(pose, cell.lo, cell.hi) == 0
+        count = root_count_at(self.robot, leg, cell, pose, self.bits)
+        return count is not None and count.count == 0
 
 
 def _fold_walls(aspect: Aspect, leaves: list[Leaf]):

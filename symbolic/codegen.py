@@ -20,7 +20,7 @@ import sympy as sp
 from sympy.printing.str import StrPrinter
 
 from .designs import DESIGNS
-from .model import POSE, K, W, leg_model
+from .model import POSE, K, leg_model
 
 GENERATED = Path(__file__).with_name("_generated.py")
 

@@ -23,14 +23,23 @@ SERIES_RADIUS = 2.0
 _SERIES_TERMS = 24
 
 
+_COEFFS: dict[int, np.ndarray] = {}
+
+
+def _series_coefficients(m: int) -> np.ndarray:
+    """sum_n z^n / (n! (m + 1/2)_n), highest power first (for np.polyval)."""
+    if m not in _COEFFS:
+        c, out = 1.0, [1.0]
+        for n in range(1, _SERIES_TERMS):
+            c = c / (n * (m + 0.5 + n - 1))
+            out.append(c)
+        _COEFFS[m] = np.array(out[::-1])
+    return _COEFFS[m]
+
+
 def _F_series(m: int, x: np.ndarray) -> np.ndarray:
-    z = -(x * x) / 4.0
-    term = np.ones_like(x)
-    total = np.ones_like(x)
-    for n in range(1, _SERIES_TERMS):
-        term = term * z / (n * (m + 0.5 + n - 1))
-        total = total + term
-    return total
+    """The power series in z = -x^2/4 by Horner's rule (|z| <= 1 here: 24 terms reach rounding level)."""
+    return np.polyval(_series_coefficients(m), -(x * x) / 4.0)
 
 
 def _F_recurrence(m: int, x: np.ndarray) -> np.ndarray:

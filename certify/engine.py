@@ -1,0 +1,628 @@
+"""The certification problems the paver solves: every working mode of a robot, or det J's sign alone.
+
+``MapSpec(robot, settings, root, checker)`` is the problem as data; its
+``build()`` gives the box test for ``certify.paver.pave``:
+
+* :class:`ModeProblem`, the full map.  Per pose box: each leg's curvature
+  cells, taken from the leg box of its own coordinates that holds the box's
+  image (``certify.legs.LegAtlas``: proven once, shared by every pose box
+  with an image there); the working modes (one posture cell per leg); per
+  mode ``regular`` when three postures are proven and det J has a proven
+  sign along them, ``unreachable`` (stroke limits), ``type1``/``limit`` (a
+  fold/limit cell among its postures), and at the finest boxes ``type2``
+  (det J of both signs at two poses) or ``undecided``.  A box inherits what
+  its parent proved: cells whose leg box still holds its image, and the
+  sign proofs of modes already regular (claims over a box hold over its
+  sub-boxes).  det K = k1 k2 k3, so type I is a property of each leg alone,
+  decided in the leg's coordinates; only det J needs the whole mode.
+* :class:`DetSignProblem`, the ``type2_only`` map of the designs whose det J
+  ignores the postures (3-RFR, 3-RFP, 3-PFR): det J's sign alone, steered by
+  floats on whole batches of boxes.
+
+Every claim is an Arb proof whose certificate goes into the leaf
+(``certify.data``: leg boxes, hulls, cover pieces, witnesses); before a leaf
+leaves the engine the independent checker (``spec.checker``, wired in by the
+application) re-proves it exactly as ``verify`` will, and a claim it cannot
+re-prove is strengthened (a finer cover) or withdrawn, so an honest map
+always verifies.  Floats only choose where to cut and what to try.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from itertools import product
+
+import numpy as np
+from flint import arb
+from pcr_certify.symbolic._generated import det3
+from pcr_certify.symbolic.numeric import NUMPY
+from pcr_certify.symbolic.robot import Robot
+
+from .box import Box, depths_for
+from .data import FINAL, Cell, CellKind, Leaf, ModeResult, Piece, PointProof, Settings, SignProof, Status, open_cells, same_root
+from .enclosure import LegEnclosures, PoseDetJ, branch, det_range, pose_only
+from .interval import ARB, ball, midpoint, precision, sign
+from .legs import LegAtlas, LegCertifier, WBox, contains, outward
+from .paver import Node, Split
+
+__all__ = ["ENGINE_VERSION", "MapSpec", "State", "ModeProblem", "DetSignProblem"]
+
+ENGINE_VERSION = "2"
+
+FREE, POSTURE, FOLD, LIMIT, UNRESOLVED = (CellKind.FREE, CellKind.POSTURE, CellKind.FOLD, CellKind.LIMIT,
+                                          CellKind.UNRESOLVED)
+REFERENCE_MARGIN = 2.0**-20      # the atlas's reference box: the image of X0 widened by this fraction
+COVER_DEPTH = 3                  # a finest box's claim may rest on up to 2^3 pieces
+
+
+@dataclass(frozen=True)
+class MapSpec:
+    """A certification problem as data: what worker processes are sent, and build their problem from."""
+
+    robot: Robot
+    settings: Settings
+    root: Box
+    checker: object = None        # a spec whose build() has check_leaf(leaf) and sign_proof(proof)
+
+    def build(self):
+        return DetSignProblem(self) if self.settings.type2_only else ModeProblem(self)
+
+
+@dataclass
+class State:
+    """What a box inherits from its parent."""
+
+    legs: tuple | None = None             # each leg's cells (None: not looked at yet)
+    proofs: dict | None = None            # cells of a mode -> the SignProof of an ancestor (regular modes)
+    det: SignProof | None = None          # pose-only designs: det J's sign proof over an ancestor
+
+
+def _unresolved_measure(cells) -> float:
+    return sum(c.hi - c.lo for c in cells if c.kind == UNRESOLVED)
+
+
+class _Checked:
+    """The injected checker, or a stand-in that accepts everything (engine tests without a checker)."""
+
+    def __init__(self, spec):
+        self.checker = spec.build() if spec is not None else None
+
+    def leaf(self, leaf: Leaf):
+        """None if the checker accepts the leaf, else its Rejection."""
+        if self.checker is None:
+            return None
+        try:
+            self.checker.check_leaf(leaf)
+        except Exception as exc:      # Rejection; anything else is a bug and must surface
+            if not hasattr(exc, "target"):
+                raise
+            return exc
+        return None
+
+    def sign_proof(self, proof: SignProof) -> bool:
+        return self.checker is None or not self.checker.sign_proof(proof)
+
+
+class ModeProblem:
+    """The full map: every working mode of every pose box (see the module docstring)."""
+
+    def __init__(self, spec: MapSpec):
+        self.spec = spec
+        self.robot = spec.robot
+        self.settings = spec.settings
+        self.bits = spec.settings.precision
+        self.depths = depths_for(spec.root, spec.settings.eps)
+        self.legs = [LegCertifier(leg) for leg in spec.robot.legs]
+        self.enc = [LegEnclosures(leg) for leg in spec.robot.legs]
+        self.pose_only = pose_only(spec.robot)
+        self.pose_det = PoseDetJ(spec.robot) if self.pose_only else None
+        self.check = _Checked(spec.checker)
+        root_ctx = WBox.of_box(spec.root)
+        with precision(self.bits):
+            self.atlases = [LegAtlas(c, _widened(outward(c.ev.image(root_ctx)))) for c in self.legs]
+
+    # -- the paver's interface ---------------------------------------------------------------
+    def root(self, box: Box) -> Node:
+        return Node(box, State())
+
+    def examine(self, nodes, finest) -> list:
+        return [self._examine(n, f) for n, f in zip(nodes, finest)]
+
+    def unfinished(self, node: Node) -> Leaf:
+        """A box a budget did not reach: its inherited cells, modes regular where inherited, else undecided."""
+        with precision(self.bits):
+            ctx = WBox.of_box(node.box)
+            legs = [self._cells(i, ctx, node.state.legs[i] if node.state.legs else None, False, node.box)
+                    for i in range(3)]
+            modes = []
+            for idx, cells in self._modes(legs):
+                proof = self._inherited(node.state, cells)
+                modes.append(ModeResult(idx, Status.REGULAR, proof.sign, proof=proof) if proof
+                             else ModeResult(idx, Status.UNDECIDED))
+            return self._validated(Leaf(node.box, [list(c) for c in legs], modes, self.bits))
+
+    # -- one box -----------------------------------------------------------------------------
+    def _examine(self, node: Node, finest: bool):
+        with precision(self.bits):
+            out = self._process(node, finest, self.bits)
+        if isinstance(out, Leaf) and finest and self.settings.escalate and _undecided(out) and self._near:
+            # rounding, not overestimation, may be what hides a sign near cancellation: the direct
+            # proofs once more at twice the precision (covers, which fight overestimation, are not redone)
+            bits = 2 * self.bits
+            with precision(bits):
+                again = self._process(node, finest, bits, covers=False)
+            if _undecided(again) < _undecided(out):
+                out = again
+        return self._validated(out) if isinstance(out, Leaf) else out
+
+    def _process(self, node: Node, finest: bool, bits: int, covers: bool = True):
+        box, state = node.box, node.state
+        ctx = WBox.of_box(box)
+        legs = [self._cells(i, ctx, state.legs[i] if state.legs else None, finest, box) for i in range(3)]
+        if any(not open_cells(cells) for cells in legs):          # some leg closes nowhere in the box
+            return Leaf(box, [list(c) for c in legs], [], bits)
+        hulls: dict = {}
+        self._near = False
+        modes, proofs = [], {}
+        det = state.det
+        det_open = False
+        hints = []
+        for idx, cells in self._modes(legs):
+            result = self._mode(idx, cells, box, ctx, state, hulls, finest, bits, hints, covers)
+            if result.status == Status.REGULAR:
+                if self.pose_only:
+                    det = result.proof
+                else:
+                    proofs[tuple(cells)] = result.proof
+            elif result.status == Status.UNDECIDED and self.pose_only and all(c.kind == POSTURE for c in cells):
+                det_open = True
+            modes.append(result)
+        self._near = self._near or bool(hulls.get("near"))
+        complete = all(c.kind in (FREE, POSTURE) for cells in legs for c in cells)
+        if finest or (complete and all(m.status in FINAL for m in modes)):
+            return Leaf(box, [list(c) for c in legs], modes, bits)
+        axis = self._split_axis(box, ctx, legs, hints)
+        return Split(axis, State(tuple(legs), proofs, det if not det_open else None))
+
+    def _cells(self, i: int, ctx: WBox, parent, finest: bool, box: Box) -> tuple:
+        """Leg i's cells over the box: the parent's while they are final, else the atlas's (finer)."""
+        leg = self.legs[i]
+        image = leg.ev.image(ctx)
+        valid = parent is not None and all(c.over is None or contains(c.over, image) for c in parent)
+        if valid and _unresolved_measure(parent) == 0:
+            return parent
+        cells = self.atlases[i].cells(image)
+        if cells is None or (valid and _unresolved_measure(cells) > _unresolved_measure(parent)):
+            cells = parent if valid else self.atlases[i].exact(image)
+        if finest and _unresolved_measure(cells) > 0:
+            cells = self.atlases[i].exact(image, start=cells)
+            if _unresolved_measure(cells) > 0:
+                cells = tuple(leg.prove_presence(box, list(cells)))
+        return tuple(cells)
+
+    def _modes(self, legs):
+        """(postures, cells) of every wanted mode: one open cell per leg."""
+        lists = [open_cells(cells) for cells in legs]
+        wanted = self.settings.postures
+        for idx in product(*(range(len(lst)) for lst in lists)):
+            if wanted is None or idx in wanted:
+                yield idx, [lists[i][j] for i, j in enumerate(idx)]
+
+    def _inherited(self, state: State, cells) -> SignProof | None:
+        if self.pose_only:
+            return state.det if state.det is not None and all(c.kind == POSTURE for c in cells) else None
+        if not state.proofs:
+            return None
+        proof = state.proofs.get(tuple(cells))
+        if proof is not None:
+            return proof
+        for proof in state.proofs.values():        # a leg was refined: the same roots in new cells
+            if all(same_root(a, b) for a, b in zip(proof.cells, cells)):
+                return proof
+        return None
+
+    def _mode(self, idx, cells, box: Box, ctx: WBox, state: State, hulls, finest, bits, hints,
+              covers: bool) -> ModeResult:
+        kinds = {c.kind for c in cells}
+        if FOLD in kinds:
+            return ModeResult(idx, Status.TYPE1)
+        if LIMIT in kinds:
+            return ModeResult(idx, Status.LIMIT)
+        if UNRESOLVED in kinds:
+            return ModeResult(idx, Status.UNDECIDED)
+        limits = [self._stroke(i, c, ctx) for i, c in enumerate(cells)]
+        if Status.UNREACHABLE in limits:
+            return ModeResult(idx, Status.UNREACHABLE)
+        if Status.UNDECIDED in limits:
+            return ModeResult(idx, Status.UNDECIDED)
+        proof = self._inherited(state, cells)
+        if proof is not None:
+            return ModeResult(idx, Status.REGULAR, proof.sign, proof=proof)
+        if self.pose_only:
+            if "det" not in hulls:
+                hulls["det"] = self._pose_det_claim(box, finest, bits, hints, covers)
+            return replace(hulls["det"], postures=idx)
+        return self._det_claim(idx, cells, box, ctx, hulls, finest, bits, hints, covers)
+
+    # -- det J ---------------------------------------------------------------------------------
+    def _pose_det_claim(self, box: Box, finest: bool, bits: int, hints, covers: bool) -> ModeResult:
+        f = self.pose_det
+        D = f.over(box, finest)
+        s = sign(D)
+        if s:
+            proof = SignProof(box.path, None, s, precision=bits)
+            if self.check.sign_proof(proof):
+                return ModeResult(None, Status.REGULAR, s, proof=proof)
+        if not finest:
+            hints.append(_det_hint(f, box))
+            return ModeResult(None, Status.UNDECIDED)
+        pts = _grid(box)
+        values = f.floats(*np.asarray(pts).T)
+        if values.min() < 0 < values.max():
+            hi_p, lo_p = tuple(pts[int(values.argmax())]), tuple(pts[int(values.argmin())])
+            if sign(f.at(hi_p)) == 1 and sign(f.at(lo_p)) == -1:
+                return ModeResult(None, Status.TYPE2, witness=((hi_p, 1), (lo_p, -1)),
+                                  proof=(PointProof(hi_p, 1), PointProof(lo_p, -1)))
+            return ModeResult(None, Status.UNDECIDED)
+        if not covers or not _cover_worth(values, D):
+            return ModeResult(None, Status.UNDECIDED)
+        want = 1 if values[0] > 0 else -1
+        pieces = _cover_pieces(box, lambda sub: sign(f.over(sub, True)) == want)
+        if pieces is not None:
+            proof = SignProof(box.path, None, want, tuple(Piece(p) for p in pieces), precision=bits)
+            if self.check.sign_proof(proof):
+                return ModeResult(None, Status.REGULAR, want, proof=proof)
+        return ModeResult(None, Status.UNDECIDED)
+
+    def _hull(self, i: int, cell: Cell, sub: Box, cache, start=None) -> tuple:
+        """(hull over the box, root interval at its centre) of leg i's posture in a cell."""
+        key = (i, cell, sub.lo, sub.hi)
+        if key not in cache:
+            leg = self.legs[i]
+            ctx = WBox.of_box(sub)
+            image = WBox.of_leg_box(outward(leg.ev.image(ctx)))
+            hull = leg.hull(image, cell, start)
+            root = leg.root_at(sub.centre, replace(cell, tight=hull))
+            cache[key] = (hull, root)
+        return cache[key]
+
+    def _branch(self, i: int, cell: Cell, sub: Box, cache, start=None):
+        """Leg i's rows of J along its posture over a box (shared by every mode with this posture)."""
+        key = ("branch", i, cell, sub.lo, sub.hi)
+        if key not in cache:
+            hull, root = self._hull(i, cell, sub, cache, start)
+            ctx = WBox.of_box(sub)
+            cache[key] = (branch(self.enc[i], ctx.X, ctx.centre, ctx.deltas, hull, ball(*root)), hull, root)
+        return cache[key]
+
+    def _det_on(self, cells, sub: Box, cache, within: Box | None = None) -> tuple[arb, tuple, Piece]:
+        """det J over a box along the postures, with the piece that certifies it.
+
+        ``within``: a box holding ``sub`` whose hulls are known (a cover piece's leaf).
+        """
+        starts = [None] * 3 if within is None else [self._hull(i, c, within, cache)[0] for i, c in enumerate(cells)]
+        got = [self._branch(i, c, sub, cache, start) for (i, c), start in zip(enumerate(cells), starts)]
+        D, grad = det_range(tuple(b for b, _, _ in got), WBox.of_box(sub).deltas)
+        return D, grad, Piece("", tuple(h for _, h, _ in got), tuple(r for _, _, r in got))
+
+    def _det_claim(self, idx, cells, box: Box, ctx: WBox, cache, finest, bits, hints, covers) -> ModeResult:
+        """det J along the mode's postures: floats on a 27-point grid first, then Arb where they promise a proof.
+
+        A sign change seen in floats means no proof of one sign exists: the box is
+        cut (or, at the finest boxes, the change is proven by two point values);
+        floats of one sign but close to 0 against their spread make a proof over
+        the whole box unlikely, so a box that can still be cut is cut instead.
+        """
+        pts = _grid(box)
+        values = self._float_dets(cells, box, pts, cache)
+        if not np.all(np.isfinite(values)):
+            return ModeResult(idx, Status.UNDECIDED)
+        vmin, vmax = float(values.min()), float(values.max())
+        if vmin < 0 < vmax or (not finest and min(-vmin if vmax < 0 else vmin, 1e300) <
+                               CLEARANCE * (vmax - vmin)):
+            if not finest:
+                hints.append(_variation(values))
+                return ModeResult(idx, Status.UNDECIDED)
+            if vmin < 0 < vmax:
+                hi_n, lo_n = int(np.argmax(values)), int(np.argmin(values))
+                proofs = [self._point_proof(cells, pts[n], want) for n, want in ((hi_n, 1), (lo_n, -1))]
+                if all(proofs):
+                    return ModeResult(idx, Status.TYPE2, witness=((pts[hi_n], 1), (pts[lo_n], -1)),
+                                      proof=tuple(proofs))
+                cache["near"] = True           # a sign change seen but not proven: rounding may be why
+                return ModeResult(idx, Status.UNDECIDED)
+        D, grad, piece = self._det_on(cells, box, cache)
+        s = sign(D)
+        if s:
+            proof = SignProof(box.path, tuple(cells), s, (piece,), bits)
+            if self.check.sign_proof(proof):
+                return ModeResult(idx, Status.REGULAR, s, proof=proof)
+        if D.is_finite() and abs(float(D.mid())) > float(D.rad()) / 2:
+            cache["near"] = True
+        if not finest:
+            hints.append(_variation(values))
+            return ModeResult(idx, Status.UNDECIDED)
+        if not covers or not _cover_worth(values, D):
+            return ModeResult(idx, Status.UNDECIDED)
+        want = 1 if vmin > 0 else -1
+        found: dict = {}
+
+        def proven(sub: Box) -> bool:
+            D, _, p = self._det_on(cells, sub, cache, within=box)
+            found[sub.path] = p
+            return sign(D) == want
+
+        paths = _cover_pieces(box, proven)
+        if paths is not None:
+            pieces = tuple(replace(found[box.path + p], path=p) for p in paths)
+            proof = SignProof(box.path, tuple(cells), want, pieces, bits)
+            if self.check.sign_proof(proof):
+                return ModeResult(idx, Status.REGULAR, want, proof=proof)
+        return ModeResult(idx, Status.UNDECIDED)
+
+    def _float_dets(self, cells, box: Box, pts, cache) -> np.ndarray:
+        """det J at the grid poses on the postures' float roots (steering only)."""
+        P = np.asarray(pts, dtype=float)
+        rows = []
+        for i, c in enumerate(cells):
+            key = ("float rows", i, c, box.path)
+            if key not in cache:
+                lo, hi = c.tight or (c.lo, c.hi)
+                cache[key] = self.legs[i].float_rows(P, self.legs[i].float_roots(P, lo, hi, box.centre))
+            rows += [cache[key][:, j] for j in range(3)]
+        return det3(NUMPY, *rows)
+
+    def _point_proof(self, cells, pose, want: int) -> PointProof | None:
+        roots = tuple(self.legs[i].root_at(pose, c) for i, c in enumerate(cells))
+        P = tuple(arb(v) for v in pose)
+        rows = []
+        for i, (lo, hi) in enumerate(roots):
+            g = self.enc[i].gradient(*P, ball(lo, hi))
+            rows += [self.enc[i].factor * g[1 + j] for j in range(3)]
+        return PointProof(tuple(pose), want, roots) if sign(det3(ARB, *rows)) == want else None
+
+    def _stroke(self, i: int, cell: Cell, ctx: WBox) -> Status:
+        limits = self.robot.legs[i].stroke_limits
+        if limits is None:
+            return Status.REGULAR
+        s = self.enc[i].stroke_gradient(*ctx.X, ball(*(cell.tight or (cell.lo, cell.hi))))[0]
+        lo, hi = (arb(v) for v in limits)
+        if s > lo and s < hi:
+            return Status.REGULAR
+        if s < lo or s > hi:
+            return Status.UNREACHABLE
+        return Status.UNDECIDED
+
+    # -- steering --------------------------------------------------------------------------------
+    def _split_axis(self, box: Box, ctx: WBox, legs, hints) -> int:
+        """The open axis that most shrinks what is undecided: det J's variation, or a leg's image."""
+        open_axes = [a for a in range(3) if box.depth(a) < self.depths[a]]
+        score = [0.0, 0.0, 0.0]
+        for h in hints:
+            total = sum(h)
+            if total > 0:
+                for a in range(3):
+                    score[a] += h[a] / total
+        for i, cells in enumerate(legs):
+            if _unresolved_measure(cells) > 0:
+                jac = np.abs(self.legs[i].ev.image_jacobian_floats(ctx.centre)) * np.asarray(box.widths)
+                for row in jac:
+                    total = row.sum()
+                    if total > 0:
+                        for a in range(3):
+                            score[a] += row[a] / total
+        if any(score[a] > 0 for a in open_axes):
+            return max(open_axes, key=lambda a: score[a])
+        return max(open_axes, key=lambda a: self.depths[a] - box.depth(a))
+
+    # -- the checker's word ------------------------------------------------------------------------
+    def _validated(self, leaf: Leaf) -> Leaf:
+        """The leaf as the checker accepts it: a claim it cannot re-prove is withdrawn (undecided)."""
+        for _ in range(64):
+            rejection = self.check.leaf(leaf)
+            if rejection is None:
+                return leaf
+            kind, *where = rejection.target
+            if kind == "mode":
+                n = where[0]
+                modes = list(leaf.modes)
+                modes[n] = ModeResult(modes[n].postures, Status.UNDECIDED)
+                leaf = replace(leaf, modes=modes)
+            elif kind == "cell":
+                i, j = where
+                legs = [list(c) for c in leaf.legs]
+                old = legs[i][j]
+                legs[i][j] = Cell(old.lo, old.hi, UNRESOLVED, over=old.over)
+                # the open cells changed: every mode is re-listed, undecided
+                modes = [ModeResult(idx, Status.UNDECIDED) for idx, _ in self._modes(legs)] \
+                    if all(open_cells(c) for c in legs) else []
+                leaf = replace(leaf, legs=legs, modes=modes)
+            else:
+                raise RuntimeError(f"the engine wrote a leaf the checker rejects as a whole: {rejection}")
+        raise RuntimeError(f"the checker keeps rejecting leaf {leaf.box.path!r}")
+
+
+def _widened(W):
+    """The reference leg box, a little wider than the image of X0 so that every sub-box's image fits."""
+    lo = tuple(a - REFERENCE_MARGIN * (b - a) - 1e-300 for a, b in zip(W.lo, W.hi))
+    hi = tuple(b + REFERENCE_MARGIN * (b - a) + 1e-300 for a, b in zip(W.lo, W.hi))
+    return type(W)(lo, hi)
+
+
+def _undecided(leaf: Leaf) -> int:
+    return sum(m.status == Status.UNDECIDED for m in leaf.modes)
+
+
+def _grid(box: Box) -> list[tuple[float, float, float]]:
+    """27 candidate poses: the corners, edge and face midpoints and the centre of the box."""
+    axes = [(lo, midpoint(lo, hi), hi) for lo, hi in zip(box.lo, box.hi)]
+    return [(x, y, p) for x in axes[0] for y in axes[1] for p in axes[2]]
+
+
+def _det_hint(f: PoseDetJ, box: Box) -> tuple[float, float, float]:
+    """How much det J varies along each axis over the box (floats on its 27-point grid)."""
+    pts = np.asarray(_grid(box))
+    v = f.floats(pts[:, 0], pts[:, 1], pts[:, 2]).reshape(3, 3, 3)
+    return (float(np.abs(v[2] - v[0]).mean()), float(np.abs(v[:, 2] - v[:, 0]).mean()),
+            float(np.abs(v[:, :, 2] - v[:, :, 0]).mean()))
+
+
+def _variation(values) -> tuple[float, float, float]:
+    """Mean |change| of det J's 27 grid values across each axis (for choosing the cut)."""
+    v = np.asarray(values).reshape(3, 3, 3)
+    return (float(np.abs(v[2] - v[0]).mean()), float(np.abs(v[:, 2] - v[:, 0]).mean()),
+            float(np.abs(v[:, :, 2] - v[:, :, 0]).mean()))
+
+
+def _cover_worth(values, D: arb) -> bool:
+    """Floats say a cover by halves may prove what the box's enclosure could not.
+
+    Halving every side roughly halves an enclosure's spread, so a cover can
+    only succeed where det J stays clear of 0 by a fair part of that spread.
+    """
+    if not D.is_finite():
+        return True
+    return min(abs(v) for v in values) > float(D.rad()) / 4
+
+
+def _cover_pieces(box: Box, proven, depth: int = COVER_DEPTH) -> tuple[str, ...] | None:
+    """Relative paths of a cover of the box by halves on each of which ``proven(sub)`` holds; None if none.
+
+    Halves are cut across the side widest relative to the box itself, so
+    that metres and radians take turns: three levels make the 2 x 2 x 2 cover.
+    """
+    scale = tuple(w or 1.0 for w in box.widths)
+
+    def cover(sub: Box, level: int):
+        if proven(sub):
+            return [sub.path[len(box.path):]]
+        if level == 0:
+            return None
+        axis = max(range(3), key=lambda a: sub.widths[a] / scale[a])
+        out = []
+        for half in sub.split(axis):
+            got = cover(half, level - 1)
+            if got is None:
+                return None
+            out += got
+        return out
+
+    got = cover(box, depth)
+    return None if got is None else tuple(got)
+
+
+# -- det J's sign alone ------------------------------------------------------------------------
+
+CLEARANCE = 0.35   # float steering: try a proof when min |det J| > CLEARANCE * its spread over the box
+_UNIT_GRID = np.array([(i, j, k) for i in range(3) for j in range(3) for k in range(3)], dtype=float) / 2.0
+
+
+class DetSignProblem:
+    """det J's sign over pose boxes, for designs where it is a function of the pose alone.
+
+    A batch of boxes is steered at once: det J in floats on a 3 x 3 x 3 grid
+    of every box (numpy), so that an Arb proof is tried only where the floats
+    promise one (the 27 values share a sign, clear of 0 against their spread)
+    and a box whose values change sign is cut across the axis they vary most
+    along.  At the finest boxes: a sign change seen in floats is proven by two
+    Arb point values (``type2``), a box whose floats keep one sign is proven
+    regular on itself or on a cover by halves, anything else is undecided.
+    Arb point values at grid corners are kept: neighbouring boxes share them.
+    """
+
+    def __init__(self, spec: MapSpec):
+        if not pose_only(spec.robot):
+            raise ValueError(f"{spec.robot.design_name}: det J depends on the postures; type2_only needs "
+                             "3-RFR, 3-RFP or 3-PFR")
+        self.spec = spec
+        self.bits = spec.settings.precision
+        self.f = PoseDetJ(spec.robot)
+        self.check = _Checked(spec.checker)
+        self.depths = depths_for(spec.root, spec.settings.eps)
+        self.points: dict = {}          # pose -> proven sign of det J there (0: not proven)
+
+    def root(self, box: Box) -> Node:
+        return Node(box)
+
+    def unfinished(self, node: Node) -> Leaf:
+        return Leaf(node.box, [], [ModeResult(None, Status.UNDECIDED)], self.bits)
+
+    def examine(self, nodes, finest) -> list:
+        boxes = [n.box for n in nodes]
+        lo = np.array([b.lo for b in boxes])
+        hi = np.array([b.hi for b in boxes])
+        pts = lo[:, None, :] + (hi - lo)[:, None, :] * _UNIT_GRID[None, :, :]
+        for a in range(3):           # the grid's ends are the box's exact bounds: witnesses are poses of the box
+            pts[:, _UNIT_GRID[:, a] == 1.0, a] = hi[:, None, a]
+        values = self.f.floats(pts[..., 0], pts[..., 1], pts[..., 2])
+        vmin, vmax = values.min(axis=1), values.max(axis=1)
+        v = values.reshape(-1, 3, 3, 3)
+        variation = np.stack([np.abs(v[:, 2] - v[:, 0]).mean(axis=(1, 2)), np.abs(v[:, :, 2] - v[:, :, 0]).mean(axis=(1, 2)),
+                              np.abs(v[:, :, :, 2] - v[:, :, :, 0]).mean(axis=(1, 2))], axis=1)
+        out = []
+        with precision(self.bits):
+            for n, box in enumerate(boxes):
+                out.append(self._one(box, finest[n], pts[n], values[n], vmin[n], vmax[n], variation[n]))
+        return out
+
+    def _one(self, box: Box, finest: bool, pts, values, vmin, vmax, variation):
+        if vmin > 0 or vmax < 0:
+            clearance = min(abs(vmin), abs(vmax)) / (vmax - vmin + 1e-300)
+            if finest or clearance > CLEARANCE:
+                s = sign(self.f.over(box, finest))
+                if s:
+                    proof = SignProof(box.path, None, s, precision=self.bits)
+                    if self.check.sign_proof(proof):
+                        return self._leaf(box, ModeResult(None, Status.REGULAR, s, proof=proof))
+        elif finest:
+            hi_p, lo_p = tuple(pts[int(values.argmax())]), tuple(pts[int(values.argmin())])
+            if self._point_sign(hi_p) == 1 and self._point_sign(lo_p) == -1:
+                return self._type2(box, hi_p, lo_p)
+        if finest:
+            return self._last_chance(box, values)
+        open_axes = [a for a in range(3) if box.depth(a) < self.depths[a]]
+        axis = max(open_axes, key=lambda a: (variation[a], self.depths[a] - box.depth(a)))
+        return Split(axis)
+
+    def _point_sign(self, pose) -> int:
+        s = self.points.get(pose)
+        if s is None:
+            s = self.points[pose] = sign(self.f.at(pose))
+            if len(self.points) > 1_000_000:
+                self.points.clear()
+        return s
+
+    def _type2(self, box: Box, hi_p, lo_p) -> Leaf:
+        m = ModeResult(None, Status.TYPE2, witness=((hi_p, 1), (lo_p, -1)),
+                       proof=(PointProof(hi_p, 1), PointProof(lo_p, -1)))
+        return self._leaf(box, m)
+
+    def _last_chance(self, box: Box, values) -> Leaf:
+        """A finest box neither proof settled: a finer float look, then a cover by halves.
+
+        A sign change the 27 samples missed may show on a 5 x 5 x 5 grid (then
+        two Arb point values prove it); a regular box whose enclosure is a
+        little too wide is often proven on a cover by halves.
+        """
+        t = np.linspace(0.0, 1.0, 5)
+        axes = [np.concatenate([lo + (hi - lo) * t[:-1], [hi]]) for lo, hi in zip(box.lo, box.hi)]
+        grid = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
+        v = self.f.floats(grid[:, 0], grid[:, 1], grid[:, 2])
+        if v.min() < 0 < v.max():
+            hi_p, lo_p = tuple(map(float, grid[v.argmax()])), tuple(map(float, grid[v.argmin()]))
+            if self._point_sign(hi_p) == 1 and self._point_sign(lo_p) == -1:
+                return self._type2(box, hi_p, lo_p)
+            return self._leaf(box, ModeResult(None, Status.UNDECIDED))
+        want = 1 if values[0] > 0 else -1
+        pieces = _cover_pieces(box, lambda sub: sign(self.f.over(sub, True)) == want)
+        if pieces is not None:
+            proof = SignProof(box.path, None, want, tuple(Piece(p) for p in pieces), precision=self.bits)
+            if self.check.sign_proof(proof):
+                return self._leaf(box, ModeResult(None, Status.REGULAR, want, proof=proof))
+        return self._leaf(box, ModeResult(None, Status.UNDECIDED))
+
+    def _leaf(self, box: Box, mode: ModeResult) -> Leaf:
+        leaf = Leaf(box, [], [mode], self.bits)
+        if self.check.leaf(leaf) is not None:
+            leaf = Leaf(box, [], [ModeResult(None, Status.UNDECIDED)], self.bits)
+        return leaf
