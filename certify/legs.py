@@ -84,9 +84,20 @@ def outward(values: tuple[arb, ...]) -> LegBox:
     return LegBox(tuple(lower(v) for v in values), tuple(upper(v) for v in values))
 
 
+SLACK = 2.0**-20   # of a leg box's width: how far inside it an image must lie to be trusted there
+
+# Arb's enclosure of the same image moves with the precision by far more than rounding (its error
+# bounds for sin and cos over a ball are precision-dependent: 1e-9 of the width was seen), so an image
+# is only placed in a leg box with room to spare, and the checker (at another precision) agrees.
+
+
 def contains(W: LegBox, values: tuple[arb, ...]) -> bool:
-    """Every ball lies inside the leg box (exact comparisons)."""
-    return all(v.lower() >= lo and v.upper() <= hi for v, lo, hi in zip(values, W.lo, W.hi))
+    """Every ball lies inside the leg box, SLACK of its width clear of the edges (exact comparisons)."""
+    for v, lo, hi in zip(values, W.lo, W.hi):
+        room = SLACK * (hi - lo)
+        if not (float(v.lower()) >= lo + room and float(v.upper()) <= hi - room):
+            return False
+    return True
 
 
 class LegEvaluator:
@@ -608,7 +619,7 @@ class LegCertifier:
 
 
 def _padded(W: LegBox) -> LegBox:
-    pad = [2.0**-30 * (b - a) + 4 * math.ulp(max(abs(a), abs(b), 1e-300)) for a, b in zip(W.lo, W.hi)]
+    pad = [4 * SLACK * (b - a) + 4 * math.ulp(max(abs(a), abs(b), 1e-300)) for a, b in zip(W.lo, W.hi)]
     return LegBox(tuple(a - p for a, p in zip(W.lo, pad)), tuple(b + p for b, p in zip(W.hi, pad)))
 
 
@@ -685,11 +696,12 @@ class LegAtlas:
                 m = math.floor((a - r_lo) / step)
                 c_lo = r_lo + m * step
                 c_hi = c_lo + h
-                if c_lo <= a and b <= c_hi:
+                room = SLACK * h
+                if c_lo + room <= a and b <= c_hi - room:
                     break
-                if c_lo > a:                 # rounding put the cell's start a hair above the image
+                if c_lo + room > a:          # the image starts a hair above the cell's start: the one before
                     c_lo2 = r_lo + (m - 1) * step
-                    if c_lo2 <= a and b <= c_lo2 + h:
+                    if c_lo2 + room <= a and b <= c_lo2 + h - room:
                         m, c_lo, c_hi = m - 1, c_lo2, c_lo2 + h
                         break
                 level -= 1
@@ -717,8 +729,8 @@ class LegAtlas:
     def exact(self, image: tuple[arb, ...], start=None) -> tuple[Cell, ...]:
         """Cells over the image's own box (not shared): the last resort where grid boxes are too wide.
 
-        The box is the image widened by a hair (2^-30 of its width and a few ulps), so that an
-        enclosure of the same image at another precision, the checker's, still lies inside it.
+        The box is the image widened by a hair (a few SLACK of its width and a few ulps), so that
+        an enclosure of the same image at another precision, the checker's, still lies inside it.
         """
         W = _padded(outward(image))
         if start is None:

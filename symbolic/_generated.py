@@ -997,6 +997,139 @@ def RFP_stroke_gradient(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     )
 
 
+def RFP_det_mean_value(m, x, y, phi, xc, yc, phic, dx, dy, dphi, ax1, ay1, bx1, by1, l1, psi1, sigma1, ax2, ay2, bx2, by2, l2, psi2, sigma2, ax3, ay3, bx3, by3, l3, psi3, sigma3):
+    """(det J over the box, its mean value form, dD/dx, dD/dy, dD/dphi over the box)."""
+    t0 = m.sin(phi)
+    t1 = m.cos(sigma1)
+    t2 = m.sin(sigma1)
+    t3 = m.cos(phi)
+    t4 = t0*t1 + t2*t3
+    t5 = -t4
+    t6 = t0*t2 - t1*t3
+    t7 = m.sin(psi1)
+    t8 = m.cos(psi1)
+    t9 = t0*t7 - t3*t8
+    t10 = k*l1
+    t11 = 2*l1*m.F(1, t10)
+    t12 = 2*bx1
+    t13 = 2*by1
+    t14 = t0*t8 + t3*t7
+    t15 = k*m.sqr(l1)*m.sqr(m.F(1, t10/2))
+    t16 = t0*t12 + t13*t3 + t14*t15
+    t17 = -t11*t9 + t16
+    t18 = t12*t3
+    t19 = t0*t13
+    t20 = t11*t14
+    t21 = t15*t9 - t18 + t19 + t20
+    t22 = -2*ay1
+    t23 = 2*y
+    t24 = -t17 - t22 - t23
+    t25 = -2*x
+    t26 = 2*ax1
+    t27 = t21 + t25 + t26
+    t28 = m.cos(sigma2)
+    t29 = m.sin(sigma2)
+    t30 = t0*t28 + t29*t3
+    t31 = -t30
+    t32 = t0*t29 - t28*t3
+    t33 = m.sin(psi2)
+    t34 = m.cos(psi2)
+    t35 = t0*t33 - t3*t34
+    t36 = k*l2
+    t37 = 2*l2*m.F(1, t36)
+    t38 = 2*bx2
+    t39 = 2*by2
+    t40 = t0*t34 + t3*t33
+    t41 = k*m.sqr(l2)*m.sqr(m.F(1, t36/2))
+    t42 = t0*t38 + t3*t39 + t40*t41
+    t43 = -t35*t37 + t42
+    t44 = t3*t38
+    t45 = t0*t39
+    t46 = t37*t40
+    t47 = t35*t41 - t44 + t45 + t46
+    t48 = -2*ay2
+    t49 = -t23 - t43 - t48
+    t50 = 2*ax2
+    t51 = t25 + t47 + t50
+    t52 = m.cos(sigma3)
+    t53 = m.sin(sigma3)
+    t54 = t0*t52 + t3*t53
+    t55 = -t54
+    t56 = t0*t53 - t3*t52
+    t57 = m.sin(psi3)
+    t58 = m.cos(psi3)
+    t59 = t0*t57 - t3*t58
+    t60 = k*l3
+    t61 = 2*l3*m.F(1, t60)
+    t62 = 2*bx3
+    t63 = 2*by3
+    t64 = t0*t58 + t3*t57
+    t65 = k*m.sqr(l3)*m.sqr(m.F(1, t60/2))
+    t66 = t0*t62 + t3*t63 + t64*t65
+    t67 = -t59*t61 + t66
+    t68 = t3*t62
+    t69 = t0*t63
+    t70 = t61*t64
+    t71 = t59*t65 - t68 + t69 + t70
+    t72 = -2*ay3
+    t73 = -t23 - t67 - t72
+    t74 = 2*ax3
+    t75 = t25 + t71 + t74
+    t76 = -t9
+    t77 = t6/2
+    t78 = -t35
+    t79 = t32/2
+    t80 = -t59
+    t81 = t56/2
+    t82 = m.sin(phic)
+    t83 = m.cos(phic)
+    t84 = t1*t82 + t2*t83
+    t85 = -t1*t83 + t2*t82
+    t86 = t7*t82 - t8*t83
+    t87 = t7*t83 + t8*t82
+    t88 = -t11*t86 + t12*t82 + t13*t83 + t15*t87
+    t89 = t11*t87 - t12*t83 + t13*t82 + t15*t86
+    t90 = 2*yc
+    t91 = -2*xc
+    t92 = t28*t82 + t29*t83
+    t93 = -t28*t83 + t29*t82
+    t94 = t33*t82 - t34*t83
+    t95 = t33*t83 + t34*t82
+    t96 = -t37*t94 + t38*t82 + t39*t83 + t41*t95
+    t97 = t37*t95 - t38*t83 + t39*t82 + t41*t94
+    t98 = t52*t82 + t53*t83
+    t99 = -t52*t83 + t53*t82
+    t100 = t57*t82 - t58*t83
+    t101 = t57*t83 + t58*t82
+    t102 = -t100*t61 + t101*t65 + t62*t82 + t63*t83
+    t103 = t100*t65 + t101*t61 - t62*t83 + t63*t82
+    a0 = t5
+    a1 = -t6
+    a2 = t17*t4/2 + t21*t6/2 + t24*t4/2 - t27*t6/2
+    a3 = t31
+    a4 = -t32
+    a5 = t30*t43/2 + t30*t49/2 + t32*t47/2 - t32*t51/2
+    a6 = t55
+    a7 = -t56
+    a8 = t54*t67/2 + t54*t73/2 + t56*t71/2 - t56*t75/2
+    c0 = -t84
+    c1 = -t85
+    c2 = t84*t88/2 + t84*(-t22 - t88 - t90)/2 + t85*t89/2 - t85*(t26 + t89 + t91)/2
+    c3 = -t92
+    c4 = -t93
+    c5 = t92*t96/2 + t92*(-t48 - t90 - t96)/2 + t93*t97/2 - t93*(t50 + t91 + t97)/2
+    c6 = -t98
+    c7 = -t99
+    c8 = t102*t98/2 + t103*t99/2 + t98*(-t102 - t72 - t90)/2 - t99*(t103 + t74 + t91)/2
+    cof = cofactors3(m, a0, a1, a2, a3, a4, a5, a6, a7, a8)
+    gx = (t6) * cof[2] + (t32) * cof[5] + (t56) * cof[8]
+    gy = (t5) * cof[2] + (t31) * cof[5] + (t55) * cof[8]
+    gp = (t6) * cof[0] + (t5) * cof[1] + (t21*t4 - t24*t77 - t27*t4/2 + t4*(t15*t76 + t18 - t19 - t20)/2 - t77*(t11*t76 + t16)) * cof[2] + (t32) * cof[3] + (t31) * cof[4] + (t30*t47 - t30*t51/2 + t30*(t41*t78 + t44 - t45 - t46)/2 - t49*t79 - t79*(t37*t78 + t42)) * cof[5] + (t56) * cof[6] + (t55) * cof[7] + (t54*t71 - t54*t75/2 + t54*(t65*t80 + t68 - t69 - t70)/2 - t73*t81 - t81*(t61*t80 + t66)) * cof[8]
+    natural = det3(m, a0, a1, a2, a3, a4, a5, a6, a7, a8)
+    centre = det3(m, c0, c1, c2, c3, c4, c5, c6, c7, c8)
+    return natural, centre + gx * dx + gy * dy + gp * dphi, gx, gy, gp
+
+
 # J_i = c dg/d(x, y, phi), k_i = -c dg/dk with c = p / q:
 RPF_FACTOR = (1, 1)
 
@@ -3211,7 +3344,7 @@ def FPR_stroke_gradient(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
 LEGS = {
     'RFR': LegFunctions(word='RFR', factor=RFR_FACTOR, row_uses_k=RFR_ROW_USES_K, leg_dim=RFR_LEG_DIM, leg_parameters=RFR_LEG_PARAMETERS, closure=RFR_closure, closure_gradient=RFR_closure_gradient, closure_hessian=RFR_closure_hessian, row_entry=RFR_row_entry, row=RFR_row, row_jacobian=RFR_row_jacobian, joint_points=RFR_joint_points, leg_coordinates=RFR_leg_coordinates, leg_coordinates_jacobian=RFR_leg_coordinates_jacobian, leg_closure_gradient=RFR_leg_closure_gradient, leg_closure_hessian=RFR_leg_closure_hessian, stroke_gradient=None, det_mean_value=RFR_det_mean_value),
     'RRF': LegFunctions(word='RRF', factor=RRF_FACTOR, row_uses_k=RRF_ROW_USES_K, leg_dim=RRF_LEG_DIM, leg_parameters=RRF_LEG_PARAMETERS, closure=RRF_closure, closure_gradient=RRF_closure_gradient, closure_hessian=RRF_closure_hessian, row_entry=RRF_row_entry, row=RRF_row, row_jacobian=RRF_row_jacobian, joint_points=RRF_joint_points, leg_coordinates=RRF_leg_coordinates, leg_coordinates_jacobian=RRF_leg_coordinates_jacobian, leg_closure_gradient=RRF_leg_closure_gradient, leg_closure_hessian=RRF_leg_closure_hessian, stroke_gradient=None, det_mean_value=None),
-    'RFP': LegFunctions(word='RFP', factor=RFP_FACTOR, row_uses_k=RFP_ROW_USES_K, leg_dim=RFP_LEG_DIM, leg_parameters=RFP_LEG_PARAMETERS, closure=RFP_closure, closure_gradient=RFP_closure_gradient, closure_hessian=RFP_closure_hessian, row_entry=RFP_row_entry, row=RFP_row, row_jacobian=RFP_row_jacobian, joint_points=RFP_joint_points, leg_coordinates=RFP_leg_coordinates, leg_coordinates_jacobian=RFP_leg_coordinates_jacobian, leg_closure_gradient=RFP_leg_closure_gradient, leg_closure_hessian=RFP_leg_closure_hessian, stroke_gradient=RFP_stroke_gradient, det_mean_value=None),
+    'RFP': LegFunctions(word='RFP', factor=RFP_FACTOR, row_uses_k=RFP_ROW_USES_K, leg_dim=RFP_LEG_DIM, leg_parameters=RFP_LEG_PARAMETERS, closure=RFP_closure, closure_gradient=RFP_closure_gradient, closure_hessian=RFP_closure_hessian, row_entry=RFP_row_entry, row=RFP_row, row_jacobian=RFP_row_jacobian, joint_points=RFP_joint_points, leg_coordinates=RFP_leg_coordinates, leg_coordinates_jacobian=RFP_leg_coordinates_jacobian, leg_closure_gradient=RFP_leg_closure_gradient, leg_closure_hessian=RFP_leg_closure_hessian, stroke_gradient=RFP_stroke_gradient, det_mean_value=RFP_det_mean_value),
     'RPF': LegFunctions(word='RPF', factor=RPF_FACTOR, row_uses_k=RPF_ROW_USES_K, leg_dim=RPF_LEG_DIM, leg_parameters=RPF_LEG_PARAMETERS, closure=RPF_closure, closure_gradient=RPF_closure_gradient, closure_hessian=RPF_closure_hessian, row_entry=RPF_row_entry, row=RPF_row, row_jacobian=RPF_row_jacobian, joint_points=RPF_joint_points, leg_coordinates=RPF_leg_coordinates, leg_coordinates_jacobian=RPF_leg_coordinates_jacobian, leg_closure_gradient=RPF_leg_closure_gradient, leg_closure_hessian=RPF_leg_closure_hessian, stroke_gradient=RPF_stroke_gradient, det_mean_value=None),
     'PFR': LegFunctions(word='PFR', factor=PFR_FACTOR, row_uses_k=PFR_ROW_USES_K, leg_dim=PFR_LEG_DIM, leg_parameters=PFR_LEG_PARAMETERS, closure=PFR_closure, closure_gradient=PFR_closure_gradient, closure_hessian=PFR_closure_hessian, row_entry=PFR_row_entry, row=PFR_row, row_jacobian=PFR_row_jacobian, joint_points=PFR_joint_points, leg_coordinates=PFR_leg_coordinates, leg_coordinates_jacobian=PFR_leg_coordinates_jacobian, leg_closure_gradient=PFR_leg_closure_gradient, leg_closure_hessian=PFR_leg_closure_hessian, stroke_gradient=PFR_stroke_gradient, det_mean_value=PFR_det_mean_value),
     'PRF': LegFunctions(word='PRF', factor=PRF_FACTOR, row_uses_k=PRF_ROW_USES_K, leg_dim=PRF_LEG_DIM, leg_parameters=PRF_LEG_PARAMETERS, closure=PRF_closure, closure_gradient=PRF_closure_gradient, closure_hessian=PRF_closure_hessian, row_entry=PRF_row_entry, row=PRF_row, row_jacobian=PRF_row_jacobian, joint_points=PRF_joint_points, leg_coordinates=PRF_leg_coordinates, leg_coordinates_jacobian=PRF_leg_coordinates_jacobian, leg_closure_gradient=PRF_leg_closure_gradient, leg_closure_hessian=PRF_leg_closure_hessian, stroke_gradient=PRF_stroke_gradient, det_mean_value=None),

@@ -108,7 +108,7 @@ def pose_det_function(word: str) -> list[str]:
     of six calls per box.
     """
     model = leg_model(word)
-    if any(sp.diff(e, K) != 0 for e in model.row):
+    if any(sp.simplify(sp.diff(e, K)) != 0 for e in model.row):
         return []
     xc, yc, phic, dx, dy, dphi = sp.symbols("xc yc phic dx dy dphi", real=True)
     centre = {POSE[0]: xc, POSE[1]: yc, POSE[2]: phic}
