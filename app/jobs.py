@@ -35,16 +35,17 @@ def default_eps(box: Box, fraction: float = DEFAULT_EPS_FRACTION) -> tuple[float
 
 
 def run_settings(root: Box, eps=None, postures=None, precision: int = 53, max_boxes=None, time_limit=None,
-                 type2_only: bool = False) -> Settings:
+                 type2_only: bool = False, escalate: bool = True) -> Settings:
     return Settings(eps=tuple(eps) if eps is not None else default_eps(root), precision=precision,
                     postures=None if postures is None else frozenset(tuple(p) for p in postures),
-                    max_boxes=max_boxes, time_limit=time_limit, type2_only=type2_only)
+                    max_boxes=max_boxes, time_limit=time_limit, type2_only=type2_only, escalate=escalate)
 
 
 def certify_robot(robot, box: Box | None = None, eps=None, postures=None, precision: int = 53,
                   max_boxes=None, time_limit=None, type2_only: bool = False, workers: int = 1,
                   scheduler: str | None = None, checkpoint=None, resume: bool = False, progress=None,
-                  checkpoint_every: float = CHECKPOINT_SECONDS, validate: bool = True) -> tuple[RegionMap, dict]:
+                  checkpoint_every: float = CHECKPOINT_SECONDS, validate: bool = True,
+                  escalate: bool = True) -> tuple[RegionMap, dict]:
     """Certify ``box`` (default: the robot's workspace): the map in memory, and the run's figures.
 
     ``workers`` processes share the subtrees (or ``scheduler``: a Dask
@@ -56,7 +57,7 @@ def certify_robot(robot, box: Box | None = None, eps=None, postures=None, precis
     engine itself).
     """
     root = box if box is not None else Box(*zip(*robot.workspace))
-    settings = run_settings(root, eps, postures, precision, max_boxes, time_limit, type2_only)
+    settings = run_settings(root, eps, postures, precision, max_boxes, time_limit, type2_only, escalate)
     checker = CheckerSpec(robot, root, settings.postures, type2_only, SPLIT_RATIO) if validate else None
     spec = MapSpec(robot, settings, root, checker)
     saved = load_checkpoint(checkpoint, robot, settings, root) if resume and checkpoint is not None else None

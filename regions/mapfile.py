@@ -654,8 +654,8 @@ class _Reader:
         all_modes = list(product(*(range(len(o)) for o in opens))) if legs else [None]
         modes = []
         entries = _array(r[4], self.path, f"{key}[4]")
-        if not with_postures and legs and len(entries) != len(all_modes):
-            raise MapError(self.path, f"{key}[4]", f"{len(all_modes)} modes (the products of the legs' postures)")
+        # modes are listed in product order; a list of another length is the checker's to reject
+        # (its modes are not the products of the legs' postures), so extra entries get no postures
         for n, e in enumerate(entries):
             here = f"{key}[4][{n}]"
             e = _array(e, self.path, here)
@@ -664,7 +664,7 @@ class _Reader:
                     raise MapError(self.path, here, "[postures, status, ...]")
                 idx, e = postures_index(e[0], self.path, f"{here}[0]"), e[1:]
             else:
-                idx = all_modes[n] if legs else None
+                idx = (all_modes[n] if n < len(all_modes) else (-1, -1, -1)) if legs else None
             modes.append(self.mode(idx, e, here))
         self.n_leaves += 1
         return Leaf(box, legs, modes, bits)

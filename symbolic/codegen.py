@@ -116,7 +116,8 @@ def pose_det_function(word: str) -> list[str]:
     for i in (1, 2, 3):
         subs = {p: sp.Symbol(f"{p.name}{i}", **p.assumptions0) for p in model.params}
         leg_args += [subs[p] for p in model.params]
-        row = [e.subs(subs, simultaneous=True) for e in model.row]
+        # the rows do not depend on k (some only after simplification): take them at k = 0, exactly
+        row = [e.subs(subs, simultaneous=True).subs(K, 0) for e in model.row]
         rows += row
         drows += [sp.diff(e, v) for v in POSE for e in row]       # leg i: d(row)/dx, /dy, /dphi
         rows_c += [e.subs(centre) for e in row]

@@ -19,11 +19,11 @@ import functools
 import numpy as np
 import pytest
 from pcr_certify.certify.box import Box
-from pcr_certify.certify.search import Engine, Settings
+from pcr_certify.certify.data import CellKind, Status
 from pcr_certify.symbolic.numeric import NUMPY, SCALAR, leg_function
 from pcr_certify.symbolic.postures import det_J, leg_roots
 
-from tests.helpers import reference_robot
+from tests.helpers import certified, reference_robot
 
 CASES = {  # design: (half-widths of X0 around home, eps fraction)
     "RFR": ((0.012, 0.012, 0.25), 1 / 4),
@@ -35,11 +35,9 @@ CASES = {  # design: (half-widths of X0 around home, eps fraction)
 
 @functools.lru_cache(maxsize=None)
 def small_map(word):
-    robot = reference_robot(word)
     half, frac = CASES[word]
-    box = Box(tuple(h - w for h, w in zip(robot.home_pose, half)), tuple(h + w for h, w in zip(robot.home_pose, half)))
-    engine = Engine(robot, Settings(eps=tuple(w * frac for w in box.widths)))
-    return robot, box, engine.run(box)
+    m = certified(word, half, frac)
+    return m.robot, m.root, m.leaves
 
 
 @pytest.fixture(scope="module", params=list(CASES))
@@ -48,7 +46,7 @@ def mapped(request):
 
 
 def open_cells(leg):
-    return [c for c in leg if c.kind != "free"]
+    return [c for c in leg if c.kind != CellKind.FREE]
 
 
 def root_in_cell(leg, pose, lo, hi):
@@ -82,7 +80,7 @@ def sample(box, n, rng):
 def test_regular_leaves_keep_their_sign_under_dense_sampling(mapped):
     robot, _, leaves = mapped
     rng = np.random.default_rng(1)
-    claims = [(leaf, m) for leaf in leaves for m in leaf.modes if m.status == "regular"]
+    claims = [(leaf, m) for leaf in leaves for m in leaf.modes if m.status == Status.REGULAR]
     checked = 0
     for n in rng.choice(len(claims), size=min(120, len(claims)), replace=False):
         leaf, m = claims[n]
@@ -104,9 +102,9 @@ def test_posture_counts_agree_with_float_ik(mapped):
     rng = np.random.default_rng(2)
     for leaf in leaves:
         for i, leg in enumerate(leaf.legs):
-            if not all(c.kind in ("free", "posture") for c in leg):
+            if not all(c.kind in (CellKind.FREE, CellKind.POSTURE) for c in leg):
                 continue
-            proven = sum(c.kind == "posture" for c in leg)
+            proven = sum(c.kind == CellKind.POSTURE for c in leg)
             for pose in sample(leaf.box, 3, rng):
                 assert len(leg_roots(robot.legs[i], pose)) == proven
 
@@ -142,7 +140,7 @@ def test_singular_poses_found_by_floats_are_never_in_a_regular_leaf_of_their_mod
     """
     robot, box, leaves = small_map(word)
     rng = np.random.default_rng(3)
-    seeds = [(lf, m) for lf in leaves for m in lf.modes if m.status == "type2"]
+    seeds = [(lf, m) for lf in leaves for m in lf.modes if m.status == Status.TYPE2]
     assert seeds, "this map was chosen for its type II claims"
     found = 0
     for idx in rng.choice(len(seeds), size=min(6, len(seeds)), replace=False):
@@ -168,7 +166,7 @@ def test_singular_poses_found_by_floats_are_never_in_a_regular_leaf_of_their_mod
                     for hm in here.modes:
                         cells = [hopens[i][j] for i, j in enumerate(hm.postures)]
                         if all(c.lo <= kk <= c.hi for c, kk in zip(cells, ks[n])):
-                            assert hm.status != "regular", (q, hm)
+                            assert hm.status != Status.REGULAR, (q, hm)
                             found += 1
     assert found > 0, "no singular pose was found to test the claims against"
 
@@ -206,7 +204,7 @@ def test_double_roots_found_by_floats_are_never_inside_a_proven_cell(mapped):
                 leaf = leaf_at(leaves, p)
                 for cell in leaf.legs[i]:
                     if cell.lo < k_star < cell.hi:
-                        assert cell.kind not in ("posture", "free"), (p, k_star, cell)
+                        assert cell.kind not in (CellKind.POSTURE, CellKind.FREE), (p, k_star, cell)
 
 
 def test_presence_witnesses_hold_in_floats(mapped):
@@ -214,14 +212,14 @@ def test_presence_witnesses_hold_in_floats(mapped):
     for leaf in leaves:
         opens = [open_cells(leg) for leg in leaf.legs]
         for m in leaf.modes:
-            if m.status == "type2":
+            if m.status == Status.TYPE2:
                 cells = [opens[i][j] for i, j in enumerate(m.postures)]
                 signs = {np.sign(det_J(robot, p, branch_roots(robot, p, cells))) for p, _ in m.witness}
                 assert signs == {1.0, -1.0}
         for i, leg in enumerate(leaf.legs):
             for cell in leg:
-                if cell.kind == "fold":
-                    (p1, n1), (p2, n2) = cell.witness
+                if cell.kind == CellKind.FOLD:
+                    (p1, n1), (p2, n2) = ((w.pose, w.count) for w in cell.witness)
                     assert n1 != n2
                     assert len(leg_roots(robot.legs[i], p1, (cell.lo, cell.hi))) == n1
                     assert len(leg_roots(robot.legs[i], p2, (cell.lo, cell.hi))) == n2
@@ -235,9 +233,9 @@ def test_undecided_leaves_are_retried_at_twice_the_precision_and_say_so():
     robot = reference_robot("FRR")
     box = Box((-0.003, -0.003, -0.03), (0.003, 0.003, 0.03))
     eps = tuple(w / 4 for w in box.widths)
-    low = Engine(robot, Settings(eps=eps, precision=12, escalate=False)).run(box)
-    doc, high, _ = certify_robot(robot, box, eps, precision=12)
-    undecided = lambda leaves: sum(m.status == "undecided" for lf in leaves for m in lf.modes)  # noqa: E731
+    low, _ = certify_robot(robot, box, eps, precision=12, escalate=False)
+    high, _ = certify_robot(robot, box, eps, precision=12)
+    undecided = lambda m: sum(md.status == Status.UNDECIDED for lf in m.leaves for md in lf.modes)  # noqa: E731
     assert undecided(high) < undecided(low)
-    assert {lf.precision for lf in high} <= {12, 24} and any(lf.precision == 24 for lf in high)
-    assert verify_document(doc)["precision"] == 24 + 32
+    assert {lf.precision for lf in high.leaves} <= {12, 24} and any(lf.precision == 24 for lf in high.leaves)
+    assert verify_document(high)["precision"] == 24 + 32

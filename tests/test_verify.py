@@ -1,28 +1,44 @@
-"""The independent checker accepts what the engine writes and rejects every kind of tampering."""
+"""The independent checker accepts what the engine writes, and rejects every kind of tampering.
+
+Tampering is done on the map file itself (its JSON-lines records), the way a
+corrupted or forged map would reach a user.
+"""
 
 from __future__ import annotations
 
-import copy
 import json
 
+import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
 from pcr_certify.certify.box import Box
 from pcr_certify.cli import main
 from pcr_certify.jobs import certify_robot
-from pcr_certify.regions.mapfile import read_map, write_map
+from pcr_certify.regions.mapfile import load_map, stream_map, write_map
 from pcr_certify.regions.verify import VerifyError, verify_document
-
 from tests.helpers import EXAMPLES, reference_robot
+from tests.strategies import cases
 
 
 @pytest.fixture(scope="module")
 def frr_map(tmp_path_factory):
     robot = reference_robot("FRR")
     box = Box((-0.006, -0.006, -0.06), (0.006, 0.006, 0.06))
-    doc, _, _ = certify_robot(robot, box, tuple(w / 4 for w in box.widths))
+    m, _ = certify_robot(robot, box, tuple(w / 4 for w in box.widths))
     path = tmp_path_factory.mktemp("maps") / "frr.json"
-    write_map(path, doc)
+    write_map(path, m)
     return path
+
+
+def records(path):
+    lines = path.read_text().splitlines()
+    return json.loads(lines[0]), [json.loads(line) for line in lines[1:]]
+
+
+def write_records(path, head, recs):
+    path.write_text("\n".join(json.dumps(r) for r in [head, *recs]) + "\n")
 
 
 def test_verify_accepts_the_engines_map(frr_map, capsys):
@@ -30,111 +46,189 @@ def test_verify_accepts_the_engines_map(frr_map, capsys):
     assert "verified" in capsys.readouterr().out
 
 
-def test_written_map_reads_back_exactly(frr_map):
-    doc = read_map(frr_map)
-    assert doc["schema"] == "pcr-region-map/1"
-    for leaf in doc["leaves"]:
-        for lo, hi in leaf["box"]:
-            assert repr(float(lo)) == lo and repr(float(hi)) == hi
+def test_the_map_reads_back_as_the_same_leaves(frr_map, tmp_path):
+    """Written, read and written again, a map is the same bytes (nothing rounded, ids deterministic)."""
+    m = load_map(frr_map)
+    assert m.head.raw["schema"] == "pcr-region-map/2"
+    again = tmp_path / "again.json"
+    write_map(again, m)
+    assert again.read_bytes() == frr_map.read_bytes()
+    npz = tmp_path / "m.npz"
+    write_map(npz, m)
+    back = load_map(npz)
+    write_map(tmp_path / "from_npz.json", back)
+    assert (tmp_path / "from_npz.json").read_bytes() == frr_map.read_bytes()
+    assert main(["verify", str(npz)]) == 0
 
 
-def first(doc, pred):
-    for n, leaf in enumerate(doc["leaves"]):
-        for m in leaf["modes"]:
-            if pred(m):
-                return n, m
-    pytest.skip("no such mode in this map")
+def first(recs, tag, pred=lambda r: True):
+    for n, r in enumerate(recs):
+        if r[0] == tag and pred(r):
+            return n, r
+    pytest.skip(f"no such {tag} record in this map")
 
 
-def tampered(doc, how):
-    doc = copy.deepcopy(doc)
-    if how == "bounds":
-        leaf = doc["leaves"][len(doc["leaves"]) // 2]
-        leaf["box"][0][1] = repr(float(leaf["box"][0][1]) + 1e-4)
+def leaf_mode(recs, status):
+    for n, r in enumerate(recs):
+        if r[0] == "F":
+            for m in r[4]:
+                if m[0] == status:
+                    return r, m
+    pytest.skip(f"no {status} mode in this map")
+
+
+def tamper(head, recs, how):
+    if how == "path":
+        _, r = first(recs, "F", lambda r: r[1])
+        r[1] = r[1][:-1] + r[1][-1].swapcase()
     elif how == "status":
-        # a proven sign change called regular is false whatever the sign (an undecided one
-        # turned regular might happen to be true, and the checker would rightly accept it)
-        n, m = first(doc, lambda m: m["status"] == "type2")
-        m["status"], m["sign"] = "regular", 1
-        m.pop("witness")
+        # a proven sign change called regular is false whatever proof it names
+        _, m = leaf_mode(recs, "type2")
+        proof = next(n for n, r in enumerate(x for x in recs if x[0] == "P"))
+        m[:] = ["regular", 1, proof]
     elif how == "sign":
-        n, m = first(doc, lambda m: m["status"] == "regular")
-        m["sign"] = -m["sign"]
+        _, m = leaf_mode(recs, "regular")
+        m[1] = -m[1]
+    elif how == "proof sign":
+        _, r = first(recs, "P")
+        r[3] = -r[3]
+        for leaf in recs:
+            if leaf[0] == "F":
+                for m in leaf[4]:
+                    if m[0] == "regular" and m[2] == 0:
+                        m[1] = -m[1]
     elif how == "posture interval":
-        for leaf in doc["leaves"]:
-            for leg in leaf["legs"]:
-                for c in leg["cells"]:
-                    if c[2] == "posture":
-                        c[0] = repr(float(c[0]) + 0.5 * (float(c[1]) - float(c[0])))  # cut the cell in half
-                        return doc
+        _, r = first(recs, "C", lambda r: r[4] == "posture")
+        r[2] = r[2] + 0.5 * (r[3] - r[2])              # cut the cell in half
     elif how == "free cell made posture":
-        for leaf in doc["leaves"]:
-            for leg in leaf["legs"]:
-                for c in leg["cells"]:
-                    if c[2] == "free":
-                        c[2], c[3] = "posture", 1
-                        c[4:] = [[c[0], c[1]]]
-                        return doc
+        _, r = first(recs, "C", lambda r: r[4] == "free")
+        r[4], r[5], r[7] = "posture", 1, [r[2], r[3]]
     elif how == "robot parameter":
-        doc["robot"]["legs"][0]["link_length"] = repr(float(doc["robot"]["legs"][0]["link_length"]) * 1.02)
+        head["robot"]["legs"][0]["link_length"] = repr(float(head["robot"]["legs"][0]["link_length"]) * 1.02)
     elif how == "dropped leaf":
-        del doc["leaves"][0]
+        n, _ = first(recs, "F")
+        del recs[n]
+        head["counts"]["leaves"] -= 1
     elif how == "witness":
-        n, m = first(doc, lambda m: m["status"] == "type2")
-        m["witness"][0][0], m["witness"][1][0] = m["witness"][1][0], m["witness"][0][0]
-    return doc
+        _, m = leaf_mode(recs, "type2")
+        m[1][0][0], m[1][1][0] = m[1][1][0], m[1][0][0]
+    elif how == "leg box":
+        _, r = first(recs, "B")
+        mid = [(a + b) / 2 for a, b in zip(r[1], r[2])]
+        r[1] = mid                                      # half the leg box: images no longer fit
+    elif how == "hull":
+        _, r = first(recs, "P", lambda r: r[5] and r[5][0][1])
+        lo, hi = r[5][0][1][0]
+        r[5][0][1][0] = [lo + 0.49 * (hi - lo), hi - 0.49 * (hi - lo)]
+    elif how == "cover piece":
+        _, r = first(recs, "P", lambda r: len(r[5]) > 1)
+        del r[5][0]
+    elif how == "tolerance dropped":
+        head["robot"]["legs"][0]["tolerances"] = {"l": ["0.0999", "0.1001"]}
+    return head, recs
 
 
-@pytest.mark.parametrize("how", ["bounds", "status", "sign", "posture interval", "free cell made posture",
-                                 "robot parameter", "dropped leaf", "witness"])
+HOW = ["path", "status", "sign", "proof sign", "posture interval", "free cell made posture", "robot parameter",
+       "dropped leaf", "witness", "leg box", "hull"]
+
+
+@pytest.mark.parametrize("how", HOW)
 def test_verify_rejects_a_tampered_map(frr_map, tmp_path, how, capsys):
-    doc = tampered(read_map(frr_map), how)
-    with pytest.raises(VerifyError):
-        verify_document(doc)
+    head, recs = tamper(*records(frr_map), how)
     bad = tmp_path / "bad.json"
-    bad.write_text(json.dumps(doc))
-    assert main(["verify", str(bad)]) == 1
+    write_records(bad, head, recs)
+    assert main(["verify", str(bad), "--workers", "1"]) == 1
     err = capsys.readouterr().err
-    assert "REJECTED" in err and "leaf" in err
+    assert "REJECTED" in err and "leaf" in err, err
+
+
+def test_a_cover_piece_removed_is_rejected(tmp_path, capsys):
+    """Maps whose claims rest on covers: drop one piece of one cover, and the claim falls."""
+    robot = reference_robot("RFR")
+    box = Box((-0.012, -0.012, -0.25), (0.012, 0.012, 0.25))
+    m, _ = certify_robot(robot, box, tuple(w / 4 for w in box.widths))
+    path = tmp_path / "rfr.json"
+    write_map(path, m)
+    head, recs = records(path)
+    covered = [r for r in recs if r[0] == "P" and len(r[5]) > 1]
+    if not covered:
+        pytest.skip("no claim of this map needed a cover")
+    del covered[0][5][0]
+    write_records(path, head, recs)
+    assert main(["verify", str(path), "--workers", "1"]) == 1
+    assert "cover" in capsys.readouterr().err
 
 
 def test_query_answers_inside_and_refuses_outside(frr_map, capsys):
     assert main(["query", str(frr_map), "--pose", "0.001", "-0.002", "0.01", "--json"]) == 0
     entry = json.loads(capsys.readouterr().out)
-    lo, hi = zip(*[(float(a), float(b)) for a, b in entry["box"]])
-    assert all(a <= p <= b for a, p, b in zip(lo, (0.001, -0.002, 0.01), hi))
+    assert all(a <= p <= b for (a, b), p in zip(entry["box"], (0.001, -0.002, 0.01)))
     assert main(["query", str(frr_map), "--pose", "1", "1", "1"]) == 2
 
 
 def test_run_command_writes_a_verified_map(tmp_path, capsys):
     out = tmp_path / "m.json"
     assert main(["run", str(EXAMPLES / "3-PFR.toml"), "--box", "-0.004", "0.004", "-0.004", "0.004", "-0.04", "0.04",
-                 "--eps", "0.25", "--out", str(out), "--npz", str(tmp_path / "m.npz")]) == 0
+                 "--eps", "0.25", "--out", str(out), "--npz", str(tmp_path / "m.npz"), "--quiet"]) == 0
     text = capsys.readouterr().out
     assert "regular" in text and str(out) in text
     assert main(["verify", str(out)]) == 0
-    import numpy as np
-
     arrays = np.load(tmp_path / "m.npz")
-    assert arrays["box_lo"].shape[1] == 3 and len(arrays["box_lo"]) == len(read_map(out)["leaves"])
+    assert len(arrays["leaf_state"]) == len(load_map(out).leaves)
 
 
 def test_streamed_leaves_are_the_maps_leaves(frr_map):
-    from pcr_certify.regions.mapfile import stream_map
-
     head, leaves = stream_map(frr_map)
-    doc = read_map(frr_map)
-    assert list(leaves) == doc["leaves"]
-    assert head == {k: v for k, v in doc.items() if k != "leaves"}
+    m = load_map(frr_map)
+    assert list(leaves) == m.leaves
+    assert head.robot == m.robot and head.root == m.root
 
 
-def test_a_truncated_map_is_refused_in_one_line_and_a_pretty_printed_one_still_verifies(frr_map, tmp_path, capsys):
+def test_a_truncated_map_is_refused_in_one_line(frr_map, tmp_path, capsys):
     raw = frr_map.read_bytes()
     cut = tmp_path / "cut.json"
     cut.write_bytes(raw[: len(raw) - len(raw) // 3])
     assert main(["verify", str(cut), "--workers", "1"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and str(cut) in err[0]
-    pretty = tmp_path / "pretty.json"
-    pretty.write_text(json.dumps(read_map(frr_map), indent=2))
-    assert main(["verify", str(pretty), "--workers", "2"]) == 0
+
+
+def test_a_version_1_map_is_refused_with_how_to_convert_it(tmp_path, capsys):
+    old = tmp_path / "old.json"
+    old.write_text('{"schema": "pcr-region-map/1",\n "engine": {},\n "leaves": [\n ]\n}\n')
+    assert main(["verify", str(old)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "pcr-region-map/1" in err[0] and "upgrade" in err[0]
+
+
+def test_the_issue_s_false_alarm_leaf_verifies(tmp_path):
+    """The 3-FRR box on which the v1 checker rejected a true claim (leaf 'ABcbaC', mode [1, 0, 0])."""
+    out = tmp_path / "s.json"
+    assert main(["run", str(EXAMPLES / "3-FRR.toml"), "--box", "-0.03", "-0.015", "-0.03", "-0.015", "-0.3", "-0.1",
+                 "--eps", "0.25", "--workers", "1", "--out", str(out), "--quiet"]) == 0
+    assert main(["verify", str(out), "--workers", "1"]) == 0
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+@given(case=cases(), half=st.tuples(st.floats(0.0005, 0.004), st.floats(0.0005, 0.004), st.floats(0.005, 0.04)),
+       fraction=st.sampled_from([0.5, 0.25]))
+def test_an_honest_map_always_verifies(case, half, fraction):
+    """Random robots of all nine designs, random small boxes and eps: the engine's map passes the checker.
+
+    The engine runs the checker on every leaf before writing it; this checks the
+    whole round trip (tables, file, reader, a fresh checker) never cries wolf.
+    """
+    robot = case.robot
+    box = Box(tuple(p - h for p, h in zip(case.pose, half)), tuple(p + h for p, h in zip(case.pose, half)))
+    m, _ = certify_robot(robot, box, tuple(w * fraction for w in box.widths), max_boxes=64)
+    verify_document(m)                         # in memory
+    import tempfile
+    from pathlib import Path
+
+    with tempfile.TemporaryDirectory() as d:
+        path = Path(d) / "m.json"
+        write_map(path, m)
+        try:
+            verify_document(load_map(path))    # and back from the file
+        except VerifyError as exc:             # pragma: no cover - the property's failure
+            raise AssertionError(f"an honest map was rejected: {exc}") from None
