@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import json
 import os
-import pickle
 import random
 import signal
 import subprocess
@@ -12,27 +10,26 @@ import sys
 import time
 
 import pytest
+
 from pcr_certify.certify.box import Box
-from pcr_certify.certify.distribute import plan, run_work
-from pcr_certify.certify.search import Engine
+from pcr_certify.certify.engine import MapSpec
+from pcr_certify.certify.paver import cut_frontier, pave, search
 from pcr_certify.jobs import certify_robot, run_settings
 from pcr_certify.regions.checkpoint import checkpoint_path
-from pcr_certify.regions.mapfile import leaf_json, read_map
-
+from pcr_certify.regions.mapfile import load_map, make_map, write_map
+from pcr_certify.regions.verify import CheckerSpec, verify_document
 from tests.helpers import EXAMPLES, ROOT, reference_robot
 
 BOX = Box((-0.006, -0.006, -0.06), (0.006, 0.006, 0.06))
 EPS = tuple(w / 4 for w in BOX.widths)
 
 
-def leaves_text(leaves) -> str:
-    return json.dumps([leaf_json(lf) for lf in leaves])
-
-
-def without_timing(doc: dict) -> dict:
-    doc = dict(doc)
-    doc["run"] = {k: v for k, v in doc["run"].items() if k != "seconds"}
-    return doc
+def map_bytes(m, tmp_path, name) -> bytes:
+    """The map's leaves and tables as written (timing left out): what 'the same map' means."""
+    m.run = {k: v for k, v in m.run.items() if k != "seconds"}
+    path = tmp_path / name
+    write_map(path, m)
+    return path.read_bytes()
 
 
 @pytest.fixture(scope="module")
@@ -40,44 +37,52 @@ def frr():
     return reference_robot("FRR")
 
 
+def spec_for(robot, box=BOX, eps=EPS):
+    return MapSpec(robot, run_settings(box, eps), box, CheckerSpec(robot, box, None, False, 127 / 256))
+
+
 @pytest.fixture(scope="module")
 def serial_leaves(frr):
-    """The reference: the whole search depth-first in this process, no frontier, no pool."""
-    engine = Engine(frr, run_settings(BOX, EPS))
-    return leaves_text(engine.run(BOX))
+    """The reference: the whole search from the root in this process, no frontier, no pool."""
+    spec = spec_for(frr)
+    problem = spec.build()
+    from pcr_certify.certify.box import depths_for
+    from pcr_certify.certify.paver import tree_order
+
+    leaves, _, _ = search(problem, problem.root(BOX), depths_for(BOX, EPS))
+    return tree_order(leaves)
 
 
 def test_two_workers_give_the_map_of_one(frr, serial_leaves):
-    _, one, stats_one = certify_robot(frr, BOX, EPS, workers=1)
-    _, two, stats_two = certify_robot(frr, BOX, EPS, workers=2)
-    assert leaves_text(one) == serial_leaves
-    assert leaves_text(two) == serial_leaves
+    one, stats_one = certify_robot(frr, BOX, EPS, workers=1)
+    two, stats_two = certify_robot(frr, BOX, EPS, workers=2)
+    assert one.leaves == serial_leaves
+    assert two.leaves == serial_leaves
     assert stats_one["boxes"] == stats_two["boxes"]
 
 
 def test_subtrees_finishing_in_any_order_give_the_same_map(frr, serial_leaves):
-    work = plan(frr, run_settings(BOX, EPS), BOX, workers=2)
-    assert len(work.nodes) > 2
+    """An executor that runs the subtrees at once but hands the results back shuffled."""
+    from concurrent.futures import Future
+
+    import pcr_certify.certify.paver as paver
 
     class Shuffled:
-        """An executor that runs the subtrees at once but hands the results back shuffled."""
+        workers = 2
 
         def submit(self, fn, *args):
-            from concurrent.futures import Future
-
             f = Future()
             f.set_result(fn(*args))
             return f
 
-    import pcr_certify.certify.distribute as distribute
-
-    original = distribute._as_completed
-    distribute._as_completed = lambda executor, futures: random.Random(7).sample(list(futures), len(futures))
+    original = paver.as_completed
+    paver.as_completed = lambda executor, futures: random.Random(7).sample(list(futures), len(futures))
     try:
-        leaves, _ = run_work(work, Shuffled())
+        paving = pave(spec_for(frr), BOX, EPS, executor=Shuffled())
     finally:
-        distribute._as_completed = original
-    assert leaves_text(leaves) == serial_leaves
+        paver.as_completed = original
+    assert len(paving.subtrees) > 2
+    assert paving.leaves == serial_leaves
 
 
 dask_distributed = pytest.importorskip("dask.distributed")
@@ -93,32 +98,36 @@ def cluster():
 
 
 def test_dask_cluster_gives_the_same_map(frr, serial_leaves, cluster):
-    _, leaves, _ = certify_robot(frr, BOX, EPS, workers=2, scheduler=cluster.scheduler_address)
-    assert leaves_text(leaves) == serial_leaves
+    m, _ = certify_robot(frr, BOX, EPS, workers=2, scheduler=cluster.scheduler_address)
+    assert m.leaves == serial_leaves
 
 
 def test_a_lost_dask_worker_costs_only_its_subtree(frr, serial_leaves, cluster):
     from dask.distributed import Client
 
     with Client(cluster.scheduler_address) as client:
+        client.workers = 2
         pids = client.run(os.getpid)
         victim = sorted(pids.values())[0]
         killed = []
 
-        def kill_one(work):
+        def kill_one(paving):
             if not killed:            # after the first subtree is back: the others are in flight
                 os.kill(victim, signal.SIGKILL)
                 killed.append(victim)
 
-        work = plan(frr, run_settings(BOX, EPS), BOX, workers=2)
-        leaves, _ = run_work(work, client, on_done=kill_one)
+        paving = pave(spec_for(frr), BOX, EPS, executor=client, on_subtree=kill_one)
         assert killed
-        assert leaves_text(leaves) == serial_leaves
+        assert paving.leaves == serial_leaves
         client.wait_for_workers(2, timeout=60)     # the nanny restarts it for the next test
 
 
 def test_a_run_killed_at_a_random_moment_resumes_to_the_same_map(tmp_path):
-    """SIGKILL mid-run, then --resume: the map equals an uninterrupted run's; no torn file remains."""
+    """SIGKILL mid-run, then --resume: the map equals an uninterrupted run's; no torn file remains.
+
+    The checkpoint left behind is a partial map: it is read as data (never
+    unpickled) and its finished leaves verify.
+    """
     robot = str(EXAMPLES / "3-FRR.toml")
     box = ["0.0", "0.008", "-0.008", "0.0", "0.0", "0.08"]
     eps = ["0.002", "0.002", "0.02"]
@@ -136,32 +145,54 @@ def test_a_run_killed_at_a_random_moment_resumes_to_the_same_map(tmp_path):
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     if resumed.exists():           # it finished before the kill: still a whole map
-        read_map(resumed)
+        load_map(resumed)
     leftovers = [p.name for p in tmp_path.iterdir() if p.name.endswith(".tmp")]
     assert not leftovers or all(p.startswith(".") for p in leftovers)   # temporaries never take the final name
     checkpoint = checkpoint_path(resumed)
-    if checkpoint.exists():         # whatever moment the kill came, the checkpoint is whole
-        assert pickle.loads(checkpoint.read_bytes())["format"] == "pcr-certify-checkpoint/1"
+    if checkpoint.exists():         # whatever moment the kill came, the checkpoint is a whole partial map
+        partial = load_map(checkpoint)
+        assert partial.partial is not None
+        verify_document(partial)
     subprocess.run([*cmd, "--out", str(resumed), "--resume"], check=True, env=env, capture_output=True)
-    assert without_timing(read_map(resumed)) == without_timing(read_map(whole))
+    a, b = load_map(resumed), load_map(whole)
+    assert a.leaves == b.leaves
+    assert {k: v for k, v in a.run.items() if k != "seconds"} == {k: v for k, v in b.run.items() if k != "seconds"}
     assert not checkpoint_path(resumed).exists()
 
 
 def test_a_damaged_or_foreign_checkpoint_is_refused_in_one_line(tmp_path, capsys):
     from pcr_certify.cli import main
-    from pcr_certify.regions.checkpoint import save_checkpoint
 
     out = tmp_path / "m.json"
     args = ["run", str(EXAMPLES / "3-FRR.toml"), "--box", "-0.004", "0.004", "-0.004", "0.004", "-0.04", "0.04",
             "--eps", "0.5", "--workers", "1", "--quiet", "--out", str(out), "--resume"]
-    checkpoint_path(out).write_bytes(b"\x80\x05 not a pickle")
+    checkpoint_path(out).write_bytes(b"\x80\x05 not a map")
     assert main(args) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "checkpoint" in err[0]
     robot = reference_robot("FRR")
     box = Box((-0.004, -0.004, -0.04), (0.004, 0.004, 0.04))
-    save_checkpoint(checkpoint_path(out), plan(robot, run_settings(box, tuple(w / 4 for w in box.widths)), box))
-    assert main(args) == 2                      # eps differs: another run's work
+    settings = run_settings(box, tuple(w / 4 for w in box.widths))           # another eps: another run's work
+    problem = MapSpec(robot, settings, box).build()
+    from pcr_certify.certify.box import depths_for
+
+    leaves, nodes, _ = cut_frontier(problem, box, depths_for(box, settings.eps), 4)
+    partial = make_map(robot, box, settings, leaves, {"boxes": 0, "leaves": len(leaves), "seconds": None,
+                                                      "stopped_early": None}, "0", "2",
+                       partial={"frontier": [n.box.path for n in nodes], "done": []})
+    write_map(checkpoint_path(out), partial)
+    assert main(args) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "settings" in err[0]
     assert not out.exists()
+
+
+def test_resume_reads_no_pickle(tmp_path):
+    """A checkpoint is a map: nothing in resuming one can run code (no pickle anywhere in the reader)."""
+    import ast
+
+    for module in ("regions/checkpoint.py", "regions/mapfile.py", "app/jobs.py"):
+        tree = ast.parse((ROOT / module).read_text())
+        names = {n.names[0].name for n in ast.walk(tree) if isinstance(n, (ast.Import, ast.ImportFrom))} | \
+            {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)}
+        assert not {"pickle", "dill", "cloudpickle"} & names, module
