@@ -128,7 +128,7 @@ def _folds_change_counts(leaves) -> dict:
     folds = [(lf, c) for lf in leaves for leg in lf.legs for c in leg if c.kind == FOLD]
     if not folds:
         return _claim(claim, "Sec. 4.2, Fig. 14", UNTESTABLE, "no fold proven inside X0")
-    bad = [(lf, c) for lf, c in folds if c.witness is None or c.witness[0][1] == c.witness[1][1]]
+    bad = [(lf, c) for lf, c in folds if c.witness is None or c.witness[0].count == c.witness[1].count]
     if bad:
         lf, c = bad[0]
         return _claim(claim, "Sec. 4.2, Fig. 14", CONTRADICTED, f"leaf {lf.box.path!r}: a fold without a count change")

@@ -169,7 +169,7 @@ def _fold_bound(aspect, leaves, witnesses, on_zone, candidates, reach):
         q = on_zone(face)
         if q is None:
             continue
-        stored = [tuple(p) for p, count in (fold.witness or ()) if count == 0 and on_zone((p, p)) == tuple(p)]
+        stored = [tuple(w.pose) for w in (fold.witness or ()) if w.count == 0 and on_zone((w.pose, w.pose)) == tuple(w.pose)]
         # nearest first: the first pose proven root-free gives this wall's bound
         for p0 in sorted(set(stored) | set(candidates(leaves[m].box)), key=lambda p: reach(q, p)):
             if witnesses.no_root_at(leg, fold, p0):

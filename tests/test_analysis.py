@@ -10,7 +10,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from pcr_certify.certify.box import Box
-from pcr_certify.certify.data import Cell, Leaf, ModeResult
+from pcr_certify.certify.data import Cell, Leaf, ModeResult, RootCount
 from pcr_certify.cli import main
 from pcr_certify.jobs import certify_robot
 from pcr_certify.regions.aspect import FaceIndex, aspect_from, continued_cell, home_aspect
@@ -28,9 +28,10 @@ BOX = Box((-0.02, -0.02, -0.2), (0.02, 0.02, 0.2))
 @pytest.fixture(scope="module")
 def rfr():
     robot = reference_robot("RFR")
-    doc, leaves, _ = certify_robot(robot, BOX, tuple(w / 8 for w in BOX.widths), workers=1)
+    m, _ = certify_robot(robot, BOX, tuple(w / 8 for w in BOX.widths), workers=1)
+    leaves = m.leaves
     asp = home_aspect(robot, leaves, BOX)
-    return robot, doc, leaves, asp, zones(robot, asp, leaves, BOX)
+    return robot, m, leaves, asp, zones(robot, asp, leaves, BOX)
 
 
 # -- the face-continuity rule ---------------------------------------------------------
@@ -193,7 +194,8 @@ def test_rfr_fold_claim_is_confirmed_on_a_real_map_and_refuted_by_a_fold_away_fr
         any(c.kind == "unresolved" for lf in leaves for leg in lf.legs for c in leg)
     assert verdicts["3-RFR: type I singularities at kappa_i = 0 (straight link)"] == (
         "not contradicted on X0" if undecided else "confirmed on X0")
-    fake = Leaf(BOX, [[Cell(1.0, 2.0, "fold", 0, None, (((0, 0, 0), 0), ((0, 0, 0), 2)))]] * 3, [], 53)
+    fake = Leaf(BOX, [[Cell(1.0, 2.0, "fold", 0, None, (RootCount((0, 0, 0), 0), RootCount((0, 0, 0), 2)))]] * 3, [],
+                53)
     verdicts = {c["claim"]: c["verdict"] for c in check_claims(robot, [fake])}
     assert verdicts["3-RFR: type I singularities at kappa_i = 0 (straight link)"] == "contradicted"
 
@@ -209,9 +211,9 @@ def test_a_proven_type2_leaf_contradicts_no_type2_claims():
 # -- the report and the commands ---------------------------------------------------------
 
 def test_report_has_every_section_and_embedded_pictures(rfr, tmp_path):
-    _, doc, _, _, _ = rfr
+    _, m, _, _, _ = rfr
     out = tmp_path / "r.html"
-    write_report(analyse(doc, "m.json"), out)
+    write_report(analyse(m), out)
     text = html.unescape(out.read_text())
     for head in ("Robot", "Run", "Verification", "Volumes", "Home aspect", "Singularity-free zones",
                  "The paper's claims", "Pictures"):
@@ -237,17 +239,15 @@ def reference_robot_path(word):
 
 
 def test_report_of_a_tampered_map_says_rejected(rfr, tmp_path):
-    import copy
+    import json
 
-    _, doc, _, _, _ = rfr
-    bad = copy.deepcopy(doc)
-    n = next(i for i, lf in enumerate(bad["leaves"]) if any(m["status"] == "type2" for m in lf["modes"]))
-    for m in bad["leaves"][n]["modes"]:
-        if m["status"] == "type2":
-            m["status"], m["sign"] = "regular", 1
-            m.pop("witness")
-            break
+    _, m, _, _, _ = rfr
     p = tmp_path / "bad.json"
-    write_map(p, bad)
+    write_map(p, m)
+    lines = [json.loads(line) for line in p.read_text().splitlines()]
+    leaf = next(r for r in lines[1:] if r[0] == "F" and any(md[0] == "type2" for md in r[4]))
+    n = next(i for i, md in enumerate(leaf[4]) if md[0] == "type2")
+    leaf[4][n] = ["regular", 1, 0]          # a proven sign change called regular, on some other proof
+    p.write_text("\n".join(json.dumps(r) for r in lines) + "\n")
     assert main(["report", str(p), "--out", str(tmp_path / "bad.html")]) == 1
     assert "REJECTED" in (tmp_path / "bad.html").read_text()

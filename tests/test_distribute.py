@@ -10,7 +10,6 @@ import sys
 import time
 
 import pytest
-
 from pcr_certify.certify.box import Box
 from pcr_certify.certify.engine import MapSpec
 from pcr_certify.certify.paver import cut_frontier, pave, search
@@ -18,6 +17,7 @@ from pcr_certify.jobs import certify_robot, run_settings
 from pcr_certify.regions.checkpoint import checkpoint_path
 from pcr_certify.regions.mapfile import load_map, make_map, write_map
 from pcr_certify.regions.verify import CheckerSpec, verify_document
+
 from tests.helpers import EXAMPLES, ROOT, reference_robot
 
 BOX = Box((-0.006, -0.006, -0.06), (0.006, 0.006, 0.06))

@@ -11,7 +11,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from pcr_certify.certify.box import Box
 from pcr_certify.jobs import certify_robot
-from pcr_certify.regions.mapfile import read_map, robot_from_map, write_map
+from pcr_certify.regions.mapfile import load_map, write_map
 from pcr_certify.regions.verify import verify_document
 from pcr_certify.symbolic.postures import det_J, leg_roots
 
@@ -37,8 +37,8 @@ def toleranced(robot, rel=0.0005, coordinate=0.00005):
 @functools.lru_cache(maxsize=None)
 def tolerance_map(word):
     robot = toleranced(reference_robot(word))
-    doc, leaves, _ = certify_robot(robot, BOX, tuple(w / 4 for w in BOX.widths))
-    return robot, doc, leaves
+    m, _ = certify_robot(robot, BOX, tuple(w / 4 for w in BOX.widths))
+    return robot, m, m.leaves
 
 
 def sampled_robot(robot, fractions):
@@ -93,14 +93,14 @@ def test_every_robot_inside_the_tolerances_obeys_the_map(word, data):
 
 
 def test_tolerances_survive_the_map_and_the_verifier_checks_them(tmp_path):
-    robot, doc, _ = tolerance_map("FRR")
+    robot, m, _ = tolerance_map("FRR")
     path = tmp_path / "m.json"
-    write_map(path, doc)
-    back = robot_from_map(read_map(path)["robot"], path)
+    write_map(path, m)
+    back = load_map(path).robot
     for mine, theirs in zip(robot.legs, back.legs):
         assert theirs.tolerances == mine.tolerances and theirs.parameter_ranges() == mine.parameter_ranges()
         assert theirs.k_range == mine.k_range
-    verify_document(read_map(path), path)
+    verify_document(load_map(path))
 
 
 def test_a_robot_file_with_tolerances_runs_end_to_end(tmp_path, capsys):
@@ -119,7 +119,7 @@ def test_a_robot_file_with_tolerances_runs_end_to_end(tmp_path, capsys):
     assert main(["run", str(robot_file), "--box", "-0.004", "0.004", "-0.004", "0.004", "-0.04", "0.04",
                  "--eps", "0.5", "--quiet", "--workers", "1", "--out", str(m)]) == 0
     assert main(["verify", str(m), "--workers", "1"]) == 0
-    robot = robot_from_map(read_map(m)["robot"], m)
+    robot = load_map(m).robot
     names = {name for leg in robot.legs for name, _, _ in leg.tolerances}
     assert {"l", "L", "ax", "ay", "bx", "by"} <= names
     lo, hi = next((lo, hi) for name, lo, hi in robot.legs[0].tolerances if name == "l")

@@ -12,12 +12,12 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-
 from pcr_certify.certify.box import Box
 from pcr_certify.cli import main
 from pcr_certify.jobs import certify_robot
 from pcr_certify.regions.mapfile import load_map, stream_map, write_map
 from pcr_certify.regions.verify import VerifyError, verify_document
+
 from tests.helpers import EXAMPLES, reference_robot
 from tests.strategies import cases
 
@@ -69,7 +69,7 @@ def first(recs, tag, pred=lambda r: True):
 
 
 def leaf_mode(recs, status):
-    for n, r in enumerate(recs):
+    for r in recs:
         if r[0] == "F":
             for m in r[4]:
                 if m[0] == status:
