@@ -127,7 +127,7 @@ def cmd_run(args) -> int:
 
     robot = _robot(args.robot)
     if args.type2_only:
-        from pcr_certify.certify.enclosure import pose_only
+        from pcr_certify.certify.kernel import pose_only
 
         if not pose_only(robot):
             raise UserError(f"--type2-only: expected a design whose det J ignores the postures "

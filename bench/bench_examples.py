@@ -23,7 +23,7 @@ sys.path.insert(0, str(ROOT))
 DESIGNS = ["RFR", "RRF", "RFP", "RPF", "PFR", "PRF", "FRR", "FRP", "FPR"]
 
 
-def one(word: str, eps_fraction: float | None):
+def one(word: str, eps_fraction: float | None, workers: int = 1):
     from pcr_certify.certify.box import Box
     from pcr_certify.jobs import DEFAULT_EPS_FRACTION, certify_robot
     from pcr_certify.regions.robot_file import load_robot
@@ -33,8 +33,9 @@ def one(word: str, eps_fraction: float | None):
     root = Box(*zip(*robot.workspace))
     frac = eps_fraction or DEFAULT_EPS_FRACTION
     t = time.perf_counter()
-    doc, leaves, stats = certify_robot(robot, root, tuple(w * frac for w in root.widths))
+    m, stats = certify_robot(robot, root, tuple(w * frac for w in root.widths), workers=workers)
     seconds = time.perf_counter() - t
+    leaves = m.leaves
     v = volumes(leaves, root.volume())
     return {"design": robot.design_name, "seconds": seconds, "boxes": stats["boxes"], "leaves": len(leaves),
             "undecided_leaves": float(v["by_leaf"].get("undecided", 0)),

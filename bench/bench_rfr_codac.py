@@ -59,8 +59,9 @@ def codac(box, eps) -> dict:
 def ours(robot, box, eps) -> dict:
     root = Box(*zip(*box))
     t = time.perf_counter()
-    doc, leaves, stats = certify_robot(robot, root, eps, type2_only=True)
+    m, stats = certify_robot(robot, root, eps, type2_only=True)
     seconds = time.perf_counter() - t
+    leaves = m.leaves
     vol = {s: Fraction(0) for s in ("regular", "type2", "undecided")}
     V = root.volume()
     for lf in leaves:

@@ -19,12 +19,13 @@
   ignores the postures (3-RFR, 3-RFP, 3-PFR): det J's sign alone, steered by
   floats on whole batches of boxes.
 
-Every claim is an Arb proof whose certificate goes into the leaf
-(``certify.data``: leg boxes, hulls, cover pieces, witnesses); before a leaf
-leaves the engine the independent checker (``spec.checker``, wired in by the
-application) re-proves it exactly as ``verify`` will, and a claim it cannot
-re-prove is strengthened (a finer cover) or withdrawn, so an honest map
-always verifies.  Floats only choose where to cut and what to try.
+Every claim is decided by the proof kernel (``certify.kernel``) from the
+certificate that goes into the leaf (``certify.data``: leg boxes, hulls,
+root intervals, cover pieces, witnesses); the engine only searches for
+certificates worth proving, steered by floats.  Before a leaf leaves the
+engine the checker (``spec.checker``, wired in by the application, sharing
+the kernel and its memos) checks the whole leaf as ``verify`` will, and
+anything it refuses is withdrawn, so an honest map always verifies.
 """
 
 from __future__ import annotations
@@ -34,14 +35,14 @@ from itertools import product
 
 import numpy as np
 from flint import arb
-from pcr_certify.symbolic._generated import det3
+from pcr_certify.symbolic._generated import LEGS, det3
 from pcr_certify.symbolic.numeric import NUMPY
 from pcr_certify.symbolic.robot import Robot
 
-from .box import Box, depths_for
+from .box import SPLIT_RATIO, Box, depths_for
 from .data import FINAL, Cell, CellKind, Leaf, ModeResult, Piece, PointProof, Settings, SignProof, Status, open_cells, same_root
-from .enclosure import LegEnclosures, PoseDetJ, branch, det_range, pose_only
-from .interval import ARB, ball, midpoint, precision, sign
+from .interval import midpoint, precision, sign
+from .kernel import Kernel, pose_only
 from .legs import LegAtlas, LegCertifier, WBox, contains, outward
 from .paver import Node, Split
 
@@ -82,10 +83,11 @@ def _unresolved_measure(cells) -> float:
 
 
 class _Checked:
-    """The injected checker, or a stand-in that accepts everything (engine tests without a checker)."""
+    """The proof kernel, and the injected leaf checker (None: engine tests of the search alone)."""
 
-    def __init__(self, spec):
-        self.checker = spec.build() if spec is not None else None
+    def __init__(self, spec: MapSpec):
+        self.kernel = Kernel(spec.robot, spec.root, SPLIT_RATIO)
+        self.checker = spec.checker.build(self.kernel) if spec.checker is not None else None
 
     def leaf(self, leaf: Leaf):
         """None if the checker accepts the leaf, else its Rejection."""
@@ -100,7 +102,17 @@ class _Checked:
         return None
 
     def sign_proof(self, proof: SignProof) -> bool:
-        return self.checker is None or not self.checker.sign_proof(proof)
+        """The kernel proves det J's sign as the proof certifies it."""
+        return not self.kernel.sign_proof(proof)
+
+    def cells(self, i: int, cells: tuple) -> tuple:
+        """Leg i's cells with any the kernel does not prove made unresolved (decided once per cell)."""
+        out = []
+        for c in cells:
+            if c.kind in (CellKind.FREE, CellKind.POSTURE) and self.kernel.cell(i, c):
+                c = Cell(c.lo, c.hi, CellKind.UNRESOLVED, over=c.over)
+            out.append(c)
+        return tuple(out)
 
 
 class ModeProblem:
@@ -112,14 +124,14 @@ class ModeProblem:
         self.settings = spec.settings
         self.bits = spec.settings.precision
         self.depths = depths_for(spec.root, spec.settings.eps)
-        self.legs = [LegCertifier(leg) for leg in spec.robot.legs]
-        self.enc = [LegEnclosures(leg) for leg in spec.robot.legs]
+        self.check = _Checked(spec)
+        self.kernel = self.check.kernel
+        self.legs = [LegCertifier(leg, enc=enc) for leg, enc in zip(spec.robot.legs, self.kernel.legs)]
         self.pose_only = pose_only(spec.robot)
-        self.pose_det = PoseDetJ(spec.robot) if self.pose_only else None
-        self.check = _Checked(spec.checker)
-        root_ctx = WBox.of_box(spec.root)
+        self.floats = PoseDetFloats(spec.robot) if self.pose_only else None
+        self._validated_cells: dict = {}
         with precision(self.bits):
-            self.atlases = [LegAtlas(c, _widened(outward(c.ev.image(root_ctx)))) for c in self.legs]
+            self.atlases = [LegAtlas(c, _widened(outward(c.ev.image(spec.root)))) for c in self.legs]
 
     # -- the paver's interface ---------------------------------------------------------------
     def root(self, box: Box) -> Node:
@@ -187,18 +199,27 @@ class ModeProblem:
     def _cells(self, i: int, ctx: WBox, parent, finest: bool, box: Box) -> tuple:
         """Leg i's cells over the box: the parent's while they are final, else the atlas's (finer)."""
         leg = self.legs[i]
-        image = leg.ev.image(ctx)
+        image = leg.ev.image(box)
         valid = parent is not None and all(c.over is None or contains(c.over, image) for c in parent)
         if valid and _unresolved_measure(parent) == 0:
             return parent
         cells = self.atlases[i].cells(image)
+        cells = None if cells is None else self._proven_cells(i, cells)
         if cells is None or (valid and _unresolved_measure(cells) > _unresolved_measure(parent)):
-            cells = parent if valid else self.atlases[i].exact(image)
+            cells = parent if valid else self._proven_cells(i, self.atlases[i].exact(image))
         if finest and _unresolved_measure(cells) > 0:
-            cells = self.atlases[i].exact(image, start=cells)
+            cells = self._proven_cells(i, self.atlases[i].exact(image, start=cells))
             if _unresolved_measure(cells) > 0:
                 cells = tuple(leg.prove_presence(box, list(cells)))
         return tuple(cells)
+
+    def _proven_cells(self, i: int, cells: tuple) -> tuple:
+        """The atlas's proposal as the kernel proves it (once per proposal)."""
+        key = (i, id(cells))
+        got = self._validated_cells.get(key)
+        if got is None or got[0] is not cells:
+            got = self._validated_cells[key] = (cells, self.check.cells(i, cells))
+        return got[1]
 
     def _modes(self, legs):
         """(postures, cells) of every wanted mode: one open cell per leg."""
@@ -230,7 +251,7 @@ class ModeProblem:
             return ModeResult(idx, Status.LIMIT)
         if UNRESOLVED in kinds:
             return ModeResult(idx, Status.UNDECIDED)
-        limits = [self._stroke(i, c, ctx) for i, c in enumerate(cells)]
+        limits = [self._stroke(i, c, box) for i, c in enumerate(cells)]
         if Status.UNREACHABLE in limits:
             return ModeResult(idx, Status.UNREACHABLE)
         if Status.UNDECIDED in limits:
@@ -246,28 +267,29 @@ class ModeProblem:
 
     # -- det J ---------------------------------------------------------------------------------
     def _pose_det_claim(self, box: Box, finest: bool, bits: int, hints, covers: bool) -> ModeResult:
-        f = self.pose_det
-        D = f.over(box, finest)
-        s = sign(D)
-        if s:
-            proof = SignProof(box.path, None, s, precision=bits)
-            if self.check.sign_proof(proof):
-                return ModeResult(None, Status.REGULAR, s, proof=proof)
-        if not finest:
-            hints.append(_det_hint(f, box))
-            return ModeResult(None, Status.UNDECIDED)
         pts = _grid(box)
-        values = f.floats(*np.asarray(pts).T)
+        values = self.floats(*np.asarray(pts).T)
+        D = None
+        if values.min() > 0 or values.max() < 0 or finest:
+            D = self.kernel.pose_det.over(box)
+            s = sign(D)
+            if s:
+                proof = SignProof(box.path, None, s, precision=bits)
+                if self.check.sign_proof(proof):
+                    return ModeResult(None, Status.REGULAR, s, proof=proof)
+        if not finest:
+            hints.append(_variation(values))
+            return ModeResult(None, Status.UNDECIDED)
         if values.min() < 0 < values.max():
             hi_p, lo_p = tuple(pts[int(values.argmax())]), tuple(pts[int(values.argmin())])
-            if sign(f.at(hi_p)) == 1 and sign(f.at(lo_p)) == -1:
+            if self.kernel.point_det_sign(hi_p) == 1 and self.kernel.point_det_sign(lo_p) == -1:
                 return ModeResult(None, Status.TYPE2, witness=((hi_p, 1), (lo_p, -1)),
                                   proof=(PointProof(hi_p, 1), PointProof(lo_p, -1)))
             return ModeResult(None, Status.UNDECIDED)
         if not covers or not _cover_worth(values, D):
             return ModeResult(None, Status.UNDECIDED)
         want = 1 if values[0] > 0 else -1
-        pieces = _cover_pieces(box, lambda sub: sign(f.over(sub, True)) == want)
+        pieces = _cover_pieces(box, lambda sub: self.kernel.pose_det_sign(sub) == want)
         if pieces is not None:
             proof = SignProof(box.path, None, want, tuple(Piece(p) for p in pieces), precision=bits)
             if self.check.sign_proof(proof):
@@ -275,35 +297,26 @@ class ModeProblem:
         return ModeResult(None, Status.UNDECIDED)
 
     def _hull(self, i: int, cell: Cell, sub: Box, cache, start=None) -> tuple:
-        """(hull over the box, root interval at its centre) of leg i's posture in a cell."""
+        """(hull over the box, root interval at its centre) of leg i's posture in a cell: proposals."""
         key = (i, cell, sub.lo, sub.hi)
         if key not in cache:
             leg = self.legs[i]
-            ctx = WBox.of_box(sub)
-            image = WBox.of_leg_box(outward(leg.ev.image(ctx)))
+            image = WBox.of_balls(leg.ev.image(sub))          # as the kernel checks the hull
             hull = leg.hull(image, cell, start)
             root = leg.root_at(sub.centre, replace(cell, tight=hull))
             cache[key] = (hull, root)
         return cache[key]
 
-    def _branch(self, i: int, cell: Cell, sub: Box, cache, start=None):
-        """Leg i's rows of J along its posture over a box (shared by every mode with this posture)."""
-        key = ("branch", i, cell, sub.lo, sub.hi)
-        if key not in cache:
-            hull, root = self._hull(i, cell, sub, cache, start)
-            ctx = WBox.of_box(sub)
-            cache[key] = (branch(self.enc[i], ctx.X, ctx.centre, ctx.deltas, hull, ball(*root)), hull, root)
-        return cache[key]
-
     def _det_on(self, cells, sub: Box, cache, within: Box | None = None) -> tuple[arb, tuple, Piece]:
-        """det J over a box along the postures, with the piece that certifies it.
+        """det J over a box along the postures (the kernel's enclosure), with the piece that certifies it.
 
         ``within``: a box holding ``sub`` whose hulls are known (a cover piece's leaf).
         """
         starts = [None] * 3 if within is None else [self._hull(i, c, within, cache)[0] for i, c in enumerate(cells)]
-        got = [self._branch(i, c, sub, cache, start) for (i, c), start in zip(enumerate(cells), starts)]
-        D, grad = det_range(tuple(b for b, _, _ in got), WBox.of_box(sub).deltas)
-        return D, grad, Piece("", tuple(h for _, h, _ in got), tuple(r for _, _, r in got))
+        got = [self._hull(i, c, sub, cache, start) for (i, c), start in zip(enumerate(cells), starts)]
+        piece = Piece("", tuple(h for h, _ in got), tuple(r for _, r in got))
+        D, grad = self.kernel.det_enclosure(cells, piece.hulls, piece.roots, sub, cache)
+        return D, grad, piece
 
     def _det_claim(self, idx, cells, box: Box, ctx: WBox, cache, finest, bits, hints, covers) -> ModeResult:
         """det J along the mode's postures: floats on a 27-point grid first, then Arb where they promise a proof.
@@ -374,22 +387,12 @@ class ModeProblem:
 
     def _point_proof(self, cells, pose, want: int) -> PointProof | None:
         roots = tuple(self.legs[i].root_at(pose, c) for i, c in enumerate(cells))
-        P = tuple(arb(v) for v in pose)
-        rows = []
-        for i, (lo, hi) in enumerate(roots):
-            g = self.enc[i].gradient(*P, ball(lo, hi))
-            rows += [self.enc[i].factor * g[1 + j] for j in range(3)]
-        return PointProof(tuple(pose), want, roots) if sign(det3(ARB, *rows)) == want else None
+        return PointProof(tuple(pose), want, roots) if self.kernel.point_det_sign(pose, cells, roots) == want else None
 
-    def _stroke(self, i: int, cell: Cell, ctx: WBox) -> Status:
-        limits = self.robot.legs[i].stroke_limits
-        if limits is None:
+    def _stroke(self, i: int, cell: Cell, box: Box) -> Status:
+        if self.kernel.stroke_inside(i, box, cell):
             return Status.REGULAR
-        s = self.enc[i].stroke_gradient(*ctx.X, ball(*(cell.tight or (cell.lo, cell.hi))))[0]
-        lo, hi = (arb(v) for v in limits)
-        if s > lo and s < hi:
-            return Status.REGULAR
-        if s < lo or s > hi:
+        if self.kernel.stroke_outside(i, box, cell):
             return Status.UNREACHABLE
         return Status.UNDECIDED
 
@@ -459,14 +462,6 @@ def _grid(box: Box) -> list[tuple[float, float, float]]:
     return [(x, y, p) for x in axes[0] for y in axes[1] for p in axes[2]]
 
 
-def _det_hint(f: PoseDetJ, box: Box) -> tuple[float, float, float]:
-    """How much det J varies along each axis over the box (floats on its 27-point grid)."""
-    pts = np.asarray(_grid(box))
-    v = f.floats(pts[:, 0], pts[:, 1], pts[:, 2]).reshape(3, 3, 3)
-    return (float(np.abs(v[2] - v[0]).mean()), float(np.abs(v[:, 2] - v[:, 0]).mean()),
-            float(np.abs(v[:, :, 2] - v[:, :, 0]).mean()))
-
-
 def _variation(values) -> tuple[float, float, float]:
     """Mean |change| of det J's 27 grid values across each axis (for choosing the cut)."""
     v = np.asarray(values).reshape(3, 3, 3)
@@ -517,6 +512,23 @@ CLEARANCE = 0.35   # float steering: try a proof when min |det J| > CLEARANCE * 
 _UNIT_GRID = np.array([(i, j, k) for i in range(3) for j in range(3) for k in range(3)], dtype=float) / 2.0
 
 
+class PoseDetFloats:
+    """det J of a pose-only design in floats, vectorised over arrays of poses (steering only)."""
+
+    def __init__(self, robot: Robot):
+        fns = LEGS[robot.design]
+        self.jacobian = fns.row_jacobian
+        self.params = [leg.parameters() for leg in robot.legs]
+
+    def __call__(self, x, y, phi) -> np.ndarray:
+        rows = []
+        with np.errstate(all="ignore"):
+            for ps in self.params:
+                r = self.jacobian(NUMPY, x, y, phi, 0.0, *ps)
+                rows += [np.broadcast_to(np.asarray(v, dtype=float), np.shape(x)) for v in r[:3]]
+            return det3(NUMPY, *rows)
+
+
 class DetSignProblem:
     """det J's sign over pose boxes, for designs where it is a function of the pose alone.
 
@@ -536,10 +548,10 @@ class DetSignProblem:
                              "3-RFR, 3-RFP or 3-PFR")
         self.spec = spec
         self.bits = spec.settings.precision
-        self.f = PoseDetJ(spec.robot)
-        self.check = _Checked(spec.checker)
+        self.floats = PoseDetFloats(spec.robot)
+        self.check = _Checked(spec)
+        self.kernel = self.check.kernel
         self.depths = depths_for(spec.root, spec.settings.eps)
-        self.points: dict = {}          # pose -> proven sign of det J there (0: not proven)
 
     def root(self, box: Box) -> Node:
         return Node(box)
@@ -554,7 +566,7 @@ class DetSignProblem:
         pts = lo[:, None, :] + (hi - lo)[:, None, :] * _UNIT_GRID[None, :, :]
         for a in range(3):           # the grid's ends are the box's exact bounds: witnesses are poses of the box
             pts[:, _UNIT_GRID[:, a] == 1.0, a] = hi[:, None, a]
-        values = self.f.floats(pts[..., 0], pts[..., 1], pts[..., 2])
+        values = self.floats(pts[..., 0], pts[..., 1], pts[..., 2])
         vmin, vmax = values.min(axis=1), values.max(axis=1)
         v = values.reshape(-1, 3, 3, 3)
         variation = np.stack([np.abs(v[:, 2] - v[:, 0]).mean(axis=(1, 2)), np.abs(v[:, :, 2] - v[:, :, 0]).mean(axis=(1, 2)),
@@ -569,7 +581,7 @@ class DetSignProblem:
         if vmin > 0 or vmax < 0:
             clearance = min(abs(vmin), abs(vmax)) / (vmax - vmin + 1e-300)
             if finest or clearance > CLEARANCE:
-                s = sign(self.f.over(box, finest))
+                s = self.kernel.pose_det_sign(box)
                 if s:
                     proof = SignProof(box.path, None, s, precision=self.bits)
                     if self.check.sign_proof(proof):
@@ -585,12 +597,7 @@ class DetSignProblem:
         return Split(axis)
 
     def _point_sign(self, pose) -> int:
-        s = self.points.get(pose)
-        if s is None:
-            s = self.points[pose] = sign(self.f.at(pose))
-            if len(self.points) > 1_000_000:
-                self.points.clear()
-        return s
+        return self.kernel.point_det_sign(pose)
 
     def _type2(self, box: Box, hi_p, lo_p) -> Leaf:
         m = ModeResult(None, Status.TYPE2, witness=((hi_p, 1), (lo_p, -1)),
@@ -607,14 +614,14 @@ class DetSignProblem:
         t = np.linspace(0.0, 1.0, 5)
         axes = [np.concatenate([lo + (hi - lo) * t[:-1], [hi]]) for lo, hi in zip(box.lo, box.hi)]
         grid = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
-        v = self.f.floats(grid[:, 0], grid[:, 1], grid[:, 2])
+        v = self.floats(grid[:, 0], grid[:, 1], grid[:, 2])
         if v.min() < 0 < v.max():
             hi_p, lo_p = tuple(map(float, grid[v.argmax()])), tuple(map(float, grid[v.argmin()]))
             if self._point_sign(hi_p) == 1 and self._point_sign(lo_p) == -1:
                 return self._type2(box, hi_p, lo_p)
             return self._leaf(box, ModeResult(None, Status.UNDECIDED))
         want = 1 if values[0] > 0 else -1
-        pieces = _cover_pieces(box, lambda sub: sign(self.f.over(sub, True)) == want)
+        pieces = _cover_pieces(box, lambda sub: self.kernel.pose_det_sign(sub) == want)
         if pieces is not None:
             proof = SignProof(box.path, None, want, tuple(Piece(p) for p in pieces), precision=self.bits)
             if self.check.sign_proof(proof):

@@ -44,6 +44,7 @@ from pcr_certify.symbolic.robot import Leg
 from .box import Box
 from .data import Cell, CellKind, LegBox, RootCount
 from .interval import ARB, ball, lower, midpoint, sign, upper
+from .kernel import LegEnclosures
 
 __all__ = ["WBox", "LegEvaluator", "LegCertifier", "LegAtlas", "end_sign", "merge_unresolved"]
 
@@ -78,6 +79,13 @@ class WBox:
     def of_leg_box(cls, W: LegBox) -> "WBox":
         return cls.of(W.lo, W.hi)
 
+    @classmethod
+    def of_balls(cls, values: tuple[arb, ...]) -> "WBox":
+        """An image (balls) as the kernel takes it: the balls themselves, centred at their midpoints."""
+        centre = tuple(float(v.mid()) for v in values)
+        return cls(tuple(values), centre, tuple(v - c for v, c in zip(values, centre)),
+                   tuple(2 * float(v.rad()) for v in values))
+
 
 def outward(values: tuple[arb, ...]) -> LegBox:
     """The smallest box of doubles holding every ball."""
@@ -101,94 +109,50 @@ def contains(W: LegBox, values: tuple[arb, ...]) -> bool:
 
 
 class LegEvaluator:
-    """One leg's generated functions on balls, its parameters as balls (tolerances included)."""
+    """One leg's evaluations, through the proof kernel's (so the search decides exactly as the kernel checks)."""
 
-    def __init__(self, leg: Leg):
+    def __init__(self, leg: Leg, enc: LegEnclosures | None = None):
         self.leg = leg
+        self.enc = enc or LegEnclosures(leg)
         self.fns = LEGS[leg.word]
         self.dim = self.fns.leg_dim
-        self.params = tuple(ball(lo, hi) for lo, hi in leg.parameter_ranges())
+        self.params = self.enc.params
         self.nominal = leg.parameters()
-        p, q = self.fns.factor
-        self.factor = arb(p) / q
+        self.factor = self.enc.factor
 
-    # in the leg's own coordinates
+    def g(self, ctx: WBox, a: float, b: float) -> arb:
+        """g over W x [a, b] (the kernel's enclosure)."""
+        return self.enc.g_range(ctx.X, ctx.centre, a, b)
+
+    def gk(self, ctx: WBox, a: float, b: float) -> arb:
+        """dg/dk over W x [a, b] (the kernel's enclosure)."""
+        return self.enc.gk_range(ctx.X, ctx.centre, a, b)
+
     def gradient(self, W, K) -> tuple[arb, ...]:
-        """(g, dg/dw.., dg/dk) over the balls W x K."""
-        return tuple(map(_arb, self.fns.leg_closure_gradient(_M, *W, K, *self.params)))
+        """(g, dg/dw.., dg/dk) over the balls W x K, natural extension (steering and split heuristics)."""
+        return tuple(map(_arb, self.fns.leg_closure_gradient(ARB, *W, K, *self.params)))
 
     def hessian(self, W, K) -> tuple[arb, ...]:
-        return tuple(map(_arb, self.fns.leg_closure_hessian(_M, *W, K, *self.params)))
+        return tuple(map(_arb, self.fns.leg_closure_hessian(ARB, *W, K, *self.params)))
 
-    # the map from poses to the leg's coordinates
-    def image(self, ctx: WBox) -> tuple[arb, ...]:
-        """An enclosure of w over a pose box: natural extension met with the mean value form."""
-        jac = tuple(map(_arb, self.fns.leg_coordinates_jacobian(_M, *ctx.X, *self.params)))
-        at_c = self.image_at(ctx.centre)
-        out = []
-        for i in range(self.dim):
-            natural = jac[i]
-            grads = jac[self.dim + 3 * i: self.dim + 3 * i + 3]
-            mv = at_c[i] + sum((g * d for g, d in zip(grads, ctx.deltas)), arb(0))
-            out.append(natural.intersection(mv) if natural.overlaps(mv) else natural)
-        return tuple(out)
+    def image(self, box) -> tuple[arb, ...]:
+        """The kernel's enclosure of w over a pose box."""
+        return self.enc.image(box.lo, box.hi)
 
     def image_at(self, pose) -> tuple[arb, ...]:
-        w = self.fns.leg_coordinates(_M, *(arb(v) for v in pose), *self.params)
-        return tuple(map(_arb, w)) if isinstance(w, tuple) else (_arb(w),)
+        return self.enc.image_at(pose)
 
     def image_jacobian_floats(self, pose) -> np.ndarray:
         """dw/d(x, y, phi) at a pose, in floats (steering: which pose axis moves the leg most)."""
         jac = self.fns.leg_coordinates_jacobian(SCALAR, *pose, *self.nominal)
         return np.array(jac[self.dim:], dtype=float).reshape(self.dim, 3)
 
-    # in pose coordinates (points, steering)
-    def pose_gradient(self, pose_balls, K) -> tuple[arb, ...]:
-        return tuple(map(_arb, self.fns.closure_gradient(_M, *pose_balls, K, *self.params)))
 
-
-_M = ARB
-
-
-def _centred(at_centre: arb, gradient, deltas) -> arb:
-    total = at_centre
-    for g, d in zip(gradient, deltas):
-        total = total + g * d
-    return total
-
-
-def _meet(a: arb, b: arb) -> arb:
-    return a.intersection(b) if a.overlaps(b) else a
-
-
-class _Over:
-    """g~, its gradient and dg~/dk over one box W x K: natural extensions tightened by centred forms."""
-
-    def __init__(self, ev: LegEvaluator, ctx: WBox, K: arb, k_centre: float):
-        self.ev, self.ctx, self.K = ev, ctx, K
-        self.deltas = (*ctx.deltas, K - k_centre)
-        self.natural = ev.gradient(ctx.X, K)
-        self.at_centre = ev.gradient(tuple(arb(v) for v in ctx.centre), arb(k_centre))
-        self._hessian = None
-
-    @property
-    def g(self) -> arb:
-        return _meet(self.natural[0], _centred(self.at_centre[0], self.natural[1:], self.deltas))
-
-    @property
-    def hessian(self):
-        if self._hessian is None:
-            self._hessian = self.ev.hessian(self.ctx.X, self.K)
-        return self._hessian
-
-    def k_row(self) -> tuple[arb, ...]:
-        """d(dg/dk)/d(w.., k) over the box."""
-        n = self.ev.dim + 1
-        return tuple(_hess(self.hessian, n, j, n - 1) for j in range(n))
-
-    def dk(self) -> arb:
-        """dg/dk over the box, centred with the Hessian."""
-        return _meet(self.natural[-1], _centred(self.at_centre[-1], self.k_row(), self.deltas))
+def _k_row(ev: LegEvaluator, ctx: WBox, a: float, b: float) -> tuple[arb, ...]:
+    """d(dg/dk)/d(w.., k) over W x [a, b] (for deciding whether cutting k pays)."""
+    h = ev.hessian(ctx.X, ball(a, b))
+    n = ev.dim + 1
+    return tuple(_hess(h, n, j, n - 1) for j in range(n))
 
 
 def _hess(h, n: int, i: int, j: int) -> arb:
@@ -201,9 +165,9 @@ def _hess(h, n: int, i: int, j: int) -> arb:
 class LegCertifier:
     """Proves one leg's cells over boxes of its own coordinates, and counts its roots at poses."""
 
-    def __init__(self, leg: Leg, k_resolution: float = 2.0**-24):
+    def __init__(self, leg: Leg, k_resolution: float = 2.0**-24, enc: LegEnclosures | None = None):
         self.leg = leg
-        self.ev = LegEvaluator(leg)
+        self.ev = LegEvaluator(leg, enc)
         self.k_lo, self.k_hi = leg.k_range
         self.k_min_width = (self.k_hi - self.k_lo) * k_resolution
         self._pose_scalar = self.ev.fns.closure_gradient
@@ -212,11 +176,8 @@ class LegCertifier:
 
     # -- g~ at one curvature over a leg box -----------------------------------------------
     def at_k(self, ctx: WBox, k: float) -> arb:
-        """g~ over W at one exact curvature: natural and centred."""
-        kb = arb(k)
-        grad = self.ev.gradient(ctx.X, kb)
-        at_c = self.ev.gradient(tuple(arb(v) for v in ctx.centre), kb)[0]
-        return _meet(grad[0], _centred(at_c, grad[1:-1], ctx.deltas))
+        """g~ over W at one exact curvature (the kernel's enclosure)."""
+        return self.ev.g(ctx, k, k)
 
     def sign_at_k(self, ctx: WBox, k: float) -> int:
         return sign(self.at_k(ctx, k))
@@ -296,12 +257,10 @@ class LegCertifier:
 
         ``known`` are signs of g~ at the ends already proven over W (0: not known).
         """
-        kc = midpoint(a, b) if b > a else a
-        e = _Over(self.ev, ctx, ball(a, b), kc)
-        sg = sign(e.g)
+        sg = sign(self.ev.g(ctx, a, b))
         if sg:
             return FREE, sg
-        s = sign(e.dk())
+        s = sign(self.ev.gk(ctx, a, b))
         if s:
             sa = known[0] or self.sign_at_k(ctx, a)
             sb = known[1] or self.sign_at_k(ctx, b)
@@ -310,7 +269,7 @@ class LegCertifier:
             return UNRESOLVED, s      # a root crosses an end of the cell for some w of the box
         # Cutting k helps only while k, not w, makes dg/dk straddle 0 and g's enclosure wide;
         # near a genuine critical point g varies like w_k^2, so cuts stop paying.
-        krow = e.k_row()
+        krow = _k_row(self.ev, ctx, a, b)
         wk = b - a
         gk_from_k = krow[-1].abs_upper() * wk
         gk_from_w = sum((r.abs_upper() * w for r, w in zip(krow[:-1], ctx.widths)), arb(0))
@@ -431,7 +390,7 @@ class LegCertifier:
             if sm:
                 lo, hi = (lo, m) if sm == s else (m, hi)
                 continue
-            gk = _Over(self.ev, ctx, ball(lo, hi), m).dk()
+            gk = self.ev.gk(ctx, lo, hi)
             if not sign(gk):
                 return self._pull_ends(ctx, lo, m, hi, s)
             N = arb(m) - gm / gk
@@ -524,7 +483,7 @@ class LegCertifier:
     def root_at(self, pose, cell: Cell) -> tuple[float, float]:
         """A tight interval holding the posture's root at one exact pose of the cell's boxes (ends signed there)."""
         lo, hi = cell.tight or (cell.lo, cell.hi)
-        ctx = WBox(self.ev.image_at(pose), (), (), ())
+        ctx = WBox.of_balls(self.ev.image_at(pose))
         r = self.float_root(pose, lo, hi)
         for delta in (1e-13, 1e-10, 1e-7):
             d = delta * max(1.0, abs(r))
@@ -532,15 +491,14 @@ class LegCertifier:
             if self._point_sign(ctx, a) == -cell.sign and self._point_sign(ctx, b) == cell.sign:
                 return a, b
         # no tiny bracket holds (the parameters' tolerances spread the root): contract the hull at the pose
-        ctx = WBox.of(outward(ctx.X).lo, outward(ctx.X).hi)
         return self._tighten(ctx, cell.lo, cell.hi, cell.sign, (lo, hi), steps=8)
 
     def _point_sign(self, ctx: WBox, k: float) -> int:
-        return sign(self.ev.gradient(ctx.X, arb(k))[0])
+        return sign(self.ev.g(ctx, k, k))
 
     def count_at(self, pose, a: float, b: float, budget: int = 256) -> RootCount | None:
         """The roots in [a, b] at one exact pose, counted by bisection into proven pieces; None if not settled."""
-        ctx = WBox.of_leg_box(outward(self.ev.image_at(pose)))
+        ctx = WBox.of_balls(self.ev.image_at(pose))
         stack, count = [(a, b)], 0
         done: list[tuple[float, float]] = []
         while stack:
@@ -604,7 +562,7 @@ class LegCertifier:
         at_lo, at_hi = cell.lo == self.k_lo, cell.hi == self.k_hi
         if at_lo == at_hi:
             return None
-        s = cell.sign or sign(_Over(self.ev, ctx, ball(cell.lo, cell.hi), midpoint(cell.lo, cell.hi)).dk())
+        s = cell.sign or sign(self.ev.gk(ctx, cell.lo, cell.hi))
         inner = ends[1] if at_lo else ends[0]
         if not s or not inner:
             return None
@@ -734,6 +692,6 @@ class LegAtlas:
         """
         W = _padded(outward(image))
         if start is None:
-            return self.certifier.cells(W, budget=96)
+            return self.certifier.cells(W, budget=32)
         return self.certifier.refine(W, tuple(replace(c, over=W) if c.kind == UNRESOLVED else c for c in start),
-                                     budget=96)
+                                     budget=32)

@@ -9,22 +9,28 @@ from __future__ import annotations
 
 from functools import lru_cache
 
-from flint import arb
 from pcr_certify.symbolic._generated import det3
 from pcr_certify.symbolic.numeric import SCALAR
 from pcr_certify.symbolic.robot import Robot
 
+from .box import SPLIT_RATIO, Box
 from .data import Cell, CellKind, RootCount
-from .enclosure import LegEnclosures
-from .interval import ARB, ball, precision, sign
+from .interval import precision
+from .kernel import Kernel
 from .legs import LegCertifier
 
 __all__ = ["det_sign_at", "float_det_at", "root_count_at", "roots_at"]
 
 
 @lru_cache(maxsize=16)
-def _legs(robot: Robot) -> tuple[tuple[LegCertifier, LegEnclosures], ...]:
-    return tuple((LegCertifier(leg), LegEnclosures(leg)) for leg in robot.legs)
+def _kernel(robot: Robot) -> tuple[Kernel, tuple[LegCertifier, ...]]:
+    kernel = Kernel(robot, Box((0.0, 0.0, 0.0), (0.0, 0.0, 0.0)), SPLIT_RATIO)
+    return kernel, tuple(LegCertifier(leg, enc=enc) for leg, enc in zip(robot.legs, kernel.legs))
+
+
+def _legs(robot: Robot):
+    kernel, certifiers = _kernel(robot)
+    return tuple(zip(certifiers, kernel.legs))
 
 
 def roots_at(robot: Robot, cells, pose, bits: int = 53) -> tuple[tuple[float, float], ...]:
@@ -38,17 +44,14 @@ def det_sign_at(robot: Robot, cells, pose, bits: int = 53) -> int:
 
     For designs whose det J ignores the postures, the cells may be anything (they are not used).
     """
+    kernel, certifiers = _kernel(robot)
     with precision(bits):
-        P = tuple(arb(v) for v in pose)
-        rows = []
-        for (certifier, enc), c in zip(_legs(robot), cells):
-            if c is not None and c.kind == CellKind.POSTURE:
-                k = ball(*certifier.root_at(pose, c))
-            else:
-                k = arb(0)
-            g = enc.gradient(*P, k)
-            rows += [enc.factor * g[1 + j] for j in range(3)]
-        return sign(det3(ARB, *rows))
+        if kernel.pose_only:
+            return kernel.point_det_sign(tuple(pose))
+        if any(c is None or c.kind != CellKind.POSTURE for c in cells):
+            return 0
+        roots = tuple(leg.root_at(pose, c) for leg, c in zip(certifiers, cells))
+        return kernel.point_det_sign(tuple(pose), cells, roots)
 
 
 def float_det_at(robot: Robot, cells, pose) -> float:

@@ -14,7 +14,7 @@ import zipfile
 
 from tests.helpers import ROOT
 
-ENGINE_MODULES = ("search", "legs", "enclosure", "paving", "paver", "distribute", "engine", "detj", "modes")
+ENGINE_MODULES = ("search", "legs", "paving", "paver", "distribute", "engine", "points")
 
 
 def loaded_after(statement: str) -> set[str]:

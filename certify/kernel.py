@@ -1,0 +1,706 @@
+"""The proof kernel: every claim a map makes is decided here, by the engine and again by the checker.
+
+Each function takes a claim and its certificate (boxes, leg boxes, curvature
+cells, hulls, root intervals, cover pieces, witness poses: all read, none
+searched for) and says, with Arb's outward-rounded ball arithmetic at the
+current precision, whether it holds.  The engine (``certify.engine``) only
+searches: floats steer it to certificates worth trying, and it writes a claim
+only when this kernel proves it; the checker (``regions.verify``) runs the
+same kernel on what the file says.  Given the same certificate and
+precision the kernel gives the same answer, so an honest map always passes
+its checker; a claim whose certificate is altered, or a leaf that claims
+what its certificate does not prove, fails.  (Arb's enclosures are not
+monotone in the precision: the same image was seen to move by 1e-9 of its
+width between 53 and 85 bits, so re-proving at another precision could
+reject a true claim; the checker re-proves at the precision recorded.)
+
+Enclosures are as tight as cheaply possible: the natural extension (the
+generated code on balls) met with centred (mean value) forms whose
+gradients come from the symbolic model, and for det J along the postures'
+roots ``D(p) = det J(p, k_1(p), k_2(p), k_3(p))`` its multilinear expansion
+about the box centre, each first-order term centred through ``k_i(p)`` by
+the implicit function theorem (``dk_i/dp = -g_i,p / g_i,k``, valid because
+the posture's proof shows ``g_i,k != 0``).
+
+Nothing here searches, imports the engine, or knows about files.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from fractions import Fraction
+
+from flint import arb
+from pcr_certify.symbolic import _generated
+from pcr_certify.symbolic._generated import LEGS
+from pcr_certify.symbolic.robot import Leg, Robot
+
+from .box import Box, box_from_path
+from .data import CellKind, SignProof
+from .interval import ARB, ball, midpoint, precision, sign
+
+__all__ = ["Kernel", "LegEnclosures", "PoseDetJ", "pose_only", "box_balls", "tighter", "det_range", "branch"]
+
+# Hessian entries in the generated order: xx xy xphi xk yy yphi yk phiphi phik kk
+_H = {(0, 0): 0, (0, 1): 1, (0, 2): 2, (0, 3): 3, (1, 1): 4, (1, 2): 5, (1, 3): 6, (2, 2): 7, (2, 3): 8, (3, 3): 9}
+
+
+def hess(h, i, j):
+    return h[_H[(i, j) if i <= j else (j, i)]]
+
+
+def tri(n: int, i: int, j: int) -> int:
+    """Index of entry (i, j) of a symmetric n x n matrix stored as its upper triangle row by row."""
+    if i > j:
+        i, j = j, i
+    return i * n - i * (i - 1) // 2 + (j - i)
+
+
+def box_balls(lo, hi):
+    """(balls, centre, offsets) of a box given by its corners."""
+    X = tuple(ball(a, b) for a, b in zip(lo, hi))
+    c = tuple(midpoint(a, b) if b > a else a for a, b in zip(lo, hi))
+    return X, c, tuple(x - ci for x, ci in zip(X, c))
+
+
+def _balls(values):
+    return tuple(v if isinstance(v, arb) else arb(v) for v in (values if isinstance(values, tuple) else (values,)))
+
+
+def centred(at_centre: arb, gradient, deltas) -> arb:
+    """f(c) + sum_j gradient_j * (X_j - c_j)."""
+    total = at_centre
+    for g, d in zip(gradient, deltas):
+        total = total + g * d
+    return total
+
+
+def tighter(a: arb, b: arb) -> arb:
+    """Both are enclosures of the same set: keep their intersection."""
+    return a.intersection(b) if a.overlaps(b) else a  # disjoint can only mean a bug upstream
+
+
+class LegEnclosures:
+    """Arb evaluations of one leg's generated functions (the leg's parameters as balls, tolerances included)."""
+
+    def __init__(self, leg: Leg):
+        self.leg = leg
+        self.word = leg.word
+        fns = self.f = LEGS[leg.word]
+        self.dim = fns.leg_dim
+        p, q = fns.factor
+        self.factor = arb(p) / q
+        self.params = tuple(ball(lo, hi) for lo, hi in leg.parameter_ranges())
+        self.k_range = leg.k_range
+        self._g = fns.closure
+        self._grad = fns.closure_gradient
+        self._hess = fns.closure_hessian
+        self._stroke = fns.stroke_gradient
+
+    # the pose's image in the leg's own coordinates ----------------------------
+    def image(self, lo, hi) -> tuple[arb, ...]:
+        """An enclosure of w over a pose box: natural extension met with the mean value form."""
+        X, c, d = box_balls(lo, hi)
+        jac = _balls(self.f.leg_coordinates_jacobian(ARB, *X, *self.params))
+        at_c = self.image_at(c)
+        out = []
+        for i in range(self.dim):
+            grads = jac[self.dim + 3 * i: self.dim + 3 * i + 3]
+            out.append(tighter(jac[i], at_c[i] + sum((g * dz for g, dz in zip(grads, d)), arb(0))))
+        return tuple(out)
+
+    def image_at(self, pose) -> tuple[arb, ...]:
+        w = self.f.leg_coordinates(ARB, *(arb(v) for v in pose), *self.params)
+        return _balls(w if isinstance(w, tuple) else (w,))
+
+    # the closure in the leg's own coordinates ---------------------------------
+    def g_range(self, W, centre, k_lo: float, k_hi: float) -> arb:
+        """g over W x [k_lo, k_hi]: natural extension met with the mean value form."""
+        K = ball(k_lo, k_hi)
+        g = _balls(self.f.leg_closure_gradient(ARB, *W, K, *self.params))
+        kc = midpoint(k_lo, k_hi) if k_hi > k_lo else k_lo
+        gc = _balls(self.f.leg_closure_gradient(ARB, *(arb(v) for v in centre), arb(kc), *self.params))[0]
+        offsets = (*(w - v for w, v in zip(W, centre)), K - kc)
+        return tighter(g[0], gc + sum((gi * di for gi, di in zip(g[1:], offsets)), arb(0)))
+
+    def gk_range(self, W, centre, k_lo: float, k_hi: float) -> arb:
+        """dg/dk over W x [k_lo, k_hi]: natural extension met with the mean value form (Hessian)."""
+        K = ball(k_lo, k_hi)
+        kc = midpoint(k_lo, k_hi) if k_hi > k_lo else k_lo
+        natural = _balls(self.f.leg_closure_gradient(ARB, *W, K, *self.params))[-1]
+        h = _balls(self.f.leg_closure_hessian(ARB, *W, K, *self.params))
+        n = self.dim + 1
+        row = [h[tri(n, j, n - 1)] for j in range(n)]              # d(g_k)/d(w.., k)
+        gkc = _balls(self.f.leg_closure_gradient(ARB, *(arb(v) for v in centre), arb(kc), *self.params))[-1]
+        offsets = (*(w - v for w, v in zip(W, centre)), K - kc)
+        return tighter(natural, gkc + sum((r * di for r, di in zip(row, offsets)), arb(0)))
+
+    def sign_at(self, W, centre, k: float) -> int:
+        return sign(self.g_range(W, centre, k, k))
+
+    # raw evaluations on balls -------------------------------------------------
+    def g(self, x, y, phi, k) -> arb:
+        return _balls((self._g(ARB, x, y, phi, k, *self.params),))[0]
+
+    def gradient(self, x, y, phi, k):
+        """(g, g_x, g_y, g_phi, g_k) on balls."""
+        return _balls(self._grad(ARB, x, y, phi, k, *self.params))
+
+    def hessian(self, x, y, phi, k):
+        return _balls(self._hess(ARB, x, y, phi, k, *self.params))
+
+    def stroke_gradient(self, x, y, phi, k):
+        return _balls(self._stroke(ARB, x, y, phi, k, *self.params))
+
+    # enclosures over a box ----------------------------------------------------
+    def over(self, X, centre, deltas, K: arb, k_centre: float) -> "Enclosure":
+        """Everything about g over X x K, computed lazily and once."""
+        return Enclosure(self, X, centre, deltas, K, k_centre)
+
+    def closure_at_k(self, X, centre, deltas, k: float) -> arb:
+        """g over X at one exact curvature (natural and centred)."""
+        kb = arb(k)
+        grad = self.gradient(*X, kb)
+        at_c = self.g(*(arb(c) for c in centre), kb)
+        return tighter(grad[0], centred(at_c, grad[1:4], deltas))
+
+
+class Enclosure:
+    """g, its gradient and dg/dk over one box X x K: natural extensions tightened by centred forms."""
+
+    def __init__(self, enc: LegEnclosures, X, centre, deltas, K: arb, k_centre: float):
+        self.enc, self.X, self.K = enc, X, K
+        self.deltas = (*deltas, K - k_centre)
+        self.natural = enc.gradient(*X, K)                       # g, g_x, g_y, g_phi, g_k
+        self.at_centre = enc.gradient(*(arb(c) for c in centre), arb(k_centre))
+        self._hessian = None
+
+    @property
+    def g(self) -> arb:
+        return tighter(self.natural[0], centred(self.at_centre[0], self.natural[1:], self.deltas))
+
+    @property
+    def hessian(self):
+        if self._hessian is None:
+            self._hessian = self.enc.hessian(*self.X, self.K)
+        return self._hessian
+
+    def partial(self, z: int) -> arb:
+        """dg/dz over the box (z = 0..3 for x, y, phi, k), centred with the Hessian."""
+        h = self.hessian
+        row = tuple(hess(h, z, j) for j in range(4))
+        return tighter(self.natural[1 + z], centred(self.at_centre[1 + z], row, self.deltas))
+
+    def k_row(self):
+        """d(dg/dk)/d(x, y, phi, k) over the box."""
+        h = self.hessian
+        return tuple(hess(h, j, 3) for j in range(4))
+
+
+@dataclass
+class Branch:
+    """One proven posture over a box, ready for det J: rows and their derivatives."""
+
+    rows: tuple[arb, arb, arb]                 # J row over X x T
+    drows: tuple[tuple[arb, arb, arb], ...]    # d row / d(x, y, phi) along the branch (through k(p))
+    drows_fixed_k: tuple[tuple[arb, arb, arb], ...]  # d row / d(x, y, phi) at fixed k
+    drows_dk: tuple[arb, arb, arb]             # d row / dk
+    k_offset: arb                              # T - k(centre): the root's range about its centre value
+    rows_centre: tuple[arb, arb, arb]          # J row at the centre, on its root
+
+
+def branch(enc: LegEnclosures, X, centre, deltas, T: tuple[float, float], k_centre: arb) -> Branch:
+    """Rows of J along a proven posture: over the box X x T, and at the box centre."""
+    c = enc.factor
+    e = enc.over(X, centre, deltas, ball(*T), 0.5 * (T[0] + T[1]))
+    g = (None, *(e.partial(z) for z in range(4)))
+    h = e.hessian
+    dk = tuple(-g[1 + z] / g[4] for z in range(3))
+    rows = tuple(c * g[1 + j] for j in range(3))
+    fixed = tuple(tuple(c * hess(h, j, z) for j in range(3)) for z in range(3))
+    along_k = tuple(c * hess(h, j, 3) for j in range(3))
+    # d(row_j)/dz along the branch = c (g_jz + g_jk dk/dz)
+    drows = tuple(tuple(fixed[z][j] + along_k[j] * dk[z] for j in range(3)) for z in range(3))
+    gc = enc.gradient(*(arb(v) for v in centre), k_centre)
+    rows_centre = tuple(c * gc[1 + j] for j in range(3))
+    return Branch(rows, drows, fixed, along_k, ball(*T) - k_centre, rows_centre)
+
+
+def pose_branch(enc: LegEnclosures, X, centre, deltas) -> Branch:
+    """The rows of J of a design whose rows do not depend on k (det J is then a pose function)."""
+    c = enc.factor
+    k0 = arb(0)   # any curvature: the rows do not see it
+    natural = enc.gradient(*X, k0)
+    h = enc.hessian(*X, k0)
+    at_c = enc.gradient(*(arb(v) for v in centre), k0)
+    fixed = tuple(tuple(c * hess(h, j, z) for j in range(3)) for z in range(3))
+    rows = tuple(tighter(c * natural[1 + j], c * centred(at_c[1 + j], [hess(h, j, z) for z in range(3)], deltas))
+                 for j in range(3))
+    zero = (arb(0), arb(0), arb(0))
+    return Branch(rows, fixed, fixed, zero, arb(0), tuple(c * at_c[1 + j] for j in range(3)))
+
+
+def det_range(branches: tuple[Branch, Branch, Branch], deltas) -> tuple[arb, tuple[arb, arb, arb]]:
+    """det J over the box along three posture branches; also its total gradient (for splitting).
+
+    det J is multilinear in its rows, so with r_i the rows at the box centre
+    (on the centre's roots, tight balls) and d_i(p) = row_i(p) - r_i the
+    rows' variation over the box, exactly
+
+        D = D(r) + sum_i cof(r)_i . d_i + sum_{i<j} det(.., d_i, .., d_j, ..) + det(d_1, d_2, d_3).
+
+    The first-order terms are scalar functions of the pose whose weights
+    cof(r)_i are tight, so each is enclosed by its own centred form (through
+    k_i(p) by the implicit function theorem, and in (pose, k_i) with the
+    root's range T_i - k_i(c), whichever is tighter); the remaining terms are
+    second and third order in the box size.  The natural extension over
+    X x T is intersected in as well.
+    """
+    r = [b.rows_centre for b in branches]
+    flat_c = [v for row in r for v in row]
+    cof = _generated.cofactors3(ARB, *flat_c)
+    natural = _generated.det3(ARB, *(v for b in branches for v in b.rows))
+    zero = arb(0)
+    variations, first, grad = [], zero, [zero, zero, zero]
+    for i, b in enumerate(branches):
+        w = cof[3 * i: 3 * i + 3]
+        split_deltas = (*deltas, b.k_offset)
+        d = []
+        for j in range(3):
+            along = centred(zero, [b.drows[z][j] for z in range(3)], deltas)
+            split = centred(zero, [b.drows_fixed_k[z][j] for z in range(3)] + [b.drows_dk[j]], split_deltas)
+            d.append(tighter(tighter(b.rows[j] - r[i][j], along), split))
+        variations.append(d)
+        total_i = [sum((w[j] * b.drows[z][j] for j in range(3)), zero) for z in range(3)]
+        split_i = [sum((w[j] * b.drows_fixed_k[z][j] for j in range(3)), zero) for z in range(3)]
+        split_i.append(sum((w[j] * b.drows_dk[j] for j in range(3)), zero))
+        lin = tighter(tighter(centred(zero, total_i, deltas), centred(zero, split_i, split_deltas)),
+                      sum((w[j] * d[j] for j in range(3)), zero))
+        first = first + lin
+        grad = [g + t for g, t in zip(grad, total_i)]
+    at_centre = _generated.det3(ARB, *flat_c)
+    cubic = _generated.det3(ARB, *(v for d in variations for v in d))
+    estimate = tighter(natural, at_centre + first + _second_order_naive(r, variations) + cubic)
+    if sign(estimate):
+        return estimate, tuple(grad)
+    # the mean value form with the total gradient, cofactors over the whole box
+    estimate = tighter(estimate, centred(at_centre, gradient_over(branches), deltas))
+    if not sign(estimate):
+        estimate = tighter(estimate, at_centre + first + _second_order(branches, r, deltas) + cubic)
+    return estimate, tuple(grad)
+
+
+def _with_rows(r, replaced: dict):
+    rows = [replaced.get(i, r[i]) for i in range(3)]
+    return _generated.det3(ARB, *rows[0], *rows[1], *rows[2])
+
+
+_PAIRS = ((0, 1), (0, 2), (1, 2))
+
+
+def _second_order_naive(r, variations) -> arb:
+    """sum over pairs i < j of det with rows i, j replaced by their variations (as plain balls)."""
+    return sum((_with_rows(r, {i: variations[i], j: variations[j]}) for i, j in _PAIRS), arb(0))
+
+
+def _second_order(branches, r, deltas) -> arb:
+    """The same second-order terms, as a quadratic form in the box offsets.
+
+    Each row's variation is d_i = sum_z A_iz dz + b_i dk_i (mean value form in
+    (pose, k_i)), so det(.., d_i, .., d_j, ..) is a sum of products of two
+    offsets with coefficients det(.., U, .., V, ..); collecting equal
+    products before enclosing them (and squares as squares) keeps the
+    correlations that plain ball products lose.
+    """
+    coeff: dict = {}
+    for i, j in _PAIRS:
+        dirs_i = [(b, z) for z, b in enumerate(branches[i].drows_fixed_k)] + [(branches[i].drows_dk, 3 + i)]
+        dirs_j = [(b, z) for z, b in enumerate(branches[j].drows_fixed_k)] + [(branches[j].drows_dk, 3 + j)]
+        for U, a in dirs_i:
+            for V, b in dirs_j:
+                key = (a, b) if a <= b else (b, a)
+                coeff[key] = coeff.get(key, arb(0)) + _with_rows(r, {i: U, j: V})
+    offsets = (*deltas, *(b.k_offset for b in branches))
+    total = arb(0)
+    for (a, b), c in coeff.items():
+        total = total + c * (ARB.sqr(offsets[a]) if a == b else offsets[a] * offsets[b])
+    return total
+
+
+def row_variations(branches, deltas) -> list[list[arb]]:
+    """row_i(p) - row_i(centre) over the box: natural, and centred along the branch."""
+    out = []
+    for b in branches:
+        d = []
+        for j in range(3):
+            along = centred(arb(0), [b.drows[z][j] for z in range(3)], deltas)
+            split = centred(arb(0), [b.drows_fixed_k[z][j] for z in range(3)] + [b.drows_dk[j]],
+                            (*deltas, b.k_offset))
+            d.append(tighter(tighter(b.rows[j] - b.rows_centre[j], along), split))
+        out.append(d)
+    return out
+
+
+def gradient_over(branches, deltas=None) -> tuple[arb, arb, arb]:
+    """d(det J)/d(x, y, phi) over the whole box, along the branches.
+
+    By Jacobi's formula dD/dz = sum_i det(rows with row i replaced by
+    d row_i / dz).  With cofactors over the box that is loose; expanding each
+    determinant's other two rows about the centre (r_j + d_j, multilinearity)
+    keeps most of the cancellation, and both are intersected.
+    """
+    cof = _generated.cofactors3(ARB, *(v for b in branches for v in b.rows))
+    plain = [sum((b.drows[z][j] * cof[3 * i + j] for i, b in enumerate(branches) for j in range(3)), arb(0))
+             for z in range(3)]
+    if deltas is None:
+        return tuple(plain)
+    r = [b.rows_centre for b in branches]
+    d = row_variations(branches, deltas)
+
+    def det_rows(rows):
+        return _generated.det3(ARB, *rows[0], *rows[1], *rows[2])
+
+    out = []
+    for z in range(3):
+        total = arb(0)
+        for i, b in enumerate(branches):
+            j, k = [m for m in range(3) if m != i]
+            for pick_j, pick_k in ((r[j], r[k]), (d[j], r[k]), (r[j], d[k]), (d[j], d[k])):
+                rows = [None, None, None]
+                rows[i], rows[j], rows[k] = b.drows[z], pick_j, pick_k
+                total = total + det_rows(rows)
+        out.append(tighter(plain[z], total))
+    return tuple(out)
+
+
+class PoseDetJ:
+    """det J of a pose-only design (its rows ignore k): Arb balls over boxes and at points."""
+
+    def __init__(self, robot: Robot):
+        if not pose_only(robot):
+            raise ValueError(f"{robot.design_name}: det J depends on the curvatures")
+        self.robot = robot
+        fns = LEGS[robot.design]
+        self.jacobian = fns.row_jacobian
+        self.row = fns.row
+        self.mean_value = fns.det_mean_value
+        self.balls = [tuple(ball(lo, hi) for lo, hi in leg.parameter_ranges()) for leg in robot.legs]
+        self.flat_balls = tuple(b for ps in self.balls for b in ps)
+
+    def at(self, pose) -> arb:
+        """det J at one exact pose."""
+        P = tuple(arb(v) for v in pose)
+        k0 = arb(0)
+        rows = [_ball(v) for ps in self.balls for v in self.row(ARB, *P, k0, *ps)]
+        return _generated.det3(ARB, *rows)
+
+    def over(self, box, finest: bool = True) -> arb:
+        """A ball holding det J over the whole box.
+
+        The mean value form D(c) + sum_z D_z(X) (X_z - c_z), D_z by Jacobi's
+        formula over the box, met with the natural extension; where D is
+        proven monotone along some coordinates its extremes lie on two
+        opposite faces (or edges, corners), and those are enclosed instead.
+        """
+        D, grad = self._mean_value(box.lo, box.hi)
+        if sign(D):
+            return D
+        signs = [sign(g) for g in grad]
+        if not any(signs) and finest:   # Jacobi's formula expanded about the centre is tighter
+            signs = [sign(g) for g in self._expanded_gradient(box)]
+        if not any(signs):
+            return D
+        low = (tuple(box.hi[a] if signs[a] < 0 else box.lo[a] for a in range(3)),
+               tuple(box.lo[a] if signs[a] > 0 else box.hi[a] for a in range(3)))
+        high = (tuple(box.hi[a] if signs[a] > 0 else box.lo[a] for a in range(3)),
+                tuple(box.lo[a] if signs[a] < 0 else box.hi[a] for a in range(3)))
+        return self._mean_value(*low)[0].union(self._mean_value(*high)[0])
+
+    def _mean_value(self, lo, hi):
+        X = tuple(ball(a, b) for a, b in zip(lo, hi))
+        c = tuple(midpoint(a, b) if b > a else a for a, b in zip(lo, hi))
+        natural, mv, *grad = self.mean_value(ARB, *X, *(arb(v) for v in c), *(x - v for x, v in zip(X, c)),
+                                              *self.flat_balls)
+        return tighter(_ball(natural), _ball(mv)), [_ball(g) for g in grad]
+
+    def _expanded_gradient(self, box: Box):
+        X = box.balls()
+        c = box.centre
+        deltas = tuple(x - ci for x, ci in zip(X, c))
+        P = tuple(arb(v) for v in c)
+        branches = []
+        for ps in self.balls:
+            jac = [_ball(v) for v in self.jacobian(ARB, *X, arb(0), *ps)]
+            rc = tuple(_ball(v) for v in self.row(ARB, *P, arb(0), *ps))
+            fixed = tuple(tuple(jac[3 + 3 * z + j] for j in range(3)) for z in range(3))
+            zero = (arb(0), arb(0), arb(0))
+            branches.append(Branch(tuple(jac[:3]), fixed, fixed, zero, arb(0), rc))
+        return gradient_over(branches, deltas)
+
+
+_UNBOUNDED = arb(0, float("inf"))     # proves nothing
+
+
+def pose_only(robot: Robot) -> bool:
+    """det J ignores the postures (3-RFR, 3-RFP, 3-PFR): the rows of J do not depend on k."""
+    return not LEGS[robot.design].row_uses_k
+
+
+def _ball(v):
+    return v if isinstance(v, arb) else arb(v)
+
+
+class Kernel:
+    """The claims of one robot's maps, decided from their certificates (what is shared is decided once).
+
+    Memos are keyed by the claim and the precision, so the engine and the
+    checker sharing one kernel never prove the same thing twice.
+    """
+
+    def __init__(self, robot: Robot, root: Box, split_ratio: float):
+        self.robot = robot
+        self.root = root
+        self.ratio = split_ratio
+        self.legs = [LegEnclosures(leg) for leg in robot.legs]
+        self.pose_only = pose_only(robot)
+        self.pose_det = PoseDetJ(robot) if self.pose_only else None
+        self._cells: dict = {}
+        self._proofs: dict = {}
+        self._points: dict = {}
+        self._boxes: dict = {}
+
+    def box(self, path: str) -> Box:
+        b = self._boxes.get(path)
+        if b is None:
+            if len(self._boxes) > 200_000:
+                self._boxes.clear()
+            b = self._boxes[path] = box_from_path(self.root, path, self.ratio)
+        return b
+
+    # -- leg cells --------------------------------------------------------------------------
+    def image_inside(self, i: int, box: Box, W) -> bool:
+        """The box's image in leg i's coordinates lies inside the leg box W (exact comparisons)."""
+        image = self.legs[i].image(box.lo, box.hi)
+        return all(v.lower() >= lo and v.upper() <= hi for v, lo, hi in zip(image, W.lo, W.hi))
+
+    def cell(self, i: int, cell) -> str | None:
+        """Why the cell's claim over its leg box fails, or None when it holds (decided once per precision)."""
+        from flint import ctx
+
+        key = (i, cell, ctx.prec)
+        if key not in self._cells:
+            self._cells[key] = self._cell(self.legs[i], cell)
+        return self._cells[key]
+
+    def _cell(self, leg: LegEnclosures, cell) -> str | None:
+        if cell.over is None or len(cell.over.lo) != leg.dim or len(cell.over.hi) != leg.dim:
+            return f"no leg box of {leg.dim} coordinates for the cell"
+        W, centre, _ = box_balls(cell.over.lo, cell.over.hi)
+        at = lambda k: leg.sign_at(W, centre, k)  # noqa: E731
+        points = [cell.lo, *cell.cuts, cell.hi]
+        if any(not a < b for a, b in zip(points, points[1:])):
+            return "the cuts of the cell are not inside it, in increasing order"
+
+        def monotone() -> int:
+            """dg/dk's one sign on every piece between the cuts (0: not proven)."""
+            signs = {sign(leg.gk_range(W, centre, a, b)) for a, b in zip(points, points[1:])}
+            return signs.pop() if len(signs) == 1 else 0
+
+        if cell.kind == CellKind.FREE:
+            if cell.sign not in (1, -1):
+                return "a free cell needs the sign of g"
+            if not cell.cuts and sign(leg.g_range(W, centre, cell.lo, cell.hi)) == cell.sign:
+                return None
+            if monotone() and at(cell.lo) == cell.sign and at(cell.hi) == cell.sign:
+                return None       # monotone in k with ends of the same sign: no root either
+            return "g not proven of the stated sign (a posture may hide here)"
+        if cell.kind == CellKind.POSTURE:
+            s = cell.sign
+            if s not in (1, -1) or monotone() != s:
+                return "dg/dk not proven of the stated sign"
+            t_lo, t_hi = cell.tight or (cell.lo, cell.hi)
+            if not cell.lo <= t_lo <= t_hi <= cell.hi:
+                return "the hull is not inside its cell"
+            for k, want in ((cell.lo, -s), (cell.hi, s), (t_lo, -s), (t_hi, s)):
+                if at(k) != want:
+                    return f"g at k = {k!r} not proven of sign {want:+d}"
+            return None
+        if cell.kind == CellKind.FOLD:
+            return None if at(cell.lo) and at(cell.hi) else "g at the cell's ends not proven nonzero"
+        if cell.kind == CellKind.LIMIT:
+            k_lo, k_hi = leg.k_range
+            at_lo, at_hi = cell.lo == k_lo, cell.hi == k_hi
+            inner = cell.hi if at_lo else cell.lo
+            if at_lo == at_hi or cell.sign not in (1, -1) or monotone() != cell.sign or not at(inner):
+                return "not a monotone cell at a curvature limit with a signed inner end"
+            return None
+        if cell.kind == CellKind.UNRESOLVED:
+            return None
+        return "unknown cell kind"
+
+    def count(self, i: int, pose, lo: float, hi: float, cuts) -> int | None:
+        """Roots of leg i at one pose in [lo, hi]: each piece between the cuts proven free or holding one."""
+        leg = self.legs[i]
+        points = [lo, *cuts, hi]
+        if any(not a < b for a, b in zip(points, points[1:])):
+            return None
+        w = leg.image_at(pose)
+        centre = tuple(float(v.mid()) for v in w)
+        at = {k: leg.sign_at(w, centre, k) for k in points}
+        count = 0
+        for a, b in zip(points, points[1:]):
+            if sign(leg.g_range(w, centre, a, b)):
+                continue
+            if sign(leg.gk_range(w, centre, a, b)) and at[a] and at[b]:
+                count += at[a] != at[b]
+                continue
+            return None
+        return count
+
+    def stroke_outside(self, i: int, box: Box, cell) -> bool:
+        """Leg i's stroke on this posture is outside its limits over the whole box."""
+        leg = self.legs[i]
+        limits = leg.leg.stroke_limits
+        if limits is None or leg._stroke is None:
+            return False
+        X, _, _ = box_balls(box.lo, box.hi)
+        s = leg.stroke_gradient(*X, ball(*(cell.tight or (cell.lo, cell.hi))))[0]
+        return bool(s < arb(limits[0]) or s > arb(limits[1]))
+
+    def stroke_inside(self, i: int, box: Box, cell) -> bool:
+        leg = self.legs[i]
+        limits = leg.leg.stroke_limits
+        if limits is None:
+            return True
+        X, _, _ = box_balls(box.lo, box.hi)
+        s = leg.stroke_gradient(*X, ball(*(cell.tight or (cell.lo, cell.hi))))[0]
+        return bool(s > arb(limits[0]) and s < arb(limits[1]))
+
+    # -- det J ---------------------------------------------------------------------------------
+    def hull_holds(self, i: int, cell, hull, box: Box) -> bool:
+        """[lo, hi] inside the posture cell holds leg i's root at every pose of the box (ends signed there)."""
+        lo, hi = hull
+        if not cell.lo <= lo <= hi <= cell.hi:
+            return False
+        leg = self.legs[i]
+        w = leg.image(box.lo, box.hi)
+        centre = tuple(float(v.mid()) for v in w)
+        return leg.sign_at(w, centre, lo) == -cell.sign and leg.sign_at(w, centre, hi) == cell.sign
+
+    def root_at(self, i: int, cell, interval, pose) -> arb | None:
+        """The interval (inside the cell) holds leg i's root at the pose: its ends have signs -s, s there."""
+        lo, hi = interval
+        if not cell.lo <= lo <= hi <= cell.hi:
+            return None
+        leg = self.legs[i]
+        w = leg.image_at(pose)
+        centre = tuple(float(v.mid()) for v in w)
+        if leg.sign_at(w, centre, lo) != -cell.sign or leg.sign_at(w, centre, hi) != cell.sign:
+            return None
+        return ball(lo, hi)
+
+    def det_sign(self, cells, hulls, roots, box: Box) -> int:
+        """det J's proven sign over a pose box along three posture roots (0: not proven).
+
+        ``hulls[i]`` must hold leg i's root over the box and ``roots[i]`` at its centre.
+        """
+        if self.pose_only:
+            return self.pose_det_sign(box)
+        return sign(self.det_enclosure(cells, hulls, roots, box)[0])
+
+    def det_enclosure(self, cells, hulls, roots, box: Box, memo: dict | None = None):
+        """(det J over the box along the roots, its gradient): unbounded when a hull or root does not hold.
+
+        ``memo`` (a dict) keeps each leg's rows over the box for the modes that share a posture.
+        """
+        X, centre, deltas = box_balls(box.lo, box.hi)
+        branches = []
+        for i, (cell, hull, root) in enumerate(zip(cells, hulls, roots)):
+            key = ("kernel branch", i, cell, tuple(hull), tuple(root), box.lo, box.hi)
+            b = None if memo is None else memo.get(key)
+            if b is None:
+                kc = self.root_at(i, cell, root, centre) if self.hull_holds(i, cell, hull, box) else None
+                if kc is None or not (hull[0] <= root[0] and root[1] <= hull[1]):
+                    return _UNBOUNDED, (_UNBOUNDED,) * 3
+                b = branch(self.legs[i], X, centre, deltas, hull, kc)
+                if memo is not None:
+                    memo[key] = b
+            branches.append(b)
+        return det_range(tuple(branches), deltas)
+
+    def pose_det_sign(self, box: Box) -> int:
+        return sign(self.pose_det.over(box))
+
+    def point_det_sign(self, pose, cells=None, roots=None) -> int:
+        """det J's proven sign at one exact pose, on roots enclosed in ``roots`` (k-dependent designs)."""
+        if self.pose_only:
+            from flint import ctx
+
+            key = (tuple(pose), ctx.prec)
+            s = self._points.get(key)
+            if s is None:
+                if len(self._points) > 1_000_000:
+                    self._points.clear()
+                s = self._points[key] = sign(self.pose_det.at(pose))
+            return s
+        if cells is None or roots is None or len(roots) != 3:
+            return 0
+        P = tuple(arb(v) for v in pose)
+        rows = []
+        for i, (cell, interval) in enumerate(zip(cells, roots)):
+            k = self.root_at(i, cell, interval, pose)
+            if k is None:
+                return 0
+            g = self.legs[i].gradient(*P, k)
+            rows += [self.legs[i].factor * g[1 + j] for j in range(3)]
+        return sign(_generated.det3(ARB, *rows))
+
+    def sign_proof(self, proof: SignProof) -> str | None:
+        """Why the proof does not prove det J's sign over its box, or None (decided once per proof)."""
+        key = id(proof)
+        cached = self._proofs.get(key)
+        if cached is not None and cached[0] is proof:
+            return cached[1]
+        with precision(proof.precision):
+            why = self._sign_proof(proof)
+        if len(self._proofs) > 500_000:
+            self._proofs.clear()
+        self._proofs[key] = (proof, why)        # the proof is kept alive, so its id stays its own
+        return why
+
+    def _sign_proof(self, proof: SignProof) -> str | None:
+        if proof.sign not in (1, -1):
+            return "a sign proof needs a sign"
+        box = self.box(proof.path)
+        paths = [p.path for p in proof.pieces]
+        if not paths or any(not set(p) <= set("abcABC") for p in paths):
+            return "a cover piece has a bad path"
+        if sum((Fraction(1, 2 ** len(p)) for p in paths), Fraction(0)) != 1 or len(set(paths)) != len(paths) or any(
+                b.startswith(a) for a in paths for b in paths if a != b):
+            return "the cover pieces do not tile the proof's box"
+        if self.pose_only:
+            if proof.cells is not None:
+                return "det J ignores the postures: its proof names none"
+        else:
+            if proof.cells is None or len(proof.cells) != 3:
+                return "a sign proof of det J along the postures names three posture cells"
+            # the postures' proofs must hold over the whole box of the claim, not only over a leaf
+            for i, cell in enumerate(proof.cells):
+                if cell.kind != CellKind.POSTURE or cell.over is None:
+                    return "the sign proof's postures are not proven posture cells"
+                if not self.image_inside(i, box, cell.over):
+                    return f"the box's image is not inside the leg box of posture {i + 1}"
+                why = self.cell(i, cell)
+                if why:
+                    return f"posture {i + 1}: {why}"
+        for piece in proof.pieces:
+            sub = box_from_path(box, piece.path, self.ratio) if piece.path else box
+            if self.pose_only:
+                s = self.pose_det_sign(sub)
+            else:
+                if piece.hulls is None or len(piece.hulls) != 3 or piece.roots is None or len(piece.roots) != 3:
+                    return "a cover piece without root hulls"
+                s = self.det_sign(proof.cells, piece.hulls, piece.roots, sub)
+            if s != proof.sign:
+                return f"det J not proven of sign {proof.sign:+d} on cover piece {piece.path!r}"
+        return None
