@@ -149,6 +149,7 @@ class SignProof:
     sign: int
     pieces: tuple[Piece, ...] = (Piece(),)
     precision: int = 53
+    form: str = ""          # det J ignores the postures: "expanded" when monotonicity needs the finer gradient
 
 
 @dataclass(frozen=True)

@@ -101,9 +101,9 @@ class _Checked:
             return exc
         return None
 
-    def sign_proof(self, proof: SignProof) -> bool:
+    def sign_proof(self, proof: SignProof, box: Box | None = None) -> bool:
         """The kernel proves det J's sign as the proof certifies it."""
-        return not self.kernel.sign_proof(proof)
+        return not self.kernel.sign_proof(proof, box)
 
     def cells(self, i: int, cells: tuple) -> tuple:
         """Leg i's cells with any the kernel does not prove made unresolved (decided once per cell)."""
@@ -269,32 +269,11 @@ class ModeProblem:
     def _pose_det_claim(self, box: Box, finest: bool, bits: int, hints, covers: bool) -> ModeResult:
         pts = _grid(box)
         values = self.floats(*np.asarray(pts).T)
-        D = None
-        if values.min() > 0 or values.max() < 0 or finest:
-            D = self.kernel.pose_det.over(box)
-            s = sign(D)
-            if s:
-                proof = SignProof(box.path, None, s, precision=bits)
-                if self.check.sign_proof(proof):
-                    return ModeResult(None, Status.REGULAR, s, proof=proof)
-        if not finest:
+        result = pose_det_claim(self.kernel, box, pts, values, finest, bits, covers, gate=not finest)
+        if result is None:
             hints.append(_variation(values))
             return ModeResult(None, Status.UNDECIDED)
-        if values.min() < 0 < values.max():
-            hi_p, lo_p = tuple(pts[int(values.argmax())]), tuple(pts[int(values.argmin())])
-            if self.kernel.point_det_sign(hi_p) == 1 and self.kernel.point_det_sign(lo_p) == -1:
-                return ModeResult(None, Status.TYPE2, witness=((hi_p, 1), (lo_p, -1)),
-                                  proof=(PointProof(hi_p, 1), PointProof(lo_p, -1)))
-            return ModeResult(None, Status.UNDECIDED)
-        if not covers or not _cover_worth(values, D):
-            return ModeResult(None, Status.UNDECIDED)
-        want = 1 if values[0] > 0 else -1
-        pieces = _cover_pieces(box, lambda sub: self.kernel.pose_det_sign(sub) == want)
-        if pieces is not None:
-            proof = SignProof(box.path, None, want, tuple(Piece(p) for p in pieces), precision=bits)
-            if self.check.sign_proof(proof):
-                return ModeResult(None, Status.REGULAR, want, proof=proof)
-        return ModeResult(None, Status.UNDECIDED)
+        return result
 
     def _hull(self, i: int, cell: Cell, sub: Box, cache, start=None) -> tuple:
         """(hull over the box, root interval at its centre) of leg i's posture in a cell: proposals."""
@@ -348,7 +327,7 @@ class ModeProblem:
         s = sign(D)
         if s:
             proof = SignProof(box.path, tuple(cells), s, (piece,), bits)
-            if self.check.sign_proof(proof):
+            if self.check.sign_proof(proof, box):
                 return ModeResult(idx, Status.REGULAR, s, proof=proof)
         if D.is_finite() and abs(float(D.mid())) > float(D.rad()) / 2:
             cache["near"] = True
@@ -369,7 +348,7 @@ class ModeProblem:
         if paths is not None:
             pieces = tuple(replace(found[box.path + p], path=p) for p in paths)
             proof = SignProof(box.path, tuple(cells), want, pieces, bits)
-            if self.check.sign_proof(proof):
+            if self.check.sign_proof(proof, box):
                 return ModeResult(idx, Status.REGULAR, want, proof=proof)
         return ModeResult(idx, Status.UNDECIDED)
 
@@ -508,6 +487,72 @@ def _cover_pieces(box: Box, proven, depth: int = COVER_DEPTH) -> tuple[str, ...]
 
 # -- det J's sign alone ------------------------------------------------------------------------
 
+def pose_det_claim(kernel: Kernel, box: Box, pts, values, finest: bool, bits: int, covers: bool,
+                   gate: bool, cover_gate: bool = True) -> ModeResult | None:
+    """det J's status over a box for the designs whose det J ignores the postures; None: cut the box.
+
+    Floats on the box's 27-point grid steer: one sign, clear of 0 against its
+    spread (``gate``; or the box cannot be cut), and the kernel is asked to
+    prove that sign (the cheap form first, at the finest boxes the finer one);
+    a sign change at the finest boxes is proven by two point values.  What a
+    finest box cannot settle that way gets a finer float look (5 x 5 x 5) and
+    a cover by halves (``cover_gate``: only where floats say it may succeed).
+    """
+    vmin, vmax = float(np.min(values)), float(np.max(values))
+    one_sign = vmin > 0 or vmax < 0
+    if one_sign:
+        want = 1 if vmin > 0 else -1
+        clearance = min(abs(vmin), abs(vmax)) / (vmax - vmin + 1e-300)
+        if finest or not gate or clearance > CLEARANCE:
+            for form in ("", "expanded") if finest else ("",):
+                proof = SignProof(box.path, None, want, precision=bits, form=form)
+                if not kernel.sign_proof(proof, box):
+                    return ModeResult(None, Status.REGULAR, want, proof=proof)
+    if not finest:
+        return None
+    if not one_sign:
+        found = _type2(kernel, pts, values)
+        if found is not None:
+            return found
+    t = np.linspace(0.0, 1.0, 5)
+    axes = [np.concatenate([lo + (hi - lo) * t[:-1], [hi]]) for lo, hi in zip(box.lo, box.hi)]
+    grid = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
+    v = kernel_floats(kernel)(grid[:, 0], grid[:, 1], grid[:, 2])
+    if v.min() < 0 < v.max():
+        return _type2(kernel, [tuple(map(float, p)) for p in grid], v) or ModeResult(None, Status.UNDECIDED)
+    if not covers or (cover_gate and not _cover_worth(values, kernel.pose_det_enclosure(box, True))):
+        return ModeResult(None, Status.UNDECIDED)
+    want = 1 if v[0] > 0 else -1
+    pieces = _cover_pieces(box, lambda sub: kernel.pose_det_sign(sub, True) == want)
+    if pieces is not None:
+        proof = SignProof(box.path, None, want, tuple(Piece(p) for p in pieces), bits, "expanded")
+        if not kernel.sign_proof(proof, box):
+            return ModeResult(None, Status.REGULAR, want, proof=proof)
+    return ModeResult(None, Status.UNDECIDED)
+
+
+def _type2(kernel: Kernel, pts, values) -> ModeResult | None:
+    """A sign change seen in floats, proven by Arb at the most positive and the most negative pose."""
+    hi_p, lo_p = tuple(pts[int(np.argmax(values))]), tuple(pts[int(np.argmin(values))])
+    if kernel.point_det_sign(hi_p) == 1 and kernel.point_det_sign(lo_p) == -1:
+        return ModeResult(None, Status.TYPE2, witness=((hi_p, 1), (lo_p, -1)),
+                          proof=(PointProof(hi_p, 1), PointProof(lo_p, -1)))
+    return None
+
+
+_FLOATS: dict = {}
+
+
+def kernel_floats(kernel: Kernel) -> "PoseDetFloats":
+    """The float det J of the kernel's robot (steering), made once."""
+    key = id(kernel)
+    got = _FLOATS.get(key)
+    if got is None or got[0] is not kernel:
+        _FLOATS.clear()
+        got = _FLOATS[key] = (kernel, PoseDetFloats(kernel.robot))
+    return got[1]
+
+
 CLEARANCE = 0.35   # float steering: try a proof when min |det J| > CLEARANCE * its spread over the box
 _UNIT_GRID = np.array([(i, j, k) for i in range(3) for j in range(3) for k in range(3)], dtype=float) / 2.0
 
@@ -578,55 +623,12 @@ class DetSignProblem:
         return out
 
     def _one(self, box: Box, finest: bool, pts, values, vmin, vmax, variation):
-        if vmin > 0 or vmax < 0:
-            clearance = min(abs(vmin), abs(vmax)) / (vmax - vmin + 1e-300)
-            if finest or clearance > CLEARANCE:
-                s = self.kernel.pose_det_sign(box)
-                if s:
-                    proof = SignProof(box.path, None, s, precision=self.bits)
-                    if self.check.sign_proof(proof):
-                        return self._leaf(box, ModeResult(None, Status.REGULAR, s, proof=proof))
-        elif finest:
-            hi_p, lo_p = tuple(pts[int(values.argmax())]), tuple(pts[int(values.argmin())])
-            if self._point_sign(hi_p) == 1 and self._point_sign(lo_p) == -1:
-                return self._type2(box, hi_p, lo_p)
-        if finest:
-            return self._last_chance(box, values)
+        result = pose_det_claim(self.kernel, box, pts, values, finest, self.bits, True, gate=True, cover_gate=False)
+        if result is not None:
+            return self._leaf(box, result)
         open_axes = [a for a in range(3) if box.depth(a) < self.depths[a]]
         axis = max(open_axes, key=lambda a: (variation[a], self.depths[a] - box.depth(a)))
         return Split(axis)
-
-    def _point_sign(self, pose) -> int:
-        return self.kernel.point_det_sign(pose)
-
-    def _type2(self, box: Box, hi_p, lo_p) -> Leaf:
-        m = ModeResult(None, Status.TYPE2, witness=((hi_p, 1), (lo_p, -1)),
-                       proof=(PointProof(hi_p, 1), PointProof(lo_p, -1)))
-        return self._leaf(box, m)
-
-    def _last_chance(self, box: Box, values) -> Leaf:
-        """A finest box neither proof settled: a finer float look, then a cover by halves.
-
-        A sign change the 27 samples missed may show on a 5 x 5 x 5 grid (then
-        two Arb point values prove it); a regular box whose enclosure is a
-        little too wide is often proven on a cover by halves.
-        """
-        t = np.linspace(0.0, 1.0, 5)
-        axes = [np.concatenate([lo + (hi - lo) * t[:-1], [hi]]) for lo, hi in zip(box.lo, box.hi)]
-        grid = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
-        v = self.floats(grid[:, 0], grid[:, 1], grid[:, 2])
-        if v.min() < 0 < v.max():
-            hi_p, lo_p = tuple(map(float, grid[v.argmax()])), tuple(map(float, grid[v.argmin()]))
-            if self._point_sign(hi_p) == 1 and self._point_sign(lo_p) == -1:
-                return self._type2(box, hi_p, lo_p)
-            return self._leaf(box, ModeResult(None, Status.UNDECIDED))
-        want = 1 if values[0] > 0 else -1
-        pieces = _cover_pieces(box, lambda sub: self.kernel.pose_det_sign(sub) == want)
-        if pieces is not None:
-            proof = SignProof(box.path, None, want, tuple(Piece(p) for p in pieces), precision=self.bits)
-            if self.check.sign_proof(proof):
-                return self._leaf(box, ModeResult(None, Status.REGULAR, want, proof=proof))
-        return self._leaf(box, ModeResult(None, Status.UNDECIDED))
 
     def _leaf(self, box: Box, mode: ModeResult) -> Leaf:
         leaf = Leaf(box, [], [mode], self.bits)

@@ -394,19 +394,21 @@ class PoseDetJ:
         rows = [_ball(v) for ps in self.balls for v in self.row(ARB, *P, k0, *ps)]
         return _generated.det3(ARB, *rows)
 
-    def over(self, box, finest: bool = True) -> arb:
+    def over(self, box, expanded: bool = False) -> arb:
         """A ball holding det J over the whole box.
 
         The mean value form D(c) + sum_z D_z(X) (X_z - c_z), D_z by Jacobi's
         formula over the box, met with the natural extension; where D is
         proven monotone along some coordinates its extremes lie on two
         opposite faces (or edges, corners), and those are enclosed instead.
+        ``expanded``: also try Jacobi's formula expanded about the box centre
+        for the monotonicity (tighter, and dearer).
         """
         D, grad = self._mean_value(box.lo, box.hi)
         if sign(D):
             return D
         signs = [sign(g) for g in grad]
-        if not any(signs) and finest:   # Jacobi's formula expanded about the centre is tighter
+        if not any(signs) and expanded:   # Jacobi's formula expanded about the centre is tighter
             signs = [sign(g) for g in self._expanded_gradient(box)]
         if not any(signs):
             return D
@@ -468,6 +470,7 @@ class Kernel:
         self._proofs: dict = {}
         self._points: dict = {}
         self._boxes: dict = {}
+        self._dets: dict = {}
 
     def box(self, path: str) -> Box:
         b = self._boxes.get(path)
@@ -611,8 +614,20 @@ class Kernel:
     def det_enclosure(self, cells, hulls, roots, box: Box, memo: dict | None = None):
         """(det J over the box along the roots, its gradient): unbounded when a hull or root does not hold.
 
-        ``memo`` (a dict) keeps each leg's rows over the box for the modes that share a posture.
+        Memoised per box, postures, hulls, roots and precision (the engine's attempt is the proof's
+        check); ``memo`` (a dict) keeps each leg's rows over the box for modes that share a posture.
         """
+        from flint import ctx
+
+        key = (box.lo, box.hi, tuple(cells), tuple(map(tuple, hulls)), tuple(map(tuple, roots)), ctx.prec)
+        got = self._dets.get(key)
+        if got is None:
+            if len(self._dets) > 400_000:
+                self._dets.clear()
+            got = self._dets[key] = self._det_enclosure(cells, hulls, roots, box, memo)
+        return got
+
+    def _det_enclosure(self, cells, hulls, roots, box: Box, memo: dict | None):
         X, centre, deltas = box_balls(box.lo, box.hi)
         branches = []
         for i, (cell, hull, root) in enumerate(zip(cells, hulls, roots)):
@@ -628,8 +643,20 @@ class Kernel:
             branches.append(b)
         return det_range(tuple(branches), deltas)
 
-    def pose_det_sign(self, box: Box) -> int:
-        return sign(self.pose_det.over(box))
+    def pose_det_enclosure(self, box: Box, expanded: bool = False) -> arb:
+        """det J over the box, for the designs whose det J ignores the postures (memoised per box and form)."""
+        from flint import ctx
+
+        key = (box.lo, box.hi, expanded, ctx.prec)
+        D = self._dets.get(key)
+        if D is None:
+            if len(self._dets) > 400_000:
+                self._dets.clear()
+            D = self._dets[key] = self.pose_det.over(box, expanded)
+        return D
+
+    def pose_det_sign(self, box: Box, expanded: bool = False) -> int:
+        return sign(self.pose_det_enclosure(box, expanded))
 
     def point_det_sign(self, pose, cells=None, roots=None) -> int:
         """det J's proven sign at one exact pose, on roots enclosed in ``roots`` (k-dependent designs)."""
@@ -655,23 +682,28 @@ class Kernel:
             rows += [self.legs[i].factor * g[1 + j] for j in range(3)]
         return sign(_generated.det3(ARB, *rows))
 
-    def sign_proof(self, proof: SignProof) -> str | None:
-        """Why the proof does not prove det J's sign over its box, or None (decided once per proof)."""
+    def sign_proof(self, proof: SignProof, box: Box | None = None) -> str | None:
+        """Why the proof does not prove det J's sign over its box, or None (decided once per proof).
+
+        ``box``: the box at the proof's path, if the caller has it (else it is cut from X0 again).
+        """
         key = id(proof)
         cached = self._proofs.get(key)
         if cached is not None and cached[0] is proof:
             return cached[1]
         with precision(proof.precision):
-            why = self._sign_proof(proof)
+            why = self._sign_proof(proof, box if box is not None and box.path == proof.path else None)
         if len(self._proofs) > 500_000:
             self._proofs.clear()
         self._proofs[key] = (proof, why)        # the proof is kept alive, so its id stays its own
         return why
 
-    def _sign_proof(self, proof: SignProof) -> str | None:
+    def _sign_proof(self, proof: SignProof, box: Box | None) -> str | None:
         if proof.sign not in (1, -1):
             return "a sign proof needs a sign"
-        box = self.box(proof.path)
+        box = box or self.box(proof.path)
+        if proof.form not in ("", "expanded") or (proof.form and not self.pose_only):
+            return f"unknown form {proof.form!r} of a sign proof"
         paths = [p.path for p in proof.pieces]
         if not paths or any(not set(p) <= set("abcABC") for p in paths):
             return "a cover piece has a bad path"
@@ -696,7 +728,7 @@ class Kernel:
         for piece in proof.pieces:
             sub = box_from_path(box, piece.path, self.ratio) if piece.path else box
             if self.pose_only:
-                s = self.pose_det_sign(sub)
+                s = self.pose_det_sign(sub, proof.form == "expanded")
             else:
                 if piece.hulls is None or len(piece.hulls) != 3 or piece.roots is None or len(piece.roots) != 3:
                     return "a cover piece without root hulls"

@@ -203,7 +203,7 @@ class Checker:
             raise Rejection(here, "the sign proof is about a box that does not hold the leaf", target)
         if not self.pose_only and (proof.cells is None or not all(same_root(a, b) for a, b in zip(proof.cells, cells))):
             raise Rejection(here, "the sign proof is along postures that are not the leaf's", target)
-        why = self.kernel.sign_proof(proof)
+        why = self.kernel.sign_proof(proof, leaf.box)
         if why:
             raise Rejection(here, why, target)
 
@@ -229,7 +229,7 @@ class Checker:
             if not isinstance(proof, SignProof) or proof.sign != m.sign or proof.cells is not None \
                     or not leaf.box.path.startswith(proof.path):
                 raise Rejection(here, "no sign proof of det J over the leaf", ("mode", 0))
-            why = self.kernel.sign_proof(proof)
+            why = self.kernel.sign_proof(proof, leaf.box)
             if why:
                 raise Rejection(here, why, ("mode", 0))
         elif m.status == Status.TYPE2:
