@@ -1,0 +1,110 @@
+"""The interval layer's contract, primitive by primitive: f(x) in F(X) for every x in X (python-flint style).
+
+Each primitive is checked on random points and balls against an independent
+reference (``mpmath`` at 50 digits, or exact rationals), including the edge
+cases the engine meets: point balls, balls straddling 0, huge and tiny values.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mpmath
+from flint import arb
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from pcr_certify.certify.interval import ARB, F_arb, ball, lower, midpoint, sign, upper
+
+mpmath.mp.dps = 80
+finite = st.floats(-1e6, 1e6, allow_nan=False, allow_infinity=False)
+small = st.floats(-8.0, 8.0, allow_nan=False, allow_infinity=False)
+
+
+def reference(value: mpmath.mpf) -> arb:
+    """An 80-digit reference value as a ball, parsed at 300 bits (its decimal rounding, ~1e-75, included).
+
+    Its own width must stay far below the engine's balls' (1e-46 and more in these tests), or a
+    correct enclosure would fail to contain it for the reference's rounding alone.
+    """
+    from pcr_certify.certify.interval import precision
+
+    with precision(300):
+        return arb(mpmath.nstr(value, 75))
+
+
+@given(st.floats(allow_nan=False, allow_infinity=False), st.floats(allow_nan=False, allow_infinity=False))
+def test_ball_holds_its_exact_bounds(a, b):
+    lo, hi = min(a, b), max(a, b)
+    X = ball(lo, hi)
+    assert X.contains(arb(lo)) and X.contains(arb(hi))
+
+
+@given(finite, st.floats(0, 1e3))
+def test_lower_and_upper_are_the_tightest_doubles_outside(m, r):
+    v = arb(m) + arb(0, r) if r else arb(m)
+    lo, hi = lower(v), upper(v)
+    assert arb(lo) <= v.lower() and arb(hi) >= v.upper()          # outside: never rounded in our favour
+    assert arb(math.nextafter(lo, math.inf)) > v.lower() or math.nextafter(lo, math.inf) > hi  # and tight
+    assert arb(math.nextafter(hi, -math.inf)) < v.upper() or math.nextafter(hi, -math.inf) < lo
+
+
+@given(finite, finite)
+def test_midpoint_is_strictly_inside(a, b):
+    lo, hi = min(a, b), max(a, b)
+    if lo == hi:
+        return
+    m = midpoint(lo, hi)
+    assert lo < m < hi
+
+
+@given(small, st.floats(0, 4))
+def test_sqr_contains_every_square_and_no_negative(c, r):
+    X = ball(c - r, c + r)
+    S = ARB.sqr(X)
+    for t in (0.0, 0.25, 0.5, 0.75, 1.0):
+        x = c - r + 2 * r * t
+        assert S.contains(arb(x) * arb(x))
+    if X.contains(0) and not X.is_exact():
+        # the dependency a plain X * X loses: the square is not negative, but for the rounding of the
+        # union [0, max|X|^2] to a ball, whose midpoint and 30-bit radius are each rounded (2^-30 of the
+        # radius apiece, outward; 2^-28 seen): the lower end is off 0 by at most 2^-27 of the radius
+        assert S.lower() >= -(arb(2) ** -27) * S.rad()
+
+
+@given(small, small)
+def test_sign_is_proven_or_zero(a, b):
+    v = ball(min(a, b), max(a, b))
+    s = sign(v)
+    assert s == 0 or all((x > 0) == (s > 0) and x != 0 for x in (min(a, b), max(a, b)))
+
+
+@settings(max_examples=200)
+@given(st.integers(0, 6), small, st.floats(0, 0.5))
+def test_F_encloses_the_hypergeometric_function(m, c, r):
+    """F(m, x) = 0F1(; m + 1/2; -x^2/4) for every x of the ball, against mpmath at 50 digits.
+
+    The points checked are the ball's ends and middle; F's ball must hold the
+    reference value exactly (no tolerance: F_arb's series and recurrence carry
+    their own rigorous error bounds).
+    """
+    X = ball(c - r, c + r)
+    F = F_arb(m, X)
+    for x in (c - r, c, c + r):
+        ref = mpmath.hyp0f1(mpmath.mpf(m) + mpmath.mpf(1) / 2, -mpmath.mpf(x) ** 2 / 4)
+        assert F.contains(reference(ref)), (m, x, F, ref)
+
+
+@given(st.integers(1, 6), st.floats(-0.999, 0.999))
+def test_F_at_a_point_is_tight(m, x):
+    """At an exact point the ball is within a few ulps of the true value (the series' tail bound is tiny)."""
+    F = F_arb(m, arb(x))
+    assert float(F.rad()) <= 1e-14
+
+
+def test_F_is_finite_and_at_most_one_on_wide_balls():
+    """|F| <= 1 on the real line; as a ball its end may pass 1 by the rounding of the ball [-1, 1] it is
+    intersected with (its 30-bit radius rounded up, then the intersection's: 2^-28 seen, 2^-27 allowed)."""
+    for m in range(0, 6):
+        for X in (ball(-50.0, 50.0), ball(0.9, 1.1), ball(-1e-300, 1e-300)):
+            F = F_arb(m, X)
+            assert F.is_finite() and F.abs_upper() <= 1 + 2.0**-27
