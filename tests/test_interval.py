@@ -20,16 +20,27 @@ finite = st.floats(-1e6, 1e6, allow_nan=False, allow_infinity=False)
 small = st.floats(-8.0, 8.0, allow_nan=False, allow_infinity=False)
 
 
-def reference(value: mpmath.mpf) -> arb:
-    """An 80-digit reference value as a ball, parsed at 300 bits (its decimal rounding, ~1e-75, included).
+DIGITS = 75
 
-    Its own width must stay far below the engine's balls' (1e-46 and more in these tests), or a
-    correct enclosure would fail to contain it for the reference's rounding alone.
-    """
+
+def reference(value: mpmath.mpf) -> arb:
+    """The reference value (mpmath at 80 digits, printed to 75) as a ball that surely holds the true value:
+    its printed decimal widened by 10^-73 of itself (the printing's and mpmath's own error, with room)."""
     from pcr_certify.certify.interval import precision
 
-    with precision(300):
-        return arb(mpmath.nstr(value, 75))
+    with precision(400):
+        v = arb(mpmath.nstr(value, DIGITS))
+        return v + arb(0, 10.0 ** -(DIGITS - 2)) * v.abs_upper()
+
+
+def encloses(F: arb, ref: arb) -> bool:
+    """F holds the true value, as far as the reference can tell.
+
+    Where F is wider than the reference, it must contain it; where F is
+    tighter (a near-point ball), it must at least meet it (a wrong F would
+    miss the reference, which holds the true value).
+    """
+    return F.contains(ref) if F.rad() > ref.rad() else F.overlaps(ref)
 
 
 @given(st.floats(allow_nan=False, allow_infinity=False), st.floats(allow_nan=False, allow_infinity=False))
@@ -91,7 +102,7 @@ def test_F_encloses_the_hypergeometric_function(m, c, r):
     F = F_arb(m, X)
     for x in (c - r, c, c + r):
         ref = mpmath.hyp0f1(mpmath.mpf(m) + mpmath.mpf(1) / 2, -mpmath.mpf(x) ** 2 / 4)
-        assert F.contains(reference(ref)), (m, x, F, ref)
+        assert encloses(F, reference(ref)), (m, x, F, ref)
 
 
 @given(st.integers(1, 6), st.floats(-0.999, 0.999))
