@@ -33,10 +33,16 @@ def scale(c, v):
 
 
 def arc_tip(l, k):
-    """Eq. 1, u1(k) = [(1 - cos lk)/k, sin(lk)/k], with its k -> 0 limit."""
-    if abs(k) < 1e-9:
-        return (l * l * k / 2, l)
-    return ((1 - math.cos(l * k)) / k, math.sin(l * k) / k)
+    """Eq. 1, u1(k) = [(1 - cos lk)/k, sin(lk)/k], in a form without cancellation.
+
+    1 - cos(lk) = 2 sin(lk/2)^2: every operation is then a product, a quotient or a
+    correctly rounded sin, so each component is within a few ulp of the exact arc for
+    every k != 0 (the textbook form loses all digits of the first component once
+    (lk)^2 / 2 is below the rounding of cos).  At k = 0 the limit (0, l).
+    """
+    if k == 0:
+        return (0.0, l)
+    return (2 * math.sin(l * k / 2) ** 2 / k, math.sin(l * k) / k)
 
 
 @dataclass(frozen=True)
@@ -49,35 +55,27 @@ class Case:
 finite = dict(allow_nan=False, allow_infinity=False)
 
 
-@st.composite
-def legs_through(draw, word: str, pose):
-    """One leg of design ``word`` that closes at ``pose`` with a drawn curvature k0."""
+def leg_closing_at(word: str, pose, *, l, k0, b, beta, psi=None, sigma=None, rigid_length=None, stroke=0.0) -> Leg:
+    """The leg of design ``word`` with link length l, platform point b and angles psi, sigma whose
+    base point a is placed so that it closes at ``pose`` with curvature k0.
+
+    beta is the direction of the last piece that closes the chain (the chord of an RFR leg, the
+    rigid link of FRR and RRF); for the prismatic designs the slider sits at ``stroke``.
+    """
     d = DESIGNS[word]
     x, y, phi = pose
-    l = draw(st.floats(0.05, 0.2, **finite))
-    kmax = 2 * math.pi / l
-    k0 = draw(st.floats(-0.95 * kmax, 0.95 * kmax, **finite))
-    rb = draw(st.floats(0.0, 0.06, **finite))
-    tb = draw(st.floats(-math.pi, math.pi, **finite))
-    b = (rb * math.cos(tb), rb * math.sin(tb))
     B = add((x, y), rot(phi, b))
-    psi = draw(st.floats(-math.pi, math.pi, **finite)) if d.link_frame != "free" else None
-    sigma = draw(st.floats(-math.pi, math.pi, **finite)) if d.prismatic else None
-    beta = draw(st.floats(-math.pi, math.pi, **finite))
-    Lr = draw(st.floats(0.05, 0.15, **finite)) if d.has_rigid_length else None
-    s = draw(st.floats(-0.1, 0.1, **finite))
     e_beta = (math.cos(beta), math.sin(beta))
     u1 = arc_tip(l, k0)
     q1 = psi if d.link_frame == "base" else (phi + psi if psi is not None else None)
     if word == "RFR":
-        chord = math.hypot(*u1)
-        a = add(B, scale(-chord, e_beta))
+        a = add(B, scale(-math.hypot(*u1), e_beta))
     else:
         tip = rot(q1, u1)
         if word == "FRR":
-            a = add(B, scale(-1, tip), scale(-Lr, e_beta))
+            a = add(B, scale(-1, tip), scale(-rigid_length, e_beta))
         elif word == "RRF":
-            a = add(B, tip, scale(-Lr, e_beta))
+            a = add(B, tip, scale(-rigid_length, e_beta))
         else:
             if d.prismatic == "platform":
                 axis = rot(phi + sigma, (1.0, 0.0))
@@ -86,8 +84,26 @@ def legs_through(draw, word: str, pose):
             else:
                 axis = rot(q1 - l * k0 + sigma, (1.0, 0.0))
             sign = +1 if word in ("RFP", "RPF", "PRF") else -1   # B - a +- tip lies along the axis
-            a = add(B, scale(sign, tip), scale(-s, axis))
-    leg = Leg(word, a=a, b=b, link_length=l, link_angle=psi, rigid_length=Lr, prismatic_angle=sigma)
+            a = add(B, scale(sign, tip), scale(-stroke, axis))
+    return Leg(word, a=a, b=b, link_length=l, link_angle=psi, rigid_length=rigid_length, prismatic_angle=sigma)
+
+
+@st.composite
+def legs_through(draw, word: str, pose):
+    """One leg of design ``word`` that closes at ``pose`` with a drawn curvature k0."""
+    d = DESIGNS[word]
+    l = draw(st.floats(0.05, 0.2, **finite))
+    kmax = 2 * math.pi / l
+    k0 = draw(st.floats(-0.95 * kmax, 0.95 * kmax, **finite))
+    rb = draw(st.floats(0.0, 0.06, **finite))
+    tb = draw(st.floats(-math.pi, math.pi, **finite))
+    b = (rb * math.cos(tb), rb * math.sin(tb))
+    psi = draw(st.floats(-math.pi, math.pi, **finite)) if d.link_frame != "free" else None
+    sigma = draw(st.floats(-math.pi, math.pi, **finite)) if d.prismatic else None
+    beta = draw(st.floats(-math.pi, math.pi, **finite))
+    Lr = draw(st.floats(0.05, 0.15, **finite)) if d.has_rigid_length else None
+    s = draw(st.floats(-0.1, 0.1, **finite))
+    leg = leg_closing_at(word, pose, l=l, k0=k0, b=b, beta=beta, psi=psi, sigma=sigma, rigid_length=Lr, stroke=s)
     return leg, k0
 
 

@@ -5,6 +5,12 @@ over two back ends.  These properties hold them to each other: the Arb ball
 of a point or a box must contain the float values at that point or at
 points drawn inside the box, including curvatures within 1e-12 of 0 and at
 +-k_max, where the sinc forms must keep both finite and tight.
+
+The float values are allowed exactly their own rounding: tests.bounds.TRACKED
+evaluates what NUMPY evaluates (the test asserts the values are identical) and
+bounds the distance of each value to the exact one rigorously.  The exact value
+lies in the ball, so the float lies in the ball widened by that bound; the
+containment is decided in Arb, with no float conversion of the ball.
 """
 
 from __future__ import annotations
@@ -16,13 +22,14 @@ import sys
 import numpy as np
 import pytest
 from flint import arb
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from pcr_certify.certify.interval import ARB, ball
 from pcr_certify.symbolic import codegen
 from pcr_certify.symbolic.designs import DESIGNS
 from pcr_certify.symbolic.numeric import NUMPY, leg_function
 
+from tests.bounds import Rounded, tracked
 from tests.helpers import reference_robot
 from tests.strategies import cases
 
@@ -45,10 +52,17 @@ def as_balls(v):
     return tuple(e if isinstance(e, arb) else arb(e) for e in as_tuple(v))
 
 
-def float_in(value: float, enclosure, slack: float) -> bool:
-    """value lies in the ball, up to `slack` for the float evaluation's own rounding."""
-    mid, rad = float(enclosure.mid()), float(enclosure.rad())
-    return abs(value - mid) <= rad * (1 + 1e-12) + slack
+def float_in(value: Rounded, enclosure: arb) -> bool:
+    """The float lies in the ball widened by its own rounding bound (the exact value it rounds is in the ball)."""
+    return (enclosure + arb(0, value.e)).contains(arb(value.v))
+
+
+def float_values(f, point, params, same_as_numpy: bool = False) -> tuple[Rounded, ...]:
+    """NUMPY's values of f at the point, with their rounding bounds (asserted to be NUMPY's, if asked)."""
+    values = tracked(f, *point, *params)
+    if same_as_numpy:
+        assert tuple(float(v) for v in as_tuple(f(NUMPY, *point, *params))) == tuple(v.v for v in values)
+    return values
 
 
 def test_committed_module_is_what_the_model_generates():
@@ -57,7 +71,8 @@ def test_committed_module_is_what_the_model_generates():
 
 def test_evaluators_import_without_sympy():
     # import cost stays low because the derivation never runs at import
-    code = ("import sys, symbolic.numeric, symbolic.postures, certify.interval, regions.robot_file;"
+    code = ("import sys, pcr_certify.symbolic.numeric, pcr_certify.symbolic.postures, pcr_certify.certify.interval,"
+            " pcr_certify.regions.robot_file;"
             "assert 'sympy' not in sys.modules, sorted(m for m in sys.modules if 'sympy' in m)[:3]")
     subprocess.run([sys.executable, "-c", code], check=True)
 
@@ -71,7 +86,7 @@ def pick_k(draw_kind, k_random, kmax):
 
 
 @pytest.mark.parametrize("word", list(DESIGNS))
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=25)
 @given(data=st.data())
 def test_arb_ball_of_a_point_contains_the_float_value(word, data):
     case = data.draw(cases(word))
@@ -82,15 +97,15 @@ def test_arb_ball_of_a_point_contains_the_float_value(word, data):
     params = leg.parameters()
     for name in functions_of(word):
         f = leg_function(word, name)
-        floats = as_tuple(f(NUMPY, *point, *params))
+        floats = float_values(f, point, params, same_as_numpy=True)
         balls = as_balls(f(ARB, *(ball(v) for v in point), *(ball(p) for p in params)))
         for v, e in zip(floats, balls):
             assert e.is_finite(), (name, point)
-            assert float_in(float(v), e, 1e-10 * (1 + abs(float(v)))), (name, point, v, e)
+            assert float_in(v, e), (name, point, v, e)
 
 
 @pytest.mark.parametrize("word", list(DESIGNS))
-@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=20)
 @given(data=st.data())
 def test_arb_ball_of_a_box_contains_the_float_values_inside_it(word, data):
     case = data.draw(cases(word))
@@ -110,21 +125,38 @@ def test_arb_ball_of_a_box_contains_the_float_values_inside_it(word, data):
         f = leg_function(word, name)
         enclosure = as_balls(f(ARB, *(ball(lo, hi) for lo, hi in box), *(ball(p) for p in params)))
         for point in samples:
-            for v, e in zip(as_tuple(f(NUMPY, *point, *params)), enclosure):
-                assert float_in(float(v), e, 1e-12 * (1 + abs(float(v)))), (name, box, point, v, e)
+            for v, e in zip(float_values(f, point, params), enclosure):
+                assert float_in(v, e), (name, box, point, v, e)
+
+
+TIGHT = 4   # an enclosure within 4 times the true range plus rounding costs the search at most 2 bisections per axis
 
 
 @pytest.mark.parametrize("word", list(DESIGNS))
 @pytest.mark.parametrize("where", ["zero", "+kmax", "-kmax"])
 def test_enclosures_stay_tight_at_zero_and_full_circle_curvature(word, where):
-    """A box 1e-8 wide around k = 0 or +-k_max gives balls ~1e-8 wide, never blow-ups."""
+    """A box 2e-8 wide around k = 0 or +-k_max gives balls ~1e-8 wide, never blow-ups.
+
+    The true range: f over the box lies within e_w of f(centre), where e_w is the tracked
+    error bound with every input carrying its half-width w (the propagation is rigorous:
+    products keep their second-order term, sin and cos are 1-Lipschitz, F(m, .) is
+    |x| / (2m + 1)-Lipschitz).  Arb's own rounding at this precision is the radius of the
+    ball at the centre, with no width.  A natural interval extension propagates radii by
+    the same rules, so without a blow-up its radius is about e_w plus its rounding; the
+    sinc forms must keep it within TIGHT times that.  A blow-up (a division by k near 0, the
+    [-1, 1] fallback of F) is orders of magnitude beyond.
+    """
     robot = reference_robot(word)
     leg = robot.legs[0]
     kmax = leg.k_range[1]
     k = {"zero": 0.0, "+kmax": kmax, "-kmax": -kmax}[where]
     w = 1e-8
     box = [(v - w, v + w) for v in (0.01, -0.005, 0.1)] + [(min(k - w, kmax), min(k + w, kmax))]
+    centre = [0.5 * (lo + hi) for lo, hi in box]       # exact: the bounds are a few ulp from each other
     params = [ball(p) for p in leg.parameters()]
     for name in functions_of(word):
-        for e in as_balls(leg_function(word, name)(ARB, *(ball(lo, hi) for lo, hi in box), *params)):
-            assert e.is_finite() and float(e.rad()) < 1e-5, (name, e)
+        f = leg_function(word, name)
+        spread = tracked(f, *(Rounded(c, c - lo) for c, (lo, _) in zip(centre, box)), *leg.parameters())
+        rounding = as_balls(f(ARB, *(ball(c) for c in centre), *params))
+        for e, s, r in zip(as_balls(f(ARB, *(ball(lo, hi) for lo, hi in box), *params)), spread, rounding):
+            assert e.is_finite() and float(e.rad()) <= TIGHT * (s.e + float(r.rad())), (name, e, s, r)

@@ -1,4 +1,25 @@
-"""Float leg postures: every root reported satisfies the closure, and none is missing."""
+"""Float leg postures: every root reported satisfies the closure, and none is missing.
+
+The bounds come from leg_roots' own arithmetic, not from guesses:
+
+* leg_roots finds a simple root by bracketing a sign change of g evaluated over SCALAR
+  (its steering back end) down to a bracket ``4 u |r|`` wide; tests.bounds.TRACKED_SCALAR
+  bounds that evaluation's rounding, delta_S.  The exact root then lies within
+  ``eps_r = 4 u |r| + 4 delta_S(r) / |g_k(r)|`` of r (a sign change of g_S moved by the
+  rounding delta_S through the slope g_k; the factor 4 covers the floor at the far end of
+  the bracket and a slope that varies by up to half over the interval), so the exact closure,
+  decided in Arb, changes sign across ``r +- 2 eps_r``.
+* A critical point of g where |g| is at most ``DOUBLE_ROOT_LEVEL`` times the closure's scale
+  is reported as a (near-)double root: that is leg_roots' contract (postures.py), stated
+  here as the specification of a near-double root.  Such a root satisfies the closure to
+  that level, and lies where a parabola of curvature |g_kk| / 2 stays within it.
+* A sign change of the sampled NUMPY closure between two samples whose |g| exceeds both
+  evaluations' rounding floors (tests.bounds.TRACKED, TRACKED_SCALAR) is a sign change of
+  leg_roots' own g too, inside a monotone piece: a reported root lies in that interval (to
+  the bracket's width).  Where a sample is at the floor, the root is at that sample or it is
+  a near-double root whose critical point is at the floor: a reported root lies within the
+  neighbouring samples.
+"""
 
 from __future__ import annotations
 
@@ -6,51 +27,133 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from flint import arb, ctx
+from hypothesis import given, settings
 from hypothesis import strategies as st
+from pcr_certify.certify.interval import ARB
 from pcr_certify.symbolic.designs import DESIGNS
-from pcr_certify.symbolic.numeric import NUMPY, leg_function
+from pcr_certify.symbolic.numeric import NUMPY, SCALAR, leg_function
 from pcr_certify.symbolic.postures import home_postures, leg_postures, leg_roots, working_modes
 from pcr_certify.symbolic.robot import Leg
 
+from tests.bounds import TRACKED, TRACKED_SCALAR, U, tracked
 from tests.helpers import reference_robot
 from tests.strategies import arc_tip, cases, rot
 
 SAMPLES = 20001
+DOUBLE_ROOT_LEVEL = 1e-12   # leg_roots' contract: a critical point with |g| <= 1e-12 of the scale is a double root
 
 
 def closure_values(leg, pose, ks):
     return np.asarray(leg_function(leg.word, "closure")(NUMPY, *pose, ks, *leg.parameters()), dtype=float)
 
 
-def closure_scale(leg, pose):
-    """The size of the terms of g, for a residual test that does not depend on units."""
+def exact(leg, pose, k, name="closure"):
+    """The generated function at exact inputs, as Arb balls at 128 bits (radius ~1e-38 relative)."""
+    old = ctx.prec
+    ctx.prec = 128
+    try:
+        out = leg_function(leg.word, name)(ARB, *(arb(v) for v in pose), arb(k), *(arb(p) for p in leg.parameters()))
+    finally:
+        ctx.prec = old
+    return out if isinstance(out, tuple) else (out,)
+
+
+def scalar_floor(leg, pose, k) -> float:
+    """Rounding bound of leg_roots' own g (closure_gradient over SCALAR, output 0) at k."""
+    g = leg_function(leg.word, "closure_gradient")
+    return tracked(g, *pose, k, *leg.parameters(), backend=TRACKED_SCALAR)[0].e
+
+
+def numpy_floor(leg, pose, k) -> float:
+    """Rounding bound of the NUMPY closure the test samples, at k."""
+    return tracked(leg_function(leg.word, "closure"), *pose, k, *leg.parameters(), backend=TRACKED)[0].e
+
+
+def slope(leg, pose, k) -> float:
+    return float(leg_function(leg.word, "closure_gradient")(NUMPY, *pose, k, *leg.parameters())[4])
+
+
+def root_radius(leg, pose, r) -> float:
+    """eps_r of the module docstring: how far the exact root of a bracketed float root r can be."""
+    gk = abs(slope(leg, pose, r))
+    return 4 * U * abs(r) + (4 * scalar_floor(leg, pose, r) / gk if gk > 0 else math.inf)
+
+
+def changes_sign(leg, pose, lo, hi) -> bool:
+    """The exact closure has strictly opposite signs at lo and hi (decided in Arb)."""
+    a, b = exact(leg, pose, lo)[0], exact(leg, pose, hi)[0]
+    return (a < 0 and b > 0) or (a > 0 and b < 0)
+
+
+def double_root_level(leg, pose) -> float:
+    """leg_roots' threshold for a near-double root: DOUBLE_ROOT_LEVEL times the closure's scale,
+    |g| + 1e-3 (k_max - k_min) |g_k| at k_min, the middle and k_max (postures.py)."""
     lo, hi = leg.k_range
-    ks = np.linspace(lo, hi, 257)
-    return float(np.max(np.abs(closure_values(leg, pose, ks)))) + 1e-300
+    grad = leg_function(leg.word, "closure_gradient")
+    values = [grad(SCALAR, *pose, k, *leg.parameters()) for k in (lo, 0.5 * (lo + hi), hi)]
+    return DOUBLE_ROOT_LEVEL * max(abs(v[0]) + abs(v[4]) * (hi - lo) * 1e-3 for v in values)
+
+
+def is_a_root(leg, pose, r) -> bool:
+    """r is within eps_r of a simple root, or a near-double root by leg_roots' contract."""
+    eps = root_radius(leg, pose, r)
+    if math.isfinite(eps) and changes_sign(leg, pose, r - 2 * eps, r + 2 * eps):
+        return True
+    return abs(float(exact(leg, pose, r)[0])) <= double_root_level(leg, pose) + scalar_floor(leg, pose, r)
+
+
+def double_root_reach(leg, pose, k) -> float:
+    """How far from a critical point k a near-double root can be reported: where
+    |g(k)| + |g_kk| d^2 / 4 stays below the double-root level (|g_kk| varying by at most half)."""
+    gkk = abs(float(leg_function(leg.word, "closure_hessian")(NUMPY, *pose, k, *leg.parameters())[9]))
+    level = double_root_level(leg, pose) + abs(float(exact(leg, pose, k)[0]))
+    return math.sqrt(4 * level / gkk) if gkk > 0 else math.inf
+
+
+def above_floor(leg, pose, k, g) -> bool:
+    """The sampled NUMPY value g at k has the sign of the exact closure and of leg_roots' own g."""
+    return abs(g) > numpy_floor(leg, pose, k) + scalar_floor(leg, pose, k)
+
+
+def bracketed(leg, pose, ks, g, j, roots) -> bool:
+    """The sign change of the samples between ks[j] and ks[j + 1] holds a reported root (module docstring)."""
+    if above_floor(leg, pose, ks[j], g[j]) and above_floor(leg, pose, ks[j + 1], g[j + 1]):
+        lo, hi = ks[j] - 4 * U * abs(ks[j]), ks[j + 1] + 4 * U * abs(ks[j + 1])
+    else:
+        lo, hi = ks[max(j - 1, 0)], ks[min(j + 2, len(ks) - 1)]
+    return any(lo <= r <= hi for r in roots)
 
 
 @pytest.mark.parametrize("word", list(DESIGNS))
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=25)
 @given(data=st.data())
 def test_reported_postures_satisfy_the_closure_and_none_is_missing(word, data):
     case = data.draw(cases(word))
     i = data.draw(st.integers(0, 2))
-    leg = case.robot.legs[i]
-    roots = leg_roots(leg, case.pose)
+    leg, pose = case.robot.legs[i], case.pose
+    roots = leg_roots(leg, pose)
     assert roots == sorted(roots)
     lo, hi = leg.k_range
     assert all(lo <= r <= hi for r in roots)
-    scale = closure_scale(leg, case.pose)
     for r in roots:
-        assert abs(closure_values(leg, case.pose, np.array([r]))[0]) <= 1e-10 * scale
-    # the construction's own root is found
-    assert min(abs(r - case.k0[i]) for r in roots) <= 1e-7 * (hi - lo)
+        assert is_a_root(leg, pose, r), (r, roots)
+    # the construction's own root is found, where it is a simple root of the leg as built in floats
+    k0 = case.k0[i]
+    eps0 = 2 * abs(float(exact(leg, pose, k0)[0])) / max(abs(slope(leg, pose, k0)), 1e-300) + 4 * U * abs(k0)
+    if changes_sign(leg, pose, k0 - 2 * eps0, k0 + 2 * eps0):
+        assert any(abs(r - k0) <= 2 * eps0 + 2 * root_radius(leg, pose, r) for r in roots), (k0, eps0, roots)
     # every sign change seen by dense sampling brackets a reported root
     ks = np.linspace(lo, hi, SAMPLES)
-    g = closure_values(leg, case.pose, ks)
+    g = closure_values(leg, pose, ks)
     for j in np.nonzero(np.sign(g[:-1]) * np.sign(g[1:]) < 0)[0]:
-        assert any(ks[j] - 1e-9 <= r <= ks[j + 1] + 1e-9 for r in roots), (ks[j], ks[j + 1], roots)
+        assert bracketed(leg, pose, ks, g, j, roots), (ks[j], ks[j + 1], g[j], g[j + 1], roots)
+
+
+def arc_tangent(l, k):
+    """du1/dk of Eq. 1 in closed form, k != 0: [(l k sin lk - (1 - cos lk)) / k^2, (l k cos lk - sin lk) / k^2]."""
+    c, s = math.cos(l * k), math.sin(l * k)
+    return ((l * k * s - 2 * math.sin(l * k / 2) ** 2) / (k * k), (l * k * c - s) / (k * k))
 
 
 def folded_leg(k0: float, gap: float) -> tuple[Leg, tuple]:
@@ -58,17 +161,15 @@ def folded_leg(k0: float, gap: float) -> tuple[Leg, tuple]:
 
     With a = w - L e and e orthogonal to dw/dk (w = B - Q1 u1), both g and
     dg/dk vanish at k0: the circle |w - a| = L is tangent to the tip's path.
-    Shortening L by `gap` makes it cut the path twice near k0.
+    Shortening L by `gap` makes it cut the path twice near k0, or not at all.
     """
     l, psi, L = 0.1, 0.3, 0.08
     pose = (0.01, -0.02, 0.1)
     tip = rot(psi, arc_tip(l, k0))
-    dk = 1e-7
-    dtip = [(p - m) / (2 * dk) for p, m in zip(rot(psi, arc_tip(l, k0 + dk)), rot(psi, arc_tip(l, k0 - dk)))]
+    dtip = rot(psi, arc_tangent(l, k0))
     w = (pose[0] - tip[0], pose[1] - tip[1])       # b = 0: B is the platform origin
     e = (-dtip[1], dtip[0])
     n = math.hypot(*e)
-    # the tangency is a fold only if the circle lies on one side: check the outward sense
     a = (w[0] - L * e[0] / n, w[1] - L * e[1] / n)
     return Leg("FRR", a=a, b=(0.0, 0.0), link_length=l, link_angle=psi, rigid_length=L - gap), pose
 
@@ -76,18 +177,23 @@ def folded_leg(k0: float, gap: float) -> tuple[Leg, tuple]:
 @pytest.mark.parametrize("k0", [-40.0, -3.0, 5.0, 25.0])
 @pytest.mark.parametrize("gap", [1e-6, 1e-9, -1e-9])
 def test_roots_near_a_double_root_are_found(k0, gap):
+    """A fine sample around k0 decides whether the pair is real (two sign changes) or not.
+
+    A real pair: each sign change brackets a reported root (module docstring).  No pair: at
+    most one reported root near k0, never a spurious pair, and it is a near-double root by
+    leg_roots' contract, within reach of k0 (a critical point of g to rounding, by construction).
+    """
     leg, pose = folded_leg(k0, gap)
     roots = leg_roots(leg, pose)
-    # a fine sample around k0 decides whether the pair is real (sign changes) or not
     ks = np.linspace(k0 - 0.5, k0 + 0.5, 400001)
     g = closure_values(leg, pose, ks)
-    changes = ks[:-1][np.sign(g[:-1]) * np.sign(g[1:]) < 0]
+    changes = np.nonzero(np.sign(g[:-1]) * np.sign(g[1:]) < 0)[0]
     near = [r for r in roots if abs(r - k0) < 0.5]
     if len(changes) == 2:
-        assert len(near) == 2 and all(abs(r - c) < 1e-4 for r, c in zip(near, changes)), (near, changes)
+        assert len(near) == 2 and all(bracketed(leg, pose, ks, g, j, near) for j in changes), (near, ks[changes])
     else:
-        # no real pair: at most the (near-)double root itself, never a spurious pair
-        assert len(near) <= 1 and all(abs(r - k0) < 1e-3 for r in near)
+        assert len(changes) == 0 and len(near) <= 1, (near, ks[changes])
+        assert all(is_a_root(leg, pose, r) and abs(r - k0) <= double_root_reach(leg, pose, k0) for r in near)
 
 
 @pytest.mark.parametrize("word", list(DESIGNS))
@@ -100,27 +206,38 @@ def test_every_reference_robot_has_postures_at_home(word):
     assert home is not None
     chosen = [analysis.legs[i][j].kappa for i, j in enumerate(home)]
     if word in ("RFP", "FRP", "RPF", "FPR"):   # kinematics.md: the straight link closes at home
-        assert all(abs(k) < 1e-9 for k in chosen)
+        # k = 0 closes the reference geometry up to the rounding of its parameters (degrees to radians, cos,
+        # sin): the exact root is within 2 |g(0)| / |g_k(0)| of 0, the float root within 2 eps_r of it
+        pose = robot.home_pose
+        for leg, k in zip(robot.legs, chosen):
+            off = 2 * abs(float(exact(leg, pose, 0.0)[0])) / abs(slope(leg, pose, 0.0))
+            assert abs(k) <= off + 2 * root_radius(leg, pose, k), (k, off)
     else:                                     # else the smallest positive root
         assert all(k > 0 for k in chosen)
         for i, j in enumerate(home):
             assert all(p.kappa <= 0 for p in analysis.legs[i][:j])
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=40)
 @given(data=st.data())
 def test_rfr_postures_come_in_opposite_curvature_pairs(data):
-    """Paper Sec. 4.2.1: two postures per leg, same |kappa|, opposite bending (one, straight, at the fold)."""
+    """Paper Sec. 4.2.1: two postures per leg, same |kappa|, opposite bending (one, straight, at the fold).
+
+    RFR's closure |B - a|^2 - l^2 F(1, lk/2)^2 is even in k exactly, so its roots are +-k*.
+    Each float root r is within eps_r of an exact root (module docstring), so the pair
+    satisfies |r0 + r1| <= 2 eps_r0 + 2 eps_r1; near the fold (k* -> 0, g_k -> 0) eps_r grows
+    as the roots' conditioning does.  A single root is the double root at k = 0 (|B - a| = l),
+    reported within reach of that critical point.
+    """
     case = data.draw(cases("RFR"))
     for leg in case.robot.legs:
         roots = leg_roots(leg, case.pose)
         if len(roots) == 1:
-            assert abs(roots[0]) < 1e-6 * leg.k_range[1]   # |B - a| = l: the two postures meet at k = 0
+            assert abs(roots[0]) <= double_root_reach(leg, case.pose, 0.0), roots
         else:
-            # near the fold g ~ c (k^2 - k0^2), so a rounding error d in g moves a root by d / (2 c k0):
-            # pairs of nearly straight links agree only to about sqrt(machine epsilon) of the range
-            assert len(roots) == 2 and math.isclose(roots[0], -roots[1], rel_tol=1e-9,
-                                                    abs_tol=1e-7 * leg.k_range[1])
+            assert len(roots) == 2, roots
+            bound = 2 * root_radius(leg, case.pose, roots[0]) + 2 * root_radius(leg, case.pose, roots[1])
+            assert abs(roots[0] + roots[1]) <= bound, (roots, bound)
 
 
 def test_rfr_type_I_at_the_straight_link():

@@ -26,27 +26,46 @@ phi = [-0.3, 0.3]
 """
 
 
+U = 2.0 ** -53   # unit roundoff
+
+
+def polar_rounding(radius: float, angle: float) -> float:
+    """How far two float evaluations of radius * (cos angle, sin angle) can differ when each rounds
+    the angle once more (u |angle| each, cos and sin being 1-Lipschitz), cos or sin (1 ulp each) and
+    the product (1 ulp each): 2 radius u (|angle| + 2)."""
+    return 2 * radius * U * (abs(angle) + 2)
+
+
 @pytest.mark.parametrize("word", list(DESIGNS))
 def test_reference_robot_matches_kinematics_md(word):
+    """The shipped reference robots are kinematics.md's geometry, to the rounding of computing it."""
     robot = reference_robot(word)
     assert robot.design == word
     d = DESIGNS[word]
     for leg, theta in zip(robot.legs, (90, 210, 330)):
         t = math.radians(theta)
-        assert leg.a == pytest.approx((0.2 * math.cos(t), 0.2 * math.sin(t)))
+        assert leg.a == pytest.approx((0.2 * math.cos(t), 0.2 * math.sin(t)), rel=0, abs=polar_rounding(0.2, t))
         tau = math.radians(10) if word in ("RFR", "PFR") else 0.0
-        assert leg.b == pytest.approx((0.05 * math.cos(t + tau), 0.05 * math.sin(t + tau)))
+        assert leg.b == pytest.approx((0.05 * math.cos(t + tau), 0.05 * math.sin(t + tau)), rel=0,
+                                      abs=polar_rounding(0.05, t + tau))
         assert leg.link_length == (0.18 if word in ("RFR", "PFR", "PRF") else 0.10)
         assert leg.k_range[1] * leg.link_length <= 2 * math.pi
-        if d.link_frame == "base":        # points inward
-            assert leg.link_angle == pytest.approx(t + math.pi / 2)
-        elif d.link_frame == "platform":  # points outward, moving frame
-            assert leg.link_angle == pytest.approx(t + tau - math.pi / 2)
+        if d.link_frame == "base":        # points inward; two sums, each rounded once
+            assert leg.link_angle == pytest.approx(t + math.pi / 2, rel=0, abs=2 * U * (abs(t) + math.pi))
+        elif d.link_frame == "platform":  # points outward, moving frame; four sums, each rounded once
+            assert leg.link_angle == pytest.approx(t + tau - math.pi / 2, rel=0, abs=4 * U * (abs(t) + tau + math.pi / 2))
         if d.has_rigid_length:
             assert leg.rigid_length == 0.10
 
 
 def test_shorthand_and_explicit_legs_give_the_same_robot(tmp_path):
+    """Explicit legs written from the shorthand's values give the same robot.
+
+    a and b are written with repr, so they read back exactly.  The link angle goes
+    through math.degrees and back through math.radians: two products by rounded
+    constants (180/pi, pi/180), each constant and each product within u relative, and
+    the constants' product within 2u of 1: at most 6u |psi| apart.
+    """
     robot = load_robot(_write(tmp_path, BASE))
     legs = "\n".join(
         f"[[legs]]\na = [{leg.a[0]!r}, {leg.a[1]!r}]\nb = [{leg.b[0]!r}, {leg.b[1]!r}]\n"
@@ -56,7 +75,7 @@ def test_shorthand_and_explicit_legs_give_the_same_robot(tmp_path):
     explicit = load_robot(_write(tmp_path, text, "explicit.toml"))
     for l1, l2 in zip(robot.legs, explicit.legs):
         assert l1.a == l2.a and l1.b == l2.b
-        assert l1.link_angle == pytest.approx(l2.link_angle, abs=1e-15)
+        assert l1.link_angle == pytest.approx(l2.link_angle, rel=0, abs=6 * U * abs(l1.link_angle))
 
 
 def _write(tmp_path, text, name="robot.toml"):
