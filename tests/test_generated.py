@@ -24,7 +24,7 @@ import pytest
 from flint import arb
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
-from pcr_certify.certify.interval import ARB, ball
+from pcr_certify.certify.interval import ARB, ball, precision
 from pcr_certify.symbolic import codegen
 from pcr_certify.symbolic.designs import DESIGNS
 from pcr_certify.symbolic.numeric import NUMPY, leg_function
@@ -129,7 +129,8 @@ def test_arb_ball_of_a_box_contains_the_float_values_inside_it(word, data):
                 assert float_in(v, e), (name, box, point, v, e)
 
 
-TIGHT = 4   # an enclosure within 4 times the true range plus rounding costs the search at most 2 bisections per axis
+TIGHT = 4   # an enclosure within 4 times the true range costs the search at most 2 bisections per axis
+BITS = 128  # working precision of the tightness test: Arb's own rounding, < 2^-120 (1 + |value|), is then negligible
 
 
 @pytest.mark.parametrize("word", list(DESIGNS))
@@ -140,11 +141,11 @@ def test_enclosures_stay_tight_at_zero_and_full_circle_curvature(word, where):
     The true range: f over the box lies within e_w of f(centre), where e_w is the tracked
     error bound with every input carrying its half-width w (the propagation is rigorous:
     products keep their second-order term, sin and cos are 1-Lipschitz, F(m, .) is
-    |x| / (2m + 1)-Lipschitz).  Arb's own rounding at this precision is the radius of the
-    ball at the centre, with no width.  A natural interval extension propagates radii by
-    the same rules, so without a blow-up its radius is about e_w plus its rounding; the
-    sinc forms must keep it within TIGHT times that.  A blow-up (a division by k near 0, the
-    [-1, 1] fallback of F) is orders of magnitude beyond.
+    |x| / (2m + 1)-Lipschitz).  A natural interval extension propagates radii by the same
+    rules, so without a blow-up its radius is about e_w, plus its own rounding, which at
+    BITS bits is below 2^-120 (1 + |value|) for the few hundred operations of a function.
+    The sinc forms must keep the radius within TIGHT times e_w plus that rounding.  A blow-up
+    (a division by k near 0, the [-1, 1] fallback of F) is orders of magnitude beyond.
     """
     robot = reference_robot(word)
     leg = robot.legs[0]
@@ -157,6 +158,8 @@ def test_enclosures_stay_tight_at_zero_and_full_circle_curvature(word, where):
     for name in functions_of(word):
         f = leg_function(word, name)
         spread = tracked(f, *(Rounded(c, c - lo) for c, (lo, _) in zip(centre, box)), *leg.parameters())
-        rounding = as_balls(f(ARB, *(ball(c) for c in centre), *params))
-        for e, s, r in zip(as_balls(f(ARB, *(ball(lo, hi) for lo, hi in box), *params)), spread, rounding):
-            assert e.is_finite() and float(e.rad()) <= TIGHT * (s.e + float(r.rad())), (name, e, s, r)
+        with precision(BITS):
+            enclosure = as_balls(f(ARB, *(ball(lo, hi) for lo, hi in box), *params))
+        for e, s in zip(enclosure, spread):
+            rounding = 2.0 ** -120 * (1 + abs(float(e.mid())))
+            assert e.is_finite() and float(e.rad()) <= TIGHT * s.e + rounding, (name, e, s)

@@ -96,11 +96,20 @@ def double_root_level(leg, pose) -> float:
 
 
 def is_a_root(leg, pose, r) -> bool:
-    """r is within eps_r of a simple root, or a near-double root by leg_roots' contract."""
+    """r is within eps_r of a simple root, or a near-double root by leg_roots' contract: |g(r)| at the
+    double-root level, and a critical point of g (a sign change of the exact g_k) within reach of r."""
     eps = root_radius(leg, pose, r)
     if math.isfinite(eps) and changes_sign(leg, pose, r - 2 * eps, r + 2 * eps):
         return True
-    return abs(float(exact(leg, pose, r)[0])) <= double_root_level(leg, pose) + scalar_floor(leg, pose, r)
+    if abs(float(exact(leg, pose, r)[0])) > double_root_level(leg, pose) + scalar_floor(leg, pose, r):
+        return False
+    reach = double_root_reach(leg, pose, r)
+    return math.isinf(reach) or slope_changes_sign(leg, pose, r - reach, r + reach)
+
+
+def slope_changes_sign(leg, pose, lo, hi) -> bool:
+    a, b = exact(leg, pose, lo, "closure_gradient")[4], exact(leg, pose, hi, "closure_gradient")[4]
+    return not (a > 0 and b > 0) and not (a < 0 and b < 0)
 
 
 def double_root_reach(leg, pose, k) -> float:
@@ -179,7 +188,8 @@ def folded_leg(k0: float, gap: float) -> tuple[Leg, tuple]:
 def test_roots_near_a_double_root_are_found(k0, gap):
     """A fine sample around k0 decides whether the pair is real (two sign changes) or not.
 
-    A real pair: each sign change brackets a reported root (module docstring).  No pair: at
+    A real pair: each sign change brackets a reported root, and each is a root (module
+    docstring).  No pair: at
     most one reported root near k0, never a spurious pair, and it is a near-double root by
     leg_roots' contract, within reach of k0 (a critical point of g to rounding, by construction).
     """
@@ -191,6 +201,7 @@ def test_roots_near_a_double_root_are_found(k0, gap):
     near = [r for r in roots if abs(r - k0) < 0.5]
     if len(changes) == 2:
         assert len(near) == 2 and all(bracketed(leg, pose, ks, g, j, near) for j in changes), (near, ks[changes])
+        assert all(is_a_root(leg, pose, r) for r in near), near
     else:
         assert len(changes) == 0 and len(near) <= 1, (near, ks[changes])
         assert all(is_a_root(leg, pose, r) and abs(r - k0) <= double_root_reach(leg, pose, k0) for r in near)
