@@ -36,9 +36,19 @@ two (and at most R / 8).
 ``test_a_perturbed_derivative_is_caught`` holds the check to its purpose: on the reference
 robots, every non-zero derivative output multiplied by (1 + 1e-6) must be flagged.
 
-To add a pair (say the lead's ``{word}_leg_coordinates`` and its Jacobian), add one row to
-``PAIRS``: the two function names, which outputs of f are differentiated, with respect to
-which arguments (and their radius), and where each derivative sits among df's outputs.
+To add a pair, add one row to ``PAIRS``: the two function names (``leg_pair``, or
+``first_output`` where the value is the first output of the derivative's own tuple), which
+outputs of f are differentiated, with respect to which leading arguments, and where each
+derivative sits among df's outputs.  For instance, were ``{word}_leg_coordinates`` to return
+(q1, q2) from (x, y, phi, k, *leg) and its Jacobian dq1/d(x, y, phi, k) then dq2/d(...):
+
+    Pair("leg_coordinates_jacobian", leg_pair("leg_coordinates", "leg_coordinates_jacobian"),
+         of=(0, 1), wrt=LEG_VARIABLES, index=lambda j, v: 4 * j + LEG_VARIABLES.index(v)),
+
+and for a gradient whose first output is the value, ``first_output("leg_closure_gradient")``.
+A function whose leading arguments are not (x, y, phi, k) names them in ``variables``; a
+variable of a new kind needs its Cauchy radius in ``RADII``.  Designs without the function
+are skipped; ``test_a_perturbed_derivative_is_caught`` covers the new row at once.
 """
 
 from __future__ import annotations
@@ -103,9 +113,10 @@ class Pair:
     name: str
     functions: Callable[[str], tuple]   # word -> (f, df), or None where the design has no such pair
     of: tuple[int, ...]                 # the outputs of f that df differentiates
-    wrt: tuple[str, ...]                # the variables (leading arguments of f, in LEG_VARIABLES order)
+    wrt: tuple[str, ...]                # the variables differentiated (names from `variables`, radii in RADII)
     index: Callable[[int, str], int]    # (output of f, variable) -> position in df's outputs
-    three_legs: bool = False            # f takes (x, y, phi, *three legs' parameters)
+    three_legs: bool = False            # f takes (x, y, phi, *three legs' parameters), else (x, y, phi, k, *leg's)
+    variables: tuple[str, ...] = LEG_VARIABLES   # names of f's leading arguments, in order
 
 
 def leg_pair(f_name: str, df_name: str):
@@ -160,8 +171,7 @@ class Record:
         return abs(self.D.v - (self.G.v if G is None else G)) <= self.slack
 
 
-def radius(v: str, link_length: float) -> float:
-    return {X: LENGTH_RADIUS, Y: LENGTH_RADIUS, PHI: PHI_RADIUS, K: K_RADIUS / link_length}[v]
+RADII = {X: lambda l: LENGTH_RADIUS, Y: lambda l: LENGTH_RADIUS, PHI: lambda l: PHI_RADIUS, K: lambda l: K_RADIUS / l}
 
 
 def power_of_two_below(x: float) -> float:
@@ -174,8 +184,8 @@ def compare(pair: Pair, f, df, args, link_length: float) -> list[Record]:
     derivative = tracked(df, *args)
     records = []
     for v in pair.wrt:
-        i = LEG_VARIABLES.index(v)
-        R = radius(v, link_length)
+        i = pair.variables.index(v)
+        R = RADII[v](link_length)
         M = circle_bound(f, args, i, R, BOXES)
         assert all(math.isfinite(M[j]) for j in pair.of), (pair.name, v, M)  # else the bound would be vacuous
         e = max(at[j].e for j in pair.of)

@@ -88,8 +88,8 @@ def branch_certificate(leg, pose0, w, curl, k0):
         gkk = abs(float(hess(NUMPY, *pose0, k0, *params)[9]))
         r = min(abs(c) / (4 * gkk) if gkk > 0 else math.inf, 1.0 / leg.link_length)
         floor_r = 1e6 * residual / abs(c)
-        while True:
-            if r < floor_r or r == 0:
+        for _ in range(200):
+            if r < floor_r:
                 return None
             K = acb(arb(k0, r), arb(0, r))            # a square holding the disc |k - k0| <= r
             spread = upper(abs(acb(grad(COMPLEX, *(acb(p) for p in pose0), K, *map(acb, params))[4]) - c))
@@ -97,6 +97,8 @@ def branch_certificate(leg, pose0, w, curl, k0):
             if margin > 0:
                 break
             r /= 2
+        else:
+            return None
         speed = abs(sum(float(a) * b for a, b in zip(gp, w)))   # d/dt g at (0, k0)
         rho = margin / speed if speed > 0 else 1.0            # halved below until the condition holds
         for _ in range(200):
