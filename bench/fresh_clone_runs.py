@@ -58,14 +58,20 @@ def run_once(repo: str, branch: str | None, seed: int, log) -> tuple[bool, float
         head = subprocess.run(["git", "-C", str(clone), "rev-parse", "HEAD"], check=True,
                               capture_output=True, text=True).stdout.strip()
         command = with_seed(readme_block((clone / "README.md").read_text(), 2), seed)
-        start = time.monotonic()
         env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV", "HYPOTHESIS_PROFILE")}
         env["CI"] = "1"    # the ci Hypothesis profile, as a CI service would choose it
+        log.write(f"===== seed {seed}, commit {head}\n+ {command}\n")
+        log.flush()
+        offset = os.path.getsize(log.name)
+        start = time.monotonic()
         proc = subprocess.run(["bash", "-euo", "pipefail", "-c", command], cwd=clone, env=env,
-                              capture_output=True, text=True)
+                              stdout=log, stderr=subprocess.STDOUT)   # streamed: the log shows a run in progress
         took = time.monotonic() - start
-        output = proc.stdout + proc.stderr
-        log.write(f"===== seed {seed}, commit {head}, exit {proc.returncode}, {took:.0f} s\n+ {command}\n{output}\n")
+        log.flush()
+        with open(log.name) as read:
+            read.seek(offset)
+            output = read.read()
+        log.write(f"===== seed {seed}: exit {proc.returncode}, {took:.0f} s\n\n")
         log.flush()
         return proc.returncode == 0, took, failures(output), head
 
@@ -85,7 +91,8 @@ def main(argv: list[str] | None = None) -> int:
     seeds = [rng.randrange(2**32) for _ in range(args.runs)]
     print(f"{args.runs} fresh clone(s) of {args.repo}, master seed {master}, log {args.log}")
     results = []
-    with open(args.log, "w") as log:
+    open(args.log, "w").close()
+    with open(args.log, "a") as log:      # append mode: the runs' own output lands after what is written
         for n, seed in enumerate(seeds, 1):
             ok, took, failed, head = run_once(args.repo, args.branch, seed, log)
             results.append((seed, ok, failed))
@@ -101,7 +108,7 @@ def main(argv: list[str] | None = None) -> int:
     for seed, ok, failed in results:
         if not ok:
             tests = sorted({line.split()[1] for line in failed if len(line.split()) > 1})
-            print(f"reproduce seed {seed}:  CI=1 .venv/bin/python -m pytest -q {' '.join(tests)} --hypothesis-seed={seed}")
+            print(f"reproduce seed {seed}:  CI=1 .venv/bin/python -m pytest -q {shlex.join(tests)} --hypothesis-seed={seed}")
     return 0 if passed == len(results) else 1
 
 
