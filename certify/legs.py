@@ -617,55 +617,62 @@ def merge_unresolved(cells: list) -> list:
     return out
 
 
-MAX_LEVEL = 48        # grid levels below the reference leg box (2^-48 of its width: far below any image)
+MAX_LEVEL = 60        # grid levels below the top cell (2^-60 of it: far below any image)
+
+# Leg cells proven over a leg box depend only on the leg's closure in its own coordinates: its design,
+# the parameters that closure uses (as balls: tolerances included), the curvature range, and the box.
+# Boxes lie on one absolute dyadic grid, so legs with the same closure (the three legs of a symmetric
+# robot, the candidates of a sweep that keep the link) and runs in the same process share them.
+_SHARED: dict = {}
+SHARED_LIMIT = 200_000
 
 
 class LegAtlas:
-    """A leg's certified leg boxes, on a grid of its own coordinates, each certified the first time it is needed.
+    """A leg's certified leg boxes, on a dyadic grid of its own coordinates, each certified the first time.
 
-    The grid at level n has cells of width h = R / 2^n (R: the reference box,
-    the image of X0) starting every h / 2, so an image of width at most h / 2
-    always lies in one of them; a pose box gets the finest such cell whose
-    width is at least twice its image's.  Every pose box with an image in the
-    same cell gets the same proven cells, computed once: the leg's work grows
-    with the size of its own one- or two-dimensional range, not with the
-    number of pose boxes.
+    The grid at level n has cells of width h_n = 2^(E - n) starting at every
+    multiple of h_n / 2 (E: per coordinate, from the size of X0's image), so
+    an image of width at most h_n / 2 always lies in one of them, with room;
+    a pose box gets the finest such cell.  Every pose box whose image lies in
+    the same cell gets the same proven cells, computed once: the leg's work
+    grows with the size of its own one- or two-dimensional range, not with
+    the number of pose boxes.  The grid's bounds are exact binary numbers.
     """
 
     def __init__(self, certifier: LegCertifier, reference: LegBox):
         self.certifier = certifier
-        self.reference = reference
-        self.memo: dict = {}
+        self.top = tuple(math.ceil(math.log2(max(b - a, 1e-300))) + 1 for a, b in zip(reference.lo, reference.hi))
+        leg = certifier.leg
+        fns = certifier.ev.fns
+        used = set(fns.leg_parameters)
+        closure = tuple((name, lo, hi) for name, (lo, hi) in zip(leg.design.parameters, leg.parameter_ranges())
+                        if name in used)
+        self.identity = (leg.word, closure, leg.k_range, self.top)
         self.hits = self.misses = 0
 
     def grid_box(self, image: tuple[arb, ...]) -> tuple[tuple, LegBox] | None:
         """(key, leg box) of the grid cell holding the image; None if none does (a huge or odd image)."""
         key, lo, hi = [], [], []
-        for v, r_lo, r_hi in zip(image, self.reference.lo, self.reference.hi):
+        for v, top in zip(image, self.top):
             a, b = lower(v), upper(v)
-            width = b - a
-            span = r_hi - r_lo
-            if not span > 0 or not math.isfinite(a) or not math.isfinite(b):
+            if not (math.isfinite(a) and math.isfinite(b)):
                 return None
-            level = MAX_LEVEL if width <= 0 else max(0, min(MAX_LEVEL, math.floor(math.log2(span / (2 * width)))))
-            while level >= 0:
-                h = span / 2.0**level
+            width = b - a
+            level = MAX_LEVEL if width <= 0 else min(MAX_LEVEL, top - 1 - math.ceil(math.log2(width)))
+            for n in range(max(level, 0), -1, -1):
+                h = 2.0 ** (top - n)
                 step = h / 2
-                m = math.floor((a - r_lo) / step)
-                c_lo = r_lo + m * step
-                c_hi = c_lo + h
+                m = math.floor(a / step)
+                c_lo, c_hi = m * step, m * step + h              # exact: powers of two times integers
                 room = SLACK * h
                 if c_lo + room <= a and b <= c_hi - room:
                     break
-                if c_lo + room > a:          # the image starts a hair above the cell's start: the one before
-                    c_lo2 = r_lo + (m - 1) * step
-                    if c_lo2 + room <= a and b <= c_lo2 + h - room:
-                        m, c_lo, c_hi = m - 1, c_lo2, c_lo2 + h
-                        break
-                level -= 1
+                if c_lo + room > a and (m - 1) * step + room <= a and b <= (m - 1) * step + h - room:
+                    m, c_lo, c_hi = m - 1, (m - 1) * step, (m - 1) * step + h
+                    break
             else:
                 return None
-            key.append((level, m))
+            key.append((n, m))
             lo.append(c_lo)
             hi.append(c_hi)
         return tuple(key), LegBox(tuple(lo), tuple(hi))
@@ -676,10 +683,13 @@ class LegAtlas:
         if found is None:
             return None
         key, W = found
-        cells = self.memo.get(key)
+        shared = (self.identity, key)
+        cells = _SHARED.get(shared)
         if cells is None:
             self.misses += 1
-            cells = self.memo[key] = self.certifier.cells(W)
+            if len(_SHARED) > SHARED_LIMIT:
+                _SHARED.clear()
+            cells = _SHARED[shared] = self.certifier.cells(W)
         else:
             self.hits += 1
         return cells

@@ -238,4 +238,4 @@ def test_undecided_leaves_are_retried_at_twice_the_precision_and_say_so():
     undecided = lambda m: sum(md.status == Status.UNDECIDED for lf in m.leaves for md in lf.modes)  # noqa: E731
     assert undecided(high) < undecided(low)
     assert {lf.precision for lf in high.leaves} <= {12, 24} and any(lf.precision == 24 for lf in high.leaves)
-    assert verify_document(high)["precision"] == 24 + 32
+    assert verify_document(high)["precision"] == 24         # re-proven at the precision each claim records

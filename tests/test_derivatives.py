@@ -130,6 +130,52 @@ def det_pair(word):
     return (det_of_rows(word), det_gradient(word)) if generated(word, "det_mean_value") else None
 
 
+def leg_coordinates_pair(dim: int):
+    """w(x, y, phi) and its Jacobian, for the designs with ``dim`` leg coordinates (k is not an argument)."""
+    def functions(word):
+        if _generated.LEGS[word].leg_dim != dim:
+            return None
+        fns = _generated.LEGS[word]
+
+        def f(m, x, y, phi, k, *params):
+            w = fns.leg_coordinates(m, x, y, phi, *params)
+            return w if isinstance(w, tuple) else (w,)
+
+        def df(m, x, y, phi, k, *params):
+            return tuple(fns.leg_coordinates_jacobian(m, x, y, phi, *params)[dim:])
+        return f, df
+    return functions
+
+
+def leg_closure_pair(dim: int, what: str):
+    """The closure in leg coordinates, g(w.., k), and its gradient (or the gradient and its Hessian).
+
+    The property holds at any (w, k), so the drawn x (and y) stand in for w1 (and w2): the
+    closure is a polynomial of degree 2 in w, so the Cauchy radius of x and y serves as well.
+    """
+    def functions(word):
+        fns = _generated.LEGS[word]
+        if fns.leg_dim != dim:
+            return None
+
+        def args(x, y, k):
+            return (x, k) if dim == 1 else (x, y, k)
+
+        def gradient(m, x, y, phi, k, *params):
+            return tuple(fns.leg_closure_gradient(m, *args(x, y, k), *params))
+
+        if what == "gradient":
+            return (lambda m, x, y, phi, k, *p: gradient(m, x, y, phi, k, *p)[:1]), gradient
+        return gradient, (lambda m, x, y, phi, k, *p: tuple(fns.leg_closure_hessian(m, *args(x, y, k), *p)))
+    return functions
+
+
+def triangle(n: int, i: int, j: int) -> int:
+    """Position of entry (i, j) of a symmetric n x n Hessian stored as its upper triangle row by row."""
+    i, j = min(i, j), max(i, j)
+    return i * n - i * (i - 1) // 2 + (j - i)
+
+
 def first_output(name: str):
     """f = the first output of `name` alone (a value whose derivatives follow it in the same tuple)."""
     def functions(word):
@@ -149,6 +195,18 @@ PAIRS = [
          index=lambda j, v: 3 + 3 * LEG_VARIABLES.index(v) + j),
     Pair("det_mean_value", det_pair, of=(0,), wrt=(X, Y, PHI), index=lambda j, v: LEG_VARIABLES.index(v),
          three_legs=True),
+    Pair("leg_coordinates_jacobian (1 coordinate)", leg_coordinates_pair(1), of=(0,), wrt=(X, Y, PHI),
+         index=lambda j, v: 3 * j + LEG_VARIABLES.index(v)),
+    Pair("leg_coordinates_jacobian (2 coordinates)", leg_coordinates_pair(2), of=(0, 1), wrt=(X, Y, PHI),
+         index=lambda j, v: 3 * j + LEG_VARIABLES.index(v)),
+    Pair("leg_closure_gradient (1 coordinate)", leg_closure_pair(1, "gradient"), of=(0,), wrt=(X, K),
+         index=lambda j, v: 1 + (X, K).index(v)),
+    Pair("leg_closure_gradient (2 coordinates)", leg_closure_pair(2, "gradient"), of=(0,), wrt=(X, Y, K),
+         index=lambda j, v: 1 + (X, Y, K).index(v)),
+    Pair("leg_closure_hessian (1 coordinate)", leg_closure_pair(1, "hessian"), of=(1, 2), wrt=(X, K),
+         index=lambda j, v: triangle(2, j - 1, (X, K).index(v))),
+    Pair("leg_closure_hessian (2 coordinates)", leg_closure_pair(2, "hessian"), of=(1, 2, 3), wrt=(X, Y, K),
+         index=lambda j, v: triangle(3, j - 1, (X, Y, K).index(v))),
 ]
 
 
@@ -313,7 +371,7 @@ REFERENCE_POINTS = [(0.01, -0.02, 0.1), (-0.03, 0.02, -0.4)]
 
 @pytest.mark.parametrize("pair", PAIRS, ids=[p.name for p in PAIRS])
 def test_a_perturbed_derivative_is_caught(pair):
-    """Each pair's check sees a relative error of 1e-6 in any non-zero derivative output.
+    """Each pair's check sees a relative error of 1e-6 in any derivative output large enough for it to show.
 
     The reference robots at two poses and three curvatures (0, a bent link, the full
     circle).  An output that is 0 within its own rounding (|value| <= its error bound: an
@@ -334,7 +392,10 @@ def test_a_perturbed_derivative_is_caught(pair):
                 args = three_leg_arguments(robot, pose) if pair.three_legs else leg_arguments(leg, pose, k)
                 for r in compare(pair, f, df, args, leg.link_length):
                     assert r.holds(), (word, pair.name, r)
-                    if abs(r.G.v) > r.G.e:      # not 0 within its own rounding
+                    # a perturbation larger than the check's own slack must be caught; outputs 0 within
+                    # their rounding, or so small (cos(pi/2) = 6e-17 in floats) that 1e-6 of them is far below
+                    # the finite difference's slack, cannot be, and are skipped
+                    if abs(r.G.v) > r.G.e and 1e-6 * abs(r.G.v) > 2 * r.slack:
                         checked += 1
                         assert not r.holds(r.G.v * (1 + 1e-6)), (word, pair.name, r, r.slack / abs(r.G.v))
                 if pair.three_legs:

@@ -34,7 +34,7 @@ def test_importing_the_checker_loads_no_engine_code():
 
 def test_the_isolation_check_can_fail():
     """The same check on the engine's own entry point does see the engine (the test is not vacuous)."""
-    loaded = loaded_after("import pcr_certify.certify.search")
+    loaded = loaded_after("import pcr_certify.certify.engine")
     assert {m for m in loaded if m.rsplit(".", 1)[-1] in ENGINE_MODULES}
 
 
