@@ -144,6 +144,13 @@ def cmd_run(args) -> int:
     workers = args.workers if args.workers is not None else default_workers()
     if workers < 1:
         raise UserError(f"--workers {workers}: expected a positive number of processes")
+    if args.scope == "home":
+        for flag, given in (("--resume", args.resume), ("--scheduler", args.scheduler), ("--type2-only", args.type2_only),
+                            ("--postures", args.postures), ("--max-boxes", args.max_boxes),
+                            ("--time-limit", args.time_limit)):
+            if given:
+                raise UserError(f"{flag}: expected --scope all (the home-aspect search grows one aspect in one "
+                                f"process, face by face; it does not take {flag})")
     try:
         with progress_bar(enabled=not args.quiet, label=robot.design_name) as progress:
             m, _ = certify_to_file(
@@ -151,7 +158,7 @@ def cmd_run(args) -> int:
                 postures=_postures_arg(args.postures) if args.postures else None, precision=args.precision,
                 max_boxes=args.max_boxes, time_limit=args.time_limit, type2_only=args.type2_only,
                 workers=workers, scheduler=args.scheduler, resume=args.resume, progress=progress,
-                checkpoint_every=args.checkpoint_every)
+                checkpoint_every=args.checkpoint_every, scope=args.scope)
     except CheckpointError as exc:
         raise UserError(str(exc)) from None
     except KeyboardInterrupt:
@@ -284,6 +291,25 @@ def cmd_query(args) -> int:
     return 0
 
 
+def cmd_upgrade(args) -> int:
+    """A version 1 map certified again by this engine: same robot, box and settings, a pcr-region-map/2 map."""
+    from pcr_certify.certify.parallel import default_workers
+    from pcr_certify.jobs import certify_to_file
+    from pcr_certify.regions.mapfile import MapError, version1_head
+    from pcr_certify.regions.summary import summary_text, volumes
+
+    try:
+        robot, root, s = version1_head(args.map)
+    except MapError as exc:
+        raise UserError(str(exc)) from None
+    m, _ = certify_to_file(robot, args.out, box=root, eps=tuple(s["eps"]),
+                           postures=[tuple(p) for p in s["postures"]] if s.get("postures") else None,
+                           precision=int(s.get("precision", 53)), type2_only=bool(s.get("type2_only")),
+                           workers=args.workers or default_workers())
+    print(summary_text(m.run, volumes(m.leaves, root.volume()), args.out, f"{robot.design_name} {robot.name}".rstrip()))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="pcr-certify",
@@ -327,6 +353,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="3-RFR, 3-RFP, 3-PFR: map det J's sign alone (it ignores the postures); much faster")
     p.set_defaults(func=cmd_run)
 
+    p.add_argument("--scope", choices=["all", "home"], default="all",
+                   help="what is resolved to eps: every working mode (all, the default), or only the home "
+                        "aspect's edge (home: much faster where designs have many modes; other leaves stay coarse)")
     p.add_argument("--aspect", choices=["home"],
                    help="after the run, report the home aspect and the singularity-free zones about home")
 
@@ -360,6 +389,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("map")
     p.add_argument("--workers", type=int, help="processes checking leaves (default: all cores)")
     p.set_defaults(func=cmd_verify)
+
+    p = sub.add_parser("upgrade", help="certify a version 1 map's robot, box and settings again: a version 2 map")
+    p.add_argument("map", help="a pcr-region-map/1 file")
+    p.add_argument("--out", required=True, help="the new map (JSON lines, or .npz)")
+    p.add_argument("--workers", type=int, help="processes sharing the search (default: all cores)")
+    p.set_defaults(func=cmd_upgrade)
 
     p = sub.add_parser("query", help="the map's entry for the leaf that holds a pose")
     p.add_argument("map")

@@ -35,17 +35,18 @@ def default_eps(box: Box, fraction: float = DEFAULT_EPS_FRACTION) -> tuple[float
 
 
 def run_settings(root: Box, eps=None, postures=None, precision: int = 53, max_boxes=None, time_limit=None,
-                 type2_only: bool = False, escalate: bool = True) -> Settings:
+                 type2_only: bool = False, escalate: bool = True, scope: str = "all") -> Settings:
     return Settings(eps=tuple(eps) if eps is not None else default_eps(root), precision=precision,
                     postures=None if postures is None else frozenset(tuple(p) for p in postures),
-                    max_boxes=max_boxes, time_limit=time_limit, type2_only=type2_only, escalate=escalate)
+                    max_boxes=max_boxes, time_limit=time_limit, type2_only=type2_only, escalate=escalate,
+                    scope=scope)
 
 
 def certify_robot(robot, box: Box | None = None, eps=None, postures=None, precision: int = 53,
                   max_boxes=None, time_limit=None, type2_only: bool = False, workers: int = 1,
                   scheduler: str | None = None, checkpoint=None, resume: bool = False, progress=None,
                   checkpoint_every: float = CHECKPOINT_SECONDS, validate: bool = True,
-                  escalate: bool = True) -> tuple[RegionMap, dict]:
+                  escalate: bool = True, scope: str = "all") -> tuple[RegionMap, dict]:
     """Certify ``box`` (default: the robot's workspace): the map in memory, and the run's figures.
 
     ``workers`` processes share the subtrees (or ``scheduler``: a Dask
@@ -54,12 +55,15 @@ def certify_robot(robot, box: Box | None = None, eps=None, postures=None, precis
     seconds and on SIGINT/SIGTERM as a partial map; ``resume`` continues from
     it (or starts afresh when there is none).  ``validate``: the engine runs
     the checker on every leaf before it is written (off only for tests of the
-    engine itself).
+    engine itself).  ``scope="home"``: resolve only the home aspect's edge to
+    eps (``certify.homesearch``), every other leaf as coarse as it can be.
     """
     root = box if box is not None else Box(*zip(*robot.workspace))
-    settings = run_settings(root, eps, postures, precision, max_boxes, time_limit, type2_only, escalate)
+    settings = run_settings(root, eps, postures, precision, max_boxes, time_limit, type2_only, escalate, scope)
     checker = CheckerSpec(robot, root, settings.postures, type2_only, SPLIT_RATIO) if validate else None
     spec = MapSpec(robot, settings, root, checker)
+    if scope == "home":
+        return _home_scope(robot, root, settings, spec)
     saved = load_checkpoint(checkpoint, robot, settings, root) if resume and checkpoint is not None else None
     done, seconds_before = {}, 0.0
     expect = None
@@ -81,6 +85,24 @@ def certify_robot(robot, box: Box | None = None, eps=None, postures=None, precis
              "resumed_subtrees": len(done), "subtrees": len(paving.subtrees)}
     m = make_map(robot, root, settings, paving.leaves,
                  {k: stats[k] for k in ("boxes", "leaves", "seconds", "stopped_early")}, __version__, ENGINE_VERSION)
+    return m, stats
+
+
+def _home_scope(robot, root: Box, settings: Settings, spec: MapSpec) -> tuple[RegionMap, dict]:
+    """The home aspect grown to eps (one process: the search follows the aspect's edge face by face)."""
+    from pcr_certify.certify.homesearch import grow_home_aspect
+    from pcr_certify.symbolic.postures import home_postures, leg_roots
+
+    start = time.monotonic()
+    chosen = home_postures(robot)
+    if chosen is None:
+        raise ValueError(f"{robot.design_name}: no home posture (a leg does not close at the home pose)")
+    curvatures = [leg_roots(leg, robot.home_pose)[j] for leg, j in zip(robot.legs, chosen)]
+    leaves, boxes = grow_home_aspect(spec.build(), root, settings.eps, robot.home_pose, curvatures)
+    stats = {"boxes": boxes, "leaves": len(leaves), "seconds": round(time.monotonic() - start, 3),
+             "stopped_early": None, "resumed_subtrees": 0, "subtrees": 1}
+    m = make_map(robot, root, settings, leaves, {k: stats[k] for k in ("boxes", "leaves", "seconds", "stopped_early")},
+                 __version__, ENGINE_VERSION)
     return m, stats
 
 

@@ -14,7 +14,9 @@ from enum import StrEnum
 
 from .box import SPLIT_RATIO, Box
 
-__all__ = ["Status", "CellKind", "STATUSES", "FINAL", "SEVERITY", "KINDS", "LegBox", "RootCount", "Cell", "Piece",
+SCOPES = ("all", "home")   # what a map resolves to eps: every working mode, or the home aspect's edge
+
+__all__ = ["SCOPES", "Status", "CellKind", "STATUSES", "FINAL", "SEVERITY", "KINDS", "LegBox", "RootCount", "Cell", "Piece",
            "SignProof", "PointProof", "ModeResult", "Leaf", "Settings", "RunStats", "open_cells", "same_root", "NO_MODE"]
 
 
@@ -191,12 +193,13 @@ class Settings:
     time_limit: float | None = None
     type2_only: bool = False      # pose-only det J designs: map det J's sign alone, no postures
     escalate: bool = True         # retry undecided eps-leaves at twice the precision
+    scope: str = "all"            # "all": every mode is resolved to eps; "home": the home aspect's edge only
 
     def as_json(self) -> dict:
         return {"eps": list(self.eps), "precision": self.precision, "split_ratio": SPLIT_RATIO,
                 "postures": None if self.postures is None else sorted(list(p) for p in self.postures),
                 "max_boxes": self.max_boxes, "time_limit": self.time_limit, "type2_only": self.type2_only,
-                "escalate": self.escalate}
+                "escalate": self.escalate, "scope": self.scope}
 
 
 @dataclass

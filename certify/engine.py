@@ -167,12 +167,13 @@ class ModeProblem:
                 out = again
         return self._validated(out) if isinstance(out, Leaf) else out
 
-    def _process(self, node: Node, finest: bool, bits: int, covers: bool = True):
+    def _process(self, node: Node, finest: bool, bits: int, covers: bool = True, force_leaf: bool = False):
         box, state = node.box, node.state
         ctx = WBox.of_box(box)
         legs = [self._cells(i, ctx, state.legs[i] if state.legs else None, finest, box) for i in range(3)]
         if any(not open_cells(cells) for cells in legs):          # some leg closes nowhere in the box
-            return Leaf(box, [list(c) for c in legs], [], bits)
+            leaf = Leaf(box, [list(c) for c in legs], [], bits)
+            return (leaf, None) if force_leaf else leaf
         hulls: dict = {}
         self._near = False
         modes, proofs = [], {}
@@ -191,15 +192,36 @@ class ModeProblem:
             modes.append(result)
         self._near = self._near or bool(hulls.get("near"))
         complete = all(c.kind in (FREE, POSTURE) for cells in legs for c in cells)
-        if finest or (complete and all(m.status in FINAL for m in modes)):
-            return Leaf(box, [list(c) for c in legs], modes, bits)
+        if force_leaf or finest or (complete and all(m.status in FINAL for m in modes)):
+            leaf = Leaf(box, [list(c) for c in legs], modes, bits)
+            if not force_leaf:
+                return leaf
+            axes = [a for a in range(3) if box.depth(a) < self.depths[a]]
+            split = Split(self._split_axis(box, ctx, legs, hints), State(tuple(legs), proofs,
+                                                                         det if not det_open else None)) if axes else None
+            return leaf, split
         axis = self._split_axis(box, ctx, legs, hints)
         return Split(axis, State(tuple(legs), proofs, det if not det_open else None))
+
+    def leaf_now(self, node: Node, finest: bool) -> tuple[Leaf, Split | None]:
+        """The box as a leaf whatever is still open in it, and how it would be cut (None: it cannot be).
+
+        For searches that decide themselves which boxes to cut (the home aspect's): every mode's
+        status as far as this box size proves it, validated as any leaf.
+        """
+        with precision(self.bits):
+            leaf, split = self._process(node, finest, self.bits, force_leaf=True)
+        if finest and self.settings.escalate and _undecided(leaf) and self._near:
+            with precision(2 * self.bits):
+                again, _ = self._process(node, finest, 2 * self.bits, covers=False, force_leaf=True)
+            if _undecided(again) < _undecided(leaf):
+                leaf = again
+        return self._validated(leaf), split
 
     def _cells(self, i: int, ctx: WBox, parent, finest: bool, box: Box) -> tuple:
         """Leg i's cells over the box: the parent's while they are final, else the atlas's (finer)."""
         leg = self.legs[i]
-        image = leg.ev.image(box)
+        image = self.kernel.image(i, box)
         valid = parent is not None and all(c.over is None or contains(c.over, image) for c in parent)
         if valid and _unresolved_measure(parent) == 0:
             return parent
@@ -208,9 +230,13 @@ class ModeProblem:
         if cells is None or (valid and _unresolved_measure(cells) > _unresolved_measure(parent)):
             cells = parent if valid else self._proven_cells(i, self.atlases[i].exact(image))
         if finest and _unresolved_measure(cells) > 0:
-            cells = self._proven_cells(i, self.atlases[i].exact(image, start=cells))
+            # a fold or limit crossing inside the box is proven on the cells as they are; only what that
+            # leaves open is cut again over the box's own image (a leg box up to four times narrower)
+            cells = tuple(leg.prove_presence(box, list(cells)))
             if _unresolved_measure(cells) > 0:
-                cells = tuple(leg.prove_presence(box, list(cells)))
+                cells = self._proven_cells(i, self.atlases[i].exact(image, start=cells))
+                if _unresolved_measure(cells) > 0:
+                    cells = tuple(leg.prove_presence(box, list(cells)))
         return tuple(cells)
 
     def _proven_cells(self, i: int, cells: tuple) -> tuple:
@@ -280,7 +306,7 @@ class ModeProblem:
         key = (i, cell, sub.lo, sub.hi)
         if key not in cache:
             leg = self.legs[i]
-            image = WBox.of_balls(leg.ev.image(sub))          # as the kernel checks the hull
+            image = WBox.of_balls(self.kernel.image(i, sub))          # as the kernel checks the hull
             hull = leg.hull(image, cell, start)
             root = leg.root_at(sub.centre, replace(cell, tight=hull))
             cache[key] = (hull, root)

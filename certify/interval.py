@@ -70,6 +70,7 @@ def precision(bits: int):
 
 _UNIT = arb(0, 1)  # the ball [-1, 1]
 _ONE = arb(1)
+_NARROW = arb(2.0**-20)   # F's argument this narrow (relative): one series evaluation is as tight
 
 
 class _ArbBackend:
@@ -128,9 +129,13 @@ def F_arb(m: int, v: arb) -> arb:
             prev, cur = cur, (2 * j + 1) * (2 * j - 1) * (cur - prev) * inv_sq
         r = cur
     elif b < _ONE:
-        # F(m, .) falls strictly with |v| on [0, 1] (dF/dv = -v F(m + 1, v) / (2m + 1), and F > 0
-        # there): its range over the ball is spanned by the values at the ends of |v|
-        r = _F_series(m, -a * a / 4) if a == b else _F_series(m, -b * b / 4).union(_F_series(m, -a * a / 4))
+        if v.rad() <= _NARROW * (v.mid().abs_upper() + _NARROW):
+            # a narrow ball: the series on it once (Horner's overestimation is of the ball's own width)
+            r = _F_series(m, -ARB.sqr(v) / 4)
+        else:
+            # F(m, .) falls strictly with |v| on [0, 1] (dF/dv = -v F(m + 1, v) / (2m + 1), and F > 0
+            # there): its range over the ball is spanned by the values at the ends of |v|
+            r = _F_series(m, -b * b / 4).union(_F_series(m, -a * a / 4))
     else:
         r = (-ARB.sqr(v) / 4).hypgeom_0f1(arb(2 * m + 1) / 2)
     if not r.is_finite():

@@ -471,6 +471,8 @@ class Kernel:
         self._points: dict = {}
         self._boxes: dict = {}
         self._dets: dict = {}
+        self._counts: dict = {}
+        self._images: dict = {}
 
     def box(self, path: str) -> Box:
         b = self._boxes.get(path)
@@ -481,19 +483,37 @@ class Kernel:
         return b
 
     # -- leg cells --------------------------------------------------------------------------
+    def image(self, i: int, box: Box) -> tuple[arb, ...]:
+        """The enclosure of leg i's coordinates over the box (remembered: engine and checker both ask)."""
+        from flint import ctx
+
+        key = (i, box.lo, box.hi, ctx.prec)
+        got = self._images.get(key)
+        if got is None:
+            if len(self._images) > 200_000:
+                self._images.clear()
+            got = self._images[key] = self.legs[i].image(box.lo, box.hi)
+        return got
+
     def image_inside(self, i: int, box: Box, W) -> bool:
         """The box's image in leg i's coordinates lies inside the leg box W (exact comparisons)."""
-        image = self.legs[i].image(box.lo, box.hi)
+        image = self.image(i, box)
         return all(v.lower() >= lo and v.upper() <= hi for v, lo, hi in zip(image, W.lo, W.hi))
 
     def cell(self, i: int, cell) -> str | None:
-        """Why the cell's claim over its leg box fails, or None when it holds (decided once per precision)."""
+        """Why the cell's claim over its leg box fails, or None when it holds (decided once per precision).
+
+        Remembered by the cell object (kept alive with its answer): leaves share their cells.
+        """
         from flint import ctx
 
-        key = (i, cell, ctx.prec)
-        if key not in self._cells:
-            self._cells[key] = self._cell(self.legs[i], cell)
-        return self._cells[key]
+        key = (i, id(cell), ctx.prec)
+        got = self._cells.get(key)
+        if got is None or got[0] is not cell:
+            if len(self._cells) > 400_000:
+                self._cells.clear()
+            got = self._cells[key] = (cell, self._cell(self.legs[i], cell))
+        return got[1]
 
     def _cell(self, leg: LegEnclosures, cell) -> str | None:
         if cell.over is None or len(cell.over.lo) != leg.dim or len(cell.over.hi) != leg.dim:
@@ -543,6 +563,16 @@ class Kernel:
 
     def count(self, i: int, pose, lo: float, hi: float, cuts) -> int | None:
         """Roots of leg i at one pose in [lo, hi]: each piece between the cuts proven free or holding one."""
+        from flint import ctx
+
+        key = (i, tuple(pose), lo, hi, tuple(cuts), ctx.prec)
+        if key not in self._counts:
+            if len(self._counts) > 200_000:
+                self._counts.clear()
+            self._counts[key] = self._count(i, pose, lo, hi, cuts)
+        return self._counts[key]
+
+    def _count(self, i: int, pose, lo: float, hi: float, cuts) -> int | None:
         leg = self.legs[i]
         points = [lo, *cuts, hi]
         if any(not a < b for a, b in zip(points, points[1:])):
@@ -586,7 +616,7 @@ class Kernel:
         if not cell.lo <= lo <= hi <= cell.hi:
             return False
         leg = self.legs[i]
-        w = leg.image(box.lo, box.hi)
+        w = self.image(i, box)
         centre = tuple(float(v.mid()) for v in w)
         return leg.sign_at(w, centre, lo) == -cell.sign and leg.sign_at(w, centre, hi) == cell.sign
 

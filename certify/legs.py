@@ -173,6 +173,7 @@ class LegCertifier:
         self._pose_scalar = self.ev.fns.closure_gradient
         self._leg_numpy = self.ev.fns.leg_closure_gradient
         self._factor = self.ev.fns.factor[0] / self.ev.fns.factor[1]
+        self._counts: dict = {}
 
     # -- g~ at one curvature over a leg box -----------------------------------------------
     def at_k(self, ctx: WBox, k: float) -> arb:
@@ -497,7 +498,22 @@ class LegCertifier:
         return sign(self.ev.g(ctx, k, k))
 
     def count_at(self, pose, a: float, b: float, budget: int = 256) -> RootCount | None:
-        """The roots in [a, b] at one exact pose, counted by bisection into proven pieces; None if not settled."""
+        """The roots in [a, b] at one exact pose, counted by bisection into proven pieces; None if not settled.
+
+        Remembered per pose and interval: the presence proofs of neighbouring boxes ask at their
+        shared corners.
+        """
+        from flint import ctx
+
+        key = (tuple(pose), a, b, budget, ctx.prec)
+        if key in self._counts:
+            return self._counts[key]
+        if len(self._counts) > 200_000:
+            self._counts.clear()
+        found = self._counts[key] = self._count_at(pose, a, b, budget)
+        return found
+
+    def _count_at(self, pose, a: float, b: float, budget: int) -> RootCount | None:
         ctx = WBox.of_balls(self.ev.image_at(pose))
         stack, count = [(a, b)], 0
         done: list[tuple[float, float]] = []

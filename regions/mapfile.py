@@ -55,6 +55,7 @@ SCHEMA = "pcr-region-map/2"
 OLD_SCHEMAS = ("pcr-region-map/1",)
 
 __all__ = ["SCHEMA", "MapError", "MapHead", "RegionMap", "make_map", "load_map", "stream_map", "write_map",
+           "version1_head",
            "write_npz", "robot_from_map", "robot_document", "exact", "number", "atomic_write"]
 
 
@@ -724,6 +725,30 @@ def stream_map(path) -> tuple[MapHead, "object"]:
         if isinstance(expected, int) and reader.n_leaves != expected:
             raise MapError(path, "(file)", f"{expected} leaves, found {reader.n_leaves} (the file is truncated)")
     return head, leaves()
+
+
+def version1_head(path) -> tuple[Robot, Box, dict]:
+    """The robot, X0 and settings of a ``pcr-region-map/1`` map (to certify them again: ``upgrade``)."""
+    path = Path(path)
+    head = []
+    try:
+        with open(path, "rb") as fh:
+            for line in fh:
+                if line.rstrip(b"\r\n") == b' "leaves": [':
+                    break
+                head.append(line)
+                if len(head) > 100_000:
+                    break
+    except OSError as exc:
+        raise MapError(path, "(file)", f"a readable map ({type(exc).__name__})") from None
+    doc = _json(b"".join(head).rstrip().rstrip(b",") + b"}", path, "(head)")
+    if not isinstance(doc, dict) or doc.get("schema") != "pcr-region-map/1":
+        raise MapError(path, "schema", '"pcr-region-map/1" (upgrade reads version 1 maps)')
+    robot = robot_from_map(doc.get("robot"), path)
+    root = Box(*box_bounds(doc.get("X0"), path, "X0"))
+    settings = _table((_table(doc.get("engine"), path, "engine")).get("settings") or {}, path, "engine.settings")
+    settings["eps"] = list(numbers(doc.get("eps"), path, "eps", 3))
+    return robot, root, settings
 
 
 def _sniff_schema(path) -> str | None:

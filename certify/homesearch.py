@@ -1,0 +1,224 @@
+"""The home aspect first: a search that cuts boxes only where the home mode's region has its edge.
+
+A full map cuts every box in which any working mode is still undecided, so
+its cost grows with every mode's singular surfaces (hundreds of modes for
+some designs).  A designer first wants the home aspect: the poses reachable
+from home without meeting a singularity.  This search grows it:
+
+1. X0 is cut into a coarse tiling (every mode proven as far as those boxes
+   allow);
+2. the leaf holding the home pose is cut until the home mode (the postures
+   holding the home curvatures) is proven regular in it;
+3. the aspect grows face by face: across a face, each leg's posture
+   continues into the neighbour's posture cell holding the same root
+   (``certify.data.same_root``); a neighbour where that mode is proven
+   regular joins; one where it is not (or where a posture does not provably
+   continue) is cut, and its halves looked at again, until it joins or is
+   no wider than eps: then it is a wall (type I, type II, a limit, or
+   undecided: the honest error bar).
+
+Boxes away from the aspect's edge stay coarse.  Every leaf is what the full
+problem (``certify.engine.ModeProblem``) proves of it, every mode of it, so
+the result is a map like any other: it tiles X0, its claims are proven and
+certified, and ``regions.aspect.home_aspect`` finds the same aspect in it.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict, deque
+from dataclasses import dataclass
+
+from .box import Box, depths_for
+from .data import CellKind, Leaf, Status, open_cells, same_root
+from .paver import Node, Split, tree_order
+
+__all__ = ["grow_home_aspect", "COARSE_FRACTION"]
+
+COARSE_FRACTION = 1 / 8     # the first tiling: boxes about this fraction of X0 per axis
+BUCKETS = 16                # face index: buckets per axis
+
+
+@dataclass
+class _Tile:
+    leaf: Leaf
+    split: Split | None         # how to cut it (None: it cannot be cut further)
+    finest: bool
+
+
+class _Faces:
+    """The current tiles' faces, bucketed by their coordinate and a coarse grid of the other two axes."""
+
+    def __init__(self, root: Box):
+        self.root = root
+        self.lower: dict = defaultdict(set)
+        self.upper: dict = defaultdict(set)
+
+    def _bucket(self, axis: int, v: float) -> int:
+        lo, hi = self.root.lo[axis], self.root.hi[axis]
+        return min(BUCKETS - 1, max(0, int((v - lo) / (hi - lo) * BUCKETS))) if hi > lo else 0
+
+    def _cells(self, box: Box, axis: int):
+        a, b = (i for i in range(3) if i != axis)
+        for i in range(self._bucket(a, box.lo[a]), self._bucket(a, box.hi[a]) + 1):
+            for j in range(self._bucket(b, box.lo[b]), self._bucket(b, box.hi[b]) + 1):
+                yield i, j
+
+    def add(self, path: str, box: Box) -> None:
+        for axis in range(3):
+            for cell in self._cells(box, axis):
+                self.lower[(axis, box.lo[axis], *cell)].add(path)
+                self.upper[(axis, box.hi[axis], *cell)].add(path)
+
+    def remove(self, path: str, box: Box) -> None:
+        for axis in range(3):
+            for cell in self._cells(box, axis):
+                self.lower[(axis, box.lo[axis], *cell)].discard(path)
+                self.upper[(axis, box.hi[axis], *cell)].discard(path)
+
+    def neighbours(self, box: Box, tiles: dict):
+        """Paths of the tiles sharing a piece of a face of positive area with the box."""
+        found = set()
+        for axis in range(3):
+            others = [i for i in range(3) if i != axis]
+            for faces, coordinate in ((self.lower, box.hi[axis]), (self.upper, box.lo[axis])):
+                for cell in self._cells(box, axis):
+                    for path in faces.get((axis, coordinate, *cell), ()):
+                        if path in found:
+                            continue
+                        other = tiles[path].leaf.box
+                        if all(max(box.lo[i], other.lo[i]) < min(box.hi[i], other.hi[i]) for i in others):
+                            found.add(path)
+        return found
+
+
+def _follow(cells, leaf: Leaf):
+    """The mode of ``leaf`` whose postures hold the same roots as ``cells``, or None."""
+    if len(leaf.legs) != 3:
+        return None
+    idx = []
+    for cell, leg in zip(cells, leaf.legs):
+        opens = open_cells(leg)
+        match = [j for j, c in enumerate(opens) if same_root(cell, c)]
+        if len(match) != 1:
+            return None
+        idx.append(match[0])
+    idx = tuple(idx)
+    return next((m for m in leaf.modes if m.postures == idx), None)
+
+
+def _mode_cells(leaf: Leaf, postures):
+    return [open_cells(leg)[j] for leg, j in zip(leaf.legs, postures)]
+
+
+def grow_home_aspect(problem, root: Box, eps, home_pose, home_curvatures, coarse=COARSE_FRACTION):
+    """The leaves of X0 with the home aspect grown to resolution ``eps`` (see the module docstring).
+
+    ``problem``: a ``certify.engine.ModeProblem``; ``home_curvatures``: one curvature per leg, the home
+    posture's root at the home pose (floats: they only pick the cells, which are proven).
+    Returns (leaves in tree order, the number of boxes examined).
+    """
+    depths = depths_for(root, eps)
+    coarse_depths = tuple(min(c, d) for c, d in zip(depths_for(root, tuple(w * coarse for w in root.widths)), depths))
+    tiles: dict[str, _Tile] = {}
+    faces = _Faces(root)
+    examined = 0
+
+    def finest(box: Box) -> bool:
+        return all(box.depth(a) >= d for a, d in enumerate(depths))
+
+    def place(node: Node) -> _Tile:
+        nonlocal examined
+        examined += 1
+        leaf, split = problem.leaf_now(node, finest(node.box))
+        tile = tiles[node.box.path] = _Tile(leaf, split, finest(node.box))
+        faces.add(node.box.path, node.box)
+        return tile
+
+    def cut(path: str) -> list[str]:
+        tile = tiles.pop(path)
+        faces.remove(path, tile.leaf.box)
+        lo, hi = tile.leaf.box.split(tile.split.axis)
+        for child in (lo, hi):
+            place(Node(child, tile.split.state))
+        return [lo.path, hi.path]
+
+    # 1. the coarse tiling: cut breadth first, every mode deciding, down to the coarse depths
+    level = [problem.root(root)]
+    while level:
+        nxt = []
+        for node in level:
+            examined += 1
+            leaf, split = problem.leaf_now(node, finest(node.box))
+            coarse_done = all(node.box.depth(a) >= d for a, d in enumerate(coarse_depths))
+            if not coarse_done and split is not None and not _final(leaf):
+                lo, hi = node.box.split(split.axis)
+                nxt += [Node(lo, split.state), Node(hi, split.state)]
+            else:
+                tiles[node.box.path] = _Tile(leaf, split, finest(node.box))
+                faces.add(node.box.path, node.box)
+        level = nxt
+
+    # 2. the home leaf, cut until the home mode is proven regular in it
+    start = None
+    while True:
+        path = next((p for p, t in tiles.items() if t.leaf.box.contains(home_pose)), None)
+        if path is None:
+            break
+        tile = tiles[path]
+        mode = _home_mode(tile.leaf, home_curvatures)
+        if mode is not None and mode.status == Status.REGULAR:
+            start = (path, _mode_cells(tile.leaf, mode.postures))
+            break
+        if tile.split is None or tile.finest:
+            break
+        cut(path)
+    if start is None:
+        return tree_order([t.leaf for t in tiles.values()]), examined
+
+    # 3. grow the aspect face by face
+    members: dict[str, list] = {start[0]: start[1]}
+    queue = deque([start[0]])
+    while queue:
+        path = queue.popleft()
+        if path not in members or path not in tiles:
+            continue
+        cells = members[path]
+        box = tiles[path].leaf.box
+        for other in sorted(faces.neighbours(box, tiles)):
+            if other in members or other not in tiles:
+                continue
+            tile = tiles[other]
+            mode = _follow(cells, tile.leaf)
+            if mode is not None and mode.status == Status.REGULAR:
+                members[other] = _mode_cells(tile.leaf, mode.postures)
+                queue.append(other)
+            elif tile.split is not None and not tile.finest and _worth_cutting(tile.leaf, mode):
+                cut(other)
+                queue.appendleft(path)            # look again at this member's new neighbours
+                break
+    return tree_order([t.leaf for t in tiles.values()]), examined
+
+
+def _final(leaf: Leaf) -> bool:
+    """Every mode proven regular or unreachable, every cell proven: no smaller box says more."""
+    return all(c.kind in (CellKind.FREE, CellKind.POSTURE) for leg in leaf.legs for c in leg) and \
+        all(m.status in (Status.REGULAR, Status.UNREACHABLE) for m in leaf.modes)
+
+
+def _worth_cutting(leaf: Leaf, mode) -> bool:
+    """A neighbour is cut unless it is proven to end the aspect for good (no mode: no leg closes)."""
+    return bool(leaf.modes) and (mode is None or mode.status != Status.UNREACHABLE)
+
+
+def _home_mode(leaf: Leaf, curvatures):
+    """The mode of the leaf whose cells hold the home curvatures (None if a leg has no such cell)."""
+    if len(leaf.legs) != 3:
+        return None
+    idx = []
+    for leg, k in zip(leaf.legs, curvatures):
+        opens = open_cells(leg)
+        holding = [j for j, c in enumerate(opens) if c.lo <= k <= c.hi and c.kind == CellKind.POSTURE]
+        if len(holding) != 1:
+            return None
+        idx.append(holding[0])
+    return next((m for m in leaf.modes if m.postures == tuple(idx)), None)
