@@ -1,65 +1,82 @@
-"""Benchmark: the nine example robots mapped at the default eps, every mode, two designs at a time.
+"""Benchmark: the nine example robots over their own workspace, one after another, each on N workers.
 
-    python bench/bench_examples.py [--eps FRACTION] [--workers N] [DESIGN ...]
+    python bench/bench_examples.py [--eps FRACTION] [--workers N] [--scope all|home] [--box XLO XHI YLO YHI PHILO PHIHI]
+                                   [DESIGN ...]
 
-Prints, per design, the wall time, the leaves, and the volume of X0 left
-undecided, both as leaves with any undecided mode and averaged over modes;
-then the total wall time of the whole batch.  Targets (issue 3): all nine
-in under 10 minutes on 2 cores, under 5 % undecided each.
+Per design: wall seconds, boxes, leaves, the volume of X0 left undecided
+(as leaves with any undecided mode, and averaged over each leaf's modes),
+the home aspect's volume and the undecided volume touching it (its error
+bar), and the verifier's time on the map.  Then the total.  ``--box`` runs
+every design over the same box instead of its own workspace (the issue's
+3-FRR box: --box -0.06 0.06 -0.06 0.06 -0.5236 0.5236).
+
+The machine is shared and noisy: the figures are wall seconds of this one run.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import resource
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
 
 DESIGNS = ["RFR", "RRF", "RFP", "RPF", "PFR", "PRF", "FRR", "FRP", "FPR"]
 
 
-def one(word: str, eps_fraction: float | None, workers: int = 1):
+def one(word: str, eps_fraction: float, workers: int, scope: str, box=None) -> dict:
     from pcr_certify.certify.box import Box
-    from pcr_certify.jobs import DEFAULT_EPS_FRACTION, certify_robot
+    from pcr_certify.certify.parallel import executor
+    from pcr_certify.jobs import certify_robot
+    from pcr_certify.regions.aspect import home_aspect
     from pcr_certify.regions.robot_file import load_robot
     from pcr_certify.regions.summary import volumes
+    from pcr_certify.regions.verify import verify_document
 
     robot = load_robot(ROOT / "examples" / f"3-{word}.toml")
-    root = Box(*zip(*robot.workspace))
-    frac = eps_fraction or DEFAULT_EPS_FRACTION
+    root = Box(*zip(*(box or robot.workspace)))
     t = time.perf_counter()
-    m, stats = certify_robot(robot, root, tuple(w * frac for w in root.widths), workers=workers)
+    m, stats = certify_robot(robot, root, tuple(w * eps_fraction for w in root.widths), workers=workers, scope=scope)
     seconds = time.perf_counter() - t
-    leaves = m.leaves
-    v = volumes(leaves, root.volume())
-    return {"design": robot.design_name, "seconds": seconds, "boxes": stats["boxes"], "leaves": len(leaves),
+    v = volumes(m.leaves, root.volume())
+    asp = home_aspect(robot, m.leaves, root)
+    t = time.perf_counter()
+    with executor(workers) as ex:
+        verify_document(m, ex)
+    verify_seconds = time.perf_counter() - t
+    return {"design": robot.design_name, "seconds": seconds, "boxes": stats["boxes"], "leaves": len(m.leaves),
             "undecided_leaves": float(v["by_leaf"].get("undecided", 0)),
             "undecided_modes": float(v["mode_average"].get("undecided", 0)),
-            "regular_leaves": float(v["by_leaf"].get("regular", 0)), "eps": frac}
+            "aspect": float(asp.volume) if asp else 0.0,
+            "aspect_error": float(asp.undecided_touching) if asp else 0.0, "verify": verify_seconds}
 
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser()
     p.add_argument("designs", nargs="*", default=DESIGNS)
-    p.add_argument("--eps", type=float, help="fraction of X0 per axis (default: the engine's default)")
+    p.add_argument("--eps", type=float, default=1 / 32, help="fraction of X0 per axis (default 1/32)")
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    p.add_argument("--scope", choices=["all", "home"], default="all")
+    p.add_argument("--box", nargs=6, type=float, help="one box for every design (default: each one's workspace)")
     args = p.parse_args(argv)
-    cmd = " ".join(["python", "bench/bench_examples.py", *sys.argv[1:]])
-    print(f"# {cmd}   (cpus: {os.cpu_count()}, workers: {args.workers})")
-    print(f"{'design':<7} {'eps':>7} {'seconds':>8} {'boxes':>7} {'leaves':>7} {'regular':>8} "
-          f"{'undecided (leaves)':>19} {'undecided (modes)':>18}")
+    box = None if args.box is None else [(args.box[2 * i], args.box[2 * i + 1]) for i in range(3)]
+    print(f"# python bench/bench_examples.py {' '.join(sys.argv[1:])}   (cpus: {os.cpu_count()}, "
+          f"workers: {args.workers}, load: {os.getloadavg()[0]:.1f})")
+    print(f"{'design':<7} {'seconds':>8} {'boxes':>7} {'leaves':>7} {'undecided':>10} {'undec/mode':>10} "
+          f"{'aspect':>7} {'+-':>6} {'verify s':>8}")
     t = time.perf_counter()
-    with ProcessPoolExecutor(args.workers) as pool:
-        for r in pool.map(one, args.designs, [args.eps] * len(args.designs)):
-            print(f"{r['design']:<7} {r['eps']:>7.4f} {r['seconds']:>8.1f} {r['boxes']:>7} {r['leaves']:>7} "
-                  f"{r['regular_leaves']:>8.2%} {r['undecided_leaves']:>19.2%} {r['undecided_modes']:>18.2%}",
-                  flush=True)
-    print(f"# total wall time {time.perf_counter() - t:.1f} s for {len(args.designs)} designs")
+    for word in args.designs:
+        r = one(word, args.eps, args.workers, args.scope, box)
+        print(f"{r['design']:<7} {r['seconds']:>8.1f} {r['boxes']:>7} {r['leaves']:>7} {r['undecided_leaves']:>10.2%} "
+              f"{r['undecided_modes']:>10.2%} {r['aspect']:>7.1%} {r['aspect_error']:>6.2%} {r['verify']:>8.1f}",
+              flush=True)
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    child = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+    print(f"# total wall time {time.perf_counter() - t:.1f} s for {len(args.designs)} designs; peak memory: this "
+          f"process {peak:.0f} MB, the largest worker {child:.0f} MB")
     return 0
 
 
