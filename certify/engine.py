@@ -30,7 +30,7 @@ anything it refuses is withdrawn, so an honest map always verifies.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from itertools import product
 
 import numpy as np
@@ -76,6 +76,17 @@ class State:
     legs: tuple | None = None             # each leg's cells (None: not looked at yet)
     proofs: dict | None = None            # cells of a mode -> the SignProof of an ancestor (regular modes)
     det: SignProof | None = None          # pose-only designs: det J's sign proof over an ancestor
+
+
+@dataclass
+class _BoxWork:
+    """What one box's modes share while the box is examined (thrown away with the box)."""
+
+    hulls: dict = field(default_factory=dict)       # (leg, cell, sub-box) -> (hull, root at its centre)
+    float_rows: dict = field(default_factory=dict)  # (leg, cell) -> rows of J at the box's grid poses, floats
+    rows: dict = field(default_factory=dict)        # the kernel's memo of each leg's rows over a (sub-)box
+    pose_det: ModeResult | None = None              # designs whose det J ignores the postures: its status
+    near: bool = False                              # a proof failed narrowly: worth another go at more bits
 
 
 def _unresolved_measure(cells) -> float:
@@ -174,14 +185,13 @@ class ModeProblem:
         if any(not open_cells(cells) for cells in legs):          # some leg closes nowhere in the box
             leaf = Leaf(box, [list(c) for c in legs], [], bits)
             return (leaf, None) if force_leaf else leaf
-        hulls: dict = {}
-        self._near = False
+        work = _BoxWork()
         modes, proofs = [], {}
         det = state.det
         det_open = False
         hints = []
         for idx, cells in self._modes(legs):
-            result = self._mode(idx, cells, box, ctx, state, hulls, finest, bits, hints, covers)
+            result = self._mode(idx, cells, box, ctx, state, work, finest, bits, hints, covers)
             if result.status == Status.REGULAR:
                 if self.pose_only:
                     det = result.proof
@@ -190,7 +200,7 @@ class ModeProblem:
             elif result.status == Status.UNDECIDED and self.pose_only and all(c.kind == POSTURE for c in cells):
                 det_open = True
             modes.append(result)
-        self._near = self._near or bool(hulls.get("near"))
+        self._near = work.near
         complete = all(c.kind in (FREE, POSTURE) for cells in legs for c in cells)
         if force_leaf or finest or (complete and all(m.status in FINAL for m in modes)):
             leaf = Leaf(box, [list(c) for c in legs], modes, bits)
@@ -268,7 +278,7 @@ class ModeProblem:
                 return proof
         return None
 
-    def _mode(self, idx, cells, box: Box, ctx: WBox, state: State, hulls, finest, bits, hints,
+    def _mode(self, idx, cells, box: Box, ctx: WBox, state: State, work: _BoxWork, finest, bits, hints,
               covers: bool) -> ModeResult:
         kinds = {c.kind for c in cells}
         if FOLD in kinds:
@@ -286,10 +296,10 @@ class ModeProblem:
         if proof is not None:
             return ModeResult(idx, Status.REGULAR, proof.sign, proof=proof)
         if self.pose_only:
-            if "det" not in hulls:
-                hulls["det"] = self._pose_det_claim(box, finest, bits, hints, covers)
-            return replace(hulls["det"], postures=idx)
-        return self._det_claim(idx, cells, box, ctx, hulls, finest, bits, hints, covers)
+            if work.pose_det is None:
+                work.pose_det = self._pose_det_claim(box, finest, bits, hints, covers)
+            return replace(work.pose_det, postures=idx)
+        return self._det_claim(idx, cells, box, ctx, work, finest, bits, hints, covers)
 
     # -- det J ---------------------------------------------------------------------------------
     def _pose_det_claim(self, box: Box, finest: bool, bits: int, hints, covers: bool) -> ModeResult:
@@ -301,29 +311,29 @@ class ModeProblem:
             return ModeResult(None, Status.UNDECIDED)
         return result
 
-    def _hull(self, i: int, cell: Cell, sub: Box, cache, start=None) -> tuple:
+    def _hull(self, i: int, cell: Cell, sub: Box, work: _BoxWork, start=None) -> tuple:
         """(hull over the box, root interval at its centre) of leg i's posture in a cell: proposals."""
         key = (i, cell, sub.lo, sub.hi)
-        if key not in cache:
+        if key not in work.hulls:
             leg = self.legs[i]
             image = WBox.of_balls(self.kernel.image(i, sub))          # as the kernel checks the hull
             hull = leg.hull(image, cell, start)
             root = leg.root_at(sub.centre, replace(cell, tight=hull))
-            cache[key] = (hull, root)
-        return cache[key]
+            work.hulls[key] = (hull, root)
+        return work.hulls[key]
 
-    def _det_on(self, cells, sub: Box, cache, within: Box | None = None) -> tuple[arb, tuple, Piece]:
+    def _det_on(self, cells, sub: Box, work: _BoxWork, within: Box | None = None) -> tuple[arb, tuple, Piece]:
         """det J over a box along the postures (the kernel's enclosure), with the piece that certifies it.
 
         ``within``: a box holding ``sub`` whose hulls are known (a cover piece's leaf).
         """
-        starts = [None] * 3 if within is None else [self._hull(i, c, within, cache)[0] for i, c in enumerate(cells)]
-        got = [self._hull(i, c, sub, cache, start) for (i, c), start in zip(enumerate(cells), starts)]
+        starts = [None] * 3 if within is None else [self._hull(i, c, within, work)[0] for i, c in enumerate(cells)]
+        got = [self._hull(i, c, sub, work, start) for (i, c), start in zip(enumerate(cells), starts)]
         piece = Piece("", tuple(h for h, _ in got), tuple(r for _, r in got))
-        D, grad = self.kernel.det_enclosure(cells, piece.hulls, piece.roots, sub, cache)
+        D, grad = self.kernel.det_enclosure(cells, piece.hulls, piece.roots, sub, work.rows)
         return D, grad, piece
 
-    def _det_claim(self, idx, cells, box: Box, ctx: WBox, cache, finest, bits, hints, covers) -> ModeResult:
+    def _det_claim(self, idx, cells, box: Box, ctx: WBox, work: _BoxWork, finest, bits, hints, covers) -> ModeResult:
         """det J along the mode's postures: floats on a 27-point grid first, then Arb where they promise a proof.
 
         A sign change seen in floats means no proof of one sign exists: the box is
@@ -332,7 +342,7 @@ class ModeProblem:
         the whole box unlikely, so a box that can still be cut is cut instead.
         """
         pts = _grid(box)
-        values = self._float_dets(cells, box, pts, cache)
+        values = self._float_dets(cells, box, pts, work)
         if not np.all(np.isfinite(values)):
             return ModeResult(idx, Status.UNDECIDED)
         vmin, vmax = float(values.min()), float(values.max())
@@ -347,16 +357,16 @@ class ModeProblem:
                 if all(proofs):
                     return ModeResult(idx, Status.TYPE2, witness=((pts[hi_n], 1), (pts[lo_n], -1)),
                                       proof=tuple(proofs))
-                cache["near"] = True           # a sign change seen but not proven: rounding may be why
+                work.near = True               # a sign change seen but not proven: rounding may be why
                 return ModeResult(idx, Status.UNDECIDED)
-        D, grad, piece = self._det_on(cells, box, cache)
+        D, grad, piece = self._det_on(cells, box, work)
         s = sign(D)
         if s:
             proof = SignProof(box.path, tuple(cells), s, (piece,), bits)
             if self.check.sign_proof(proof, box):
                 return ModeResult(idx, Status.REGULAR, s, proof=proof)
         if D.is_finite() and abs(float(D.mid())) > float(D.rad()) / 2:
-            cache["near"] = True
+            work.near = True
         if not finest:
             hints.append(_variation(values))
             return ModeResult(idx, Status.UNDECIDED)
@@ -366,7 +376,7 @@ class ModeProblem:
         found: dict = {}
 
         def proven(sub: Box) -> bool:
-            D, _, p = self._det_on(cells, sub, cache, within=box)
+            D, _, p = self._det_on(cells, sub, work, within=box)
             found[sub.path] = p
             return sign(D) == want
 
@@ -378,16 +388,16 @@ class ModeProblem:
                 return ModeResult(idx, Status.REGULAR, want, proof=proof)
         return ModeResult(idx, Status.UNDECIDED)
 
-    def _float_dets(self, cells, box: Box, pts, cache) -> np.ndarray:
+    def _float_dets(self, cells, box: Box, pts, work: _BoxWork) -> np.ndarray:
         """det J at the grid poses on the postures' float roots (steering only)."""
         P = np.asarray(pts, dtype=float)
         rows = []
         for i, c in enumerate(cells):
-            key = ("float rows", i, c, box.path)
-            if key not in cache:
+            key = (i, c)
+            if key not in work.float_rows:
                 lo, hi = c.tight or (c.lo, c.hi)
-                cache[key] = self.legs[i].float_rows(P, self.legs[i].float_roots(P, lo, hi, box.centre))
-            rows += [cache[key][:, j] for j in range(3)]
+                work.float_rows[key] = self.legs[i].float_rows(P, self.legs[i].float_roots(P, lo, hi, box.centre))
+            rows += [work.float_rows[key][:, j] for j in range(3)]
         return det3(NUMPY, *rows)
 
     def _point_proof(self, cells, pose, want: int) -> PointProof | None:
