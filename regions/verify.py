@@ -55,9 +55,9 @@ __all__ = ["VerifyError", "Rejection", "Checker", "CheckerSpec", "check_tiling",
 
 
 class VerifyError(Exception):
-    def __init__(self, where: str, why: str):
-        self.where, self.why = where, why
-        super().__init__(f"{where}: {why}")
+    def __init__(self, where, why: str):
+        self.where, self.why = str(where), why
+        super().__init__(f"{self.where}: {why}")
 
 
 class Rejection(VerifyError):
@@ -97,6 +97,7 @@ class Checker:
         self.ratio = split_ratio
         self.kernel = kernel or Kernel(robot, root, split_ratio)
         self.pose_only = self.kernel.pose_only
+        self._states: dict = {}      # a leg's list of cells already checked: partition and claims
         if type2_only and not self.pose_only:
             raise VerifyError("settings", f"type2_only, but det J of {robot.design_name} depends on the postures")
 
@@ -114,6 +115,29 @@ class Checker:
             self._modes(leaf, where)
 
     def _leg(self, i: int, leaf: Leaf, cells, where: str) -> None:
+        """Leg i's cells partition its range and hold over their leg boxes (once per list of cells), and the
+        leaf's image lies inside each leg box (per leaf); fold and limit witnesses are poses of the leaf."""
+        key = (i, tuple(map(id, cells)), leaf.precision)
+        known = self._states.get(key)
+        if known is None or known[0] != tuple(cells):
+            if len(self._states) > 100_000:
+                self._states.clear()
+            self._partition(i, cells, where)
+            known = self._states[key] = (tuple(cells), {c.over for c in cells if c.kind != CellKind.UNRESOLVED})
+        for W in known[1]:
+            if not self.kernel.image_inside(i, leaf.box, W):
+                j = next(j for j, c in enumerate(cells) if c.over == W and c.kind != CellKind.UNRESOLVED)
+                raise Rejection(self._where(where, j, cells[j]), "the leaf's image in the leg's coordinates is not "
+                                "inside the cell's leg box", ("cell", i, j))
+        for j, cell in enumerate(cells):
+            if cell.kind in (CellKind.FOLD, CellKind.LIMIT):
+                self._witnesses(i, leaf.box, cell, self._where(where, j, cell), (i, j))
+
+    @staticmethod
+    def _where(where: str, j: int, cell) -> str:
+        return f"{where}, cell {j} [{cell.lo!r}, {cell.hi!r}] ({cell.kind})"
+
+    def _partition(self, i: int, cells, where: str) -> None:
         kernel = self.kernel
         k_lo, k_hi = self.robot.legs[i].k_range
         if not cells or cells[0].lo != k_lo or cells[-1].hi != k_hi:
@@ -121,23 +145,14 @@ class Checker:
         for a, b in zip(cells, cells[1:]):
             if a.hi != b.lo:
                 raise Rejection(where, f"cells [{a.lo!r}, {a.hi!r}] and [{b.lo!r}, {b.hi!r}] do not abut")
-        boxes = set()
         for j, cell in enumerate(cells):
-            here = f"{where}, cell {j} [{cell.lo!r}, {cell.hi!r}] ({cell.kind})"
             if not cell.lo < cell.hi:
-                raise Rejection(here, "empty cell", ("cell", i, j))
+                raise Rejection(self._where(where, j, cell), "empty cell", ("cell", i, j))
             if cell.kind == CellKind.UNRESOLVED:
                 continue
             why = kernel.cell(i, cell)
             if why:
-                raise Rejection(here, why, ("cell", i, j))
-            if cell.over not in boxes:
-                if not kernel.image_inside(i, leaf.box, cell.over):
-                    raise Rejection(here, "the leaf's image in the leg's coordinates is not inside the cell's leg "
-                                    "box", ("cell", i, j))
-                boxes.add(cell.over)
-            if cell.kind in (CellKind.FOLD, CellKind.LIMIT):
-                self._witnesses(i, leaf.box, cell, here, (i, j))
+                raise Rejection(self._where(where, j, cell), why, ("cell", i, j))
 
     def _witnesses(self, i: int, box: Box, cell, here: str, target) -> None:
         if not cell.witness or len(cell.witness) != 2:
@@ -166,12 +181,12 @@ class Checker:
         if expected is None or len(seen) != len(set(seen)) or set(seen) != expected:
             raise Rejection(where, "the modes listed are not the products of the legs' postures")
         for n, m in enumerate(leaf.modes):
-            cells = [opens[i][j] for i, j in enumerate(m.postures)]
-            kinds = {c.kind for c in cells}
-            here = f"{where}, mode {list(m.postures)} ({m.status})"
-            target = ("mode", n)
             if m.status == Status.UNDECIDED:
                 continue
+            cells = [opens[i][j] for i, j in enumerate(m.postures)]
+            kinds = {c.kind for c in cells}
+            here = _Lazy(where, m)
+            target = ("mode", n)
             if m.status == Status.TYPE1:
                 if CellKind.FOLD not in kinds:
                     raise Rejection(here, "no proven fold among its postures", target)
@@ -236,6 +251,18 @@ class Checker:
             self._type2(leaf.box, None, m, here, ("mode", 0))
         elif m.status != Status.UNDECIDED:
             raise Rejection(here, "a type2_only map has regular, type2 and undecided leaves only", ("mode", 0))
+
+
+class _Lazy:
+    """Where a mode's claim sits, spelled out only if it is rejected (most leaves are not)."""
+
+    __slots__ = ("where", "mode")
+
+    def __init__(self, where: str, mode):
+        self.where, self.mode = where, mode
+
+    def __str__(self) -> str:
+        return f"{self.where}, mode {list(self.mode.postures)} ({self.mode.status})"
 
 
 # -- the whole map ------------------------------------------------------------------------
