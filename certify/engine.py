@@ -76,6 +76,7 @@ class State:
     legs: tuple | None = None             # each leg's cells (None: not looked at yet)
     proofs: dict | None = None            # cells of a mode -> the SignProof of an ancestor (regular modes)
     det: SignProof | None = None          # pose-only designs: det J's sign proof over an ancestor
+    hulls: dict | None = None             # (leg, posture cell) -> a hull of its root over the parent box
 
 
 @dataclass
@@ -87,6 +88,11 @@ class _BoxWork:
     rows: dict = field(default_factory=dict)        # the kernel's memo of each leg's rows over a (sub-)box
     pose_det: ModeResult | None = None              # designs whose det J ignores the postures: its status
     near: bool = False                              # a proof failed narrowly: worth another go at more bits
+    inherited: dict | None = None                   # the parent's hulls: (leg, cell) -> hull over the parent
+
+    def own_hulls(self, box: Box) -> dict:
+        """This box's hulls, for its halves to start from (a hull over a box holds over its parts)."""
+        return {(i, c): h for (i, c, lo, hi), (h, _) in self.hulls.items() if lo == box.lo and hi == box.hi}
 
 
 def _unresolved_measure(cells) -> float:
@@ -185,7 +191,7 @@ class ModeProblem:
         if any(not open_cells(cells) for cells in legs):          # some leg closes nowhere in the box
             leaf = Leaf(box, [list(c) for c in legs], [], bits)
             return (leaf, None) if force_leaf else leaf
-        work = _BoxWork()
+        work = _BoxWork(inherited=state.hulls)
         modes, proofs = [], {}
         det = state.det
         det_open = False
@@ -208,10 +214,11 @@ class ModeProblem:
                 return leaf
             axes = [a for a in range(3) if box.depth(a) < self.depths[a]]
             split = Split(self._split_axis(box, ctx, legs, hints), State(tuple(legs), proofs,
-                                                                         det if not det_open else None)) if axes else None
+                                                                         det if not det_open else None,
+                                                                         work.own_hulls(box))) if axes else None
             return leaf, split
         axis = self._split_axis(box, ctx, legs, hints)
-        return Split(axis, State(tuple(legs), proofs, det if not det_open else None))
+        return Split(axis, State(tuple(legs), proofs, det if not det_open else None, work.own_hulls(box)))
 
     def leaf_now(self, node: Node, finest: bool) -> tuple[Leaf, Split | None]:
         """The box as a leaf whatever is still open in it, and how it would be cut (None: it cannot be).
@@ -322,12 +329,19 @@ class ModeProblem:
             work.hulls[key] = (hull, root)
         return work.hulls[key]
 
-    def _det_on(self, cells, sub: Box, work: _BoxWork, within: Box | None = None) -> tuple[arb, tuple, Piece]:
+    def _det_on(self, cells, sub: Box, work: _BoxWork, within: Box | None = None,
+                inherit: bool = False) -> tuple[arb, tuple, Piece]:
         """det J over a box along the postures (the kernel's enclosure), with the piece that certifies it.
 
-        ``within``: a box holding ``sub`` whose hulls are known (a cover piece's leaf).
+        ``within``: a box holding ``sub`` whose hulls are known (a cover piece's leaf); ``inherit``: the
+        box is the one examined, and its parent's hulls are a start.
         """
-        starts = [None] * 3 if within is None else [self._hull(i, c, within, work)[0] for i, c in enumerate(cells)]
+        if within is not None:
+            starts = [self._hull(i, c, within, work)[0] for i, c in enumerate(cells)]
+        elif inherit and work.inherited:
+            starts = [work.inherited.get((i, c)) for i, c in enumerate(cells)]
+        else:
+            starts = [None] * 3
         got = [self._hull(i, c, sub, work, start) for (i, c), start in zip(enumerate(cells), starts)]
         piece = Piece("", tuple(h for h, _ in got), tuple(r for _, r in got))
         D, grad = self.kernel.det_enclosure(cells, piece.hulls, piece.roots, sub, work.rows)
@@ -359,7 +373,7 @@ class ModeProblem:
                                       proof=tuple(proofs))
                 work.near = True               # a sign change seen but not proven: rounding may be why
                 return ModeResult(idx, Status.UNDECIDED)
-        D, grad, piece = self._det_on(cells, box, work)
+        D, grad, piece = self._det_on(cells, box, work, inherit=True)
         s = sign(D)
         if s:
             proof = SignProof(box.path, tuple(cells), s, (piece,), bits)

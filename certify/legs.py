@@ -464,7 +464,7 @@ class LegCertifier:
         with np.errstate(all="ignore"):
             k = kc - (gc[1] * (x - c[0]) + gc[2] * (y - c[1]) + gc[3] * (phi - c[2])) / gc[4]
             k = np.clip(np.where(np.isfinite(k), k, kc), lo, hi)
-            for _ in range(3):
+            for _ in range(1):           # one Newton step after the linear guess: enough to steer
                 v = f(NUMPY, x, y, phi, k, *params)
                 step = np.broadcast_to(v[0], k.shape) / np.broadcast_to(v[4], k.shape)
                 k = np.clip(np.where(np.isfinite(step), k - step, k), lo, hi)

@@ -38,8 +38,19 @@ def _series_coefficients(m: int) -> np.ndarray:
 
 
 def _F_series(m: int, x: np.ndarray) -> np.ndarray:
-    """The power series in z = -x^2/4 by Horner's rule (|z| <= 1 here: 24 terms reach rounding level)."""
-    return np.polyval(_series_coefficients(m), -(x * x) / 4.0)
+    """The power series in z = -x^2/4 by Horner's rule (|z| <= 1 here: 24 terms reach rounding level).
+
+    Terms past rounding level for the largest |z| at hand are left out: the n-th term is below
+    |z|^n / n!^2, under 2^-60 of the sum once n >= 17 for |z| <= 1 and n >= 11 for |z| <= 1/4.
+    """
+    z = -(x * x) / 4.0
+    zmax = float(np.max(np.abs(z))) if np.size(z) else 0.0
+    coeffs = _series_coefficients(m)
+    keep = 17 if zmax > 0.25 else 11 if zmax > 1 / 64 else 7
+    y = np.full_like(z, coeffs[-keep])
+    for c in coeffs[len(coeffs) - keep + 1:]:
+        y = y * z + c
+    return y
 
 
 def _F_recurrence(m: int, x: np.ndarray) -> np.ndarray:
