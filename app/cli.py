@@ -284,6 +284,113 @@ def cmd_query(args) -> int:
     return 0
 
 
+def _curvatures_arg(robot, values, flag="--curvatures"):
+    import math
+
+    for i, (leg, k) in enumerate(zip(robot.legs, values)):
+        lo, hi = leg.k_range
+        if not (math.isfinite(k) and lo <= k <= hi):
+            raise UserError(f"{flag}: leg {i + 1}: expected a curvature in the leg's limits [{lo:.9g}, {hi:.9g}] 1/m, "
+                            f"got {k!r}")
+    return tuple(values)
+
+
+def _interval_text(lo, hi) -> str:
+    return f"{0.5 * (lo + hi):+.12g} (+- {0.5 * (hi - lo):.1e})"
+
+
+def cmd_fk(args) -> int:
+    from pcr_certify.certify.fk import forward_kinematics
+
+    robot = _robot(args.robot)
+    kappas = _curvatures_arg(robot, args.curvatures)
+    box = _box_arg(args.box, "--box") if args.box else robot.workspace
+    mapped = _aspects_for(args.map, robot) if args.map else None
+    result = forward_kinematics(robot, kappas, box)
+    if mapped is not None:
+        from pcr_certify.regions.aspect import aspect_of_pose
+
+        for s in result.solutions:
+            s.aspect = aspect_of_pose(*mapped, s.pose, kappas)
+    if args.json:
+        print(json.dumps({"design": robot.design_name, **result.as_json()}, indent=1))
+        return 0
+    print(f"{robot.design_name} {robot.name}".rstrip() + ": forward kinematics at curvatures "
+          + ", ".join(f"{k:.9g}" for k in kappas) + " 1/m")
+    print("box X0: " + "  ".join(f"{a} [{lo:.6g}, {hi:.6g}]" for a, (lo, hi) in zip(("x", "y", "phi"), result.box)))
+    on_edge = sum(1 for s in result.solutions if s.in_box is None)
+    if result.complete:
+        print(f"{result.count} solution(s) in X0, the count proven complete ({result.boxes} boxes)")
+    else:
+        print(f"{result.count} solution(s) proven in X0" + (f", {on_edge} on its boundary within rounding" if on_edge else "")
+              + (f"; {len(result.undecided)} box(es) undecided (a singular solution, det J = 0, may be there)"
+                 if result.undecided else "") + "; the count is NOT proven complete")
+    for n, s in enumerate(result.solutions, start=1):
+        where = "" if s.in_box else "  (on the boundary of X0)"
+        print(f"[{n}] x = {_interval_text(*s.pose[0])} m, y = {_interval_text(*s.pose[1])} m, "
+              f"phi = {_interval_text(*s.pose[2])} rad{where}")
+        print("    the only solution in " + "  ".join(f"[{lo:.6g}, {hi:.6g}]" for lo, hi in s.unique_in))
+        for i, p in enumerate(s.legs, start=1):
+            idx = f"posture {p.index} of {p.roots}" if p.roots is not None else (
+                f"posture {p.index}" if p.index is not None else "posture not proven")
+            simple = "simple root" if p.simple else "NOT proven a simple root"
+            stroke = "" if p.stroke is None else f", stroke {_interval_text(*p.stroke)} m"
+            print(f"    leg {i}: {idx}, {simple}, k_{i} = {_interval_text(*p.k_entry)}{stroke}"
+                  + (f"  ({p.note})" if p.note else ""))
+        sign_text = {1: "> 0", -1: "< 0", 0: "sign NOT proven"}[s.det_sign]
+        mode = f"working mode {list(s.mode)}" if s.mode is not None else "working mode not proven"
+        print(f"    det J = {_interval_text(*s.det_J)}, {sign_text}; {mode}"
+              + (f"; {s.aspect['text']}" if s.aspect else ""))
+    return 0
+
+
+def _aspects_for(path, robot=None):
+    """The aspects of a map (for fk --map): one line on a bad map."""
+    from pcr_certify.regions.aspect import all_aspects
+    from pcr_certify.regions.mapfile import MapError, load_map
+
+    try:
+        region = load_map(path)
+    except MapError as exc:
+        raise UserError(str(exc)) from None
+    if robot is not None and region.robot.design != robot.design:
+        raise UserError(f"--map {path}: expected a map of {robot.design_name}, got one of {region.robot.design_name}")
+    return all_aspects(region.robot, region.leaves, region.root), region.leaves
+
+
+def cmd_path(args) -> int:
+    from pcr_certify.certify.path import PathError, certify_path, read_path
+
+    robot = _robot(args.robot)
+    try:
+        poses, times = read_path(args.path)
+    except PathError as exc:
+        raise UserError(str(exc)) from None
+    kappas = _curvatures_arg(robot, args.curvatures) if args.curvatures else None
+    try:
+        result = certify_path(robot, poses, times, kappas)
+    except PathError as exc:
+        raise UserError(f"{args.path}: {exc}") from None
+    if args.json:
+        print(json.dumps({"design": robot.design_name, "path": str(args.path), **result.as_json()}, indent=1))
+        return 0 if result.certified else 1
+    label = "t" if times else "vertex"
+    print(f"{robot.design_name} {robot.name}".rstrip() + f": path {args.path}, {len(poses)} poses")
+    print(f"start postures {list(result.start_postures)}, det J {'> 0' if result.det_sign > 0 else '< 0'}")
+    for p in result.points:
+        print(f"  {label} = {p.t:.6g}: pose ({p.pose[0]:.6g}, {p.pose[1]:.6g}, {p.pose[2]:.6g}), curvatures "
+              + ", ".join(_interval_text(*k) for k in p.curvatures))
+    if result.certified:
+        print(f"CERTIFIED: the whole path is regular in one working mode ({result.pieces} proven pieces)")
+        return 0
+    stop = result.stop
+    print(f"STOPPED on segment {stop['segment'] + 1}, {label} in [{stop['t'][0]:.9g}, {stop['t'][1]:.9g}]: "
+          f"{result.status}: {stop['reason']}")
+    if "poses" in stop:
+        print("  witness poses: " + "; ".join("(" + ", ".join(f"{v:.9g}" for v in p) + ")" for p in stop["poses"]))
+    return 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="pcr-certify",
@@ -366,6 +473,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--pose", nargs=3, type=float, required=True, metavar=("X", "Y", "PHI"))
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_query)
+    p = sub.add_parser("fk", help="certified forward kinematics: every pose with given curvatures (assembly modes)")
+    p.add_argument("robot", help="robot file (TOML)")
+    p.add_argument("--curvatures", nargs=3, type=float, required=True, metavar=("K1", "K2", "K3"))
+    p.add_argument("--box", nargs=6, type=float, metavar=("XLO", "XHI", "YLO", "YHI", "PHILO", "PHIHI"),
+                   help="the box searched (default: the robot file's workspace)")
+    p.add_argument("--map", help="a region map of the robot: say which aspect each solution lies in")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+    p.set_defaults(func=cmd_fk)
+
+    p = sub.add_parser("path", help="certify that the robot follows a path of poses in one working mode")
+    p.add_argument("robot", help="robot file (TOML)")
+    p.add_argument("path", help="CSV of poses x,y,phi (or t,x,y,phi), joined by straight segments")
+    p.add_argument("--curvatures", nargs=3, type=float, metavar=("K1", "K2", "K3"),
+                   help="the starting posture at the first pose (default: the home rule there)")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+    p.set_defaults(func=cmd_path)
     return parser
 
 

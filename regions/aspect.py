@@ -17,6 +17,20 @@ are not regular bound it: ``undecided`` ones are the honest error bar, the
 others (type I, type II, limits) are proven walls.
 
 All volumes are exact fractions of X0's volume; nothing here is rounded.
+
+**Every aspect** (:func:`all_aspects`): the generalized aspects of the map
+(after Chablat and Wenger 1998: the maximal connected regions of
+(pose, posture) space where a working mode is regular), as the
+face-connected components of the set of pairs (leaf, mode) with the mode
+``regular``, joined by the same continuity rule.  The unit is the pair,
+not the leaf: a leaf may belong to two aspects in two modes, and, since
+postures are followed by continuity and not by index, one aspect may even
+hold a leaf in two modes (a leg that changes posture around a cusp without
+meeting a fold of its own).  Two aspects *meet across a type I fold* when
+each has a boundary leaf F where the followed posture of the same leg runs
+into the same proven fold cell of F (a double root, k_i = 0, proven
+inside it) while the other two legs continue into the same cells of F:
+there the two postures of that leg join, and so do the two working modes.
 """
 
 from __future__ import annotations
@@ -26,13 +40,14 @@ from dataclasses import dataclass, field
 from fractions import Fraction
 
 from pcr_certify.certify.box import Box
-from pcr_certify.certify.data import Cell, CellKind, Leaf
+from pcr_certify.certify.data import Cell, CellKind, Leaf, Status
 
 POSTURE = CellKind.POSTURE
 
-__all__ = ["FaceIndex", "continued_cell", "home_cells", "Aspect", "aspect_from", "home_aspect"]
+__all__ = ["FaceIndex", "continued_cell", "home_cells", "Aspect", "aspect_from", "home_aspect",
+           "GeneralAspect", "FoldMeeting", "all_aspects", "aspect_of_pose", "aspects_summary"]
 
-GRID = 64   # buckets per axis for the face index
+GRID = 64   # at most this many buckets per axis for the face index
 
 
 def _overlap(a_lo, a_hi, b_lo, b_hi) -> bool:
@@ -50,6 +65,9 @@ class FaceIndex:
     def __init__(self, leaves: list[Leaf], root: Box):
         self.leaves = leaves
         self.root = root
+        # about two buckets per leaf along each axis: big leaves of small maps then span few buckets
+        self.grid = max(1, min(GRID, round(2 * len(leaves) ** (1 / 3))))
+        self._memo: dict[int, list] = {}
         self._lower: dict = defaultdict(list)     # (axis, coordinate of the lower face, bucket...) -> leaves
         self._upper: dict = defaultdict(list)
         for n, lf in enumerate(leaves):
@@ -60,7 +78,7 @@ class FaceIndex:
 
     def _bucket(self, axis: int, v: float) -> int:
         lo, hi = self.root.lo[axis], self.root.hi[axis]
-        return min(GRID - 1, max(0, int((v - lo) / (hi - lo) * GRID)))
+        return min(self.grid - 1, max(0, int((v - lo) / (hi - lo) * self.grid)))
 
     def _buckets(self, box: Box, axis: int):
         a, b = (i for i in range(3) if i != axis)
@@ -68,8 +86,13 @@ class FaceIndex:
             for j in range(self._bucket(b, box.lo[b]), self._bucket(b, box.hi[b]) + 1):
                 yield i, j
 
-    def neighbours(self, n: int):
+    def neighbours(self, n: int) -> list[tuple[int, int, int]]:
         """(index, axis, side) of every leaf across a face of leaf n; side +1: across its upper face."""
+        if n not in self._memo:
+            self._memo[n] = list(self._neighbours(n))
+        return self._memo[n]
+
+    def _neighbours(self, n: int):
         box = self.leaves[n].box
         found = set()
         for axis in range(3):
@@ -242,3 +265,263 @@ def home_aspect(robot, leaves: list[Leaf], root: Box, index: FaceIndex | None = 
     if mode is None or mode.status != "regular":
         return None
     return aspect_from(leaves, root, n, idx, index)
+
+
+# -- every aspect -------------------------------------------------------------------------------
+
+@dataclass
+class FoldMeeting:
+    """Two aspects whose postures of one leg run into one proven fold cell of a common boundary leaf."""
+
+    aspects: tuple[int, int]
+    leaf: int                         # the fold leaf F
+    leg: int                          # 0-based
+    cell: tuple[float, float]         # the fold cell's curvature range in F
+
+    def as_json(self, leaves=None) -> dict:
+        out = {"aspects": list(self.aspects), "leaf": self.leaf, "leg": self.leg + 1, "fold_cell": list(self.cell)}
+        if leaves is not None:
+            out["box"] = [list(b) for b in zip(leaves[self.leaf].box.lo, leaves[self.leaf].box.hi)]
+        return out
+
+
+@dataclass
+class GeneralAspect:
+    """One generalized aspect: a face-connected set of (leaf, mode) pairs, the mode regular in each."""
+
+    id: int
+    members: dict[tuple[int, tuple | None], None]       # (leaf, postures) pairs, in visiting order
+    sign: int                                           # of det J all through
+    volume: Fraction                                    # of the leaves it covers, fraction of X0
+    bounds: tuple[tuple[float, float], ...]
+    walls: dict[str, Fraction] = field(default_factory=dict)     # boundary status -> volume (fraction of X0)
+    start: tuple[int, tuple | None] = (0, None)
+    representative: tuple[float, float, float] | None = None     # a pose inside (centre of its largest leaf)
+    label: tuple | None = None                          # the mode's postures there (indices of that leaf)
+    curvatures: tuple[float, ...] | None = None         # the posture there: each leg's root in its cell (floats)
+    folds: list[FoldMeeting] = field(default_factory=list)
+
+    @property
+    def leaves(self) -> set[int]:
+        return {n for n, _ in self.members}
+
+    def as_json(self, leaves=None) -> dict:
+        return {"id": self.id, "sign": self.sign, "volume_fraction": float(self.volume),
+                "volume_exact": f"{self.volume.numerator}/{self.volume.denominator}", "pairs": len(self.members),
+                "leaves": len(self.leaves), "bounds": [list(b) for b in self.bounds],
+                "walls": {k: float(v) for k, v in self.walls.items()},
+                "representative_pose": None if self.representative is None else list(self.representative),
+                "mode_there": None if self.label is None else list(self.label),
+                "curvatures_there": None if self.curvatures is None else list(self.curvatures),
+                "meets_across_fold": sorted({b for m in self.folds for b in m.aspects if b != self.id})}
+
+
+def _open(leaf: Leaf, i: int) -> list[Cell]:
+    return [c for c in leaf.legs[i] if c.kind != CellKind.FREE]
+
+
+def _continuation(a: Leaf, postures, b: Leaf) -> list[tuple[str, int | None]]:
+    """Per leg, where its posture cell of leaf a goes in leaf b: ('posture', j) or (wall kind, j) or ('discontinued', None)."""
+    out = []
+    for i, j in enumerate(postures):
+        cell = _open(a, i)[j]
+        k = continued_cell(cell, b.legs[i])
+        if k is not None:
+            out.append(("posture", k))
+            continue
+        walls = [(n, c) for n, c in enumerate(_open(b, i))
+                 if c.kind in (CellKind.FOLD, CellKind.LIMIT, CellKind.UNRESOLVED) and _overlap(cell.lo, cell.hi, c.lo, c.hi)]
+        out.append((str(walls[0][1].kind), walls[0][0]) if walls else ("discontinued", None))
+    return out
+
+
+def all_aspects(robot, leaves: list[Leaf], root: Box, index: FaceIndex | None = None) -> list[GeneralAspect]:
+    """Every generalized aspect of the map, largest first (see the module doc), with their fold meetings."""
+    index = index or FaceIndex(leaves, root)
+    owner: dict[tuple[int, tuple | None], int] = {}
+    grown = []
+    for n, lf in enumerate(leaves):
+        for m in lf.modes:
+            if m.status != Status.REGULAR or (n, m.postures) in owner:
+                continue
+            members, boundary = _grow(leaves, index, n, m.postures, m.sign)
+            aid = len(grown)
+            for key in members:
+                owner[key] = aid
+            grown.append((members, boundary, m.sign, (n, m.postures)))
+    total = root.volume()
+    aspects = []
+    for aid, (members, boundary, sgn, start) in enumerate(grown):
+        covered = {n for n, _ in members}
+        volume = sum((leaves[n].box.volume() for n in covered), Fraction(0)) / total
+        walls: dict[str, Fraction] = defaultdict(Fraction)
+        for m, status in {(m, status) for m, _, status, _ in boundary}:
+            walls[status] += leaves[m].box.volume() / total
+        bounds = tuple((min(leaves[n].box.lo[a] for n in covered), max(leaves[n].box.hi[a] for n in covered))
+                       for a in range(3))
+        aspects.append(GeneralAspect(aid, members, sgn, volume, bounds, dict(walls), start))
+    _fold_meetings(leaves, grown, aspects)
+    order = sorted(range(len(aspects)), key=lambda a: (-aspects[a].volume, aspects[a].start))
+    renumber = {old: new for new, old in enumerate(order)}
+    out = []
+    for old in order:
+        asp = aspects[old]
+        asp.id = renumber[old]
+        for f in asp.folds:
+            f.aspects = tuple(renumber[a] for a in f.aspects)
+        _represent(robot, leaves, asp)
+        out.append(asp)
+    return out
+
+
+def _grow(leaves, index, start: int, postures, sgn):
+    """Breadth-first over (leaf, mode) pairs from one regular pair; the members and the boundary met."""
+    members = {(start, postures): None}
+    boundary = []                      # (leaf m, its continued postures or None, status, from (n, postures))
+    queue = deque([(start, postures)])
+    while queue:
+        n, here = queue.popleft()
+        for m, _, _ in index.neighbours(n):
+            if here is None:           # a type2_only map: det J ignores the postures
+                nxt = None
+            else:
+                steps = _continuation(leaves[n], here, leaves[m])
+                if any(kind != "posture" for kind, _ in steps):
+                    kinds = [kind for kind, _ in steps]
+                    status = next((WALL_OF_KIND.get(k, k) for k in ("fold", "limit", "unresolved", "discontinued")
+                                   if k in kinds), "discontinued")
+                    boundary.append((m, tuple(steps), status, (n, here)))
+                    continue
+                nxt = tuple(j for _, j in steps)
+            if (m, nxt) in members:
+                continue
+            mode = _mode_of(leaves[m], nxt)
+            status = "unreachable" if mode is None else mode.status
+            if status == Status.REGULAR:
+                if mode.sign != sgn:
+                    raise ValueError(f"det J changes sign across a face between regular leaves "
+                                     f"{leaves[n].box.path!r} and {leaves[m].box.path!r}: the map is wrong")
+                members[(m, nxt)] = None
+                queue.append((m, nxt))
+            else:
+                boundary.append((m, None if nxt is None else tuple(("posture", j) for j in nxt), str(status), (n, here)))
+    return members, [b for b in boundary if (b[0], _postures_of(b[1])) not in members]
+
+
+def _postures_of(steps):
+    if steps is None:
+        return None
+    return tuple(j for _, j in steps) if all(kind == "posture" for kind, _ in steps) else ("wall",)
+
+
+def _fold_meetings(leaves, grown, aspects) -> None:
+    """Aspects whose boundary runs, in one leg, into the same fold cell of the same leaf, the other legs alike."""
+    at: dict[tuple, set[int]] = defaultdict(set)
+    for aid, (_, boundary, _, _) in enumerate(grown):
+        for m, steps, _, _ in boundary:
+            if steps is None:
+                continue
+            folds = [i for i, (kind, _) in enumerate(steps) if kind == "fold"]
+            if len(folds) != 1 or any(kind != "posture" for i, (kind, _) in enumerate(steps) if i != folds[0]):
+                continue
+            i = folds[0]
+            key = (m, i, steps[i][1], tuple(j for n, (_, j) in enumerate(steps) if n != i))
+            at[key].add(aid)
+    seen = set()
+    for (m, i, j, _), ids in at.items():
+        cell = _open(leaves[m], i)[j]
+        for a in sorted(ids):
+            for b in sorted(ids):
+                if a < b and (a, b, m, i) not in seen:
+                    seen.add((a, b, m, i))
+                    meeting = FoldMeeting((a, b), m, i, (cell.lo, cell.hi))
+                    aspects[a].folds.append(meeting)
+                    aspects[b].folds.append(meeting)
+
+
+def _represent(robot, leaves, asp: GeneralAspect) -> None:
+    """A pose inside the aspect (the centre of its largest leaf), its mode label and curvatures there."""
+    n, postures = max(asp.members, key=lambda key: (leaves[key[0]].box.volume(), -key[0]))
+    box = leaves[n].box
+    asp.representative = box.centre
+    asp.label = postures
+    if postures is None or robot is None:
+        return
+    asp.curvatures = tuple(_root_in_cell(leg, box.centre, _open(leaves[n], i)[j])
+                           for i, (leg, j) in enumerate(zip(robot.legs, postures)))
+
+
+def _root_in_cell(leg, pose, cell: Cell) -> float:
+    """The one root of g(pose, .) in a posture cell, in floats: g is monotone there, so bisect its sign change."""
+    from pcr_certify.symbolic.numeric import SCALAR, leg_function
+
+    closure = leg_function(leg.word, "closure")
+    params = leg.parameters()
+
+    def g(k):
+        return closure(SCALAR, *pose, k, *params)
+
+    lo, hi = cell.tight or (cell.lo, cell.hi)
+    g_lo = g(lo)
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if not lo < mid < hi:
+            break
+        g_mid = g(mid)
+        if (g_mid > 0) == (g_lo > 0):
+            lo, g_lo = mid, g_mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+def aspect_of_pose(aspects: list[GeneralAspect], leaves: list[Leaf], pose_box, curvatures) -> dict:
+    """Which aspect holds the pose (a box of poses: its enclosure) in the posture ``curvatures`` (exact roots there).
+
+    The pose's enclosure must lie in a leaf, and each curvature in a posture
+    cell of that leaf (which holds exactly one root at each pose of the
+    leaf, so that root is the given one): then the pair (leaf, mode) names
+    the aspect.  Otherwise the answer says why not.
+    """
+    box = [tuple(b) if isinstance(b, (tuple, list)) else (b, b) for b in pose_box]
+    owner = {key: a.id for a in aspects for key in key_iter(a)}
+    reasons = []
+    for n, lf in enumerate(leaves):
+        if not all(l <= lo and hi <= h for l, h, (lo, hi) in zip(lf.box.lo, lf.box.hi, box)):
+            continue
+        if not lf.legs:                      # type2_only map
+            key = (n, None)
+        else:
+            idx = []
+            for i, k in enumerate(curvatures):
+                cells = [j for j, c in enumerate(_open(lf, i)) if c.kind == POSTURE and c.lo <= k <= c.hi]
+                idx.append(cells[0] if cells else None)
+            if None in idx:
+                reasons.append(f"leaf {lf.box.path!r}: a curvature is not in a proven posture cell")
+                continue
+            key = (n, tuple(idx))
+        if key in owner:
+            return {"aspect": owner[key], "leaf": n, "mode": None if key[1] is None else list(key[1]),
+                    "text": f"in aspect {owner[key]} (leaf {lf.box.path!r}, mode {list(key[1]) if key[1] else 'all'})"}
+        mode = _mode_of(lf, key[1])
+        reasons.append(f"leaf {lf.box.path!r}: the mode is {mode.status if mode else 'not a working mode'} there")
+    return {"aspect": None, "text": "in no certified aspect: " + ("; ".join(reasons) if reasons else
+                                                                 "the pose is not inside one leaf of the map")}
+
+
+def key_iter(asp: GeneralAspect):
+    return iter(asp.members)
+
+
+def aspects_summary(aspects: list[GeneralAspect]) -> dict:
+    """How many aspects, per det J sign and per mode label at their representative pose, and their volume."""
+    by_label: dict = defaultdict(lambda: {"aspects": 0, "volume_fraction": 0.0})
+    for a in aspects:
+        key = "all" if a.label is None else ",".join(map(str, a.label))
+        by_label[key]["aspects"] += 1
+        by_label[key]["volume_fraction"] += float(a.volume)
+    return {"aspects": len(aspects), "positive": sum(1 for a in aspects if a.sign > 0),
+            "negative": sum(1 for a in aspects if a.sign < 0),
+            "volume_fraction": float(sum((a.volume for a in aspects), Fraction(0))),
+            "by_mode_label": dict(by_label),
+            "fold_meetings": len({(f.aspects, f.leaf, f.leg) for a in aspects for f in a.folds})}
