@@ -391,6 +391,23 @@ def cmd_path(args) -> int:
     return 1
 
 
+def cmd_aspects(args) -> int:
+    from pcr_certify.regions.aspect import aspects_report, aspects_text
+    from pcr_certify.regions.mapfile import MapError, load_map
+
+    try:
+        region = load_map(args.map)
+    except MapError as exc:
+        raise UserError(str(exc)) from None
+    report = aspects_report(region.robot, region.leaves, region.root)
+    if args.json:
+        print(json.dumps(report, indent=1))
+        return 0
+    print(f"{region.robot.design_name} {region.robot.name}".rstrip() + f": map {args.map}, {len(region.leaves)} leaves")
+    print(aspects_text(report, float(region.root.volume())))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="pcr-certify",
@@ -489,6 +506,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the starting posture at the first pose (default: the home rule there)")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(func=cmd_path)
+    p = sub.add_parser("aspects", help="every generalized aspect of a map, and where two meet across a type I fold")
+    p.add_argument("map")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+    p.set_defaults(func=cmd_aspects)
     return parser
 
 

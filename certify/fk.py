@@ -456,9 +456,10 @@ def forward_kinematics(robot: Robot, curvatures, box=None, *, bits: int = 53, mi
         lo, hi = leg.k_range
         if not (math.isfinite(k) and lo <= k <= hi):
             raise ValueError(f"curvature {i + 1}: expected a value in the leg's limits [{lo!r}, {hi!r}], got {k!r}")
-    root = tuple(tuple(map(float, b)) for b in (box if box is not None else robot.workspace))
     if isinstance(box, Box):
         root = tuple(zip(box.lo, box.hi))
+    else:
+        root = tuple(tuple(map(float, b)) for b in (box if box is not None else robot.workspace))
     if any(not lo <= hi for lo, hi in root):
         raise ValueError(f"expected a box with lo <= hi on each axis, got {root}")
     scale = tuple(max(hi - lo, 1e-300) for lo, hi in root)

@@ -45,7 +45,8 @@ from pcr_certify.certify.data import Cell, CellKind, Leaf, Status
 POSTURE = CellKind.POSTURE
 
 __all__ = ["FaceIndex", "continued_cell", "home_cells", "Aspect", "aspect_from", "home_aspect",
-           "GeneralAspect", "FoldMeeting", "all_aspects", "aspect_of_pose", "aspects_summary"]
+           "GeneralAspect", "FoldMeeting", "all_aspects", "aspect_of_pose", "aspects_summary", "aspects_report",
+           "aspects_text"]
 
 GRID = 64   # at most this many buckets per axis for the face index
 
@@ -363,12 +364,12 @@ def all_aspects(robot, leaves: list[Leaf], root: Box, index: FaceIndex | None = 
     _fold_meetings(leaves, grown, aspects)
     order = sorted(range(len(aspects)), key=lambda a: (-aspects[a].volume, aspects[a].start))
     renumber = {old: new for new, old in enumerate(order)}
+    for f in {id(f): f for a in aspects for f in a.folds}.values():      # each meeting is shared by two aspects
+        f.aspects = tuple(renumber[a] for a in f.aspects)
     out = []
     for old in order:
         asp = aspects[old]
         asp.id = renumber[old]
-        for f in asp.folds:
-            f.aspects = tuple(renumber[a] for a in f.aspects)
         _represent(robot, leaves, asp)
         out.append(asp)
     return out
@@ -525,3 +526,39 @@ def aspects_summary(aspects: list[GeneralAspect]) -> dict:
             "volume_fraction": float(sum((a.volume for a in aspects), Fraction(0))),
             "by_mode_label": dict(by_label),
             "fold_meetings": len({(f.aspects, f.leaf, f.leg) for a in aspects for f in a.folds})}
+
+
+def aspects_report(robot, leaves: list[Leaf], root: Box, index: FaceIndex | None = None) -> dict:
+    """Every aspect as plain data: the summary, one entry per aspect, the fold meetings (for ``--aspect all``)."""
+    aspects = all_aspects(robot, leaves, root, index)
+    meetings = {}
+    for a in aspects:
+        for f in a.folds:
+            meetings[(f.aspects, f.leaf, f.leg)] = f
+    home = home_aspect(robot, leaves, root, index) if robot is not None else None
+    home_id = None
+    if home is not None:
+        key = (home.start, home.leaves[home.start])
+        home_id = next((a.id for a in aspects if key in a.members), None)
+    return {"summary": aspects_summary(aspects), "home_aspect": home_id,
+            "aspects": [a.as_json() for a in aspects],
+            "fold_meetings": [f.as_json(leaves) for f in meetings.values()]}
+
+
+def aspects_text(report: dict, volume: float | None = None, limit: int = 30) -> str:
+    """The report of :func:`aspects_report` in a few lines; ``volume``: X0's, to give m^2 rad too."""
+    s = report["summary"]
+    lines = [f"{s['aspects']} aspect(s): {s['positive']} with det J > 0, {s['negative']} with det J < 0"
+             + (f"; the home aspect is {report['home_aspect']}" if report["home_aspect"] is not None else "")]
+    for a in report["aspects"][:limit]:
+        vol = f"{a['volume_fraction']:.2%} of X0" + (f" = {a['volume_fraction'] * volume:.4g} m^2 rad" if volume else "")
+        pose = ", ".join(f"{v:.4g}" for v in a["representative_pose"])
+        ks = "" if a["curvatures_there"] is None else ", curvatures " + ", ".join(f"{k:.6g}" for k in a["curvatures_there"])
+        meets = f"; meets {a['meets_across_fold']} across a type I fold" if a["meets_across_fold"] else ""
+        lines.append(f"  [{a['id']}] det J {'>' if a['sign'] > 0 else '<'} 0, {vol} in {a['leaves']} leaves; "
+                     f"at ({pose}) mode {a['mode_there']}{ks}{meets}")
+    if len(report["aspects"]) > limit:
+        lines.append(f"  ... and {len(report['aspects']) - limit} smaller ones")
+    lines.append(f"{len(report['fold_meetings'])} fold meeting(s) (two aspects whose postures of one leg run into one "
+                 "proven fold cell of a common boundary leaf)")
+    return "\n".join(lines)
