@@ -408,6 +408,42 @@ def cmd_aspects(args) -> int:
     return 0
 
 
+def cmd_claims(args) -> int:
+    from pcr_certify.certify.box import Box
+    from pcr_certify.regions.claims import check_claims, claims_text, search_box
+
+    robot = _robot(args.robot)
+    if args.map:
+        from pcr_certify.regions.mapfile import MapError, load_map
+
+        try:
+            region = load_map(args.map)
+        except MapError as exc:
+            raise UserError(str(exc)) from None
+        if region.robot.design != robot.design:
+            raise UserError(f"--map {args.map}: expected a map of {robot.design_name}, got one of "
+                            f"{region.robot.design_name}")
+        root, leaves = region.root, region.leaves
+    else:
+        root = Box(*zip(*_box_arg(args.box, "--box"))) if args.box else Box(*zip(*robot.workspace))
+        if args.eps is not None and not 0 < args.eps <= 1:
+            raise UserError(f"--eps {args.eps}: expected a fraction of X0 in (0, 1]")
+        from pcr_certify.jobs import certify_robot
+
+        eps = tuple(w * (args.eps or 1 / 8) for w in root.widths)
+        _, leaves, _ = certify_robot(robot, root, eps, workers=args.workers or 1)
+    claims = check_claims(robot, leaves, root, symbolic=not args.no_sympy)
+    if args.json:
+        searched = search_box(robot, root)
+        print(json.dumps({"design": robot.design_name, "X0": [list(b) for b in zip(root.lo, root.hi)],
+                          "search_box": [list(b) for b in zip(searched.lo, searched.hi)], "claims": claims}, indent=1))
+        return 0
+    print(f"{robot.design_name} {robot.name}".rstrip() + ": the paper's Section 4 claims, on X0 = "
+          + " x ".join(f"[{lo:.6g}, {hi:.6g}]" for lo, hi in zip(root.lo, root.hi)) + f" ({len(leaves)} leaves)")
+    print(claims_text(claims))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="pcr-certify",
@@ -510,6 +546,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("map")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(func=cmd_aspects)
+    p = sub.add_parser("claims", help="check every claim of the paper's Section 4 on certified results")
+    p.add_argument("robot", help="robot file (TOML)")
+    p.add_argument("--box", nargs=6, type=float, metavar=("XLO", "XHI", "YLO", "YHI", "PHILO", "PHIHI"),
+                   help="the box X0 to certify (default: the robot file's workspace)")
+    p.add_argument("--eps", type=float, help="resolution as a fraction of X0 per axis (default 1/8: coarse, quick)")
+    p.add_argument("--map", help="use this certified map instead of certifying")
+    p.add_argument("--workers", type=int, help="processes for the certification (default 1)")
+    p.add_argument("--no-sympy", action="store_true", help="skip the symbolic checks (SymPy, tens of seconds)")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+    p.set_defaults(func=cmd_claims)
     return parser
 
 

@@ -259,8 +259,12 @@ def _start_roots(robot, pose, curvatures):
 
 
 def certify_path(robot, poses, times=None, curvatures=None, *, bits: int = 53, max_pieces: int = MAX_PIECES,
-                 min_step: float = MIN_STEP) -> PathResult:
-    """Prove the robot follows the polyline ``poses`` in one working mode, or say where it cannot (see module doc)."""
+                 min_step: float = MIN_STEP, count_start: bool = True) -> PathResult:
+    """Prove the robot follows the polyline ``poses`` in one working mode, or say where it cannot (see module doc).
+
+    ``count_start``: also prove each starting posture's index among its leg's roots (a 1-D root isolation
+    per leg; None where it cannot be decided, e.g. a root at a curvature limit).
+    """
     poses = [tuple(float(v) for v in p) for p in poses]
     if len(poses) < 2:
         raise PathError(f"expected at least two poses, got {len(poses)}")
@@ -268,7 +272,9 @@ def certify_path(robot, poses, times=None, curvatures=None, *, bits: int = 53, m
     if len(times) != len(poses) or any(b <= a for a, b in zip(times, times[1:])):
         raise PathError("expected one strictly increasing time per pose")
     with precision(bits):
-        return _Follower(robot, poses, times, max_pieces, min_step).run(_start_roots(robot, poses[0], curvatures))
+        follower = _Follower(robot, poses, times, max_pieces, min_step)
+        follower.count_start = count_start
+        return follower.run(_start_roots(robot, poses[0], curvatures))
 
 
 class _Follower:
@@ -278,6 +284,7 @@ class _Follower:
         self.spans = [leg.k_range[1] - leg.k_range[0] for leg in robot.legs]
         self.max_pieces, self.min_step = max_pieces, min_step
         self.pieces = 0
+        self.count_start = True
 
     # -- the start ------------------------------------------------------------------------
     def run(self, start_roots) -> PathResult:
@@ -293,7 +300,10 @@ class _Follower:
             lo, hi, s = found
             Ks.append(_tight_root(lb, P0, (lo, hi)) or (lo, hi))
             slopes.append(s)
-            index.append(count_roots(isolate_roots(lb, P0, leg.k_range[0], lo)) if lo > leg.k_range[0] else 0)
+            if not self.count_start:
+                index.append(None)
+            else:
+                index.append(count_roots(isolate_roots(lb, P0, leg.k_range[0], lo)) if lo > leg.k_range[0] else 0)
         det0 = _det(_rows(self.legs, P0, [ball(*K) for K in Ks]))
         s0 = sign(det0)
         result = PathResult(Status.UNDECIDED, tuple(index), s0)
