@@ -511,27 +511,24 @@ class _Direct:
 
     def _fold_on_ray(self, i, leg, p0, d):
         lo, hi = leg.k_range
-        ks = np.linspace(lo, hi, 1601)[1:-1]
-        ts = np.linspace(0.0, 1.0, 161)
+        ks = np.linspace(lo, hi, 801)[1:-1]
+        ts = np.linspace(0.0, 1.0, 81)
         grad = getattr(_generated, f"{leg.word}_closure_gradient")
         poses = p0[None, :] + ts[:, None] * d[None, :]
         g_k = grad(NUMPY, poses[:, 0:1], poses[:, 1:2], poses[:, 2:3], ks[None, :], *leg.parameters())[4]
         g = _closure_np(leg, poses, ks[None, :])
         g_k = np.broadcast_to(g_k, g.shape)
         # a critical point of g(p(t), .) whose critical value changes sign between two t: a fold between
-        for n in range(len(ts) - 1):
-            crit = np.nonzero(np.sign(g_k[n, :-1]) != np.sign(g_k[n, 1:]))[0]
-            for c in crit:
-                c2 = np.argmin(np.abs(np.nonzero(np.sign(g_k[n + 1, :-1]) != np.sign(g_k[n + 1, 1:]))[0] - c)) \
-                    if np.any(np.sign(g_k[n + 1, :-1]) != np.sign(g_k[n + 1, 1:])) else None
-                if c2 is None:
-                    continue
-                crit2 = np.nonzero(np.sign(g_k[n + 1, :-1]) != np.sign(g_k[n + 1, 1:]))[0][c2]
-                if abs(crit2 - c) > 3 or np.sign(g[n, c]) == np.sign(g[n + 1, crit2]):
-                    continue
-                proof = self._krawczyk_fold(i, p0, d, 0.5 * (ts[n] + ts[n + 1]), ks[c])
-                if proof:
-                    return proof
+        crit = np.sign(g_k[:, :-1]) != np.sign(g_k[:, 1:])
+        sg = np.sign(g[:, :-1])
+        hits = np.zeros((len(ts) - 1, crit.shape[1]), dtype=bool)
+        for o in range(-3, 4):                   # the critical point moves little from one t to the next
+            shifted = np.roll(crit[1:], -o, axis=1) & np.roll(sg[1:], -o, axis=1).__ne__(sg[:-1])
+            hits |= crit[:-1] & shifted
+        for n, j in list(zip(*np.nonzero(hits)))[:6]:
+            proof = self._krawczyk_fold(i, p0, d, 0.5 * (ts[n] + ts[n + 1]), ks[j])
+            if proof:
+                return proof
         return None
 
     def _krawczyk_fold(self, i, p0, d, t, k):

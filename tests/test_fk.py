@@ -31,10 +31,10 @@ def rot(t, v):
 
 
 def arc(l, k):
-    """Eq. 1: u1 = [(1 - cos lk)/k, sin(lk)/k] (its limit at k = 0)."""
-    if abs(k) < 1e-8:
-        return (l * l * k / 2, l)
-    return ((1 - math.cos(l * k)) / k, math.sin(l * k) / k)
+    """Eq. 1: u1 = [(1 - cos lk)/k, sin(lk)/k], with 1 - cos x = 2 sin(x/2)^2 (no cancellation near k = 0)."""
+    if k == 0:
+        return (0.0, l)
+    return (2 * math.sin(l * k / 2) ** 2 / k, math.sin(l * k) / k)
 
 
 def closure(leg, pose, k):
