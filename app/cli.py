@@ -374,9 +374,10 @@ def cmd_path(args) -> int:
     if args.json:
         print(json.dumps({"design": robot.design_name, "path": str(args.path), **result.as_json()}, indent=1))
         return 0 if result.certified else 1
-    label = "t" if times else "vertex"
+    label = "t" if times else "s"          # s = vertex index + fraction of the segment
     print(f"{robot.design_name} {robot.name}".rstrip() + f": path {args.path}, {len(poses)} poses")
-    print(f"start postures {list(result.start_postures)}, det J {'> 0' if result.det_sign > 0 else '< 0'}")
+    print(f"start postures {list(result.start_postures)}, det J {'> 0' if result.det_sign > 0 else '< 0'}"
+          + ("" if times else "; s below = vertex index + fraction of the segment"))
     for p in result.points:
         print(f"  {label} = {p.t:.6g}: pose ({p.pose[0]:.6g}, {p.pose[1]:.6g}, {p.pose[2]:.6g}), curvatures "
               + ", ".join(_interval_text(*k) for k in p.curvatures))
@@ -387,7 +388,7 @@ def cmd_path(args) -> int:
     print(f"STOPPED on segment {stop['segment'] + 1}, {label} in [{stop['t'][0]:.9g}, {stop['t'][1]:.9g}]: "
           f"{result.status}: {stop['reason']}")
     if "poses" in stop:
-        print("  witness poses: " + "; ".join("(" + ", ".join(f"{v:.9g}" for v in p) + ")" for p in stop["poses"]))
+        print("  witness poses: " + "; ".join("(" + ", ".join(f"{v:.12g}" for v in p) + ")" for p in stop["poses"]))
     return 1
 
 
