@@ -66,6 +66,7 @@ from .interval import ARB, ball, lower, precision, sign, upper
 __all__ = ["PathPoint", "PathResult", "certify_path", "PathError", "read_path"]
 
 MIN_STEP = 2.0 ** -40         # smallest piece, as a fraction of a segment
+STOP_STEP = 2.0 ** -20        # a stop is reported from a piece this small: the path is certified up close to it
 MAX_PIECES = 100_000          # per path: past it, the rest is undecided
 
 
@@ -285,6 +286,8 @@ class _Follower:
         self.max_pieces, self.min_step = max_pieces, min_step
         self.pieces = 0
         self.count_start = True
+        self.stop_step = STOP_STEP
+        self.final = False
 
     # -- the start ------------------------------------------------------------------------
     def run(self, start_roots) -> PathResult:
@@ -356,12 +359,16 @@ class _Follower:
                 return {"status": Status.UNDECIDED, "segment": j, "t": [self._t(j, ua)] * 2,
                         "reason": f"more than {self.max_pieces} pieces: stopped"}
             ub = min(1.0, ua + h)
+            self.final = h <= self.stop_step     # only then is a stop reported, so only then narrowed
             verdict = self._piece(seg, ua, ub, Ks, slopes, floats, s0)
             if verdict[0] == "ok":
                 self.pieces += 1
                 Ks, floats = verdict[1], verdict[2]
                 ua = ub
                 h = min(2 * h, 0.5)
+                continue
+            if verdict[0] == "stop" and h > self.stop_step:
+                h = h / 2                       # certify the path up close to the event first
                 continue
             if verdict[0] == "stop":
                 stop = verdict[1]
@@ -373,6 +380,8 @@ class _Follower:
             if leg is not None:                 # a leg's root may fold ahead: look a little beyond
                 for reach in (1, 2, 4, 8, 16):
                     fold = self._fold(seg, ua, min(1.0, ua + reach * h), leg, Ks[leg], floats[leg])
+                    if fold is not None and h > self.stop_step:
+                        break                   # proven ahead: first certify the path up close to it
                     if fold is not None:
                         fold.update(segment=j, t=[self._t(j, ua), self._t(j, fold.pop("ub"))],
                                     last_regular=PathPoint(self._t(j, ua), seg.floats(ua), Ks, s0).as_json())
@@ -412,10 +421,13 @@ class _Follower:
             lo, hi = leg.k_range
             if K[0] < lo or K[1] > hi:
                 if tb[1] < lo or tb[0] > hi:
-                    return "stop", {"status": Status.LIMIT, "ub": ub, "leg": i + 1,
-                                    "reason": f"leg {i + 1}'s curvature leaves its limits [{lo!r}, {hi!r}]: "
-                                              f"proven in [{tb[0]!r}, {tb[1]!r}] at the end of the piece",
-                                    "poses": [list(seg.floats(ua)), list(pose_b)]}
+                    if self.final:
+                        ua, ub, tb = self._narrow_limit(seg, ua, ub, lb, K, (lo, hi), tb)
+                    return "stop", {"status": Status.LIMIT, "ub": ub, "ua": ua, "leg": i + 1,
+                                    "reason": f"leg {i + 1}'s curvature leaves its limits [{lo!r}, {hi!r}]: the "
+                                              f"continued root is inside them at the first witness pose and in "
+                                              f"[{tb[0]!r}, {tb[1]!r}] at the second",
+                                    "poses": [list(seg.floats(ua)), list(seg.floats(ub))]}
                 return "split", f"leg {i + 1}'s curvature is near its limit", None
             if leg.stroke_limits is not None:
                 st = lb.stroke(*P, ball(*K))
@@ -431,12 +443,31 @@ class _Follower:
             return "ok", tight_b, [0.5 * (a + b) for a, b in tight_b]
         det_b = sign(_det(_rows(self.legs, Pb, [ball(*K) for K in tight_b])))
         if det_b == -s0:
-            ua, ub = self._narrow_sign_change(seg, ua, ub, pieces_K, s0)
+            if self.final:
+                ua, ub = self._narrow_sign_change(seg, ua, ub, pieces_K, s0)
             return "stop", {"status": Status.TYPE2, "ub": ub,
                             "reason": "det J changes sign on the followed postures: a type II singularity",
                             "poses": [list(seg.floats(ua)), list(seg.floats(ub))], "det_J_signs": [s0, -s0],
                             "ua": ua}
         return "split", "det J is not proven of one sign on the piece", None
+
+    def _narrow_limit(self, seg, ua, ub, lb, K, limits, tb, rounds: int = 40):
+        """Bisect [ua, ub] about where the continued root (alone in K all along the piece) crosses the limits."""
+        lo, hi = limits
+        for _ in range(rounds):
+            um = 0.5 * (ua + ub)
+            if not ua < um < ub:
+                break
+            t = _tight_root(lb, seg.balls(arb(um)), K)
+            if t is None:
+                break
+            if lo <= t[0] and t[1] <= hi:
+                ua = um
+            elif t[1] < lo or t[0] > hi:
+                ub, tb = um, t
+            else:
+                break
+        return ua, ub, tb
 
     def _narrow_sign_change(self, seg, ua, ub, pieces_K, s0, rounds: int = 40):
         """Bisect [ua, ub] keeping det J's proven sign change (the piece's K_i hold the followed roots all along)."""

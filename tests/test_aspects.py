@@ -213,3 +213,20 @@ def test_aspects_command(rfr_map, tmp_path, capsys):
     (tmp_path / "bad.json").write_text("{}")
     assert main(["aspects", str(tmp_path / "bad.json")]) == 2
     assert capsys.readouterr().err.count("\n") == 1
+
+
+def test_fk_command_names_the_aspect_of_each_solution(rfr_map, tmp_path, capsys):
+    robot, doc, leaves = rfr_map
+    m = tmp_path / "m.json"
+    write_map(m, doc)
+    ks = [leg_roots(leg, robot.home_pose)[j] for leg, j in zip(robot.legs, home_postures(robot))]
+    from tests.helpers import EXAMPLES
+
+    args = ["fk", str(EXAMPLES / "3-RFR.toml"), "--curvatures", *map(repr, ks), "--box", "-0.02", "0.02", "-0.02",
+            "0.02", "-0.2", "0.2", "--map", str(m)]
+    assert main(args + ["--json"]) == 0
+    sol = json.loads(capsys.readouterr().out)["solutions"]
+    home = aspects_report(robot, leaves, BOX)["home_aspect"]
+    assert len(sol) == 1 and sol[0]["aspect"]["aspect"] == home
+    assert main(args[:-1] + [str(EXAMPLES / "3-FRR.toml")]) == 2      # not a map file: one line
+    assert capsys.readouterr().err.count("\n") == 1

@@ -206,3 +206,24 @@ def test_path_command_text_and_json(tmp_path, capsys):
     assert main(["path", str(EXAMPLES / "3-RFR.toml"), str(g), "--json"]) == 1
     doc = json.loads(capsys.readouterr().out)
     assert doc["status"] == "type2" and not doc["certified"] and len(doc["stop"]["poses"]) == 2
+
+
+def test_a_limit_stop_is_where_the_continued_root_crosses_the_curvature_limit():
+    """Limits [-12, 12] 1/m: the scan's root of leg 1 reaches 12 inside the witness interval (to the scan's step),
+    stays below it up to the certified part's end, and the check fails on a limit the scan never reaches."""
+    from dataclasses import replace
+
+    robot = RFR.with_legs([replace(leg, curvature_limits=(-12.0, 12.0)) for leg in RFR.legs])
+    poses = [(0.0, 0.0, 0.0), (0.0, 0.02, 0.0)]
+    result = certify_path(robot, poses)
+    assert result.status == Status.LIMIT and result.stop["leg"] == 1
+    t0, t1 = result.stop["t"]
+    samples = scan(robot, poses, home_start(robot, poses[0]), steps=2000)
+
+    def crossing(limit):
+        return next((s[1] for s in samples if s[3][0] > limit), None)
+
+    assert t0 - 1e-9 <= crossing(12.0) <= t1 + 1 / 2000
+    assert all(s[3][0] < 12.0 for s in samples if s[1] <= result.stop["last_regular"]["t"])
+    assert t1 - t0 < 1e-9 and result.stop["last_regular"]["t"] > t0 - 1e-5
+    assert crossing(30.0) is None
