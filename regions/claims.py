@@ -1055,7 +1055,13 @@ class _Context:
                          f"~{_pose_text(fold['pose'])}, kappa {_iv(K)}, with the stroke s in {_iv(stroke)} (so v != 0) "
                          f"and |Q E u - {'+' if self.word == 'RPF' else '-'}l E v|^2 in {_iv(norm2)}")
             if sign(stroke) and norm2 > 0:
-                return self.c(st, CONTRADICTED, "; ".join(notes) + ": neither of the paper's two cases (proven)")
+                notes[-1] += ": neither of the paper's two cases (proven)"
+                v0 = self.direct.v_zero()
+                if sign(v0["k_entry"]):
+                    notes.append(f"and v_i = 0 is no type I singularity in general: leg 1 at the pose built with "
+                                 f"v_1 = 0 exactly at kappa0 = {v0['kappa']:.9g}, ~{_pose_text(v0['pose'])}, has k_1 in "
+                                 f"{_iv(v0['k_entry'])} (n_1 = Q_11 R(-l kappa) n_2 is defined by the link end, not by v_1)")
+                return self.c(st, CONTRADICTED, "; ".join(notes))
         if self.symbolic:
             text, holds = sympy_entry_form(self.word)
             notes.append(f"SymPy: {text} ({'identity' if holds else 'FAILS'}); at a root v_i = s_i d_i, so E v_i = "
