@@ -325,6 +325,8 @@ def cmd_fk(args) -> int:
         print(f"{result.count} solution(s) proven in X0" + (f", {on_edge} on its boundary within rounding" if on_edge else "")
               + (f"; {len(result.undecided)} box(es) undecided (a singular solution, det J = 0, may be there)"
                  if result.undecided else "") + "; the count is NOT proven complete")
+    for u in result.undecided[:5]:
+        print("  undecided: " + "  ".join(f"[{lo:.9g}, {hi:.9g}]" for lo, hi in u))
     for n, s in enumerate(result.solutions, start=1):
         where = "" if s.in_box else "  (on the boundary of X0)"
         print(f"[{n}] x = {_interval_text(*s.pose[0])} m, y = {_interval_text(*s.pose[1])} m, "

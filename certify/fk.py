@@ -441,13 +441,14 @@ def _inflated(box, root, fraction: float = 0.25):
     return tuple((lo - fraction * (hi - lo), hi + fraction * (hi - lo)) for lo, hi in box)
 
 
-def forward_kinematics(robot: Robot, curvatures, box=None, *, bits: int = 53, min_width: float = 1e-9,
+def forward_kinematics(robot: Robot, curvatures, box=None, *, bits: int = 53, min_width: float = 1e-7,
                        max_boxes: int = 200_000) -> FKResult:
     """Every pose of ``box`` (default: the robot's workspace) where the legs close at ``curvatures``.
 
     ``min_width`` is relative to the box's widths: boxes narrower on every
-    axis are returned undecided.  Raises ValueError for a curvature outside
-    its leg's limits or a box with lo > hi.
+    axis are returned undecided (touching ones merged into their hull: about
+    a singular solution they come in swarms).  Raises ValueError for a
+    curvature outside its leg's limits or a box with lo > hi.
     """
     kappas = tuple(float(k) for k in curvatures)
     if len(kappas) != 3:
@@ -484,7 +485,8 @@ def forward_kinematics(robot: Robot, curvatures, box=None, *, bits: int = 53, mi
             if verdict == "none":
                 continue
             U = X if verdict == "unique" else None
-            if U is None:
+            contracting = image is not None and all(2 * v.rad() < hi - lo for v, (lo, hi) in zip(image, X))
+            if U is None and contracting:            # a solution near a face of X: try a box grown about it
                 grown = _inflated(X, root)
                 _, v2 = krawczyk(legs, kappas, grown, _newton_centre(legs, kappas, grown))
                 if v2 == "unique":
@@ -513,7 +515,26 @@ def forward_kinematics(robot: Robot, curvatures, box=None, *, bits: int = 53, mi
         for s in solutions:
             _describe(robot, legs, kappas, s)
     solutions.sort(key=lambda s: s.centre)
-    return FKResult(kappas, root, solutions, undecided, boxes, bits)
+    return FKResult(kappas, root, solutions, _merged(undecided), boxes, bits)
+
+
+def _merged(boxes):
+    """Touching boxes (closed boxes that meet) replaced by the hull of each cluster."""
+    boxes = list(boxes)
+    merged = True
+    while merged:
+        merged = False
+        out = []
+        for b in boxes:
+            for n, c in enumerate(out):
+                if not _disjoint(b, c):
+                    out[n] = tuple((min(x[0], y[0]), max(x[1], y[1])) for x, y in zip(b, c))
+                    merged = True
+                    break
+            else:
+                out.append(b)
+        boxes = out
+    return boxes
 
 
 def _add_solution(legs, kappas, U, root, found: list[Solution]) -> str:

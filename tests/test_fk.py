@@ -192,3 +192,18 @@ def test_fk_command_prints_and_refuses_bad_input(capsys):
     assert err.count("\n") == 1 and "--curvatures: leg 1" in err
     assert main(["fk", path, "--curvatures", *ks, "--box", "1", "0", "0", "1", "0", "1"]) == 2
     assert "--box" in capsys.readouterr().err
+
+
+def test_a_singular_solution_stays_undecided_and_a_boundary_one_is_flagged():
+    """At phi = -10 deg the reference 3-RFR's untwisted platform has concurrent lines (det J = 0): that pose's
+    curvatures have no regular solution there, so the count is not claimed; a solution on a face of X0 is
+    reported as such, neither counted in nor out."""
+    robot = reference_robot("RFR")
+    pose = (0.0, 0.0, -math.radians(10))
+    ks = [leg_roots(leg, pose)[1] for leg in robot.legs]
+    result = forward_kinematics(robot, ks, ((-0.002, 0.002), (-0.002, 0.002), (-0.18, -0.17)), min_width=1e-4)
+    assert not result.complete and result.undecided
+    assert any(all(lo <= v <= hi for v, (lo, hi) in zip(pose, u)) for u in result.undecided)
+    assert all(abs(s.centre[2] - pose[2]) > 1e-6 for s in result.solutions)
+    edge = forward_kinematics(robot, home_curvatures(robot), ((0.0, 0.01), (-0.01, 0.01), (-0.1, 0.1)))
+    assert edge.count == 0 and not edge.complete and [s.in_box for s in edge.solutions] == [None]
