@@ -563,8 +563,22 @@ class _Direct:
                 P = _pose_balls(p0, d, T)
                 return {"leg": i + 1, "t": T, "kappa": Kb, "pose_balls": P,
                         "pose": tuple(float(v.mid()) for v in P), "kappa_mid": float(Kb.mid()),
-                        "ray": (tuple(map(float, p0)), tuple(map(float, d)))}
+                        "ray": (tuple(map(float, p0)), tuple(map(float, d))),
+                        "counts": self._counts_about(lb, p0, d, t, k, (lo, hi))}
         return None
+
+    @staticmethod
+    def _counts_about(lb, p0, d, t, k, k_range, dt=1e-7):
+        """Proven root counts in kappa* +- 1e-2 of the range at p(t* - dt) and p(t* + dt), and over the whole range."""
+        r = 1e-2 * (k_range[1] - k_range[0])
+        t = float(t)
+        out = []
+        for s in (-dt, dt):
+            P = _pose_balls(p0, d, arb(t + s))
+            near = count_roots(isolate_roots(lb, P, max(k_range[0], k - r), min(k_range[1], k + r)))
+            whole = count_roots(isolate_roots(lb, P, *k_range))
+            out.append({"t": t + s, "pose": tuple(float(v.mid()) for v in P), "near": near, "total": whole})
+        return out
 
     def _krawczyk2(self, lb, p0, d, box, c, Y):
         Tb, Kb = (arb(lo).union(arb(hi)) for lo, hi in box)
@@ -854,10 +868,26 @@ class _Context:
     def check_S1(self, st):
         return self._entry_form(st)
 
+    def _direct_fold_counts(self):
+        """A Krawczyk-proven fold whose two sides have proven different root counts, and its text, or None."""
+        fold = self.direct.fold() if self.direct else None
+        if not fold:
+            return None
+        a, b = fold["counts"]
+        if None in (a["near"], b["near"]) or a["near"] == b["near"]:
+            return None
+        return fold, (f"a type I singularity proven off the map (g = dg/dk = 0, Krawczyk in (t, kappa)): leg "
+                      f"{fold['leg']} at ~{_pose_text(fold['pose'])}, kappa {_iv(fold['kappa'])}; at the poses "
+                      f"{_pose_text(a['pose'])} and {_pose_text(b['pose'])} on either side the leg has {a['near']} and "
+                      f"{b['near']} proven roots within 1e-2 of its range of kappa* ({a['total']} and {b['total']} in all)")
+
     def check_T2a(self, st):
         claim = "type I singularities are where the number of leg postures changes"
         folds = [(lf, c) for lf in self.leaves for leg in lf.legs for c in leg if c.kind == FOLD]
         if not folds:
+            direct = self._direct_fold_counts()
+            if direct:
+                return self.c(st, AT_WITNESS, "no fold proven inside X0; " + direct[1], claim)
             return self.c(st, UNTESTABLE, "no fold proven inside X0", claim)
         bad = [(lf, c) for lf, c in folds if c.witness is None or c.witness[0][1] == c.witness[1][1]]
         if bad:
@@ -891,6 +921,10 @@ class _Context:
                           f"(modes differing in leg {f.leg + 1}) both run into the proven fold cell "
                           f"[{f.cell[0]:.6g}, {f.cell[1]:.6g}] of leaf {lf.box.path!r} {_box_text(lf)}")
         if not any(c.kind == FOLD for lf in self.leaves for leg in lf.legs for c in leg):
+            direct = self._direct_fold_counts()
+            if direct and {direct[0]["counts"][0]["near"], direct[0]["counts"][1]["near"]} == {0, 2}:
+                return self.c(st, AT_WITNESS, "no fold proven inside X0; " + direct[1] + ": two postures of the "
+                              "leg, hence two working modes, meet there and vanish")
             return self.c(st, UNTESTABLE, "no fold proven inside X0")
         return self.c(st, NOT_CONTRADICTED, "folds are proven in X0, but no two aspects are proven to run into one")
 
