@@ -46,6 +46,11 @@ vertices (enclosures of the continued roots).
 * ``undecided``: nothing of the above could be proven on the piece at the
   smallest step (say so, with the piece).
 
+A stop is reported only from a piece of at most ``STOP_STEP`` of its
+segment (the pieces before it are certified), so the certified part of the
+path (``last_regular``) reaches up close to the event; type II and limit
+witnesses are narrowed further by bisection.
+
 Floats steer (Newton continuation of the roots, where to cut); every claim
 is an Arb proof from the exact doubles of the path's vertices.
 """
@@ -296,8 +301,7 @@ class _Follower:
         for i, (leg, lb, k) in enumerate(zip(self.robot.legs, self.legs, start_roots)):
             found = simple_root_interval(lb, P0, k, leg.k_range)
             if found is None:
-                return PathResult(Status.TYPE1 if abs(lb.float_gradient(*self.poses[0], k)[4]) < 1e-9 else Status.UNDECIDED,
-                                  (), 0, stop={"segment": 0, "t": [self.times[0]] * 2, "leg": i + 1,
+                return PathResult(Status.UNDECIDED, (), 0, stop={"segment": 0, "t": [self.times[0]] * 2, "leg": i + 1,
                                                "reason": f"leg {i + 1}'s starting curvature {k!r} is not proven a "
                                                          "simple root at the first pose (a type I singularity?)"})
             lo, hi, s = found
