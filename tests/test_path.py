@@ -163,8 +163,10 @@ def test_sampled_poses_of_a_certified_path_are_regular_in_its_mode(x, y, phi):
     if result.status == Status.REGULAR:
         assert regular_along(result, samples, RFR) == []
     elif result.status == Status.TYPE2:
+        # 1e-6 of the segment off the proven sign change, |det J| ~ 1e-10 >> its float error (~1e-18)
         t0, t1 = result.stop["t"]
-        assert any(s[4] * result.det_sign < 0 for s in samples if s[1] >= t0)
+        before, after = lerp(poses[0], poses[1], t0 - 1e-6), lerp(poses[0], poses[1], t1 + 1e-6)
+        assert rfr_det(RFR, before) * result.det_sign > 0 > rfr_det(RFR, after) * result.det_sign
     else:
         assert result.status in (Status.TYPE1, Status.LIMIT, Status.UNDECIDED)
 
