@@ -1048,9 +1048,10 @@ class _Context:
             for leg, lb in zip(self.robot.legs, legs):
                 K = 2 * arb.pi() / lb.params[leg.design.parameters.index("l")]
                 vals.append(lb.row_entry(*(arb(v) for v in self.robot.home_pose), K)[3])
-            if all(v.contains(0) for v in vals):
-                notes.append("for this robot k_i at 2 pi / l is pose-independent and encloses 0 for every leg "
-                             f"({', '.join(_iv(v) for v in vals)}): cos(psi_i - sigma_i) = 0, the links leave their "
+            if all(_negligible(v, self.robot.legs[0].link_length ** 2) for v in vals):
+                notes.append("for this robot k_i at 2 pi / l is pose-independent and zero up to the rounding of its "
+                             f"angles to doubles for every leg ({', '.join(_iv(v) for v in vals)}, against "
+                             "l^2 / (2 pi) ~ 1e-3): cos(psi_i - sigma_i) = 0, the links leave their "
                              "bases along the prismatic axes; so here every posture at the full circle is a type I "
                              "singularity, as the paper says (but not for another psi_i - sigma_i)")
                 return self.c(st, SYMBOLIC, "; ".join(notes))
@@ -1135,10 +1136,11 @@ class _Context:
             notes.append("a posture at exactly |kappa| = 2 pi / l with K regular: " + self._circle_text(w))
         legs = self.direct.legs() if self.direct else [LegBalls(leg) for leg in self.robot.legs]
         cosines = [lb.params[leg.design.parameters.index("sigma")].cos() for leg, lb in zip(self.robot.legs, legs)]
-        if all(c.contains(0) for c in cosines):
-            notes.append("for this robot cos(sigma_i) = 0 (the link-end axis continues the link, sigma_i = 90 deg): "
-                         "k_i = -+l s_i vanishes at the full circle exactly where v_i = 0 (B_i on a_i), the case the "
-                         "paper lists on its own; elsewhere at |kappa| = 2 pi / l, K is regular")
+        if all(_negligible(c, 1.0) for c in cosines):
+            notes.append(f"for this robot cos(sigma_i) in {', '.join(_iv(c) for c in cosines)}, zero up to the rounding "
+                         "of 90 deg to a double (the link-end axis continues the link): k_i vanishes at the full circle "
+                         "only where the stroke s_i = +-l cos(sigma_i) / (2 pi) is below 1e-17 m, i.e. at v_i = 0 (B_i on "
+                         "a_i), the case the paper lists on its own; elsewhere at |kappa| = 2 pi / l, K is regular")
             return self.c(st, SYMBOLIC if self.symbolic else (NOT_CONTRADICTED if w else UNTESTABLE), "; ".join(notes))
         notes.append(f"for this robot cos(sigma_i) in {', '.join(_iv(c) for c in cosines)}: k_i = 0 at the full circle "
                      "where the stroke is s_i = +-l cos(sigma_i) / (2 pi) != 0, so v_i != 0: a type I singularity at "
@@ -1147,6 +1149,11 @@ class _Context:
 
     def check_S4(self, st):
         return self.c(st, UNTESTABLE, "no collision or interference model: nothing here can decide it")
+
+
+def _negligible(v: arb, scale: float) -> bool:
+    """|v| <= 1e-12 scale: zero but for the rounding of a geometry given in degrees (cos 90 deg = 6e-17 in doubles)."""
+    return max(abs(lower(v)), abs(upper(v))) <= 1e-12 * scale
 
 
 def _F2(x: arb) -> arb:
