@@ -167,10 +167,14 @@ def cmd_run(args) -> int:
         return 130
     print(summary_text(m.run, volumes(m.leaves, box.volume()), args.out,
                        f"{robot.design_name} {robot.name}".rstrip()))
-    if args.aspect:
+    if args.aspect == "home":
         from pcr_certify.regions.report import analyse, analysis_text
 
         print(analysis_text(analyse(m, verify=False)))
+    elif args.aspect == "all":
+        from pcr_certify.regions.aspect import aspects_report, aspects_text
+
+        print(aspects_text(aspects_report(robot, m.leaves, m.root), float(m.root.volume())))
     return 0
 
 
@@ -310,6 +314,170 @@ def cmd_upgrade(args) -> int:
     return 0
 
 
+def _curvatures_arg(robot, values, flag="--curvatures"):
+    import math
+
+    for i, (leg, k) in enumerate(zip(robot.legs, values)):
+        lo, hi = leg.k_range
+        if not (math.isfinite(k) and lo <= k <= hi):
+            raise UserError(f"{flag}: leg {i + 1}: expected a curvature in the leg's limits [{lo:.9g}, {hi:.9g}] 1/m, "
+                            f"got {k!r}")
+    return tuple(values)
+
+
+def _interval_text(lo, hi) -> str:
+    return f"{0.5 * (lo + hi):+.12g} (+- {0.5 * (hi - lo):.1e})"
+
+
+def cmd_fk(args) -> int:
+    from pcr_certify.certify.fk import forward_kinematics
+
+    robot = _robot(args.robot)
+    kappas = _curvatures_arg(robot, args.curvatures)
+    box = _box_arg(args.box, "--box") if args.box else robot.workspace
+    mapped = _aspects_for(args.map, robot) if args.map else None
+    result = forward_kinematics(robot, kappas, box)
+    if mapped is not None:
+        from pcr_certify.regions.aspect import aspect_of_pose
+
+        for s in result.solutions:
+            s.aspect = aspect_of_pose(*mapped, s.pose, kappas)
+    if args.json:
+        print(json.dumps({"design": robot.design_name, **result.as_json()}, indent=1))
+        return 0
+    print(f"{robot.design_name} {robot.name}".rstrip() + ": forward kinematics at curvatures "
+          + ", ".join(f"{k:.9g}" for k in kappas) + " 1/m")
+    print("box X0: " + "  ".join(f"{a} [{lo:.6g}, {hi:.6g}]" for a, (lo, hi) in zip(("x", "y", "phi"), result.box)))
+    on_edge = sum(1 for s in result.solutions if s.in_box is None)
+    if result.complete:
+        print(f"{result.count} solution(s) in X0, the count proven complete ({result.boxes} boxes)")
+    else:
+        print(f"{result.count} solution(s) proven in X0" + (f", {on_edge} on its boundary within rounding" if on_edge else "")
+              + (f"; {len(result.undecided)} box(es) undecided (a singular solution, det J = 0, may be there)"
+                 if result.undecided else "") + "; the count is NOT proven complete")
+    for u in result.undecided[:5]:
+        print("  undecided: " + "  ".join(f"[{lo:.9g}, {hi:.9g}]" for lo, hi in u))
+    for n, s in enumerate(result.solutions, start=1):
+        where = "" if s.in_box else "  (on the boundary of X0)"
+        print(f"[{n}] x = {_interval_text(*s.pose[0])} m, y = {_interval_text(*s.pose[1])} m, "
+              f"phi = {_interval_text(*s.pose[2])} rad{where}")
+        print("    the only solution in " + "  ".join(f"[{lo:.6g}, {hi:.6g}]" for lo, hi in s.unique_in))
+        for i, p in enumerate(s.legs, start=1):
+            idx = f"posture {p.index} of {p.roots}" if p.roots is not None else (
+                f"posture {p.index}" if p.index is not None else "posture not proven")
+            simple = "simple root" if p.simple else "NOT proven a simple root"
+            stroke = "" if p.stroke is None else f", stroke {_interval_text(*p.stroke)} m"
+            print(f"    leg {i}: {idx}, {simple}, k_{i} = {_interval_text(*p.k_entry)}{stroke}"
+                  + (f"  ({p.note})" if p.note else ""))
+        sign_text = {1: "> 0", -1: "< 0", 0: "sign NOT proven"}[s.det_sign]
+        mode = f"working mode {list(s.mode)}" if s.mode is not None else "working mode not proven"
+        print(f"    det J = {_interval_text(*s.det_J)}, {sign_text}; {mode}"
+              + (f"; {s.aspect['text']}" if s.aspect else ""))
+    return 0
+
+
+def _aspects_for(path, robot=None):
+    """The aspects of a map (for fk --map): one line on a bad map."""
+    from pcr_certify.regions.aspect import all_aspects
+    from pcr_certify.regions.mapfile import MapError, load_map
+
+    try:
+        region = load_map(path)
+    except MapError as exc:
+        raise UserError(str(exc)) from None
+    if robot is not None and region.robot.design != robot.design:
+        raise UserError(f"--map {path}: expected a map of {robot.design_name}, got one of {region.robot.design_name}")
+    return all_aspects(region.robot, region.leaves, region.root), region.leaves
+
+
+def cmd_path(args) -> int:
+    from pcr_certify.certify.path import PathError, certify_path, read_path
+
+    robot = _robot(args.robot)
+    try:
+        poses, times = read_path(args.path)
+    except PathError as exc:
+        raise UserError(str(exc)) from None
+    kappas = _curvatures_arg(robot, args.curvatures) if args.curvatures else None
+    try:
+        result = certify_path(robot, poses, times, kappas)
+    except PathError as exc:
+        raise UserError(f"{args.path}: {exc}") from None
+    if args.json:
+        print(json.dumps({"design": robot.design_name, "path": str(args.path), **result.as_json()}, indent=1))
+        return 0 if result.certified else 1
+    label = "t" if times else "s"          # s = vertex index + fraction of the segment
+    print(f"{robot.design_name} {robot.name}".rstrip() + f": path {args.path}, {len(poses)} poses")
+    print(f"start postures {list(result.start_postures)}, det J {'> 0' if result.det_sign > 0 else '< 0'}"
+          + ("" if times else "; s below = vertex index + fraction of the segment"))
+    for p in result.points:
+        print(f"  {label} = {p.t:.6g}: pose ({p.pose[0]:.6g}, {p.pose[1]:.6g}, {p.pose[2]:.6g}), curvatures "
+              + ", ".join(_interval_text(*k) for k in p.curvatures))
+    if result.certified:
+        print(f"CERTIFIED: the whole path is regular in one working mode ({result.pieces} proven pieces)")
+        return 0
+    stop = result.stop
+    print(f"STOPPED on segment {stop['segment'] + 1}, {label} in [{stop['t'][0]:.9g}, {stop['t'][1]:.9g}]: "
+          f"{result.status}: {stop['reason']}")
+    if "poses" in stop:
+        print("  witness poses: " + "; ".join("(" + ", ".join(f"{v:.12g}" for v in p) + ")" for p in stop["poses"]))
+    return 1
+
+
+def cmd_aspects(args) -> int:
+    from pcr_certify.regions.aspect import aspects_report, aspects_text
+    from pcr_certify.regions.mapfile import MapError, load_map
+
+    try:
+        region = load_map(args.map)
+    except MapError as exc:
+        raise UserError(str(exc)) from None
+    report = aspects_report(region.robot, region.leaves, region.root)
+    if args.json:
+        print(json.dumps(report, indent=1))
+        return 0
+    print(f"{region.robot.design_name} {region.robot.name}".rstrip() + f": map {args.map}, {len(region.leaves)} leaves")
+    print(aspects_text(report, float(region.root.volume())))
+    return 0
+
+
+def cmd_claims(args) -> int:
+    from pcr_certify.certify.box import Box
+    from pcr_certify.regions.claims import check_claims, claims_text, search_box
+
+    robot = _robot(args.robot)
+    if args.map:
+        from pcr_certify.regions.mapfile import MapError, load_map
+
+        try:
+            region = load_map(args.map)
+        except MapError as exc:
+            raise UserError(str(exc)) from None
+        if region.robot.design != robot.design:
+            raise UserError(f"--map {args.map}: expected a map of {robot.design_name}, got one of "
+                            f"{region.robot.design_name}")
+        root, leaves = region.root, region.leaves
+    else:
+        root = Box(*zip(*_box_arg(args.box, "--box"))) if args.box else Box(*zip(*robot.workspace))
+        if args.eps is not None and not 0 < args.eps <= 1:
+            raise UserError(f"--eps {args.eps}: expected a fraction of X0 in (0, 1]")
+        from pcr_certify.jobs import certify_robot
+
+        eps = tuple(w * (args.eps or 1 / 8) for w in root.widths)
+        region, _ = certify_robot(robot, root, eps, workers=args.workers or 1)
+        leaves = region.leaves
+    claims = check_claims(robot, leaves, root, symbolic=not args.no_sympy)
+    if args.json:
+        searched = search_box(robot, root)
+        print(json.dumps({"design": robot.design_name, "X0": [list(b) for b in zip(root.lo, root.hi)],
+                          "search_box": [list(b) for b in zip(searched.lo, searched.hi)], "claims": claims}, indent=1))
+        return 0
+    print(f"{robot.design_name} {robot.name}".rstrip() + ": the paper's Section 4 claims, on X0 = "
+          + " x ".join(f"[{lo:.6g}, {hi:.6g}]" for lo, hi in zip(root.lo, root.hi)) + f" ({len(leaves)} leaves)")
+    print(claims_text(claims))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="pcr-certify",
@@ -356,8 +524,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scope", choices=["all", "home"], default="all",
                    help="what is resolved to eps: every working mode (all, the default), or only the home "
                         "aspect's edge (home: much faster where designs have many modes; other leaves stay coarse)")
-    p.add_argument("--aspect", choices=["home"],
-                   help="after the run, report the home aspect and the singularity-free zones about home")
+    p.add_argument("--aspect", choices=["home", "all"],
+                   help="after the run: the home aspect and the singularity-free zones about home (home), or "
+                        "every generalized aspect and where two meet (all, as 'pcr-certify aspects')")
 
     p = sub.add_parser("report", help="the design verification report of a map (self-contained HTML, or PDF)")
     p.add_argument("map")
@@ -401,6 +570,36 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--pose", nargs=3, type=float, required=True, metavar=("X", "Y", "PHI"))
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_query)
+    p = sub.add_parser("fk", help="certified forward kinematics: every pose with given curvatures (assembly modes)")
+    p.add_argument("robot", help="robot file (TOML)")
+    p.add_argument("--curvatures", nargs=3, type=float, required=True, metavar=("K1", "K2", "K3"))
+    p.add_argument("--box", nargs=6, type=float, metavar=("XLO", "XHI", "YLO", "YHI", "PHILO", "PHIHI"),
+                   help="the box searched (default: the robot file's workspace)")
+    p.add_argument("--map", help="a region map of the robot: say which aspect each solution lies in")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+    p.set_defaults(func=cmd_fk)
+
+    p = sub.add_parser("path", help="certify that the robot follows a path of poses in one working mode")
+    p.add_argument("robot", help="robot file (TOML)")
+    p.add_argument("path", help="CSV of poses x,y,phi (or t,x,y,phi), joined by straight segments")
+    p.add_argument("--curvatures", nargs=3, type=float, metavar=("K1", "K2", "K3"),
+                   help="the starting posture at the first pose (default: the home rule there)")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+    p.set_defaults(func=cmd_path)
+    p = sub.add_parser("aspects", help="every generalized aspect of a map, and where two meet across a type I fold")
+    p.add_argument("map")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+    p.set_defaults(func=cmd_aspects)
+    p = sub.add_parser("claims", help="check every claim of the paper's Section 4 on certified results")
+    p.add_argument("robot", help="robot file (TOML)")
+    p.add_argument("--box", nargs=6, type=float, metavar=("XLO", "XHI", "YLO", "YHI", "PHILO", "PHIHI"),
+                   help="the box X0 to certify (default: the robot file's workspace)")
+    p.add_argument("--eps", type=float, help="resolution as a fraction of X0 per axis (default 1/8: coarse, quick)")
+    p.add_argument("--map", help="use this certified map instead of certifying")
+    p.add_argument("--workers", type=int, help="processes for the certification (default 1)")
+    p.add_argument("--no-sympy", action="store_true", help="skip the symbolic checks (SymPy, tens of seconds)")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+    p.set_defaults(func=cmd_claims)
     return parser
 
 
