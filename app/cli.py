@@ -10,7 +10,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
+import os
 import sys
+from fractions import Fraction
+from pathlib import Path
 
 from . import __version__
 
@@ -19,6 +23,124 @@ EXIT_USAGE = 2
 
 class UserError(Exception):
     """Something the user can fix; printed as one line, exit 2."""
+
+
+# -- numbers and the parser -----------------------------------------------------------------
+
+def _number(text: str) -> float:
+    """What a user types for a real: any float Python reads (1e-5, -1.3E-05, .5, 1_000) or a fraction 1/8."""
+    text = text.strip()
+    try:
+        return float(text)
+    except ValueError:
+        pass
+    try:
+        return float(Fraction(text))
+    except (ValueError, ZeroDivisionError):
+        raise ValueError(text) from None
+
+
+def real(text: str) -> float:
+    """An argparse type: a finite real number (fractions like 1/8 too)."""
+    try:
+        v = _number(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number such as 0.01, -1.3e-05 or 1/8, got {text!r}") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return v
+
+
+class _NegativeNumber:
+    """argparse's test for 'a negative number, not an option' (its own misses -1.3e-05, -inf, -1/8)."""
+
+    @staticmethod
+    def match(text: str):
+        if len(text) < 2 or text[0] != "-" or text[1] == "-":
+            return None
+        try:
+            _number(text)
+        except ValueError:
+            return None
+        return True
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse with every float a user can type accepted, and each error on one line (exit 2)."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = _NegativeNumber()
+
+    def add_argument(self, *args, **kwargs):
+        if kwargs.get("type") is float:        # one rule for every real option: finite, fractions allowed
+            kwargs["type"] = real
+        return super().add_argument(*args, **kwargs)
+
+    def error(self, message):
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def _finite(values, flag):
+    for v in values:
+        if not math.isfinite(v):
+            raise UserError(f"{flag}: expected finite numbers, got {v!r}")
+    return values
+
+
+def _positive(value, flag, what="a positive number"):
+    if value is not None and not value > 0:
+        raise UserError(f"{flag} {value!r}: expected {what}")
+    return value
+
+
+def _output(path, flag, suffixes=None, inputs=(), others=()):
+    """Check, before any work, that ``path`` can be written: one line naming the option otherwise.
+
+    A name with the right suffix, not a directory or a device, in an existing folder where a file
+    can be created (probed with a temporary file, as the atomic writer will), and not one of the
+    command's input files or another output.
+    """
+    if path is None:
+        return None
+    import tempfile
+
+    p = Path(path)
+    if suffixes and p.suffix.lower() not in suffixes:
+        raise UserError(f"{flag} {path}: expected a file name ending in {' or '.join(suffixes)}")
+    if p.is_dir():
+        raise UserError(f"{flag} {path}: expected a file to write, got a directory")
+    if p.exists() and not p.is_file():
+        raise UserError(f"{flag} {path}: expected a regular file to write, got a device or other special file")
+    for other in [*inputs, *others]:
+        if other is not None and p.exists() and Path(other).exists() and os.path.samefile(p, other):
+            raise UserError(f"{flag} {path}: expected a new file, not {other} (it is read or written by this command)")
+        if other is not None and others and other in others and os.path.abspath(other) == os.path.abspath(p):
+            raise UserError(f"{flag} {path}: expected a file of its own, not the same as another output")
+    folder = p.parent
+    if not folder.is_dir():
+        raise UserError(f"{flag} {path}: expected an existing folder, {str(folder) or '.'} does not exist")
+    try:
+        fd, probe = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".probe", dir=folder)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise UserError(f"{flag} {path}: expected a folder where files can be written "
+                        f"({exc.strerror or type(exc).__name__})") from None
+    return path
+
+
+def _honour_umask(*paths):
+    """Files the library wrote atomically (mode 0600) get the mode the umask asks for."""
+    from pcr_certify.regions.export import honour_umask
+
+    for path in paths:
+        if path is not None and Path(path).is_file():
+            honour_umask(path)
+
+
+def _pose(values, flag="--pose"):
+    return tuple(_finite(values, flag))
 
 
 def _robot(path):
@@ -59,7 +181,7 @@ def cmd_ik(args) -> int:
     from pcr_certify.symbolic.postures import working_modes
 
     robot = _robot(args.robot)
-    pose = tuple(args.pose)
+    pose = _pose(args.pose)
     analysis = working_modes(robot, pose)
     if args.json:
         out = {"design": robot.design_name, "pose": list(pose),
@@ -80,7 +202,7 @@ def cmd_ik(args) -> int:
         print(f"working modes ({len(analysis.modes)}): postures -> det J")
         for m in analysis.modes:
             flag = "" if m.within_limits else "  (outside limits)"
-            print(f"  {m.postures} -> {m.det_J:+.6e}{flag}")
+            print(f"  {list(m.postures)} -> {m.det_J:+.6e}{flag}")
     else:
         print("no working mode: some leg does not close at this pose")
     return 0
@@ -96,7 +218,7 @@ def _load_map(path):
 
 
 def _box_arg(values, flag):
-    lo_hi = [float(v) for v in values]
+    lo_hi = list(_finite([float(v) for v in values], flag))
     box = [(lo_hi[2 * i], lo_hi[2 * i + 1]) for i in range(3)]
     for axis, (lo, hi) in zip(("x", "y", "phi"), box):
         if not lo < hi:
@@ -117,13 +239,36 @@ def _postures_arg(texts):
     return modes
 
 
+def _check_postures(robot, box, modes, samples: int = 3):
+    """Refuse posture indices no leg reaches: the most roots each leg has at a grid of poses of X0 (floats).
+
+    Floats only steer here: a sampled count can miss a posture that exists in a
+    small part of X0, so the message says how the limit was found.
+    """
+    import itertools
+
+    import numpy as np
+    from pcr_certify.symbolic.postures import leg_roots
+
+    grid = [np.linspace(lo, hi, samples) for lo, hi in zip(box.lo, box.hi)]
+    poses = list(itertools.product(*grid)) + ([robot.home_pose] if box.contains(robot.home_pose) else [])
+    most = [max(len(leg_roots(leg, p)) for p in poses) for leg in robot.legs]
+    for idx in modes:
+        for i, (j, n) in enumerate(zip(idx, most)):
+            if j >= n:
+                raise UserError(f"--postures {','.join(map(str, idx))}: expected 0-based indices below the number of "
+                                f"postures of each leg in X0 (leg {i + 1} has at most {n} at {len(poses)} sampled poses, "
+                                f"so indices 0 to {n - 1})")
+    return modes
+
+
 def cmd_run(args) -> int:
     from pcr_certify.certify.box import Box
     from pcr_certify.certify.distribute import default_workers
     from pcr_certify.jobs import certify_to_file, default_eps
     from pcr_certify.progress import progress_bar
     from pcr_certify.regions.checkpoint import CheckpointError
-    from pcr_certify.regions.summary import summary_text, volumes
+    from pcr_certify.regions.summary import summary_json, summary_text, volumes
 
     robot = _robot(args.robot)
     if args.type2_only:
@@ -134,8 +279,9 @@ def cmd_run(args) -> int:
                             f"(3-RFR, 3-RFP, 3-PFR), got {robot.design_name}")
     box = Box(*zip(*_box_arg(args.box, "--box"))) if args.box else Box(*zip(*robot.workspace))
     if args.eps is not None:
-        if len(args.eps) not in (1, 3) or min(args.eps) <= 0:
-            raise UserError("--eps: expected one positive fraction of X0, or three positive widths EX EY EPHI")
+        if len(args.eps) not in (1, 3) or not all(e > 0 for e in args.eps):
+            raise UserError("--eps " + " ".join(f"{e:g}" for e in args.eps) + ": expected one positive fraction of "
+                            "X0's widths (e.g. 1/32) or three positive widths EX EY EPHI in m, m, rad")
         eps = tuple(w * args.eps[0] for w in box.widths) if len(args.eps) == 1 else tuple(args.eps)
     else:
         eps = default_eps(box)
@@ -144,11 +290,20 @@ def cmd_run(args) -> int:
     workers = args.workers if args.workers is not None else default_workers()
     if workers < 1:
         raise UserError(f"--workers {workers}: expected a positive number of processes")
+    _positive(args.time_limit, "--time-limit", "a positive number of seconds")
+    _positive(args.max_boxes, "--max-boxes", "a positive number of boxes")
+    _positive(args.checkpoint_every, "--checkpoint-every", "a positive number of seconds")
+    postures = _postures_arg(args.postures) if args.postures else None
+    if postures and not args.type2_only:
+        _check_postures(robot, box, postures)
+    _output(args.out, "--out", inputs=[args.robot])
+    _output(args.npz, "--npz", suffixes=[".npz"], inputs=[args.robot], others=[args.out])
+    _resume_note(args, robot, box, eps, postures)
     try:
         with progress_bar(enabled=not args.quiet, label=robot.design_name) as progress:
             doc, leaves, _ = certify_to_file(
                 robot, args.out, npz=args.npz, box=box, eps=eps,
-                postures=_postures_arg(args.postures) if args.postures else None, precision=args.precision,
+                postures=postures, precision=args.precision,
                 max_boxes=args.max_boxes, time_limit=args.time_limit, type2_only=args.type2_only,
                 workers=workers, scheduler=args.scheduler, resume=args.resume, progress=progress,
                 checkpoint_every=args.checkpoint_every)
@@ -158,78 +313,179 @@ def cmd_run(args) -> int:
         print(f"pcr-certify: interrupted; the finished work is in {args.out}.checkpoint "
               "(run again with --resume)", file=sys.stderr)
         return 130
-    print(summary_text(doc["run"], volumes(leaves, box.volume()), args.out,
-                       f"{robot.design_name} {robot.name}".rstrip()))
+    _honour_umask(args.out, args.npz)
+    vols = volumes(leaves, box.volume())
+    analysis = None
     if args.aspect:
-        from pcr_certify.regions.report import analyse, analysis_text
+        from pcr_certify.regions.report import analyse, analysis_json, analysis_text
 
-        print(analysis_text(analyse(doc, args.out, verify=False)))
+        analysis = analyse(doc, args.out, verify=False)
+    if args.json:
+        out = summary_json(doc["run"], vols, args.out, robot)
+        if analysis is not None:
+            out.update(analysis_json(analysis))
+        print(json.dumps(out, indent=1))
+        return 0
+    print(summary_text(doc["run"], vols, args.out, f"{robot.design_name} {robot.name}".rstrip()))
+    if analysis is not None:
+        print(analysis_text(analysis))
     return 0
 
 
+def _resume_note(args, robot, box, eps, postures) -> None:
+    """Say in one line what --resume will reuse (or that there is nothing); refuse to overwrite a checkpoint."""
+    from pcr_certify.jobs import run_settings
+    from pcr_certify.regions.checkpoint import CheckpointError, checkpoint_path, load_checkpoint
+
+    checkpoint = checkpoint_path(args.out)
+    if args.type2_only:
+        return
+    if not args.resume:
+        if checkpoint.exists():
+            raise UserError(f"{checkpoint}: expected --resume to continue the interrupted run it holds "
+                            "(or delete it to start afresh)")
+        return
+    if not checkpoint.exists():
+        print(f"pcr-certify: --resume: no checkpoint {checkpoint} yet, so nothing to resume: starting from the "
+              "beginning", file=sys.stderr)
+        return
+    settings = run_settings(box, eps, postures, args.precision, args.max_boxes, args.time_limit, args.type2_only)
+    try:
+        work = load_checkpoint(checkpoint, robot, settings, box)
+    except CheckpointError as exc:
+        raise UserError(str(exc)) from None
+    boxes = work.boxes + sum(b for _, b in work.done.values())
+    print(f"pcr-certify: resuming from {checkpoint}: {len(work.done)} of {len(work.nodes)} subtrees done "
+          f"({work.volume_done():.1%} of X0, {boxes} boxes, {work.seconds:.1f} s of search reused)", file=sys.stderr)
+
+
+def _command_line(argv) -> str:
+    import shlex
+
+    return " ".join(shlex.quote(a) for a in ["pcr-certify", *argv])
+
+
 def cmd_report(args) -> int:
-    from pcr_certify.regions.mapfile import MapError
+    from pcr_certify.progress import Steps, leaf_bar
+    from pcr_certify.regions.mapfile import MapError, load_map
     from pcr_certify.regions.report import analyse, write_report
 
-    doc = _load_map(args.map)
+    _output(args.out, "--out", suffixes=[".html", ".htm"], inputs=[args.map])
+    _output(args.pdf, "--pdf", suffixes=[".pdf"], inputs=[args.map], others=[args.out])
+    steps = Steps("report", enabled=not args.quiet)
     try:
+        with steps.step("reading the map"):
+            doc = load_map(args.map)
         from pcr_certify.certify.distribute import default_workers
 
-        analysis = analyse(doc, args.map, verify=not args.no_verify, workers=default_workers())
+        with leaf_bar(len(doc.leaves), "report: verifying", enabled=not args.quiet and not args.no_verify) as bar:
+            analysis = analyse(doc, args.map, verify=not args.no_verify, workers=default_workers(), progress=bar,
+                               command=_command_line(args.argv))
     except MapError as exc:
         raise UserError(str(exc)) from None
-    write_report(analysis, args.out, args.pdf)
+    with steps.step("pictures and " + ("the HTML and PDF files" if args.pdf else "the HTML file")):
+        write_report(analysis, args.out, args.pdf)
+    _honour_umask(args.out, args.pdf)
     print(f"report written to {args.out}" + (f" and {args.pdf}" if args.pdf else "")
-          + f" ({analysis.verification or 'verification not run'})")
-    return 0 if not (analysis.verification or "").startswith("REJECTED") else 1
+          + f" ({analysis.verification})")
+    return 1 if analysis.verification.status == "rejected" else 0
 
 
 def cmd_plot(args) -> int:
     from pcr_certify.regions import plots
-    from pcr_certify.regions.mapfile import MapError
+    from pcr_certify.regions.mapfile import MapError, load_map
 
-    doc = _load_map(args.map)
-    phi = args.phi
+    _output(args.out, "--out", suffixes=[".png", ".svg"], inputs=[args.map])
+    pose = _pose(args.pose) if args.pose else None
     try:
-        if args.kind == "robot":
-            from pcr_certify.regions.mapfile import robot_from_map
-
-            robot = robot_from_map(doc["robot"], args.map)
-            pose = tuple(args.pose) if args.pose else robot.home_pose
-            fig = plots.robot_figure(robot, pose)
-        else:
-            if phi is None:
-                phi = float(doc["robot"]["home"]["pose"][2])
-            if args.kind == "slice":
-                fig = plots.slice_figure(doc, phi, mode=tuple(_postures_arg([args.mode])[0]) if args.mode else None)
-            elif args.kind == "postures":
-                fig = plots.posture_count_figure(doc, args.leg - 1, phi)
-            else:
-                fig = plots.singular_boxes_3d(doc)
-        plots.save(fig, args.out)
+        m = load_map(args.map)
     except MapError as exc:
         raise UserError(str(exc)) from None
+    phi = args.phi
+    if phi is not None and not m.root.lo[2] <= phi <= m.root.hi[2]:
+        raise UserError(f"--phi {phi!r}: expected an orientation inside the map's X0, "
+                        f"{m.root.lo[2]!r} to {m.root.hi[2]!r} rad")
+    mode = tuple(_postures_arg([args.mode])[0]) if args.mode else None
+    if mode is not None and not m.type2_only and not any(md.postures == mode for lf in m.leaves for md in lf.modes):
+        labels = sorted({md.postures for lf in m.leaves for md in lf.modes if md.postures is not None})
+        raise UserError(f"--mode {args.mode}: expected a mode label the map holds ("
+                        + (", ".join(",".join(map(str, lb)) for lb in labels[:12]) + (" ..." if len(labels) > 12 else "")
+                           if labels else "it holds none") + ")")
+    try:
+        if args.kind == "robot":
+            fig = plots.robot_figure(m.robot, pose or m.robot.home_pose)
+        else:
+            if phi is None:
+                phi = m.robot.home_pose[2]
+                if not m.root.lo[2] <= phi <= m.root.hi[2]:
+                    raise UserError(f"{args.map}: the home orientation {phi!r} rad is outside X0: expected --phi")
+            if args.kind == "slice":
+                fig = plots.slice_figure(m, phi, mode=mode)
+            elif args.kind == "aspect":
+                from pcr_certify.regions.report import analyse
+
+                a = analyse(m, verify=False)
+                fig = plots.slice_figure(m, phi, mode=mode, aspect=a.aspect, zones=a.zones)
+            elif args.kind == "postures":
+                fig = plots.posture_count_figure(m, args.leg - 1, phi)
+            else:
+                fig = plots.singular_boxes_3d(m)
+        plots.save(fig, args.out)
     except ValueError as exc:
         raise UserError(f"{args.map}: {exc}") from None
     print(f"{args.kind} picture written to {args.out}")
     return 0
 
 
+def cmd_export(args) -> int:
+    from pcr_certify.regions import export
+    from pcr_certify.regions.mapfile import MapError, load_map
+
+    if not (args.csv or args.vtu or args.zones):
+        raise UserError("export: expected at least one of --csv FILE, --vtu FILE, --zones FILE")
+    written = [args.csv, args.vtu, args.zones]
+    _output(args.csv, "--csv", suffixes=[".csv"], inputs=[args.map], others=[args.vtu, args.zones])
+    _output(args.vtu, "--vtu", suffixes=[".vtu"], inputs=[args.map], others=[args.csv, args.zones])
+    _output(args.zones, "--zones", suffixes=[".json"], inputs=[args.map], others=[args.csv, args.vtu])
+    try:
+        m = load_map(args.map)
+    except MapError as exc:
+        raise UserError(str(exc)) from None
+    from pcr_certify.regions.report import analyse
+
+    a = analyse(m, verify=args.verify)
+    if args.csv:
+        export.leaves_csv(m, args.csv, a.aspect)
+    if args.vtu:
+        export.leaves_vtu(m, args.vtu, a.aspect)
+    if args.zones:
+        export.zone_file(a, args.zones)
+    print("written: " + ", ".join(p for p in written if p) + f" ({a.verification})")
+    return 1 if a.verification.status == "rejected" else 0
+
+
 def cmd_sweep(args) -> int:
     from pcr_certify.certify.distribute import default_workers
-    from pcr_certify.sweep import SweepError, load_sweep, run_sweep, sweep_figure, write_table
+    from pcr_certify.sweep import SweepError, load_sweep, run_sweep, sweep_figure, sweep_warnings, write_table
 
     try:
         candidates, opts = load_sweep(args.sweep)
     except SweepError as exc:
         raise UserError(str(exc)) from None
+    if args.workers is not None and args.workers < 1:
+        raise UserError(f"--workers {args.workers}: expected a positive number of processes")
+    if args.eps is not None and not 0 < args.eps <= 1:
+        raise UserError(f"--eps {args.eps!r}: expected a fraction of each candidate's X0 in (0, 1], e.g. 1/8")
+    _output(args.out, "--out", suffixes=[".csv"], inputs=[args.sweep])
+    _output(args.plot, "--plot", suffixes=[".png", ".svg"], inputs=[args.sweep], others=[args.out])
     workers = args.workers or opts["workers"] or default_workers()
     eps = args.eps or opts["eps"]
 
     def progress(done, total, row):
         if not args.quiet:
             print(f"[{done}/{total}] {row['candidate']}: aspect {row['aspect_volume_fraction']:.2%} of X0, "
-                  f"free disc {row['disc_lower_m']:.4g} m ({row['seconds']:.1f} s)", file=sys.stderr)
+                  f"undecided {row['undecided_fraction']:.2%}, free disc {row['disc_lower_m'] * 1e3:.4g} mm "
+                  f"({row['seconds']:.1f} s)", file=sys.stderr)
 
     rows = run_sweep(candidates, eps, workers, opts["zone_ratios"], progress)
     write_table(rows, args.out)
@@ -237,55 +493,84 @@ def cmd_sweep(args) -> int:
         from pcr_certify.regions.plots import save
 
         save(sweep_figure(rows), args.plot)
-    print(f"{'rank':>4}  {'candidate':<40} {'aspect':>8} {'disc >=':>9} {'box >=':>8} {'phi >=':>8}")
+    _honour_umask(args.out, args.plot)
+    warnings = sweep_warnings(rows, eps)
+    for w in warnings:
+        print(f"pcr-certify: warning: {w}", file=sys.stderr)
+    if args.json:
+        print(json.dumps({"table": args.out, "plot": args.plot, "eps": eps, "warnings": warnings,
+                          "rows": [{k: r.get(k) for k in SWEEP_JSON_FIELDS} for r in rows]}, indent=1))
+        return 0
+    print(f"{'rank':>4}  {'candidate':<40} {'aspect':>8} {'undecided':>9} {'disc >= mm':>10} {'box >=':>8} "
+          f"{'phi >= deg':>10}")
     for r in rows:
-        print(f"{r['rank']:>4}  {r['candidate']:<40} {r['aspect_volume_fraction']:>8.2%} {r['disc_lower_m']:>9.4g} "
-              f"{r['box_lower']:>8.4g} {r['orientation_lower_rad']:>8.4g}")
+        print(f"{r['rank']:>4}  {r['candidate']:<40} {r['aspect_volume_fraction']:>8.2%} {r['undecided_fraction']:>9.2%} "
+              f"{r['disc_lower_m'] * 1e3:>10.4g} {r['box_lower']:>8.4g} {math.degrees(r['orientation_lower_rad']):>10.4g}")
     print(f"largest certified home aspect: {rows[0]['candidate']}; table written to {args.out}"
           + (f", plot to {args.plot}" if args.plot else ""))
     return 0
 
 
+SWEEP_JSON_FIELDS = ("rank", "candidate", "design", "parameters", "aspect_volume_fraction", "aspect_undecided_touching",
+                     "undecided_fraction", "disc_lower_m", "disc_upper_m", "box_lower", "box_upper",
+                     "orientation_lower_rad", "orientation_upper_rad", "leaves", "seconds")
+
+
 def cmd_verify(args) -> int:
     from pcr_certify.certify.distribute import default_workers
+    from pcr_certify.progress import leaf_bar
     from pcr_certify.regions.mapfile import MapError, stream_map
     from pcr_certify.regions.verify import VerifyError, verify_stream
 
+    if args.workers is not None and args.workers < 1:
+        raise UserError(f"--workers {args.workers}: expected a positive number of processes")
     try:
         head, leaves = stream_map(args.map)       # one leaf at a time: maps need not fit in memory
-        report = verify_stream(head, leaves, args.map, workers=args.workers or default_workers())
+        total = head.get("run", {}).get("leaves") if isinstance(head.get("run"), dict) else None
+        with leaf_bar(total if isinstance(total, int) else None, "verifying", enabled=not args.quiet) as bar:
+            report = verify_stream(head, leaves, args.map, workers=args.workers or default_workers(), progress=bar)
     except MapError as exc:
         raise UserError(str(exc)) from None
     except VerifyError as exc:
+        if args.json:
+            print(json.dumps({"map": args.map, "verified": False, "error": str(exc)}, indent=1))
         print(f"pcr-certify: REJECTED {args.map}: {exc}", file=sys.stderr)
         return 1
+    if args.json:
+        print(json.dumps({"map": args.map, "verified": True, "error": None, **report}, indent=1))
+        return 0
     print(f"{args.map}: verified: {report['leaves']} leaves of {report['design']}, every claim re-proven at "
           f"{report['precision']} bits")
     return 0
 
 
 def cmd_query(args) -> int:
-    from pcr_certify.regions.mapfile import MapError, stream_map
-    from pcr_certify.regions.query import leaf_among
+    from pcr_certify.regions.aspect import home_aspect
+    from pcr_certify.regions.mapfile import MapError, load_map
+    from pcr_certify.regions.query import answer, answer_json, describe
 
+    pose = _pose(args.pose)
     try:
-        _, leaves = stream_map(args.map)
-        entry = leaf_among(leaves, tuple(args.pose), args.map)
+        m = load_map(args.map)
     except MapError as exc:
         raise UserError(str(exc)) from None
+    try:
+        aspect = home_aspect(m.robot, m.leaves, m.root)
+    except ValueError as exc:              # e.g. det J changes sign between regular leaves: a wrong map
+        raise UserError(f"{args.map}: {exc}") from None
+    entry = answer(m, pose, aspect)
     if entry is None:
-        raise UserError(f"{args.map}: --pose {' '.join(map(str, args.pose))}: expected a pose inside the map's X0")
+        raise UserError(f"{args.map}: --pose {' '.join(map(repr, pose))}: expected a pose inside the map's X0 "
+                        f"({', '.join(f'[{lo!r}, {hi!r}]' for lo, hi in zip(m.root.lo, m.root.hi))})")
     if args.json:
-        print(json.dumps(entry, indent=1))
-        return 0
-    from pcr_certify.regions.query import describe
-
-    print(describe(entry))
-    return 0
+        print(json.dumps(answer_json(entry), indent=1))
+    else:
+        print(describe(entry))
+    return entry.status
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="pcr-certify",
         description="Certified singularity maps of planar 3-DOF parallel continuum robots.")
     parser.add_argument("--version", action="version", version=f"pcr-certify {__version__}")
@@ -300,20 +585,22 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("ik", help="leg postures and working modes at one pose (floats)")
     p.add_argument("robot", help="robot file (TOML)")
-    p.add_argument("--pose", nargs=3, type=float, required=True, metavar=("X", "Y", "PHI"))
-    p.add_argument("--json", action="store_true", help="machine-readable output")
+    p.add_argument("--pose", nargs=3, type=float, required=True, metavar=("X", "Y", "PHI"), help="m, m, rad")
+    p.add_argument("--json", action="store_true", help="machine-readable output (fields in the README)")
     p.set_defaults(func=cmd_ik)
 
     p = sub.add_parser("run", help="certify a robot's workspace box: write a region map")
     p.add_argument("robot", help="robot file (TOML)")
     p.add_argument("--box", nargs=6, type=float, metavar=("XLO", "XHI", "YLO", "YHI", "PHILO", "PHIHI"),
                    help="the box X0 (default: the robot file's workspace)")
-    p.add_argument("--eps", nargs="+", type=float,
-                   help="resolution: a fraction of X0 per axis (one number, default 1/32) or EX EY EPHI")
+    p.add_argument("--eps", nargs="+", type=float, metavar="EPS",
+                   help="resolution: one number is a fraction of X0's width on every axis (default 1/32; fractions "
+                        "like 1/8 are fine); three numbers EX EY EPHI are absolute widths in m, m, rad")
     p.add_argument("--postures", nargs="+", metavar="I,J,K", help="map only these working modes")
     p.add_argument("--precision", type=int, default=53, help="Arb working precision in bits (default 53)")
     p.add_argument("--max-boxes", type=int, help="stop after this many boxes (the rest: undecided)")
-    p.add_argument("--time-limit", type=float, help="stop after this many seconds (the rest: undecided)")
+    p.add_argument("--time-limit", type=float, metavar="SECONDS",
+                   help="stop after this many seconds (the rest: undecided)")
     p.add_argument("--out", required=True, help="the map file to write (JSON)")
     p.add_argument("--npz", help="also write the leaves as numpy arrays")
     p.add_argument("--workers", type=int, help="processes sharing the search (default: all cores)")
@@ -325,6 +612,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--type2-only", action="store_true",
                    help="3-RFR, 3-RFP, 3-PFR: map det J's sign alone (it ignores the postures); much faster")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON (fields in the README)")
     p.set_defaults(func=cmd_run)
 
     p.add_argument("--aspect", choices=["home"],
@@ -335,35 +623,51 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="the HTML file to write")
     p.add_argument("--pdf", help="also write a PDF")
     p.add_argument("--no-verify", action="store_true", help="skip re-proving the map (the report says so)")
+    p.add_argument("--quiet", action="store_true", help="no progress on the terminal")
     p.set_defaults(func=cmd_report)
 
     p = sub.add_parser("plot", help="a picture of a map or of its robot (PNG or SVG by the suffix of --out)")
     p.add_argument("map")
-    p.add_argument("kind", choices=["slice", "postures", "singular", "robot"], nargs="?", default="slice")
+    p.add_argument("kind", choices=["slice", "aspect", "postures", "singular", "robot"], nargs="?", default="slice",
+                   help="slice: leaves by status; aspect: the slice with the home aspect and the zones; postures: "
+                        "number of postures of a leg; singular: the singular boxes in 3-D; robot: the robot at a pose")
     p.add_argument("--phi", type=float, help="slice orientation in rad (default: the home orientation)")
     p.add_argument("--mode", metavar="I,J,K", help="slice: colour by this mode label instead of the worst mode")
     p.add_argument("--leg", type=int, default=1, choices=[1, 2, 3], help="postures: which leg")
     p.add_argument("--pose", nargs=3, type=float, metavar=("X", "Y", "PHI"), help="robot: the pose (default home)")
-    p.add_argument("--out", required=True)
+    p.add_argument("--out", required=True, help="the picture to write (.png or .svg)")
     p.set_defaults(func=cmd_plot)
+
+    p = sub.add_parser("export", help="a map for other tools: CSV of leaves, VTK hexahedra, the zone file")
+    p.add_argument("map")
+    p.add_argument("--csv", help="one row per leaf: box, summary, home aspect, postures, status per mode")
+    p.add_argument("--vtu", help="the leaves as VTK hexahedra with status fields (ParaView; mm, mm, degrees)")
+    p.add_argument("--zones", help="the certified zones about home as JSON, bounds rounded inward")
+    p.add_argument("--verify", action="store_true", help="re-prove the map first (the zone file records it)")
+    p.set_defaults(func=cmd_export)
 
     p = sub.add_parser("sweep", help="certify many candidate designs; rank them by certified home aspect")
     p.add_argument("sweep", help="sweep file (TOML)")
     p.add_argument("--out", required=True, help="the table to write (CSV)")
     p.add_argument("--plot", help="also a picture of the ranking (PNG or SVG)")
-    p.add_argument("--eps", type=float, help="resolution as a fraction of each candidate's X0 (default: the file's)")
+    p.add_argument("--eps", type=float,
+                   help="resolution as a fraction of each candidate's X0, e.g. 1/8 (default: the file's)")
     p.add_argument("--workers", type=int, help="processes per candidate (default: the file's, else all cores)")
-    p.add_argument("--quiet", action="store_true")
+    p.add_argument("--quiet", action="store_true", help="no line per candidate on stderr")
+    p.add_argument("--json", action="store_true", help="print the ranking as JSON (fields in the README)")
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("verify", help="re-prove every claim of a region map, independently")
     p.add_argument("map")
     p.add_argument("--workers", type=int, help="processes checking leaves (default: all cores)")
+    p.add_argument("--json", action="store_true", help="print the verdict as JSON (fields in the README)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_verify)
 
-    p = sub.add_parser("query", help="the map's entry for the leaf that holds a pose")
+    p = sub.add_parser("query", help="is a pose in the home aspect? the map's entry for the leaf holding it "
+                                     "(exit 0: in it, 3: not, 4: undecided)")
     p.add_argument("map")
-    p.add_argument("--pose", nargs=3, type=float, required=True, metavar=("X", "Y", "PHI"))
+    p.add_argument("--pose", nargs=3, type=float, required=True, metavar=("X", "Y", "PHI"), help="m, m, rad")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_query)
     return parser
@@ -371,7 +675,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:              # --help, --version (0), or a usage error already said in one line (2)
+        return exc.code if isinstance(exc.code, int) else EXIT_USAGE
+    args.argv = argv
     try:
         return args.func(args)
     except UserError as exc:

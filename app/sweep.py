@@ -33,14 +33,17 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from pcr_certify.certify.box import Box
+from pcr_certify.certify.data import Status
 from pcr_certify.regions.aspect import home_aspect
-from pcr_certify.regions.mapfile import atomic_write
+from pcr_certify.regions.export import write_file
 from pcr_certify.regions.robot_file import RobotFileError, load_robot, robot_from_dict
 from pcr_certify.regions.zones import zones as find_zones
 
 from .jobs import certify_robot
 
-__all__ = ["SweepError", "Candidate", "load_sweep", "run_sweep", "write_table", "sweep_figure"]
+__all__ = ["SweepError", "Candidate", "load_sweep", "run_sweep", "write_table", "sweep_figure", "sweep_warnings"]
+
+UNDECIDED_WARNING = 0.25   # a candidate with more of X0 undecided than this: its rank says little
 
 SWEEP_KEYS = {"robots", "base", "eps", "workers", "zone_ratios"}
 PARAMETERS = ("link_length", "platform_radius", "base_radius", "twist_deg", "rigid_length",
@@ -156,7 +159,7 @@ def run_sweep(candidates: list[Candidate], eps: float, workers: int = 1, zone_ra
         _, leaves, stats = certify_robot(c.robot, root, tuple(w * eps for w in root.widths), workers=workers)
         asp = home_aspect(c.robot, leaves, root)
         z = find_zones(c.robot, asp, leaves, root, ratios=zone_ratios) if asp is not None else {}
-        undecided = sum((lf.box.volume() for lf in leaves if any(m.status == "undecided" for m in lf.modes)),
+        undecided = sum((lf.box.volume() for lf in leaves if any(m.status == Status.UNDECIDED for m in lf.modes)),
                         start=0) / root.volume()
         rows.append({"candidate": c.label, "design": c.robot.design_name,
                      "parameters": " ".join(f"{k}={v:g}" for k, v in c.parameters.items()),
@@ -176,6 +179,32 @@ def run_sweep(candidates: list[Candidate], eps: float, workers: int = 1, zone_ra
     return rows
 
 
+def _fraction(eps: float) -> str:
+    inverse = 1 / eps
+    return f"1/{inverse:g}" if abs(inverse - round(inverse)) < 1e-9 else f"{eps:g}"
+
+
+def sweep_warnings(rows: list[dict], eps: float) -> list[str]:
+    """Where the ranking means little: candidates mostly undecided, and neighbours the undecided volume could swap.
+
+    A candidate's home aspect could grow into its undecided volume at a finer
+    eps, never past it; so rank r over rank r + 1 is settled only when their
+    certified volumes differ by more than the lower one's undecided volume.
+    """
+    out = []
+    for r in rows:
+        if r["undecided_fraction"] > UNDECIDED_WARNING:
+            out.append(f"{r['candidate']}: {r['undecided_fraction']:.0%} of X0 is undecided at eps = {_fraction(eps)}, "
+                       f"so its rank ({r['rank']}) means little: try a smaller --eps")
+    unsettled = [(a, b) for a, b in zip(rows, rows[1:])
+                 if a["aspect_volume_fraction"] < b["aspect_volume_fraction"] + b["undecided_fraction"]]
+    if unsettled:
+        pairs = ", ".join(f"{a['rank']}-{b['rank']}" for a, b in unsettled[:8]) + (" ..." if len(unsettled) > 8 else "")
+        out.append(f"{len(unsettled)} of {len(rows) - 1} neighbouring ranks are not settled by the certified volumes "
+                   f"(the lower candidate's undecided volume exceeds the difference): ranks {pairs}")
+    return out
+
+
 def write_table(rows: list[dict], path) -> None:
     def write(fh):
         text = io.StringIO()
@@ -184,14 +213,14 @@ def write_table(rows: list[dict], path) -> None:
         for r in rows:
             w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in COLUMNS})
         fh.write(text.getvalue().encode())
-    atomic_write(Path(path), write)
+    write_file(Path(path), write)
 
 
 def sweep_figure(rows: list[dict]):
     """The certified aspect volume and disc radius against the swept parameter (or per candidate)."""
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(8, 4.5))
+    fig = Figure(figsize=(8, 4.5), layout="constrained")
     ax = fig.add_subplot()
     swept = sorted({k for r in rows for k in r["_parameters"]})
     if len(swept) == 1:
@@ -207,8 +236,7 @@ def sweep_figure(rows: list[dict]):
         ax.set_xticks(xs, [r["candidate"] for r in order], rotation=45, ha="right", fontsize="small")
     ax.set_ylabel("certified home aspect, fraction of X0")
     ax2 = ax.twinx()
-    ax2.plot(xs, [r["disc_lower_m"] for r in order], "s--", color="black", label="free disc radius (m)")
-    ax2.set_ylabel("certified free disc radius about home [m]")
-    fig.legend(loc="upper right", fontsize="small")
-    fig.tight_layout()
+    ax2.plot(xs, [r["disc_lower_m"] * 1e3 for r in order], "s--", color="black", label="free disc radius (mm)")
+    ax2.set_ylabel("certified free disc radius about home [mm]")
+    fig.legend(loc="outside upper right", fontsize="small")
     return fig

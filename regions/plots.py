@@ -2,12 +2,20 @@
 
 Every function builds and returns its own :class:`matplotlib.figure.Figure`
 and leaves the caller to :func:`save` it (PNG or SVG, by suffix, atomically).
-Artists that tests and other tools may want to find carry a ``gid``:
-``leaf-N`` (the rectangle of ``doc["leaves"][N]``), ``aspect-N``,
-``zone-disc-lower``, ``zone-disc-upper``, ``zone-box``; in robot drawings
+Maps are drawn from the map in memory (``regions.mapfile.RegionMap`` and its
+``certify.data.Leaf`` objects), lengths in mm and angles in degrees (the
+data stay in metres and radians; only the tick labels are scaled).
+
+Artists that tests and other tools may want to find carry a ``gid``: in map
+pictures ``status-KEY`` (one collection of rectangles per status, its leaf
+indices in ``.leaf_indices``), ``aspect-outline`` (the outline of the union
+of the home aspect's leaves in the slice), ``zone-disc-lower``,
+``zone-disc-upper``, ``zone-box``, ``home``; in the 3-D picture
+``singular-KEY`` (one collection of boxes per status); in robot drawings
 ``base``, ``platform``, ``link-i``, ``rigid-i``, ``axis-i``, ``revolute-i``,
-``clamp-i``, ``wrench-i`` (legs 0-based).  Pictures certify nothing: the
-map's claims are the verifier's business, and the robot is drawn from floats.
+``clamp-i``, ``wrench-i``, ``leg-number-i`` (legs 0-based).  Pictures
+certify nothing: the map's claims are the verifier's business, and the
+robot is drawn from floats.
 """
 
 from __future__ import annotations
@@ -19,35 +27,42 @@ import numpy as np
 from matplotlib import colormaps
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.cm import ScalarMappable
+from matplotlib.collections import LineCollection, PolyCollection
 from matplotlib.colors import BoundaryNorm, ListedColormap
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Patch, Rectangle
+from matplotlib.ticker import FuncFormatter
+from pcr_certify.certify.data import NO_MODE, CellKind, Leaf, Status
 from pcr_certify.symbolic.numeric import NUMPY, SCALAR, F_float, leg_function
 from pcr_certify.symbolic.postures import home_postures, leg_roots
 from pcr_certify.symbolic.robot import Robot
 
-from .mapfile import atomic_write
+from .export import write_file
 
-__all__ = ["STATUS_KEYS", "COLOURS", "LABELS", "SEVERITY", "MAX_3D_BOXES", "leaf_status", "leaves_in_slice",
-           "leaf_box", "posture_count", "slice_figure", "posture_count_figure", "singular_boxes_3d",
-           "robot_curvatures", "robot_figure", "save"]
+__all__ = ["STATUS_KEYS", "COLOURS", "LABELS", "SEVERITY", "MAX_3D_BOXES", "OKABE_ITO", "leaf_status",
+           "leaves_in_slice", "union_outline", "slice_figure", "posture_count", "posture_count_figure",
+           "singular_boxes_3d", "robot_curvatures", "robot_figure", "save"]
 
 # -- statuses and their colours -----------------------------------------------------
 
-NO_MODE = "no working mode"
+# Okabe & Ito's palette, told apart with every common colour-vision deficiency
+OKABE_ITO = {"orange": "#E69F00", "sky blue": "#56B4E9", "bluish green": "#009E73", "yellow": "#F0E442",
+             "blue": "#0072B2", "vermillion": "#D55E00", "reddish purple": "#CC79A7", "black": "#000000"}
 STATUS_KEYS = ("regular+", "regular-", "regular", "type1", "type2", "limit", "unreachable", "undecided", NO_MODE)
 COLOURS = {
-    "regular+": "#4daf4a",      # green: det J > 0
-    "regular-": "#377eb8",      # blue: det J < 0
-    "regular": "#a6d96a",       # a regular mode whose sign the map does not record
-    "type1": "#ff7f00",
-    "type2": "#e41a1c",
-    "limit": "#984ea3",
-    "unreachable": "#d9d9d9",
-    "undecided": "#ffff33",
-    NO_MODE: "#636363",
+    "regular+": OKABE_ITO["bluish green"],     # det J > 0
+    "regular-": OKABE_ITO["sky blue"],         # det J < 0
+    "regular": "#9FD8C8",                      # a regular mode whose sign the map does not record
+    "type1": OKABE_ITO["orange"],
+    "type2": OKABE_ITO["vermillion"],
+    "limit": OKABE_ITO["reddish purple"],
+    "unreachable": "#E4E4E4",
+    "undecided": "#FFFFFF",                    # white, hatched grey: nothing is known there
+    NO_MODE: "#8C8C8C",
 }
+HATCHES = {"undecided": "////"}
+HATCH_COLOUR = "#707070"
 LABELS = {
     "regular+": "regular, det J > 0",
     "regular-": "regular, det J < 0",
@@ -59,122 +74,191 @@ LABELS = {
     "undecided": "undecided",
     NO_MODE: "no working mode",
 }
-# Summary precedence (worst first), as the rectangles' z-order too: leaves that
-# share a face both lie in a slice through it, and a singular box must not hide
-# behind a regular neighbour.
+# Summary precedence (worst first), and the draw order: leaves that share a face both
+# lie in a slice through it, and a singular box must not hide behind a regular neighbour.
 SEVERITY = ("undecided", "type2", "type1", "limit", "regular+", "regular-", "regular", "unreachable", NO_MODE)
 _SINGULAR = ("type1", "type2", "limit")
-MAX_3D_BOXES = 5000
+MAX_3D_BOXES = 4000
+ASPECT_EDGE = "#000000"
 
 
-def _mode_key(m: dict) -> str:
-    if m["status"] != "regular":
-        return m["status"]
-    sign = int(m.get("sign", 0))
-    return "regular+" if sign > 0 else "regular-" if sign < 0 else "regular"
+def _mode_key(m) -> str:
+    if m.status != Status.REGULAR:
+        return str(m.status)
+    return "regular+" if m.sign > 0 else "regular-" if m.sign < 0 else "regular"
 
 
-def leaf_status(leaf: dict, mode=None) -> str:
-    """The colour key of a map leaf: that mode's status, or the worst over its modes.
+def leaf_status(leaf: Leaf, mode=None) -> str:
+    """The colour key of a leaf: that mode's status, or the worst over its modes.
 
     ``mode`` is a posture-index triple; in a map it labels postures only within
     a leaf (indices shift where a posture leaves the curvature range), so a
     picture by mode shows labels, not postures followed across boxes.  A mode
-    with ``postures: null`` (type2_only maps) stands for every mode.
+    with ``postures`` None (type2_only maps) stands for every mode.
     """
-    modes = leaf["modes"]
     if mode is not None:
-        want = [int(v) for v in mode]
-        for m in modes:
-            if m["postures"] is None or [int(v) for v in m["postures"]] == want:
+        want = tuple(int(v) for v in mode)
+        for m in leaf.modes:
+            if m.postures is None or tuple(m.postures) == want:
                 return _mode_key(m)
         return "unreachable"
-    if not modes:
+    if not leaf.modes:
         return NO_MODE
-    statuses = {m["status"] for m in modes}
+    statuses = {m.status for m in leaf.modes}
     for s in ("undecided", "type2", "type1", "limit"):
         if s in statuses:
             return s
-    for m in modes:  # the sign of the first regular mode names the leaf
-        if m["status"] == "regular":
+    for m in leaf.modes:  # the sign of the first regular mode names the leaf
+        if m.status == Status.REGULAR:
             return _mode_key(m)
     return "unreachable"
 
 
-def leaf_box(leaf: dict) -> tuple[tuple[float, float], ...]:
-    """The leaf's box as three float pairs (the map writes decimals as strings)."""
-    return tuple((float(lo), float(hi)) for lo, hi in leaf["box"])
-
-
-def leaves_in_slice(doc: dict, phi: float) -> list[int]:
+def leaves_in_slice(leaves, phi: float) -> list[int]:
     """Indices of the leaves whose closed phi range holds phi."""
     phi = float(phi)
-    out = []
-    for n, leaf in enumerate(doc["leaves"]):
-        lo, hi = leaf["box"][2]
-        if float(lo) <= phi <= float(hi):
-            out.append(n)
-    return out
+    return [n for n, lf in enumerate(leaves) if lf.box.lo[2] <= phi <= lf.box.hi[2]]
 
 
-def _new_figure(figsize=(7.0, 6.0)) -> Figure:
+def _new_figure(figsize=(7.5, 6.0)) -> Figure:
     fig = Figure(figsize=figsize, layout="constrained")
     FigureCanvasAgg(fig)
     return fig
 
 
-def _robot_title(doc: dict) -> str:
-    robot = doc.get("robot", {})
-    return robot.get("name") or robot.get("design", "map")
+def _robot_title(m) -> str:
+    return m.robot.name or m.robot.design_name
 
 
-def _xy_limits(ax, doc: dict, extra=()) -> None:
+_MM = FuncFormatter(lambda v, _: f"{v * 1e3:.6g}")
+
+
+def _mm_axes(ax) -> None:
+    """Metres in the data, millimetres on the ticks."""
+    ax.xaxis.set_major_formatter(_MM)
+    ax.yaxis.set_major_formatter(_MM)
+    ax.set_xlabel("x [mm]")
+    ax.set_ylabel("y [mm]")
+
+
+def _xy_limits(ax, m, extra=()) -> None:
     """Fix the view on X0's (x, y) (so slices of one map line up), widened to hold ``extra`` boxes."""
-    (x0, x1), (y0, y1) = [(float(lo), float(hi)) for lo, hi in doc["X0"][:2]]
+    (x0, y0), (x1, y1) = m.root.lo[:2], m.root.hi[:2]
     for bx0, bx1, by0, by1 in extra:
         x0, x1, y0, y1 = min(x0, bx0), max(x1, bx1), min(y0, by0), max(y1, by1)
     mx, my = 0.03 * (x1 - x0 or 1.0), 0.03 * (y1 - y0 or 1.0)
     ax.set_xlim(x0 - mx, x1 + mx)
     ax.set_ylim(y0 - my, y1 + my)
     ax.set_aspect("equal")
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
+    _mm_axes(ax)
+
+
+def _rect(box) -> list[tuple[float, float]]:
+    (x0, y0), (x1, y1) = box.lo[:2], box.hi[:2]
+    return [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]
+
+
+def _status_collection(ax, leaves, indices, key, zorder) -> PolyCollection:
+    hatch = HATCHES.get(key)
+    coll = PolyCollection([_rect(leaves[n].box) for n in indices], facecolors=COLOURS[key],
+                          edgecolors=HATCH_COLOUR if hatch else COLOURS[key], linewidths=0.0 if hatch else 0.3,
+                          hatch=hatch, zorder=zorder, gid=f"status-{key}")
+    coll.leaf_indices = list(indices)
+    ax.add_collection(coll)
+    return coll
+
+
+def _legend_patch(key) -> Patch:
+    hatch = HATCHES.get(key)
+    return Patch(facecolor=COLOURS[key], edgecolor=HATCH_COLOUR if hatch else "#555555", hatch=hatch,
+                 linewidth=0.5, label=LABELS[key])
+
+
+def union_outline(boxes) -> list[tuple[tuple[float, float], tuple[float, float]]]:
+    """The boundary of the union of axis-aligned rectangles (x0, x1, y0, y1), as maximal straight segments.
+
+    Coordinates are compressed to the rectangles' own edges, the cells of that
+    grid marked covered, and an edge kept where a covered cell meets an
+    uncovered one: exact, whatever the sizes of the rectangles.
+    """
+    boxes = list(boxes)
+    if not boxes:
+        return []
+    xs = np.unique([v for b in boxes for v in (b[0], b[1])])
+    ys = np.unique([v for b in boxes for v in (b[2], b[3])])
+    covered = np.zeros((len(xs) - 1, len(ys) - 1), dtype=bool)       # cell (i, j): [xs[i], xs[i+1]] x [ys[j], ys[j+1]]
+    for x0, x1, y0, y1 in boxes:
+        i0, i1 = np.searchsorted(xs, [x0, x1])
+        j0, j1 = np.searchsorted(ys, [y0, y1])
+        covered[i0:i1, j0:j1] = True
+    cols = np.zeros((len(xs) + 1, len(ys) - 1), dtype=bool)
+    cols[1:-1] = covered
+    rows = np.zeros((len(xs) - 1, len(ys) + 1), dtype=bool)
+    rows[:, 1:-1] = covered
+    vertical = cols[:-1] != cols[1:]            # (len(xs), len(ys) - 1): the edge x = xs[i] over y-cell j
+    horizontal = (rows[:, :-1] != rows[:, 1:]).T    # (len(ys), len(xs) - 1): the edge y = ys[j] over x-cell i
+    segments = [((xs[i], ys[a]), (xs[i], ys[b])) for i, a, b in _runs(vertical)]
+    segments += [((xs[a], ys[j]), (xs[b], ys[j])) for j, a, b in _runs(horizontal)]
+    return segments
+
+
+def _runs(flags: np.ndarray):
+    """(row, start, end) of every maximal run of True along the rows of a 2-D array (end exclusive)."""
+    padded = np.zeros((flags.shape[0], flags.shape[1] + 2), dtype=np.int8)
+    padded[:, 1:-1] = flags
+    step = np.diff(padded, axis=1)
+    starts, ends = np.argwhere(step == 1), np.argwhere(step == -1)
+    return [(int(r), int(a), int(b)) for (r, a), (_, b) in zip(starts, ends)]
 
 
 # -- slices of a map ----------------------------------------------------------------
 
-def slice_figure(doc: dict, phi: float, mode=None, aspect=None, zones=None, title=None) -> Figure:
-    """The leaves of a map at one platform angle, as (x, y) rectangles coloured by status."""
+def _zone_data(z) -> dict:
+    return z.as_json() if hasattr(z, "as_json") else dict(z)
+
+
+def slice_figure(m, phi: float, mode=None, aspect=None, zones=None, title=None) -> Figure:
+    """The leaves of a map at one platform angle, as (x, y) rectangles coloured by status.
+
+    ``aspect``: an ``Aspect`` (or the indices of its leaves), outlined as one
+    region; ``zones``: the zones (``regions.zones.Zone`` or their JSON) drawn
+    where they cut this slice.
+    """
     fig = _new_figure()
     ax = fig.add_subplot()
-    present = set()
-    in_slice = leaves_in_slice(doc, phi)
+    leaves = m.leaves
+    in_slice = leaves_in_slice(leaves, phi)
+    by_key: dict[str, list[int]] = {}
     for n in in_slice:
-        leaf = doc["leaves"][n]
-        key = leaf_status(leaf, mode)
-        present.add(key)
-        (x0, x1), (y0, y1), _ = leaf_box(leaf)
-        ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, facecolor=COLOURS[key], edgecolor="white",
-                               linewidth=0.3, zorder=1 + (len(SEVERITY) - SEVERITY.index(key)) / len(SEVERITY),
-                               gid=f"leaf-{n}"))
-    handles = [Patch(facecolor=COLOURS[k], edgecolor="none", label=LABELS[k]) for k in SEVERITY if k in present]
+        by_key.setdefault(leaf_status(leaves[n], mode), []).append(n)
+    for rank, key in enumerate(SEVERITY):
+        if key in by_key:
+            _status_collection(ax, leaves, by_key[key], key, 1 + (len(SEVERITY) - rank) / len(SEVERITY))
+    handles = [_legend_patch(k) for k in SEVERITY if k in by_key]
 
-    outlined = sorted(set(aspect or ()) & set(in_slice))
-    for n in outlined:
-        (x0, x1), (y0, y1), _ = leaf_box(doc["leaves"][n])
-        ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, edgecolor="black", linewidth=2.0,
-                               zorder=3, gid=f"aspect-{n}"))
+    members = set(getattr(aspect, "leaves", aspect) or ())
+    outlined = [n for n in in_slice if n in members]
     if outlined:
-        handles.append(Patch(fill=False, edgecolor="black", linewidth=2.0, label="home aspect"))
+        segments = union_outline([(leaves[n].box.lo[0], leaves[n].box.hi[0], leaves[n].box.lo[1], leaves[n].box.hi[1])
+                                  for n in outlined])
+        ax.add_collection(LineCollection(segments, colors=ASPECT_EDGE, linewidths=2.0, zorder=3, gid="aspect-outline",
+                                         capstyle="projecting"))
+        handles.append(Line2D([], [], color=ASPECT_EDGE, linewidth=2.0, label="home aspect (outline)"))
 
-    extents = _draw_zones(ax, zones or {}, float(phi), handles)
-    _xy_limits(ax, doc, extents)
+    extents = _draw_zones(ax, {k: _zone_data(z) for k, z in (zones or {}).items()}, float(phi), handles)
+    home = m.robot.home_pose
+    if zones and abs(home[2] - float(phi)) <= 1e-12 * (1 + abs(home[2])):
+        ax.plot([home[0]], [home[1]], marker="*", markersize=11, color="white", markeredgecolor="black",
+                linestyle="none", zorder=5, gid="home")
+        handles.append(Line2D([], [], marker="*", markersize=11, color="white", markeredgecolor="black",
+                              linestyle="none", label="home"))
+    _xy_limits(ax, m, extents)
     if handles:
-        ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small")
+        fig.legend(handles=handles, loc="outside right upper", fontsize="small")
     if title is None:
         which = "worst mode per leaf" if mode is None else f"mode {list(mode)}"
-        title = f"{_robot_title(doc)}: phi = {float(phi):.6g} rad, {which}"
-    ax.set_title(title)
+        title = f"{_robot_title(m)}: phi = {math.degrees(float(phi)):.4g}° ({float(phi):.4g} rad), {which}"
+    ax.set_title(title, fontsize="medium")
     return fig
 
 
@@ -182,17 +266,16 @@ def _draw_zones(ax, zones: dict, phi: float, handles: list) -> list:
     """The proven disc (solid), its upper bound (dashed) and the proven box; returns their extents."""
     extents = []
     disc = zones.get("disc")
-    if disc is not None:
+    if disc is not None and abs(float(disc.get("phi", phi)) - phi) <= 1e-12 * (1 + abs(phi)):
         cx, cy = (float(v) for v in disc["centre"])
         radii = [("lower", float(disc["lower"]), "-", "proven free disc")]
         if disc.get("upper") is not None:
-            radii.append(("upper", float(disc["upper"]), "--", "disc upper bound"))
+            radii.append(("upper", float(disc["upper"]), "--", "a singularity within"))
         for name, r, style, label in radii:
             ax.add_patch(Circle((cx, cy), r, fill=False, edgecolor="black", linestyle=style, linewidth=1.5,
                                 zorder=4, gid=f"zone-disc-{name}"))
-            handles.append(Line2D([], [], color="black", linestyle=style, label=f"{label} (r = {r:.4g} m)"))
+            handles.append(Line2D([], [], color="black", linestyle=style, label=f"{label}, r = {r * 1e3:.4g} mm"))
             extents.append((cx - r, cx + r, cy - r, cy + r))
-        ax.plot([cx], [cy], marker="+", color="black", zorder=4)
     box = zones.get("box")
     if box is not None:
         cx, cy, cphi = (float(v) for v in box["centre"])
@@ -200,30 +283,26 @@ def _draw_zones(ax, zones: dict, phi: float, handles: list) -> list:
         if abs(phi - cphi) <= hphi:
             ax.add_patch(Rectangle((cx - hx, cy - hy), 2 * hx, 2 * hy, fill=False, edgecolor="black",
                                    linestyle="-.", linewidth=1.5, zorder=4, gid="zone-box"))
-            handles.append(Line2D([], [], color="black", linestyle="-.", label="proven free box"))
+            handles.append(Line2D([], [], color="black", linestyle="-.",
+                                  label=f"proven free box, ±{hx * 1e3:.3g} × ±{hy * 1e3:.3g} mm"))
             extents.append((cx - hx, cx + hx, cy - hy, cy + hy))
     return extents
 
 
-def _is_type2_only(doc: dict) -> bool:
-    settings = doc.get("engine", {}).get("settings", {})
-    return bool(settings.get("type2_only")) or (bool(doc["leaves"]) and all(not lf["legs"] for lf in doc["leaves"]))
+def posture_count(leaf: Leaf, leg: int) -> tuple[int, bool]:
+    """(number of postures of the leg: its cells that are not root-free, whether that count is certified)."""
+    cells = leaf.legs[leg]
+    return sum(c.kind != CellKind.FREE for c in cells), not any(c.kind == CellKind.UNRESOLVED for c in cells)
 
 
-def posture_count(leaf: dict, leg: int) -> tuple[int, bool]:
-    """(number of non-free cells of the leg, whether that count is certified: no unresolved cell)."""
-    cells = leaf["legs"][leg]["cells"]
-    return sum(c[2] != "free" for c in cells), not any(c[2] == "unresolved" for c in cells)
-
-
-def posture_count_figure(doc: dict, leg: int, phi: float) -> Figure:
-    """Per leaf of the slice, how many non-free curvature cells leg ``leg`` (0-based) has."""
-    if _is_type2_only(doc):
+def posture_count_figure(m, leg: int, phi: float) -> Figure:
+    """Per leaf of the slice, the number of postures of leg ``leg`` (0-based): its non-free curvature cells."""
+    if m.type2_only:
         raise ValueError("this is a type2_only map: its legs are not mapped, so it holds no posture counts")
     if leg not in (0, 1, 2):
         raise ValueError(f"leg must be 0, 1 or 2 (0-based), got {leg!r}")
-    indices = leaves_in_slice(doc, phi)
-    counts = {n: posture_count(doc["leaves"][n], leg) for n in indices}
+    indices = leaves_in_slice(m.leaves, phi)
+    counts = {n: posture_count(m.leaves[n], leg) for n in indices}
     top = max([c for c, _ in counts.values()] + [1])
     # one colour per integer count: a discrete map, boundaries at the half-integers
     cmap = ListedColormap(colormaps["viridis"](np.linspace(0.0, 1.0, top + 1)))
@@ -231,71 +310,106 @@ def posture_count_figure(doc: dict, leg: int, phi: float) -> Figure:
 
     fig = _new_figure()
     ax = fig.add_subplot()
-    uncertified = False
-    for n in indices:
-        count, certified = counts[n]
-        (x0, x1), (y0, y1), _ = leaf_box(doc["leaves"][n])
-        if certified:
-            style = dict(facecolor=cmap(norm(count)), edgecolor="white", linewidth=0.3)
-        else:
-            uncertified = True
-            style = dict(facecolor="#bdbdbd", edgecolor="#636363", hatch="///", linewidth=0.3)
-        ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, gid=f"leaf-{n}", **style))
-    _xy_limits(ax, doc)
+    certain = [n for n in indices if counts[n][1]]
+    unsure = [n for n in indices if not counts[n][1]]
+    if certain:
+        coll = PolyCollection([_rect(m.leaves[n].box) for n in certain], linewidths=0.3, gid="counts",
+                              facecolors=[cmap(norm(counts[n][0])) for n in certain])
+        coll.set_edgecolor(coll.get_facecolor())
+        coll.leaf_indices = certain
+        ax.add_collection(coll)
+    if unsure:
+        coll = PolyCollection([_rect(m.leaves[n].box) for n in unsure], facecolors="#BDBDBD", edgecolors="#636363",
+                              hatch="///", linewidths=0.0, gid="uncertified")
+        coll.leaf_indices = unsure
+        ax.add_collection(coll)
+    _xy_limits(ax, m)
     bar = fig.colorbar(ScalarMappable(norm=norm, cmap=cmap), ax=ax, ticks=range(top + 1))
-    bar.set_label(f"leg {leg + 1}: non-free curvature cells (posture labels)")
-    if uncertified:
-        ax.legend(handles=[Patch(facecolor="#bdbdbd", edgecolor="#636363", hatch="///",
-                                 label="uncertified (unresolved cells)")], loc="upper right", fontsize="small")
-    ax.set_title(f"{_robot_title(doc)}: leg {leg + 1} postures, phi = {float(phi):.6g} rad")
+    bar.set_label(f"number of postures of leg {leg + 1}")
+    if unsure:
+        fig.legend(handles=[Patch(facecolor="#BDBDBD", edgecolor="#636363", hatch="///",
+                                  label="count not certified\n(unresolved cells)")], loc="outside lower center",
+                   fontsize="small")
+    ax.set_title(f"{_robot_title(m)}: number of postures of leg {leg + 1}, "
+                 f"phi = {math.degrees(float(phi)):.4g}° ({float(phi):.4g} rad)", fontsize="medium")
     return fig
 
 
 # -- singular boxes in 3D ---------------------------------------------------------------
 
-def singular_boxes_3d(doc: dict) -> Figure:
-    """Centres of the leaves whose summary status is type1, type2 or limit, sized by volume."""
-    chosen = [(n, leaf_status(lf)) for n, lf in enumerate(doc["leaves"]) if leaf_status(lf) in _SINGULAR]
-    total = len(chosen)
-    if total > MAX_3D_BOXES:
-        # a fixed seed: the same map always gives the same picture
-        keep = np.sort(np.random.default_rng(0).choice(total, MAX_3D_BOXES, replace=False))
-        chosen = [chosen[i] for i in keep]
+_CUBE_FACES = ((0, 1, 3, 2), (4, 5, 7, 6), (0, 1, 5, 4), (2, 3, 7, 6), (0, 2, 6, 4), (1, 3, 7, 5))
+_STYLE_3D = {"type1": dict(alpha=0.30, zorder=1), "limit": dict(alpha=0.45, zorder=2),
+             "type2": dict(alpha=0.85, zorder=3)}
 
-    fig = _new_figure((7.0, 6.5))
-    ax = fig.add_subplot(projection="3d")
-    if chosen:
-        boxes = np.array([leaf_box(doc["leaves"][n]) for n, _ in chosen])   # (m, 3, 2)
-        centres = boxes.mean(axis=2)
-        volume = np.prod(boxes[:, :, 1] - boxes[:, :, 0], axis=1)
-        size = 4.0 + 60.0 * (volume / volume.max()) ** (2.0 / 3.0)  # marker area ~ a face of the box
-        keys = np.array([k for _, k in chosen])
-        for key in _SINGULAR:
-            sel = keys == key
-            if sel.any():
-                ax.scatter(centres[sel, 0], centres[sel, 1], centres[sel, 2], s=size[sel], c=COLOURS[key],
-                           depthshade=False, label=LABELS[key], gid=f"singular-{key}")
-        ax.legend(loc="upper left", fontsize="small")
-    (x0, x1), (y0, y1), (p0, p1) = [(float(lo), float(hi)) for lo, hi in doc["X0"]]
-    ax.set_xlim(x0, x1)
-    ax.set_ylim(y0, y1)
-    ax.set_zlim(p0, p1)
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.set_zlabel("phi [rad]")
+
+def _cuboids(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """The six faces of each box, (m * 6, 4, 3)."""
+    corners = np.stack([np.where([(i >> a) & 1 for a in range(3)], hi, lo) for i in range(8)], axis=1)   # (m, 8, 3)
+    return corners[:, _CUBE_FACES, :].reshape(-1, 4, 3)
+
+
+def singular_boxes_3d(m, max_boxes: int = MAX_3D_BOXES) -> Figure:
+    """The leaves whose summary is type I, type II or a limit, drawn as the boxes they are (mm, mm, degrees).
+
+    Type II boxes are drawn last and most opaque, so they stand in front of the
+    translucent type I boxes; over ``max_boxes`` per status, a fixed random
+    subsample is drawn (and the title says so).
+    """
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    chosen = {key: [] for key in _SINGULAR}
+    for n, lf in enumerate(m.leaves):
+        key = leaf_status(lf)
+        if key in chosen:
+            chosen[key].append(n)
+    fig = _new_figure((7.5, 6.5))
+    ax = fig.add_subplot(projection="3d", computed_zorder=False)
+    scale = np.array([1e3, 1e3, 180.0 / math.pi])
+    handles, drawn, total = [], 0, 0
+    for key in ("type1", "limit", "type2"):
+        indices = chosen[key]
+        total += len(indices)
+        if len(indices) > max_boxes:   # a fixed seed: the same map always gives the same picture
+            keep = np.sort(np.random.default_rng(0).choice(len(indices), max_boxes, replace=False))
+            indices = [indices[i] for i in keep]
+        if not indices:
+            continue
+        drawn += len(indices)
+        lo = np.array([m.leaves[n].box.lo for n in indices]) * scale
+        hi = np.array([m.leaves[n].box.hi for n in indices]) * scale
+        coll = Poly3DCollection(_cuboids(lo, hi), facecolors=COLOURS[key], edgecolors=COLOURS[key],
+                                linewidths=0.2, gid=f"singular-{key}", **_STYLE_3D[key])
+        coll.leaf_indices = indices
+        ax.add_collection3d(coll)
+        handles.append(Patch(facecolor=COLOURS[key], alpha=_STYLE_3D[key]["alpha"], label=LABELS[key]))
+    lo, hi = np.array(m.root.lo) * scale, np.array(m.root.hi) * scale
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+    ax.set_zlim(lo[2], hi[2])
+    ax.set_xlabel("x [mm]")
+    ax.set_ylabel("y [mm]")
+    ax.set_zlabel("phi [°]")
+    home = np.array(m.robot.home_pose) * scale
+    if m.root.contains(m.robot.home_pose):
+        ax.scatter([home[0]], [home[1]], [home[2]], marker="*", s=120, color="white", edgecolors="black", zorder=4,
+                   depthshade=False)
+        handles.append(Line2D([], [], marker="*", markersize=11, color="white", markeredgecolor="black",
+                              linestyle="none", label="home"))
+    if handles:
+        fig.legend(handles=handles, loc="outside right upper", fontsize="small")
     if total == 0:
-        shown = "no singular boxes"
-    elif total > MAX_3D_BOXES:
-        shown = f"{MAX_3D_BOXES} of {total} singular boxes drawn (random subsample)"
+        shown = "no singular or limit boxes in X0"
+    elif drawn < total:
+        shown = f"{drawn} of {total} singular and limit boxes drawn (random subsample)"
     else:
-        shown = f"{total} singular boxes"
-    ax.set_title(f"{_robot_title(doc)}: {shown}")
+        shown = f"{total} singular and limit boxes"
+    ax.set_title(f"{_robot_title(m)}: {shown}", fontsize="medium")
     return fig
 
 
 # -- the robot ---------------------------------------------------------------------
 
-# How each design lays its leg out (kinematics.md's table): where the link's
+# How each design lays its leg out (docs/conventions.md's table): where the link's
 # frame sits ("a", "B" or "C"), which point its tip reaches, the rigid link
 # (two points) and the prismatic axis (the body carrying it, and the two
 # points it must span), and which points are revolute joints.
@@ -310,7 +424,7 @@ _LAYOUT = {
     "RPF": dict(origin="B", tip="C", rigid=None, axis=("C", "a"), revolute=("a",)),
     "FPR": dict(origin="a", tip="C", rigid=None, axis=("C", "B"), revolute=("B",)),
 }
-_LEG_COLOURS = ("#e41a1c", "#377eb8", "#4daf4a")
+_LEG_COLOURS = (OKABE_ITO["vermillion"], OKABE_ITO["blue"], OKABE_ITO["bluish green"])
 _ARC_SAMPLES = 97
 
 
@@ -367,7 +481,7 @@ def robot_curvatures(robot: Robot, pose, curvatures=None) -> tuple[float, float,
 def _arc(origin, angle: float, l: float, k: float) -> np.ndarray:
     """Points of the constant-curvature link, base to tip: origin + R(angle) u1(s), s in [0, l].
 
-    u1(s) = s [(s k/2) sinc(s k/2)^2, sinc(s k)] (kinematics.md, Eq. 1 analytic
+    u1(s) = s [(s k/2) sinc(s k/2)^2, sinc(s k)] (docs/conventions.md, Eq. 1 analytic
     through k = 0), so k ~ 0 draws the straight segment along R(angle) (0, 1).
     """
     s = np.linspace(0.0, l, _ARC_SAMPLES)
@@ -417,7 +531,7 @@ def _wrench_line(row, pose, span: float):
     with t as a force f = (j1, j2) and its moment j3 about P, so the row is the
     force f acting along the line of points Q with (Q - P) x f = j3 (2D cross
     product, z component).  Its foot from P is Q = P + j3 (j2, -j1) / |f|^2.
-    Check (RFR, kinematics.md): row = (u, u . E Q b) with u = B - a gives
+    Check (RFR, docs/conventions.md): row = (u, u . E Q b) with u = B - a gives
     (Q - P) x u = (Q b) x u at Q = B: the line through B along the link's chord.
     The line does not change with the row's scale or sign (the factor c).
     """
@@ -490,30 +604,41 @@ def robot_figure(robot: Robot, pose, curvatures=None) -> Figure:
             continue
         ax.plot(line[0], line[1], color=_LEG_COLOURS[i], linewidth=0.9, linestyle="-.", zorder=1,
                 gid=f"wrench-{i}")
+    for i, named in enumerate(legs_points):          # the leg's number beside its base point, outward
+        a = np.array(named["a"])
+        out = a - np.array([x, y])
+        out = out / (np.linalg.norm(out) or 1.0)
+        ax.annotate(str(i + 1), a, xytext=tuple(14 * out), textcoords="offset points", ha="center", va="center",
+                    fontsize="medium", fontweight="bold", color="white", zorder=8, gid=f"leg-number-{i}",
+                    bbox=dict(boxstyle="circle,pad=0.25", facecolor=_LEG_COLOURS[i], edgecolor="none"))
     ax.set_xlim(lo[0] - margin, hi[0] + margin)
     ax.set_ylim(lo[1] - margin, hi[1] + margin)
     ax.set_aspect("equal")
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
+    _mm_axes(ax)
 
-    handles = [Line2D([], [], color="black", linewidth=2.5, label="continuum link (leg colour)"),
-               Line2D([], [], color="black", linewidth=0.9, linestyle="-.", label="line of J's row (leg colour)"),
-               Line2D([], [], linestyle="none", marker="o", markerfacecolor="white", markeredgecolor="black",
-                      label="revolute joint"),
-               Line2D([], [], linestyle="none", marker="^", color="black", label="base point a_i")]
+    handles = [Line2D([], [], color=_LEG_COLOURS[i], linewidth=2.5, label=f"leg {i + 1}") for i in range(3)]
+    handles += [Line2D([], [], color="black", linewidth=2.5, label="continuum link"),
+                Line2D([], [], color="black", linewidth=0.9, linestyle="-.", label="line of the leg's row of J"),
+                Line2D([], [], linestyle="none", marker="o", markerfacecolor="white", markeredgecolor="black",
+                       label="revolute joint"),
+                Line2D([], [], linestyle="none", marker="^", color="black", label="base point a_i"),
+                Line2D([], [], color="black", linewidth=1.5, label="platform (B_1 B_2 B_3)"),
+                Line2D([], [], linestyle="none", marker="+", markersize=9, color="black", label="platform point p")]
     if any(lf.design.link_frame != "free" for lf in robot.legs):
         handles.append(Line2D([], [], linestyle="none", marker="s", color="black", label="clamped link end"))
     if any(_LAYOUT[lf.word]["rigid"] for lf in robot.legs):
         handles.append(Line2D([], [], color="#525252", linewidth=3.0, label="rigid link"))
     if any(_LAYOUT[lf.word]["axis"] for lf in robot.legs):
         handles.append(Line2D([], [], color="#525252", linewidth=1.2, linestyle="--", label="prismatic axis"))
-    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small")
-    title = (f"{robot.name or robot.design_name} at (x, y, phi) = ({x:.4g}, {y:.4g}, {phi:.4g})\n"
-             f"k = ({', '.join(f'{k:.4g}' for k in ks)}) 1/m")
+    fig.legend(handles=handles, loc="outside right upper", fontsize="small", title="key", title_fontsize="small")
+    title = (f"{robot.name or robot.design_name} at x = {x * 1e3:.4g} mm, y = {y * 1e3:.4g} mm, "
+             f"phi = {math.degrees(phi):.4g}°\n"
+             f"curvatures kappa = ({', '.join(f'{k:.4g}' for k in ks)}) 1/m")
     if skipped:
-        title += f"; J row of leg {', '.join(map(str, skipped))} is a pure moment (line at infinity)"
+        title += f"\nthe row of J of leg {', '.join(map(str, skipped))} is a pure moment (its line is at infinity)"
     ax.set_title(title, fontsize="medium")
     return fig
+
 
 
 # -- files ------------------------------------------------------------------------
@@ -522,9 +647,12 @@ _FORMATS = {".png": "png", ".svg": "svg"}
 
 
 def save(fig: Figure, path) -> None:
-    """Write the figure as PNG or SVG (by the suffix), atomically: a temporary file, then a rename."""
+    """Write the figure as PNG or SVG (by the suffix), atomically (a temporary file, then a rename), umask honoured.
+
+    ``bbox_inches="tight"`` keeps every label and legend inside the picture.
+    """
     path = Path(path)
     fmt = _FORMATS.get(path.suffix.lower())
     if fmt is None:
         raise ValueError(f"{path}: expected a .png or .svg file name")
-    atomic_write(path, lambda fh: fig.savefig(fh, format=fmt, dpi=150 if fmt == "png" else None))
+    write_file(path, lambda fh: fig.savefig(fh, format=fmt, dpi=150 if fmt == "png" else None, bbox_inches="tight"))

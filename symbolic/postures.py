@@ -183,7 +183,8 @@ class Posture:
     within_limits: bool
 
     def as_json(self) -> dict:
-        out = {"kappa": self.kappa, "k": self.k, "J_row": list(self.row), "within_limits": self.within_limits,
+        """The paper's names: ``kappa`` the link's curvature (1/m), ``k_i`` K's entry (0 at a type I singularity)."""
+        out = {"kappa": self.kappa, "k_i": self.k, "J_row": list(self.row), "within_limits": self.within_limits,
                "revolute": self.revolute, "points": {n: list(p) for n, p in self.joint_points.items()}}
         if self.stroke is not None:
             out["stroke"] = self.stroke
@@ -229,6 +230,7 @@ class Mode:
     within_limits: bool = True
 
     def as_json(self) -> dict:
+        """``postures``: 0-based indices into each leg's postures (increasing kappa); ``det_J`` at the pose."""
         return {"postures": list(self.postures), "det_J": self.det_J, "within_limits": self.within_limits}
 
 
