@@ -11,7 +11,8 @@ pictures ``status-KEY`` (one collection of rectangles per status, its leaf
 indices in ``.leaf_indices``), ``aspect-outline`` (the outline of the union
 of the home aspect's leaves in the slice), ``zone-disc-lower``,
 ``zone-disc-upper``, ``zone-box``, ``home``; in the 3-D picture
-``singular-KEY`` (one collection of boxes per status); in robot drawings
+``singular-KEY`` (one collection of boxes per status, six faces a box in
+``.faces3d``); in robot drawings
 ``base``, ``platform``, ``link-i``, ``rigid-i``, ``axis-i``, ``revolute-i``,
 ``clamp-i``, ``wrench-i``, ``leg-number-i`` (legs 0-based).  Pictures
 certify nothing: the map's claims are the verifier's business, and the
@@ -53,13 +54,13 @@ STATUS_KEYS = ("regular+", "regular-", "regular", "type1", "type2", "limit", "un
 COLOURS = {
     "regular+": OKABE_ITO["bluish green"],     # det J > 0
     "regular-": OKABE_ITO["sky blue"],         # det J < 0
-    "regular": "#9FD8C8",                      # a regular mode whose sign the map does not record
+    "regular": "#8FD3B8",                      # a regular mode whose sign the map does not record
     "type1": OKABE_ITO["orange"],
     "type2": OKABE_ITO["vermillion"],
     "limit": OKABE_ITO["reddish purple"],
-    "unreachable": "#E4E4E4",
+    "unreachable": "#F2F2F2",
     "undecided": "#FFFFFF",                    # white, hatched grey: nothing is known there
-    NO_MODE: "#8C8C8C",
+    NO_MODE: "#555555",
 }
 HATCHES = {"undecided": "////"}
 HATCH_COLOUR = "#707070"
@@ -151,6 +152,12 @@ def _xy_limits(ax, m, extra=()) -> None:
     ax.set_ylim(y0 - my, y1 + my)
     ax.set_aspect("equal")
     _mm_axes(ax)
+
+
+def _legend_outside(ax, handles, title=None):
+    """The key right of the axes, where the constrained layout makes room for it (a figure legend it may not)."""
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, fontsize="small",
+              title=title, title_fontsize="small")
 
 
 def _rect(box) -> list[tuple[float, float]]:
@@ -254,7 +261,7 @@ def slice_figure(m, phi: float, mode=None, aspect=None, zones=None, title=None) 
                               linestyle="none", label="home"))
     _xy_limits(ax, m, extents)
     if handles:
-        fig.legend(handles=handles, loc="outside right upper", fontsize="small")
+        _legend_outside(ax, handles)
     if title is None:
         which = "worst mode per leaf" if mode is None else f"mode {list(mode)}"
         title = f"{_robot_title(m)}: phi = {math.degrees(float(phi)):.4g}° ({float(phi):.4g} rad), {which}"
@@ -327,9 +334,9 @@ def posture_count_figure(m, leg: int, phi: float) -> Figure:
     bar = fig.colorbar(ScalarMappable(norm=norm, cmap=cmap), ax=ax, ticks=range(top + 1))
     bar.set_label(f"number of postures of leg {leg + 1}")
     if unsure:
-        fig.legend(handles=[Patch(facecolor="#BDBDBD", edgecolor="#636363", hatch="///",
-                                  label="count not certified\n(unresolved cells)")], loc="outside lower center",
-                   fontsize="small")
+        ax.legend(handles=[Patch(facecolor="#BDBDBD", edgecolor="#636363", hatch="///",
+                                 label="count not certified (unresolved cells)")], loc="upper center",
+                  bbox_to_anchor=(0.5, -0.11), fontsize="small")
     ax.set_title(f"{_robot_title(m)}: number of postures of leg {leg + 1}, "
                  f"phi = {math.degrees(float(phi)):.4g}° ({float(phi):.4g} rad)", fontsize="medium")
     return fig
@@ -377,9 +384,10 @@ def singular_boxes_3d(m, max_boxes: int = MAX_3D_BOXES) -> Figure:
         drawn += len(indices)
         lo = np.array([m.leaves[n].box.lo for n in indices]) * scale
         hi = np.array([m.leaves[n].box.hi for n in indices]) * scale
-        coll = Poly3DCollection(_cuboids(lo, hi), facecolors=COLOURS[key], edgecolors=COLOURS[key],
+        faces = _cuboids(lo, hi)
+        coll = Poly3DCollection(faces, facecolors=COLOURS[key], edgecolors=COLOURS[key],
                                 linewidths=0.2, gid=f"singular-{key}", **_STYLE_3D[key])
-        coll.leaf_indices = indices
+        coll.leaf_indices, coll.faces3d = indices, faces
         ax.add_collection3d(coll)
         handles.append(Patch(facecolor=COLOURS[key], alpha=_STYLE_3D[key]["alpha"], label=LABELS[key]))
     lo, hi = np.array(m.root.lo) * scale, np.array(m.root.hi) * scale
@@ -396,7 +404,7 @@ def singular_boxes_3d(m, max_boxes: int = MAX_3D_BOXES) -> Figure:
         handles.append(Line2D([], [], marker="*", markersize=11, color="white", markeredgecolor="black",
                               linestyle="none", label="home"))
     if handles:
-        fig.legend(handles=handles, loc="outside right upper", fontsize="small")
+        ax.legend(handles=handles, loc="upper left", fontsize="small")    # a 3-D axes' corner is empty
     if total == 0:
         shown = "no singular or limit boxes in X0"
     elif drawn < total:
@@ -593,7 +601,14 @@ def robot_figure(robot: Robot, pose, curvatures=None) -> Figure:
 
     pts = np.vstack(reach)
     lo, hi = pts.min(axis=0), pts.max(axis=0)
-    margin = 0.08 * float(max(hi - lo))
+    size = float(max(hi - lo))
+    numbers = []                                    # each leg's number beside its base point, outward
+    for named in legs_points:
+        out = np.array(named["a"]) - np.array([x, y])
+        numbers.append(np.array(named["a"]) + 0.07 * size * out / (np.linalg.norm(out) or 1.0))
+    pts = np.vstack([pts, *numbers])
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    margin = 0.06 * float(max(hi - lo))
     span = 4.0 * float(max(hi - lo)) + 1.0
     skipped = []
     for i, (leg, k) in enumerate(zip(robot.legs, ks)):
@@ -604,11 +619,8 @@ def robot_figure(robot: Robot, pose, curvatures=None) -> Figure:
             continue
         ax.plot(line[0], line[1], color=_LEG_COLOURS[i], linewidth=0.9, linestyle="-.", zorder=1,
                 gid=f"wrench-{i}")
-    for i, named in enumerate(legs_points):          # the leg's number beside its base point, outward
-        a = np.array(named["a"])
-        out = a - np.array([x, y])
-        out = out / (np.linalg.norm(out) or 1.0)
-        ax.annotate(str(i + 1), a, xytext=tuple(14 * out), textcoords="offset points", ha="center", va="center",
+    for i, (named, where) in enumerate(zip(legs_points, numbers)):
+        ax.annotate(str(i + 1), named["a"], xytext=tuple(where), ha="center", va="center",
                     fontsize="medium", fontweight="bold", color="white", zorder=8, gid=f"leg-number-{i}",
                     bbox=dict(boxstyle="circle,pad=0.25", facecolor=_LEG_COLOURS[i], edgecolor="none"))
     ax.set_xlim(lo[0] - margin, hi[0] + margin)
@@ -630,7 +642,7 @@ def robot_figure(robot: Robot, pose, curvatures=None) -> Figure:
         handles.append(Line2D([], [], color="#525252", linewidth=3.0, label="rigid link"))
     if any(_LAYOUT[lf.word]["axis"] for lf in robot.legs):
         handles.append(Line2D([], [], color="#525252", linewidth=1.2, linestyle="--", label="prismatic axis"))
-    fig.legend(handles=handles, loc="outside right upper", fontsize="small", title="key", title_fontsize="small")
+    _legend_outside(ax, handles, title="key")
     title = (f"{robot.name or robot.design_name} at x = {x * 1e3:.4g} mm, y = {y * 1e3:.4g} mm, "
              f"phi = {math.degrees(phi):.4g}°\n"
              f"curvatures kappa = ({', '.join(f'{k:.4g}' for k in ks)}) 1/m")

@@ -736,7 +736,7 @@ _VIEW_CLASSES = (   # key, label, colour, opacity, shown at first
     ("limit", "joint limit", "#CC79A7", 0.60, True),
     ("undecided", "undecided", "#6E6E6E", 0.35, True),
     ("unreachable", "unreachable", "#BDBDBD", 0.05, False),
-    (NO_MODE, "no working mode", "#8C8C8C", 0.05, False),
+    (NO_MODE, "no working mode", "#555555", 0.05, False),
 )
 
 

@@ -1,74 +1,78 @@
 """Pictures: what is drawn matches the map and the kinematics, not just that something is drawn.
 
-Expected values are computed here from kinematics.md's formulas and the map
-format's definitions, not with regions.plots' own helpers.
+Maps are the in-memory objects (``RegionMap`` of ``Leaf``), made by the
+engine or by hand.  Expected values are computed here from the conventions
+(docs/conventions.md) and the map's definitions, not with regions.plots'
+own helpers.
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 import subprocess
 import sys
 
 import numpy as np
 import pytest
-from matplotlib.colors import to_rgba
-from matplotlib.patches import Circle, Rectangle
+from matplotlib.colors import to_rgb, to_rgba
+from matplotlib.patches import Circle
 from pcr_certify.certify.box import Box
+from pcr_certify.certify.data import Cell, Leaf, ModeResult
 from pcr_certify.jobs import certify_robot
 from pcr_certify.regions import plots
-from pcr_certify.regions.mapfile import read_map, write_map
+from pcr_certify.regions.mapfile import RegionMap, load_map, write_map
 from pcr_certify.symbolic.designs import DESIGNS
 from pcr_certify.symbolic.postures import home_postures, leg_roots
 
 from tests.helpers import ROOT, reference_robot
 
-ALL = ("regular+", "regular-", "type1", "type2", "limit", "unreachable", "undecided", "no working mode")
+ALL = ("regular+", "regular-", "regular", "type1", "type2", "limit", "unreachable", "undecided", "no working mode")
 
 
 # -- maps --------------------------------------------------------------------------
 
 @pytest.fixture(scope="module")
 def engine_map(tmp_path_factory):
-    """A small real map of the reference 3-RFR (81 leaves, about a second), read back from its file."""
+    """A small real map of the reference 3-RFR (81 leaves, a few seconds), read back from its file."""
     robot = reference_robot("RFR")
     root = Box((-0.03, -0.03, -0.1), (0.03, 0.03, 0.1))
     doc, _, _ = certify_robot(robot, root, (0.01, 0.01, 0.1))
     path = tmp_path_factory.mktemp("map") / "rfr.json"
     write_map(path, doc)
-    return read_map(path)
+    return load_map(path)
 
 
 def expected_summary(leaf) -> str:
-    """The brief's precedence: undecided > type2 > type1 > limit > regular (first one's sign) > unreachable."""
-    if not leaf["modes"]:
+    """The precedence: undecided > type2 > type1 > limit > regular (first one's sign) > unreachable."""
+    if not leaf.modes:
         return "no working mode"
-    statuses = [m["status"] for m in leaf["modes"]]
+    statuses = [m.status for m in leaf.modes]
     for s in ("undecided", "type2", "type1", "limit"):
         if s in statuses:
             return s
-    for m in leaf["modes"]:
-        if m["status"] == "regular":
-            return "regular+" if m["sign"] > 0 else "regular-"
+    for m in leaf.modes:
+        if m.status == "regular":
+            return "regular+" if m.sign > 0 else "regular-" if m.sign < 0 else "regular"
     return "unreachable"
 
 
-def leaf_json(box, modes, legs=None):
-    return {"path": "", "box": [[repr(float(lo)), repr(float(hi))] for lo, hi in box], "precision": 53,
-            "legs": legs if legs is not None else [{"cells": []} for _ in range(3)], "modes": modes}
+def mode(postures, status, sign=0):
+    return ModeResult(None if postures is None else tuple(postures), status, sign)
 
 
-def mode(postures, status, sign=None):
-    m = {"postures": postures, "status": status}
-    if status == "regular":
-        m["sign"] = sign
-    return m
+def leaf(box, modes, legs=None):
+    (x0, x1), (y0, y1), (p0, p1) = box
+    return Leaf(Box((x0, y0, p0), (x1, y1, p1)), legs if legs is not None else [[], [], []], modes, 53)
 
 
-def synthetic_doc(leaves, x0=((0.0, 1.0), (0.0, 1.0), (-1.0, 1.0)), type2_only=False):
-    return {"schema": "pcr-region-map/1", "engine": {"settings": {"type2_only": type2_only}},
-            "robot": {"design": "3-RFR", "name": "synthetic"}, "X0": [[repr(a), repr(b)] for a, b in x0],
-            "eps": ["0.1", "0.1", "0.1"], "leaves": leaves}
+def synthetic_map(leaves, x0=((0.0, 1.0), (0.0, 1.0), (-1.0, 1.0)), type2_only=False, home=(0.0, 0.0, 0.0)):
+    from dataclasses import replace
+
+    robot = replace(reference_robot("RFR"), home_pose=home, name="synthetic")
+    root = Box(tuple(lo for lo, _ in x0), tuple(hi for _, hi in x0))
+    return RegionMap("<synthetic>", robot, root, leaves, {"type2_only": type2_only, "eps": [0.1, 0.1, 0.1]},
+                     {"name": "pcr-certify"}, {})
 
 
 def one_mode_of(status):
@@ -76,68 +80,122 @@ def one_mode_of(status):
     if status == "no working mode":
         return []
     if status.startswith("regular"):
-        return [mode([0, 0, 0], "regular", 1 if status == "regular+" else -1)]
+        return [mode([0, 0, 0], "regular", {"regular+": 1, "regular-": -1, "regular": 0}[status])]
     return [mode([0, 0, 0], status)]
 
 
-def strip_doc(statuses):
+def strip_map(statuses):
     """One leaf per status, side by side in x, all spanning phi in [-1, 1]."""
-    leaves = [leaf_json(((i, i + 1.0), (0.0, 1.0), (-1.0, 1.0)), one_mode_of(s)) for i, s in enumerate(statuses)]
-    return synthetic_doc(leaves, x0=((0.0, float(len(statuses))), (0.0, 1.0), (-1.0, 1.0)))
+    leaves = [leaf(((i, i + 1.0), (0.0, 1.0), (-1.0, 1.0)), one_mode_of(s)) for i, s in enumerate(statuses)]
+    return synthetic_map(leaves, x0=((0.0, float(len(statuses))), (0.0, 1.0), (-1.0, 1.0)))
 
 
-def leaf_rectangles(fig, prefix="leaf-"):
-    ax = fig.axes[0]
-    return {int(p.get_gid()[len(prefix):]): p for p in ax.patches
-            if isinstance(p, Rectangle) and (p.get_gid() or "").startswith(prefix)}
+def status_collections(fig):
+    """status key -> the collection of its leaves' rectangles."""
+    return {c.get_gid()[len("status-"):]: c for c in fig.axes[0].collections
+            if (c.get_gid() or "").startswith("status-")}
+
+
+def drawn_status(fig) -> dict[int, str]:
+    """leaf index -> the status key it is drawn with (each leaf in exactly one collection)."""
+    out = {}
+    for key, c in status_collections(fig).items():
+        for n in c.leaf_indices:
+            assert n not in out, f"leaf {n} drawn twice"
+            out[n] = key
+    return out
 
 
 def legend_labels(fig):
-    return [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    legends = [ax.get_legend() for ax in fig.axes if ax.get_legend() is not None] + list(fig.legends)
+    return [t.get_text() for lg in legends for t in lg.get_texts()]
 
 
-def floats(box):
-    return [(float(lo), float(hi)) for lo, hi in box]
+def rectangle(path):
+    v = path.vertices[:4]
+    return (v[:, 0].min(), v[:, 0].max(), v[:, 1].min(), v[:, 1].max())
 
 
 # -- slices ----------------------------------------------------------------------
 
 @pytest.mark.parametrize("phi", [-0.07, 0.0, 0.05])
-def test_slice_has_one_rectangle_per_leaf_coloured_by_its_summary(engine_map, phi):
+def test_slice_draws_each_leaf_of_the_slice_once_in_the_colour_of_its_summary(engine_map, phi):
     fig = plots.slice_figure(engine_map, phi)
-    rects = leaf_rectangles(fig)
-    expected = [n for n, lf in enumerate(engine_map["leaves"])
-                if float(lf["box"][2][0]) <= phi <= float(lf["box"][2][1])]
-    assert expected and sorted(rects) == expected
-    for n in expected:
-        leaf = engine_map["leaves"][n]
-        (x0, x1), (y0, y1), _ = floats(leaf["box"])
-        r = rects[n]
-        assert (r.get_x(), r.get_y(), r.get_width(), r.get_height()) == pytest.approx((x0, y0, x1 - x0, y1 - y0))
-        assert r.get_facecolor() == to_rgba(plots.COLOURS[expected_summary(leaf)])
-    present = {expected_summary(engine_map["leaves"][n]) for n in expected}
+    drawn = drawn_status(fig)
+    expected = [n for n, lf in enumerate(engine_map.leaves) if lf.box.lo[2] <= phi <= lf.box.hi[2]]
+    assert expected and sorted(drawn) == expected
+    for key, coll in status_collections(fig).items():
+        assert coll.get_facecolor()[0].tolist() == list(to_rgba(plots.COLOURS[key]))
+        for n, path in zip(coll.leaf_indices, coll.get_paths()):
+            lf = engine_map.leaves[n]
+            assert expected_summary(lf) == key
+            assert rectangle(path) == pytest.approx((lf.box.lo[0], lf.box.hi[0], lf.box.lo[1], lf.box.hi[1]))
+    present = {expected_summary(engine_map.leaves[n]) for n in expected}
     assert sorted(legend_labels(fig)) == sorted(plots.LABELS[s] for s in present)
     ax = fig.axes[0]
-    assert ax.get_xlabel() == "x [m]" and ax.get_ylabel() == "y [m]" and ax.get_aspect() == 1.0
+    assert ax.get_xlabel() == "x [mm]" and ax.get_ylabel() == "y [mm]" and ax.get_aspect() == 1.0
 
 
 def test_the_engine_map_shows_more_than_one_status(engine_map):
     # otherwise the colour test above would prove little
-    assert len({expected_summary(lf) for lf in engine_map["leaves"]}) >= 3
+    assert len({expected_summary(lf) for lf in engine_map.leaves}) >= 3
+
+
+def test_ticks_are_millimetres_of_the_metre_data(engine_map):
+    fig = plots.slice_figure(engine_map, 0.0)
+    fig.canvas.draw()
+    ax = fig.axes[0]
+    for value, label in zip(ax.get_xticks(), ax.get_xticklabels()):
+        if label.get_text():
+            assert float(label.get_text().replace("\u2212", "-")) == pytest.approx(value * 1e3, abs=1e-9)
 
 
 @pytest.mark.parametrize("statuses", [ALL, ("type2", "regular-", "no working mode"), ("limit",)])
 def test_legend_names_exactly_the_statuses_present(statuses):
-    fig = plots.slice_figure(strip_doc(statuses), 0.0)
+    fig = plots.slice_figure(strip_map(statuses), 0.0)
     assert sorted(legend_labels(fig)) == sorted(plots.LABELS[s] for s in statuses)
     assert len(set(legend_labels(fig))) == len(statuses)
-    rects = leaf_rectangles(fig)
-    for n, s in enumerate(statuses):
-        assert rects[n].get_facecolor() == to_rgba(plots.COLOURS[s])
+    assert drawn_status(fig) == dict(enumerate(statuses))
 
 
 def test_every_status_has_its_own_colour():
     assert len({to_rgba(plots.COLOURS[s]) for s in ALL}) == len(ALL)
+
+
+# Machado, Oliveira & Fernandes (2009), severity 1: linear-RGB matrices simulating dichromacy.
+DICHROMACY = {
+    "protanopia": [[0.152286, 1.052583, -0.204868], [0.114503, 0.786281, 0.099216], [-0.003882, -0.048116, 1.051998]],
+    "deuteranopia": [[0.367322, 0.860646, -0.227968], [0.280085, 0.672501, 0.047413], [-0.011820, 0.042940, 0.968881]],
+    "tritanopia": [[1.255528, -0.076749, -0.178779], [-0.078411, 0.930809, 0.147602], [0.004733, 0.691367, 0.303900]],
+    "normal vision": np.eye(3).tolist(),
+}
+
+
+def lab(rgb, simulate):
+    """CIE L*a*b* (D65) of an sRGB colour as seen with the given dichromacy."""
+    c = np.array(rgb)
+    linear = np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+    linear = np.clip(np.array(simulate) @ linear, 0.0, 1.0)
+    xyz = np.array([[0.4124, 0.3576, 0.1805], [0.2126, 0.7152, 0.0722], [0.0193, 0.1192, 0.9505]]) @ linear
+    t = xyz / np.array([0.95047, 1.0, 1.08883])
+    f = np.where(t > (6 / 29) ** 3, np.cbrt(t), t / (3 * (6 / 29) ** 2) + 4 / 29)
+    return np.array([116 * f[1] - 16, 500 * (f[0] - f[1]), 200 * (f[1] - f[2])])
+
+
+@pytest.mark.parametrize("vision", list(DICHROMACY))
+def test_status_colours_stay_apart_for_colour_blind_readers(vision):
+    """Any two status colours differ by at least five just-noticeable differences (CIE76 Delta E 2.3 each).
+
+    'undecided' is told apart by its hatching, not its colour, and is left out.
+    (The palette before this one, ColorBrewer's Set1, fails: its blue 'det J < 0' and purple 'limit' are 10.0
+    apart for deuteranopes.)
+    """
+    keys = [k for k in ALL if k != "undecided"]
+    for a, b in itertools.combinations(keys, 2):
+        d = np.linalg.norm(lab(to_rgb(plots.COLOURS[a]), DICHROMACY[vision]) - lab(to_rgb(plots.COLOURS[b]),
+                                                                                     DICHROMACY[vision]))
+        assert d >= 5 * 2.3, (vision, a, b, d)
+    assert plots.HATCHES["undecided"]
 
 
 @pytest.mark.parametrize("modes, summary", [
@@ -149,49 +207,77 @@ def test_every_status_has_its_own_colour():
     ([mode([0, 0, 0], "unreachable")], "unreachable"),
 ])
 def test_summary_takes_the_worst_mode(modes, summary):
-    doc = synthetic_doc([leaf_json(((0.0, 1.0), (0.0, 1.0), (-1.0, 1.0)), modes)])
-    fig = plots.slice_figure(doc, 0.5)
-    assert leaf_rectangles(fig)[0].get_facecolor() == to_rgba(plots.COLOURS[summary])
+    m = synthetic_map([leaf(((0.0, 1.0), (0.0, 1.0), (-1.0, 1.0)), modes)])
+    assert drawn_status(plots.slice_figure(m, 0.5)) == {0: summary}
 
 
 def test_colouring_by_mode_uses_that_modes_status_and_unreachable_where_it_is_missing():
     box = lambda i: ((float(i), i + 1.0), (0.0, 1.0), (-1.0, 1.0))  # noqa: E731
-    doc = synthetic_doc([
-        leaf_json(box(0), [mode([0, 0, 0], "type1"), mode([1, 0, 0], "regular", -1)]),
-        leaf_json(box(1), [mode([0, 0, 0], "regular", 1)]),
-        leaf_json(box(2), []),
+    m = synthetic_map([
+        leaf(box(0), [mode([0, 0, 0], "type1"), mode([1, 0, 0], "regular", -1)]),
+        leaf(box(1), [mode([0, 0, 0], "regular", 1)]),
+        leaf(box(2), []),
     ], x0=((0.0, 3.0), (0.0, 1.0), (-1.0, 1.0)))
-    by_mode = leaf_rectangles(plots.slice_figure(doc, 0.0, mode=(1, 0, 0)))
-    assert [by_mode[n].get_facecolor() for n in range(3)] == \
-        [to_rgba(plots.COLOURS[s]) for s in ("regular-", "unreachable", "unreachable")]
-    # a type2_only map's single mode (postures null) speaks for every mode
-    t2 = synthetic_doc([leaf_json(box(0), [mode(None, "type2")])], type2_only=True)
-    assert leaf_rectangles(plots.slice_figure(t2, 0.0, mode=(2, 1, 0)))[0].get_facecolor() == \
-        to_rgba(plots.COLOURS["type2"])
+    assert drawn_status(plots.slice_figure(m, 0.0, mode=(1, 0, 0))) == {0: "regular-", 1: "unreachable", 2: "unreachable"}
+    # a type2_only map's single mode (postures None) speaks for every mode
+    t2 = synthetic_map([leaf(box(0), [mode(None, "type2")])], type2_only=True)
+    assert drawn_status(plots.slice_figure(t2, 0.0, mode=(2, 1, 0))) == {0: "type2"}
 
 
-def test_only_leaves_whose_phi_range_holds_phi_are_drawn():
-    doc = synthetic_doc([
-        leaf_json(((0.0, 1.0), (0.0, 1.0), (-1.0, 0.0)), one_mode_of("type1")),
-        leaf_json(((0.0, 1.0), (0.0, 1.0), (0.0, 1.0)), one_mode_of("regular+")),
+def test_only_leaves_whose_phi_range_holds_phi_are_drawn_and_singular_ones_on_top():
+    m = synthetic_map([
+        leaf(((0.0, 1.0), (0.0, 1.0), (-1.0, 0.0)), one_mode_of("type1")),
+        leaf(((0.0, 1.0), (0.0, 1.0), (0.0, 1.0)), one_mode_of("regular+")),
     ])
-    assert sorted(leaf_rectangles(plots.slice_figure(doc, -0.5))) == [0]
-    assert sorted(leaf_rectangles(plots.slice_figure(doc, 0.5))) == [1]
+    assert sorted(drawn_status(plots.slice_figure(m, -0.5))) == [0]
+    assert sorted(drawn_status(plots.slice_figure(m, 0.5))) == [1]
     # on the shared face both are in the slice; the singular one is drawn on top
-    rects = leaf_rectangles(plots.slice_figure(doc, 0.0))
-    assert sorted(rects) == [0, 1] and rects[0].get_zorder() > rects[1].get_zorder()
+    colls = status_collections(plots.slice_figure(m, 0.0))
+    assert colls["type1"].get_zorder() > colls["regular+"].get_zorder()
 
 
-def test_aspect_outline_and_zones():
-    doc = strip_doc(("regular+", "regular+", "type1"))
-    zones = {"disc": {"centre": (1.0, 0.5), "lower": 0.3, "upper": 0.45},
+# -- the outline of the aspect --------------------------------------------------------------
+
+def boundary_length_and_inside(segments, inside):
+    """Total length, and whether some segment's midpoint lies strictly inside the region (it must not)."""
+    total, interior = 0.0, False
+    for (x0, y0), (x1, y1) in segments:
+        total += math.hypot(x1 - x0, y1 - y0)
+        mx, my, h = x0 + 0.3711 * (x1 - x0), y0 + 0.3711 * (y1 - y0), 1e-6
+        interior |= all(inside(mx + dx, my + dy) for dx, dy in ((h, h), (-h, h), (h, -h), (-h, -h)))
+    return total, interior
+
+
+def test_union_outline_is_the_boundary_of_the_union_not_of_each_rectangle():
+    # an L of unequal rectangles: [0,2]x[0,1] cut in three pieces, plus [0,1]x[1,3] cut in two
+    rects = [(0, 0.5, 0, 1), (0.5, 1.25, 0, 1), (1.25, 2, 0, 1), (0, 1, 1, 2.5), (0, 1, 2.5, 3)]
+    segments = plots.union_outline(rects)
+
+    def inside(x, y):
+        return (0 < x < 2 and 0 < y < 1) or (0 < x < 1 and 0 < y < 3)
+    total, interior = boundary_length_and_inside(segments, inside)
+    assert total == pytest.approx(2 + 1 + 1 + 2 + 1 + 3)      # the L's perimeter: 10
+    assert not interior
+    assert len(segments) == 6                                   # maximal straight pieces: the L has six sides
+
+
+def test_union_outline_of_a_hole_has_inner_and_outer_rings():
+    ring = [(0, 3, 0, 1), (0, 3, 2, 3), (0, 1, 1, 2), (2, 3, 1, 2)]
+    total, interior = boundary_length_and_inside(plots.union_outline(ring),
+                                                 lambda x, y: 0 < x < 3 and 0 < y < 3 and not (1 < x < 2 and 1 < y < 2))
+    assert total == pytest.approx(12 + 4) and not interior
+
+
+def test_aspect_is_outlined_as_one_region_and_zones_are_drawn():
+    m = strip_map(("regular+", "regular+", "type1"))
+    zones = {"disc": {"centre": (1.0, 0.5), "phi": 0.25, "lower": 0.3, "upper": 0.45},
              "box": {"centre": (1.5, 0.5, 0.2), "half_widths_lower": (0.2, 0.1, 0.1)}}
-    fig = plots.slice_figure(doc, 0.25, aspect={0, 1}, zones=zones, title="t")
-    outlines = leaf_rectangles(fig, "aspect-")
-    assert sorted(outlines) == [0, 1]
-    for n, r in outlines.items():
-        assert r.get_edgecolor() == to_rgba("black") and r.get_linewidth() >= 2 and not r.get_fill()
-        assert r.get_x() == float(n) and r.get_width() == 1.0
+    fig = plots.slice_figure(m, 0.25, aspect={0, 1}, zones=zones, title="t")
+    outline = [c for c in fig.axes[0].collections if c.get_gid() == "aspect-outline"]
+    assert len(outline) == 1
+    segments = [tuple(map(tuple, s)) for s in outline[0].get_segments()]
+    total, interior = boundary_length_and_inside(segments, lambda x, y: 0 < x < 2 and 0 < y < 1)
+    assert total == pytest.approx(6.0) and not interior        # [0,2]x[0,1]: the shared edge x = 1 is not drawn
     circles = {p.get_gid(): p for p in fig.axes[0].patches if isinstance(p, Circle)}
     assert circles["zone-disc-lower"].get_radius() == 0.3 and circles["zone-disc-lower"].get_linestyle() == "-"
     assert circles["zone-disc-upper"].get_radius() == 0.45 and circles["zone-disc-upper"].get_linestyle() == "--"
@@ -199,91 +285,153 @@ def test_aspect_outline_and_zones():
     zbox = [p for p in fig.axes[0].patches if p.get_gid() == "zone-box"]
     assert len(zbox) == 1 and (zbox[0].get_x(), zbox[0].get_width()) == pytest.approx((1.3, 0.4))
     assert fig.axes[0].get_title() == "t"
-    # outside the box's phi range it is not drawn; no upper bound: one circle
-    fig = plots.slice_figure(doc, 0.5, zones={"disc": {"centre": (1.0, 0.5), "lower": 0.3, "upper": None},
-                                              "box": zones["box"]})
+    # outside the box's phi range it is not drawn, nor the disc off its orientation; no upper bound: one circle
+    fig = plots.slice_figure(m, 0.5, zones={"disc": {**zones["disc"], "phi": 0.5, "upper": None}, "box": zones["box"]})
     gids = [p.get_gid() for p in fig.axes[0].patches]
     assert "zone-box" not in gids and "zone-disc-upper" not in gids and "zone-disc-lower" in gids
+    fig = plots.slice_figure(m, 0.7, zones=zones)
+    assert not any((p.get_gid() or "").startswith("zone-disc") for p in fig.axes[0].patches)
+
+
+def test_the_engine_maps_aspect_outline_encloses_exactly_its_leaves(engine_map):
+    from pcr_certify.regions.aspect import home_aspect
+
+    aspect = home_aspect(engine_map.robot, engine_map.leaves, engine_map.root)
+    assert aspect is not None
+    fig = plots.slice_figure(engine_map, 0.0, aspect=aspect)
+    (outline,) = [c for c in fig.axes[0].collections if c.get_gid() == "aspect-outline"]
+    members = [engine_map.leaves[n].box for n in aspect.leaves
+               if engine_map.leaves[n].box.lo[2] <= 0 <= engine_map.leaves[n].box.hi[2]]
+
+    def inside(x, y):
+        return any(b.lo[0] < x < b.hi[0] and b.lo[1] < y < b.hi[1] for b in members)
+    _, interior = boundary_length_and_inside([tuple(map(tuple, s)) for s in outline.get_segments()], inside)
+    assert not interior
+    # every drawn segment separates a member from a non-member (or X0's outside)
+    for (x0, y0), (x1, y1) in outline.get_segments():
+        mx, my = x0 + 0.3711 * (x1 - x0), y0 + 0.3711 * (y1 - y0)   # off the leaves' corners
+        nx, ny = (y1 - y0), (x0 - x1)
+        h = 1e-7 / math.hypot(nx, ny)
+        assert inside(mx + h * nx, my + h * ny) != inside(mx - h * nx, my - h * ny)
+
+
+def test_nothing_is_cut_off_the_picture(engine_map):
+    """Every label, title, legend and colour bar lies inside the figure (they were cut before)."""
+    from pcr_certify.regions.aspect import home_aspect
+    from pcr_certify.regions.zones import zones
+
+    aspect = home_aspect(engine_map.robot, engine_map.leaves, engine_map.root)
+    z = zones(engine_map.robot, aspect, engine_map.leaves, engine_map.root)
+    for fig in (plots.slice_figure(engine_map, 0.0, aspect=aspect, zones=z), plots.posture_count_figure(engine_map, 0, 0.0),
+                plots.robot_figure(engine_map.robot, engine_map.robot.home_pose), plots.singular_boxes_3d(engine_map)):
+        fig.canvas.draw()
+        renderer = fig.canvas.get_renderer()
+        drawn = fig.get_tightbbox(renderer)           # everything drawn: labels, titles, legends, colour bars
+        frame = fig.bbox_inches
+        assert drawn.x0 >= frame.x0 - 0.01 and drawn.y0 >= frame.y0 - 0.01, (fig.axes[0].get_title(), drawn)
+        assert drawn.x1 <= frame.x1 + 0.01 and drawn.y1 <= frame.y1 + 0.01, (fig.axes[0].get_title(), drawn)
 
 
 # -- posture counts -------------------------------------------------------------------
 
 def cells(*kinds):
-    return {"cells": [["-1.0", "1.0", k, 1] for k in kinds]}
+    return [Cell(-1.0, 1.0, k, 1, (0.0, 0.0) if k == "posture" else None) for k in kinds]
+
+
+def count_collections(fig):
+    return {c.get_gid(): c for c in fig.axes[0].collections if c.get_gid() in ("counts", "uncertified")}
 
 
 def test_posture_counts_are_coloured_by_count_and_unresolved_leaves_are_marked():
     legs = lambda first: [first, cells("posture"), cells("free")]  # noqa: E731
-    doc = synthetic_doc([
-        leaf_json(((0.0, 1.0), (0.0, 1.0), (-1.0, 1.0)), [], legs(cells("free", "posture", "free", "posture"))),
-        leaf_json(((1.0, 2.0), (0.0, 1.0), (-1.0, 1.0)), [], legs(cells("free"))),
-        leaf_json(((2.0, 3.0), (0.0, 1.0), (-1.0, 1.0)), [], legs(cells("posture", "fold", "limit"))),
-        leaf_json(((3.0, 4.0), (0.0, 1.0), (-1.0, 1.0)), [], legs(cells("posture", "unresolved"))),
+    m = synthetic_map([
+        leaf(((0.0, 1.0), (0.0, 1.0), (-1.0, 1.0)), [], legs(cells("free", "posture", "free", "posture"))),
+        leaf(((1.0, 2.0), (0.0, 1.0), (-1.0, 1.0)), [], legs(cells("free"))),
+        leaf(((2.0, 3.0), (0.0, 1.0), (-1.0, 1.0)), [], legs(cells("posture", "fold", "limit"))),
+        leaf(((3.0, 4.0), (0.0, 1.0), (-1.0, 1.0)), [], legs(cells("posture", "unresolved"))),
     ], x0=((0.0, 4.0), (0.0, 1.0), (-1.0, 1.0)))
-    fig = plots.posture_count_figure(doc, 0, 0.0)
-    rects = leaf_rectangles(fig)
-    assert len(fig.axes) == 2   # the map and its colorbar
-    colours = {n: rects[n].get_facecolor() for n in range(3)}
-    assert len(set(colours.values())) == 3            # counts 2, 0, 3: three colours
-    assert not any(rects[n].get_hatch() for n in range(3))
-    assert rects[3].get_hatch() and rects[3].get_facecolor() == to_rgba("#bdbdbd")
-    assert any("uncertified" in t for t in legend_labels(fig))
-    # leg 1 has one posture everywhere: one colour, nothing uncertified
-    fig = plots.posture_count_figure(doc, 1, 0.0)
-    assert len({r.get_facecolor() for r in leaf_rectangles(fig).values()}) == 1
-    assert fig.axes[0].get_legend() is None
+    fig = plots.posture_count_figure(m, 0, 0.0)
+    colls = count_collections(fig)
+    assert len(fig.axes) == 2   # the map and its colour bar
+    assert "number of postures of leg 1" in fig.axes[1].get_ylabel()
+    colours = dict(zip(colls["counts"].leaf_indices, map(tuple, colls["counts"].get_facecolor())))
+    assert sorted(colours) == [0, 1, 2] and len(set(colours.values())) == 3    # counts 2, 0, 3: three colours
+    assert colls["uncertified"].leaf_indices == [3] and colls["uncertified"].get_hatch()
+    assert any("not certified" in t for t in legend_labels(fig))
+    # leg 2 has one posture everywhere: one colour, nothing uncertified
+    fig = plots.posture_count_figure(m, 1, 0.0)
+    assert len({tuple(c) for c in count_collections(fig)["counts"].get_facecolor()}) == 1
+    assert "uncertified" not in count_collections(fig) and not legend_labels(fig)
 
 
 def test_posture_counts_of_the_engine_map(engine_map):
     fig = plots.posture_count_figure(engine_map, 2, 0.05)
-    rects = leaf_rectangles(fig)
+    colls = count_collections(fig)
     by_count = {}
-    for n, r in rects.items():
-        leg_cells = engine_map["leaves"][n]["legs"][2]["cells"]
-        if any(c[2] == "unresolved" for c in leg_cells):
-            assert r.get_hatch()
-            continue
-        by_count.setdefault(sum(c[2] != "free" for c in leg_cells), set()).add(r.get_facecolor())
+    for n, colour in zip(colls["counts"].leaf_indices, colls["counts"].get_facecolor()):
+        leg_cells = engine_map.leaves[n].legs[2]
+        assert not any(c.kind == "unresolved" for c in leg_cells)
+        by_count.setdefault(sum(c.kind != "free" for c in leg_cells), set()).add(tuple(colour))
+    for n in getattr(colls.get("uncertified"), "leaf_indices", []):
+        assert any(c.kind == "unresolved" for c in engine_map.leaves[n].legs[2])
     assert by_count and all(len(c) == 1 for c in by_count.values())   # one colour per count ...
     assert len({next(iter(c)) for c in by_count.values()}) == len(by_count)  # ... and one count per colour
 
 
 def test_posture_counts_refuse_type2_only_maps_and_bad_legs():
-    doc = synthetic_doc([leaf_json(((0.0, 1.0), (0.0, 1.0), (-1.0, 1.0)), [mode(None, "regular", 1)], [])],
-                        type2_only=True)
+    m = synthetic_map([leaf(((0.0, 1.0), (0.0, 1.0), (-1.0, 1.0)), [mode(None, "regular", 1)], [])], type2_only=True)
     with pytest.raises(ValueError, match="type2_only"):
-        plots.posture_count_figure(doc, 0, 0.0)
+        plots.posture_count_figure(m, 0, 0.0)
     with pytest.raises(ValueError, match="leg"):
-        plots.posture_count_figure(strip_doc(("type1",)), 3, 0.0)
+        plots.posture_count_figure(strip_map(("type1",)), 3, 0.0)
 
 
 # -- singular boxes in 3D -----------------------------------------------------------------
 
-def scatter_count(fig):
-    return sum(len(c.get_offsets()) for c in fig.axes[0].collections)
+def singular_collections(fig):
+    return {c.get_gid()[len("singular-"):]: c for c in fig.axes[0].collections
+            if (c.get_gid() or "").startswith("singular-")}
 
 
-def test_singular_boxes_3d_draws_only_singular_leaves(engine_map):
+def test_singular_boxes_are_drawn_as_the_boxes_they_are_type2_in_front(engine_map):
     fig = plots.singular_boxes_3d(engine_map)
-    singular = sum(expected_summary(lf) in ("type1", "type2", "limit") for lf in engine_map["leaves"])
-    assert singular > 0 and scatter_count(fig) == singular
-    assert fig.axes[0].name == "3d"
-    assert str(singular) in fig.axes[0].get_title()
+    colls = singular_collections(fig)
+    expected = {k: [n for n, lf in enumerate(engine_map.leaves) if expected_summary(lf) == k]
+                for k in ("type1", "type2", "limit")}
+    assert sum(map(len, expected.values())) > 0
+    for key, coll in colls.items():
+        assert coll.leaf_indices == expected[key]
+    assert {k for k, v in expected.items() if v} == set(colls)
+    assert fig.axes[0].name == "3d" and not fig.axes[0].computed_zorder
+    if "type2" in colls and "type1" in colls:
+        assert colls["type2"].get_zorder() > colls["type1"].get_zorder()
+        assert colls["type2"].get_alpha() > colls["type1"].get_alpha()
+    # six faces per box, spanning the box in mm, mm and degrees: marks scale with the boxes
+    scale = np.array([1e3, 1e3, 180 / math.pi])
+    for coll in colls.values():
+        faces = np.asarray(coll.faces3d).reshape(len(coll.leaf_indices), 6 * 4, 3)
+        for n, v in zip(coll.leaf_indices, faces):
+            b = engine_map.leaves[n].box
+            assert v.min(axis=0) == pytest.approx(np.array(b.lo) * scale)
+            assert v.max(axis=0) == pytest.approx(np.array(b.hi) * scale)
+    total = sum(map(len, expected.values()))
+    assert str(total) in fig.axes[0].get_title()
 
 
 def test_singular_boxes_3d_subsamples_large_maps():
     rng = np.random.default_rng(1)
     leaves = []
-    for n in range(7000):
+    for n in range(3000):
         x, y, p = rng.uniform(0, 1, 3)
         status = ("type1", "type2", "limit", "regular+")[n % 4]
-        leaves.append(leaf_json(((x, x + 0.01), (y, y + 0.01), (p, p + 0.01)), one_mode_of(status)))
-    doc = synthetic_doc(leaves, x0=((0.0, 1.01), (0.0, 1.01), (0.0, 1.01)))
-    fig = plots.singular_boxes_3d(doc)
-    total = sum(n % 4 != 3 for n in range(7000))
-    assert total > plots.MAX_3D_BOXES
-    assert scatter_count(fig) == plots.MAX_3D_BOXES == 5000
-    assert f"5000 of {total}" in fig.axes[0].get_title()
+        leaves.append(leaf(((x, x + 0.01), (y, y + 0.01), (p, p + 0.01)), one_mode_of(status)))
+    m = synthetic_map(leaves, x0=((0.0, 1.01), (0.0, 1.01), (0.0, 1.01)))
+    fig = plots.singular_boxes_3d(m, max_boxes=500)
+    colls = singular_collections(fig)
+    assert {k: len(c.leaf_indices) for k, c in colls.items()} == {"type1": 500, "type2": 500, "limit": 500}
+    assert "1500 of 2250" in fig.axes[0].get_title()
+    again = singular_collections(plots.singular_boxes_3d(m, max_boxes=500))
+    assert all(again[k].leaf_indices == colls[k].leaf_indices for k in colls)      # a fixed sample
 
 
 # -- the robot -------------------------------------------------------------------------
@@ -303,11 +451,11 @@ def on_line(point, through, direction, tol=1e-9):
     return abs(r[0] * d[1] - r[1] * d[0]) <= tol
 
 
-def test_rfr_home_platform_is_kinematics_md_triangle_and_each_row_line_runs_through_a_and_b():
+def test_rfr_home_platform_is_the_reference_triangle_and_each_row_line_runs_through_a_and_b():
     robot = reference_robot("RFR")
     drawn = lines(plots.robot_figure(robot, (0.0, 0.0, 0.0)))
     theta = [math.radians(t) for t in (90, 210, 330)]
-    tau = math.radians(10)   # kinematics.md: 3-RFR's platform points are twisted by 10 deg
+    tau = math.radians(10)   # docs/conventions.md: 3-RFR's platform points are twisted by 10 deg
     a = [0.20 * np.array([math.cos(t), math.sin(t)]) for t in theta]
     B = [0.05 * np.array([math.cos(t + tau), math.sin(t + tau)]) for t in theta]   # p = 0, Q = I
     np.testing.assert_allclose(drawn["platform"], np.array(B + B[:1]), atol=1e-15)
@@ -322,6 +470,21 @@ def test_rfr_home_platform_is_kinematics_md_triangle_and_each_row_line_runs_thro
         assert on_line(a[i], w[0], direction) and on_line(B[i], w[0], direction)
 
 
+def test_robot_picture_numbers_its_legs_and_has_a_key():
+    robot = reference_robot("FRR")
+    fig = plots.robot_figure(robot, (0.0, 0.0, 0.0))
+    numbers = {t.get_gid(): t for t in fig.axes[0].texts if (t.get_gid() or "").startswith("leg-number-")}
+    assert sorted(numbers) == ["leg-number-0", "leg-number-1", "leg-number-2"]
+    for i, leg in enumerate(robot.legs):
+        t = numbers[f"leg-number-{i}"]
+        assert t.get_text() == str(i + 1) and tuple(t.xy) == pytest.approx(leg.a)
+        # the number's disc has the leg's colour, as its link
+        link = next(ln for ln in fig.axes[0].get_lines() if ln.get_gid() == f"link-{i}")
+        assert to_rgba(t.get_bbox_patch().get_facecolor()) == to_rgba(link.get_color())
+    labels = legend_labels(fig)
+    assert {"leg 1", "leg 2", "leg 3", "continuum link", "rigid link", "revolute joint"} <= set(labels)
+
+
 def menger_curvature(p, q, r):
     """1 / radius of the circle through three points."""
     a, b, c = np.linalg.norm(q - p), np.linalg.norm(r - q), np.linalg.norm(r - p)
@@ -329,7 +492,7 @@ def menger_curvature(p, q, r):
     return 2 * area2 / (a * b * c)
 
 
-# Each leg's chain read off kinematics.md's table: which end of the link sits
+# Each leg's chain read off the conventions' table: which end of the link sits
 # where ("start" is the link frame's origin, "end" its tip), the rigid link,
 # which point a prismatic axis carries ("through") and which point must lie
 # on it, and where the revolute joints are.
@@ -349,14 +512,14 @@ POSES = [(0.0, 0.0, 0.0), (0.01, -0.02, 0.2)]
 
 @pytest.mark.parametrize("pose", POSES, ids=["home", "moved"])
 @pytest.mark.parametrize("word", list(DESIGNS))
-def test_robot_drawing_follows_kinematics_md(word, pose):
+def test_robot_drawing_follows_the_conventions(word, pose):
     robot = reference_robot(word)
     fig = plots.robot_figure(robot, pose)
     drawn = lines(fig)
     assert all(np.all(np.isfinite(v)) for v in drawn.values())
     x, y, phi = pose
     ks = plots.robot_curvatures(robot, pose)
-    if pose == robot.home_pose:   # at home: kinematics.md's home postures
+    if pose == robot.home_pose:   # at home: the conventions' home postures
         assert ks == tuple(leg_roots(lg, pose)[j] for lg, j in zip(robot.legs, home_postures(robot)))
     chain = CHAINS[word]
     d = DESIGNS[word]
@@ -431,7 +594,7 @@ def test_save_writes_png_and_svg_atomically(tmp_path, engine_map):
     plots.save(fig, tmp_path / "slice.svg")
     assert (tmp_path / "slice.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     svg = (tmp_path / "slice.svg").read_text()
-    assert "<svg" in svg and 'id="leaf-' in svg
+    assert "<svg" in svg and 'id="status-' in svg
     assert sorted(p.name for p in tmp_path.iterdir()) == ["slice.png", "slice.svg"]
     with pytest.raises(ValueError, match="png or .svg"):
         plots.save(fig, tmp_path / "slice.pdf")
@@ -452,7 +615,8 @@ def test_a_failed_save_leaves_neither_the_file_nor_a_temporary(tmp_path, monkeyp
 
 def test_pictures_never_load_pyplot():
     # pyplot keeps global figures; a library that draws must not pull it in
-    code = ("import sys; from regions import plots; from tests.helpers import ROOT, reference_robot; "
+    code = ("import sys; from pcr_certify.regions import plots; from tests.helpers import reference_robot; "
             "plots.robot_figure(reference_robot('PFR'), (0.0, 0.0, 0.0)); "
             "assert 'matplotlib.pyplot' not in sys.modules")
     subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)
+
