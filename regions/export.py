@@ -120,9 +120,13 @@ def leaves_vtu(m, path, aspect=None) -> None:
         data[f"status_{_label(p)}"] = status
         data[f"det_J_sign_{_label(p)}"] = sign
     mesh = meshio.Mesh(points, [("hexahedron", cells)], cell_data={k: [v] for k, v in data.items()})
-    buf = io.BytesIO()
-    meshio.vtu.write(buf, mesh, binary=True, compression="zlib")
-    write_file(path, lambda fh: fh.write(buf.getvalue()))
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as folder:       # meshio writes to a name; the file then moves atomically
+        scratch = Path(folder) / "leaves.vtu"
+        meshio.vtu.write(str(scratch), mesh, binary=True, compression="zlib")
+        data = scratch.read_bytes()
+    write_file(path, lambda fh: fh.write(data))
 
 
 # -- the zone file --------------------------------------------------------------------------
