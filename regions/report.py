@@ -42,7 +42,7 @@ from .summary import LEAF_CLASSES, deg, leaf_class, mm, number, si, volumes
 from .zones import zones as find_zones
 
 __all__ = ["Analysis", "Verification", "analyse", "analysis_json", "analysis_text", "zone_limits", "report_blocks",
-           "render_html", "write_report", "write_pdf"]
+           "report_figures", "render_html", "write_report", "write_pdf"]
 
 
 # -- the analysis -----------------------------------------------------------------------
@@ -950,9 +950,14 @@ draw();
 
 # -- writing -----------------------------------------------------------------------------------------
 
-def write_report(a: Analysis, out, pdf=None, progress=None) -> None:
+def report_figures(a: Analysis, progress=None) -> list:
+    """(title, PNG bytes or None) of every picture of the report: drawn once, for the HTML and the PDF alike."""
+    return _figures(a, progress=progress)
+
+
+def write_report(a: Analysis, out, pdf=None, progress=None, figures=None) -> None:
     """Write the HTML report to ``out`` (and the PDF to ``pdf``), each atomically, umask honoured."""
-    figures = _figures(a, progress=progress)
+    figures = figures if figures is not None else _figures(a, progress=progress)
     page = render_html(a, report_blocks(a, figures))
     write_file(Path(out), lambda fh: fh.write(page.encode()))
     if pdf:
