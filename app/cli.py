@@ -356,7 +356,7 @@ def _resume_note(args, robot, box, eps, postures) -> None:
         raise UserError(str(exc)) from None
     boxes = work.boxes + sum(b for _, b in work.done.values())
     print(f"pcr-certify: resuming from {checkpoint}: {len(work.done)} of {len(work.nodes)} subtrees done "
-          f"({work.volume_done():.1%} of X0, {boxes} boxes, {work.seconds:.1f} s of search reused)", file=sys.stderr)
+          f"({float(work.volume_done()):.1%} of X0, {boxes} boxes, {work.seconds:.1f} s of search reused)", file=sys.stderr)
 
 
 def _command_line(argv) -> str:

@@ -29,7 +29,7 @@ def progress_bar(enabled: bool = True, label: str = "", stream=None):
 
     def progress(work) -> None:
         boxes = work.boxes + sum(b for _, b in work.done.values())
-        bar.n = 100.0 * work.volume_done()
+        bar.n = 100.0 * float(work.volume_done())
         bar.detail = f"{len(work.done)}/{len(work.nodes)} subtrees, {boxes} boxes"
         bar.refresh()
 
