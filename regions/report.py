@@ -109,18 +109,23 @@ def analyse(m, path=None, verify: bool = True, ratios=None, workers: int = 1, pr
     """Analyse a map in memory (a ``RegionMap``; a map document is converted).
 
     With ``verify`` the independent checker re-proves the map *file* (streamed,
-    ``progress(leaf)`` after each leaf); its verdict goes into the report.
+    ``progress(leaf)`` after each leaf; a document given in memory is checked as
+    it is); its verdict goes into the report.
     """
-    if isinstance(m, dict):
-        m = map_from_document(m, path or "<map>")
+    document = m if isinstance(m, dict) else None
+    if document is not None:
+        m = map_from_document(document, path or "<map>")
     verification = Verification(None)
     if verify:
         from .mapfile import stream_map
-        from .verify import VerifyError, verify_stream
+        from .verify import VerifyError, verify_document, verify_stream
 
         try:
-            head, leaves = stream_map(m.path)
-            r = verify_stream(head, leaves, m.path, progress=progress, workers=workers)
+            if document is not None:      # the document as given, not a file of that name
+                r = verify_document(document, m.path, progress=progress, workers=workers)
+            else:
+                head, leaves = stream_map(m.path)
+                r = verify_stream(head, leaves, m.path, progress=progress, workers=workers)
             verification = Verification("verified", f"verified: all {r['leaves']} leaves re-proven by the independent "
                                                     f"checker at {r['precision']} bits")
         except VerifyError as exc:
@@ -159,7 +164,8 @@ def analysis_text(a: Analysis) -> str:
     limits = zone_limits(a)
     for name, z in a.zones.items():
         free, within = _zone_words(name, z)
-        lines.append(f"  {name:<11} free: {free}; singular: {within}; limited by {'; '.join(limits.get(name, []))}")
+        lines += [f"  {name}: proven free {free}", f"    a singularity proven within: {within}",
+                  f"    limited by: {'; '.join(limits.get(name, []))}"]
     return "\n".join(lines)
 
 
@@ -476,7 +482,7 @@ def _first_screen(a: Analysis) -> list:
     if m.run.get("stopped_early"):
         out.append(Banner("warn", "The run stopped early",
                           f"{t(m.run['stopped_early'])}: the rest of X0 is undecided."))
-    out.append(Heading(2, "Proven singularity-free zones about home", "zones"))
+    out.append(Heading(2, "Singularity-free zones about home", "zones"))
     if a.aspect is None:
         out.append(Para("<b>None.</b> The home working mode is not proven regular at the home pose (or home lies "
                         "outside X0, or does not close): the map proves no singularity-free zone about home.", "bad"))
@@ -555,6 +561,14 @@ def _details(a: Analysis) -> list:
         ["stopped early", _or_none(run.get("stopped_early"), t, "no: the search finished")],
         ["map written by", f"pcr-certify {t(m.engine.get('version', '?'))}, engine {t(m.engine.get('engine', '?'))}"]],
         widths=[2, 6])]
+    ver = a.verification
+    out += [Heading(2, "Verification", "verification"), Table(None, [
+        ["independent checker", {"verified": "<b>verified</b>", "rejected": "<b>REJECTED</b>"}.get(ver.status,
+                                                                                              "<b>not run</b>")],
+        ["what it said", t(ver.text) if ver.ran else "the report was made with --no-verify: nothing here is re-proven"],
+        ["to re-check", f"<code>pcr-certify verify {t(m.path)}</code> (regions/verify.py: it loads none of the "
+                        "engine's search code and re-proves every claim of the file at 32 bits more)"]],
+        "facts", row_classes=[{"verified": "ok", "rejected": "bad"}.get(ver.status, "warn"), "", ""], widths=[1.6, 6])]
     v = a.volumes
     rows = [[t(s_), t(_volume_words(v["by_leaf"][s_], m.root))] for s_ in LEAF_CLASSES if v["by_leaf"].get(s_)]
     out += [Heading(2, "Volumes", "volumes"),
@@ -609,25 +623,38 @@ def _aspect_rows(a: Analysis) -> list:
 
 
 def _aspect_blocks(a: Analysis) -> list:
-    out = [Heading(2, "Aspects", "aspects")]
-    if not a.aspects:
-        out.append(Para("No aspect: the home mode is not proven regular at the home pose (or home is outside X0 / "
-                        "not reachable)."))
-        return out
-    out.append(Para("An aspect: the leaves reached from its start by following one working mode across faces where "
-                    "each posture provably continues, all regular with one sign of det J."
-                    + (" <b>A --type2-only map:</b> the aspect follows det J's sign alone; type I singularities and "
-                       "reachability are not mapped, so it may hold poses the robot cannot reach." if a.map.type2_only
-                       else "")))
-    out.append(Table(["aspect", "mode (at its start)", "det J", "volume", "leaves", "bounding box", "a pose in it"],
-                     _aspect_rows(a), widths=[1, 1.5, 0.7, 2.4, 0.8, 3, 2]))
-    if a.aspect is not None:
+    out = [Heading(2, "Home aspect", "home-aspect")]
+    if a.aspect is None:
+        out.append(Para("No home aspect: the home mode is not proven regular at the home pose (or home is outside X0, "
+                        "or does not close)."))
+    else:
+        asp = a.aspect
+        out += [Para("The poses reached from home without crossing a singularity or a limit: the leaves reached by "
+                     "following the home working mode across faces where each posture provably continues, all "
+                     "regular with one sign of det J."
+                     + (" <b>A --type2-only map:</b> the aspect follows det J's sign alone; type I singularities and "
+                        "reachability are not mapped, so it may hold poses the robot cannot reach." if a.map.type2_only
+                        else "")),
+                Table(None, [["volume", t(_volume_words(asp.volume, a.map.root))],
+                             ["leaves", str(len(asp.leaves))],
+                             ["det J", f"{'> 0' if asp.sign > 0 else '< 0'} all through it"],
+                             ["bounding box", t(_x0_text([lo for lo, _ in asp.bounds], [hi for _, hi in asp.bounds]))],
+                             ["error bar", f"undecided volume across its faces: {float(asp.undecided_touching):.3%} "
+                                           "of X0"]], "facts", widths=[1.6, 6])]
         walls = [[t(_STATUS_WORDS.get(k, k) if k != "type1" else "type I (a leg posture folds)"),
-                  f"{float(v):.3%} of X0"] for k, v in sorted(a.aspect.walls.items())]
-        out += [Para("What bounds the home aspect: its neighbours across faces, by what they are for the home mode "
-                     "('undecided' is the error bar, the rest are proven walls):"),
-                Table(["neighbour", "volume"], walls, row_classes=[_status_class(w) for w in sorted(a.aspect.walls)],
+                  f"{float(v):.3%} of X0"] for k, v in sorted(asp.walls.items())]
+        out += [Para("What bounds it: its neighbours across faces, by what they are for the home mode ('undecided' is "
+                     "the error bar, the rest are proven walls):"),
+                Table(["neighbour", "volume"], walls, row_classes=[_status_class(w) for w in sorted(asp.walls)],
                       widths=[4, 2])]
+    out.append(Heading(2, "Aspects", "aspects"))
+    if not a.aspects:
+        out.append(Para("No aspect is known for this map."))
+        return out
+    out += [Para("Every aspect the analysis found (the home aspect first): a face-connected region where one "
+                 "working mode, followed across faces, is regular with one sign of det J."),
+            Table(["aspect", "mode (at its start)", "det J", "volume", "leaves", "bounding box", "a pose in it"],
+                  _aspect_rows(a), widths=[1, 1.5, 0.7, 2.4, 0.8, 3, 2])]
     return out
 
 
@@ -828,7 +855,8 @@ def _table_html(tb: Table) -> str:
 
 def _block_html(b) -> str:
     if isinstance(b, Heading):
-        return f"<h{b.level} id='{b.anchor}'>{t(b.text)}</h{b.level}>" if b.anchor else f"<h{b.level}>{t(b.text)}</h{b.level}>"
+        anchor = f"<a id='{b.anchor}'></a>" if b.anchor else ""
+        return f"{anchor}<h{b.level}>{t(b.text)}</h{b.level}>"
     if isinstance(b, Para):
         return f"<p class='{b.cls}'>{b.markup}</p>" if b.cls else f"<p>{b.markup}</p>"
     if isinstance(b, Table):
@@ -847,7 +875,8 @@ def _block_html(b) -> str:
     raise TypeError(type(b))
 
 
-_NAV = [("zones", "zones"), ("robot", "robot"), ("run", "run"), ("volumes", "volumes"), ("aspects", "aspects"),
+_NAV = [("zones", "zones"), ("robot", "robot"), ("run", "run"), ("verification", "verification"),
+        ("volumes", "volumes"), ("home-aspect", "home aspect"),
         ("claims", "claims"), ("pictures", "pictures"), ("viewer", "3-D view"), ("provenance", "provenance")]
 
 
@@ -929,9 +958,12 @@ function draw(){
   p0[a1]=R[a1][0];p1[a1]=R[a1][1];p0[u]=p1[u]=R[u][bits&1];p0[w]=p1[w]=R[w][bits>>1];
   var s0=P(p0),s1=P(p1);cx.beginPath();cx.moveTo(s0[0],s0[1]);cx.lineTo(s1[0],s1[1]);cx.stroke();}
  var names=['x [mm]','y [mm]','phi [\u00b0]'];
+ function lerp(p,q,t){return [p[0]+t*(q[0]-p[0]),p[1]+t*(q[1]-p[1])];}
+ function num(v){return (Math.abs(v)>=100?v.toFixed(0):Math.abs(v)>=1?v.toFixed(1):v.toPrecision(2)).replace(/\.0$/,'');}
  for(a=0;a<3;a++){var pa=[R[0][0],R[1][0],R[2][0]],pb=pa.slice();pb[a]=R[a][1];
-  var sa=P(pa),sb=P(pb);cx.fillText(names[a]+' '+R[a][0].toPrecision(3),sa[0]+4,sa[1]+(a==2?0:14));
-  cx.fillText(R[a][1].toPrecision(3),sb[0]+4,sb[1]+(a==2?0:14));}
+  var sa=P(pa),sb=P(pb),mid=lerp(sa,sb,0.5),lo=lerp(sa,sb,0.1);
+  cx.font='bold 12px sans-serif';cx.fillText(names[a],mid[0]+6,mid[1]+14);cx.font='11px sans-serif';
+  cx.fillText(num(R[a][0]),lo[0]+6,lo[1]+14);cx.fillText(num(R[a][1]),sb[0]+6,sb[1]+14);}
  var h=P(D.home);cx.fillStyle='#fff';cx.strokeStyle='#000';cx.beginPath();
  for(var i=0;i<10;i++){var r=i%2?4:9,t=Math.PI/2+i*Math.PI/5;cx.lineTo(h[0]+r*Math.cos(t),h[1]-r*Math.sin(t));}
  cx.closePath();cx.fill();cx.stroke();cx.fillStyle='#222';cx.fillText('home',h[0]+10,h[1]-8);

@@ -176,7 +176,7 @@ def test_the_pdf_is_a_titled_document_with_the_same_first_page(reports):
     assert pdf.read_bytes().startswith(b"%PDF")
     first = pdf_text(pdf)
     assert "Design verification report: 3-RFR" in first and "Map verified" in first
-    assert "Proven singularity-free zones about home" in first
+    assert "Singularity-free zones about home" in first
     check_zones_text(" ".join(first.split()), reports.verified)     # in drawing order; cells wrap lines: join them
     info = subprocess.run([shutil.which("pdfinfo") or "pdfinfo", str(pdf)], capture_output=True, text=True).stdout
     assert "Title:" in info and "Design verification report: 3-RFR" in info
