@@ -380,7 +380,7 @@ def cmd_report(args) -> int:
 
         with leaf_bar(len(doc.leaves), "report: verifying", enabled=not args.quiet and not args.no_verify) as bar:
             analysis = analyse(doc, args.map, verify=not args.no_verify, workers=default_workers(), progress=bar,
-                               command=_command_line(args.argv))
+                               command=_command_line(args.argv), step=steps.step)
     except MapError as exc:
         raise UserError(str(exc)) from None
     with steps.step("pictures and " + ("the HTML and PDF files" if args.pdf else "the HTML file")):

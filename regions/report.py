@@ -28,6 +28,7 @@ import io
 import json
 import math
 import platform
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -105,13 +106,15 @@ def _sha256(path) -> tuple[str, int]:
 
 
 def analyse(m, path=None, verify: bool = True, ratios=None, workers: int = 1, progress=None,
-            command: str = "") -> Analysis:
+            command: str = "", step=None) -> Analysis:
     """Analyse a map in memory (a ``RegionMap``; a map document is converted).
 
     With ``verify`` the independent checker re-proves the map *file* (streamed,
     ``progress(leaf)`` after each leaf; a document given in memory is checked as
-    it is); its verdict goes into the report.
+    it is); its verdict goes into the report.  ``step(what)``, a context manager, brackets
+    the long steps after it (``pcr_certify.progress.Steps.step`` shows them on a terminal).
     """
+    step = step or _no_step
     document = m if isinstance(m, dict) else None
     if document is not None:
         m = map_from_document(document, path or "<map>")
@@ -130,12 +133,19 @@ def analyse(m, path=None, verify: bool = True, ratios=None, workers: int = 1, pr
                                                     f"checker at {r['precision']} bits")
         except VerifyError as exc:
             verification = Verification("rejected", f"REJECTED: {exc}")
-    aspect = home_aspect(m.robot, m.leaves, m.root)
-    zones = find_zones(m.robot, aspect, m.leaves, m.root, m.precision, ratios) if aspect is not None else {}
+    with step("the home aspect"):
+        aspect = home_aspect(m.robot, m.leaves, m.root)
+    with step("the zones about home and their upper bounds"):
+        zones = find_zones(m.robot, aspect, m.leaves, m.root, m.precision, ratios) if aspect is not None else {}
     sha, size = _sha256(m.path)
     return Analysis(m, volumes(m.leaves, m.root.volume()), aspect, zones, check_claims(m.robot, m.leaves), verification,
                     [aspect] if aspect is not None else [], sha, size,
                     datetime.datetime.now(datetime.timezone.utc).replace(microsecond=0).isoformat(), command)
+
+
+@contextmanager
+def _no_step(what):
+    yield
 
 
 def analysis_json(a: Analysis) -> dict:

@@ -256,3 +256,25 @@ def test_the_zone_file_fields_are_the_readmes(capsys, maps, tmp_path):
     capsys.readouterr()
     assert main(["export", str(maps["folds"]), "--zones", str(tmp_path / "z.json")]) == 0
     check_fields("export --zones", [json.loads((tmp_path / "z.json").read_text())])
+
+
+def test_plot_draws_the_aspect_and_the_zones(capsys, maps, tmp_path):
+    capsys.readouterr()
+    assert main(["plot", str(maps["folds"]), "aspect", "--out", str(tmp_path / "a.svg")]) == 0
+    svg = (tmp_path / "a.svg").read_text()
+    assert 'id="aspect-outline' in svg and 'id="zone-disc-lower' in svg and 'id="zone-box' in svg
+
+
+def test_the_sweep_warns_where_its_ranking_means_little():
+    from pcr_certify.sweep import sweep_warnings
+
+    rows = [dict(rank=1, candidate="a", aspect_volume_fraction=0.10, undecided_fraction=0.90),
+            dict(rank=2, candidate="b", aspect_volume_fraction=0.05, undecided_fraction=0.01),
+            dict(rank=3, candidate="c", aspect_volume_fraction=0.00, undecided_fraction=0.30)]
+    warnings = sweep_warnings(rows, 1 / 8)
+    assert any(w.startswith("a: 90% of X0 is undecided at eps = 1/8") for w in warnings)
+    assert any(w.startswith("c: 30% of X0 is undecided") for w in warnings)
+    assert not any(w.startswith("b:") for w in warnings)
+    # a over b is settled (0.10 >= 0.05 + 0.01); b over c is not (0.05 < 0.00 + 0.30)
+    assert any("1 of 2 neighbouring ranks are not settled" in w and "ranks 2-3" in w for w in warnings)
+    assert sweep_warnings([dict(rows[1], rank=1)], 1 / 8) == []
