@@ -209,12 +209,17 @@ def cmd_ik(args) -> int:
 
 
 def _load_map(path):
-    from pcr_certify.regions.mapfile import MapError, read_map
+    """The map in memory, or one line saying what is wrong with the file."""
+    from pcr_certify.regions.mapfile import MapError, load_map
 
     try:
-        return read_map(path)
+        m = load_map(path)
     except MapError as exc:
         raise UserError(str(exc)) from None
+    if not all(w > 0 for w in m.root.widths):       # a flat X0 has no volume to map (and no faces to follow)
+        raise UserError(f"{path}: X0: expected lower < upper on every axis, got "
+                        + ", ".join(f"[{lo!r}, {hi!r}]" for lo, hi in zip(m.root.lo, m.root.hi)))
+    return m
 
 
 def _box_arg(values, flag):
@@ -367,15 +372,15 @@ def _command_line(argv) -> str:
 
 def cmd_report(args) -> int:
     from pcr_certify.progress import Steps, leaf_bar
-    from pcr_certify.regions.mapfile import MapError, load_map
+    from pcr_certify.regions.mapfile import MapError
     from pcr_certify.regions.report import analyse, write_report
 
     _output(args.out, "--out", suffixes=[".html", ".htm"], inputs=[args.map])
     _output(args.pdf, "--pdf", suffixes=[".pdf"], inputs=[args.map], others=[args.out])
     steps = Steps("report", enabled=not args.quiet)
+    with steps.step("reading the map"):
+        doc = _load_map(args.map)
     try:
-        with steps.step("reading the map"):
-            doc = load_map(args.map)
         from pcr_certify.certify.distribute import default_workers
 
         with leaf_bar(len(doc.leaves), "report: verifying", enabled=not args.quiet and not args.no_verify) as bar:
@@ -393,14 +398,10 @@ def cmd_report(args) -> int:
 
 def cmd_plot(args) -> int:
     from pcr_certify.regions import plots
-    from pcr_certify.regions.mapfile import MapError, load_map
 
     _output(args.out, "--out", suffixes=[".png", ".svg"], inputs=[args.map])
     pose = _pose(args.pose) if args.pose else None
-    try:
-        m = load_map(args.map)
-    except MapError as exc:
-        raise UserError(str(exc)) from None
+    m = _load_map(args.map)
     phi = args.phi
     if phi is not None and not m.root.lo[2] <= phi <= m.root.hi[2]:
         raise UserError(f"--phi {phi!r}: expected an orientation inside the map's X0, "
@@ -439,7 +440,7 @@ def cmd_plot(args) -> int:
 
 def cmd_export(args) -> int:
     from pcr_certify.regions import export
-    from pcr_certify.regions.mapfile import MapError, load_map
+    from pcr_certify.regions.mapfile import MapError
 
     if not (args.csv or args.vtu or args.zones):
         raise UserError("export: expected at least one of --csv FILE, --vtu FILE, --zones FILE")
@@ -447,13 +448,13 @@ def cmd_export(args) -> int:
     _output(args.csv, "--csv", suffixes=[".csv"], inputs=[args.map], others=[args.vtu, args.zones])
     _output(args.vtu, "--vtu", suffixes=[".vtu"], inputs=[args.map], others=[args.csv, args.zones])
     _output(args.zones, "--zones", suffixes=[".json"], inputs=[args.map], others=[args.csv, args.vtu])
-    try:
-        m = load_map(args.map)
-    except MapError as exc:
-        raise UserError(str(exc)) from None
+    m = _load_map(args.map)
     from pcr_certify.regions.report import analyse
 
-    a = analyse(m, verify=args.verify)
+    try:
+        a = analyse(m, verify=args.verify)
+    except MapError as exc:
+        raise UserError(str(exc)) from None
     if args.csv:
         export.leaves_csv(m, args.csv, a.aspect)
     if args.vtu:
@@ -546,14 +547,10 @@ def cmd_verify(args) -> int:
 
 def cmd_query(args) -> int:
     from pcr_certify.regions.aspect import home_aspect
-    from pcr_certify.regions.mapfile import MapError, load_map
     from pcr_certify.regions.query import answer, answer_json, describe
 
     pose = _pose(args.pose)
-    try:
-        m = load_map(args.map)
-    except MapError as exc:
-        raise UserError(str(exc)) from None
+    m = _load_map(args.map)
     try:
         aspect = home_aspect(m.robot, m.leaves, m.root)
     except ValueError as exc:              # e.g. det J changes sign between regular leaves: a wrong map

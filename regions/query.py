@@ -12,7 +12,8 @@ Exit statuses of ``pcr-certify query`` (``EXIT_STATUS``), for scripts:
 * 3: the pose is not in the home aspect, and the map proves why (a
   singularity, a limit, another working mode's region, no home aspect);
 * 4: the map cannot tell: the leaf holding the pose is undecided (where it
-  borders the home aspect: undecided for the home mode) at the run's eps;
+  borders the home aspect: undecided for the home mode) at the run's eps,
+  or the map has no home aspect and that leaf is undecided;
 * 2: a usage error (bad map, pose outside X0), as for every command.
 """
 
@@ -69,6 +70,9 @@ def answer(m, pose, aspect) -> Answer | None:
     n = holding[0]
     leaf = m.leaves[n]
     if aspect is None:
+        if _undecided(leaf):
+            return Answer(pose, n, leaf, UNDECIDED, None, None, "the map has no home aspect (home is not proven "
+                          "regular in its mode) and the leaf holding the pose is undecided", m.path)
         return Answer(pose, n, leaf, OUTSIDE, None, None,
                       "the map has no home aspect (home is not proven regular in its mode)", m.path)
     walls = {b: status for b, _, status in aspect.boundary}

@@ -431,7 +431,7 @@ def _parameter_summary(robot) -> str:
     kr = [lg.k_range for lg in legs]
     full = all(math.isclose(-lo, hi, rel_tol=1e-12) and math.isclose(hi * lg.link_length, 2 * math.pi, rel_tol=1e-9)
                for (lo, hi), lg in zip(kr, legs))
-    parts.append("curvature limits |kappa| <= 2π/l (the closed circle)" if full
+    parts.append("curvature limits |kappa| ≤ 2π/l (the closed circle)" if full
                  else "curvature limits " + "; ".join(f"[{lo:.4g}, {hi:.4g}] 1/m" for lo, hi in kr))
     if any(lg.stroke_limits for lg in legs):
         parts.append("stroke limits " + "; ".join(_or_none(lg.stroke_limits, lambda s: _range_mm(*s), "none")
