@@ -2,8 +2,11 @@
 
 Each subcommand parses its arguments and calls one library function; all
 the work (and every claim) lives in ``symbolic``, ``certify`` and
-``regions``.  A user error (bad file, bad option) is one line on stderr and
-exit status 2, never a traceback.
+``regions``.  A user error (bad file, bad option, bad number, an output
+path that cannot be written) is one line on stderr and exit status 2, never
+a traceback, and is found before any long work starts.  Exit status 1: the
+checker rejected a map (``verify``, ``report``, ``export --verify``);
+``query`` answers with 0 (in the home aspect), 3 (not) or 4 (undecided).
 """
 
 from __future__ import annotations
@@ -112,10 +115,11 @@ def _output(path, flag, suffixes=None, inputs=(), others=()):
         raise UserError(f"{flag} {path}: expected a file to write, got a directory")
     if p.exists() and not p.is_file():
         raise UserError(f"{flag} {path}: expected a regular file to write, got a device or other special file")
-    for other in [*inputs, *others]:
+    for other in inputs:
         if other is not None and p.exists() and Path(other).exists() and os.path.samefile(p, other):
-            raise UserError(f"{flag} {path}: expected a new file, not {other} (it is read or written by this command)")
-        if other is not None and others and other in others and os.path.abspath(other) == os.path.abspath(p):
+            raise UserError(f"{flag} {path}: expected a new file, not the input {other}")
+    for other in others:
+        if other is not None and os.path.abspath(other) == os.path.abspath(p):
             raise UserError(f"{flag} {path}: expected a file of its own, not the same as another output")
     folder = p.parent
     if not folder.is_dir():
