@@ -295,3 +295,42 @@ def test_files_written_honour_the_umask(capsys, tmp_path, umask):
     assert written == ["l.csv", "m.json", "m.npz", "r.html", "r.pdf", "s.svg", "z.json"]
     for p in tmp_path.iterdir():
         assert stat.S_IMODE(p.stat().st_mode) == 0o666 & ~umask, p.name
+
+
+# -- progress on a terminal --------------------------------------------------------------------------
+
+class _Terminal:
+    def __init__(self):
+        self.text = ""
+
+    def write(self, s):
+        self.text += s
+
+    def flush(self):
+        pass
+
+    def isatty(self):
+        return True
+
+
+def test_the_run_bar_has_no_stray_comma_and_is_silent_off_a_terminal():
+    from pcr_certify.progress import leaf_bar, progress_bar
+
+    class Work:
+        boxes, done, nodes = 5, {0: ([], 3)}, [object(), object()]
+
+        def volume_done(self):
+            from fractions import Fraction
+
+            return Fraction(1, 2)                      # what certify.distribute.Work gives: exact
+
+    term = _Terminal()
+    with progress_bar(stream=term, label="3-RFR") as progress:
+        progress(Work())
+    last = term.text.replace("\r", "\n").strip().splitlines()[-1]
+    assert "50%" in last and "| 1/2 subtrees, 8 boxes [" in last and "|," not in last and ", ," not in last
+    quiet = _Terminal()
+    quiet.isatty = lambda: False
+    with progress_bar(stream=quiet) as progress, leaf_bar(3, "verifying", stream=quiet) as bar:
+        assert progress is None and bar is None
+    assert quiet.text == ""
