@@ -90,18 +90,39 @@ def chromium() -> str:
     pytest.skip("headless Chromium not found: install Debian's 'chromium' (.ci/run does so where it can)")
 
 
+def browser(args, profile, timeout=120) -> str:
+    """Run headless Chromium once, in a fresh profile and a process group of its own, and return its stdout.
+
+    The whole group is ended afterwards, so no helper process outlives the call (or holds the profile).
+    """
+    import os
+    import signal
+
+    proc = subprocess.Popen([chromium(), *BROWSER_FLAGS, f"--user-data-dir={profile}", *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.DEVNULL, text=True, start_new_session=True)
+    try:
+        out, _ = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        out = ""
+    finally:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        proc.wait()
+    return out
+
+
 def in_browser(report, tmp_path, width=1280, height=800) -> dict:
-    """What the probe saw of ``report`` on a window of that size (and a screenshot beside it)."""
-    exe = chromium()
+    """What the probe saw of ``report`` on a window of that size (and a screenshot beside it, to look at)."""
     page = tmp_path / f"probe-{report.name}"
     page.write_text(report.read_text(encoding="utf-8").replace("</body>", PROBE + "</body>"), encoding="utf-8")
-    common = [exe, *BROWSER_FLAGS, f"--user-data-dir={tmp_path / 'profile'}", f"--window-size={width},{height}",
-              "--virtual-time-budget=15000"]
-    dom = subprocess.run([*common, "--dump-dom", page.as_uri()], capture_output=True, text=True, timeout=180).stdout
+    window = [f"--window-size={width},{height}", "--virtual-time-budget=15000"]
+    dom = browser([*window, "--dump-dom", page.as_uri()], tmp_path / f"profile-{report.stem}-dom")
     found = re.search(r'<pre id="probe">(.*?)</pre>', dom, re.S)
     assert found, "the probe did not run: " + dom[-500:]
-    subprocess.run([*common, f"--screenshot={tmp_path / (report.stem + '.png')}", report.as_uri()],
-                   capture_output=True, timeout=180)
+    browser([*window, f"--screenshot={tmp_path / (report.stem + '.png')}", report.as_uri()],
+            tmp_path / f"profile-{report.stem}-shot", timeout=60)
     return json.loads(html.unescape(found.group(1)))
 
 
