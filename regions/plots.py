@@ -40,6 +40,7 @@ from pcr_certify.symbolic.postures import home_postures, leg_roots
 from pcr_certify.symbolic.robot import Robot
 
 from .export import write_file
+from .summary import mm
 
 __all__ = ["STATUS_KEYS", "COLOURS", "LABELS", "SEVERITY", "MAX_3D_BOXES", "OKABE_ITO", "leaf_status",
            "leaves_in_slice", "union_outline", "slice_figure", "posture_count", "posture_count_figure",
@@ -270,18 +271,21 @@ def slice_figure(m, phi: float, mode=None, aspect=None, zones=None, title=None) 
 
 
 def _draw_zones(ax, zones: dict, phi: float, handles: list) -> list:
-    """The proven disc (solid), its upper bound (dashed) and the proven box; returns their extents."""
+    """The proven disc (solid), its upper bound (dashed) and the proven box; returns their extents.
+
+    Legends print a proven lower bound rounded down and an upper bound rounded up.
+    """
     extents = []
     disc = zones.get("disc")
     if disc is not None and abs(float(disc.get("phi", phi)) - phi) <= 1e-12 * (1 + abs(phi)):
         cx, cy = (float(v) for v in disc["centre"])
-        radii = [("lower", float(disc["lower"]), "-", "proven free disc")]
+        radii = [("lower", float(disc["lower"]), "-", "proven free disc, r ≥", "down")]
         if disc.get("upper") is not None:
-            radii.append(("upper", float(disc["upper"]), "--", "a singularity within"))
-        for name, r, style, label in radii:
+            radii.append(("upper", float(disc["upper"]), "--", "a singularity within r ≤", "up"))
+        for name, r, style, label, rounding in radii:
             ax.add_patch(Circle((cx, cy), r, fill=False, edgecolor="black", linestyle=style, linewidth=1.5,
                                 zorder=4, gid=f"zone-disc-{name}"))
-            handles.append(Line2D([], [], color="black", linestyle=style, label=f"{label}, r = {r * 1e3:.4g} mm"))
+            handles.append(Line2D([], [], color="black", linestyle=style, label=f"{label} {mm(r, rounding)}"))
             extents.append((cx - r, cx + r, cy - r, cy + r))
     box = zones.get("box")
     if box is not None:
@@ -291,7 +295,7 @@ def _draw_zones(ax, zones: dict, phi: float, handles: list) -> list:
             ax.add_patch(Rectangle((cx - hx, cy - hy), 2 * hx, 2 * hy, fill=False, edgecolor="black",
                                    linestyle="-.", linewidth=1.5, zorder=4, gid="zone-box"))
             handles.append(Line2D([], [], color="black", linestyle="-.",
-                                  label=f"proven free box, ±{hx * 1e3:.3g} × ±{hy * 1e3:.3g} mm"))
+                                  label=f"proven free box, ±{mm(hx, 'down')} × ±{mm(hy, 'down')}"))
             extents.append((cx - hx, cx + hx, cy - hy, cy + hy))
     return extents
 

@@ -620,3 +620,12 @@ def test_pictures_never_load_pyplot():
             "assert 'matplotlib.pyplot' not in sys.modules")
     subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)
 
+
+
+def test_zone_legends_never_print_more_than_the_proof():
+    """A lower bound is printed rounded down, an upper bound rounded up (4 significant digits, in mm)."""
+    m = strip_map(("regular+",))
+    zones = {"disc": {"centre": (0.5, 0.5), "phi": 0.0, "lower": 0.0265757420989, "upper": 0.0290221}}
+    labels = legend_labels(plots.slice_figure(m, 0.0, zones=zones))
+    assert "proven free disc, r ≥ 26.57 mm" in labels           # 26.5757... down, not 26.58
+    assert "a singularity within r ≤ 29.03 mm" in labels        # 29.0221 up, not 29.02
