@@ -840,6 +840,10 @@ def _string(buf, offsets, i) -> str:
     return bytes(buf[offsets[i]:offsets[i + 1]]).decode()
 
 
+_FLOAT_ARRAYS = frozenset({"legbox_lo", "legbox_hi", "cell_k", "cell_hull", "cell_cuts", "witness_pose", "witness_cuts",
+                           "piece_hulls", "piece_roots", "point_pose", "point_roots"})
+
+
 def stream_npz(path):
     """(head, leaves) of a map in the columnar form; the records are rebuilt and checked as from JSON lines."""
     path = Path(path)
@@ -850,15 +854,33 @@ def stream_npz(path):
         raise MapError(path, "(file)", f"a readable .npz map ({type(exc).__name__})") from None
     except Exception as exc:       # a damaged zip
         raise MapError(path, "(file)", f"a readable .npz map ({type(exc).__name__})") from None
-    try:
-        head = read_head(_json(bytes(a["head"]), path, "head"), path)
-    except KeyError:
-        raise MapError(path, "head", "the map's head (the array is missing)") from None
+    if "head" not in a:
+        raise MapError(path, "head", "the map's head (the array is missing)")
+    if a["head"].dtype != np.uint8 or a["head"].ndim != 1:     # bytes() of a 0-d integer array allocates that many
+        raise MapError(path, "head", f"the map's head as JSON bytes (a 1-D uint8 array), got {a['head'].dtype} "
+                       f"of shape {a['head'].shape}")
+    head = read_head(_json(a["head"].tobytes(), path, "head"), path)
+
+    checked: set = set()
 
     def get(key):
         if key not in a:
             raise MapError(path, key, "an array of the map (it is missing)")
-        return a[key]
+        v = a[key]
+        if key in checked:
+            return v
+        floats = key in _FLOAT_ARRAYS      # int() of a float column's inf, of a complex, ... is no integer
+        if v.dtype.kind not in ("f" if floats else "iu"):
+            raise MapError(path, key, f"an array of {'floats' if floats else 'integers'}, got {v.dtype}")
+        if key.endswith("_offsets"):       # else a negative or decreasing offset reads other rows' values
+            n = _OFFSETS_INTO.get(key, lambda: len(get(key[:-len("_offsets")])))()
+            if v.ndim != 1 or not len(v) or v[0] != 0 or v[-1] != n or np.any(np.diff(v) < 0):
+                raise MapError(path, key, f"offsets from 0 to {n}, never decreasing")
+        checked.add(key)
+        return v
+
+    _OFFSETS_INTO = {"proof_pieces_offsets": lambda: len(get("piece_path_offsets")) - 1,
+                     "leaf_modes_offsets": lambda: len(get("mode_status"))}
 
     def f(v):
         v = float(v)
@@ -901,7 +923,7 @@ def stream_npz(path):
                    int(get("proof_precision")[n]), pieces]
         lp, lpo, mo = get("leaf_path"), get("leaf_path_offsets"), get("leaf_modes_offsets")
         status, msign, mproof = get("mode_status"), get("mode_sign"), get("mode_proof")
-        postures = a.get("mode_postures")
+        postures = get("mode_postures") if "mode_postures" in a else None
         pm, ppose, psign, proots = get("point_mode"), get("point_pose"), get("point_sign"), get("point_roots")
         points: dict = {}
         for n in range(len(pm)):
