@@ -553,7 +553,7 @@ class _Reader:
     def record(self, r, n: int):
         """One record (a list with a tag); returns a Leaf for leaf records, None otherwise."""
         key = f"record {n}"
-        if not isinstance(r, list) or not r or r[0] not in TAGS:
+        if not isinstance(r, list) or not r or not isinstance(r[0], str) or r[0] not in TAGS:   # a list is unhashable
             raise MapError(self.path, key, f"a record [tag, ...] with a tag in {''.join(TAGS)}, got {_show(r)}")
         tag = r[0]
         if tag == "F":

@@ -1145,6 +1145,7 @@ def _v1_map(head, records):
 
 HOSTILE_MAPS = {   # name: (map, edit of (head, records), verify's exit status, query's) -- what it did before, in a comment
     # JSON lines
+    "a record tagged with a list": ("frr", lambda h, r: _first(r, "B").__setitem__(0, ["B"]), 2, 2),   # TypeError
     # held before, kept: v1 maps, rows out of order, huge and non-finite numbers
     "a duplicated leaf": ("frr", lambda h, r: r.append(_first(r, "F")), 2, 0),   # (the message said 'truncated')
     "a v1 map": ("frr", _v1_map, 2, 2),
