@@ -236,7 +236,7 @@ def robot_from_map(doc: dict, path="<map>") -> Robot:
                                          entry.get("tolerances"), path, where))
     home = _table(doc.get("home"), path, "robot.home")
     curvatures = home.get("curvatures")
-    name = doc.get("name") or ""
+    name = "" if doc.get("name") is None else doc["name"]
     if not isinstance(name, str):
         raise MapError(path, "robot.name", f"a string, got {_show(name)}")
     return Robot(word, tuple(legs), pose(home.get("pose"), path, "robot.home.pose"),
@@ -514,9 +514,9 @@ def read_head(doc, path) -> MapHead:
     if selection is not None:
         settings["postures"] = [list(postures_index(p, path, f"settings.postures[{n}]"))
                                 for n, p in enumerate(_array(selection, path, "settings.postures"))]
-    if settings.get("type2_only") not in (None, True, False):
+    if not (settings.get("type2_only") is None or isinstance(settings["type2_only"], bool)):   # 1 == True
         raise MapError(path, "settings.type2_only", "true, false or null")
-    run = doc.get("run") or {}
+    run = {} if doc.get("run") is None else doc["run"]
     partial = doc.get("partial")
     if partial is not None:
         partial = _table(partial, path, "partial")
@@ -709,7 +709,9 @@ def stream_map(path) -> tuple[MapHead, "object"]:
         fh.close()                       # one JSON document over many lines: a /1 map, or not ours
         raise _schema_error(path, _sniff_schema(path))
     head = read_head(_json(first, path, "(head)"), path)
-    counts = head.raw.get("counts") or {}
+    counts = {} if head.raw.get("counts") is None else _table(head.raw["counts"], path, "counts")
+    if counts.get("leaves") is not None:
+        integer(counts["leaves"], path, "counts.leaves", 0)
 
     def leaves():
         reader = _Reader(head)
@@ -722,7 +724,8 @@ def stream_map(path) -> tuple[MapHead, "object"]:
                     yield leaf
         expected = counts.get("leaves")
         if isinstance(expected, int) and reader.n_leaves != expected:
-            raise MapError(path, "(file)", f"{expected} leaves, found {reader.n_leaves} (the file is truncated)")
+            raise MapError(path, "(file)", f"{expected} leaves, found {reader.n_leaves} (the file is "
+                           + ("truncated)" if reader.n_leaves < expected else "not the one its head counts)"))
     return head, leaves()
 
 

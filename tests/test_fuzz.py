@@ -1146,6 +1146,11 @@ def _v1_map(head, records):
 HOSTILE_MAPS = {   # name: (map, edit of (head, records), verify's exit status, query's) -- what it did before, in a comment
     # JSON lines
     "a record tagged with a list": ("frr", lambda h, r: _first(r, "B").__setitem__(0, ["B"]), 2, 2),   # TypeError
+    "counts a list": ("frr", _set_head("counts", [1]), 2, 2),                  # AttributeError at the end of verify
+    "counts.leaves true": ("frr", _set_head("counts", "leaves", True), 2, 2),  # 'expected True leaves', at the end
+    "type2_only 1": ("frr", _set_head("settings", "type2_only", 1), 2, 2),     # read as true: REJECTED
+    "run 0": ("frr", _set_head("run", 0), 2, 2),                               # read as {}: verified
+    "robot name false": ("frr", _set_head("robot", "name", False), 2, 2),      # read as '': verified
     # held before, kept: v1 maps, rows out of order, huge and non-finite numbers
     "a duplicated leaf": ("frr", lambda h, r: r.append(_first(r, "F")), 2, 0),   # (the message said 'truncated')
     "a v1 map": ("frr", _v1_map, 2, 2),
