@@ -496,6 +496,12 @@ def read_head(doc, path) -> MapHead:
     """The head record, typed (MapError otherwise)."""
     if not isinstance(doc, dict) or doc.get("schema") != SCHEMA:
         raise _schema_error(path, doc.get("schema") if isinstance(doc, dict) else None)
+    try:            # JSON may escape a lone surrogate (\ud800), which no UTF-8 report, picture or terminal can hold
+        json.dumps(doc, ensure_ascii=False).encode()
+    except UnicodeEncodeError:
+        raise MapError(path, "(head)", "text in valid Unicode (it holds a lone surrogate, such as \\ud800)") from None
+    except RecursionError:
+        raise MapError(path, "(head)", "JSON nested less deeply") from None
     for key in ("engine", "settings", "robot", "X0"):
         if key not in doc:
             raise MapError(path, key, "a value (the key is missing)")

@@ -1151,6 +1151,9 @@ HOSTILE_MAPS = {   # name: (map, edit of (head, records), verify's exit status, 
     "type2_only 1": ("frr", _set_head("settings", "type2_only", 1), 2, 2),     # read as true: REJECTED
     "run 0": ("frr", _set_head("run", 0), 2, 2),                               # read as {}: verified
     "robot name false": ("frr", _set_head("robot", "name", False), 2, 2),      # read as '': verified
+    "a lone surrogate in the robot's name": ("pfr", _set_head("robot", "name", "\ud800"), 2, 2),  # report:
+    # UnicodeEncodeError writing the HTML; plot: TypeError in matplotlib's text layout
+    "a lone surrogate in a settings key": ("pfr", _set_head("settings", "\udfff", 1), 2, 2),    # report: the same
     # held before, kept: v1 maps, rows out of order, huge and non-finite numbers
     "a duplicated leaf": ("frr", lambda h, r: r.append(_first(r, "F")), 2, 0),   # (the message said 'truncated')
     "a v1 map": ("frr", _v1_map, 2, 2),
