@@ -1250,3 +1250,39 @@ def test_hostile_npz_cases(maps, name, tmp_path, capsys, monkeypatch):
     code, _, err = run_cli(capsys, ["query", path, "--pose", *case.pose])
     assert code == query_code, err
     check_map_file(case, path, capsys, pictures=True, monkeypatch=monkeypatch)
+
+
+# -- well-formed maps that the checker accepts though they claim too much: for the lead -----------
+#
+# Both are in the checker's logic (regions/verify.py: check_tiling and verify_leaves), which this file's owner
+# may not change; they are reported, and marked strict xfail so that the fix shows here.
+
+def _leaf_line(records, path):
+    return next(r for r in records if r[0] == "F" and r[1] == path)
+
+
+@pytest.mark.xfail(strict=True, reason="check_tiling compares paths, and 'bca' and 'cba' cut the same box: "
+                   "a leaf may be listed twice under two paths while another part of X0 is in no leaf")
+def test_a_leaf_twice_under_two_paths_is_rejected(maps, tmp_path, capsys):
+    case = maps["rfr-type2"]
+    head, records = copy.deepcopy(case.head), copy.deepcopy(case.records)
+    twin = copy.deepcopy(_leaf_line(records, "cba"))
+    twin[1] = "bca"                      # x, y, phi cut in another order: the same box
+    records[records.index(_leaf_line(records, "Cba"))] = twin     # ... in place of a regular leaf
+    path = write_json_map(tmp_path, head, records)
+    assert float_contradiction(load_map(path)) == "leaves 'cba' and 'bca' overlap"
+    code, _, err = run_cli(capsys, ["verify", path, "--workers", "1"])
+    assert code == 1, "verified a map that lists one box twice and leaves 1/8 of X0 out"
+
+
+@pytest.mark.xfail(strict=True, reason="verify_leaves skips check_tiling for a partial map (a checkpoint), "
+                   "so its leaves may overlap; and verify does not say the map is partial")
+def test_a_partial_map_with_a_leaf_twice_is_rejected(maps, tmp_path, capsys):
+    case = maps["rfr-type2"]
+    head, records = copy.deepcopy(case.head), copy.deepcopy(case.records)
+    head["partial"] = {"frontier": [""], "done": []}
+    head["counts"]["leaves"] += 1
+    records.append(copy.deepcopy(_leaf_line(records, "cba")))
+    path = write_json_map(tmp_path, head, records)
+    code, _, err = run_cli(capsys, ["verify", path, "--workers", "1"])
+    assert code == 1, "verified a partial map that lists one leaf twice"
