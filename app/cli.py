@@ -559,8 +559,9 @@ def cmd_verify(args) -> int:
     if args.json:
         print(json.dumps({"map": args.map, "verified": True, "error": None, **report}, indent=1))
         return 0
+    partial = " (a checkpoint: its leaves are disjoint but cover only part of X0)" if report["partial"] else ""
     print(f"{args.map}: verified: {report['leaves']} leaves of {report['design']}, every claim re-proven at "
-          f"{report['precision']} bits")
+          f"{report['precision']} bits{partial}")
     return 0
 
 

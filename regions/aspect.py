@@ -198,7 +198,8 @@ def aspect_from(leaves: list[Leaf], root: Box, start: int, postures, index: Face
             if status == "regular":
                 if mode.sign != sign:
                     raise ValueError(f"det J changes sign across a face between regular leaves "
-                                     f"{leaves[n].box.path!r} and {leaves[m].box.path!r}: the map is wrong")
+                                     f"{leaves[n].box.path!r} and {leaves[m].box.path!r}: expected one sign across the face "
+                                     "(det J cannot vanish there): the map is wrong, run verify")
                 members[m] = nxt
                 boundary.pop(m, None)
                 queue.append(m)
@@ -401,7 +402,8 @@ def _grow(leaves, index, start: int, postures, sgn):
             if status == Status.REGULAR:
                 if mode.sign != sgn:
                     raise ValueError(f"det J changes sign across a face between regular leaves "
-                                     f"{leaves[n].box.path!r} and {leaves[m].box.path!r}: the map is wrong")
+                                     f"{leaves[n].box.path!r} and {leaves[m].box.path!r}: expected one sign across the face "
+                                     "(det J cannot vanish there): the map is wrong, run verify")
                 members[(m, nxt)] = None
                 queue.append((m, nxt))
             else:

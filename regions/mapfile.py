@@ -237,7 +237,7 @@ def robot_from_map(doc: dict, path="<map>") -> Robot:
                                          entry.get("tolerances"), path, where))
     home = _table(doc.get("home"), path, "robot.home")
     curvatures = home.get("curvatures")
-    name = doc.get("name") or ""
+    name = "" if doc.get("name") is None else doc["name"]
     if not isinstance(name, str):
         raise MapError(path, "robot.name", f"a string, got {_show(name)}")
     return Robot(word, tuple(legs), pose(home.get("pose"), path, "robot.home.pose"),
@@ -497,6 +497,12 @@ def read_head(doc, path) -> MapHead:
     """The head record, typed (MapError otherwise)."""
     if not isinstance(doc, dict) or doc.get("schema") != SCHEMA:
         raise _schema_error(path, doc.get("schema") if isinstance(doc, dict) else None)
+    try:            # JSON may escape a lone surrogate (\ud800), which no UTF-8 report, picture or terminal can hold
+        json.dumps(doc, ensure_ascii=False).encode()
+    except UnicodeEncodeError:
+        raise MapError(path, "(head)", "text in valid Unicode (it holds a lone surrogate, such as \\ud800)") from None
+    except RecursionError:
+        raise MapError(path, "(head)", "JSON nested less deeply") from None
     for key in ("engine", "settings", "robot", "X0"):
         if key not in doc:
             raise MapError(path, key, "a value (the key is missing)")
@@ -515,9 +521,9 @@ def read_head(doc, path) -> MapHead:
     if selection is not None:
         settings["postures"] = [list(postures_index(p, path, f"settings.postures[{n}]"))
                                 for n, p in enumerate(_array(selection, path, "settings.postures"))]
-    if settings.get("type2_only") not in (None, True, False):
+    if not (settings.get("type2_only") is None or isinstance(settings["type2_only"], bool)):   # 1 == True
         raise MapError(path, "settings.type2_only", "true, false or null")
-    run = doc.get("run") or {}
+    run = {} if doc.get("run") is None else doc["run"]
     partial = doc.get("partial")
     if partial is not None:
         partial = _table(partial, path, "partial")
@@ -554,7 +560,7 @@ class _Reader:
     def record(self, r, n: int):
         """One record (a list with a tag); returns a Leaf for leaf records, None otherwise."""
         key = f"record {n}"
-        if not isinstance(r, list) or not r or r[0] not in TAGS:
+        if not isinstance(r, list) or not r or not isinstance(r[0], str) or r[0] not in TAGS:   # a list is unhashable
             raise MapError(self.path, key, f"a record [tag, ...] with a tag in {''.join(TAGS)}, got {_show(r)}")
         tag = r[0]
         if tag == "F":
@@ -710,7 +716,9 @@ def stream_map(path) -> tuple[MapHead, "object"]:
         fh.close()                       # one JSON document over many lines: a /1 map, or not ours
         raise _schema_error(path, _sniff_schema(path))
     head = read_head(_json(first, path, "(head)"), path)
-    counts = head.raw.get("counts") or {}
+    counts = {} if head.raw.get("counts") is None else _table(head.raw["counts"], path, "counts")
+    if counts.get("leaves") is not None:
+        integer(counts["leaves"], path, "counts.leaves", 0)
 
     def leaves():
         reader = _Reader(head)
@@ -723,7 +731,8 @@ def stream_map(path) -> tuple[MapHead, "object"]:
                     yield leaf
         expected = counts.get("leaves")
         if isinstance(expected, int) and reader.n_leaves != expected:
-            raise MapError(path, "(file)", f"{expected} leaves, found {reader.n_leaves} (the file is truncated)")
+            raise MapError(path, "(file)", f"{expected} leaves, found {reader.n_leaves} (the file is "
+                           + ("truncated)" if reader.n_leaves < expected else "not the one its head counts)"))
     return head, leaves()
 
 
@@ -865,6 +874,10 @@ def _string(buf, offsets, i) -> str:
     return bytes(buf[offsets[i]:offsets[i + 1]]).decode()
 
 
+_FLOAT_ARRAYS = frozenset({"legbox_lo", "legbox_hi", "cell_k", "cell_hull", "cell_cuts", "witness_pose", "witness_cuts",
+                           "piece_hulls", "piece_roots", "point_pose", "point_roots"})
+
+
 def stream_npz(path):
     """(head, leaves) of a map in the columnar form; the records are rebuilt and checked as from JSON lines."""
     path = Path(path)
@@ -875,15 +888,33 @@ def stream_npz(path):
         raise MapError(path, "(file)", f"a readable .npz map ({type(exc).__name__})") from None
     except Exception as exc:       # a damaged zip
         raise MapError(path, "(file)", f"a readable .npz map ({type(exc).__name__})") from None
-    try:
-        head = read_head(_json(bytes(a["head"]), path, "head"), path)
-    except KeyError:
-        raise MapError(path, "head", "the map's head (the array is missing)") from None
+    if "head" not in a:
+        raise MapError(path, "head", "the map's head (the array is missing)")
+    if a["head"].dtype != np.uint8 or a["head"].ndim != 1:     # bytes() of a 0-d integer array allocates that many
+        raise MapError(path, "head", f"the map's head as JSON bytes (a 1-D uint8 array), got {a['head'].dtype} "
+                       f"of shape {a['head'].shape}")
+    head = read_head(_json(a["head"].tobytes(), path, "head"), path)
+
+    checked: set = set()
 
     def get(key):
         if key not in a:
             raise MapError(path, key, "an array of the map (it is missing)")
-        return a[key]
+        v = a[key]
+        if key in checked:
+            return v
+        floats = key in _FLOAT_ARRAYS      # int() of a float column's inf, of a complex, ... is no integer
+        if v.dtype.kind not in ("f" if floats else "iu"):
+            raise MapError(path, key, f"an array of {'floats' if floats else 'integers'}, got {v.dtype}")
+        if key.endswith("_offsets"):       # else a negative or decreasing offset reads other rows' values
+            n = _OFFSETS_INTO.get(key, lambda: len(get(key[:-len("_offsets")])))()
+            if v.ndim != 1 or not len(v) or v[0] != 0 or v[-1] != n or np.any(np.diff(v) < 0):
+                raise MapError(path, key, f"offsets from 0 to {n}, never decreasing")
+        checked.add(key)
+        return v
+
+    _OFFSETS_INTO = {"proof_pieces_offsets": lambda: len(get("piece_path_offsets")) - 1,
+                     "leaf_modes_offsets": lambda: len(get("mode_status"))}
 
     def f(v):
         v = float(v)
@@ -926,7 +957,7 @@ def stream_npz(path):
                    int(get("proof_precision")[n]), pieces]
         lp, lpo, mo = get("leaf_path"), get("leaf_path_offsets"), get("leaf_modes_offsets")
         status, msign, mproof = get("mode_status"), get("mode_sign"), get("mode_proof")
-        postures = a.get("mode_postures")
+        postures = get("mode_postures") if "mode_postures" in a else None
         pm, ppose, psign, proots = get("point_mode"), get("point_pose"), get("point_sign"), get("point_roots")
         points: dict = {}
         for n in range(len(pm)):

@@ -267,12 +267,32 @@ class _Lazy:
 
 # -- the whole map ------------------------------------------------------------------------
 
-def check_tiling(root: Box, paths, ratio: float) -> None:
-    """The leaves' bisection paths tile X0 (bounds are re-derived from the paths by the reader)."""
+def check_disjoint(paths) -> list[str]:
+    """The leaves' bisection paths name pairwise disjoint boxes of one bisection tree; the paths, sorted.
+
+    Paths are compared as nodes of one tree: a path that is a prefix of another
+    overlaps it, and two paths that part at a node must cut it along one axis
+    (``bca`` and ``cba`` cut the same box in another order, so a tree holds only
+    one of them).  Among sorted paths it is enough to look at neighbours: the
+    leaves below a node are contiguous, and every two parting there sit beside
+    one another across the boundary of their sub-blocks.
+    """
     paths = sorted(paths)
     for a, b in zip(paths, paths[1:]):
         if b.startswith(a):
             raise VerifyError(f"leaf {b!r}", f"overlaps leaf {a!r}")
+        n = next(i for i, (x, y) in enumerate(zip(a, b)) if x != y)
+        if a[n].lower() != b[n].lower():
+            axis = {"a": "x", "b": "y", "c": "phi"}
+            raise VerifyError(f"leaf {b!r}", f"cuts box {b[:n]!r} along {axis[b[n].lower()]} where leaf {a!r} cuts it "
+                              f"along {axis[a[n].lower()]}: expected the leaves of one bisection of X0 (they may "
+                              "overlap)")
+    return paths
+
+
+def check_tiling(root: Box, paths, ratio: float) -> None:
+    """The leaves' bisection paths tile X0 (bounds are re-derived from the paths by the reader)."""
+    paths = check_disjoint(paths)
     total = sum((Fraction(1, 2 ** len(p)) for p in paths), Fraction(0))
     if total != 1:
         known = set(paths)
@@ -355,9 +375,11 @@ def verify_leaves(spec: CheckerSpec, leaves, executor=None, progress=None, parti
     if failures:
         _, where, why = min(failures)
         raise VerifyError(where, why)
-    if not partial:
+    if partial:                         # a checkpoint covers part of X0, but never a box twice
+        check_disjoint(paths)
+    else:
         check_tiling(spec.root, paths, spec.split_ratio)
-    return {"leaves": n_leaves, "precision": bits, "design": spec.robot.design_name}
+    return {"leaves": n_leaves, "precision": bits, "design": spec.robot.design_name, "partial": bool(partial)}
 
 
 def verify_stream(head, leaves, path="<map>", progress=None, executor=None) -> dict:
