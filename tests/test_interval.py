@@ -70,10 +70,12 @@ def test_midpoint_is_strictly_inside(a, b):
 
 @given(small, st.floats(0, 4))
 def test_sqr_contains_every_square_and_no_negative(c, r):
-    X = ball(c - r, c + r)
+    lo, hi = c - r, c + r
+    X = ball(lo, hi)
     S = ARB.sqr(X)
     for t in (0.0, 0.25, 0.5, 0.75, 1.0):
-        x = c - r + 2 * r * t
+        # the sample itself clamped into [lo, hi]: lo + 2 r t rounds past hi when r is below an ulp of c
+        x = min(max(lo + (hi - lo) * t, lo), hi)
         assert S.contains(arb(x) * arb(x))
     if X.contains(0) and not X.is_exact():
         # the dependency a plain X * X loses: the square is not negative, but for the rounding of the
