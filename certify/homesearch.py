@@ -110,13 +110,16 @@ def _mode_cells(leaf: Leaf, postures):
     return [open_cells(leg)[j] for leg, j in zip(leaf.legs, postures)]
 
 
-def grow_home_aspect(problem, root: Box, eps, home_pose, home_curvatures, coarse=COARSE_FRACTION):
+def grow_home_aspect(problem, root: Box, eps, home_pose, home_curvatures, coarse=COARSE_FRACTION, relevant=None):
     """The leaves of X0 with the home aspect grown to resolution ``eps`` (see the module docstring).
 
     ``problem``: a ``certify.engine.ModeProblem``; ``home_curvatures``: one curvature per leg, the home
     posture's root at the home pose (floats: they only pick the cells, which are proven).
+    ``relevant(box)``: where the aspect's edge is worth resolving (default everywhere); a tile for which
+    it is false is never cut for the aspect's sake (a zone search resolves only what its zone meets).
     Returns (leaves in tree order, the number of boxes examined).
     """
+    relevant = relevant or (lambda box: True)
     depths = depths_for(root, eps)
     coarse_depths = tuple(min(c, d) for c, d in zip(depths_for(root, tuple(w * coarse for w in root.widths)), depths))
     tiles: dict[str, _Tile] = {}
@@ -192,7 +195,8 @@ def grow_home_aspect(problem, root: Box, eps, home_pose, home_curvatures, coarse
             if mode is not None and mode.status == Status.REGULAR:
                 members[other] = _mode_cells(tile.leaf, mode.postures)
                 queue.append(other)
-            elif tile.split is not None and not tile.finest and _worth_cutting(tile.leaf, mode):
+            elif tile.split is not None and not tile.finest and _worth_cutting(tile.leaf, mode) \
+                    and relevant(tile.leaf.box):
                 cut(other)
                 queue.appendleft(path)            # look again at this member's new neighbours
                 break

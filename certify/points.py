@@ -14,12 +14,12 @@ from pcr_certify.symbolic.numeric import SCALAR
 from pcr_certify.symbolic.robot import Robot
 
 from .box import SPLIT_RATIO, Box
-from .data import Cell, CellKind, RootCount
+from .data import Cell, CellKind, PointProof, RootCount
 from .interval import precision
 from .kernel import Kernel
 from .legs import LegCertifier
 
-__all__ = ["det_sign_at", "float_det_at", "root_count_at", "roots_at"]
+__all__ = ["det_sign_at", "det_point_proof", "float_det_at", "root_count_at", "roots_at"]
 
 
 @lru_cache(maxsize=16)
@@ -39,19 +39,29 @@ def roots_at(robot: Robot, cells, pose, bits: int = 53) -> tuple[tuple[float, fl
         return tuple(_legs(robot)[i][0].root_at(pose, c) for i, c in enumerate(cells))
 
 
-def det_sign_at(robot: Robot, cells, pose, bits: int = 53) -> int:
-    """det J's proven sign at one exact pose on the roots of the three posture cells (0: not proven).
+def det_point_proof(robot: Robot, cells, pose, bits: int = 53) -> PointProof | None:
+    """det J's proven sign at one exact pose on the roots of the three posture cells, with the root
+    enclosures the proof used (what ``certify.kernel.Kernel.point_det_sign`` re-checks); None if not proven.
 
     For designs whose det J ignores the postures, the cells may be anything (they are not used).
     """
     kernel, certifiers = _kernel(robot)
+    pose = tuple(pose)
     with precision(bits):
         if kernel.pose_only:
-            return kernel.point_det_sign(tuple(pose))
+            s = kernel.point_det_sign(pose)
+            return PointProof(pose, s) if s else None
         if any(c is None or c.kind != CellKind.POSTURE for c in cells):
-            return 0
+            return None
         roots = tuple(leg.root_at(pose, c) for leg, c in zip(certifiers, cells))
-        return kernel.point_det_sign(tuple(pose), cells, roots)
+        s = kernel.point_det_sign(pose, cells, roots)
+        return PointProof(pose, s, roots) if s else None
+
+
+def det_sign_at(robot: Robot, cells, pose, bits: int = 53) -> int:
+    """det J's proven sign at one exact pose on the roots of the three posture cells (0: not proven)."""
+    proof = det_point_proof(robot, cells, pose, bits)
+    return 0 if proof is None else proof.sign
 
 
 def float_det_at(robot: Robot, cells, pose) -> float:

@@ -21,7 +21,7 @@ Z(s), which is convex, so the segment between them is inside too:
   vanishes between them;
 * type I: a pose on the face shared with the aspect and a pose of the
   leaf where the followed posture's fold cell is proven root-free; the
-  posture folds between them (``_fold_walls`` gives the argument).
+  posture folds between them (``fold_walls`` gives the argument).
 
 s_hi is the least such s, rounded up.
 The poses are chosen by floats and proven with Arb
@@ -38,11 +38,10 @@ from itertools import product
 
 from pcr_certify.certify.box import Box
 from pcr_certify.certify.data import Cell, Leaf, open_cells
-from pcr_certify.certify.points import det_sign_at, float_det_at, root_count_at
 
 from .aspect import Aspect
 
-__all__ = ["Zone", "disc_zone", "box_zone", "orientation_zone", "zones"]
+__all__ = ["Zone", "disc_zone", "box_zone", "orientation_zone", "zone_about", "zones", "fold_walls"]
 
 GRID = 5     # candidate witness poses per axis inside a boundary leaf
 
@@ -54,6 +53,7 @@ class Zone:
     upper: float | None                 # proven: Z(upper) holds a singular pose of it (None: none found)
     witness: tuple | None = None        # the two poses of opposite det J sign behind ``upper``
     detail: dict = field(default_factory=dict)
+    certificate: dict | None = None     # what proves ``upper``, for the zone checker (``regions.zonecheck``)
 
     def as_json(self) -> dict:
         return {"kind": self.kind, "lower": self.lower, "upper": self.upper,
@@ -93,6 +93,10 @@ class _Witnesses:
     """Arb proofs of det J's sign at poses of boundary leaves, along the followed mode's postures."""
 
     def __init__(self, robot, leaves: list[Leaf], precision: int):
+        # the proofs at single poses: only the upper bounds need them
+        from pcr_certify.certify import points
+
+        self.points = points
         self.robot = robot
         self.leaves = leaves
         self.bits = precision
@@ -104,12 +108,12 @@ class _Witnesses:
         return [open_cells(lf.legs[i])[j] for i, j in enumerate(postures)]
 
     def pair(self, n: int, postures, candidates) -> tuple | None:
-        """Two of the candidate poses with det J proven > 0 and < 0, or None."""
+        """Point proofs (``PointProof``) at two of the candidate poses, det J > 0 and < 0, or None."""
         cells = self.cells(n, postures)
         values = []
         for p in candidates:
             try:
-                values.append((float_det_at(self.robot, cells, p), p))
+                values.append((self.points.float_det_at(self.robot, cells, p), p))
             except (ValueError, ZeroDivisionError, FloatingPointError):
                 continue
         if not values:
@@ -117,17 +121,19 @@ class _Witnesses:
         hi, lo = max(values), min(values)
         if not hi[0] > 0 > lo[0]:
             return None
-        if det_sign_at(self.robot, cells, hi[1], self.bits) == 1 and det_sign_at(self.robot, cells, lo[1], self.bits) == -1:
-            return hi[1], lo[1]
+        plus = self.points.det_point_proof(self.robot, cells, hi[1], self.bits)
+        minus = self.points.det_point_proof(self.robot, cells, lo[1], self.bits)
+        if plus is not None and minus is not None and plus.sign == 1 and minus.sign == -1:
+            return plus, minus
         return None
 
-    def no_root_at(self, leg: int, cell: Cell, pose) -> bool:
-        """Arb proves that g of the leg has no root in the cell at this pose."""
-        count = root_count_at(self.robot, leg, cell, pose, self.bits)
-        return count is not None and count.count == 0
+    def no_root_at(self, leg: int, cell: Cell, pose):
+        """Arb's proof that g of the leg has no root in the cell at this pose (a ``RootCount``), or None."""
+        count = self.points.root_count_at(self.robot, leg, cell, pose, self.bits)
+        return count if count is not None and count.count == 0 else None
 
 
-def _fold_walls(aspect: Aspect, leaves: list[Leaf]):
+def fold_walls(aspect: Aspect, leaves: list[Leaf]):
     """(boundary leaf, its fold cell, the leg, the face shared with the aspect) where the followed posture
     runs into a proven fold.
 
@@ -165,17 +171,19 @@ def _fold_bound(aspect, leaves, witnesses, on_zone, candidates, reach):
     """The least reach(q, p0) over fold walls: q on the shared face, p0 a pose of the boundary leaf with no
     root in the fold cell (proven), both satisfying ``on_zone`` (the zone's slice or line)."""
     best = None
-    for m, fold, leg, face in _fold_walls(aspect, leaves):
+    for m, fold, leg, face in fold_walls(aspect, leaves):
         q = on_zone(face)
         if q is None:
             continue
         stored = [tuple(w.pose) for w in (fold.witness or ()) if w.count == 0 and on_zone((w.pose, w.pose)) == tuple(w.pose)]
         # nearest first: the first pose proven root-free gives this wall's bound
         for p0 in sorted(set(stored) | set(candidates(leaves[m].box)), key=lambda p: reach(q, p)):
-            if witnesses.no_root_at(leg, fold, p0):
+            count = witnesses.no_root_at(leg, fold, p0)
+            if count is not None:
                 r = reach(q, p0)
                 if best is None or r < best[0]:
-                    best = (r, (q, p0))
+                    best = (r, (q, p0), "type1", {"kind": "type1", "leaf": leaves[m].box.path, "leg": leg,
+                                                  "cell": [fold.lo, fold.hi], "face_pose": list(q), "free": count})
                 break
     return best
 
@@ -207,10 +215,10 @@ def disc_zone(aspect: Aspect, leaves: list[Leaf], root: Box, home, witnesses: _W
                                                                                _grid(b.lo[1], b.hi[1]))])
             if pair is None:
                 continue
-            r = max(_sqrt_bounds((Fraction(p[0]) - Fraction(x0)) ** 2 + (Fraction(p[1]) - Fraction(y0)) ** 2)[1]
+            r = max(_sqrt_bounds((Fraction(p.pose[0]) - Fraction(x0)) ** 2 + (Fraction(p.pose[1]) - Fraction(y0)) ** 2)[1]
                     for p in pair)
             if best is None or r < best[0]:
-                best = (r, pair, "type2")
+                best = _type2_best(r, leaves[m], mode, pair)
 
         def on_slice(face):
             lo, hi = face
@@ -224,7 +232,7 @@ def disc_zone(aspect: Aspect, leaves: list[Leaf], root: Box, home, witnesses: _W
                            lambda b: [(x, y, phi0) for x, y in product(_grid(b.lo[0], b.hi[0]), _grid(b.lo[1], b.hi[1]))]
                            if b.lo[2] <= phi0 <= b.hi[2] else [], dist)
         if fold is not None and (best is None or fold[0] < best[0]):
-            best = (*fold, "type1")
+            best = fold
     return _zone("disc", lower, best, {"centre": [x0, y0], "phi": phi0})
 
 
@@ -245,32 +253,39 @@ def box_zone(aspect: Aspect, leaves: list[Leaf], root: Box, home, ratios=None, w
     lower = _down(min(scales))
     best = None
     for m, mode in _type2_boundary(aspect):
-        stored = next((md.witness for md in leaves[m].modes if md.postures == mode), None)
-        pair = tuple(p for p, _ in stored) if stored else None
+        stored = next((md.proof for md in leaves[m].modes if md.postures == mode and md.status == "type2"), None)
+        pair = tuple(stored) if stored else None            # the map's own proven witnesses, if the mode has them
         if pair is None and witnesses is not None:
             b = leaves[m].box
             pair = witnesses.pair(m, mode, list(product(*(_grid(lo, hi) for lo, hi in zip(b.lo, b.hi)))))
         if pair is None:
             continue
-        s = _up(max(max(abs(Fraction(p[a]) - Fraction(home[a])) / r[a] for a in range(3)) for p in pair))
+        s = _up(max(max(abs(Fraction(p.pose[a]) - Fraction(home[a])) / r[a] for a in range(3)) for p in pair))
         if best is None or s < best[0]:
-            best = (s, pair, "type2")
+            best = _type2_best(s, leaves[m], mode, pair)
     if witnesses is not None:
         fold = _fold_bound(aspect, leaves, witnesses, lambda face: _clamp(home, face),
                            lambda b: list(product(*(_grid(lo, hi) for lo, hi in zip(b.lo, b.hi)))),
                            lambda q, p: _up(max(max(abs(Fraction(v[a]) - Fraction(home[a])) / r[a] for a in range(3))
                                                 for v in (q, p))))
         if fold is not None and (best is None or fold[0] < best[0]):
-            best = (*fold, "type1")
+            best = fold
     return _zone("box", lower, best, {"centre": list(home), "ratios": list(ratios),
                                       "half_widths_lower": [_down(Fraction(lower) * q) for q in r]})
 
 
+def _type2_best(bound, leaf: Leaf, postures, pair) -> tuple:
+    """An upper bound from a type II wall: the bound, the two poses, and the certificate the checker reads."""
+    return (bound, tuple(p.pose for p in pair), "type2",
+            {"kind": "type2", "leaf": leaf.box.path, "postures": None if postures is None else list(postures),
+             "proofs": list(pair)})
+
+
 def _zone(kind: str, lower: float, best, detail: dict) -> Zone:
-    """The zone, with its upper bound and witnesses from ``best`` = (bound, witnesses, "type1" | "type2")."""
+    """The zone, with its upper bound from ``best`` = (bound, witness poses, "type1" | "type2", certificate)."""
     if best is None:
         return Zone(kind, lower, None, None, {**detail, "upper_from": None})
-    return Zone(kind, lower, best[0], best[1], {**detail, "upper_from": best[2]})
+    return Zone(kind, lower, best[0], best[1], {**detail, "upper_from": best[2]}, best[3])
 
 
 def orientation_zone(aspect: Aspect, leaves: list[Leaf], root: Box, home, witnesses=None) -> Zone:
@@ -299,9 +314,9 @@ def orientation_zone(aspect: Aspect, leaves: list[Leaf], root: Box, home, witnes
             side = 1 if b.lo[2] >= phi0 else -1 if b.hi[2] <= phi0 else 0
             if side == 0:
                 continue
-            reach = _up(max(abs(Fraction(p[2]) - Fraction(phi0)) for p in pair))
+            reach = _up(max(abs(Fraction(p.pose[2]) - Fraction(phi0)) for p in pair))
             if up[side] is None or reach < up[side][0]:
-                up[side] = (reach, pair, "type2")
+                up[side] = _type2_best(reach, leaves[m], mode, pair)
         for side in (1, -1):
             def on_line(face, side=side):
                 lo, hi = face
@@ -317,12 +332,26 @@ def orientation_zone(aspect: Aspect, leaves: list[Leaf], root: Box, home, witnes
             fold = _fold_bound(aspect, leaves, witnesses, on_line, line_points,
                                lambda q, p: _up(max(abs(Fraction(v[2]) - Fraction(phi0)) for v in (q, p))))
             if fold is not None and (up[side] is None or fold[0] < up[side][0]):
-                up[side] = (*fold, "type1")
+                up[side] = fold
     found = [u for u in up.values() if u is not None]
     return _zone("orientation", min(lo_plus, lo_minus), min(found, key=lambda u: u[0]) if found else None,
                  {"centre": [x0, y0], "phi": phi0, "minus_lower": lo_minus, "plus_lower": lo_plus,
                   "minus_upper": None if up[-1] is None else up[-1][0],
                   "plus_upper": None if up[1] is None else up[1][0]})
+
+
+def zone_about(kind: str, robot, aspect: Aspect, leaves: list[Leaf], root: Box, precision: int = 53,
+               ratios=None) -> Zone:
+    """One zone (``disc``, ``box`` or ``orientation``) about the robot's home pose, with its upper bound's proofs."""
+    w = _Witnesses(robot, leaves, precision)
+    home = robot.home_pose
+    if kind == "disc":
+        return disc_zone(aspect, leaves, root, home, w)
+    if kind == "orientation":
+        return orientation_zone(aspect, leaves, root, home, w)
+    if kind == "box":
+        return box_zone(aspect, leaves, root, home, ratios, w)
+    raise ValueError(f"expected a zone kind disc, box or orientation, got {kind!r}")
 
 
 def zones(robot, aspect: Aspect, leaves: list[Leaf], root: Box, precision: int = 53, ratios=None) -> dict:

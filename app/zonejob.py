@@ -1,0 +1,204 @@
+"""Zones to a tolerance: the largest singularity-free zone about a pose, bracketed until upper / lower - 1 <= tol.
+
+A map's zones are as sharp as its grid.  This job asks the question
+directly: it searches a box just large enough to hold the zone, resolves
+the home-aspect search (``certify.homesearch``) only where the boxes meet
+the zone, reads the zone off the result (``regions.zones``: the lower bound
+from the aspect's leaves, the upper bound from Arb-proven witnesses), and
+repeats on the box of the zone's upper bound with a resolution a few times
+finer than the bracket, until the bracket is within ``tol``:
+
+* ``disc``: the disc of radius r about the centre in (x, y), at its
+  orientation; the search box is a thin slab in phi (``SLAB`` wide), so the
+  search is planar;
+* ``box``: centre +- s * ratios in (x, y, phi) (ratios default: the first
+  search box's half widths);
+* ``orientation``: the orientations about the centre's at its position; the
+  search box is a thin column in (x, y).
+
+Every round's claims are proven as in any map (the last round's map is the
+certificate behind the lower bound); floats only choose where to cut and
+which poses to try as witnesses.  The last map and the zone with its
+certificate are what ``regions.zonecheck`` re-checks.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field, replace
+
+from pcr_certify import __version__
+from pcr_certify.certify.box import SPLIT_RATIO, Box
+from pcr_certify.certify.engine import ENGINE_VERSION, MapSpec
+from pcr_certify.certify.homesearch import grow_home_aspect
+from pcr_certify.regions.aspect import home_aspect
+from pcr_certify.regions.mapfile import RegionMap, make_map
+from pcr_certify.regions.verify import CheckerSpec
+from pcr_certify.regions.zones import Zone, zone_about
+from pcr_certify.symbolic.postures import home_postures, leg_roots
+
+from .jobs import run_settings
+
+__all__ = ["KINDS", "SLAB", "ZoneRound", "ZoneRun", "zone_robot", "certify_zone"]
+
+KINDS = ("disc", "box", "orientation")
+SLAB = 1e-9          # half width of the search box on the axes a disc or an orientation zone does not span
+REFINE = 6           # each round's resolution: the last bracket (upper - lower) over this
+COARSEST = 1 / 8     # the first round's resolution: this fraction of the search box
+
+
+@dataclass
+class ZoneRound:
+    lower: float
+    upper: float | None
+    leaves: int
+    boxes: int
+    seconds: float
+    box: Box
+
+
+@dataclass
+class ZoneRun:
+    zone: Zone
+    map: RegionMap                      # the last round's map: its home aspect proves ``zone.lower``
+    robot: object                       # the robot with its home moved to the centre, in the chosen mode
+    rounds: list[ZoneRound] = field(default_factory=list)
+    tol: float = 0.0
+    reached: bool = False               # upper / lower - 1 <= tol (or no singularity exists in the box)
+    ratios: tuple | None = None
+
+    @property
+    def seconds(self) -> float:
+        return sum(r.seconds for r in self.rounds)
+
+
+def zone_robot(robot, centre=None, postures=None):
+    """The robot with its home at ``centre`` (default: its home) in the working mode ``postures`` (indices
+    into each leg's roots at the centre, as ``ik`` lists them; default: the home rule of the conventions)."""
+    if centre is None:
+        centre, curvatures = robot.home_pose, robot.home_curvatures
+    else:
+        centre, curvatures = tuple(float(v) for v in centre), None
+    if postures is not None:
+        roots = [leg_roots(leg, centre) for leg in robot.legs]
+        for i, (r, j) in enumerate(zip(roots, postures)):
+            if not 0 <= j < len(r):
+                raise ValueError(f"--postures {','.join(map(str, postures))}: expected indices below the number "
+                                 f"of postures of each leg at the centre (leg {i + 1} has {len(r)})")
+        curvatures = tuple(r[j] for r, j in zip(roots, postures))
+    moved = replace(robot, home_pose=centre, home_curvatures=curvatures)
+    chosen = home_postures(moved)
+    if chosen is None:
+        raise ValueError(f"{robot.design_name}: a leg does not close at the centre {list(centre)}")
+    return replace(moved, home_curvatures=tuple(leg_roots(leg, centre)[j] for leg, j in zip(moved.legs, chosen)))
+
+
+def _search_box(kind: str, start: Box, centre, reach, ratios) -> Box:
+    """The box searched: the zone of size ``reach`` (None: all of ``start``) about the centre, within ``start``."""
+    x0, y0, phi0 = centre
+    if kind == "disc":
+        half = (reach, reach, SLAB)
+    elif kind == "orientation":
+        half = (SLAB, SLAB, reach)
+    else:
+        half = tuple(None if reach is None else reach * r for r in ratios)
+    lo, hi = [], []
+    for a, (c, h) in enumerate(zip(centre, half)):
+        a_lo, a_hi = start.lo[a], start.hi[a]
+        if h is not None:
+            # a hair wider than the zone, so that the zone's own edge is inside the box
+            h = h * (1 + 1e-6) + 1e-15
+            a_lo, a_hi = max(a_lo, c - h), min(a_hi, c + h)
+        lo.append(a_lo)
+        hi.append(a_hi)
+    return Box(tuple(lo), tuple(hi))
+
+
+def _eps(kind: str, box: Box, gap: float | None, ratios) -> tuple[float, float, float]:
+    w = box.widths
+    if gap is None:
+        return tuple(v * COARSEST for v in w)
+    step = gap / REFINE
+    if kind == "disc":
+        return (step, step, w[2])
+    if kind == "orientation":
+        return (w[0], w[1], step)
+    return tuple(step * r for r in ratios)
+
+
+def _relevant(kind: str, centre, reach, ratios):
+    """Steering only: does a box meet the zone of size ``reach``?  (Cutting elsewhere adds nothing.)"""
+    if reach is None:
+        return None
+    x0, y0, phi0 = centre
+
+    def gap(box: Box, a: int, c: float) -> float:
+        return max(0.0, box.lo[a] - c, c - box.hi[a])
+
+    if kind == "disc":
+        return lambda b: math.hypot(gap(b, 0, x0), gap(b, 1, y0)) <= reach * (1 + 1e-9)
+    if kind == "orientation":
+        return lambda b: gap(b, 2, phi0) <= reach * (1 + 1e-9)
+    return lambda b: max(gap(b, a, c) / r for a, (c, r) in enumerate(zip(centre, ratios))) <= reach * (1 + 1e-9)
+
+
+def certify_zone(robot, kind: str = "disc", tol: float = 1e-4, centre=None, postures=None, box: Box | None = None,
+                 ratios=None, precision: int = 53, max_rounds: int = 12, progress=None) -> ZoneRun:
+    """Bracket the zone of ``kind`` about ``centre`` in the mode ``postures`` to ``tol`` (see the module docstring).
+
+    ``box``: where to look (default: the robot's workspace); the zone is also limited by its edge.
+    ``progress(round)`` is called after each round.  Stops after ``max_rounds`` with ``reached`` False.
+    """
+    if kind not in KINDS:
+        raise ValueError(f"--kind {kind}: expected one of {', '.join(KINDS)}")
+    moved = zone_robot(robot, centre, postures)
+    start = box if box is not None else Box(*zip(*robot.workspace))
+    if not start.contains(moved.home_pose):
+        raise ValueError(f"the centre {list(moved.home_pose)} lies outside the box searched")
+    if kind == "box":
+        ratios = tuple(ratios) if ratios is not None else tuple(w / 2 for w in start.widths)
+    run = ZoneRun(None, None, moved, tol=tol, ratios=ratios)
+    reach = gap = None
+    for _ in range(max_rounds):
+        began = time.monotonic()
+        root = _search_box(kind, start, moved.home_pose, reach, ratios)
+        eps = _eps(kind, root, gap, ratios)
+        settings = run_settings(root, eps, None, precision, scope="home")
+        spec = MapSpec(moved, settings, root, CheckerSpec(moved, root, None, False, SPLIT_RATIO))
+        leaves, boxes = grow_home_aspect(spec.build(), root, eps, moved.home_pose, moved.home_curvatures,
+                                         relevant=_relevant(kind, moved.home_pose, reach, ratios))
+        aspect = home_aspect(moved, leaves, root)
+        zone = None if aspect is None else zone_about(kind, moved, aspect, leaves, root, precision, ratios)
+        seconds = time.monotonic() - began
+        stats = {"boxes": boxes, "leaves": len(leaves), "seconds": round(seconds, 3), "stopped_early": None}
+        m = make_map(moved, root, settings, leaves, stats, __version__, ENGINE_VERSION)
+        if zone is None:
+            raise ValueError(f"{robot.design_name}: the mode is not proven regular at the centre "
+                             f"{list(moved.home_pose)} (a singularity there, or too close to tell)")
+        run.zone, run.map = zone, m
+        run.rounds.append(ZoneRound(zone.lower, zone.upper, len(leaves), boxes, seconds, root))
+        if progress is not None:
+            progress(run.rounds[-1])
+        if zone.upper is None:
+            # no singular pose proven in the box: done if the lower bound is the box's edge, else look closer
+            if reach is None and zone.lower >= _edge_reach(kind, start, moved.home_pose, ratios) * (1 - 1e-12):
+                run.reached = True
+                break
+            gap = (zone.lower if gap is None else gap) / 2
+            continue
+        if zone.lower > 0 and zone.upper / zone.lower - 1 <= tol:
+            run.reached = True
+            break
+        reach, gap = zone.upper, zone.upper - zone.lower
+    return run
+
+
+def _edge_reach(kind: str, box: Box, centre, ratios) -> float:
+    """The size at which the zone about the centre meets the edge of the box (floats: a stopping rule only)."""
+    gaps = [min(c - lo, hi - c) for c, lo, hi in zip(centre, box.lo, box.hi)]
+    if kind == "disc":
+        return min(gaps[0], gaps[1])
+    if kind == "orientation":
+        return gaps[2]
+    return min(g / r for g, r in zip(gaps, ratios))

@@ -1,0 +1,258 @@
+"""The zone file (``pcr-certify-zone/1``) and its checker: a zone's bounds re-proven from its map and certificate.
+
+A zone file states one zone about a centre pose in one working mode (the
+robot of its map has its home there, with the mode's curvatures): its kind,
+a proven lower bound (every pose of the zone of that size is regular in the
+mode, reached from the centre without a singularity) and, where found, a
+proven upper bound (the zone of that size holds a singular pose of the
+mode) with its certificate.  It names the region map behind it (path,
+relative to the zone file, and sha256).
+
+The checker searches nothing:
+
+1. the map must be the one named (sha256) and pass the independent map
+   checker (``regions.verify``);
+2. the lower bound must not exceed the one the map's home aspect gives
+   (``regions.aspect`` and the exact geometry of ``regions.zones``, both
+   pure functions of the verified leaves);
+3. the upper bound's certificate is re-proven with the proof kernel at the
+   map's precision: for ``type2``, a leaf across the aspect's boundary where
+   the followed mode is ``type2``, and det J of opposite signs at two of its
+   poses on the roots enclosed there; for ``type1``, a leaf where the
+   followed posture meets only one fold cell (and free cells), a pose on the
+   face it shares with the aspect and a pose of the leaf where the fold cell
+   holds no root (``regions.zones.fold_walls`` gives the argument); and the
+   poses must lie in the zone of the stated upper size.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from fractions import Fraction
+from pathlib import Path
+
+from pcr_certify.certify.data import PointProof, RootCount, open_cells
+from pcr_certify.certify.interval import precision
+
+from .aspect import home_aspect
+from .mapfile import MapError, load_map
+from .verify import VerifyError, verify_document
+
+__all__ = ["ZONE_SCHEMA", "zone_document", "write_zone_file", "check_zone", "check_zone_file"]
+
+ZONE_SCHEMA = "pcr-certify-zone/1"
+
+
+def _sha256(path) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            digest.update(chunk)
+    return digest.hexdigest()
+
+
+# -- writing ------------------------------------------------------------------------------
+
+def _proof_json(p: PointProof) -> dict:
+    return {"pose": list(p.pose), "det_J_sign": p.sign, "roots": None if p.roots is None else [list(r) for r in p.roots]}
+
+
+def _certificate_json(cert: dict | None):
+    if cert is None:
+        return None
+    if cert["kind"] == "type2":
+        return {"kind": "type2", "leaf": cert["leaf"], "postures": cert["postures"],
+                "proofs": [_proof_json(p) for p in cert["proofs"]]}
+    free: RootCount = cert["free"]
+    return {"kind": "type1", "leaf": cert["leaf"], "leg": cert["leg"], "cell": list(cert["cell"]),
+            "face_pose": list(cert["face_pose"]), "free": {"pose": list(free.pose), "roots": free.count,
+                                                          "cuts": list(free.cuts)}}
+
+
+def zone_document(run, map_path, map_sha256: str) -> dict:
+    """A finished zone search (``pcr_certify.zonejob.ZoneRun``) as the zone file's JSON."""
+    z = run.zone
+    robot = run.robot
+    upper, lower = z.upper, z.lower
+    return {"schema": ZONE_SCHEMA, "kind": z.kind,
+            "robot": {"design": robot.design_name, "name": robot.name},
+            "centre": list(robot.home_pose), "curvatures": list(robot.home_curvatures),
+            "lower": lower, "upper": upper,
+            "relative_bracket": None if upper is None or lower <= 0 else upper / lower - 1,
+            "tolerance": run.tol, "tolerance_reached": run.reached,
+            "upper_from": z.detail.get("upper_from"),
+            "witness": None if z.witness is None else [list(p) for p in z.witness],
+            "certificate": _certificate_json(z.certificate),
+            "detail": {k: v for k, v in z.detail.items() if k != "upper_from"},
+            "map": {"path": str(map_path), "sha256": map_sha256},
+            "rounds": [{"lower": r.lower, "upper": r.upper, "leaves": r.leaves, "boxes": r.boxes,
+                        "seconds": round(r.seconds, 3),
+                        "box": [[lo, hi] for lo, hi in zip(r.box.lo, r.box.hi)]} for r in run.rounds]}
+
+
+def write_zone_file(path, document: dict) -> None:
+    from .mapfile import atomic_write
+
+    atomic_write(Path(path), lambda fh: fh.write((json.dumps(document, indent=1) + "\n").encode()))
+
+
+# -- checking -----------------------------------------------------------------------------
+
+class ZoneError(VerifyError):
+    """The zone file claims something its map and certificate do not prove."""
+
+
+def _real(doc, key, where):
+    v = doc.get(key)
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise MapError(f"{where}: {key}: expected a finite number, got {v!r}")
+    return float(v)
+
+
+def _pose(v, where):
+    if not isinstance(v, list) or len(v) != 3 or not all(isinstance(c, (int, float)) and not isinstance(c, bool)
+                                                        and math.isfinite(c) for c in v):
+        raise MapError(f"{where}: expected a pose [x, y, phi] of three finite numbers, got {v!r}")
+    return tuple(float(c) for c in v)
+
+
+def _sqrt_up(q: Fraction) -> Fraction:
+    """A rational >= sqrt(q) (a double, rounded up and checked exactly)."""
+    v = math.sqrt(float(q))
+    while Fraction(v) ** 2 < q:
+        v = math.nextafter(v, math.inf)
+    return Fraction(v)
+
+
+def _size(kind: str, pose, centre, ratios) -> Fraction:
+    """The least zone size holding the pose, exactly (a disc's radius, a box's scale, an orientation offset)."""
+    d = [Fraction(p) - Fraction(c) for p, c in zip(pose, centre)]
+    if kind == "disc":
+        if d[2] != 0:
+            return Fraction(10) ** 30        # off the disc's plane: in no disc
+        return _sqrt_up(d[0] ** 2 + d[1] ** 2)
+    if kind == "orientation":
+        if d[0] != 0 or d[1] != 0:
+            return Fraction(10) ** 30
+        return abs(d[2])
+    return max(abs(d[a]) / Fraction(ratios[a]) for a in range(3))
+
+
+def check_zone(doc: dict, m, where: str = "zone") -> dict:
+    """Check a zone document against its (already verified) map ``m``; raise ZoneError if it claims too much."""
+    from pcr_certify.certify.kernel import Kernel
+
+    from . import zones
+
+    kind = doc.get("kind")
+    if kind not in ("disc", "box", "orientation"):
+        raise MapError(f"{where}: kind: expected disc, box or orientation, got {kind!r}")
+    lower = _real(doc, "lower", where)
+    upper = None if doc.get("upper") is None else _real(doc, "upper", where)
+    robot = m.robot
+    centre = _pose(doc.get("centre"), f"{where}: centre")
+    if centre != tuple(robot.home_pose):
+        raise ZoneError(where, f"the centre {list(centre)} is not the home pose of the map's robot")
+    ratios = None
+    if kind == "box":
+        ratios = (doc.get("detail") or {}).get("ratios")
+        if not isinstance(ratios, list) or len(ratios) != 3 or not all(isinstance(r, (int, float)) and r > 0
+                                                                        for r in ratios):
+            raise MapError(f"{where}: detail.ratios: expected three positive numbers, got {ratios!r}")
+    aspect = home_aspect(robot, m.leaves, m.root)
+    if aspect is None:
+        raise ZoneError(where, "the map proves no home aspect: the centre is not proven regular in the mode")
+    proven = {"disc": zones.disc_zone, "orientation": zones.orientation_zone}.get(kind)
+    derived = proven(aspect, m.leaves, m.root, centre) if proven else \
+        zones.box_zone(aspect, m.leaves, m.root, centre, ratios)
+    if lower > derived.lower:
+        raise ZoneError(where, f"lower bound {lower!r} exceeds what the map proves ({derived.lower!r})")
+    if upper is None:
+        return {"lower": lower, "upper": None}
+    if upper < lower:
+        raise ZoneError(where, f"upper bound {upper!r} below the lower bound {lower!r}")
+    cert = doc.get("certificate")
+    if not isinstance(cert, dict) or cert.get("kind") not in ("type1", "type2"):
+        raise ZoneError(where, "an upper bound needs a certificate of kind type1 or type2")
+    by_path = {lf.box.path: n for n, lf in enumerate(m.leaves)}
+    n = by_path.get(cert.get("leaf"))
+    if n is None:
+        raise ZoneError(where, f"certificate.leaf {cert.get('leaf')!r}: no such leaf in the map")
+    leaf = m.leaves[n]
+    kernel = Kernel(robot, m.root, m.split_ratio)
+    with precision(m.precision):
+        if cert["kind"] == "type2":
+            walls = {(b, mode) for b, mode, status in aspect.boundary if status == "type2"}
+            postures = None if cert.get("postures") is None else tuple(cert["postures"])
+            if (n, postures) not in walls:
+                raise ZoneError(where, "certificate: the leaf is not a type2 wall of the home aspect in that mode")
+            cells = [None] * 3 if postures is None else \
+                [open_cells(leaf.legs[i])[j] for i, j in enumerate(postures)]
+            proofs = cert.get("proofs")
+            if not isinstance(proofs, list) or len(proofs) != 2:
+                raise ZoneError(where, "certificate.proofs: expected two point proofs")
+            signs = set()
+            for p in proofs:
+                pose = _pose(p.get("pose"), f"{where}: certificate.proofs[].pose")
+                roots = p.get("roots")
+                roots = None if roots is None else tuple(tuple(float(v) for v in r) for r in roots)
+                if not leaf.box.contains(pose):
+                    raise ZoneError(where, f"certificate: the pose {list(pose)} lies outside its leaf")
+                s = kernel.point_det_sign(pose, cells, roots)
+                if s != p.get("det_J_sign") or s == 0:
+                    raise ZoneError(where, f"certificate: det J at {list(pose)} is not proven of sign "
+                                           f"{p.get('det_J_sign')!r}")
+                signs.add(s)
+                if _size(kind, pose, centre, ratios) > Fraction(upper):
+                    raise ZoneError(where, f"certificate: the pose {list(pose)} lies outside the zone of size {upper!r}")
+            if signs != {1, -1}:
+                raise ZoneError(where, "certificate: det J needs both signs")
+        else:
+            found = [(fold, leg, face) for b, fold, leg, face in zones.fold_walls(aspect, m.leaves) if b == n]
+            leg = cert.get("leg")
+            cell = cert.get("cell")
+            match = [(f, face) for f, i, face in found if i == leg and [f.lo, f.hi] == cell]
+            if not match:
+                raise ZoneError(where, "certificate: no fold wall of the home aspect in that leaf, leg and cell")
+            fold, face = match[0]
+            q = _pose(cert.get("face_pose"), f"{where}: certificate.face_pose")
+            if not all(lo <= v <= hi for v, lo, hi in zip(q, *face)):
+                raise ZoneError(where, f"certificate: {list(q)} is not on the face shared with the aspect")
+            free = cert.get("free") or {}
+            p0 = _pose(free.get("pose"), f"{where}: certificate.free.pose")
+            if not leaf.box.contains(p0):
+                raise ZoneError(where, f"certificate: the pose {list(p0)} lies outside its leaf")
+            cuts = free.get("cuts")
+            if not isinstance(cuts, list) or not all(isinstance(c, (int, float)) for c in cuts):
+                raise MapError(f"{where}: certificate.free.cuts: expected a list of numbers")
+            if kernel.count(leg, p0, fold.lo, fold.hi, tuple(float(c) for c in cuts)) != 0:
+                raise ZoneError(where, f"certificate: the fold cell is not proven root-free at {list(p0)}")
+            for pose in (q, p0):
+                if _size(kind, pose, centre, ratios) > Fraction(upper):
+                    raise ZoneError(where, f"certificate: the pose {list(pose)} lies outside the zone of size {upper!r}")
+    return {"lower": lower, "upper": upper}
+
+
+def check_zone_file(path, executor=None) -> dict:
+    """Read a zone file, verify its map, and check the zone; raise MapError (bad file) or VerifyError."""
+    path = Path(path)
+    try:
+        doc = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise MapError(f"{path}: expected a {ZONE_SCHEMA} JSON file ({type(exc).__name__})") from None
+    if not isinstance(doc, dict) or doc.get("schema") != ZONE_SCHEMA:
+        raise MapError(f"{path}: schema: expected {ZONE_SCHEMA!r}")
+    ref = doc.get("map")
+    if not isinstance(ref, dict) or not isinstance(ref.get("path"), str) or not isinstance(ref.get("sha256"), str):
+        raise MapError(f"{path}: map: expected {{\"path\": ..., \"sha256\": ...}}")
+    map_path = (path.parent / ref["path"]) if not Path(ref["path"]).is_absolute() else Path(ref["path"])
+    if not map_path.is_file():
+        raise MapError(f"{path}: map.path: expected the zone's map file, {map_path} does not exist")
+    if _sha256(map_path) != ref["sha256"]:
+        raise VerifyError(f"{path}: map", f"{map_path} is not the map the zone was proven on (sha256 differs)")
+    m = load_map(map_path)
+    report = verify_document(m, executor)
+    zone = check_zone(doc, m, f"{path}")
+    return {**report, "zone": doc["kind"], **zone, "map": str(map_path)}
