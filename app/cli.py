@@ -543,6 +543,8 @@ def cmd_verify(args) -> int:
 
     if args.workers is not None and args.workers < 1:
         raise UserError(f"--workers {args.workers}: expected a positive number of processes")
+    if _zone_file(args.map):
+        return _verify_zone(args)
     try:
         head, leaves = stream_map(args.map)       # one leaf at a time: maps need not fit in memory
         total = head.run.get("leaves") if isinstance(head.run, dict) else None
@@ -562,6 +564,39 @@ def cmd_verify(args) -> int:
     partial = " (a checkpoint: its leaves are disjoint but cover only part of X0)" if report["partial"] else ""
     print(f"{args.map}: verified: {report['leaves']} leaves of {report['design']}, every claim re-proven at "
           f"{report['precision']} bits{partial}")
+    return 0
+
+
+def _zone_file(path) -> bool:
+    from pcr_certify.regions.mapfile import _sniff_schema
+    from pcr_certify.regions.zonecheck import ZONE_SCHEMA
+
+    return _sniff_schema(path) == ZONE_SCHEMA
+
+
+def _verify_zone(args) -> int:
+    """``verify ZONE.json``: the zone's map re-checked, then the zone's bounds re-proven from it."""
+    from pcr_certify.certify.parallel import default_workers, executor
+    from pcr_certify.regions.mapfile import MapError
+    from pcr_certify.regions.verify import VerifyError
+    from pcr_certify.regions.zonecheck import check_zone_file
+
+    try:
+        with executor(args.workers or default_workers()) as ex:
+            report = check_zone_file(args.map, ex)
+    except MapError as exc:
+        raise UserError(str(exc)) from None
+    except VerifyError as exc:
+        if args.json:
+            print(json.dumps({"map": args.map, "verified": False, "error": str(exc)}, indent=1))
+        print(f"pcr-certify: REJECTED {args.map}: {exc}", file=sys.stderr)
+        return 1
+    if args.json:
+        print(json.dumps({"map": args.map, "verified": True, "error": None, **report}, indent=1))
+        return 0
+    up = "no upper bound claimed" if report["upper"] is None else f"upper bound {report['upper']!r} re-proven"
+    print(f"{args.map}: verified: its map {report['zone_map']} ({report['leaves']} leaves of {report['design']}), the "
+          f"{report['zone']} zone's lower bound {report['lower']!r} and {up}")
     return 0
 
 
@@ -769,6 +804,70 @@ def cmd_claims(args) -> int:
     return 0
 
 
+def cmd_zones(args) -> int:
+    """A zone about a pose bracketed to a tolerance, written as a zone file and its map (both re-checkable)."""
+    from pcr_certify.certify.box import Box
+    from pcr_certify.regions.mapfile import write_map
+    from pcr_certify.regions.zonecheck import file_sha256, write_zone_file, zone_document
+    from pcr_certify.zonejob import certify_zone, zone_robot
+
+    robot = _robot(args.robot)
+    _positive(args.tol, "--tol", "a positive relative tolerance such as 1e-4")
+    if args.max_rounds < 1:
+        raise UserError(f"--max-rounds {args.max_rounds}: expected a positive number of rounds")
+    pose = _pose(args.pose) if args.pose else None
+    postures = _postures_arg([args.postures])[0] if args.postures else None
+    box = Box(*zip(*_box_arg(args.box, "--box"))) if args.box else Box(*zip(*robot.workspace))
+    ratios = None
+    if args.ratios:
+        if args.kind != "box" or not all(r > 0 for r in args.ratios):
+            raise UserError("--ratios: expected three positive ratios RX RY RPHI, with --kind box")
+        ratios = tuple(args.ratios)
+    map_out = args.map_out or str(Path(args.out).with_suffix("")) + ".map.json"
+    _output(args.out, "--out", suffixes=[".json"], inputs=[args.robot])
+    _output(map_out, "--map-out", inputs=[args.robot], others=[args.out])
+    centre = pose or robot.home_pose
+    if not box.contains(centre):
+        raise UserError(f"--pose {' '.join(map(repr, centre))}: expected a centre inside the box searched "
+                        + ", ".join(f"[{lo!r}, {hi!r}]" for lo, hi in zip(box.lo, box.hi)))
+    try:
+        zone_robot(robot, pose, postures)
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+
+    def progress(rd):
+        if not args.quiet:
+            up = "none proven" if rd.upper is None else f"{rd.upper:.9g}"
+            print(f"zones: round {len(run_rounds) + 1}: lower {rd.lower:.9g}, upper {up} ({rd.leaves} leaves, "
+                  f"{rd.seconds:.1f} s)", file=sys.stderr)
+        run_rounds.append(rd)
+
+    run_rounds: list = []
+    try:
+        run = certify_zone(robot, args.kind, args.tol, pose, postures, box, ratios, max_rounds=args.max_rounds,
+                           progress=progress)
+    except ValueError as exc:
+        print(f"pcr-certify: zones: {exc}", file=sys.stderr)
+        return 1
+    write_map(map_out, run.map)
+    doc = zone_document(run, os.path.relpath(map_out, Path(args.out).parent or "."), file_sha256(map_out))
+    write_zone_file(args.out, doc)
+    if args.json:
+        print(json.dumps(doc, indent=1))
+        return 0 if run.reached else 1
+    z = run.zone
+    unit = {"disc": "m (radius)", "box": "(scale of the ratios)", "orientation": "rad (the nearer side)"}[z.kind]
+    if z.upper is None:
+        print(f"{z.kind} zone: free up to {z.lower!r} {unit}; no singular pose proven in the box searched")
+    else:
+        print(f"{z.kind} zone: free up to {z.lower!r}, a {z.detail.get('upper_from')} singularity proven within "
+              f"{z.upper!r} {unit}: bracket {z.upper / z.lower - 1:.3g} (tolerance {args.tol:g}"
+              + (", reached)" if run.reached else ", NOT reached)"))
+    print(f"  {len(run.rounds)} rounds, {run.seconds:.1f} s; zone file {args.out}, its map {map_out} "
+          f"(pcr-certify verify {args.out} re-checks both)")
+    return 0 if run.reached else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = Parser(
         prog="pcr-certify",
@@ -910,6 +1009,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-sympy", action="store_true", help="skip the symbolic checks (SymPy, tens of seconds)")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(func=cmd_claims)
+
+    p = sub.add_parser("zones", help="a singularity-free zone about a pose, bracketed to a tolerance")
+    p.add_argument("robot", help="robot file (TOML)")
+    p.add_argument("--kind", choices=("disc", "box", "orientation"), default="disc",
+                   help="disc in (x, y) at the centre's phi, box in (x, y, phi), or orientation range at the centre")
+    p.add_argument("--tol", type=float, default=1e-3, help="stop when upper / lower - 1 <= TOL (default 1e-3)")
+    p.add_argument("--pose", nargs=3, type=float, metavar=("X", "Y", "PHI"), help="the centre (default: home)")
+    p.add_argument("--postures", help="the working mode at the centre, I,J,K as ik lists them (default: home's)")
+    p.add_argument("--box", nargs=6, type=float, metavar=("XLO", "XHI", "YLO", "YHI", "PHILO", "PHIHI"),
+                   help="where to look (default: the robot file's workspace); the zone stops at its edge")
+    p.add_argument("--ratios", nargs=3, type=float, metavar=("RX", "RY", "RPHI"),
+                   help="box zone: half widths per unit of scale (default: the box's half widths)")
+    p.add_argument("--max-rounds", type=int, default=12, help="at most this many refinements (default 12)")
+    p.add_argument("--out", required=True, help="the zone file (JSON)")
+    p.add_argument("--map-out", help="the zone's map (default: the zone file's name with .map.json)")
+    p.add_argument("--json", action="store_true", help="print the zone file")
+    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    p.set_defaults(func=cmd_zones)
     return parser
 
 

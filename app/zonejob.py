@@ -90,7 +90,8 @@ def zone_robot(robot, centre=None, postures=None):
     moved = replace(robot, home_pose=centre, home_curvatures=curvatures)
     chosen = home_postures(moved)
     if chosen is None:
-        raise ValueError(f"{robot.design_name}: a leg does not close at the centre {list(centre)}")
+        raise ValueError(f"--pose {' '.join(map(repr, centre))}: expected a centre where every leg of "
+                         f"{robot.design_name} closes")
     return replace(moved, home_curvatures=tuple(leg_roots(leg, centre)[j] for leg, j in zip(moved.legs, chosen)))
 
 

@@ -40,12 +40,12 @@ from .aspect import home_aspect
 from .mapfile import MapError, load_map
 from .verify import VerifyError, verify_document
 
-__all__ = ["ZONE_SCHEMA", "zone_document", "write_zone_file", "check_zone", "check_zone_file"]
+__all__ = ["ZONE_SCHEMA", "file_sha256", "zone_document", "write_zone_file", "check_zone", "check_zone_file"]
 
 ZONE_SCHEMA = "pcr-certify-zone/1"
 
 
-def _sha256(path) -> str:
+def file_sha256(path) -> str:
     digest = hashlib.sha256()
     with open(path, "rb") as fh:
         for chunk in iter(lambda: fh.read(1 << 20), b""):
@@ -250,9 +250,9 @@ def check_zone_file(path, executor=None) -> dict:
     map_path = (path.parent / ref["path"]) if not Path(ref["path"]).is_absolute() else Path(ref["path"])
     if not map_path.is_file():
         raise MapError(f"{path}: map.path: expected the zone's map file, {map_path} does not exist")
-    if _sha256(map_path) != ref["sha256"]:
+    if file_sha256(map_path) != ref["sha256"]:
         raise VerifyError(f"{path}: map", f"{map_path} is not the map the zone was proven on (sha256 differs)")
     m = load_map(map_path)
     report = verify_document(m, executor)
     zone = check_zone(doc, m, f"{path}")
-    return {**report, "zone": doc["kind"], **zone, "map": str(map_path)}
+    return {**report, "zone": doc["kind"], **zone, "zone_map": str(map_path)}

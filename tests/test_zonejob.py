@@ -1,0 +1,212 @@
+"""Zones to a tolerance (``pcr_certify.zonejob``) and their checker (``regions.zonecheck``).
+
+The bounds are held against an independent computation: the home postures
+continued in floats along rays from the centre (``symbolic.postures``: the
+roots of each leg's closure, the one nearest the last followed), stopping at
+the first fold (the followed root vanishes) or sign change of det J.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from pcr_certify.certify.box import Box
+from pcr_certify.cli import main
+from pcr_certify.regions.mapfile import write_map
+from pcr_certify.regions.verify import VerifyError
+from pcr_certify.regions.zonecheck import check_zone, check_zone_file, file_sha256, write_zone_file, zone_document
+from pcr_certify.symbolic.postures import det_J, leg_roots
+from pcr_certify.zonejob import certify_zone
+
+from tests.helpers import EXAMPLES, reference_robot
+
+SCAN_STEP = 2e-5        # m (disc) or rad (orientation): the float scan's final step along a ray
+COARSE_STEPS = (1e-3, 1e-4)
+
+
+def _scan(robot, home, direction, t, kappas, sign, step, until):
+    """Step from t (postures ``kappas``) until the first fold or det J sign change: (t_event, t_before, kappas
+    at t_before), or None before ``until``."""
+    while t < until:
+        nxt_t = t + step
+        pose = tuple(home + nxt_t * np.asarray(direction))
+        nxt = []
+        for leg, k in zip(robot.legs, kappas):
+            roots = leg_roots(leg, pose)
+            r = min(roots, key=lambda v: abs(v - k)) if roots else None
+            # away from a fold the followed root moves by O(step * dk/dpose); a jump means it vanished
+            if r is None or abs(r - k) > 0.05 * (leg.k_range[1] - leg.k_range[0]):
+                return nxt_t, t, kappas
+            nxt.append(r)
+        if np.sign(det_J(robot, pose, nxt)) != sign:
+            return nxt_t, t, kappas
+        t, kappas = nxt_t, nxt
+    return None
+
+
+def first_singularity(robot, direction, reach=0.06):
+    """Distance along ``direction`` (a unit vector in (x, y, phi)) from home to the first fold or det J sign change
+    of the home postures continued in floats, or None within ``reach``.
+
+    Located with coarse steps, then again from the last pose before it with finer ones: the event lies in
+    (t - SCAN_STEP, t].  A coarse step can only stop early (a fast-moving root near a fold looks like a jump),
+    never skip an event the fine scan would see after it, since the fine scan restarts before the stop.
+    Near a fold the float roots of the closure are accurate to about the square root of their residual
+    (1e-8 of the curvature range), far below the step.
+    """
+    home = np.array(robot.home_pose)
+    kappas = list(robot.home_curvatures)
+    sign = np.sign(det_J(robot, tuple(home), kappas))
+    t, until = 0.0, reach
+    for step in (*COARSE_STEPS, SCAN_STEP):
+        hit = _scan(robot, home, direction, t, kappas, sign, step, until)
+        if hit is None:
+            return None
+        event, t, kappas = hit
+        until = event
+    return event
+
+
+@pytest.fixture(scope="module")
+def rfr():
+    return reference_robot("RFR")
+
+
+@pytest.fixture(scope="module")
+def disc_run(rfr):
+    return certify_zone(rfr, "disc", 2e-2)
+
+
+@pytest.fixture(scope="module")
+def orientation_run(rfr):
+    return certify_zone(rfr, "orientation", 1e-3)
+
+
+def write_zone(tmp_path, run, name="zone"):
+    map_path = tmp_path / f"{name}.map.json"
+    write_map(map_path, run.map)
+    doc = zone_document(run, map_path.name, file_sha256(map_path))
+    path = tmp_path / f"{name}.json"
+    write_zone_file(path, doc)
+    return path, doc
+
+
+def test_the_disc_is_bracketed_to_the_tolerance_and_floats_agree(disc_run, rfr):
+    """lower <= every ray's first singularity (+ one scan step), and the ray through the upper bound's witnesses
+    meets a singularity no farther than upper + the witnesses' spread + one step."""
+    z = disc_run.zone
+    assert disc_run.reached and z.upper is not None and 0 < z.lower <= z.upper <= z.lower * (1 + 2e-2)
+    moved = disc_run.robot
+    hits = []
+    for a in np.linspace(0, 2 * math.pi, 24, endpoint=False):
+        t = first_singularity(moved, (math.cos(a), math.sin(a), 0.0), reach=0.035)
+        assert t is None or z.lower <= t + SCAN_STEP, (a, t, z.lower)
+        hits.append(t)
+    assert any(t is not None for t in hits)           # the scan does see the walls the zone stops at
+    q, p = (np.array(w[:2]) for w in z.witness)
+    mid = (q + p) / 2
+    t = first_singularity(moved, (*(mid / np.linalg.norm(mid)), 0.0), reach=0.035)
+    assert t is not None and t <= z.upper + np.linalg.norm(q - p) + SCAN_STEP
+
+
+def test_the_orientation_range_is_bracketed_and_floats_agree(orientation_run):
+    """The same along phi at the centre, both ways: each side's first singularity lies beyond the proven range."""
+    z = orientation_run.zone
+    assert orientation_run.reached and z.upper is not None and z.lower <= z.upper <= z.lower * (1 + 1e-3)
+    for side, proven in ((1, z.detail["plus_lower"]), (-1, z.detail["minus_lower"])):
+        t = first_singularity(orientation_run.robot, (0.0, 0.0, float(side)), reach=0.6)
+        assert t is None or proven <= t + SCAN_STEP
+
+
+def test_an_honest_zone_file_verifies(disc_run, tmp_path, capsys):
+    path, _ = write_zone(tmp_path, disc_run)
+    assert main(["verify", str(path), "--workers", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "verified" in out and "lower bound" in out and "re-proven" in out
+
+
+def _bad(doc, how):
+    doc = copy.deepcopy(doc)
+    if how == "lower raised":
+        doc["lower"] = doc["lower"] * (1 + 1e-9) + 1e-12
+    elif how == "upper lowered":
+        doc["upper"] = doc["upper"] * (1 - 1e-3)
+    elif how == "witness pose moved":
+        cert = doc["certificate"]
+        target = cert["free"] if cert["kind"] == "type1" else cert["proofs"][0]
+        target["pose"][0] = (target["pose"][0] + doc["centre"][0]) / 2     # into the aspect
+    elif how == "certificate dropped":
+        doc["certificate"] = None
+    elif how == "other centre":
+        doc["centre"][0] += 1e-6
+    return doc
+
+
+@pytest.mark.parametrize("how", ["lower raised", "upper lowered", "witness pose moved", "certificate dropped",
+                                 "other centre"])
+def test_a_zone_file_claiming_more_is_rejected(disc_run, tmp_path, how):
+    path, doc = write_zone(tmp_path, disc_run)
+    bad = tmp_path / "bad.json"
+    write_zone_file(bad, {**_bad(doc, how), "map": doc["map"]})
+    with pytest.raises(VerifyError):
+        check_zone_file(bad)
+
+
+def test_a_zone_file_on_another_map_is_rejected(disc_run, orientation_run, tmp_path, capsys):
+    path, doc = write_zone(tmp_path, disc_run)
+    write_map(tmp_path / doc["map"]["path"], orientation_run.map)         # the map swapped under the zone file
+    assert main(["verify", str(path), "--workers", "1"]) == 1
+    assert "sha256" in capsys.readouterr().err
+
+
+@settings(max_examples=4, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(dx=st.floats(-0.01, 0.01), dy=st.floats(-0.01, 0.01), kind=st.sampled_from(["orientation", "disc"]))
+def test_zones_about_any_centre_verify_and_never_invert(rfr, dx, dy, kind):
+    """About poses near home, at a coarse tolerance: lower <= upper, and the checker accepts what the job proved."""
+    run = certify_zone(rfr, kind, 0.2, centre=(dx, dy, 0.0))
+    z = run.zone
+    assert z.upper is None or z.lower <= z.upper
+    check_zone(json.loads(json.dumps(zone_document(run, "m.json", ""))), run.map)
+
+
+def test_zones_command_writes_a_zone_file_that_verify_accepts(tmp_path, capsys, disc_run):
+    """The orientation zone's upper bound is type II, the disc's type I: between them every field is printed."""
+    from tests.test_cli import check_fields
+
+    out = tmp_path / "z.json"
+    code = main(["zones", str(EXAMPLES / "3-RFR.toml"), "--kind", "orientation", "--tol", "1e-2", "--quiet",
+                 "--out", str(out)])
+    text = capsys.readouterr().out
+    assert code == 0 and "orientation zone: free up to" in text and (tmp_path / "z.map.json").exists()
+    _, disc = write_zone(tmp_path, disc_run, "disc")
+    check_fields("zones --json", [json.loads(out.read_text()), disc])
+    assert main(["verify", str(out), "--json"]) == 0
+    check_fields("verify --json", [json.loads(capsys.readouterr().out)])
+
+
+@pytest.mark.parametrize("argv, flag", [
+    (["--tol", "0"], "--tol"),
+    (["--tol", "-1e-3"], "--tol"),
+    (["--postures", "0,0,9"], "--postures"),
+    (["--pose", "5", "5", "0"], "--pose"),
+    (["--ratios", "1", "1", "1"], "--ratios"),            # only with --kind box
+    (["--max-rounds", "0"], "--max-rounds"),
+])
+def test_bad_zone_options_are_one_line_before_any_work(tmp_path, capsys, argv, flag):
+    code = main(["zones", str(EXAMPLES / "3-RFR.toml"), *argv, "--out", str(tmp_path / "z.json")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and flag in err[0] and "expected" in err[0], err
+    assert not (tmp_path / "z.json").exists()
+
+
+def test_a_box_zone_is_limited_by_the_box_searched(rfr):
+    """No singularity within a tiny box about home: the zone is the box itself (its edge is the limit)."""
+    box = Box((-0.002, -0.002, -0.02), (0.002, 0.002, 0.02))
+    run = certify_zone(rfr, "box", 1e-3, box=box)
+    assert run.reached and run.zone.upper is None and run.zone.lower == 1.0
