@@ -123,13 +123,15 @@ def test_the_readme_status_table_names_every_status_and_no_working_mode():
 def field_tables() -> dict[str, list[str]]:
     """'ik --json' -> the field paths its table documents."""
     tables = {}
-    for head, body in re.findall(r"^#### `([^`]+)`[^\n]*\n(.*?)(?=^#### |^### |^## |\Z)", README, re.M | re.S):
+    for head, rest, body in re.findall(r"^#### `([^`]+)`([^\n(]*)[^\n]*\n(.*?)(?=^#### |^### |^## |\Z)", README,
+                                       re.M | re.S):
+        rest = rest.rstrip()
         paths = []
         for row in re.findall(r"^\| (.+?) \| .* \|$", body, re.M):
             if row.strip() in ("field", "---"):
                 continue
             paths += re.findall(r"`([^`]+)`", row)
-        tables[head.split(" (")[0]] = paths
+        tables[(head + rest).split(" (")[0]] = paths
     return tables
 
 

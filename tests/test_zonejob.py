@@ -187,7 +187,7 @@ def test_zones_command_writes_a_zone_file_that_verify_accepts(tmp_path, capsys, 
     _, disc = write_zone(tmp_path, disc_run, "disc")
     check_fields("zones --json", [json.loads(out.read_text()), disc])
     assert main(["verify", str(out), "--json"]) == 0
-    check_fields("verify --json", [json.loads(capsys.readouterr().out)])
+    check_fields("verify --json of a zone file", [json.loads(capsys.readouterr().out)])
 
 
 @pytest.mark.parametrize("argv, flag", [
