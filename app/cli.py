@@ -395,6 +395,13 @@ def cmd_report(args) -> int:
 
     _output(args.out, "--out", suffixes=[".html", ".htm"], inputs=[args.map])
     _output(args.pdf, "--pdf", suffixes=[".pdf"], inputs=[args.map], others=[args.out])
+    from pcr_certify.regions.zonecheck import read_zone_file
+
+    for path in args.zone_file or ():
+        try:
+            read_zone_file(path)
+        except MapError as exc:
+            raise UserError(f"--zone-file {exc}") from None
     steps = Steps("report", enabled=not args.quiet)
     with steps.step("reading the map"):
         m = _load_map(args.map)
@@ -403,7 +410,8 @@ def cmd_report(args) -> int:
 
         with leaf_bar(len(m.leaves), "report: verifying", enabled=not args.quiet and not args.no_verify) as bar:
             analysis = analyse(m, verify=not args.no_verify, workers=default_workers(), progress=bar,
-                               command=_command_line(args.argv), step=steps.step)
+                               command=_command_line(args.argv), step=steps.step, all_aspects=args.all_aspects,
+                               zone_files=args.zone_file or ())
     except MapError as exc:
         raise UserError(str(exc)) from None
     with steps.step("pictures and " + ("the HTML and PDF files" if args.pdf else "the HTML file")):
@@ -926,6 +934,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="the HTML file to write")
     p.add_argument("--pdf", help="also write a PDF")
     p.add_argument("--no-verify", action="store_true", help="skip re-proving the map (the report says so)")
+    p.add_argument("--all-aspects", action="store_true",
+                   help="list every generalized aspect, not only home's (tens of seconds on large maps)")
+    p.add_argument("--zone-file", action="append", metavar="ZONE.json",
+                   help="a zone bracketed to a tolerance (pcr-certify zones) to show, checked with its map; repeatable")
     p.add_argument("--quiet", action="store_true", help="no progress on the terminal")
     p.set_defaults(func=cmd_report)
 

@@ -78,6 +78,7 @@ class Analysis:
     size: int = 0
     created: str = ""
     command: str = ""
+    tolerance_zones: list = field(default_factory=list)     # zone files (pcr-certify-zone/1) given, with checks
 
     # the names older callers use
     @property
@@ -106,13 +107,16 @@ def _sha256(path) -> tuple[str, int]:
 
 
 def analyse(m: RegionMap, verify: bool = True, ratios=None, workers: int = 1, progress=None,
-            command: str = "", step=None) -> Analysis:
+            command: str = "", step=None, all_aspects: bool = False, zone_files=()) -> Analysis:
     """Everything the report says of a map in memory (a ``regions.mapfile.RegionMap``), computed once.
 
     With ``verify`` the independent checker re-proves every leaf of the map
     (``progress(leaf)`` after each) and its verdict goes into the report.
     ``step(what)``, a context manager, brackets the long steps after it
     (``pcr_certify.progress.Steps.step`` shows them on a terminal).
+    ``all_aspects``: every generalized aspect of every mode too (``regions.aspect.all_aspects``; tens of
+    seconds on a map of ten thousand leaves), not only home's.  ``zone_files``: zones bracketed to a
+    tolerance (``pcr-certify zones``), each checked with its own map when ``verify`` is on.
     """
     step = step or _no_step
     verification = Verification(None)
@@ -135,10 +139,52 @@ def analyse(m: RegionMap, verify: bool = True, ratios=None, workers: int = 1, pr
     with step("the paper's claims"):
         # the map's evidence only: the symbolic and direct proofs are the ``claims`` command's
         claims = check_claims(m.robot, m.leaves, m.root, symbolic=False, direct=False)
+    aspects = [aspect] if aspect is not None else []
+    if all_aspects:
+        with step("every aspect"):
+            aspects += _other_aspects(m, aspect)
+    tolerance_zones = []
+    if zone_files:
+        with step("the zone files"):
+            tolerance_zones = [_zone_file(path, verify) for path in zone_files]
     sha, size = _sha256(m.path)
     return Analysis(m, volumes(m.leaves, m.root.volume()), aspect, zones, claims, verification,
-                    [aspect] if aspect is not None else [], sha, size,
-                    datetime.datetime.now(datetime.timezone.utc).replace(microsecond=0).isoformat(), command)
+                    aspects, sha, size,
+                    datetime.datetime.now(datetime.timezone.utc).replace(microsecond=0).isoformat(), command,
+                    tolerance_zones)
+
+
+def _other_aspects(m: RegionMap, home) -> list:
+    """The generalized aspects of the map other than home's, as rows the aspect table reads."""
+    from types import SimpleNamespace
+
+    from .aspect import all_aspects
+
+    out = []
+    for g in all_aspects(m.robot, m.leaves, m.root):
+        if home is not None and (home.start, home.leaves[home.start]) in g.members:
+            continue
+        meets = sorted({b for f in g.folds for b in f.aspects if b != g.id})
+        out.append(SimpleNamespace(name=f"aspect {g.id}" + (f" (meets {meets} across a fold)" if meets else ""),
+                                   volume=g.volume, sign=g.sign, bounds=g.bounds, leaves=g.leaves,
+                                   pose=g.representative, mode=g.label))
+    return out
+
+
+def _zone_file(path, verify: bool) -> dict:
+    """A zone file's claim for the report, with the checker's verdict on it (or that it was not run)."""
+    from .verify import VerifyError
+    from .zonecheck import check_zone_file, read_zone_file
+
+    doc = read_zone_file(path)                  # MapError, one line, if it is not a zone file
+    verdict = "not re-checked"
+    if verify:
+        try:
+            check_zone_file(path)
+            verdict = "verified"
+        except VerifyError as exc:
+            verdict = f"REJECTED: {exc}"
+    return {"path": str(path), "doc": doc, "verdict": verdict}
 
 
 @contextmanager
@@ -689,7 +735,30 @@ def _zone_detail_blocks(a: Analysis) -> list:
                  "proven: the zone of that size holds a singular pose, between the two witnesses.")
     return [Heading(2, "Zones in detail", "zone-detail"),
             Table(["zone", "proven free up to (SI: m, scale, rad)", "singularity within", "the singularity behind the "
-                   "upper bound"], rows, widths=[1.2, 2, 2, 5])] + [Para(n) for n in notes]
+                   "upper bound"], rows, widths=[1.2, 2, 2, 5])] + [Para(n) for n in notes] + \
+        _tolerance_zone_blocks(a)
+
+
+def _tolerance_zone_blocks(a: Analysis) -> list:
+    if not a.tolerance_zones:
+        return []
+    units = {"disc": ("radius", mm), "orientation": ("nearer side", deg), "box": ("scale s of the ratios", repr)}
+    rows = []
+    for z in a.tolerance_zones:
+        d = z["doc"]
+        what, fmt = units.get(d.get("kind"), ("size", repr))
+        up = d.get("upper")
+        rows.append([t(f"{d.get('kind')} about {_pose_words(d.get('centre', (0, 0, 0)))}"), t(what),
+                     t(f"{fmt(d.get('lower'))} ({d.get('lower')!r})"),
+                     t("none proven" if up is None else f"{fmt(up)} ({up!r}), {d.get('upper_from')}"),
+                     t("-" if d.get("relative_bracket") is None else f"{d['relative_bracket']:.2e} "
+                       f"(tolerance {d.get('tolerance')!r})"), t(z["verdict"]), t(z["path"])])
+    return [Heading(2, "Zones to a tolerance", "tolerance-zones"),
+            Para("Zones bracketed directly (<code>pcr-certify zones</code>), not to this map's grid: each from its own "
+                 "zone file and map, re-checked by the checker when the report verifies."),
+            Table(["zone", "size", "proven free up to", "singularity within", "bracket", "check", "file"], rows,
+                  row_classes=["ok" if z["verdict"] == "verified" else "bad" if z["verdict"].startswith("REJECTED")
+                               else "warn" for z in a.tolerance_zones], widths=[2, 1.2, 1.8, 2.2, 1.6, 1.2, 1.8])]
 
 
 def _provenance(a: Analysis) -> list:

@@ -40,7 +40,8 @@ from .aspect import home_aspect
 from .mapfile import MapError, load_map
 from .verify import VerifyError, verify_document
 
-__all__ = ["ZONE_SCHEMA", "file_sha256", "zone_document", "write_zone_file", "check_zone", "check_zone_file"]
+__all__ = ["ZONE_SCHEMA", "file_sha256", "zone_document", "write_zone_file", "read_zone_file", "check_zone",
+           "check_zone_file"]
 
 ZONE_SCHEMA = "pcr-certify-zone/1"
 
@@ -235,8 +236,8 @@ def check_zone(doc: dict, m, where: str = "zone") -> dict:
     return {"lower": lower, "upper": upper}
 
 
-def check_zone_file(path, executor=None) -> dict:
-    """Read a zone file, verify its map, and check the zone; raise MapError (bad file) or VerifyError."""
+def read_zone_file(path) -> dict:
+    """A zone file's JSON (MapError, one line, if it is not one)."""
     path = Path(path)
     try:
         doc = json.loads(path.read_text())
@@ -244,6 +245,13 @@ def check_zone_file(path, executor=None) -> dict:
         raise MapError(f"{path}: expected a {ZONE_SCHEMA} JSON file ({type(exc).__name__})") from None
     if not isinstance(doc, dict) or doc.get("schema") != ZONE_SCHEMA:
         raise MapError(f"{path}: schema: expected {ZONE_SCHEMA!r}")
+    return doc
+
+
+def check_zone_file(path, executor=None) -> dict:
+    """Read a zone file, verify its map, and check the zone; raise MapError (bad file) or VerifyError."""
+    path = Path(path)
+    doc = read_zone_file(path)
     ref = doc.get("map")
     if not isinstance(ref, dict) or not isinstance(ref.get("path"), str) or not isinstance(ref.get("sha256"), str):
         raise MapError(f"{path}: map: expected {{\"path\": ..., \"sha256\": ...}}")

@@ -171,13 +171,20 @@ def _fold_bound(aspect, leaves, witnesses, on_zone, candidates, reach):
     """The least reach(q, p0) over fold walls: q on the shared face, p0 a pose of the boundary leaf with no
     root in the fold cell (proven), both satisfying ``on_zone`` (the zone's slice or line)."""
     best = None
+    walls = []
     for m, fold, leg, face in fold_walls(aspect, leaves):
         q = on_zone(face)
-        if q is None:
-            continue
+        if q is not None:
+            walls.append((reach(q, q), m, fold, leg, q))
+    # reach(q, p) >= reach(q, q): walls nearest first, and none once they cannot beat the best bound
+    for near, m, fold, leg, q in sorted(walls, key=lambda w: w[0]):
+        if best is not None and near >= best[0]:
+            break
         stored = [tuple(w.pose) for w in (fold.witness or ()) if w.count == 0 and on_zone((w.pose, w.pose)) == tuple(w.pose)]
         # nearest first: the first pose proven root-free gives this wall's bound
         for p0 in sorted(set(stored) | set(candidates(leaves[m].box)), key=lambda p: reach(q, p)):
+            if best is not None and reach(q, p0) >= best[0]:
+                break
             count = witnesses.no_root_at(leg, fold, p0)
             if count is not None:
                 r = reach(q, p0)
