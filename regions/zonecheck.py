@@ -108,14 +108,14 @@ class ZoneError(VerifyError):
 def _real(doc, key, where):
     v = doc.get(key)
     if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        raise MapError(f"{where}: {key}: expected a finite number, got {v!r}")
+        raise MapError(where, key, f"a finite number, got {v!r}")
     return float(v)
 
 
-def _pose(v, where):
+def _pose(v, where, key):
     if not isinstance(v, list) or len(v) != 3 or not all(isinstance(c, (int, float)) and not isinstance(c, bool)
                                                         and math.isfinite(c) for c in v):
-        raise MapError(f"{where}: expected a pose [x, y, phi] of three finite numbers, got {v!r}")
+        raise MapError(where, key, f"a pose [x, y, phi] of three finite numbers, got {v!r}")
     return tuple(float(c) for c in v)
 
 
@@ -149,11 +149,11 @@ def check_zone(doc: dict, m, where: str = "zone") -> dict:
 
     kind = doc.get("kind")
     if kind not in ("disc", "box", "orientation"):
-        raise MapError(f"{where}: kind: expected disc, box or orientation, got {kind!r}")
+        raise MapError(where, "kind", f"disc, box or orientation, got {kind!r}")
     lower = _real(doc, "lower", where)
     upper = None if doc.get("upper") is None else _real(doc, "upper", where)
     robot = m.robot
-    centre = _pose(doc.get("centre"), f"{where}: centre")
+    centre = _pose(doc.get("centre"), where, "centre")
     if centre != tuple(robot.home_pose):
         raise ZoneError(where, f"the centre {list(centre)} is not the home pose of the map's robot")
     ratios = None
@@ -161,7 +161,7 @@ def check_zone(doc: dict, m, where: str = "zone") -> dict:
         ratios = (doc.get("detail") or {}).get("ratios")
         if not isinstance(ratios, list) or len(ratios) != 3 or not all(isinstance(r, (int, float)) and r > 0
                                                                         for r in ratios):
-            raise MapError(f"{where}: detail.ratios: expected three positive numbers, got {ratios!r}")
+            raise MapError(where, "detail.ratios", f"three positive numbers, got {ratios!r}")
     aspect = home_aspect(robot, m.leaves, m.root)
     if aspect is None:
         raise ZoneError(where, "the map proves no home aspect: the centre is not proven regular in the mode")
@@ -196,7 +196,7 @@ def check_zone(doc: dict, m, where: str = "zone") -> dict:
                 raise ZoneError(where, "certificate.proofs: expected two point proofs")
             signs = set()
             for p in proofs:
-                pose = _pose(p.get("pose"), f"{where}: certificate.proofs[].pose")
+                pose = _pose(p.get("pose"), where, "certificate.proofs[].pose")
                 roots = p.get("roots")
                 roots = None if roots is None else tuple(tuple(float(v) for v in r) for r in roots)
                 if not leaf.box.contains(pose):
@@ -218,16 +218,16 @@ def check_zone(doc: dict, m, where: str = "zone") -> dict:
             if not match:
                 raise ZoneError(where, "certificate: no fold wall of the home aspect in that leaf, leg and cell")
             fold, face = match[0]
-            q = _pose(cert.get("face_pose"), f"{where}: certificate.face_pose")
+            q = _pose(cert.get("face_pose"), where, "certificate.face_pose")
             if not all(lo <= v <= hi for v, lo, hi in zip(q, *face)):
                 raise ZoneError(where, f"certificate: {list(q)} is not on the face shared with the aspect")
             free = cert.get("free") or {}
-            p0 = _pose(free.get("pose"), f"{where}: certificate.free.pose")
+            p0 = _pose(free.get("pose"), where, "certificate.free.pose")
             if not leaf.box.contains(p0):
                 raise ZoneError(where, f"certificate: the pose {list(p0)} lies outside its leaf")
             cuts = free.get("cuts")
             if not isinstance(cuts, list) or not all(isinstance(c, (int, float)) for c in cuts):
-                raise MapError(f"{where}: certificate.free.cuts: expected a list of numbers")
+                raise MapError(where, "certificate.free.cuts", "a list of numbers")
             if kernel.count(leg, p0, fold.lo, fold.hi, tuple(float(c) for c in cuts)) != 0:
                 raise ZoneError(where, f"certificate: the fold cell is not proven root-free at {list(p0)}")
             for pose in (q, p0):
@@ -242,9 +242,9 @@ def read_zone_file(path) -> dict:
     try:
         doc = json.loads(path.read_text())
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise MapError(f"{path}: expected a {ZONE_SCHEMA} JSON file ({type(exc).__name__})") from None
+        raise MapError(path, "(file)", f"a {ZONE_SCHEMA} JSON file ({type(exc).__name__})") from None
     if not isinstance(doc, dict) or doc.get("schema") != ZONE_SCHEMA:
-        raise MapError(f"{path}: schema: expected {ZONE_SCHEMA!r}")
+        raise MapError(path, "schema", repr(ZONE_SCHEMA))
     return doc
 
 
@@ -254,10 +254,10 @@ def check_zone_file(path, executor=None) -> dict:
     doc = read_zone_file(path)
     ref = doc.get("map")
     if not isinstance(ref, dict) or not isinstance(ref.get("path"), str) or not isinstance(ref.get("sha256"), str):
-        raise MapError(f"{path}: map: expected {{\"path\": ..., \"sha256\": ...}}")
+        raise MapError(path, "map", '{"path": ..., "sha256": ...}')
     map_path = (path.parent / ref["path"]) if not Path(ref["path"]).is_absolute() else Path(ref["path"])
     if not map_path.is_file():
-        raise MapError(f"{path}: map.path: expected the zone's map file, {map_path} does not exist")
+        raise MapError(path, "map.path", f"the zone's map file ({map_path} does not exist)")
     if file_sha256(map_path) != ref["sha256"]:
         raise VerifyError(f"{path}: map", f"{map_path} is not the map the zone was proven on (sha256 differs)")
     m = load_map(map_path)

@@ -210,3 +210,27 @@ def test_a_box_zone_is_limited_by_the_box_searched(rfr):
     box = Box((-0.002, -0.002, -0.02), (0.002, 0.002, 0.02))
     run = certify_zone(rfr, "box", 1e-3, box=box)
     assert run.reached and run.zone.upper is None and run.zone.lower == 1.0
+
+
+def test_the_report_shows_zone_files_with_the_checkers_verdict(orientation_run, tmp_path, capsys):
+    path, doc = write_zone(tmp_path, orientation_run)
+    bad = tmp_path / "bad.json"
+    write_zone_file(bad, _bad(doc, "lower raised"))
+    html = tmp_path / "r.html"
+    code = main(["report", str(tmp_path / doc["map"]["path"]), "--out", str(html), "--quiet", "--all-aspects",
+                 "--zone-file", str(path), "--zone-file", str(bad)])
+    assert code == 0, capsys.readouterr().err
+    page = html.read_text()
+    section = page[page.index("Zones to a tolerance"):]
+    assert "verified" in section and "REJECTED" in section and "exceeds what the map proves" in section
+    assert page.count("<tr") > 0 and "aspect" in page
+
+
+def test_a_report_zone_file_that_is_not_one_is_one_line(orientation_run, tmp_path, capsys):
+    path, doc = write_zone(tmp_path, orientation_run)
+    (tmp_path / "no.json").write_text("[1, 2]")
+    code = main(["report", str(tmp_path / doc["map"]["path"]), "--out", str(tmp_path / "r.html"), "--quiet",
+                 "--zone-file", str(tmp_path / "no.json")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "--zone-file" in err[0] and "expected" in err[0]
+    assert not (tmp_path / "r.html").exists()
