@@ -117,9 +117,15 @@ def _search_box(kind: str, start: Box, centre, reach, ratios) -> Box:
 
 
 def _eps(kind: str, box: Box, gap: float | None, ratios) -> tuple[float, float, float]:
+    """The round's resolution; the axes a disc or an orientation zone does not span are never cut."""
     w = box.widths
     if gap is None:
-        return tuple(v * COARSEST for v in w)
+        coarse = tuple(v * COARSEST for v in w)
+        if kind == "disc":
+            return (coarse[0], coarse[1], w[2])
+        if kind == "orientation":
+            return (w[0], w[1], coarse[2])
+        return coarse
     step = gap / REFINE
     if kind == "disc":
         return (step, step, w[2])
