@@ -703,15 +703,17 @@ def statements_for(word: str) -> list[Statement]:
 
 
 def check_claims(robot, leaves, root: Box | None = None, *, symbolic: bool = True, direct: bool = True,
-                 aspects=None, box: Box | None = None) -> list[dict]:
+                 aspects=None, box: Box | None = None, every_aspect: bool = True) -> list[dict]:
     """Every statement of Sec. 4 that concerns the robot's design, with verdict and evidence (a list of dicts
     {claim, paper, verdict, evidence, key}).  ``leaves``: a certified map's (may be empty); ``aspects``:
-    ``regions.aspect.all_aspects`` of it, computed here if needed; ``box``: the direct proofs' search box."""
+    ``regions.aspect.all_aspects`` of it, computed here if needed unless ``every_aspect`` is False (then the
+    claim that needs them says it was not checked); ``box``: the direct proofs' search box."""
     leaves = list(leaves)
     if root is None and leaves:
         root = Box(tuple(min(lf.box.lo[a] for lf in leaves) for a in range(3)),
                    tuple(max(lf.box.hi[a] for lf in leaves) for a in range(3)))
     ctx = _Context(robot, leaves, root, symbolic, direct, aspects, box)
+    ctx.every_aspect = every_aspect or aspects is not None
     out = []
     for st in statements_for(robot.design):
         out.append(getattr(ctx, f"check_{st.key}")(st))
@@ -912,6 +914,9 @@ class _Context:
         return self.c(st, UNTESTABLE, "no posture proven to cross a curvature limit with k_i != 0")
 
     def check_T3(self, st):
+        if not getattr(self, "every_aspect", True):
+            return self.c(st, UNTESTABLE, "not checked here: it needs every aspect of the map (report --all-aspects, "
+                          "or the claims command)")
         asp = self.aspects()
         meetings = {(f.aspects, f.leaf, f.leg): f for a in asp for f in a.folds}
         if meetings:

@@ -136,13 +136,17 @@ def analyse(m: RegionMap, verify: bool = True, ratios=None, workers: int = 1, pr
         aspect = home_aspect(m.robot, m.leaves, m.root)
     with step("the zones about home and their upper bounds"):
         zones = find_zones(m.robot, aspect, m.leaves, m.root, m.precision, ratios) if aspect is not None else {}
+    aspects, found = ([aspect] if aspect is not None else []), None
+    if all_aspects:
+        from .aspect import all_aspects as every_aspect
+
+        with step("every aspect"):
+            found = every_aspect(m.robot, m.leaves, m.root)
+            aspects += _other_aspects(found, aspect)
     with step("the paper's claims"):
         # the map's evidence only: the symbolic and direct proofs are the ``claims`` command's
-        claims = check_claims(m.robot, m.leaves, m.root, symbolic=False, direct=False)
-    aspects = [aspect] if aspect is not None else []
-    if all_aspects:
-        with step("every aspect"):
-            aspects += _other_aspects(m, aspect)
+        claims = check_claims(m.robot, m.leaves, m.root, symbolic=False, direct=False, aspects=found,
+                              every_aspect=all_aspects)
     tolerance_zones = []
     if zone_files:
         with step("the zone files"):
@@ -154,14 +158,12 @@ def analyse(m: RegionMap, verify: bool = True, ratios=None, workers: int = 1, pr
                     tolerance_zones)
 
 
-def _other_aspects(m: RegionMap, home) -> list:
-    """The generalized aspects of the map other than home's, as rows the aspect table reads."""
+def _other_aspects(found, home) -> list:
+    """The generalized aspects (``regions.aspect.all_aspects``) other than home's, as rows the aspect table reads."""
     from types import SimpleNamespace
 
-    from .aspect import all_aspects
-
     out = []
-    for g in all_aspects(m.robot, m.leaves, m.root):
+    for g in found:
         if home is not None and (home.start, home.leaves[home.start]) in g.members:
             continue
         meets = sorted({b for f in g.folds for b in f.aspects if b != g.id})
