@@ -562,10 +562,7 @@ def cmd_verify(args) -> int:
     except MapError as exc:
         raise UserError(str(exc)) from None
     except VerifyError as exc:
-        if args.json:
-            print(json.dumps({"map": args.map, "verified": False, "error": str(exc)}, indent=1))
-        print(f"pcr-certify: REJECTED {args.map}: {exc}", file=sys.stderr)
-        return 1
+        return _rejected(args, exc)
     if args.json:
         print(json.dumps({"map": args.map, "verified": True, "error": None, **report}, indent=1))
         return 0
@@ -573,6 +570,14 @@ def cmd_verify(args) -> int:
     print(f"{args.map}: verified: {report['leaves']} leaves of {report['design']}, every claim re-proven at "
           f"{report['precision']} bits{partial}")
     return 0
+
+
+def _rejected(args, exc) -> int:
+    """What ``verify`` says of a map or zone file the checker rejects: one line on stderr, exit 1."""
+    if args.json:
+        print(json.dumps({"map": args.map, "verified": False, "error": str(exc)}, indent=1))
+    print(f"pcr-certify: REJECTED {args.map}: {exc}", file=sys.stderr)
+    return 1
 
 
 def _zone_file(path) -> bool:
@@ -595,10 +600,7 @@ def _verify_zone(args) -> int:
     except MapError as exc:
         raise UserError(str(exc)) from None
     except VerifyError as exc:
-        if args.json:
-            print(json.dumps({"map": args.map, "verified": False, "error": str(exc)}, indent=1))
-        print(f"pcr-certify: REJECTED {args.map}: {exc}", file=sys.stderr)
-        return 1
+        return _rejected(args, exc)
     if args.json:
         print(json.dumps({"map": args.map, "verified": True, "error": None, **report}, indent=1))
         return 0

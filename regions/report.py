@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import base64
 import datetime
-import hashlib
 import html
 import io
 import json
@@ -95,15 +94,13 @@ class Analysis:
 
 
 def _sha256(path) -> tuple[str, int]:
-    digest, size = hashlib.sha256(), 0
+    """The file's sha256 and size, or ("", 0) if it cannot be read (a map made in memory)."""
+    from .zonecheck import file_sha256
+
     try:
-        with open(path, "rb") as fh:
-            for chunk in iter(lambda: fh.read(1 << 20), b""):
-                digest.update(chunk)
-                size += len(chunk)
+        return file_sha256(path), Path(path).stat().st_size
     except OSError:
         return "", 0
-    return digest.hexdigest(), size
 
 
 def analyse(m: RegionMap, verify: bool = True, ratios=None, workers: int = 1, progress=None,

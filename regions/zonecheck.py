@@ -36,6 +36,7 @@ from pathlib import Path
 from pcr_certify.certify.data import PointProof, RootCount, open_cells
 from pcr_certify.certify.interval import precision
 
+from . import zones
 from .aspect import home_aspect
 from .mapfile import MapError, load_map
 from .verify import VerifyError, verify_document
@@ -119,21 +120,13 @@ def _pose(v, where, key):
     return tuple(float(c) for c in v)
 
 
-def _sqrt_up(q: Fraction) -> Fraction:
-    """A rational >= sqrt(q) (a double, rounded up and checked exactly)."""
-    v = math.sqrt(float(q))
-    while Fraction(v) ** 2 < q:
-        v = math.nextafter(v, math.inf)
-    return Fraction(v)
-
-
 def _size(kind: str, pose, centre, ratios) -> Fraction:
     """The least zone size holding the pose, exactly (a disc's radius, a box's scale, an orientation offset)."""
     d = [Fraction(p) - Fraction(c) for p, c in zip(pose, centre)]
     if kind == "disc":
         if d[2] != 0:
             return Fraction(10) ** 30        # off the disc's plane: in no disc
-        return _sqrt_up(d[0] ** 2 + d[1] ** 2)
+        return Fraction(zones._sqrt_bounds(d[0] ** 2 + d[1] ** 2)[1])
     if kind == "orientation":
         if d[0] != 0 or d[1] != 0:
             return Fraction(10) ** 30
@@ -144,8 +137,6 @@ def _size(kind: str, pose, centre, ratios) -> Fraction:
 def check_zone(doc: dict, m, where: str = "zone") -> dict:
     """Check a zone document against its (already verified) map ``m``; raise ZoneError if it claims too much."""
     from pcr_certify.certify.kernel import Kernel
-
-    from . import zones
 
     kind = doc.get("kind")
     if kind not in ("disc", "box", "orientation"):

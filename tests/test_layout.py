@@ -12,6 +12,8 @@ import subprocess
 import sys
 import zipfile
 
+import pytest
+
 from tests.helpers import ROOT
 
 ENGINE_MODULES = ("search", "legs", "paving", "paver", "distribute", "engine", "points")
@@ -25,10 +27,12 @@ def loaded_after(statement: str) -> set[str]:
     return set(json.loads(out.stdout.splitlines()[-1]))
 
 
-def test_importing_the_checker_loads_no_engine_code():
-    loaded = loaded_after("import pcr_certify.regions.verify")
+@pytest.mark.parametrize("checker", ["pcr_certify.regions.verify", "pcr_certify.regions.zonecheck"])
+def test_importing_the_checker_loads_no_engine_code(checker):
+    # the zone checker's lazy imports (zones' lower bounds, the proof kernel) are loaded too
+    loaded = loaded_after(f"import {checker}\nimport pcr_certify.regions.zones, pcr_certify.certify.kernel")
     engine = {m for m in loaded if m.rsplit(".", 1)[-1] in ENGINE_MODULES}
-    assert "pcr_certify.regions.verify" in loaded
+    assert checker in loaded
     assert not engine, f"the checker pulls in engine modules: {sorted(engine)}"
 
 
