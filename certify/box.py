@@ -13,6 +13,7 @@ two boxes, neither of which could then be proven regular.
 
 from __future__ import annotations
 
+from collections import defaultdict
 from dataclasses import dataclass
 from fractions import Fraction
 
@@ -77,6 +78,50 @@ class Box:
                 Box(tuple(hi_lo), self.hi, self.path + _HIGH[axis], cuts))
 
 
+def _dyadic(x: float) -> tuple[int, int]:
+    """x = n / 2^e exactly (a double is a dyadic rational)."""
+    n, d = x.as_integer_ratio()
+    return n, d.bit_length() - 1
+
+
+def dyadic_volume(box) -> tuple[int, int]:
+    """A box's exact volume as n / 2^e."""
+    n, e = 1, 0
+    for lo, hi in zip(box.lo, box.hi):
+        (a, ea), (b, eb) = _dyadic(lo), _dyadic(hi)
+        w = max(ea, eb)
+        n *= (b << (w - eb)) - (a << (w - ea))
+        e += w
+    return n, e
+
+
+class VolumeSums:
+    """Exact sums of dyadic volumes, kept as integers over one power of two (Fractions cost a gcd an add)."""
+
+    def __init__(self):
+        self.e = 0
+        self.sums: dict = defaultdict(int)
+
+    def add(self, key, n: int, e: int, times: int = 1) -> None:
+        if e > self.e:
+            shift = e - self.e
+            for k in self.sums:
+                self.sums[k] <<= shift
+            self.e = e
+        self.sums[key] += (n << (self.e - e)) * times
+
+    def fraction(self, key, over: Fraction) -> Fraction:
+        return Fraction(self.sums[key], 1 << self.e) / over
+
+
+def total_volume(boxes) -> Fraction:
+    """The exact sum of the boxes' volumes."""
+    sums = VolumeSums()
+    for box in boxes:
+        sums.add(None, *dyadic_volume(box))
+    return sums.fraction(None, Fraction(1))
+
+
 def depths_for(root: Box, eps) -> tuple[int, int, int]:
     """Cuts per axis to reach resolution eps: the least d with width / 2^d <= eps.
 
@@ -96,12 +141,40 @@ def depths_for(root: Box, eps) -> tuple[int, int, int]:
 
 def box_from_path(root: Box, path: str, ratio: float = SPLIT_RATIO) -> Box:
     """Replay a bisection path from the root box."""
-    box = root
-    for step in path:
-        if step in _LOW:
-            box = box.split(_LOW.index(step), ratio)[0]
-        elif step in _HIGH:
-            box = box.split(_HIGH.index(step), ratio)[1]
-        else:
-            raise ValueError(f"bad path letter {step!r}")
-    return box
+    return _REPLAY.box(root, path, ratio)
+
+
+class _Replay:
+    """The boxes along the last path replayed, so that the next one starts from their common prefix.
+
+    Maps list their leaves in tree order, where consecutive paths share most of
+    their letters: reading a map's boxes costs about one split a leaf instead of
+    one per letter of its path.
+    """
+
+    def __init__(self):
+        self.key = None
+        self.path = ""
+        self.boxes: list[Box] = []
+
+    def box(self, root: Box, path: str, ratio: float) -> Box:
+        if self.key != (root, ratio):
+            self.key, self.path, self.boxes = (root, ratio), "", [root]
+        n = 0
+        for a, b in zip(self.path, path):
+            if a != b:
+                break
+            n += 1
+        boxes = self.boxes[:n + 1]
+        for step in path[n:]:
+            if step in _LOW:
+                boxes.append(boxes[-1].split(_LOW.index(step), ratio)[0])
+            elif step in _HIGH:
+                boxes.append(boxes[-1].split(_HIGH.index(step), ratio)[1])
+            else:
+                raise ValueError(f"bad path letter {step!r}")
+        self.path, self.boxes = path, boxes
+        return boxes[-1]
+
+
+_REPLAY = _Replay()

@@ -25,7 +25,7 @@ certified, and ``regions.aspect.home_aspect`` finds the same aspect in it.
 
 from __future__ import annotations
 
-from collections import defaultdict, deque
+from collections import deque
 from dataclasses import dataclass
 
 from .box import Box, depths_for
@@ -35,7 +35,6 @@ from .paver import Node, Split, tree_order
 __all__ = ["grow_home_aspect", "COARSE_FRACTION"]
 
 COARSE_FRACTION = 1 / 8     # the first tiling: boxes about this fraction of X0 per axis
-BUCKETS = 16                # face index: buckets per axis
 
 
 @dataclass
@@ -45,50 +44,49 @@ class _Tile:
     finest: bool
 
 
-class _Faces:
-    """The current tiles' faces, bucketed by their coordinate and a coarse grid of the other two axes."""
+class _Tree:
+    """Every box of the search's bisection tree by its path, to find a tile's face neighbours by descent.
+
+    Tiles are the tree's current leaves; a cut adds two children.  A tile's
+    neighbours are found from the root down, into the nodes whose closed box
+    meets the tile's: the cost is the depth times the boxes touching it, not
+    the number of tiles.
+    """
 
     def __init__(self, root: Box):
-        self.root = root
-        self.lower: dict = defaultdict(set)
-        self.upper: dict = defaultdict(set)
+        self.root = root.path
+        self.boxes: dict[str, Box] = {root.path: root}
 
-    def _bucket(self, axis: int, v: float) -> int:
-        lo, hi = self.root.lo[axis], self.root.hi[axis]
-        return min(BUCKETS - 1, max(0, int((v - lo) / (hi - lo) * BUCKETS))) if hi > lo else 0
-
-    def _cells(self, box: Box, axis: int):
-        a, b = (i for i in range(3) if i != axis)
-        for i in range(self._bucket(a, box.lo[a]), self._bucket(a, box.hi[a]) + 1):
-            for j in range(self._bucket(b, box.lo[b]), self._bucket(b, box.hi[b]) + 1):
-                yield i, j
-
-    def add(self, path: str, box: Box) -> None:
-        for axis in range(3):
-            for cell in self._cells(box, axis):
-                self.lower[(axis, box.lo[axis], *cell)].add(path)
-                self.upper[(axis, box.hi[axis], *cell)].add(path)
-
-    def remove(self, path: str, box: Box) -> None:
-        for axis in range(3):
-            for cell in self._cells(box, axis):
-                self.lower[(axis, box.lo[axis], *cell)].discard(path)
-                self.upper[(axis, box.hi[axis], *cell)].discard(path)
+    def add(self, box: Box) -> None:
+        self.boxes[box.path] = box
 
     def neighbours(self, box: Box, tiles: dict):
         """Paths of the tiles sharing a piece of a face of positive area with the box."""
         found = set()
-        for axis in range(3):
-            others = [i for i in range(3) if i != axis]
-            for faces, coordinate in ((self.lower, box.hi[axis]), (self.upper, box.lo[axis])):
-                for cell in self._cells(box, axis):
-                    for path in faces.get((axis, coordinate, *cell), ()):
-                        if path in found:
-                            continue
-                        other = tiles[path].leaf.box
-                        if all(max(box.lo[i], other.lo[i]) < min(box.hi[i], other.hi[i]) for i in others):
-                            found.add(path)
+        stack = [self.root]
+        while stack:
+            path = stack.pop()
+            node = self.boxes[path]
+            if not all(node.lo[i] <= box.hi[i] and box.lo[i] <= node.hi[i] for i in range(3)):
+                continue
+            if path in tiles:
+                if path != box.path and _share_face(node, box):
+                    found.add(path)
+                continue
+            for low, high in zip("abc", "ABC"):
+                if path + low in self.boxes:
+                    stack += [path + low, path + high]
+                    break
         return found
+
+
+def _share_face(a: Box, b: Box) -> bool:
+    """The closed boxes share a piece of a face of positive area."""
+    for axis in range(3):
+        if a.hi[axis] == b.lo[axis] or a.lo[axis] == b.hi[axis]:
+            if all(max(a.lo[i], b.lo[i]) < min(a.hi[i], b.hi[i]) for i in range(3) if i != axis):
+                return True
+    return False
 
 
 def _follow(cells, leaf: Leaf):
@@ -123,7 +121,7 @@ def grow_home_aspect(problem, root: Box, eps, home_pose, home_curvatures, coarse
     depths = depths_for(root, eps)
     coarse_depths = tuple(min(c, d) for c, d in zip(depths_for(root, tuple(w * coarse for w in root.widths)), depths))
     tiles: dict[str, _Tile] = {}
-    faces = _Faces(root)
+    tree = _Tree(root)
     examined = 0
 
     def finest(box: Box) -> bool:
@@ -134,12 +132,11 @@ def grow_home_aspect(problem, root: Box, eps, home_pose, home_curvatures, coarse
         examined += 1
         leaf, split = problem.leaf_now(node, finest(node.box))
         tile = tiles[node.box.path] = _Tile(leaf, split, finest(node.box))
-        faces.add(node.box.path, node.box)
+        tree.add(node.box)
         return tile
 
     def cut(path: str) -> list[str]:
         tile = tiles.pop(path)
-        faces.remove(path, tile.leaf.box)
         lo, hi = tile.leaf.box.split(tile.split.axis)
         for child in (lo, hi):
             place(Node(child, tile.split.state))
@@ -153,12 +150,12 @@ def grow_home_aspect(problem, root: Box, eps, home_pose, home_curvatures, coarse
             examined += 1
             leaf, split = problem.leaf_now(node, finest(node.box))
             coarse_done = all(node.box.depth(a) >= d for a, d in enumerate(coarse_depths))
+            tree.add(node.box)
             if not coarse_done and split is not None and not _final(leaf):
                 lo, hi = node.box.split(split.axis)
                 nxt += [Node(lo, split.state), Node(hi, split.state)]
             else:
                 tiles[node.box.path] = _Tile(leaf, split, finest(node.box))
-                faces.add(node.box.path, node.box)
         level = nxt
 
     # 2. the home leaf, cut until the home mode is proven regular in it
@@ -187,7 +184,7 @@ def grow_home_aspect(problem, root: Box, eps, home_pose, home_curvatures, coarse
             continue
         cells = members[path]
         box = tiles[path].leaf.box
-        for other in sorted(faces.neighbours(box, tiles)):
+        for other in sorted(tree.neighbours(box, tiles)):
             if other in members or other not in tiles:
                 continue
             tile = tiles[other]

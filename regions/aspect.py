@@ -39,7 +39,8 @@ from collections import defaultdict, deque
 from dataclasses import dataclass, field
 from fractions import Fraction
 
-from pcr_certify.certify.box import Box
+import numpy as np
+from pcr_certify.certify.box import Box, total_volume
 from pcr_certify.certify.data import Cell, CellKind, Leaf, Status
 
 POSTURE = CellKind.POSTURE
@@ -47,9 +48,6 @@ POSTURE = CellKind.POSTURE
 __all__ = ["FaceIndex", "continued_cell", "home_cells", "Aspect", "aspect_from", "home_aspect",
            "GeneralAspect", "FoldMeeting", "all_aspects", "aspect_of_pose", "aspects_summary", "aspects_report",
            "aspects_text"]
-
-GRID = 64   # at most this many buckets per axis for the face index
-
 
 def _overlap(a_lo, a_hi, b_lo, b_hi) -> bool:
     """Open intervals meet: the closed ones share more than an end."""
@@ -59,53 +57,50 @@ def _overlap(a_lo, a_hi, b_lo, b_hi) -> bool:
 class FaceIndex:
     """The face neighbours of every leaf: boxes that share a piece of a face of positive area.
 
-    Faces are bucketed by their exact coordinate and a coarse grid on the
-    other two axes, so a lookup touches only the leaves nearby.
+    Found for all leaves at once, on first use: along each axis, the leaves whose
+    upper face lies on a coordinate are paired with those whose lower face lies
+    on the same coordinate (exact doubles) and kept where they overlap in the
+    other two axes (numpy, in blocks of bounded size).
     """
+
+    BLOCK = 1 << 20       # pairs compared at once
 
     def __init__(self, leaves: list[Leaf], root: Box):
         self.leaves = leaves
         self.root = root
-        # about two buckets per leaf along each axis: big leaves of small maps then span few buckets
-        self.grid = max(1, min(GRID, round(2 * len(leaves) ** (1 / 3))))
-        self._memo: dict[int, list] = {}
-        self._lower: dict = defaultdict(list)     # (axis, coordinate of the lower face, bucket...) -> leaves
-        self._upper: dict = defaultdict(list)
-        for n, lf in enumerate(leaves):
-            for axis in range(3):
-                for bucket in self._buckets(lf.box, axis):
-                    self._lower[(axis, lf.box.lo[axis], *bucket)].append(n)
-                    self._upper[(axis, lf.box.hi[axis], *bucket)].append(n)
-
-    def _bucket(self, axis: int, v: float) -> int:
-        lo, hi = self.root.lo[axis], self.root.hi[axis]
-        return min(self.grid - 1, max(0, int((v - lo) / (hi - lo) * self.grid)))
-
-    def _buckets(self, box: Box, axis: int):
-        a, b = (i for i in range(3) if i != axis)
-        for i in range(self._bucket(a, box.lo[a]), self._bucket(a, box.hi[a]) + 1):
-            for j in range(self._bucket(b, box.lo[b]), self._bucket(b, box.hi[b]) + 1):
-                yield i, j
+        self._adjacent: list[list] | None = None
 
     def neighbours(self, n: int) -> list[tuple[int, int, int]]:
         """(index, axis, side) of every leaf across a face of leaf n; side +1: across its upper face."""
-        if n not in self._memo:
-            self._memo[n] = list(self._neighbours(n))
-        return self._memo[n]
+        if self._adjacent is None:
+            self._adjacent = self._pairs()
+        return self._adjacent[n]
 
-    def _neighbours(self, n: int):
-        box = self.leaves[n].box
-        found = set()
+    def _pairs(self) -> list[list]:
+        adjacent: list[list] = [[] for _ in self.leaves]
+        if not self.leaves:
+            return adjacent
+        lo = np.array([lf.box.lo for lf in self.leaves], dtype=float)
+        hi = np.array([lf.box.hi for lf in self.leaves], dtype=float)
         for axis in range(3):
-            others = [i for i in range(3) if i != axis]
-            for side, faces, coordinate in ((1, self._lower, box.hi[axis]), (-1, self._upper, box.lo[axis])):
-                for bucket in self._buckets(box, axis):
-                    for m in faces.get((axis, coordinate, *bucket), ()):
-                        other = self.leaves[m].box
-                        if m not in found and all(_overlap(box.lo[i], box.hi[i], other.lo[i], other.hi[i])
-                                                  for i in others):
-                            found.add(m)
-                            yield m, axis, side
+            b, c = (i for i in range(3) if i != axis)
+            by_hi, by_lo = np.argsort(hi[:, axis], kind="stable"), np.argsort(lo[:, axis], kind="stable")
+            his, los = hi[by_hi, axis], lo[by_lo, axis]
+            for v in np.intersect1d(his, los):
+                below = by_hi[np.searchsorted(his, v, "left"):np.searchsorted(his, v, "right")]
+                above = by_lo[np.searchsorted(los, v, "left"):np.searchsorted(los, v, "right")]
+                step = max(1, self.BLOCK // len(above))
+                for start in range(0, len(below), step):
+                    u = below[start:start + step, None]
+                    meet = ((np.maximum(lo[u, b], lo[above, b]) < np.minimum(hi[u, b], hi[above, b]))
+                            & (np.maximum(lo[u, c], lo[above, c]) < np.minimum(hi[u, c], hi[above, c])))
+                    for i, j in zip(*np.nonzero(meet)):
+                        m, k = int(u[i, 0]), int(above[j])
+                        adjacent[m].append((k, axis, 1))
+                        adjacent[k].append((m, axis, -1))
+        for lst in adjacent:
+            lst.sort(key=lambda t: (t[1], -t[2], t[0]))
+        return adjacent
 
 
 def continued_cell(cell: Cell, cells: list[Cell]) -> int | None:
@@ -207,10 +202,10 @@ def aspect_from(leaves: list[Leaf], root: Box, start: int, postures, index: Face
                 boundary[m] = (nxt, status)
                 reached_from[m] = n
     total = root.volume()
-    volume = sum((leaves[n].box.volume() for n in members), Fraction(0)) / total
-    walls: dict[str, Fraction] = defaultdict(Fraction)
-    for m, (_, status) in boundary.items():
-        walls[status] += leaves[m].box.volume() / total
+    volume = total_volume(leaves[n].box for n in members) / total
+    walls: dict[str, Fraction] = {}
+    for status in {status for _, status in boundary.values()}:
+        walls[status] = total_volume(leaves[m].box for m, (_, st) in boundary.items() if st == status) / total
     bounds = tuple((min(leaves[n].box.lo[a] for n in members), max(leaves[n].box.hi[a] for n in members))
                    for a in range(3))
     return Aspect(members, sign, volume, bounds, dict(walls),
@@ -355,10 +350,10 @@ def all_aspects(robot, leaves: list[Leaf], root: Box, index: FaceIndex | None = 
     aspects = []
     for aid, (members, boundary, sgn, start) in enumerate(grown):
         covered = {n for n, _ in members}
-        volume = sum((leaves[n].box.volume() for n in covered), Fraction(0)) / total
-        walls: dict[str, Fraction] = defaultdict(Fraction)
-        for m, status in {(m, status) for m, _, status, _ in boundary}:
-            walls[status] += leaves[m].box.volume() / total
+        volume = total_volume(leaves[n].box for n in covered) / total
+        walled = {(m, status) for m, _, status, _ in boundary}
+        walls = {status: total_volume(leaves[m].box for m, st in walled if st == status) / total
+                 for status in {st for _, st in walled}}
         bounds = tuple((min(leaves[n].box.lo[a] for n in covered), max(leaves[n].box.hi[a] for n in covered))
                        for a in range(3))
         aspects.append(GeneralAspect(aid, members, sgn, volume, bounds, dict(walls), start))

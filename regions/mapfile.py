@@ -113,6 +113,8 @@ def number(text, path="<map>", key="?") -> float:
 
 def integer(value, path="<map>", key="?", lo=None, hi=None) -> int:
     """A JSON integer (not a boolean, not a float) in [lo, hi]."""
+    if type(value) is int and (lo is None or value >= lo) and (hi is None or value <= hi):
+        return value                  # the common case, first (JSON decodes integers as exactly int)
     if isinstance(value, bool) or not isinstance(value, int):
         raise MapError(path, key, f"an integer, got {_show(value)}")
     if (lo is not None and value < lo) or (hi is not None and value > hi):
@@ -272,6 +274,8 @@ def _with_tolerances(leg: Leg, raw, path, where: str) -> Leg:
 # serves every leaf below it).  Rows are numbered in the order the leaves, in tree order, first
 # use them, so a map is the same bytes for the same leaves.
 
+_KIND_OF = {str(k): k for k in KINDS}           # the words a map writes -> the vocabulary (a dict: Enum() is slow)
+_STATUS_OF = {str(st): st for st in STATUSES}
 TAGS = {"B": "leg box", "C": "cell", "L": "leg state", "P": "sign proof", "F": "leaf"}
 _PATH = re.compile(r"[abcABC]*")
 
@@ -476,9 +480,12 @@ def _reject_constant(name):
     raise ValueError(f"{name} is not a number a map may hold")
 
 
+_DECODER = json.JSONDecoder(parse_constant=_reject_constant)    # one decoder: json.loads with options builds one a call
+
+
 def _json(text: bytes, path, key):
     try:
-        return json.loads(text, parse_constant=_reject_constant)
+        return _DECODER.decode(text.decode("utf-8"))
     except RecursionError:
         raise MapError(path, key, "JSON nested less deeply") from None
     except ValueError as exc:        # JSONDecodeError, UnicodeDecodeError, an int past Python's digit limit
@@ -550,8 +557,11 @@ class _Reader:
         self.states: list = []
         self.proofs: list[SignProof] = []
         self.n_leaves = 0
+        self._state_modes: dict = {}
 
     def ref(self, table: list, value, key):
+        if type(value) is int and 0 <= value < len(table):
+            return table[value]
         i = integer(value, self.path, key, 0)
         if i >= len(table):
             raise MapError(self.path, key, f"a row number below {len(table)} (the row must come first)")
@@ -594,9 +604,9 @@ class _Reader:
         _array(r, self.path, key, 10, "entries ['C', leg, lo, hi, kind, sign, leg box, hull, witness, cuts]")
         leg = integer(r[1], self.path, f"{key}[1]", 0, 2)
         lo, hi = number(r[2], self.path, f"{key}[2]"), number(r[3], self.path, f"{key}[3]")
-        if r[4] not in KINDS:
+        kind = _KIND_OF.get(r[4]) if isinstance(r[4], str) else None
+        if kind is None:
             raise MapError(self.path, f"{key}[4]", f"a cell kind in {tuple(map(str, KINDS))}, got {_show(r[4])}")
-        kind = CellKind(r[4])
         s = integer(r[5], self.path, f"{key}[5]", -1, 1)
         over = None if r[6] is None else self.ref(self.legboxes, r[6], f"{key}[6]")
         tight = None if r[7] is None else numbers(r[7], self.path, f"{key}[7]", 2)
@@ -657,8 +667,7 @@ class _Reader:
         legs = [] if r[2] is None else [list(c) for c in self.ref(self.states, r[2], f"{key}[2]")]
         bits = integer(r[3], self.path, f"{key}[3]", 2, MAX_PRECISION)
         with_postures = self.head.selection is not None
-        opens = [[c for c in cells if c.kind != CellKind.FREE] for cells in legs]
-        all_modes = list(product(*(range(len(o)) for o in opens))) if legs else [None]
+        all_modes = self._modes(r[2], legs)
         modes = []
         entries = _array(r[4], self.path, f"{key}[4]")
         # modes are listed in product order; a list of another length is the checker's to reject
@@ -676,10 +685,20 @@ class _Reader:
         self.n_leaves += 1
         return Leaf(box, legs, modes, bits)
 
+    def _modes(self, state, legs) -> list:
+        """The posture indices of every mode of a leg state, in product order (once per state)."""
+        if not legs:
+            return [None]
+        got = self._state_modes.get(state)
+        if got is None:
+            opens = [[c for c in cells if c.kind != CellKind.FREE] for cells in legs]
+            got = self._state_modes[state] = list(product(*(range(len(o)) for o in opens)))
+        return got
+
     def mode(self, idx, e, key) -> ModeResult:
-        if not e or e[0] not in STATUSES:
+        status = _STATUS_OF.get(e[0]) if e and isinstance(e[0], str) else None
+        if status is None:
             raise MapError(self.path, f"{key}[0]", f"a status in {tuple(map(str, STATUSES))}, got {_show(e[:1])}")
-        status = Status(e[0])
         if status == Status.REGULAR:
             _array(e, self.path, key, 3, "entries [status, sign, proof]")
             proof = self.ref(self.proofs, e[2], f"{key}[2]")

@@ -6,6 +6,7 @@ from collections import defaultdict
 from decimal import ROUND_CEILING, ROUND_FLOOR, ROUND_HALF_EVEN, Decimal, localcontext
 from fractions import Fraction
 
+from pcr_certify.certify.box import VolumeSums, dyadic_volume
 from pcr_certify.certify.data import NO_MODE, SEVERITY, STATUSES, Status
 
 __all__ = ["NO_MODE", "LEAF_CLASSES", "leaf_class", "volumes", "volumes_json", "summary_text", "summary_json",
@@ -26,20 +27,34 @@ def leaf_class(leaf) -> str:
 
 
 def volumes(leaves, root_volume: Fraction) -> dict:
-    """Fractions of X0's volume: per leaf class, per (mode label, status), and averaged over each leaf's modes."""
-    by_class: dict[str, Fraction] = defaultdict(Fraction)
-    by_mode: dict[tuple, dict[str, Fraction]] = defaultdict(lambda: defaultdict(Fraction))
-    mode_average: dict[str, Fraction] = defaultdict(Fraction)
+    """Fractions of X0's volume: per leaf class, per (mode label, status), and averaged over each leaf's modes.
+
+    Exact: every sum is kept as an integer over a power of two; a leaf with n modes adds
+    its volume times the count of each status to that status's sum over n.
+    """
+    sums = VolumeSums()
     for lf in leaves:
-        v = lf.box.volume() / root_volume
-        by_class[leaf_class(lf)] += v
+        n, e = dyadic_volume(lf.box)
+        sums.add(("leaf", leaf_class(lf)), n, e)
         if not lf.modes:
-            mode_average[NO_MODE] += v
+            sums.add(("average", NO_MODE, 1), n, e)
+        counts: dict = defaultdict(int)
         for m in lf.modes:
-            by_mode[m.postures][m.status] += v
-            mode_average[m.status] += v / len(lf.modes)
-    return {"by_leaf": dict(by_class), "by_mode": {k: dict(v) for k, v in by_mode.items()},
-            "mode_average": dict(mode_average)}
+            sums.add(("mode", m.postures, m.status), n, e)
+            counts[m.status] += 1
+        for status, k in counts.items():
+            sums.add(("average", status, len(lf.modes)), n, e, k)
+    by_class: dict[str, Fraction] = {}
+    by_mode: dict[tuple, dict[str, Fraction]] = defaultdict(dict)
+    mode_average: dict[str, Fraction] = defaultdict(Fraction)
+    for key in sums.sums:
+        if key[0] == "leaf":
+            by_class[key[1]] = sums.fraction(key, root_volume)
+        elif key[0] == "mode":
+            by_mode[key[1]][key[2]] = sums.fraction(key, root_volume)
+        else:
+            mode_average[key[1]] += sums.fraction(key, root_volume * key[2])
+    return {"by_leaf": by_class, "by_mode": dict(by_mode), "mode_average": dict(mode_average)}
 
 
 def _ordered(fractions: dict) -> dict:

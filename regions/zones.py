@@ -36,6 +36,7 @@ from dataclasses import dataclass, field
 from fractions import Fraction
 from itertools import product
 
+import numpy as np
 from pcr_certify.certify.box import Box
 from pcr_certify.certify.data import Cell, Leaf, open_cells
 
@@ -84,6 +85,32 @@ def _sqrt_bounds(q: Fraction) -> tuple[float, float]:
     return lo, hi
 
 
+def _float_gaps(lo, hi, h: float):
+    """Distances from h to the intervals [lo, hi] (arrays), in floats."""
+    return np.maximum(0.0, np.maximum(lo - h, h - hi))
+
+
+def _least(boxes, approx, exact) -> list:
+    """exact(box) of the boxes that may attain the least exact value (all of them, at most; [] if none).
+
+    ``approx(lo, hi)`` evaluates the same formula in floats on arrays of the boxes' bounds: a few
+    roundings of relative size 2^-53 each (differences, squares, a sum or a quotient, no cancellation
+    since every term is >= 0), so a box whose float value exceeds the least float value by more than
+    a relative 1e-12 (plus 1e-300 for underflow) cannot attain the exact minimum.  The minimum itself
+    is then taken in exact rationals over the boxes that remain.
+    """
+    if not boxes:
+        return []
+    lo = np.array([b.lo for b in boxes], dtype=float)
+    hi = np.array([b.hi for b in boxes], dtype=float)
+    with np.errstate(all="ignore"):
+        v = approx(lo, hi)
+    if not np.all(np.isfinite(v)):
+        return [exact(b) for b in boxes]
+    keep = np.nonzero(v <= v.min() * (1 + 1e-12) + 1e-300)[0]
+    return [exact(boxes[i]) for i in keep]
+
+
 def _gap(lo: float, hi: float, h: float) -> Fraction:
     """Distance from h to the closed interval [lo, hi], exactly."""
     return max(Fraction(0), Fraction(lo) - Fraction(h), Fraction(h) - Fraction(hi))
@@ -127,6 +154,16 @@ class _Witnesses:
             return plus, minus
         return None
 
+    def float_free(self, leg: int, cell: Cell, pose) -> bool:
+        """Floats see g of the leg keep one sign over the cell at this pose (steering: is a root count worth it?)."""
+        from pcr_certify.symbolic.numeric import NUMPY, leg_function
+
+        lg = self.robot.legs[leg]
+        k = np.linspace(cell.lo, cell.hi, 33)
+        with np.errstate(all="ignore"):
+            g = np.asarray(leg_function(lg.word, "closure_gradient")(NUMPY, *map(float, pose), k, *lg.parameters())[0])
+        return bool(np.all(np.isfinite(g)) and (np.all(g > 0) or np.all(g < 0)))
+
     def no_root_at(self, leg: int, cell: Cell, pose):
         """Arb's proof that g of the leg has no root in the cell at this pose (a ``RootCount``), or None."""
         count = self.points.root_count_at(self.robot, leg, cell, pose, self.bits)
@@ -169,7 +206,13 @@ def _clamp(pose, face):
 
 def _fold_bound(aspect, leaves, witnesses, on_zone, candidates, reach):
     """The least reach(q, p0) over fold walls: q on the shared face, p0 a pose of the boundary leaf with no
-    root in the fold cell (proven), both satisfying ``on_zone`` (the zone's slice or line)."""
+    root in the fold cell (proven), both satisfying ``on_zone`` (the zone's slice or line).
+
+    ``reach(q, p, exact=True)``: the bound (exact, rounded up), or with ``exact=False`` its float value,
+    which only orders the candidates; the float look at the fold cell (``witnesses.float_free``) only
+    decides which poses are worth an Arb root count.  Neither claims anything: a skipped candidate can
+    only leave the bound larger than it might be.
+    """
     best = None
     walls = []
     for m, fold, leg, face in fold_walls(aspect, leaves):
@@ -182,12 +225,16 @@ def _fold_bound(aspect, leaves, witnesses, on_zone, candidates, reach):
             break
         stored = [tuple(w.pose) for w in (fold.witness or ()) if w.count == 0 and on_zone((w.pose, w.pose)) == tuple(w.pose)]
         # nearest first: the first pose proven root-free gives this wall's bound
-        for p0 in sorted(set(stored) | set(candidates(leaves[m].box)), key=lambda p: reach(q, p)):
-            if best is not None and reach(q, p0) >= best[0]:
-                break
+        for p0 in sorted(set(stored) | set(candidates(leaves[m].box)), key=lambda p: reach(q, p, exact=False)):
+            if best is not None and reach(q, p0, exact=False) > float(best[0]) * (1 + 1e-6):
+                break                     # the rest are farther (in floats, up to rounding): none beats the best
+            if p0 not in stored and not witnesses.float_free(leg, fold, p0):
+                continue
+            r = reach(q, p0)
+            if best is not None and r >= best[0]:
+                continue
             count = witnesses.no_root_at(leg, fold, p0)
             if count is not None:
-                r = reach(q, p0)
                 if best is None or r < best[0]:
                     best = (r, (q, p0), "type1", {"kind": "type1", "leaf": leaves[m].box.path, "leg": leg,
                                                   "cell": [fold.lo, fold.hi], "face_pose": list(q), "free": count})
@@ -207,10 +254,9 @@ def disc_zone(aspect: Aspect, leaves: list[Leaf], root: Box, home, witnesses: _W
     x0, y0, phi0 = home
     blockers = [Fraction(0)] if not root.contains(home) else []
     d2 = [min(_gap_in(root, 0, x0), _gap_in(root, 1, y0)) ** 2]           # to X0's edge in the plane
-    for n, lf in enumerate(leaves):
-        if n in aspect.leaves or not lf.box.lo[2] <= phi0 <= lf.box.hi[2]:
-            continue
-        d2.append(_gap(lf.box.lo[0], lf.box.hi[0], x0) ** 2 + _gap(lf.box.lo[1], lf.box.hi[1], y0) ** 2)
+    outside = [lf.box for n, lf in enumerate(leaves) if n not in aspect.leaves and lf.box.lo[2] <= phi0 <= lf.box.hi[2]]
+    d2 += _least(outside, lambda lo, hi: _float_gaps(lo[:, 0], hi[:, 0], x0) ** 2 + _float_gaps(lo[:, 1], hi[:, 1], y0) ** 2,
+                 lambda b: _gap(b.lo[0], b.hi[0], x0) ** 2 + _gap(b.lo[1], b.hi[1], y0) ** 2)
     lower = _sqrt_bounds(min(blockers + d2))[0]
     best = None
     if witnesses is not None:
@@ -231,7 +277,9 @@ def disc_zone(aspect: Aspect, leaves: list[Leaf], root: Box, home, witnesses: _W
             lo, hi = face
             return _clamp((x0, y0, phi0), face) if lo[2] <= phi0 <= hi[2] else None
 
-        def dist(q, p):
+        def dist(q, p, exact=True):
+            if not exact:
+                return max(math.hypot(v[0] - x0, v[1] - y0) for v in (q, p))
             return max(_sqrt_bounds((Fraction(v[0]) - Fraction(x0)) ** 2 + (Fraction(v[1]) - Fraction(y0)) ** 2)[1]
                        for v in (q, p))
 
@@ -253,10 +301,10 @@ def box_zone(aspect: Aspect, leaves: list[Leaf], root: Box, home, ratios=None, w
     ratios = tuple(ratios) if ratios is not None else tuple(w / 2 for w in root.widths)
     r = [Fraction(v) for v in ratios]
     scales = [min(_gap_in(root, a, home[a]) / r[a] for a in range(3))]
-    for n, lf in enumerate(leaves):
-        if n in aspect.leaves:
-            continue
-        scales.append(max(_gap(lf.box.lo[a], lf.box.hi[a], home[a]) / r[a] for a in range(3)))
+    outside = [lf.box for n, lf in enumerate(leaves) if n not in aspect.leaves]
+    scales += _least(outside, lambda lo, hi: np.max([_float_gaps(lo[:, a], hi[:, a], home[a]) / ratios[a]
+                                                     for a in range(3)], axis=0),
+                     lambda b: max(_gap(b.lo[a], b.hi[a], home[a]) / r[a] for a in range(3)))
     lower = _down(min(scales))
     best = None
     for m, mode in _type2_boundary(aspect):
@@ -273,8 +321,9 @@ def box_zone(aspect: Aspect, leaves: list[Leaf], root: Box, home, ratios=None, w
     if witnesses is not None:
         fold = _fold_bound(aspect, leaves, witnesses, lambda face: _clamp(home, face),
                            lambda b: list(product(*(_grid(lo, hi) for lo, hi in zip(b.lo, b.hi)))),
-                           lambda q, p: _up(max(max(abs(Fraction(v[a]) - Fraction(home[a])) / r[a] for a in range(3))
-                                                for v in (q, p))))
+                           lambda q, p, exact=True: _up(max(max(abs(Fraction(v[a]) - Fraction(home[a])) / r[a]
+                                                                for a in range(3)) for v in (q, p))) if exact else
+                           max(max(abs(v[a] - home[a]) / ratios[a] for a in range(3)) for v in (q, p)))
         if fold is not None and (best is None or fold[0] < best[0]):
             best = fold
     return _zone("box", lower, best, {"centre": list(home), "ratios": list(ratios),
@@ -337,7 +386,8 @@ def orientation_zone(aspect: Aspect, leaves: list[Leaf], root: Box, home, witnes
                 return [(x0, y0, p) for p in _grid(b.lo[2], b.hi[2])] if inside and on_side else []
 
             fold = _fold_bound(aspect, leaves, witnesses, on_line, line_points,
-                               lambda q, p: _up(max(abs(Fraction(v[2]) - Fraction(phi0)) for v in (q, p))))
+                               lambda q, p, exact=True: _up(max(abs(Fraction(v[2]) - Fraction(phi0)) for v in (q, p)))
+                               if exact else max(abs(v[2] - phi0) for v in (q, p)))
             if fold is not None and (up[side] is None or fold[0] < up[side][0]):
                 up[side] = fold
     found = [u for u in up.values() if u is not None]
