@@ -48,7 +48,7 @@ from .paver import Node, Split
 
 __all__ = ["ENGINE_VERSION", "MapSpec", "State", "ModeProblem", "DetSignProblem"]
 
-ENGINE_VERSION = "2"
+ENGINE_VERSION = "3"    # 3: the home search decides only the followed mode in the boxes it cuts
 
 FREE, POSTURE, FOLD, LIMIT, UNRESOLVED = (CellKind.FREE, CellKind.POSTURE, CellKind.FOLD, CellKind.LIMIT,
                                           CellKind.UNRESOLVED)
@@ -184,7 +184,8 @@ class ModeProblem:
                 out = again
         return self._validated(out) if isinstance(out, Leaf) else out
 
-    def _process(self, node: Node, finest: bool, bits: int, covers: bool = True, force_leaf: bool = False):
+    def _process(self, node: Node, finest: bool, bits: int, covers: bool = True, force_leaf: bool = False,
+                 wanted=None):
         box, state = node.box, node.state
         ctx = WBox.of_box(box)
         legs = [self._cells(i, ctx, state.legs[i] if state.legs else None, finest, box) for i in range(3)]
@@ -197,7 +198,10 @@ class ModeProblem:
         det_open = False
         hints = []
         for idx, cells in self._modes(legs):
-            result = self._mode(idx, cells, box, ctx, state, work, finest, bits, hints, covers)
+            if wanted is not None and not wanted(cells):
+                result = _unexamined(idx, cells)
+            else:
+                result = self._mode(idx, cells, box, ctx, state, work, finest, bits, hints, covers)
             if result.status == Status.REGULAR:
                 if self.pose_only:
                     det = result.proof
@@ -220,18 +224,22 @@ class ModeProblem:
         axis = self._split_axis(box, ctx, legs, hints)
         return Split(axis, State(tuple(legs), proofs, det if not det_open else None, work.own_hulls(box)))
 
-    def leaf_now(self, node: Node, finest: bool) -> tuple[Leaf, Split | None]:
+    def leaf_now(self, node: Node, finest: bool, wanted=None) -> tuple[Leaf, Split | None]:
         """The box as a leaf whatever is still open in it, and how it would be cut (None: it cannot be).
 
         For searches that decide themselves which boxes to cut (the home aspect's): every mode's
-        status as far as this box size proves it, validated as any leaf.
+        status as far as this box size proves it, validated as any leaf.  ``wanted(cells)``: only
+        the modes whose three posture cells it accepts are decided; the others are left
+        ``undecided`` (or what their cells alone say: ``type1``, ``limit``), at no cost.
         """
+        if self.pose_only:
+            wanted = None           # one det J claim serves every mode: nothing to save, nothing to leave open
         with precision(self.bits):
-            leaf, split = self._process(node, finest, self.bits, force_leaf=True)
-        if finest and self.settings.escalate and _undecided(leaf) and self._near:
+            leaf, split = self._process(node, finest, self.bits, force_leaf=True, wanted=wanted)
+        if finest and self.settings.escalate and _undecided(leaf, wanted) and self._near:
             with precision(2 * self.bits):
-                again, _ = self._process(node, finest, 2 * self.bits, covers=False, force_leaf=True)
-            if _undecided(again) < _undecided(leaf):
+                again, _ = self._process(node, finest, 2 * self.bits, covers=False, force_leaf=True, wanted=wanted)
+            if _undecided(again, wanted) < _undecided(leaf, wanted):
                 leaf = again
         return self._validated(leaf), split
 
@@ -287,13 +295,8 @@ class ModeProblem:
 
     def _mode(self, idx, cells, box: Box, ctx: WBox, state: State, work: _BoxWork, finest, bits, hints,
               covers: bool) -> ModeResult:
-        kinds = {c.kind for c in cells}
-        if FOLD in kinds:
-            return ModeResult(idx, Status.TYPE1)
-        if LIMIT in kinds:
-            return ModeResult(idx, Status.LIMIT)
-        if UNRESOLVED in kinds:
-            return ModeResult(idx, Status.UNDECIDED)
+        if any(c.kind in (FOLD, LIMIT, UNRESOLVED) for c in cells):
+            return _unexamined(idx, cells)
         limits = [self._stroke(i, c, box) for i, c in enumerate(cells)]
         if Status.UNREACHABLE in limits:
             return ModeResult(idx, Status.UNREACHABLE)
@@ -481,8 +484,23 @@ def _widened(W):
     return type(W)(lo, hi)
 
 
-def _undecided(leaf: Leaf) -> int:
-    return sum(m.status == Status.UNDECIDED for m in leaf.modes)
+def _undecided(leaf: Leaf, wanted=None) -> int:
+    """The leaf's undecided modes (among those ``wanted`` accepts: the others were not looked at)."""
+    if wanted is None:
+        return sum(m.status == Status.UNDECIDED for m in leaf.modes)
+    opens = [open_cells(leg) for leg in leaf.legs]
+    return sum(m.status == Status.UNDECIDED and wanted([o[j] for o, j in zip(opens, m.postures)])
+               for m in leaf.modes if m.postures is not None)
+
+
+def _unexamined(idx, cells) -> ModeResult:
+    """A mode not asked for: what its cells alone prove (a fold or a limit among them), else undecided."""
+    kinds = {c.kind for c in cells}
+    if FOLD in kinds:
+        return ModeResult(idx, Status.TYPE1)
+    if LIMIT in kinds:
+        return ModeResult(idx, Status.LIMIT)
+    return ModeResult(idx, Status.UNDECIDED)
 
 
 def _grid(box: Box) -> list[tuple[float, float, float]]:

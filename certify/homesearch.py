@@ -17,10 +17,15 @@ from home without meeting a singularity.  This search grows it:
    no wider than eps: then it is a wall (type I, type II, a limit, or
    undecided: the honest error bar).
 
-Boxes away from the aspect's edge stay coarse.  Every leaf is what the full
-problem (``certify.engine.ModeProblem``) proves of it, every mode of it, so
-the result is a map like any other: it tiles X0, its claims are proven and
-certified, and ``regions.aspect.home_aspect`` finds the same aspect in it.
+Boxes away from the aspect's edge stay coarse.  The halves of a box cut
+for the aspect's sake decide only the mode being followed (its postures
+continue the member's, ``certify.engine.ModeProblem.leaf_now(wanted=...)``);
+their other modes are left undecided unless their cells alone say more,
+since proving them would cost as much again for each mode and answer a
+question nobody asked of the search.  Every leaf's claims are what the full
+problem proves of it, so the result is a map like any other: it tiles X0,
+its claims are proven and certified, and ``regions.aspect.home_aspect``
+finds the same aspect in it.
 """
 
 from __future__ import annotations
@@ -127,19 +132,20 @@ def grow_home_aspect(problem, root: Box, eps, home_pose, home_curvatures, coarse
     def finest(box: Box) -> bool:
         return all(box.depth(a) >= d for a, d in enumerate(depths))
 
-    def place(node: Node) -> _Tile:
+    def place(node: Node, wanted) -> _Tile:
         nonlocal examined
         examined += 1
-        leaf, split = problem.leaf_now(node, finest(node.box))
+        leaf, split = problem.leaf_now(node, finest(node.box), wanted)
         tile = tiles[node.box.path] = _Tile(leaf, split, finest(node.box))
         tree.add(node.box)
         return tile
 
-    def cut(path: str) -> list[str]:
+    def cut(path: str, wanted) -> list[str]:
+        """Cut a tile; its halves decide only the modes ``wanted`` accepts (the one being followed)."""
         tile = tiles.pop(path)
         lo, hi = tile.leaf.box.split(tile.split.axis)
         for child in (lo, hi):
-            place(Node(child, tile.split.state))
+            place(Node(child, tile.split.state), wanted)
         return [lo.path, hi.path]
 
     # 1. the coarse tiling: cut breadth first, every mode deciding, down to the coarse depths
@@ -159,6 +165,9 @@ def grow_home_aspect(problem, root: Box, eps, home_pose, home_curvatures, coarse
         level = nxt
 
     # 2. the home leaf, cut until the home mode is proven regular in it
+    def holds_home(cells) -> bool:
+        return all(c.kind == CellKind.POSTURE and c.lo <= k <= c.hi for c, k in zip(cells, home_curvatures))
+
     start = None
     while True:
         path = next((p for p, t in tiles.items() if t.leaf.box.contains(home_pose)), None)
@@ -171,7 +180,7 @@ def grow_home_aspect(problem, root: Box, eps, home_pose, home_curvatures, coarse
             break
         if tile.split is None or tile.finest:
             break
-        cut(path)
+        cut(path, holds_home)
     if start is None:
         return tree_order([t.leaf for t in tiles.values()]), examined
 
@@ -194,7 +203,7 @@ def grow_home_aspect(problem, root: Box, eps, home_pose, home_curvatures, coarse
                 queue.append(other)
             elif tile.split is not None and not tile.finest and _worth_cutting(tile.leaf, mode) \
                     and relevant(tile.leaf.box):
-                cut(other)
+                cut(other, lambda cs, cells=cells: all(same_root(a, b) for a, b in zip(cells, cs)))
                 queue.appendleft(path)            # look again at this member's new neighbours
                 break
     return tree_order([t.leaf for t in tiles.values()]), examined

@@ -1,7 +1,11 @@
 """Pictures of region maps and robots (matplotlib, Agg; no pyplot state).
 
 Every function builds and returns its own :class:`matplotlib.figure.Figure`
-and leaves the caller to :func:`save` it (PNG or SVG, by suffix, atomically).
+and leaves the caller to :func:`save` it (PNG or SVG, by suffix, atomically)
+or to encode it with :func:`png_bytes`.  Figures have no layout engine: each
+is laid out once, when built, with its axes at a fixed size in inches and
+room measured for its title and legends; a PNG is drawn once and cropped to
+what is drawn.
 Maps are drawn from the map in memory (``regions.mapfile.RegionMap`` and its
 ``certify.data.Leaf`` objects), lengths in mm and angles in degrees (the
 data stay in metres and radians; only the tick labels are scaled).
@@ -21,6 +25,7 @@ robot is drawn from floats.
 
 from __future__ import annotations
 
+import io
 import math
 from pathlib import Path
 
@@ -29,7 +34,7 @@ from matplotlib import colormaps
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.cm import ScalarMappable
 from matplotlib.collections import LineCollection, PolyCollection
-from matplotlib.colors import BoundaryNorm, ListedColormap
+from matplotlib.colors import BoundaryNorm, ListedColormap, to_rgba
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Patch, Rectangle
@@ -44,7 +49,7 @@ from .summary import mm
 
 __all__ = ["STATUS_KEYS", "COLOURS", "LABELS", "SEVERITY", "MAX_3D_BOXES", "OKABE_ITO", "leaf_status",
            "leaves_in_slice", "union_outline", "slice_figure", "posture_count", "posture_count_figure",
-           "singular_boxes_3d", "robot_curvatures", "robot_figure", "save"]
+           "singular_boxes_3d", "robot_curvatures", "robot_figure", "png_bytes", "save"]
 
 # -- statuses and their colours -----------------------------------------------------
 
@@ -123,9 +128,84 @@ def leaves_in_slice(leaves, phi: float) -> list[int]:
 
 
 def _new_figure(figsize=(7.5, 6.0)) -> Figure:
-    fig = Figure(figsize=figsize, layout="constrained")
+    """A figure on an Agg canvas, with no layout engine: each picture places its axes with :func:`_place`."""
+    fig = Figure(figsize=figsize)
     FigureCanvasAgg(fig)
     return fig
+
+
+# -- layout ----------------------------------------------------------------------------
+#
+# A fixed layout: the axes get a size in inches (the map's own proportions, so its x and y
+# scales agree), and the figure is sized around them with margins that hold the tick labels
+# and the measured title and legends.  (A constrained layout measured every artist on each
+# draw, and bbox_inches="tight" drew the picture twice: most of a picture's time.)  The
+# margins are generous; png_bytes crops the blank canvas, so the PNG is as tight as before.
+
+_MARGIN = dict(left=1.5, right=0.35, bottom=1.1, top=0.35)     # inches beside the axes box
+_GAP = 0.35                                                      # inches of blank beyond a measured artist
+_BELOW = 0.5                    # inches from the axes' bottom to a legend under them: the x tick labels and label
+_COLORBAR = dict(pad=0.25, width=0.25, labels=1.0)              # inches: gap, bar, its ticks and label
+MAP_SIZE = (5.0, 5.0)           # the largest axes box of a map, inches (so slices of one map line up)
+ROBOT_SIZE = (6.0, 5.6)         # the largest axes box of a robot drawing
+
+
+def _title(ax, text) -> None:
+    """The axes' title, above their top: placed, not moved on each draw to clear top tick labels (there are none).
+
+    (A 3-D axes' ``set_title`` lowers the title into the axes, for the draw to move it back up.)
+    """
+    ax.set_title(text, fontsize="medium", y=1.0)
+    ax.title.set_y(1.0)
+
+
+def _inches(fig, artist) -> tuple[float, float]:
+    """Width and height of an artist as it will be drawn, in inches (they do not depend on its position)."""
+    box = artist.get_window_extent(fig.canvas.get_renderer())
+    return box.width / fig.dpi, box.height / fig.dpi
+
+
+def _equal_size(ax, most) -> tuple[float, float]:
+    """The largest (width, height) in inches within ``most`` in the proportions of the axes' x and y limits."""
+    (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+    ratio = abs(y1 - y0) / abs(x1 - x0)
+    w = min(most[0], most[1] / ratio)
+    return w, w * ratio
+
+
+def _place(fig, ax, size, legend=None, below=None, colorbar=None) -> None:
+    """Size the figure around ``ax``, ``size`` = (w, h) inches, and fix the axes (and a colour bar's) position.
+
+    ``legend``: a legend anchored right of the axes at their top (:func:`_legend_outside`);
+    ``below``: a legend with loc="upper center", hung under the x axis's labels; ``colorbar``: the
+    axes of a colour bar, put right of the axes at their height.  The title is measured too.
+    """
+    w, h = size
+    left, right, bottom = _MARGIN["left"], _MARGIN["right"], _MARGIN["bottom"]
+    title_w, title_h = _inches(fig, ax.title)
+    top = _MARGIN["top"] + title_h
+    if colorbar is not None:
+        right += _COLORBAR["pad"] + _COLORBAR["width"] + _COLORBAR["labels"]
+        over = (_inches(fig, colorbar.yaxis.label)[1] - h) / 2 + _GAP   # a label longer than the bar overhangs
+        top, bottom = max(top, over), max(bottom, over)
+    if legend is not None:
+        legend_w, legend_h = _inches(fig, legend)
+        right = max(right, 0.02 * w + legend_w + _GAP)
+        bottom = max(bottom, legend_h - h + _GAP)
+    side = (title_w - w) / 2 + _GAP              # a title wider than the axes overhangs both sides
+    if below is not None:
+        below_w, below_h = _inches(fig, below)
+        bottom = max(bottom, _BELOW + below_h + _GAP)
+        side = max(side, (below_w - w) / 2 + _GAP)
+    left, right = max(left, side), max(right, side)
+    width, height = left + w + right, bottom + h + top
+    fig.set_size_inches(width, height)
+    ax.set_position([left / width, bottom / height, w / width, h / height])
+    if colorbar is not None:
+        colorbar.set_position([(left + w + _COLORBAR["pad"]) / width, bottom / height, _COLORBAR["width"] / width,
+                               h / height])
+    if below is not None:       # its top under the x axis's tick labels and label, whatever the axes' height
+        below.set_bbox_to_anchor(((left + w / 2) / width, (bottom - _BELOW) / height), transform=fig.transFigure)
 
 
 def _robot_title(m) -> str:
@@ -156,9 +236,9 @@ def _xy_limits(ax, m, extra=()) -> None:
 
 
 def _legend_outside(ax, handles, title=None):
-    """The key right of the axes, where the constrained layout makes room for it (a figure legend it may not)."""
-    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, fontsize="small",
-              title=title, title_fontsize="small")
+    """The key right of the axes, at their top: :func:`_place` makes room for it."""
+    return ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0,
+                     fontsize="small", title=title, title_fontsize="small")
 
 
 def _rect(box) -> list[tuple[float, float]]:
@@ -261,12 +341,12 @@ def slice_figure(m, phi: float, mode=None, aspect=None, zones=None, title=None) 
         handles.append(Line2D([], [], marker="*", markersize=11, color="white", markeredgecolor="black",
                               linestyle="none", label="home"))
     _xy_limits(ax, m, extents)
-    if handles:
-        _legend_outside(ax, handles)
+    legend = _legend_outside(ax, handles) if handles else None
     if title is None:
         which = "worst mode per leaf" if mode is None else f"mode {list(mode)}"
         title = f"{_robot_title(m)}: phi = {math.degrees(float(phi)):.4g}° ({float(phi):.4g} rad), {which}"
-    ax.set_title(title, fontsize="medium")
+    _title(ax, title)
+    _place(fig, ax, _equal_size(ax, MAP_SIZE), legend=legend)
     return fig
 
 
@@ -324,9 +404,9 @@ def posture_count_figure(m, leg: int, phi: float) -> Figure:
     certain = [n for n in indices if counts[n][1]]
     unsure = [n for n in indices if not counts[n][1]]
     if certain:
+        colours = cmap(norm(np.array([counts[n][0] for n in certain])))      # one look-up for all the leaves
         coll = PolyCollection([_rect(m.leaves[n].box) for n in certain], linewidths=0.3, gid="counts",
-                              facecolors=[cmap(norm(counts[n][0])) for n in certain])
-        coll.set_edgecolor(coll.get_facecolor())
+                              facecolors=colours, edgecolors=colours)
         coll.leaf_indices = certain
         ax.add_collection(coll)
     if unsure:
@@ -335,14 +415,17 @@ def posture_count_figure(m, leg: int, phi: float) -> Figure:
         coll.leaf_indices = unsure
         ax.add_collection(coll)
     _xy_limits(ax, m)
-    bar = fig.colorbar(ScalarMappable(norm=norm, cmap=cmap), ax=ax, ticks=range(top + 1))
+    cax = fig.add_axes((0.0, 0.0, 1.0, 1.0))          # placed beside the map by _place
+    bar = fig.colorbar(ScalarMappable(norm=norm, cmap=cmap), cax=cax, ticks=range(top + 1))
     bar.set_label(f"number of postures of leg {leg + 1}")
+    below = None
     if unsure:
-        ax.legend(handles=[Patch(facecolor="#BDBDBD", edgecolor="#636363", hatch="///",
-                                 label="count not certified (unresolved cells)")], loc="upper center",
-                  bbox_to_anchor=(0.5, -0.11), fontsize="small")
-    ax.set_title(f"{_robot_title(m)}: number of postures of leg {leg + 1}, "
-                 f"phi = {math.degrees(float(phi)):.4g}° ({float(phi):.4g} rad)", fontsize="medium")
+        below = ax.legend(handles=[Patch(facecolor="#BDBDBD", edgecolor="#636363", hatch="///",
+                                         label="count not certified (unresolved cells)")], loc="upper center",
+                          fontsize="small")        # under the x axis: _place anchors it
+    _title(ax, f"{_robot_title(m)}: number of postures of leg {leg + 1}, "
+               f"phi = {math.degrees(float(phi)):.4g}° ({float(phi):.4g} rad)")
+    _place(fig, ax, _equal_size(ax, MAP_SIZE), below=below, colorbar=cax)
     return fig
 
 
@@ -357,6 +440,9 @@ def _cuboids(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     """The six faces of each box, (m * 6, 4, 3)."""
     corners = np.stack([np.where([(i >> a) & 1 for a in range(3)], hi, lo) for i in range(8)], axis=1)   # (m, 8, 3)
     return corners[:, _CUBE_FACES, :].reshape(-1, 4, 3)
+
+
+_SIZE_3D = (6.5, 6.0)      # inches: the 3-D axes hold their tick labels and the key
 
 
 def singular_boxes_3d(m, max_boxes: int = MAX_3D_BOXES) -> Figure:
@@ -389,8 +475,10 @@ def singular_boxes_3d(m, max_boxes: int = MAX_3D_BOXES) -> Figure:
         lo = np.array([m.leaves[n].box.lo for n in indices]) * scale
         hi = np.array([m.leaves[n].box.hi for n in indices]) * scale
         faces = _cuboids(lo, hi)
-        coll = Poly3DCollection(faces, facecolors=COLOURS[key], edgecolors=COLOURS[key],
-                                linewidths=0.2, gid=f"singular-{key}", **_STYLE_3D[key])
+        # faces only: outlining 6 faces a box in the faces' own colour took half the picture's time, and the
+        # translucent faces' overlaps already show each box's edges
+        coll = Poly3DCollection(faces, facecolors=COLOURS[key], edgecolors="none", linewidths=0.0,
+                                gid=f"singular-{key}", **_STYLE_3D[key])
         coll.leaf_indices, coll.faces3d = indices, faces
         ax.add_collection3d(coll)
         handles.append(Patch(facecolor=COLOURS[key], alpha=_STYLE_3D[key]["alpha"], label=LABELS[key]))
@@ -415,7 +503,8 @@ def singular_boxes_3d(m, max_boxes: int = MAX_3D_BOXES) -> Figure:
         shown = f"{drawn} of {total} singular and limit boxes drawn (random subsample)"
     else:
         shown = f"{total} singular and limit boxes"
-    ax.set_title(f"{_robot_title(m)}: {shown}", fontsize="medium")
+    _title(ax, f"{_robot_title(m)}: {shown}")
+    _place(fig, ax, _SIZE_3D)
     return fig
 
 
@@ -646,13 +735,14 @@ def robot_figure(robot: Robot, pose, curvatures=None) -> Figure:
         handles.append(Line2D([], [], color="#525252", linewidth=3.0, label="rigid link"))
     if any(_LAYOUT[lf.word]["axis"] for lf in robot.legs):
         handles.append(Line2D([], [], color="#525252", linewidth=1.2, linestyle="--", label="prismatic axis"))
-    _legend_outside(ax, handles, title="key")
+    legend = _legend_outside(ax, handles, title="key")
     title = (f"{robot.name or robot.design_name} at x = {x * 1e3:.4g} mm, y = {y * 1e3:.4g} mm, "
              f"phi = {math.degrees(phi):.4g}°\n"
              f"curvatures kappa = ({', '.join(f'{k:.4g}' for k in ks)}) 1/m")
     if skipped:
         title += f"\nthe row of J of leg {', '.join(map(str, skipped))} is a pure moment (its line is at infinity)"
-    ax.set_title(title, fontsize="medium")
+    _title(ax, title)
+    _place(fig, ax, _equal_size(ax, ROBOT_SIZE), legend=legend)
     return fig
 
 
@@ -660,15 +750,59 @@ def robot_figure(robot: Robot, pose, curvatures=None) -> Figure:
 # -- files ------------------------------------------------------------------------
 
 _FORMATS = {".png": "png", ".svg": "svg"}
+PAD_INCHES = 0.1        # blank kept around what is drawn, as bbox_inches="tight" keeps
+_PNG_COMPRESSION = 3    # zlib level: 20-40 % less time than the default 6 on these pictures, files 5-10 % larger
+
+
+def png_bytes(fig: Figure, dpi: float = 150) -> bytes:
+    """The figure as a PNG at ``dpi``, cropped to what is drawn plus ``PAD_INCHES``: one draw.
+
+    The pictures' fixed layouts leave blank canvas round their artists; the
+    rows and columns of pixels that are all background are cut off here (what
+    ``bbox_inches="tight"`` does by measuring every artist, at the cost of a
+    second draw).  Should anything reach the canvas's edge, where it may be
+    cut, the figure is saved with ``bbox_inches="tight"`` instead.
+    """
+    from PIL import Image
+
+    canvas = fig.canvas if isinstance(fig.canvas, FigureCanvasAgg) else FigureCanvasAgg(fig)
+    old = fig.dpi
+    try:
+        fig.dpi = dpi
+        canvas.draw()
+        rgba = np.asarray(canvas.buffer_rgba())
+        background = np.round(np.array(to_rgba(fig.get_facecolor())) * 255).astype(np.uint8)
+        ink = rgba.view(np.uint32)[..., 0] != background.view(np.uint32)[0]     # a pixel as one word: one pass
+        rows, cols = np.flatnonzero(ink.any(axis=1)), np.flatnonzero(ink.any(axis=0))
+        edge = len(rows) and (rows[0] == 0 or cols[0] == 0 or rows[-1] == ink.shape[0] - 1
+                              or cols[-1] == ink.shape[1] - 1)
+        if not edge:
+            pad = int(round(PAD_INCHES * dpi))
+            if len(rows):
+                rgba = rgba[max(rows[0] - pad, 0):rows[-1] + pad + 1, max(cols[0] - pad, 0):cols[-1] + pad + 1]
+            opaque = background[3] == 255
+            image = Image.fromarray(np.ascontiguousarray(rgba[..., :3] if opaque else rgba))
+    finally:
+        fig.dpi = old
+    buf = io.BytesIO()
+    if edge:
+        fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight")
+    else:
+        image.save(buf, format="png", compress_level=_PNG_COMPRESSION)
+    return buf.getvalue()
 
 
 def save(fig: Figure, path) -> None:
     """Write the figure as PNG or SVG (by the suffix), atomically (a temporary file, then a rename), umask honoured.
 
-    ``bbox_inches="tight"`` keeps every label and legend inside the picture.
+    Everything drawn is kept inside the picture, its blank margins trimmed
+    (:func:`png_bytes`; ``bbox_inches="tight"`` for SVG).
     """
     path = Path(path)
     fmt = _FORMATS.get(path.suffix.lower())
     if fmt is None:
         raise ValueError(f"{path}: expected a .png or .svg file name")
-    write_file(path, lambda fh: fig.savefig(fh, format=fmt, dpi=150 if fmt == "png" else None, bbox_inches="tight"))
+    if fmt == "png":
+        write_file(path, lambda fh: fh.write(png_bytes(fig, dpi=150)))
+    else:
+        write_file(path, lambda fh: fig.savefig(fh, format=fmt, bbox_inches="tight"))

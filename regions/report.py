@@ -823,9 +823,10 @@ def _figures(a: Analysis, slices: int = 2, progress=None):
 
 
 def _png(fig) -> bytes:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=120, bbox_inches="tight")
-    return buf.getvalue()
+    """The picture at 120 dpi, its blank margins cropped (``plots.png_bytes``: one draw, no tight-bbox pass)."""
+    from .plots import png_bytes
+
+    return png_bytes(fig, dpi=120)
 
 
 # -- the interactive 3-D view -------------------------------------------------------------------------

@@ -8,6 +8,7 @@ own helpers.
 
 from __future__ import annotations
 
+import io
 import itertools
 import math
 import subprocess
@@ -601,16 +602,111 @@ def test_save_writes_png_and_svg_atomically(tmp_path, engine_map):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["slice.png", "slice.svg"]
 
 
-def test_a_failed_save_leaves_neither_the_file_nor_a_temporary(tmp_path, monkeypatch):
+@pytest.mark.parametrize("name", ["robot.png", "robot.svg"])
+def test_a_failed_save_leaves_neither_the_file_nor_a_temporary(tmp_path, monkeypatch, name):
     fig = plots.robot_figure(reference_robot("FRR"), (0.0, 0.0, 0.0))
 
     def broken(*args, **kwargs):
         raise RuntimeError("disk full")
 
-    monkeypatch.setattr(fig, "savefig", broken)
+    monkeypatch.setattr(fig, "savefig", broken)         # SVG
+    monkeypatch.setattr(fig.canvas, "draw", broken)     # PNG: drawn on the Agg canvas, then cropped
     with pytest.raises(RuntimeError):
-        plots.save(fig, tmp_path / "robot.png")
+        plots.save(fig, tmp_path / name)
     assert list(tmp_path.iterdir()) == []
+
+
+def png_pixels(data: bytes) -> np.ndarray:
+    from PIL import Image
+
+    assert data[:8] == b"\x89PNG\r\n\x1a\n"
+    return np.asarray(Image.open(io.BytesIO(data)).convert("RGB"))
+
+
+def engine_pictures(engine_map):
+    """Each kind of picture of the engine map, as the report draws them."""
+    from pcr_certify.regions.aspect import home_aspect
+    from pcr_certify.regions.zones import zones
+
+    aspect = home_aspect(engine_map.robot, engine_map.leaves, engine_map.root)
+    z = zones(engine_map.robot, aspect, engine_map.leaves, engine_map.root)
+    return {"slice": lambda: plots.slice_figure(engine_map, 0.0, aspect=aspect, zones=z),
+            "counts": lambda: plots.posture_count_figure(engine_map, 0, 0.0),
+            "3d": lambda: plots.singular_boxes_3d(engine_map),
+            "robot": lambda: plots.robot_figure(engine_map.robot, engine_map.robot.home_pose)}
+
+
+def test_png_is_the_drawn_picture_cropped_to_its_artists_in_one_draw(engine_map, monkeypatch):
+    """png_bytes draws once (no layout engine, no tight-bbox pass) and keeps PAD_INCHES of blank round the ink."""
+    dpi = 100
+    pad = round(plots.PAD_INCHES * dpi)
+    for kind, make in engine_pictures(engine_map).items():
+        fig = make()
+        assert fig.get_layout_engine() is None, kind
+        draws = []
+        original = fig.draw
+        monkeypatch.setattr(fig, "draw", lambda renderer, _o=original: (draws.append(1), _o(renderer))[1])
+        pixels = png_pixels(plots.png_bytes(fig, dpi=dpi))
+        assert len(draws) == 1, kind
+        assert fig.dpi == 100.0, kind                          # the figure's own dpi is left as it was
+        ink = (pixels != 255).any(axis=2)
+        rows, cols = np.flatnonzero(ink.any(axis=1)), np.flatnonzero(ink.any(axis=0))
+        assert (rows[0], cols[0]) == (pad, pad), kind
+        assert (pixels.shape[0] - 1 - rows[-1], pixels.shape[1] - 1 - cols[-1]) == (pad, pad), kind
+        # no larger than what a tight bbox gives (the 3-D axes' tight box holds blank beyond its panes)
+        tight = io.BytesIO()
+        fig.savefig(tight, format="png", dpi=dpi, bbox_inches="tight")
+        assert all(p <= t + 4 for p, t in zip(pixels.shape[:2], png_pixels(tight.getvalue()).shape[:2])), kind
+
+
+def test_titles_clear_the_legends_and_the_axes(engine_map):
+    for kind, make in engine_pictures(engine_map).items():
+        fig = make()
+        fig.canvas.draw()
+        renderer = fig.canvas.get_renderer()
+        ax = fig.axes[0]
+        title = ax.title.get_window_extent(renderer)
+        assert title.y0 >= ax.get_window_extent(renderer).y1 - 1e-6, kind      # above the axes, 3-D ones too
+        for lg in [a.get_legend() for a in fig.axes if a.get_legend() is not None]:
+            assert not title.overlaps(lg.get_window_extent(renderer)), kind
+
+
+def test_png_falls_back_to_a_tight_box_when_something_reaches_the_canvas_edge():
+    fig = plots.slice_figure(strip_map(("type1",)), 0.0)
+    fig.text(0.99, 0.5, "past the right edge", ha="left")           # half off the canvas: would be cut
+    pixels = png_pixels(plots.png_bytes(fig, dpi=80))
+    assert pixels.shape[1] > fig.get_size_inches()[0] * 80           # the tight box holds the text
+
+
+@pytest.mark.parametrize("case", ["all statuses and zones", "uncertified counts", "tall map"])
+def test_nothing_is_cut_off_odd_shaped_maps(case):
+    """The fixed layout holds legends taller than the axes, a legend below them, titles wider than them."""
+    legs = lambda first: [first, cells("posture"), cells("free")]  # noqa: E731
+    if case == "all statuses and zones":
+        zones = {"disc": {"centre": (1.0, 0.5), "phi": 0.0, "lower": 0.3, "upper": 0.45},
+                 "box": {"centre": (1.5, 0.5, 0.0), "half_widths_lower": (0.2, 0.1, 0.1)}}
+        fig = plots.slice_figure(strip_map(ALL), 0.0, aspect={0, 1}, zones=zones)
+    elif case == "uncertified counts":
+        m = synthetic_map([leaf(((float(i), i + 1.0), (0.0, 1.0), (-1.0, 1.0)), [],
+                                legs(cells("posture", "unresolved") if i == 3 else cells("posture"))) for i in range(4)],
+                          x0=((0.0, 4.0), (0.0, 1.0), (-1.0, 1.0)))
+        fig = plots.posture_count_figure(m, 0, 0.0)
+    else:
+        m = synthetic_map([leaf(((0.0, 0.1), (0.0, 1.0), (-1.0, 1.0)), one_mode_of("type2"))],
+                          x0=((0.0, 0.1), (0.0, 1.0), (-1.0, 1.0)))
+        fig = plots.slice_figure(m, 0.0)
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    drawn, frame = fig.get_tightbbox(renderer), fig.bbox_inches
+    assert drawn.x0 >= frame.x0 and drawn.y0 >= frame.y0 and drawn.x1 <= frame.x1 and drawn.y1 <= frame.y1, drawn
+    ax = fig.axes[0]
+    legends = [a for a in ax.get_children() if a is ax.get_legend()]
+    for lg in legends:     # a legend never lies over the axes' tick labels or label
+        box = lg.get_window_extent(renderer)
+        assert not box.overlaps(ax.xaxis.get_tightbbox(renderer)) and not box.overlaps(ax.get_window_extent())
+    # and the PNG took the fast path: nothing reached the edge of the canvas
+    pixels = png_pixels(plots.png_bytes(fig, dpi=100))
+    assert pixels.shape[1] <= fig.get_size_inches()[0] * 100 and pixels.shape[0] <= fig.get_size_inches()[1] * 100
 
 
 def test_pictures_never_load_pyplot():
