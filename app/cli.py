@@ -917,7 +917,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="a Dask scheduler (tcp://HOST:PORT), or 'local' for a LocalCluster (needs pcr-certify[dask])")
     p.add_argument("--resume", action="store_true", help="continue an interrupted run from OUT.checkpoint")
     p.add_argument("--checkpoint-every", type=float, default=5.0, metavar="SECONDS",
-                   help="save the finished work to OUT.checkpoint this often (default 5)")
+                   help="save the finished work to OUT.checkpoint this often (default 5; longer once a save "
+                        "takes more than a twentieth of it)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--type2-only", action="store_true",
                    help="3-RFR, 3-RFP, 3-PFR: map det J's sign alone (it ignores the postures); much faster")

@@ -27,7 +27,8 @@ from pcr_certify.regions.verify import CheckerSpec
 __all__ = ["DEFAULT_EPS_FRACTION", "default_eps", "run_settings", "certify_robot", "certify_to_file"]
 
 DEFAULT_EPS_FRACTION = 1 / 32   # the default resolution: this fraction of X0 on each axis
-CHECKPOINT_SECONDS = 5.0        # at most this much finished work is lost to a hard kill (plus running subtrees)
+CHECKPOINT_SECONDS = 5.0        # at most this much finished work is lost to a hard kill (plus running subtrees),
+SAVE_SHARE = 20                 # or SAVE_SHARE times the last save's duration, if longer
 
 
 def default_eps(box: Box, fraction: float = DEFAULT_EPS_FRACTION) -> tuple[float, float, float]:
@@ -137,7 +138,10 @@ class _Saver:
         now = time.monotonic()
         if force or now - self.last >= self.every:
             self.save()
-            self.last = now
+            self.last = time.monotonic()
+            # a save writes every finished leaf again: space them so that saving stays within
+            # 1/SAVE_SHARE of the run (a 10^4-leaf map takes seconds to write)
+            self.every = max(self.every, SAVE_SHARE * (self.last - now))
 
     def save(self) -> None:
         p = self.paving

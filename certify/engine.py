@@ -45,6 +45,7 @@ from .interval import midpoint, precision, sign
 from .kernel import Kernel, pose_only
 from .legs import LegAtlas, LegCertifier, WBox, contains, outward
 from .paver import Node, Split
+from .points import point_proof
 
 __all__ = ["ENGINE_VERSION", "MapSpec", "State", "ModeProblem", "DetSignProblem"]
 
@@ -418,8 +419,8 @@ class ModeProblem:
         return det3(NUMPY, *rows)
 
     def _point_proof(self, cells, pose, want: int) -> PointProof | None:
-        roots = tuple(self.legs[i].root_at(pose, c) for i, c in enumerate(cells))
-        return PointProof(tuple(pose), want, roots) if self.kernel.point_det_sign(pose, cells, roots) == want else None
+        proof = point_proof(self.kernel, self.legs, cells, pose)
+        return proof if proof is not None and proof.sign == want else None
 
     def _stroke(self, i: int, cell: Cell, box: Box) -> Status:
         if self.kernel.stroke_inside(i, box, cell):

@@ -352,22 +352,7 @@ class LegCertifier:
             v = f(SCALAR, *w, k, *params)
             return v[0], v[-1]
 
-        glo = g(lo)[0]
-        k, a, b = 0.5 * (lo + hi), lo, hi
-        for _ in range(60):
-            val, dk = g(k)
-            if val == 0:
-                return k
-            if (val > 0) == (glo > 0):
-                a = k
-            else:
-                b = k
-            step = k - val / dk if dk else 0.5 * (a + b)
-            k_new = step if a < step < b else 0.5 * (a + b)
-            if abs(k_new - k) <= 2e-16 * max(1.0, abs(k)):
-                return k_new
-            k = k_new
-        return k
+        return _safeguarded_newton(g, lo, hi)
 
     def _tighten(self, ctx: WBox, a: float, b: float, s: int, start, steps: int = 2) -> tuple[float, float]:
         """Contract [lo, hi] (ends of signs -s, +s over ctx) towards the hull of the root over ctx.
@@ -430,23 +415,7 @@ class LegCertifier:
             v = self._pose_scalar(SCALAR, *pose, k, *params)
             return v[0], v[4]
 
-        glo = g(lo)[0]
-        k = 0.5 * (lo + hi)
-        a, b = lo, hi
-        for _ in range(60):
-            val, dk = g(k)
-            if val == 0:
-                return k
-            if (val > 0) == (glo > 0):
-                a = k
-            else:
-                b = k
-            step = k - val / dk if dk else 0.5 * (a + b)
-            k_new = step if a < step < b else 0.5 * (a + b)
-            if abs(k_new - k) <= 2e-16 * max(1.0, abs(k)):
-                return k_new
-            k = k_new
-        return k
+        return _safeguarded_newton(g, lo, hi)
 
     def float_roots(self, points: np.ndarray, lo: float, hi: float, centre=None) -> np.ndarray:
         """The root in [lo, hi] at each of many poses (rows of ``points``), roughly: steering only.
@@ -721,3 +690,25 @@ class LegAtlas:
             return self.certifier.cells(W, budget=32)
         return self.certifier.refine(W, tuple(replace(c, over=W) if c.kind == UNRESOLVED else c for c in start),
                                      budget=32)
+
+
+def _safeguarded_newton(g, lo: float, hi: float) -> float:
+    """The root of g in [lo, hi] (g(k) -> (value, derivative), a sign change across the interval):
+    Newton steps kept inside a shrinking bracket, bisection where a step would leave it (floats,
+    steering only)."""
+    glo = g(lo)[0]
+    k, a, b = 0.5 * (lo + hi), lo, hi
+    for _ in range(60):
+        val, dk = g(k)
+        if val == 0:
+            return k
+        if (val > 0) == (glo > 0):
+            a = k
+        else:
+            b = k
+        step = k - val / dk if dk else 0.5 * (a + b)
+        k_new = step if a < step < b else 0.5 * (a + b)
+        if abs(k_new - k) <= 2e-16 * max(1.0, abs(k)):
+            return k_new
+        k = k_new
+    return k

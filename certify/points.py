@@ -19,7 +19,7 @@ from .interval import precision
 from .kernel import Kernel
 from .legs import LegCertifier
 
-__all__ = ["det_sign_at", "det_point_proof", "float_det_at", "root_count_at", "roots_at"]
+__all__ = ["det_sign_at", "det_point_proof", "point_proof", "float_det_at", "root_count_at", "roots_at"]
 
 
 @lru_cache(maxsize=16)
@@ -53,9 +53,15 @@ def det_point_proof(robot: Robot, cells, pose, bits: int = 53) -> PointProof | N
             return PointProof(pose, s) if s else None
         if any(c is None or c.kind != CellKind.POSTURE for c in cells):
             return None
-        roots = tuple(leg.root_at(pose, c) for leg, c in zip(certifiers, cells))
-        s = kernel.point_det_sign(pose, cells, roots)
-        return PointProof(pose, s, roots) if s else None
+        return point_proof(kernel, certifiers, cells, pose)
+
+
+def point_proof(kernel: Kernel, certifiers, cells, pose) -> PointProof | None:
+    """det J's sign at the pose along three posture cells, proven by the kernel on the root
+    enclosures the leg certifiers find there (at the current precision); None if not proven."""
+    roots = tuple(leg.root_at(pose, c) for leg, c in zip(certifiers, cells))
+    s = kernel.point_det_sign(pose, cells, roots)
+    return PointProof(tuple(pose), s, roots) if s else None
 
 
 def det_sign_at(robot: Robot, cells, pose, bits: int = 53) -> int:

@@ -288,16 +288,23 @@ class Tables:
     cells: dict = field(default_factory=dict)
     states: dict = field(default_factory=dict)
     proofs: dict = field(default_factory=dict)
+    # leaves share their cell and proof objects: (leg, id) -> (the object, its row) finds them
+    # without hashing their fields (witnesses, pieces) again; the object is kept so its id stays its own
+    _seen: dict = field(default_factory=dict)
 
     def legbox(self, W: LegBox) -> int:
         return self.legboxes.setdefault(W, len(self.legboxes))
 
     def cell(self, leg: int, c: Cell) -> int:
+        hit = self._seen.get((leg, id(c)))
+        if hit is not None:
+            return hit[1]
         key = (leg, c)
         if key not in self.cells:
             if c.over is not None:
                 self.legbox(c.over)
             self.cells[key] = len(self.cells)
+        self._seen[(leg, id(c))] = (c, self.cells[key])
         return self.cells[key]
 
     def state(self, legs) -> int | None:
@@ -307,11 +314,15 @@ class Tables:
         return self.states.setdefault(key, len(self.states))
 
     def proof(self, p: SignProof) -> int:
+        hit = self._seen.get(("proof", id(p)))
+        if hit is not None:
+            return hit[1]
         if p not in self.proofs:
             if p.cells is not None:
                 for i, c in enumerate(p.cells):
                     self.cell(i, c)
             self.proofs[p] = len(self.proofs)
+        self._seen[("proof", id(p))] = (p, self.proofs[p])
         return self.proofs[p]
 
 

@@ -120,18 +120,6 @@ def _pose(v, where, key):
     return tuple(float(c) for c in v)
 
 
-def _size(kind: str, pose, centre, ratios) -> Fraction:
-    """The least zone size holding the pose, exactly (a disc's radius, a box's scale, an orientation offset)."""
-    d = [Fraction(p) - Fraction(c) for p, c in zip(pose, centre)]
-    if kind == "disc":
-        if d[2] != 0:
-            return Fraction(10) ** 30        # off the disc's plane: in no disc
-        return Fraction(zones._sqrt_bounds(d[0] ** 2 + d[1] ** 2)[1])
-    if kind == "orientation":
-        if d[0] != 0 or d[1] != 0:
-            return Fraction(10) ** 30
-        return abs(d[2])
-    return max(abs(d[a]) / Fraction(ratios[a]) for a in range(3))
 
 
 def check_zone(doc: dict, m, where: str = "zone") -> dict:
@@ -197,7 +185,7 @@ def check_zone(doc: dict, m, where: str = "zone") -> dict:
                     raise ZoneError(where, f"certificate: det J at {list(pose)} is not proven of sign "
                                            f"{p.get('det_J_sign')!r}")
                 signs.add(s)
-                if _size(kind, pose, centre, ratios) > Fraction(upper):
+                if zones.size(kind, pose, centre, ratios) > Fraction(upper):
                     raise ZoneError(where, f"certificate: the pose {list(pose)} lies outside the zone of size {upper!r}")
             if signs != {1, -1}:
                 raise ZoneError(where, "certificate: det J needs both signs")
@@ -222,7 +210,7 @@ def check_zone(doc: dict, m, where: str = "zone") -> dict:
             if kernel.count(leg, p0, fold.lo, fold.hi, tuple(float(c) for c in cuts)) != 0:
                 raise ZoneError(where, f"certificate: the fold cell is not proven root-free at {list(p0)}")
             for pose in (q, p0):
-                if _size(kind, pose, centre, ratios) > Fraction(upper):
+                if zones.size(kind, pose, centre, ratios) > Fraction(upper):
                     raise ZoneError(where, f"certificate: the pose {list(pose)} lies outside the zone of size {upper!r}")
     return {"lower": lower, "upper": upper}
 

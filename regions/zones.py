@@ -42,7 +42,7 @@ from pcr_certify.certify.data import Cell, Leaf, open_cells
 
 from .aspect import Aspect
 
-__all__ = ["Zone", "disc_zone", "box_zone", "orientation_zone", "zone_about", "zones", "fold_walls"]
+__all__ = ["Zone", "size", "OFF_ZONE", "disc_zone", "box_zone", "orientation_zone", "zone_about", "zones", "fold_walls"]
 
 GRID = 5     # candidate witness poses per axis inside a boundary leaf
 
@@ -109,6 +109,42 @@ def _least(boxes, approx, exact) -> list:
         return [exact(b) for b in boxes]
     keep = np.nonzero(v <= v.min() * (1 + 1e-12) + 1e-300)[0]
     return [exact(boxes[i]) for i in keep]
+
+
+OFF_ZONE = Fraction(10) ** 30      # the size of a pose no zone of its kind holds (off a disc's plane, an orientation's line)
+
+
+def size(kind: str, pose, centre, ratios=None) -> Fraction:
+    """The least size of the zone of this kind about ``centre`` holding ``pose``, exactly, or OFF_ZONE.
+
+    A disc's radius (the least double >= it: a square root), a box's scale max |p_a - c_a| / ratios_a,
+    an orientation zone's |phi - phi0|.  The one formula behind every upper bound and its check.
+    """
+    d = [Fraction(p) - Fraction(c) for p, c in zip(pose, centre)]
+    if kind == "disc":
+        return OFF_ZONE if d[2] != 0 else Fraction(_sqrt_bounds(d[0] ** 2 + d[1] ** 2)[1])
+    if kind == "orientation":
+        return OFF_ZONE if d[0] != 0 or d[1] != 0 else abs(d[2])
+    return max(abs(d[a]) / Fraction(ratios[a]) for a in range(3))
+
+
+def size_float(kind: str, pose, centre, ratios=None) -> float:
+    """``size`` in floats, to order candidates (steering only)."""
+    d = [p - c for p, c in zip(pose, centre)]
+    if kind == "disc":
+        return math.inf if d[2] != 0 else math.hypot(d[0], d[1])
+    if kind == "orientation":
+        return math.inf if d[0] != 0 or d[1] != 0 else abs(d[2])
+    return max(abs(d[a]) / ratios[a] for a in range(3))
+
+
+def _reach(kind: str, centre, ratios=None):
+    """reach(q, p, exact=True): the least size of a zone holding both poses, rounded up to a double."""
+    def reach(q, p, exact=True):
+        if not exact:
+            return max(size_float(kind, v, centre, ratios) for v in (q, p))
+        return _up(max(size(kind, v, centre, ratios) for v in (q, p)))
+    return reach
 
 
 def _gap(lo: float, hi: float, h: float) -> Fraction:
@@ -268,8 +304,7 @@ def disc_zone(aspect: Aspect, leaves: list[Leaf], root: Box, home, witnesses: _W
                                                                                _grid(b.lo[1], b.hi[1]))])
             if pair is None:
                 continue
-            r = max(_sqrt_bounds((Fraction(p.pose[0]) - Fraction(x0)) ** 2 + (Fraction(p.pose[1]) - Fraction(y0)) ** 2)[1]
-                    for p in pair)
+            r = _up(max(size("disc", p.pose, home) for p in pair))
             if best is None or r < best[0]:
                 best = _type2_best(r, leaves[m], mode, pair)
 
@@ -277,15 +312,9 @@ def disc_zone(aspect: Aspect, leaves: list[Leaf], root: Box, home, witnesses: _W
             lo, hi = face
             return _clamp((x0, y0, phi0), face) if lo[2] <= phi0 <= hi[2] else None
 
-        def dist(q, p, exact=True):
-            if not exact:
-                return max(math.hypot(v[0] - x0, v[1] - y0) for v in (q, p))
-            return max(_sqrt_bounds((Fraction(v[0]) - Fraction(x0)) ** 2 + (Fraction(v[1]) - Fraction(y0)) ** 2)[1]
-                       for v in (q, p))
-
         fold = _fold_bound(aspect, leaves, witnesses, on_slice,
                            lambda b: [(x, y, phi0) for x, y in product(_grid(b.lo[0], b.hi[0]), _grid(b.lo[1], b.hi[1]))]
-                           if b.lo[2] <= phi0 <= b.hi[2] else [], dist)
+                           if b.lo[2] <= phi0 <= b.hi[2] else [], _reach("disc", home))
         if fold is not None and (best is None or fold[0] < best[0]):
             best = fold
     return _zone("disc", lower, best, {"centre": [x0, y0], "phi": phi0})
@@ -315,15 +344,13 @@ def box_zone(aspect: Aspect, leaves: list[Leaf], root: Box, home, ratios=None, w
             pair = witnesses.pair(m, mode, list(product(*(_grid(lo, hi) for lo, hi in zip(b.lo, b.hi)))))
         if pair is None:
             continue
-        s = _up(max(max(abs(Fraction(p.pose[a]) - Fraction(home[a])) / r[a] for a in range(3)) for p in pair))
+        s = _up(max(size("box", p.pose, home, ratios) for p in pair))
         if best is None or s < best[0]:
             best = _type2_best(s, leaves[m], mode, pair)
     if witnesses is not None:
         fold = _fold_bound(aspect, leaves, witnesses, lambda face: _clamp(home, face),
                            lambda b: list(product(*(_grid(lo, hi) for lo, hi in zip(b.lo, b.hi)))),
-                           lambda q, p, exact=True: _up(max(max(abs(Fraction(v[a]) - Fraction(home[a])) / r[a]
-                                                                for a in range(3)) for v in (q, p))) if exact else
-                           max(max(abs(v[a] - home[a]) / ratios[a] for a in range(3)) for v in (q, p)))
+                           _reach("box", home, ratios))
         if fold is not None and (best is None or fold[0] < best[0]):
             best = fold
     return _zone("box", lower, best, {"centre": list(home), "ratios": list(ratios),
@@ -370,7 +397,7 @@ def orientation_zone(aspect: Aspect, leaves: list[Leaf], root: Box, home, witnes
             side = 1 if b.lo[2] >= phi0 else -1 if b.hi[2] <= phi0 else 0
             if side == 0:
                 continue
-            reach = _up(max(abs(Fraction(p.pose[2]) - Fraction(phi0)) for p in pair))
+            reach = _up(max(size("orientation", p.pose, home) for p in pair))
             if up[side] is None or reach < up[side][0]:
                 up[side] = _type2_best(reach, leaves[m], mode, pair)
         for side in (1, -1):
@@ -386,8 +413,7 @@ def orientation_zone(aspect: Aspect, leaves: list[Leaf], root: Box, home, witnes
                 return [(x0, y0, p) for p in _grid(b.lo[2], b.hi[2])] if inside and on_side else []
 
             fold = _fold_bound(aspect, leaves, witnesses, on_line, line_points,
-                               lambda q, p, exact=True: _up(max(abs(Fraction(v[2]) - Fraction(phi0)) for v in (q, p)))
-                               if exact else max(abs(v[2] - phi0) for v in (q, p)))
+                               _reach("orientation", home))
             if fold is not None and (up[side] is None or fold[0] < up[side][0]):
                 up[side] = fold
     found = [u for u in up.values() if u is not None]
