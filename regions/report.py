@@ -233,10 +233,22 @@ def _opens(leg):
     return [c for c in leg if c.kind != CellKind.FREE]
 
 
+_WALLS: dict = {}
+
+
+def _walls(asp) -> dict:
+    """The aspect's boundary leaves -> (mode, status), built once per aspect (the zone table asks per leaf)."""
+    got = _WALLS.get(id(asp))
+    if got is None or got[0] is not asp:
+        _WALLS.clear()
+        got = _WALLS[id(asp)] = (asp, {m: (mode, status) for m, mode, status in asp.boundary})
+    return got[1]
+
+
 def _wall_words(a: Analysis, n: int) -> str:
     """Why leaf n is not in the home aspect, in a designer's words: type I of leg i, type II, a limit, ..."""
     asp, leaves = a.aspect, a.map.leaves
-    walls = {m: (mode, status) for m, mode, status in asp.boundary}
+    walls = _walls(asp)
     if n not in walls:
         return f"{_STATUS_WORDS.get(leaf_class(leaves[n]), leaf_class(leaves[n]))} (not joined to the aspect)"
     mode, status = walls[n]
