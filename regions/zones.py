@@ -85,32 +85,6 @@ def _sqrt_bounds(q: Fraction) -> tuple[float, float]:
     return lo, hi
 
 
-def _float_gaps(lo, hi, h: float):
-    """Distances from h to the intervals [lo, hi] (arrays), in floats."""
-    return np.maximum(0.0, np.maximum(lo - h, h - hi))
-
-
-def _least(boxes, approx, exact) -> list:
-    """exact(box) of the boxes that may attain the least exact value (all of them, at most; [] if none).
-
-    ``approx(lo, hi)`` evaluates the same formula in floats on arrays of the boxes' bounds: a few
-    roundings of relative size 2^-53 each (differences, squares, a sum or a quotient, no cancellation
-    since every term is >= 0), so a box whose float value exceeds the least float value by more than
-    a relative 1e-12 (plus 1e-300 for underflow) cannot attain the exact minimum.  The minimum itself
-    is then taken in exact rationals over the boxes that remain.
-    """
-    if not boxes:
-        return []
-    lo = np.array([b.lo for b in boxes], dtype=float)
-    hi = np.array([b.hi for b in boxes], dtype=float)
-    with np.errstate(all="ignore"):
-        v = approx(lo, hi)
-    if not np.all(np.isfinite(v)):
-        return [exact(b) for b in boxes]
-    keep = np.nonzero(v <= v.min() * (1 + 1e-12) + 1e-300)[0]
-    return [exact(boxes[i]) for i in keep]
-
-
 OFF_ZONE = Fraction(10) ** 30      # the size of a pose no zone of its kind holds (off a disc's plane, an orientation's line)
 
 
@@ -290,9 +264,10 @@ def disc_zone(aspect: Aspect, leaves: list[Leaf], root: Box, home, witnesses: _W
     x0, y0, phi0 = home
     blockers = [Fraction(0)] if not root.contains(home) else []
     d2 = [min(_gap_in(root, 0, x0), _gap_in(root, 1, y0)) ** 2]           # to X0's edge in the plane
-    outside = [lf.box for n, lf in enumerate(leaves) if n not in aspect.leaves and lf.box.lo[2] <= phi0 <= lf.box.hi[2]]
-    d2 += _least(outside, lambda lo, hi: _float_gaps(lo[:, 0], hi[:, 0], x0) ** 2 + _float_gaps(lo[:, 1], hi[:, 1], y0) ** 2,
-                 lambda b: _gap(b.lo[0], b.hi[0], x0) ** 2 + _gap(b.lo[1], b.hi[1], y0) ** 2)
+    for n, lf in enumerate(leaves):
+        if n in aspect.leaves or not lf.box.lo[2] <= phi0 <= lf.box.hi[2]:
+            continue
+        d2.append(_gap(lf.box.lo[0], lf.box.hi[0], x0) ** 2 + _gap(lf.box.lo[1], lf.box.hi[1], y0) ** 2)
     lower = _sqrt_bounds(min(blockers + d2))[0]
     best = None
     if witnesses is not None:
@@ -330,10 +305,10 @@ def box_zone(aspect: Aspect, leaves: list[Leaf], root: Box, home, ratios=None, w
     ratios = tuple(ratios) if ratios is not None else tuple(w / 2 for w in root.widths)
     r = [Fraction(v) for v in ratios]
     scales = [min(_gap_in(root, a, home[a]) / r[a] for a in range(3))]
-    outside = [lf.box for n, lf in enumerate(leaves) if n not in aspect.leaves]
-    scales += _least(outside, lambda lo, hi: np.max([_float_gaps(lo[:, a], hi[:, a], home[a]) / ratios[a]
-                                                     for a in range(3)], axis=0),
-                     lambda b: max(_gap(b.lo[a], b.hi[a], home[a]) / r[a] for a in range(3)))
+    for n, lf in enumerate(leaves):
+        if n in aspect.leaves:
+            continue
+        scales.append(max(_gap(lf.box.lo[a], lf.box.hi[a], home[a]) / r[a] for a in range(3)))
     lower = _down(min(scales))
     best = None
     for m, mode in _type2_boundary(aspect):

@@ -17,7 +17,7 @@ from pcr_certify.regions.aspect import FaceIndex, aspect_from, continued_cell, h
 from pcr_certify.regions.claims import check_claims
 from pcr_certify.regions.mapfile import write_map
 from pcr_certify.regions.report import analyse, write_report
-from pcr_certify.regions.zones import _float_gaps, _gap, _least, zones
+from pcr_certify.regions.zones import zones
 from pcr_certify.symbolic.postures import leg_roots, working_modes
 
 from tests.helpers import reference_robot
@@ -252,30 +252,3 @@ def test_report_of_a_tampered_map_says_rejected(rfr, tmp_path):
     assert main(["report", str(p), "--out", str(tmp_path / "bad.html")]) == 1
     assert "REJECTED" in (tmp_path / "bad.html").read_text()
 
-
-_coord = st.floats(min_value=-0.2, max_value=0.2, allow_nan=False, allow_infinity=False, allow_subnormal=True)
-
-
-@st.composite
-def _near_boxes(draw):
-    """Boxes about a pose, some touching it or within a few ulp of it (where float gaps round)."""
-    lo, hi = [], []
-    for _ in range(3):
-        a = draw(st.one_of(_coord, st.sampled_from([0.0, 5e-324, -5e-324, 1e-300, 2.2e-16])))
-        w = draw(st.one_of(st.floats(0.0, 0.05), st.sampled_from([0.0, 5e-324, 1e-17])))
-        lo.append(a)
-        hi.append(a + w)
-    return Box(tuple(lo), tuple(hi))
-
-
-@settings(max_examples=150, deadline=None)
-@given(st.lists(_near_boxes(), min_size=1, max_size=25), st.tuples(_coord, _coord, _coord))
-def test_least_keeps_every_box_that_attains_the_exact_minimum(boxes, h):
-    """The float prefilter of the zones' lower bounds drops no box that attains the exact minimum."""
-
-    def exact(b):
-        return _gap(b.lo[0], b.hi[0], h[0]) ** 2 + _gap(b.lo[1], b.hi[1], h[1]) ** 2
-
-    got = _least(boxes, lambda lo, hi: _float_gaps(lo[:, 0], hi[:, 0], h[0]) ** 2 + _float_gaps(lo[:, 1], hi[:, 1], h[1]) ** 2,
-                 exact)
-    assert got and min(got) == min(exact(b) for b in boxes)
