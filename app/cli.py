@@ -514,7 +514,7 @@ def cmd_sweep(args) -> int:
                   f"undecided {row['undecided_fraction']:.2%}, free disc {row['disc_lower_m'] * 1e3:.4g} mm "
                   f"({row['seconds']:.1f} s)", file=sys.stderr)
 
-    rows = run_sweep(candidates, eps, workers, opts["zone_ratios"], progress)
+    rows = run_sweep(candidates, eps, workers, opts["zone_ratios"], progress, scope=args.scope or opts["scope"])
     write_table(rows, args.out)
     if args.plot:
         from pcr_certify.regions.plots import save
@@ -539,7 +539,7 @@ def cmd_sweep(args) -> int:
 
 
 SWEEP_JSON_FIELDS = ("rank", "candidate", "design", "parameters", "aspect_volume_fraction", "aspect_undecided_touching",
-                     "undecided_fraction", "disc_lower_m", "disc_upper_m", "box_lower", "box_upper",
+                     "undecided_fraction", "scope", "disc_lower_m", "disc_upper_m", "box_lower", "box_upper",
                      "orientation_lower_rad", "orientation_upper_rad", "leaves", "seconds")
 
 
@@ -970,7 +970,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", help="also a picture of the ranking (PNG or SVG)")
     p.add_argument("--eps", type=float,
                    help="resolution as a fraction of each candidate's X0, e.g. 1/8 (default: the file's)")
-    p.add_argument("--workers", type=int, help="processes per candidate (default: the file's, else all cores)")
+    p.add_argument("--workers", type=int, help="processes (default: the file's, else all cores)")
+    p.add_argument("--scope", choices=["home", "all"],
+                   help="home: resolve only each candidate's home aspect, candidates side by side (the default); "
+                        "all: every mode's full map, one candidate at a time (default: the file's)")
     p.add_argument("--quiet", action="store_true", help="no line per candidate on stderr")
     p.add_argument("--json", action="store_true", help="print the ranking as JSON (fields in the README)")
     p.set_defaults(func=cmd_sweep)

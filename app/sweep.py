@@ -5,7 +5,8 @@ A sweep file (TOML)::
     [sweep]
     robots = ["../examples/3-RFR.toml", "../examples/3-FRR.toml"]   # candidates as they are, and/or
     base = "../examples/3-FRR.toml"                                  # one base robot, varied by:
-    eps = 0.125            # resolution, a fraction of X0 per axis (default 1/8: a sweep is a survey)
+    eps = 0.03125          # resolution, a fraction of X0 per axis (default 1/32)
+    scope = "home"         # "home" (default): resolve only each home aspect; "all": every mode's full map
     workers = 2            # default: all cores
     zone_ratios = [0.03, 0.03, 0.3]   # optional: the box zone's aspect ratios
 
@@ -16,10 +17,19 @@ A sweep file (TOML)::
 Parameters are keys of the robot file's ``[geometry]`` table (link_length,
 platform_radius, base_radius, twist_deg, rigid_length,
 link_angle_offset_deg, prismatic_angle_offset_deg).  Each candidate is a
-full certification of its own workspace box; the table gives its aspect's
+certification of its own workspace box; the table gives its aspect's
 certified volume (and the undecided volume touching it), the three zone
 lower bounds and their proven upper bounds.  Ranked by aspect volume, then
 disc radius.
+
+The ranking asks one question of each candidate, the size of its home
+aspect, so by default (``scope = "home"``) each candidate's map resolves
+only that (``certify.homesearch``: the aspect's edge cut down to eps, the
+other modes of the boxes cut for it left undecided), and the candidates,
+each one process, share the workers.  Its undecided volume is then the
+undecided volume touching the aspect, where a finer eps would let it grow.
+``scope = "all"`` maps every mode of each candidate in turn, on all the
+workers, and counts every leaf with an undecided mode.
 """
 
 from __future__ import annotations
@@ -34,6 +44,7 @@ from pathlib import Path
 
 from pcr_certify.certify.box import Box
 from pcr_certify.certify.data import Status
+from pcr_certify.certify.parallel import as_completed, executor
 from pcr_certify.regions.aspect import home_aspect
 from pcr_certify.regions.export import write_file
 from pcr_certify.regions.robot_file import RobotFileError, load_robot, robot_from_dict
@@ -44,13 +55,15 @@ from .jobs import certify_robot
 __all__ = ["SweepError", "Candidate", "load_sweep", "run_sweep", "write_table", "sweep_figure", "sweep_warnings"]
 
 UNDECIDED_WARNING = 0.25   # a candidate with more of X0 undecided than this: its rank says little
+DEFAULT_EPS = 1 / 32
+SCOPES = ("home", "all")
 
-SWEEP_KEYS = {"robots", "base", "eps", "workers", "zone_ratios"}
+SWEEP_KEYS = {"robots", "base", "eps", "workers", "zone_ratios", "scope"}
 PARAMETERS = ("link_length", "platform_radius", "base_radius", "twist_deg", "rigid_length",
               "link_angle_offset_deg", "prismatic_angle_offset_deg")
 COLUMNS = ("rank", "candidate", "design", "parameters", "aspect_volume_fraction", "aspect_undecided_touching",
            "disc_lower_m", "disc_upper_m", "box_lower", "box_upper", "orientation_lower_rad",
-           "orientation_upper_rad", "undecided_fraction", "leaves", "seconds")
+           "orientation_upper_rad", "undecided_fraction", "scope", "leaves", "seconds")
 
 
 class SweepError(ValueError):
@@ -77,7 +90,7 @@ def _expand(path: Path, key: str, spec) -> list[float]:
 
 
 def load_sweep(path) -> tuple[list[Candidate], dict]:
-    """The candidates of a sweep file and its settings (eps, workers, zone_ratios)."""
+    """The candidates of a sweep file and its settings (eps, workers, zone_ratios, scope)."""
     path = Path(path)
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
@@ -92,8 +105,11 @@ def load_sweep(path) -> tuple[list[Candidate], dict]:
     if extra or set(data) - {"sweep", "parameters"}:
         raise SweepError(f"{path}: {sorted(extra or set(data) - {'sweep', 'parameters'})[0]}: expected one of "
                          f"{sorted(SWEEP_KEYS)} in [sweep], or a [parameters] table")
-    eps = sweep.get("eps", 1 / 8)
+    eps = sweep.get("eps", DEFAULT_EPS)
     workers = sweep.get("workers")
+    scope = sweep.get("scope", "home")
+    if scope not in SCOPES:
+        raise SweepError(f"{path}: sweep.scope: expected one of {', '.join(repr(s) for s in SCOPES)}")
     if not isinstance(eps, (int, float)) or isinstance(eps, bool) or not 0 < eps <= 1:
         raise SweepError(f"{path}: sweep.eps: expected a fraction of X0 in (0, 1]")
     if workers is not None and (not isinstance(workers, int) or isinstance(workers, bool) or workers < 1):
@@ -140,7 +156,7 @@ def load_sweep(path) -> tuple[list[Candidate], dict]:
             candidates.append(Candidate(label, robot, chosen))
     if not candidates:
         raise SweepError(f"{path}: sweep: expected robots or a base robot")
-    return candidates, {"eps": float(eps), "workers": workers, "zone_ratios": ratios}
+    return candidates, {"eps": float(eps), "workers": workers, "zone_ratios": ratios, "scope": scope}
 
 
 def _robot(p: Path):
@@ -150,34 +166,60 @@ def _robot(p: Path):
         raise SweepError(str(exc)) from None
 
 
-def run_sweep(candidates: list[Candidate], eps: float, workers: int = 1, zone_ratios=None, progress=None) -> list[dict]:
-    """Certify every candidate over its own workspace; one row per candidate, ranked."""
-    rows = []
-    for n, c in enumerate(candidates):
-        t = time.perf_counter()
-        root = Box(*zip(*c.robot.workspace))
-        m, stats = certify_robot(c.robot, root, tuple(w * eps for w in root.widths), workers=workers)
-        leaves = m.leaves
-        asp = home_aspect(c.robot, leaves, root)
-        z = find_zones(c.robot, asp, leaves, root, ratios=zone_ratios) if asp is not None else {}
-        undecided = sum((lf.box.volume() for lf in leaves if any(m.status == Status.UNDECIDED for m in lf.modes)),
-                        start=0) / root.volume()
-        rows.append({"candidate": c.label, "design": c.robot.design_name,
-                     "parameters": " ".join(f"{k}={v:g}" for k, v in c.parameters.items()),
-                     "aspect_volume_fraction": float(asp.volume) if asp else 0.0,
-                     "aspect_undecided_touching": float(asp.undecided_touching) if asp else 0.0,
-                     "disc_lower_m": z["disc"].lower if z else 0.0, "disc_upper_m": z["disc"].upper if z else None,
-                     "box_lower": z["box"].lower if z else 0.0, "box_upper": z["box"].upper if z else None,
-                     "orientation_lower_rad": z["orientation"].lower if z else 0.0,
-                     "orientation_upper_rad": z["orientation"].upper if z else None,
-                     "undecided_fraction": float(undecided), "leaves": stats["leaves"],
-                     "seconds": round(time.perf_counter() - t, 2), "_parameters": c.parameters})
+def run_sweep(candidates: list[Candidate], eps: float, workers: int = 1, zone_ratios=None, progress=None,
+              scope: str = "home") -> list[dict]:
+    """Certify every candidate over its own workspace; one row per candidate, ranked.
+
+    ``scope="home"``: the candidates share the ``workers`` processes, one each;
+    ``"all"``: one after another, each on all of them.  The rows are the same either way,
+    apart from their seconds, in whatever order the candidates finish.
+    """
+    rows: list[dict] = []
+
+    def record(row):
+        rows.append(row)
         if progress is not None:
-            progress(n + 1, len(candidates), rows[-1])
+            progress(len(rows), len(candidates), row)
+
+    if scope == "home":
+        with executor(min(workers, len(candidates))) as ex:
+            futures = [ex.submit(candidate_row, c, eps, zone_ratios, scope, 1) for c in candidates]
+            for fut in as_completed(ex, futures):
+                record(fut.result())
+    else:
+        for c in candidates:
+            record(candidate_row(c, eps, zone_ratios, scope, workers))
     rows.sort(key=lambda r: (-r["aspect_volume_fraction"], -r["disc_lower_m"], r["candidate"]))
     for rank, r in enumerate(rows, start=1):
         r["rank"] = rank
     return rows
+
+
+def candidate_row(c: Candidate, eps: float, zone_ratios, scope: str, workers: int) -> dict:
+    """One candidate certified over its own workspace (a task of its own): its row of the table."""
+    t = time.perf_counter()
+    root = Box(*zip(*c.robot.workspace))
+    m, stats = certify_robot(c.robot, root, tuple(w * eps for w in root.widths), workers=workers, scope=scope)
+    leaves = m.leaves
+    asp = home_aspect(c.robot, leaves, root)
+    z = find_zones(c.robot, asp, leaves, root, ratios=zone_ratios) if asp is not None else {}
+    if scope == "home":
+        # the other modes of the boxes cut for the aspect were left undecided on purpose: what
+        # counts is the undecided volume touching the aspect, where a finer eps lets it grow
+        undecided = asp.undecided_touching if asp is not None else 1
+    else:
+        undecided = sum((lf.box.volume() for lf in leaves if any(m.status == Status.UNDECIDED for m in lf.modes)),
+                        start=0) / root.volume()
+    return {"candidate": c.label, "design": c.robot.design_name,
+            "parameters": " ".join(f"{k}={v:g}" for k, v in c.parameters.items()),
+            "aspect_volume_fraction": float(asp.volume) if asp else 0.0,
+            "aspect_undecided_touching": float(asp.undecided_touching) if asp else 0.0,
+            "disc_lower_m": z["disc"].lower if z else 0.0, "disc_upper_m": z["disc"].upper if z else None,
+            "box_lower": z["box"].lower if z else 0.0, "box_upper": z["box"].upper if z else None,
+            "orientation_lower_rad": z["orientation"].lower if z else 0.0,
+            "orientation_upper_rad": z["orientation"].upper if z else None,
+            "undecided_fraction": float(undecided), "scope": scope, "leaves": stats["leaves"],
+            "seconds": round(time.perf_counter() - t, 2), "_parameters": c.parameters}
 
 
 def _fraction(eps: float) -> str:

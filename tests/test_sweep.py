@@ -1,0 +1,54 @@
+"""Design sweeps (``app/sweep.py``): the sweep file's refusals, and rows that do not depend on how they were run."""
+
+from __future__ import annotations
+
+import pytest
+from pcr_certify.sweep import SweepError, load_sweep, run_sweep
+
+from .helpers import EXAMPLES
+
+SMALL_BOX = (("x = [-0.03, 0.03]", "x = [-0.01, 0.01]"), ("y = [-0.03, 0.03]", "y = [-0.01, 0.01]"),
+             ("phi = [-0.3, 0.3]", "phi = [-0.1, 0.1]"))
+
+
+def small_sweep(tmp_path, sweep_lines: str) -> object:
+    text = (EXAMPLES / "3-RFR.toml").read_text()
+    for old, new in SMALL_BOX:
+        text = text.replace(old, new)
+    (tmp_path / "small.toml").write_text(text)
+    path = tmp_path / "sweep.toml"
+    path.write_text(f'[sweep]\nbase = "small.toml"\n{sweep_lines}\n[parameters]\nlink_length = [0.17, 0.18, 0.19]\n')
+    return path
+
+
+@pytest.mark.parametrize("line, key", [("scope = \"everything\"", "sweep.scope"), ("eps = 0", "sweep.eps"),
+                                       ("workers = 0", "sweep.workers"), ("zone_ratios = [1, 2]", "sweep.zone_ratios"),
+                                       ("speed = 1", "speed")])
+def test_a_bad_sweep_setting_is_refused_in_one_line_naming_the_file_and_key(tmp_path, line, key):
+    path = small_sweep(tmp_path, line)
+    with pytest.raises(SweepError) as info:
+        load_sweep(path)
+    message = str(info.value)
+    assert "\n" not in message and message.startswith(f"{path}: {key}: expected")
+
+
+def test_the_sweep_defaults_to_the_home_scope_at_one_thirty_second(tmp_path):
+    _, opts = load_sweep(small_sweep(tmp_path, ""))
+    assert opts["scope"] == "home" and opts["eps"] == 1 / 32
+
+
+def _without_seconds(rows):
+    return [{k: v for k, v in r.items() if k != "seconds"} for r in rows]
+
+
+@pytest.mark.parametrize("scope", ["home", "all"])
+def test_the_rows_are_the_same_on_one_worker_and_on_two(tmp_path, scope):
+    """Candidates side by side (home) or each on every worker (all): the same ranking and figures."""
+    candidates, opts = load_sweep(small_sweep(tmp_path, "eps = 0.25"))
+    one = run_sweep(candidates, opts["eps"], 1, scope=scope)
+    two = run_sweep(candidates, opts["eps"], 2, scope=scope)
+    assert _without_seconds(one) == _without_seconds(two)
+    assert [r["rank"] for r in one] == [1, 2, 3] and {r["scope"] for r in one} == {scope}
+    if scope == "home":
+        # the home scope leaves other modes undecided on purpose: its undecided volume is the aspect's edge
+        assert all(r["undecided_fraction"] == r["aspect_undecided_touching"] for r in one)
