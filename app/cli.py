@@ -357,6 +357,7 @@ def cmd_run(args) -> int:
 
 def _resume_note(args, robot, box, eps, postures) -> None:
     """Say in one line what --resume will reuse (or that there is nothing); refuse to overwrite a checkpoint."""
+    from pcr_certify.certify.engine import ENGINE_VERSION
     from pcr_certify.jobs import run_settings
     from pcr_certify.regions.checkpoint import CheckpointError, checkpoint_path, load_checkpoint
 
@@ -373,7 +374,7 @@ def _resume_note(args, robot, box, eps, postures) -> None:
     settings = run_settings(box, eps, postures, args.precision, args.max_boxes, args.time_limit, args.type2_only,
                             scope=args.scope)
     try:
-        frontier, finished, _ = load_checkpoint(checkpoint, robot, settings, box)
+        frontier, finished, _ = load_checkpoint(checkpoint, robot, settings, box, ENGINE_VERSION)
     except CheckpointError as exc:
         raise UserError(str(exc)) from None
     boxes = sum(b for _, b in finished.values())

@@ -65,7 +65,8 @@ def certify_robot(robot, box: Box | None = None, eps=None, postures=None, precis
     spec = MapSpec(robot, settings, root, checker)
     if scope == "home":
         return _home_scope(robot, root, settings, spec)
-    saved = load_checkpoint(checkpoint, robot, settings, root) if resume and checkpoint is not None else None
+    saved = load_checkpoint(checkpoint, robot, settings, root, ENGINE_VERSION) if resume and checkpoint is not None \
+        else None
     done, seconds_before = {}, 0.0
     expect = None
     if saved is not None:

@@ -49,7 +49,8 @@ from .points import point_proof
 
 __all__ = ["ENGINE_VERSION", "MapSpec", "State", "ModeProblem", "DetSignProblem"]
 
-ENGINE_VERSION = "3"    # 3: the home search decides only the followed mode in the boxes it cuts
+ENGINE_VERSION = "4"    # 4: a box near a fold tries its own image before it is cut (3: the home search decides
+#                          only the followed mode in the boxes it cuts)
 
 FREE, POSTURE, FOLD, LIMIT, UNRESOLVED = (CellKind.FREE, CellKind.POSTURE, CellKind.FOLD, CellKind.LIMIT,
                                           CellKind.UNRESOLVED)
@@ -255,6 +256,12 @@ class ModeProblem:
         cells = None if cells is None else self._proven_cells(i, cells)
         if cells is None or (valid and _unresolved_measure(cells) > _unresolved_measure(parent)):
             cells = parent if valid else self._proven_cells(i, self.atlases[i].exact(image))
+        if not finest and _unresolved_measure(cells) > 0 and self._no_crossing_seen(i, box, cells):
+            # the atlas's leg box is up to four times the image: near a fold that alone can leave a
+            # cell unresolved; where floats see no root count change over the box, its own image may settle it
+            own = self._proven_cells(i, self.atlases[i].exact(image, start=cells))
+            if _unresolved_measure(own) < _unresolved_measure(cells):
+                cells = own
         if finest and _unresolved_measure(cells) > 0:
             # a fold or limit crossing inside the box is proven on the cells as they are; only what that
             # leaves open is cut again over the box's own image (a leg box up to four times narrower)
@@ -264,6 +271,14 @@ class ModeProblem:
                 if _unresolved_measure(cells) > 0:
                     cells = tuple(leg.prove_presence(box, list(cells)))
         return tuple(cells)
+
+    def _no_crossing_seen(self, i: int, box: Box, cells) -> bool:
+        """Floats at the box's centre and corners count the same roots in each unresolved cell (steering)."""
+        points = [box.centre, *box.corners()]
+        for c in cells:
+            if c.kind == UNRESOLVED and len(set(self.legs[i]._predicted_counts(points, c.lo, c.hi))) > 1:
+                return False
+        return True
 
     def _proven_cells(self, i: int, cells: tuple) -> tuple:
         """The atlas's proposal as the kernel proves it (once per proposal)."""

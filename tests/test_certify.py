@@ -239,3 +239,37 @@ def test_undecided_leaves_are_retried_at_twice_the_precision_and_say_so():
     assert undecided(high) < undecided(low)
     assert {lf.precision for lf in high.leaves} <= {12, 24} and any(lf.precision == 24 for lf in high.leaves)
     assert verify_document(high)["precision"] == 24         # re-proven at the precision each claim records
+
+
+def test_a_box_near_a_fold_is_settled_on_its_own_image_before_it_is_cut():
+    """The atlas's leg box may be four times the box's image: near a fold that alone can leave a cell
+    unresolved.  A box whose own image stays clear of the fold gets proven cells there, uncut.
+
+    The box: 1 mm half widths, its edge 0.5 mm short of the 3-RFR example's disc zone (29.0 mm, where
+    leg 2 folds), towards the fold.  Its cells are checked as the verifier would (the kernel proves
+    each over its leg box, which holds the image), and their postures against the float roots.
+    """
+    import math
+
+    from pcr_certify.certify.engine import MapSpec, _unresolved_measure
+    from pcr_certify.certify.interval import precision
+    from pcr_certify.certify.legs import WBox, contains
+    from pcr_certify.jobs import run_settings
+
+    robot = reference_robot("RFR")
+    root = Box(*zip(*robot.workspace))
+    problem = MapSpec(robot, run_settings(root, tuple(w / 1024 for w in root.widths)), root, None).build()
+    direction = (0.0259, 0.0130)
+    d = 0.028988 - 1.5e-3
+    c = tuple(d * v / math.hypot(*direction) for v in direction)
+    box = Box((c[0] - 1e-3, c[1] - 1e-3, -1e-3), (c[0] + 1e-3, c[1] + 1e-3, 1e-3))
+    with precision(53):
+        image = problem.kernel.image(1, box)
+        assert _unresolved_measure(problem.atlases[1].cells(image)) > 0     # the atlas alone would cut it
+        cells = problem._cells(1, WBox.of_box(box), None, False, box)
+        assert _unresolved_measure(cells) == 0
+        for cell in cells:
+            assert contains(cell.over, image) and problem.kernel.cell(1, cell) is None
+    postures = [cell for cell in cells if cell.kind == CellKind.POSTURE]
+    roots = leg_roots(robot.legs[1], box.centre)
+    assert len(postures) == len(roots) and all(any(p.lo <= k <= p.hi for p in postures) for k in roots)

@@ -184,6 +184,14 @@ def test_a_damaged_or_foreign_checkpoint_is_refused_in_one_line(tmp_path, capsys
     assert main(args) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "settings" in err[0]
+    # this run's settings, but an older engine's leaves: a fresh run would not repeat them
+    settings = run_settings(box, tuple(w * 0.5 for w in box.widths))
+    old = make_map(robot, box, settings, [], {"boxes": 0, "leaves": 0, "seconds": None, "stopped_early": None},
+                   "0", "2", partial={"frontier": [n.box.path for n in nodes], "done": []})
+    write_map(checkpoint_path(out), old)
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "engine.engine: expected engine version" in err[0] and "'2'" in err[0]
     assert not out.exists()
 
 
