@@ -49,8 +49,8 @@ from .points import point_proof
 
 __all__ = ["ENGINE_VERSION", "MapSpec", "State", "ModeProblem", "DetSignProblem"]
 
-ENGINE_VERSION = "4"    # 4: a box near a fold tries its own image before it is cut (3: the home search decides
-#                          only the followed mode in the boxes it cuts)
+ENGINE_VERSION = "4"    # 4: where det J ignores the postures, a box near a fold tries its own image before it
+#                          is cut (3: the home search decides only the followed mode in the boxes it cuts)
 
 FREE, POSTURE, FOLD, LIMIT, UNRESOLVED = (CellKind.FREE, CellKind.POSTURE, CellKind.FOLD, CellKind.LIMIT,
                                           CellKind.UNRESOLVED)
@@ -256,9 +256,13 @@ class ModeProblem:
         cells = None if cells is None else self._proven_cells(i, cells)
         if cells is None or (valid and _unresolved_measure(cells) > _unresolved_measure(parent)):
             cells = parent if valid else self._proven_cells(i, self.atlases[i].exact(image))
-        if not finest and _unresolved_measure(cells) > 0 and self._no_crossing_seen(i, box, cells):
+        if self.pose_only and not finest and _unresolved_measure(cells) > 0 and self._no_crossing_seen(i, box, cells):
             # the atlas's leg box is up to four times the image: near a fold that alone can leave a
-            # cell unresolved; where floats see no root count change over the box, its own image may settle it
+            # cell unresolved; where floats see no root count change over the box, its own image may settle
+            # it.  Only where det J ignores the postures: where it follows them, a box this near a fold
+            # rarely proves det J's sign anyway (dk/dw grows without bound there), and cutting it across
+            # the leg's own coordinate, as an unresolved cell steers (``_split_axis``), serves it better
+            # (3-PRF's home aspect at eps 1/16: 69 % of X0 instead of 78 % when every design did this)
             own = self._proven_cells(i, self.atlases[i].exact(image, start=cells))
             if _unresolved_measure(own) < _unresolved_measure(cells):
                 cells = own
