@@ -111,31 +111,34 @@ ARB = _ArbBackend()
 def F_arb(m: int, v: arb) -> arb:
     """Ball enclosure of F(m, v) = 0F1(; m + 1/2; -v^2/4) (see symbolic.special).
 
-    F(1) is Arb's own rigorous sinc.  For m >= 2 the closed form by the
-    upward recurrence is used where |v| >= 1 (no cancellation to speak of),
-    the power series in z = -v^2/4 where |v| < 1 (:func:`_F_series`); both
-    are intersected with the a-priori bound |F(m, v)| <= 1, valid for every
-    real v.
+    F(1) is Arb's own rigorous sinc.  For m >= 2 the power series in
+    z = -v^2/4 is used where |v| < 1 (:func:`_F_series`), the closed form by
+    the upward recurrence where |v| >= 1 (no cancellation to speak of), and
+    Arb's 0F1 on a ball that straddles |v| = 1; all are intersected with the
+    a-priori bound |F(m, v)| <= 1, valid for every real v.
     """
     if m == 1:
         return v.sinc()   # Arb's own, rigorous and tight through 0
     if m == 0:
         return v.cos()
-    a, b = v.abs_lower(), v.abs_upper()
-    if a >= _ONE:
+    b = v.abs_upper()
+    if b < _ONE:
+        series, tail = _F_series(m)
+        if v.rad() <= _NARROW * (v.mid().abs_upper() + _NARROW):
+            # a narrow ball: the series on it once (Horner's overestimation is of the ball's own width)
+            r = series(-ARB.sqr(v) / 4) + tail
+        else:
+            # F(m, .) falls strictly with |v| on [0, 1] (dF/dv = -v F(m + 1, v) / (2m + 1), and F > 0
+            # there): its range over the ball is spanned by the values at the ends of |v|
+            a = v.abs_lower()
+            r = (series(-b * b / 4) + tail).union(series(-a * a / 4) + tail)
+        return r.intersection(_UNIT)
+    if v.abs_lower() >= _ONE:
         prev, cur = v.cos(), v.sinc()
         inv_sq = 1 / ARB.sqr(v)
         for j in range(1, m):
             prev, cur = cur, (2 * j + 1) * (2 * j - 1) * (cur - prev) * inv_sq
         r = cur
-    elif b < _ONE:
-        if v.rad() <= _NARROW * (v.mid().abs_upper() + _NARROW):
-            # a narrow ball: the series on it once (Horner's overestimation is of the ball's own width)
-            r = _F_series(m, -ARB.sqr(v) / 4)
-        else:
-            # F(m, .) falls strictly with |v| on [0, 1] (dF/dv = -v F(m + 1, v) / (2m + 1), and F > 0
-            # there): its range over the ball is spanned by the values at the ends of |v|
-            r = _F_series(m, -b * b / 4).union(_F_series(m, -a * a / 4))
     else:
         r = (-ARB.sqr(v) / 4).hypgeom_0f1(arb(2 * m + 1) / 2)
     if not r.is_finite():
@@ -146,18 +149,19 @@ def F_arb(m: int, v: arb) -> arb:
 _SERIES: dict = {}
 
 
-def _F_series(m: int, z: arb) -> arb:
-    """F(m) as its power series sum_n z^n / (n! (m + 1/2)_n) for |z| < 1/4, with a rigorous tail.
+def _F_series(m: int) -> tuple[arb_poly, arb]:
+    """F(m)'s power series sum_n z^n / (n! (m + 1/2)_n) for |z| < 1/4, and a ball holding its tail there.
 
     The coefficients are exact rationals rounded to balls at the working
     precision; N terms are kept so that the tail, bounded by its first term
     |z|^N / (N! (m + 1/2)_N) times the geometric factor 1 / (1 - 1/4) (each
-    further ratio is below |z| / N^2 < 1/4), is below 2^-(prec + 8).  One
-    polynomial evaluation in C (Horner) instead of the generic 0F1.
+    further ratio is below |z| / N^2 < 1/4), is below 2^-(prec + 8) for every
+    |z| < 1/4: one bound for them all, so an evaluation is one polynomial in
+    C (Horner) plus that ball [-t, t].  Made once per order and precision.
     """
     key = (m, ctx.prec)
-    poly = _SERIES.get(key)
-    if poly is None:
+    got = _SERIES.get(key)
+    if got is None:
         coeffs, c, n = [], arb(1), 0
         tail = 2.0 ** -(ctx.prec + 8)
         while True:
@@ -165,9 +169,8 @@ def _F_series(m: int, z: arb) -> arb:
             n += 1
             c = c / (n * (arb(2 * m - 1) / 2 + n))
             # the first omitted term at |z| = 1/4, times 4/3 for the rest
-            if float((c * arb(4) ** -n * 4 / 3).abs_upper()) < tail:
+            bound = c * arb(4) ** -n * 4 / 3
+            if float(bound.abs_upper()) < tail:
                 break
-        poly = _SERIES[key] = (arb_poly(coeffs), c * 4 / 3, n)
-    p, first_omitted, n = poly
-    bound = first_omitted * z.abs_upper() ** n           # |tail| <= |z|^N c_N 4 / 3, |z| < 1/4
-    return p(z) + arb(0, bound.abs_upper())
+        got = _SERIES[key] = (arb_poly(coeffs), arb(0, bound.abs_upper()))
+    return got
