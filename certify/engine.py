@@ -259,10 +259,10 @@ class ModeProblem:
         if self.pose_only and not finest and _unresolved_measure(cells) > 0 and self._no_crossing_seen(i, box, cells):
             # the atlas's leg box is up to four times the image: near a fold that alone can leave a
             # cell unresolved; where floats see no root count change over the box, its own image may settle
-            # it.  Only where det J ignores the postures: where it follows them, a box this near a fold
-            # rarely proves det J's sign anyway (dk/dw grows without bound there), and cutting it across
-            # the leg's own coordinate, as an unresolved cell steers (``_split_axis``), serves it better
-            # (3-PRF's home aspect at eps 1/16: 69 % of X0 instead of 78 % when every design did this)
+            # it.  Only where det J ignores the postures: where it follows them (dk/dw grows without
+            # bound near a fold), the boxes this leaves uncut proved det J's sign less often than the
+            # boxes cut there before (3-PRF's home aspect at eps 1/16: 69 % of X0 instead of 78 %, with
+            # or without the unresolved cell's steering of the cut; why is not yet understood)
             own = self._proven_cells(i, self.atlases[i].exact(image, start=cells))
             if _unresolved_measure(own) < _unresolved_measure(cells):
                 cells = own
@@ -280,7 +280,7 @@ class ModeProblem:
         """Floats at the box's centre and corners count the same roots in each unresolved cell (steering)."""
         points = [box.centre, *box.corners()]
         for c in cells:
-            if c.kind == UNRESOLVED and len(set(self.legs[i]._predicted_counts(points, c.lo, c.hi))) > 1:
+            if c.kind == UNRESOLVED and len(set(self.legs[i].predicted_counts(points, c.lo, c.hi))) > 1:
                 return False
         return True
 

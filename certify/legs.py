@@ -524,7 +524,7 @@ class LegCertifier:
         if not all(ends):
             return None
         points = [box.centre, *box.corners()]
-        predicted = dict(zip(points, self._predicted_counts(points, cell.lo, cell.hi)))
+        predicted = dict(zip(points, self.predicted_counts(points, cell.lo, cell.hi)))
         pairs = sorted(((p, q) for p in predicted for q in predicted if predicted[p] < predicted[q]),
                        key=lambda pq: predicted[pq[0]] - predicted[pq[1]])
         for p, q in pairs[:4]:
@@ -533,7 +533,7 @@ class LegCertifier:
                 return replace(cell, kind=FOLD, witness=(n_p, n_q))
         return None
 
-    def _predicted_counts(self, points, lo: float, hi: float, samples: int = 65) -> list[int]:
+    def predicted_counts(self, points, lo: float, hi: float, samples: int = 65) -> list[int]:
         """Sign changes of g on a k grid at each point: a float guess of the root count."""
         pts = np.asarray(points, dtype=float)
         ks = np.linspace(lo, hi, samples)
