@@ -471,6 +471,7 @@ class Kernel:
         self._points: dict = {}
         self._boxes: dict = {}
         self._dets: dict = {}
+        self._branches: dict = {}      # a leg's rows over a box along a root: the modes of a leaf share them
         self._counts: dict = {}
         self._images: dict = {}
 
@@ -658,18 +659,24 @@ class Kernel:
         return got
 
     def _det_enclosure(self, cells, hulls, roots, box: Box, memo: dict | None):
+        from flint import ctx
+
+        if memo is None:
+            # the checker's proofs come one leaf at a time, and a leaf's modes share their legs' rows
+            # (a design with 50 modes shares each leg's few roots among them)
+            memo = self._branches
+            if len(memo) > 20_000:
+                memo.clear()
         X, centre, deltas = box_balls(box.lo, box.hi)
         branches = []
         for i, (cell, hull, root) in enumerate(zip(cells, hulls, roots)):
-            key = ("kernel branch", i, cell, tuple(hull), tuple(root), box.lo, box.hi)
-            b = None if memo is None else memo.get(key)
+            key = ("kernel branch", i, cell, tuple(hull), tuple(root), box.lo, box.hi, ctx.prec)
+            b = memo.get(key)
             if b is None:
                 kc = self.root_at(i, cell, root, centre) if self.hull_holds(i, cell, hull, box) else None
                 if kc is None or not (hull[0] <= root[0] and root[1] <= hull[1]):
                     return _UNBOUNDED, (_UNBOUNDED,) * 3
-                b = branch(self.legs[i], X, centre, deltas, hull, kc)
-                if memo is not None:
-                    memo[key] = b
+                b = memo[key] = branch(self.legs[i], X, centre, deltas, hull, kc)
             branches.append(b)
         return det_range(tuple(branches), deltas)
 

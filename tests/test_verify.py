@@ -232,3 +232,25 @@ def test_an_honest_map_always_verifies(case, half, fraction):
             verify_document(load_map(path))    # and back from the file
         except VerifyError as exc:             # pragma: no cover - the property's failure
             raise AssertionError(f"an honest map was rejected: {exc}") from None
+
+
+def test_a_hull_that_does_not_hold_is_refused_after_the_true_one_was_proven(frr_map):
+    """The kernel keeps each leg's rows over a box for the other modes of the leaf: keyed by everything they
+    rest on, so a forged hull met after the honest one is decided on its own, and falls."""
+    from dataclasses import replace as replaced
+
+    from pcr_certify.certify.box import SPLIT_RATIO, box_from_path
+    from pcr_certify.certify.kernel import Kernel
+
+    m = load_map(frr_map)
+    kernel = Kernel(m.robot, m.root, SPLIT_RATIO)
+    proofs = [md.proof for lf in m.leaves for md in lf.modes if md.status.value == "regular" and md.proof is not None]
+    proof = next(p for p in proofs if p.pieces and p.pieces[0].hulls)
+    piece = proof.pieces[0]
+    box = box_from_path(kernel.box(proof.path), piece.path, SPLIT_RATIO) if piece.path else kernel.box(proof.path)
+    assert kernel.det_sign(proof.cells, piece.hulls, piece.roots, box) == proof.sign
+    cell, (lo, hi) = proof.cells[0], piece.hulls[0]
+    # a hull inside the posture cell that misses the root's range over the box: its end signs fail
+    forged = (cell.lo, cell.lo + 1e-3 * (lo - cell.lo)) if lo > cell.lo else (hi + 0.999 * (cell.hi - hi), cell.hi)
+    assert kernel.det_sign(proof.cells, (forged, *piece.hulls[1:]), piece.roots, box) == 0
+    assert kernel.det_sign(proof.cells, piece.hulls, piece.roots, replaced(box)) == proof.sign
