@@ -493,7 +493,9 @@ class ModeProblem:
                     if all(open_cells(c) for c in legs) else []
                 leaf = replace(leaf, legs=legs, modes=modes)
             else:
-                raise RuntimeError(f"the engine wrote a leaf the checker rejects as a whole: {rejection}")
+                raise RuntimeError(f"the engine wrote a leaf the checker rejects as a whole: {rejection} (leaf "
+                                   f"{leaf.box.path!r}, box {list(zip(leaf.box.lo, leaf.box.hi))}, legs' cells "
+                                   f"{[[(c.lo, c.hi, str(c.kind)) for c in cells] for cells in leaf.legs]})")
         raise RuntimeError(f"the checker keeps rejecting leaf {leaf.box.path!r}")
 
 
