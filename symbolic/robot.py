@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, replace
 
-from flint import arb
+from flint import arb, ctx
 
 from .designs import DESIGNS, Design
 
@@ -18,11 +18,24 @@ __all__ = ["Leg", "Robot", "symmetric_legs", "full_circle_curvature"]
 
 
 def full_circle_curvature(link_length: float) -> float:
-    """The largest double k with k * l <= 2 pi exactly (the closed-circle limit)."""
-    k = 2 * math.pi / link_length
-    while arb(k) * arb(link_length) > 2 * arb.pi():
-        k = math.nextafter(k, 0.0)
-    return k
+    """The largest double k with k * l <= 2 pi exactly (the closed-circle limit).
+
+    Decided at a fixed 256 bits, whatever the caller's working precision: k * l of two doubles is
+    exact there and 2 pi within 2^-250, so each step is decided.  At the caller's precision a
+    comparison it cannot decide kept a k one ulp too large (3-PRF's 34.90658503988659 at 53 bits,
+    34.906585039886586 at 106), and the engine and the checker, at two precisions, saw two ranges.
+    """
+    old = ctx.prec
+    ctx.prec = 256
+    try:
+        k = 2 * math.pi / link_length
+        while not arb(k) * arb(link_length) <= 2 * arb.pi():
+            k = math.nextafter(k, 0.0)
+        while arb(math.nextafter(k, math.inf)) * arb(link_length) <= 2 * arb.pi():
+            k = math.nextafter(k, math.inf)
+        return k
+    finally:
+        ctx.prec = old
 
 
 @dataclass(frozen=True)
