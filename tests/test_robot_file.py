@@ -126,3 +126,26 @@ def test_unreadable_file_is_one_line(tmp_path, capsys):
 
 def test_examples_are_exactly_the_nine_designs():
     assert sorted(p.stem for p in EXAMPLES.glob("3-*.toml")) == sorted(f"3-{w}" for w in DESIGNS)
+
+
+@pytest.mark.parametrize("link", [0.18, 0.1, 0.0999, 0.1001, 0.25, 1e-3, 0.123456789])
+def test_the_closed_circle_limit_is_the_largest_double_within_it_at_any_precision(link):
+    """k * l <= 2 pi for the default limit k, and not for the next double: checked with mpmath at 60
+    digits (k * l of two doubles is exact there), whatever Arb's working precision when k is asked for."""
+    import mpmath
+    from flint import ctx
+    from pcr_certify.symbolic.robot import full_circle_curvature
+
+    old = ctx.prec
+    try:
+        seen = set()
+        for prec in (12, 53, 106, 300):
+            ctx.prec = prec
+            seen.add(full_circle_curvature(link))
+    finally:
+        ctx.prec = old
+    assert len(seen) == 1
+    k = seen.pop()
+    with mpmath.workdps(60):
+        two_pi = 2 * mpmath.pi
+        assert mpmath.mpf(k) * mpmath.mpf(link) <= two_pi < mpmath.mpf(math.nextafter(k, math.inf)) * mpmath.mpf(link)
