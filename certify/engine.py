@@ -49,8 +49,9 @@ from .points import point_proof
 
 __all__ = ["ENGINE_VERSION", "MapSpec", "State", "ModeProblem", "DetSignProblem"]
 
-ENGINE_VERSION = "4"    # 4: where det J ignores the postures, a box near a fold tries its own image before it
-#                          is cut (3: the home search decides only the followed mode in the boxes it cuts)
+ENGINE_VERSION = "5"    # 5: the default curvature limit one ulp inside 2 pi / l where it was outside (its cells'
+#                          ends moved); 4: where det J ignores the postures, a box near a fold tries its own
+#                          image before it is cut; 3: the home search decides only the followed mode it cuts for
 
 FREE, POSTURE, FOLD, LIMIT, UNRESOLVED = (CellKind.FREE, CellKind.POSTURE, CellKind.FOLD, CellKind.LIMIT,
                                           CellKind.UNRESOLVED)
