@@ -33,12 +33,12 @@ def save_checkpoint(path, partial_map: RegionMap) -> None:
     write_map(path, partial_map)
 
 
-def load_checkpoint(path, robot, settings, root, engine_version: str | None = None
+def load_checkpoint(path, robot, settings, root, engine_version: str
                     ) -> tuple[list[str], dict[int, tuple[list, int]], list] | None:
     """(frontier paths, {subtree index: (its leaves, boxes)}, leaves met cutting the frontier), or None if none.
 
-    Raises CheckpointError if the file is damaged or belongs to another run, or (``engine_version``
-    given) was written by another version of the engine, whose leaves a fresh run would not repeat.
+    Raises CheckpointError if the file is damaged or belongs to another run, or was written by an
+    engine version other than ``engine_version``, whose leaves a fresh run would not repeat.
     """
     path = Path(path)
     if not path.exists():
@@ -55,8 +55,8 @@ def load_checkpoint(path, robot, settings, root, engine_version: str | None = No
         if mine != theirs:
             raise CheckpointError(f"{path}: {key}: expected the same {key} as this run (the checkpoint belongs to "
                                   "another run)")
-    written_by = m.engine.get("engine") if isinstance(m.engine, dict) else None
-    if engine_version is not None and written_by != engine_version:
+    written_by = m.engine.get("engine")
+    if written_by != engine_version:
         raise CheckpointError(f"{path}: engine.engine: expected engine version {engine_version!r}, the version of "
                               f"this run (the checkpoint's is {written_by!r}: delete it to start afresh)")
     frontier = list(m.partial["frontier"])

@@ -7,6 +7,7 @@ handed.  Lengths in metres, angles in radians, curvatures in 1/m.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field, replace
 
@@ -17,6 +18,7 @@ from .designs import DESIGNS, Design
 __all__ = ["Leg", "Robot", "symmetric_legs", "full_circle_curvature"]
 
 
+@functools.lru_cache(maxsize=1024)
 def full_circle_curvature(link_length: float) -> float:
     """The largest double k with k * l <= 2 pi exactly (the closed-circle limit).
 

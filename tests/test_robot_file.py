@@ -141,10 +141,10 @@ def test_the_closed_circle_limit_is_the_largest_double_within_it_at_any_precisio
         seen = set()
         for prec in (12, 53, 106, 300):
             ctx.prec = prec
-            seen.add(full_circle_curvature(link))
+            seen.add(full_circle_curvature.__wrapped__(link))      # past the memo: computed at this precision
     finally:
         ctx.prec = old
-    assert len(seen) == 1
+    assert seen == {full_circle_curvature(link)}
     k = seen.pop()
     with mpmath.workdps(60):
         two_pi = 2 * mpmath.pi
