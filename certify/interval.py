@@ -163,14 +163,15 @@ def _F_series(m: int) -> tuple[arb_poly, arb]:
     got = _SERIES.get(key)
     if got is None:
         coeffs, c, n = [], arb(1), 0
-        tail = 2.0 ** -(ctx.prec + 8)
+        # an exact power of two, compared as a ball: a float 2.0 ** -(prec + 8) underflows to 0 above 1066 bits
+        tail = arb(2) ** -(ctx.prec + 8)
         while True:
             coeffs.append(c)
             n += 1
             c = c / (n * (arb(2 * m - 1) / 2 + n))
             # the first omitted term at |z| = 1/4, times 4/3 for the rest
             bound = c * arb(4) ** -n * 4 / 3
-            if float(bound.abs_upper()) < tail:
+            if bound.abs_upper() < tail:
                 break
         got = _SERIES[key] = (arb_poly(coeffs), arb(0, bound.abs_upper()))
     return got

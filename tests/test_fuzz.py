@@ -622,9 +622,10 @@ JSON_SPECIAL = [
     Raw("NaN"), Raw("Infinity"), Raw("-Infinity"), Raw("[" * 100000 + "]" * 100000),
     Raw("[NaN, Infinity]"), Raw('"\\ud800"'),
 ]
-# Integers between 1000 and 20000 are left out: as a precision they make verify loop forever (the checker works
-# at 32 bits more, and above 1066 bits certify.interval._F_series never ends its series: its float tail bound
-# 2.0 ** -(prec + 8) underflows to 0.0), a fault of the engine's ball helpers, not of the reader; see the report.
+# Integers between 1000 and 20000 are left out: as a precision (up to regions.mapfile.MAX_PRECISION) they are
+# valid, and verify re-proves every claim at them, but slowly (8 leaves of 3-FRR at 5000 bits: 9 s), too slow for
+# hundreds of drawn maps.  (Before 2026-12-22 verify never ended above 1066 bits: _F_series's float tail bound
+# underflowed to 0; tests/test_interval.py now checks F there.)
 HANGING_PRECISIONS = range(1000, 20000)
 _json_scalars = st.one_of(st.integers().filter(lambda v: v not in HANGING_PRECISIONS), st.floats(), st.booleans(),
                           st.none(), st.text(max_size=8))

@@ -114,6 +114,30 @@ def test_F_at_a_point_is_tight(m, x):
     assert float(F.rad()) <= 1e-14
 
 
+@settings(max_examples=10, deadline=None)
+@given(st.integers(2, 6), st.floats(-0.999, 0.999), st.sampled_from([1100, 2000, 4000]))
+def test_F_at_high_precision_ends_and_is_tight(m, x, prec):
+    """Above 1066 bits 2^-(prec + 8) is no longer a double: the series' tail bound must still be met.
+
+    At ``prec`` bits the ball of an exact point must hold mpmath's value at
+    prec / 3 + 30 digits (widened by 10^-(prec / 3.33 + 20): the printing's
+    error, far below 2^-prec) and be no wider than 2^-(prec - 8): the tail's
+    2^-(prec + 8) plus Horner's rounding, a few ulps at prec bits.
+    """
+    from pcr_certify.certify.interval import precision
+
+    digits = prec * 3 // 10 + 30
+    with mpmath.workdps(digits + 10):
+        value = mpmath.hyp0f1(mpmath.mpf(m) + mpmath.mpf(1) / 2, -mpmath.mpf(x) ** 2 / 4)
+        text = mpmath.nstr(value, digits)
+    with precision(prec):
+        F = F_arb(m, arb(x))
+        with precision(4 * prec):
+            ref = arb(text) + arb(0, 1) * arb(10) ** -(digits - 10)
+        assert F.overlaps(ref), (m, x, prec)
+        assert F.rad() <= arb(2) ** -(prec - 8), (m, x, prec, F.rad())
+
+
 def test_F_is_finite_and_at_most_one_on_wide_balls():
     """|F| <= 1 on the real line; as a ball its end may pass 1 by the rounding of the ball [-1, 1] it is
     intersected with (its 30-bit radius rounded up, then the intersection's: 2^-28 seen, 2^-27 allowed)."""
