@@ -30,7 +30,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from fractions import Fraction
 
-from flint import arb
+from flint import arb, ctx
 from pcr_certify.symbolic import _generated
 from pcr_certify.symbolic._generated import LEGS
 from pcr_certify.symbolic.robot import Leg, Robot
@@ -96,6 +96,11 @@ class LegEnclosures:
         self._grad = fns.closure_gradient
         self._hess = fns.closure_hessian
         self._stroke = fns.stroke_gradient
+        # g at one curvature over a leg box, and a pose's image: a posture's hull is proposed (by the engine's
+        # search) and then proven (by this kernel), which evaluates the same ends over the same image twice.
+        # Keyed by the image's identity (the kernel's images are memoised objects), checked with ``is``.
+        self._at_k: dict = {}
+        self._images_at: dict = {}
 
     # the pose's image in the leg's own coordinates ----------------------------
     def image(self, lo, hi) -> tuple[arb, ...]:
@@ -110,16 +115,34 @@ class LegEnclosures:
         return tuple(out)
 
     def image_at(self, pose) -> tuple[arb, ...]:
-        w = self.f.leg_coordinates(ARB, *(arb(v) for v in pose), *self.params)
-        return _balls(w if isinstance(w, tuple) else (w,))
+        """w at one exact pose (remembered per pose and precision: the same tuple for every caller)."""
+        key = (*map(float, pose), ctx.prec)
+        got = self._images_at.get(key)
+        if got is None:
+            if len(self._images_at) > 50_000:
+                self._images_at.clear()
+            w = self.f.leg_coordinates(ARB, *(arb(v) for v in pose), *self.params)
+            got = self._images_at[key] = _balls(w if isinstance(w, tuple) else (w,))
+        return got
 
     # the closure in the leg's own coordinates ---------------------------------
     def g_range(self, W, centre, k_lo: float, k_hi: float) -> arb:
         """g over W x [k_lo, k_hi]: natural extension met with the mean value form."""
+        if k_lo != k_hi:
+            return self._g_range(W, centre, k_lo, k_hi)
+        key = (id(W), tuple(centre), k_lo, ctx.prec)
+        got = self._at_k.get(key)
+        if got is None or got[0] is not W:
+            if len(self._at_k) > 100_000:
+                self._at_k.clear()
+            got = self._at_k[key] = (W, self._g_range(W, centre, k_lo, k_hi))
+        return got[1]
+
+    def _g_range(self, W, centre, k_lo: float, k_hi: float) -> arb:
         K = ball(k_lo, k_hi)
         g = _balls(self.f.leg_closure_gradient(ARB, *W, K, *self.params))
         kc = midpoint(k_lo, k_hi) if k_hi > k_lo else k_lo
-        gc = _balls(self.f.leg_closure_gradient(ARB, *(arb(v) for v in centre), arb(kc), *self.params))[0]
+        gc = _balls(self.f.leg_closure(ARB, *(arb(v) for v in centre), arb(kc), *self.params))[0]
         offsets = (*(w - v for w, v in zip(W, centre)), K - kc)
         return tighter(g[0], gc + sum((gi * di for gi, di in zip(g[1:], offsets)), arb(0)))
 
@@ -486,8 +509,6 @@ class Kernel:
     # -- leg cells --------------------------------------------------------------------------
     def image(self, i: int, box: Box) -> tuple[arb, ...]:
         """The enclosure of leg i's coordinates over the box (remembered: engine and checker both ask)."""
-        from flint import ctx
-
         key = (i, box.lo, box.hi, ctx.prec)
         got = self._images.get(key)
         if got is None:
@@ -506,8 +527,6 @@ class Kernel:
 
         Remembered by the cell object (kept alive with its answer): leaves share their cells.
         """
-        from flint import ctx
-
         key = (i, id(cell), ctx.prec)
         got = self._cells.get(key)
         if got is None or got[0] is not cell:
@@ -564,8 +583,6 @@ class Kernel:
 
     def count(self, i: int, pose, lo: float, hi: float, cuts) -> int | None:
         """Roots of leg i at one pose in [lo, hi]: each piece between the cuts proven free or holding one."""
-        from flint import ctx
-
         key = (i, tuple(pose), lo, hi, tuple(cuts), ctx.prec)
         if key not in self._counts:
             if len(self._counts) > 200_000:
@@ -648,8 +665,6 @@ class Kernel:
         Memoised per box, postures, hulls, roots and precision (the engine's attempt is the proof's
         check); ``memo`` (a dict) keeps each leg's rows over the box for modes that share a posture.
         """
-        from flint import ctx
-
         key = (box.lo, box.hi, tuple(cells), tuple(map(tuple, hulls)), tuple(map(tuple, roots)), ctx.prec)
         got = self._dets.get(key)
         if got is None:
@@ -659,8 +674,6 @@ class Kernel:
         return got
 
     def _det_enclosure(self, cells, hulls, roots, box: Box, memo: dict | None):
-        from flint import ctx
-
         if memo is None:
             # the checker's proofs come one leaf at a time, and a leaf's modes share their legs' rows
             # (a design with 50 modes shares each leg's few roots among them)
@@ -682,8 +695,6 @@ class Kernel:
 
     def pose_det_enclosure(self, box: Box, expanded: bool = False) -> arb:
         """det J over the box, for the designs whose det J ignores the postures (memoised per box and form)."""
-        from flint import ctx
-
         key = (box.lo, box.hi, expanded, ctx.prec)
         D = self._dets.get(key)
         if D is None:
@@ -698,8 +709,6 @@ class Kernel:
     def point_det_sign(self, pose, cells=None, roots=None) -> int:
         """det J's proven sign at one exact pose, on roots enclosed in ``roots`` (k-dependent designs)."""
         if self.pose_only:
-            from flint import ctx
-
             key = (tuple(pose), ctx.prec)
             s = self._points.get(key)
             if s is None:

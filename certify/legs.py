@@ -335,12 +335,33 @@ class LegCertifier:
         r_lo, r_hi = self._float_root_w(lo_w, *start), self._float_root_w(hi_w, *start)
         if not (math.isfinite(r_lo) and math.isfinite(r_hi)) or r_lo > r_hi:
             return None
-        width = max(r_hi - r_lo, 0.0)
-        for rel in (1e-6, 1e-3, 3e-2, 0.3):
-            pad = rel * width + 8 * math.ulp(max(abs(r_lo), abs(r_hi), 1.0))
-            a, b = max(start[0], r_lo - pad), min(start[1], r_hi + pad)
-            if (a == cell.lo or self.sign_at_k(ctx, a) == -s) and (b == cell.hi or self.sign_at_k(ctx, b) == s):
-                return a, b
+        pad = 1e-6 * (r_hi - r_lo) + 8 * math.ulp(max(abs(r_lo), abs(r_hi), 1.0))
+        slope = abs(float(grad[-1].mid()))
+        a = self._signed_end(ctx, r_lo, -pad, start[0], cell.lo, -s, slope)
+        b = None if a is None else self._signed_end(ctx, r_hi, pad, start[1], cell.hi, s, slope)
+        return None if b is None else (a, b)
+
+    def _signed_end(self, ctx: WBox, r: float, pad: float, bound: float, cell_end: float, want: int,
+                    slope: float, tries: int = 5) -> float | None:
+        """The point r + pad (pad's sign says which way; not past ``bound``) where g is proven of sign ``want``
+        over ctx, the pad grown until it is: the cell's own end needs no proof.
+
+        g over W at one curvature is the image's true range widened by the enclosure's overestimation,
+        so the pad that proves the sign is about that excess over |dg/dk|: each failed try moves the end
+        by twice the amount the enclosure passes 0, over the float slope, or 4 times as far, if farther.
+        """
+        for _ in range(tries):
+            e = max(bound, r + pad) if pad < 0 else min(bound, r + pad)
+            if e == cell_end:
+                return e
+            G = self.at_k(ctx, e)
+            if sign(G) == want:
+                return e
+            if e == bound or not G.is_finite():
+                return None
+            excess = float(G.upper()) if want < 0 else -float(G.lower())
+            step = abs(e - r) + 2 * excess / slope if slope > 0 else 0.0
+            pad = math.copysign(max(4 * abs(pad), step), pad)
         return None
 
     def _float_root_w(self, w, lo: float, hi: float) -> float:

@@ -28,6 +28,7 @@ class LegFunctions(NamedTuple):
     joint_points: Callable
     leg_coordinates: Callable
     leg_coordinates_jacobian: Callable
+    leg_closure: Callable             # g(w.., k) alone: where an enclosure needs no derivative
     leg_closure_gradient: Callable
     leg_closure_hessian: Callable
     stroke_gradient: Callable | None  # the prismatic designs
@@ -210,6 +211,11 @@ def RFR_leg_coordinates_jacobian(m, x, y, phi, ax, ay, bx, by, l):
         2*t3,
         2*t2*t6 + 2*t3*(-t4 + t5),
     )
+
+
+def RFR_leg_closure(m, w1, k, ax, ay, bx, by, l):
+    """g(w.., k): the closure in the leg's own coordinates, its value alone."""
+    return -m.sqr(l)*m.sqr(m.F(1, k*l/2)) + w1
 
 
 def RFR_leg_closure_gradient(m, w1, k, ax, ay, bx, by, l):
@@ -602,6 +608,12 @@ def RRF_leg_coordinates_jacobian(m, x, y, phi, ax, ay, bx, by, l, psi, L):
     )
 
 
+def RRF_leg_closure(m, w1, w2, k, ax, ay, bx, by, l, psi, L):
+    """g(w.., k): the closure in the leg's own coordinates, its value alone."""
+    t0 = k*l
+    return -m.sqr(L) + m.sqr(l*m.F(1, t0) + w2) + m.sqr(k*m.sqr(l)*m.sqr(m.F(1, t0/2)) + 2*w1)/4
+
+
 def RRF_leg_closure_gradient(m, w1, w2, k, ax, ay, bx, by, l, psi, L):
     """(g, dg/dw.., dg/dk): the closure in the leg's own coordinates."""
     t0 = k*l
@@ -915,6 +927,16 @@ def RFP_leg_coordinates_jacobian(m, x, y, phi, ax, ay, bx, by, l, psi, sigma):
         t0*t3 - t1*t9,
         -t0*(-t1*t6 - t10 - t11*t3 + t3*t5) - t9*(t1*t11 + t1*t4 - t3*t6 + t8),
     )
+
+
+def RFP_leg_closure(m, w1, k, ax, ay, bx, by, l, psi, sigma):
+    """g(w.., k): the closure in the leg's own coordinates, its value alone."""
+    t0 = k*l
+    t1 = m.sin(psi)
+    t2 = m.sin(sigma)
+    t3 = m.cos(psi)
+    t4 = m.cos(sigma)
+    return k*m.sqr(l)*(t1*t4 - t2*t3)*m.sqr(m.F(1, t0/2))/2 + l*(t1*t2 + t3*t4)*m.F(1, t0) + w1
 
 
 def RFP_leg_closure_gradient(m, w1, k, ax, ay, bx, by, l, psi, sigma):
@@ -1440,6 +1462,16 @@ def RPF_leg_coordinates_jacobian(m, x, y, phi, ax, ay, bx, by, l, psi, sigma):
     )
 
 
+def RPF_leg_closure(m, w1, w2, k, ax, ay, bx, by, l, psi, sigma):
+    """g(w.., k): the closure in the leg's own coordinates, its value alone."""
+    t0 = k*l
+    t1 = m.cos(t0)
+    t2 = 2*l*m.F(1, t0) + 2*w2
+    t3 = m.sin(t0)
+    t4 = k*m.sqr(l)*m.sqr(m.F(1, t0/2)) + 2*w1
+    return (t1*t2 + t3*t4)*m.cos(sigma)/2 + (-t1*t4 + t2*t3)*m.sin(sigma)/2
+
+
 def RPF_leg_closure_gradient(m, w1, w2, k, ax, ay, bx, by, l, psi, sigma):
     """(g, dg/dw.., dg/dk): the closure in the leg's own coordinates."""
     t0 = m.cos(sigma)
@@ -1749,6 +1781,16 @@ def PFR_leg_coordinates_jacobian(m, x, y, phi, ax, ay, bx, by, l, psi, sigma):
         t0,
         t0*(-t5 + t6) + t3*t4,
     )
+
+
+def PFR_leg_closure(m, w1, k, ax, ay, bx, by, l, psi, sigma):
+    """g(w.., k): the closure in the leg's own coordinates, its value alone."""
+    t0 = k*l
+    t1 = m.sin(psi)
+    t2 = m.sin(sigma)
+    t3 = m.cos(psi)
+    t4 = m.cos(sigma)
+    return -k*m.sqr(l)*(t1*t4 - t2*t3)*m.sqr(m.F(1, t0/2))/2 - l*(t1*t2 + t3*t4)*m.F(1, t0) + w1
 
 
 def PFR_leg_closure_gradient(m, w1, k, ax, ay, bx, by, l, psi, sigma):
@@ -2134,6 +2176,17 @@ def PRF_leg_coordinates_jacobian(m, x, y, phi, ax, ay, bx, by, l, psi, sigma):
     )
 
 
+def PRF_leg_closure(m, w1, w2, k, ax, ay, bx, by, l, psi, sigma):
+    """g(w.., k): the closure in the leg's own coordinates, its value alone."""
+    t0 = k*l
+    t1 = m.sin(sigma)
+    t2 = psi + w2
+    t3 = m.sin(t2)
+    t4 = m.cos(sigma)
+    t5 = m.cos(t2)
+    return -k*m.sqr(l)*(t1*t5 - t3*t4)*m.sqr(m.F(1, t0/2))/2 + l*(t1*t3 + t4*t5)*m.F(1, t0) + w1
+
+
 def PRF_leg_closure_gradient(m, w1, w2, k, ax, ay, bx, by, l, psi, sigma):
     """(g, dg/dw.., dg/dk): the closure in the leg's own coordinates."""
     t0 = k*l
@@ -2499,6 +2552,12 @@ def FRR_leg_coordinates_jacobian(m, x, y, phi, ax, ay, bx, by, l, psi, L):
     )
 
 
+def FRR_leg_closure(m, w1, w2, k, ax, ay, bx, by, l, psi, L):
+    """g(w.., k): the closure in the leg's own coordinates, its value alone."""
+    t0 = k*l
+    return -m.sqr(L) + m.sqr(l*m.F(1, t0) - w2) + m.sqr(k*m.sqr(l)*m.sqr(m.F(1, t0/2)) - 2*w1)/4
+
+
 def FRR_leg_closure_gradient(m, w1, w2, k, ax, ay, bx, by, l, psi, L):
     """(g, dg/dw.., dg/dk): the closure in the leg's own coordinates."""
     t0 = k*l
@@ -2813,6 +2872,17 @@ def FRP_leg_coordinates_jacobian(m, x, y, phi, ax, ay, bx, by, l, psi, sigma):
         0,
         1,
     )
+
+
+def FRP_leg_closure(m, w1, w2, k, ax, ay, bx, by, l, psi, sigma):
+    """g(w.., k): the closure in the leg's own coordinates, its value alone."""
+    t0 = k*l
+    t1 = m.sin(sigma)
+    t2 = psi - w2
+    t3 = m.sin(t2)
+    t4 = m.cos(sigma)
+    t5 = m.cos(t2)
+    return k*m.sqr(l)*(t1*t5 - t3*t4)*m.sqr(m.F(1, t0/2))/2 - l*(t1*t3 + t4*t5)*m.F(1, t0) + w1
 
 
 def FRP_leg_closure_gradient(m, w1, w2, k, ax, ay, bx, by, l, psi, sigma):
@@ -3191,6 +3261,16 @@ def FPR_leg_coordinates_jacobian(m, x, y, phi, ax, ay, bx, by, l, psi, sigma):
     )
 
 
+def FPR_leg_closure(m, w1, w2, k, ax, ay, bx, by, l, psi, sigma):
+    """g(w.., k): the closure in the leg's own coordinates, its value alone."""
+    t0 = k*l
+    t1 = m.sin(t0)
+    t2 = l*m.F(1, t0) - w2
+    t3 = m.cos(t0)
+    t4 = k*m.sqr(l)*m.sqr(m.F(1, t0/2)) - 2*w1
+    return (-2*t1*t2 + t3*t4)*m.sin(sigma)/2 - (t1*t4 + 2*t2*t3)*m.cos(sigma)/2
+
+
 def FPR_leg_closure_gradient(m, w1, w2, k, ax, ay, bx, by, l, psi, sigma):
     """(g, dg/dw.., dg/dk): the closure in the leg's own coordinates."""
     t0 = m.sin(sigma)
@@ -3292,13 +3372,13 @@ def FPR_stroke_gradient(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
 
 
 LEGS = {
-    'RFR': LegFunctions(word='RFR', factor=RFR_FACTOR, row_uses_k=RFR_ROW_USES_K, leg_dim=RFR_LEG_DIM, leg_parameters=RFR_LEG_PARAMETERS, closure=RFR_closure, closure_gradient=RFR_closure_gradient, closure_hessian=RFR_closure_hessian, row_entry=RFR_row_entry, row=RFR_row, row_jacobian=RFR_row_jacobian, joint_points=RFR_joint_points, leg_coordinates=RFR_leg_coordinates, leg_coordinates_jacobian=RFR_leg_coordinates_jacobian, leg_closure_gradient=RFR_leg_closure_gradient, leg_closure_hessian=RFR_leg_closure_hessian, stroke_gradient=None, det_mean_value=RFR_det_mean_value),
-    'RRF': LegFunctions(word='RRF', factor=RRF_FACTOR, row_uses_k=RRF_ROW_USES_K, leg_dim=RRF_LEG_DIM, leg_parameters=RRF_LEG_PARAMETERS, closure=RRF_closure, closure_gradient=RRF_closure_gradient, closure_hessian=RRF_closure_hessian, row_entry=RRF_row_entry, row=RRF_row, row_jacobian=RRF_row_jacobian, joint_points=RRF_joint_points, leg_coordinates=RRF_leg_coordinates, leg_coordinates_jacobian=RRF_leg_coordinates_jacobian, leg_closure_gradient=RRF_leg_closure_gradient, leg_closure_hessian=RRF_leg_closure_hessian, stroke_gradient=None, det_mean_value=None),
-    'RFP': LegFunctions(word='RFP', factor=RFP_FACTOR, row_uses_k=RFP_ROW_USES_K, leg_dim=RFP_LEG_DIM, leg_parameters=RFP_LEG_PARAMETERS, closure=RFP_closure, closure_gradient=RFP_closure_gradient, closure_hessian=RFP_closure_hessian, row_entry=RFP_row_entry, row=RFP_row, row_jacobian=RFP_row_jacobian, joint_points=RFP_joint_points, leg_coordinates=RFP_leg_coordinates, leg_coordinates_jacobian=RFP_leg_coordinates_jacobian, leg_closure_gradient=RFP_leg_closure_gradient, leg_closure_hessian=RFP_leg_closure_hessian, stroke_gradient=RFP_stroke_gradient, det_mean_value=RFP_det_mean_value),
-    'RPF': LegFunctions(word='RPF', factor=RPF_FACTOR, row_uses_k=RPF_ROW_USES_K, leg_dim=RPF_LEG_DIM, leg_parameters=RPF_LEG_PARAMETERS, closure=RPF_closure, closure_gradient=RPF_closure_gradient, closure_hessian=RPF_closure_hessian, row_entry=RPF_row_entry, row=RPF_row, row_jacobian=RPF_row_jacobian, joint_points=RPF_joint_points, leg_coordinates=RPF_leg_coordinates, leg_coordinates_jacobian=RPF_leg_coordinates_jacobian, leg_closure_gradient=RPF_leg_closure_gradient, leg_closure_hessian=RPF_leg_closure_hessian, stroke_gradient=RPF_stroke_gradient, det_mean_value=None),
-    'PFR': LegFunctions(word='PFR', factor=PFR_FACTOR, row_uses_k=PFR_ROW_USES_K, leg_dim=PFR_LEG_DIM, leg_parameters=PFR_LEG_PARAMETERS, closure=PFR_closure, closure_gradient=PFR_closure_gradient, closure_hessian=PFR_closure_hessian, row_entry=PFR_row_entry, row=PFR_row, row_jacobian=PFR_row_jacobian, joint_points=PFR_joint_points, leg_coordinates=PFR_leg_coordinates, leg_coordinates_jacobian=PFR_leg_coordinates_jacobian, leg_closure_gradient=PFR_leg_closure_gradient, leg_closure_hessian=PFR_leg_closure_hessian, stroke_gradient=PFR_stroke_gradient, det_mean_value=PFR_det_mean_value),
-    'PRF': LegFunctions(word='PRF', factor=PRF_FACTOR, row_uses_k=PRF_ROW_USES_K, leg_dim=PRF_LEG_DIM, leg_parameters=PRF_LEG_PARAMETERS, closure=PRF_closure, closure_gradient=PRF_closure_gradient, closure_hessian=PRF_closure_hessian, row_entry=PRF_row_entry, row=PRF_row, row_jacobian=PRF_row_jacobian, joint_points=PRF_joint_points, leg_coordinates=PRF_leg_coordinates, leg_coordinates_jacobian=PRF_leg_coordinates_jacobian, leg_closure_gradient=PRF_leg_closure_gradient, leg_closure_hessian=PRF_leg_closure_hessian, stroke_gradient=PRF_stroke_gradient, det_mean_value=None),
-    'FRR': LegFunctions(word='FRR', factor=FRR_FACTOR, row_uses_k=FRR_ROW_USES_K, leg_dim=FRR_LEG_DIM, leg_parameters=FRR_LEG_PARAMETERS, closure=FRR_closure, closure_gradient=FRR_closure_gradient, closure_hessian=FRR_closure_hessian, row_entry=FRR_row_entry, row=FRR_row, row_jacobian=FRR_row_jacobian, joint_points=FRR_joint_points, leg_coordinates=FRR_leg_coordinates, leg_coordinates_jacobian=FRR_leg_coordinates_jacobian, leg_closure_gradient=FRR_leg_closure_gradient, leg_closure_hessian=FRR_leg_closure_hessian, stroke_gradient=None, det_mean_value=None),
-    'FRP': LegFunctions(word='FRP', factor=FRP_FACTOR, row_uses_k=FRP_ROW_USES_K, leg_dim=FRP_LEG_DIM, leg_parameters=FRP_LEG_PARAMETERS, closure=FRP_closure, closure_gradient=FRP_closure_gradient, closure_hessian=FRP_closure_hessian, row_entry=FRP_row_entry, row=FRP_row, row_jacobian=FRP_row_jacobian, joint_points=FRP_joint_points, leg_coordinates=FRP_leg_coordinates, leg_coordinates_jacobian=FRP_leg_coordinates_jacobian, leg_closure_gradient=FRP_leg_closure_gradient, leg_closure_hessian=FRP_leg_closure_hessian, stroke_gradient=FRP_stroke_gradient, det_mean_value=None),
-    'FPR': LegFunctions(word='FPR', factor=FPR_FACTOR, row_uses_k=FPR_ROW_USES_K, leg_dim=FPR_LEG_DIM, leg_parameters=FPR_LEG_PARAMETERS, closure=FPR_closure, closure_gradient=FPR_closure_gradient, closure_hessian=FPR_closure_hessian, row_entry=FPR_row_entry, row=FPR_row, row_jacobian=FPR_row_jacobian, joint_points=FPR_joint_points, leg_coordinates=FPR_leg_coordinates, leg_coordinates_jacobian=FPR_leg_coordinates_jacobian, leg_closure_gradient=FPR_leg_closure_gradient, leg_closure_hessian=FPR_leg_closure_hessian, stroke_gradient=FPR_stroke_gradient, det_mean_value=None),
+    'RFR': LegFunctions(word='RFR', factor=RFR_FACTOR, row_uses_k=RFR_ROW_USES_K, leg_dim=RFR_LEG_DIM, leg_parameters=RFR_LEG_PARAMETERS, closure=RFR_closure, closure_gradient=RFR_closure_gradient, closure_hessian=RFR_closure_hessian, row_entry=RFR_row_entry, row=RFR_row, row_jacobian=RFR_row_jacobian, joint_points=RFR_joint_points, leg_coordinates=RFR_leg_coordinates, leg_coordinates_jacobian=RFR_leg_coordinates_jacobian, leg_closure=RFR_leg_closure, leg_closure_gradient=RFR_leg_closure_gradient, leg_closure_hessian=RFR_leg_closure_hessian, stroke_gradient=None, det_mean_value=RFR_det_mean_value),
+    'RRF': LegFunctions(word='RRF', factor=RRF_FACTOR, row_uses_k=RRF_ROW_USES_K, leg_dim=RRF_LEG_DIM, leg_parameters=RRF_LEG_PARAMETERS, closure=RRF_closure, closure_gradient=RRF_closure_gradient, closure_hessian=RRF_closure_hessian, row_entry=RRF_row_entry, row=RRF_row, row_jacobian=RRF_row_jacobian, joint_points=RRF_joint_points, leg_coordinates=RRF_leg_coordinates, leg_coordinates_jacobian=RRF_leg_coordinates_jacobian, leg_closure=RRF_leg_closure, leg_closure_gradient=RRF_leg_closure_gradient, leg_closure_hessian=RRF_leg_closure_hessian, stroke_gradient=None, det_mean_value=None),
+    'RFP': LegFunctions(word='RFP', factor=RFP_FACTOR, row_uses_k=RFP_ROW_USES_K, leg_dim=RFP_LEG_DIM, leg_parameters=RFP_LEG_PARAMETERS, closure=RFP_closure, closure_gradient=RFP_closure_gradient, closure_hessian=RFP_closure_hessian, row_entry=RFP_row_entry, row=RFP_row, row_jacobian=RFP_row_jacobian, joint_points=RFP_joint_points, leg_coordinates=RFP_leg_coordinates, leg_coordinates_jacobian=RFP_leg_coordinates_jacobian, leg_closure=RFP_leg_closure, leg_closure_gradient=RFP_leg_closure_gradient, leg_closure_hessian=RFP_leg_closure_hessian, stroke_gradient=RFP_stroke_gradient, det_mean_value=RFP_det_mean_value),
+    'RPF': LegFunctions(word='RPF', factor=RPF_FACTOR, row_uses_k=RPF_ROW_USES_K, leg_dim=RPF_LEG_DIM, leg_parameters=RPF_LEG_PARAMETERS, closure=RPF_closure, closure_gradient=RPF_closure_gradient, closure_hessian=RPF_closure_hessian, row_entry=RPF_row_entry, row=RPF_row, row_jacobian=RPF_row_jacobian, joint_points=RPF_joint_points, leg_coordinates=RPF_leg_coordinates, leg_coordinates_jacobian=RPF_leg_coordinates_jacobian, leg_closure=RPF_leg_closure, leg_closure_gradient=RPF_leg_closure_gradient, leg_closure_hessian=RPF_leg_closure_hessian, stroke_gradient=RPF_stroke_gradient, det_mean_value=None),
+    'PFR': LegFunctions(word='PFR', factor=PFR_FACTOR, row_uses_k=PFR_ROW_USES_K, leg_dim=PFR_LEG_DIM, leg_parameters=PFR_LEG_PARAMETERS, closure=PFR_closure, closure_gradient=PFR_closure_gradient, closure_hessian=PFR_closure_hessian, row_entry=PFR_row_entry, row=PFR_row, row_jacobian=PFR_row_jacobian, joint_points=PFR_joint_points, leg_coordinates=PFR_leg_coordinates, leg_coordinates_jacobian=PFR_leg_coordinates_jacobian, leg_closure=PFR_leg_closure, leg_closure_gradient=PFR_leg_closure_gradient, leg_closure_hessian=PFR_leg_closure_hessian, stroke_gradient=PFR_stroke_gradient, det_mean_value=PFR_det_mean_value),
+    'PRF': LegFunctions(word='PRF', factor=PRF_FACTOR, row_uses_k=PRF_ROW_USES_K, leg_dim=PRF_LEG_DIM, leg_parameters=PRF_LEG_PARAMETERS, closure=PRF_closure, closure_gradient=PRF_closure_gradient, closure_hessian=PRF_closure_hessian, row_entry=PRF_row_entry, row=PRF_row, row_jacobian=PRF_row_jacobian, joint_points=PRF_joint_points, leg_coordinates=PRF_leg_coordinates, leg_coordinates_jacobian=PRF_leg_coordinates_jacobian, leg_closure=PRF_leg_closure, leg_closure_gradient=PRF_leg_closure_gradient, leg_closure_hessian=PRF_leg_closure_hessian, stroke_gradient=PRF_stroke_gradient, det_mean_value=None),
+    'FRR': LegFunctions(word='FRR', factor=FRR_FACTOR, row_uses_k=FRR_ROW_USES_K, leg_dim=FRR_LEG_DIM, leg_parameters=FRR_LEG_PARAMETERS, closure=FRR_closure, closure_gradient=FRR_closure_gradient, closure_hessian=FRR_closure_hessian, row_entry=FRR_row_entry, row=FRR_row, row_jacobian=FRR_row_jacobian, joint_points=FRR_joint_points, leg_coordinates=FRR_leg_coordinates, leg_coordinates_jacobian=FRR_leg_coordinates_jacobian, leg_closure=FRR_leg_closure, leg_closure_gradient=FRR_leg_closure_gradient, leg_closure_hessian=FRR_leg_closure_hessian, stroke_gradient=None, det_mean_value=None),
+    'FRP': LegFunctions(word='FRP', factor=FRP_FACTOR, row_uses_k=FRP_ROW_USES_K, leg_dim=FRP_LEG_DIM, leg_parameters=FRP_LEG_PARAMETERS, closure=FRP_closure, closure_gradient=FRP_closure_gradient, closure_hessian=FRP_closure_hessian, row_entry=FRP_row_entry, row=FRP_row, row_jacobian=FRP_row_jacobian, joint_points=FRP_joint_points, leg_coordinates=FRP_leg_coordinates, leg_coordinates_jacobian=FRP_leg_coordinates_jacobian, leg_closure=FRP_leg_closure, leg_closure_gradient=FRP_leg_closure_gradient, leg_closure_hessian=FRP_leg_closure_hessian, stroke_gradient=FRP_stroke_gradient, det_mean_value=None),
+    'FPR': LegFunctions(word='FPR', factor=FPR_FACTOR, row_uses_k=FPR_ROW_USES_K, leg_dim=FPR_LEG_DIM, leg_parameters=FPR_LEG_PARAMETERS, closure=FPR_closure, closure_gradient=FPR_closure_gradient, closure_hessian=FPR_closure_hessian, row_entry=FPR_row_entry, row=FPR_row, row_jacobian=FPR_row_jacobian, joint_points=FPR_joint_points, leg_coordinates=FPR_leg_coordinates, leg_coordinates_jacobian=FPR_leg_coordinates_jacobian, leg_closure=FPR_leg_closure, leg_closure_gradient=FPR_leg_closure_gradient, leg_closure_hessian=FPR_leg_closure_hessian, stroke_gradient=FPR_stroke_gradient, det_mean_value=None),
 }

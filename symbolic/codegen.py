@@ -186,7 +186,8 @@ def leg_coordinate_functions(word: str) -> list[str]:
     """The leg in its own coordinates w: w(pose) with its Jacobian, and the closure in (w, k).
 
     ``{word}_leg_coordinates(m, x, y, phi, *params)`` and ``..._jacobian`` (w, then dw/d(x, y, phi)
-    per coordinate); ``{word}_leg_closure_gradient(m, *w, k, *params)`` -> (g, dg/dw.., dg/dk) and
+    per coordinate); ``{word}_leg_closure(m, *w, k, *params)`` -> g,
+    ``{word}_leg_closure_gradient(m, *w, k, *params)`` -> (g, dg/dw.., dg/dk) and
     ``..._hessian`` (upper triangle over (w.., k)).  They take the design's full parameter list; the
     closure in w depends only on ``{word}_LEG_PARAMETERS``.
     """
@@ -204,6 +205,8 @@ def leg_coordinate_functions(word: str) -> list[str]:
         _function_source(f"{word}_leg_coordinates_jacobian", [*POSE, *params],
                          [*w, *(sp.diff(e, v) for e in w for v in POSE)],
                          "(w.., then dw_i/dx, dw_i/dy, dw_i/dphi for each coordinate i)."),
+        _function_source(f"{word}_leg_closure", [*variables, *params], [g],
+                         "g(w.., k): the closure in the leg's own coordinates, its value alone."),
         _function_source(f"{word}_leg_closure_gradient", [*variables, *params], [g, *(sp.diff(g, v) for v in variables)],
                          "(g, dg/dw.., dg/dk): the closure in the leg's own coordinates."),
         _function_source(f"{word}_leg_closure_hessian", [*variables, *params], hessian,
@@ -214,7 +217,7 @@ def leg_coordinate_functions(word: str) -> list[str]:
 def leg_table(words) -> str:
     """The typed table of every design's generated functions: one lookup, not getattr by name."""
     names = ("closure", "closure_gradient", "closure_hessian", "row_entry", "row", "row_jacobian",
-             "joint_points", "leg_coordinates", "leg_coordinates_jacobian", "leg_closure_gradient",
+             "joint_points", "leg_coordinates", "leg_coordinates_jacobian", "leg_closure", "leg_closure_gradient",
              "leg_closure_hessian")
     lines = ["LEGS = {"]
     for word in words:
@@ -246,6 +249,7 @@ TABLE_CLASS = '''class LegFunctions(NamedTuple):
     joint_points: Callable
     leg_coordinates: Callable
     leg_coordinates_jacobian: Callable
+    leg_closure: Callable             # g(w.., k) alone: where an enclosure needs no derivative
     leg_closure_gradient: Callable
     leg_closure_hessian: Callable
     stroke_gradient: Callable | None  # the prismatic designs

@@ -15,9 +15,12 @@ fast; the properties are the ones a wrong claim would break:
 from __future__ import annotations
 
 import functools
+import itertools
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from pcr_certify.certify.box import Box
 from pcr_certify.certify.data import CellKind, Status
 from pcr_certify.symbolic.numeric import NUMPY, SCALAR, leg_function
@@ -273,3 +276,34 @@ def test_a_box_near_a_fold_is_settled_on_its_own_image_before_it_is_cut():
     postures = [cell for cell in cells if cell.kind == CellKind.POSTURE]
     roots = leg_roots(robot.legs[1], box.centre)
     assert len(postures) == len(roots) and all(any(p.lo <= k <= p.hi for p in postures) for k in roots)
+
+
+@pytest.mark.parametrize("word", ["RRF", "PRF", "FRR", "RFR"])
+@settings(max_examples=8, deadline=None)
+@given(half=st.tuples(st.floats(1e-4, 4e-3), st.floats(1e-4, 4e-3), st.floats(1e-3, 4e-2)),
+       offset=st.tuples(st.floats(-0.01, 0.01), st.floats(-0.01, 0.01), st.floats(-0.1, 0.1)))
+def test_a_posture_hull_over_a_box_holds_every_root_and_the_kernel_proves_it(word, half, offset):
+    """The engine's proposal of a posture's hull (its ends padded until their signs are proven) is one
+    the kernel accepts, and holds the float root at 64 poses drawn in the box and at its 8 corners."""
+    from pcr_certify.certify.engine import MapSpec
+    from pcr_certify.certify.interval import precision
+    from pcr_certify.certify.legs import WBox
+    from pcr_certify.jobs import run_settings
+
+    robot = reference_robot(word)
+    root = Box(*zip(*robot.workspace))
+    problem = MapSpec(robot, run_settings(root, tuple(w / 64 for w in root.widths)), root, None).build()
+    centre = tuple(h + o for h, o in zip(robot.home_pose, offset))
+    box = Box(tuple(c - h for c, h in zip(centre, half)), tuple(c + h for c, h in zip(centre, half)))
+    rng = np.random.default_rng(0)
+    poses = sample(box, 64, rng) + [tuple(c) for c in itertools.product(*zip(box.lo, box.hi))]
+    with precision(53):
+        for i, leg in enumerate(robot.legs):
+            cells = problem._cells(i, WBox.of_box(box), None, False, box)
+            for cell in (c for c in cells if c.kind == CellKind.POSTURE):
+                hull = problem.legs[i].hull(WBox.of_balls(problem.kernel.image(i, box)), cell)
+                assert cell.lo <= hull[0] <= hull[1] <= cell.hi
+                assert problem.kernel.hull_holds(i, cell, hull, box), (i, cell, hull)
+                for pose in poses:
+                    k = root_in_cell(leg, pose, cell.lo, cell.hi)
+                    assert k is not None and hull[0] <= k <= hull[1], (i, cell, hull, pose, k)

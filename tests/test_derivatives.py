@@ -148,7 +148,8 @@ def leg_coordinates_pair(dim: int):
 
 
 def leg_closure_pair(dim: int, what: str):
-    """The closure in leg coordinates, g(w.., k), and its gradient (or the gradient and its Hessian).
+    """The closure in leg coordinates, g(w.., k) (``leg_closure``), and its gradient (or the gradient and its
+    Hessian).
 
     The property holds at any (w, k), so the drawn x (and y) stand in for w1 (and w2): the
     closure is a polynomial of degree 2 in w, so the Cauchy radius of x and y serves as well.
@@ -165,7 +166,8 @@ def leg_closure_pair(dim: int, what: str):
             return tuple(fns.leg_closure_gradient(m, *args(x, y, k), *params))
 
         if what == "gradient":
-            return (lambda m, x, y, phi, k, *p: gradient(m, x, y, phi, k, *p)[:1]), gradient
+            # the value is the generated leg_closure (the kernel's centre value), not the gradient's first output
+            return (lambda m, x, y, phi, k, *p: (fns.leg_closure(m, *args(x, y, k), *p),)), gradient
         return gradient, (lambda m, x, y, phi, k, *p: tuple(fns.leg_closure_hessian(m, *args(x, y, k), *p)))
     return functions
 

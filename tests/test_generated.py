@@ -163,3 +163,28 @@ def test_enclosures_stay_tight_at_zero_and_full_circle_curvature(word, where):
         for e, s in zip(enclosure, spread):
             rounding = 2.0 ** -120 * (1 + abs(float(e.mid())))
             assert e.is_finite() and float(e.rad()) <= TIGHT * s.e + rounding, (name, e, s)
+
+
+@pytest.mark.parametrize("word", list(DESIGNS))
+@settings(max_examples=25)
+@given(data=st.data())
+def test_leg_closure_is_the_first_output_of_its_gradient(word, data):
+    """g(w, k) alone (the kernel's centre value) and g as the gradient's first output are one value.
+
+    At the leg coordinates of a drawn pose, both at 128 bits: the two balls
+    must meet (both hold the exact value), and the finite-difference test of
+    test_derivatives ties the value to the gradient only up to a constant.
+    """
+    from pcr_certify.symbolic._generated import LEGS
+
+    case = data.draw(cases(word))
+    leg = case.robot.legs[data.draw(st.integers(0, 2))]
+    fns = LEGS[word]
+    kmax = leg.k_range[1]
+    k = pick_k(data.draw(curvature_at), data.draw(st.floats(-kmax, kmax)), kmax)
+    params = [ball(p) for p in leg.parameters()]
+    with precision(128):
+        w = as_balls(fns.leg_coordinates(ARB, *(ball(v) for v in case.pose), *params))
+        value = as_balls(fns.leg_closure(ARB, *w, ball(k), *params))[0]
+        first = as_balls(fns.leg_closure_gradient(ARB, *w, ball(k), *params))[0]
+    assert value.overlaps(first), (word, case.pose, k, value, first)

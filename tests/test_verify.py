@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+from flint import arb
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -254,3 +255,22 @@ def test_a_hull_that_does_not_hold_is_refused_after_the_true_one_was_proven(frr_
     forged = (cell.lo, cell.lo + 1e-3 * (lo - cell.lo)) if lo > cell.lo else (hi + 0.999 * (cell.hi - hi), cell.hi)
     assert kernel.det_sign(proof.cells, (forged, *piece.hulls[1:]), piece.roots, box) == 0
     assert kernel.det_sign(proof.cells, piece.hulls, piece.roots, replaced(box)) == proof.sign
+
+
+def test_g_at_one_curvature_is_remembered_per_image_not_per_centre():
+    """The kernel remembers g over a leg image at one curvature (the engine proposes a hull's ends, the
+    kernel proves the same ends again): a second image about the same centre, wider, gets its own
+    enclosure, wider than the first, never the first one's (which would prove a sign it does not have)."""
+    from pcr_certify.certify.kernel import LegEnclosures
+
+    robot = reference_robot("RRF")
+    enc = LegEnclosures(robot.legs[0])
+    box = Box((-0.002, -0.002, -0.02), (0.002, 0.002, 0.02))
+    narrow = enc.image(box.lo, box.hi)
+    centre = tuple(float(w.mid()) for w in narrow)
+    wide = tuple(w + arb(0, 10 * float(w.rad())) for w in narrow)
+    k = 1.0
+    first = enc.g_range(narrow, centre, k, k)
+    assert enc.g_range(narrow, centre, k, k) is first          # remembered
+    second = enc.g_range(wide, centre, k, k)
+    assert second.rad() > first.rad() and second.contains(first)
