@@ -50,7 +50,8 @@ def sign(v: arb) -> int:
 
 
 def midpoint(lo: float, hi: float) -> float:
-    """A double strictly inside (lo, hi) when lo < hi (the exact midpoint when representable)."""
+    """A double strictly inside (lo, hi) when one exists (the exact midpoint when representable); hi when
+    lo and hi are adjacent doubles, with none between."""
     m = lo / 2 + hi / 2 if abs(lo) > 1e300 or abs(hi) > 1e300 else (lo + hi) / 2
     if not lo < m < hi:
         m = math.nextafter(lo, hi)

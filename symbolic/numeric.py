@@ -67,11 +67,18 @@ def F_float(m, x):
     m = int(m)
     scalar = np.ndim(x) == 0
     x = np.asarray(x, dtype=float)
+    if m <= 1:
+        # cos and sinc: no cancellation anywhere (sin(x) / x keeps sin's relative accuracy down to 0)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            out = np.cos(x) if m == 0 else np.where(x == 0, 1.0, np.sin(x) / np.where(x == 0, 1.0, x))
+        return float(out) if scalar else out
     small = np.abs(x) < SERIES_RADIUS
-    out = np.empty_like(x)
-    if np.any(small):
-        out[small] = _F_series(m, x[small])
-    if not np.all(small):
+    if small.all():
+        out = _F_series(m, x)
+    else:
+        out = np.empty_like(x)
+        if small.any():
+            out[small] = _F_series(m, x[small])
         big = ~small
         with np.errstate(invalid="ignore", divide="ignore"):
             out[big] = _F_recurrence(m, x[big])
@@ -99,11 +106,14 @@ NUMPY = _NumpyBackend()
 
 
 def F_scalar(m: int, x: float) -> float:
-    """F(m, x) for one Python float, for steering: short series near 0, recurrence elsewhere.
+    """F(m, x) for one Python float, for steering: cos and sinc as they are; for m >= 2 a short series
+    near 0, the recurrence elsewhere.
 
     The recurrence loses about m decimal digits at |x| = 1/2, which steering
     does not mind; the vectorised ``F_float`` is the accurate one.
     """
+    if m <= 1:
+        return math.cos(x) if m == 0 else (math.sin(x) / x if x else 1.0)
     if abs(x) < 0.5:
         z = -(x * x) / 4.0
         term = total = 1.0

@@ -61,11 +61,22 @@ def test_lower_and_upper_are_the_tightest_doubles_outside(m, r):
 
 @given(finite, finite)
 def test_midpoint_is_strictly_inside(a, b):
+    """Strictly inside whenever a double lies between; between adjacent doubles (0 and 5e-324, say) none
+    does, and the midpoint is then the upper end (callers that need an inner point test lo < m < hi)."""
     lo, hi = min(a, b), max(a, b)
     if lo == hi:
         return
     m = midpoint(lo, hi)
-    assert lo < m < hi
+    if math.nextafter(lo, hi) == hi:
+        assert m == hi
+    else:
+        assert lo < m < hi
+
+
+def test_midpoint_of_adjacent_doubles_is_the_upper_end():
+    for lo in (0.0, -5e-324, 1.0, -1.0, 1e308):
+        hi = math.nextafter(lo, math.inf)
+        assert midpoint(lo, hi) == hi
 
 
 @given(small, st.floats(0, 4))

@@ -9,8 +9,8 @@ from __future__ import annotations
 import json
 
 import numpy as np
-from flint import arb
 import pytest
+from flint import arb
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from pcr_certify.certify.box import Box
