@@ -49,7 +49,8 @@ from .points import point_proof
 
 __all__ = ["ENGINE_VERSION", "MapSpec", "State", "ModeProblem", "DetSignProblem"]
 
-ENGINE_VERSION = "6"    # 6: a monotone posture's hull pads each end by what its proof needs (tighter hulls);
+ENGINE_VERSION = "6"    # 6: a posture's hull pads each end by what its proof needs (tighter hulls), and where the
+#                          root is not proven monotone its range starts from its linearisation at the centre;
 #                          5: the default curvature limit one ulp inside 2 pi / l where it was outside (its cells'
 #                          ends moved); 4: where det J ignores the postures, a box near a fold tries its own
 #                          image before it is cut; 3: the home search decides only the followed mode it cuts for

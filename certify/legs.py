@@ -318,7 +318,8 @@ class LegCertifier:
         ``start``: a hull over a box holding ``ctx`` (a child box starts from its parent's).
         Where the root is proven monotone in every coordinate over the box, its extremes are the
         roots at two opposite corners: those are found (floats) and bracketed, the ends padded
-        until g is proven of the right signs there over the whole box; else interval Newton.
+        until g is proven of the right signs there over the whole box; where it is not, the range of
+        its linearisation at the centre is padded the same way; where that fails, interval Newton.
         """
         start = start or cell.tight or (cell.lo, cell.hi)
         found = self._monotone_hull(ctx, cell, start)
@@ -329,7 +330,7 @@ class LegCertifier:
         grad = self.ev.gradient(ctx.X, ball(*start))
         dirs = [sign(g) for g in grad[1:-1]]            # dk/dw_j = -g_wj / g_k: sign -sign(g_wj) * s
         if not all(dirs):
-            return None
+            return self._linear_hull(ctx, cell, start)
         lo_w = tuple(hi if d * s > 0 else lo for d, (lo, hi) in zip(dirs, zip(_los(ctx), _his(ctx))))
         hi_w = tuple(lo if d * s > 0 else hi for d, (lo, hi) in zip(dirs, zip(_los(ctx), _his(ctx))))
         r_lo, r_hi = self._float_root_w(lo_w, *start), self._float_root_w(hi_w, *start)
@@ -339,6 +340,22 @@ class LegCertifier:
         slope = abs(float(grad[-1].mid()))
         a = self._signed_end(ctx, r_lo, -pad, start[0], cell.lo, -s, slope)
         b = None if a is None else self._signed_end(ctx, r_hi, pad, start[1], cell.hi, s, slope)
+        return None if b is None else (a, b)
+
+    def _linear_hull(self, ctx: WBox, cell: Cell, start) -> tuple[float, float] | None:
+        """Where the root is not proven monotone: its range guessed from its linearisation at the centre
+        (floats), r_c +- sum_j |dk/dw_j| h_j, the ends then padded until proven as for a monotone root."""
+        r = self._float_root_w(ctx.centre, *start)
+        if not math.isfinite(r):
+            return None
+        v = self.ev.fns.leg_closure_gradient(SCALAR, *ctx.centre, r, *self.ev.nominal)
+        if not v[-1]:
+            return None
+        spread = sum(abs(v[1 + j] / v[-1]) * w / 2 for j, w in enumerate(ctx.widths))
+        pad = 2e-6 * spread + 8 * math.ulp(max(abs(r), 1.0))
+        slope = abs(v[-1])
+        a = self._signed_end(ctx, r - spread, -pad, start[0], cell.lo, -cell.sign, slope)
+        b = None if a is None else self._signed_end(ctx, r + spread, pad, start[1], cell.hi, cell.sign, slope)
         return None if b is None else (a, b)
 
     def _signed_end(self, ctx: WBox, r: float, pad: float, bound: float, cell_end: float, want: int,
