@@ -262,10 +262,12 @@ class ModeProblem:
         if self.pose_only and not finest and _unresolved_measure(cells) > 0 and self._no_crossing_seen(i, box, cells):
             # the atlas's leg box is up to four times the image: near a fold that alone can leave a
             # cell unresolved; where floats see no root count change over the box, its own image may settle
-            # it.  Only where det J ignores the postures: where it follows them (dk/dw grows without
-            # bound near a fold), the boxes this leaves uncut proved det J's sign less often than the
-            # boxes cut there before (3-PRF's home aspect at eps 1/16: 69 % of X0 instead of 78 %, with
-            # or without the unresolved cell's steering of the cut; why is not yet understood)
+            # it.  Only where det J ignores the postures: where it follows them, it costs more than it
+            # saves.  (Engine 5 lost part of 3-PRF's home aspect this way, 69 % of X0 instead of 78 % at
+            # eps 1/16: near a fold the roots are not monotone over a box, and their hulls were then
+            # wide.  With engine 6's hulls the aspect is the same, 77.89 %, with 1,773 leaves instead of
+            # 2,766, but the CPU time is not better: home scope at eps 1/16, 3-RRF 50.8 s against 39.9,
+            # 3-FRP 46.3 against 44.0; the 3-FRR example's whole map at eps 1/16, 125.5 s against 116.4.)
             own = self._proven_cells(i, self.atlases[i].exact(image, start=cells))
             if _unresolved_measure(own) < _unresolved_measure(cells):
                 cells = own
