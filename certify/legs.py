@@ -336,11 +336,7 @@ class LegCertifier:
         r_lo, r_hi = self._float_root_w(lo_w, *start), self._float_root_w(hi_w, *start)
         if not (math.isfinite(r_lo) and math.isfinite(r_hi)) or r_lo > r_hi:
             return None
-        pad = 1e-6 * (r_hi - r_lo) + 8 * math.ulp(max(abs(r_lo), abs(r_hi), 1.0))
-        slope = abs(float(grad[-1].mid()))
-        a = self._signed_end(ctx, r_lo, -pad, start[0], cell.lo, -s, slope)
-        b = None if a is None else self._signed_end(ctx, r_hi, pad, start[1], cell.hi, s, slope)
-        return None if b is None else (a, b)
+        return self._signed_ends(ctx, cell, start, r_lo, r_hi, abs(float(grad[-1].mid())))
 
     def _linear_hull(self, ctx: WBox, cell: Cell, start) -> tuple[float, float] | None:
         """Where the root is not proven monotone: its range guessed from its linearisation at the centre
@@ -352,10 +348,13 @@ class LegCertifier:
         if not v[-1]:
             return None
         spread = sum(abs(v[1 + j] / v[-1]) * w / 2 for j, w in enumerate(ctx.widths))
-        pad = 2e-6 * spread + 8 * math.ulp(max(abs(r), 1.0))
-        slope = abs(v[-1])
-        a = self._signed_end(ctx, r - spread, -pad, start[0], cell.lo, -cell.sign, slope)
-        b = None if a is None else self._signed_end(ctx, r + spread, pad, start[1], cell.hi, cell.sign, slope)
+        return self._signed_ends(ctx, cell, start, r - spread, r + spread, abs(v[-1]))
+
+    def _signed_ends(self, ctx: WBox, cell: Cell, start, r_lo: float, r_hi: float, slope: float):
+        """The guessed root range [r_lo, r_hi] widened at each end until that end's sign is proven (None if not)."""
+        pad = 1e-6 * (r_hi - r_lo) + 8 * math.ulp(max(abs(r_lo), abs(r_hi), 1.0))
+        a = self._signed_end(ctx, r_lo, -pad, start[0], cell.lo, -cell.sign, slope)
+        b = None if a is None else self._signed_end(ctx, r_hi, pad, start[1], cell.hi, cell.sign, slope)
         return None if b is None else (a, b)
 
     def _signed_end(self, ctx: WBox, r: float, pad: float, bound: float, cell_end: float, want: int,
