@@ -31,6 +31,7 @@ anything it refuses is withdrawn, so an honest map always verifies.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from functools import partial
 from itertools import product
 
 import numpy as np
@@ -49,8 +50,10 @@ from .points import point_proof
 
 __all__ = ["ENGINE_VERSION", "MapSpec", "State", "ModeProblem", "DetSignProblem"]
 
-ENGINE_VERSION = "6"    # 6: a posture's hull pads each end by what its proof needs (tighter hulls), and where the
-#                          root is not proven monotone its range starts from its linearisation at the centre;
+ENGINE_VERSION = "7"    # 7: the home search's finest halves leave a leg unrefined where none of its unresolved
+#                          cells can hold the followed root (maps of the whole problem are unchanged);
+#                          6: a posture's hull pads each end by what its proof needs (tighter hulls), and where
+#                          the root is not proven monotone its range starts from its linearisation at the centre;
 #                          5: the default curvature limit one ulp inside 2 pi / l where it was outside (its cells'
 #                          ends moved); 4: where det J ignores the postures, a box near a fold tries its own
 #                          image before it is cut; 3: the home search decides only the followed mode it cuts for
@@ -102,6 +105,11 @@ class _BoxWork:
 
 def _unresolved_measure(cells) -> float:
     return sum(c.hi - c.lo for c in cells if c.kind == UNRESOLVED)
+
+
+def _open_question(cells, meets=None) -> bool:
+    """Some unresolved cell is left that ``meets`` accepts (default: any)."""
+    return any(c.kind == UNRESOLVED and (meets is None or meets(c)) for c in cells)
 
 
 class _Checked:
@@ -193,7 +201,9 @@ class ModeProblem:
                  wanted=None):
         box, state = node.box, node.state
         ctx = WBox.of_box(box)
-        legs = [self._cells(i, ctx, state.legs[i] if state.legs else None, finest, box) for i in range(3)]
+        meets = getattr(wanted, "meets", None)
+        legs = [self._cells(i, ctx, state.legs[i] if state.legs else None, finest, box,
+                            None if meets is None else partial(meets, i)) for i in range(3)]
         if any(not open_cells(cells) for cells in legs):          # some leg closes nowhere in the box
             leaf = Leaf(box, [list(c) for c in legs], [], bits)
             return (leaf, None) if force_leaf else leaf
@@ -248,8 +258,13 @@ class ModeProblem:
                 leaf = again
         return self._validated(leaf), split
 
-    def _cells(self, i: int, ctx: WBox, parent, finest: bool, box: Box) -> tuple:
-        """Leg i's cells over the box: the parent's while they are final, else the atlas's (finer)."""
+    def _cells(self, i: int, ctx: WBox, parent, finest: bool, box: Box, meets=None) -> tuple:
+        """Leg i's cells over the box: the parent's while they are final, else the atlas's (finer).
+
+        ``meets(cell)``: whether an unresolved cell can hold a root of the wanted modes; at a finest
+        box a leg none of whose unresolved cells it accepts is left as it is (refining it could only
+        prove what no wanted mode asks).
+        """
         leg = self.legs[i]
         image = self.kernel.image(i, box)
         valid = parent is not None and all(c.over is None or contains(c.over, image) for c in parent)
@@ -271,9 +286,11 @@ class ModeProblem:
             own = self._proven_cells(i, self.atlases[i].exact(image, start=cells))
             if _unresolved_measure(own) < _unresolved_measure(cells):
                 cells = own
-        if finest and _unresolved_measure(cells) > 0:
+        if finest and _open_question(cells, meets):
             # a fold or limit crossing inside the box is proven on the cells as they are; only what that
-            # leaves open is cut again over the box's own image (a leg box up to four times narrower)
+            # leaves open is cut again over the box's own image (a leg box up to four times narrower).
+            # (Refining only the cells ``meets`` accepts, not the whole leg, gave the same 3-FRP home map
+            # in the same time: the leg is the unit.)
             cells = tuple(leg.prove_presence(box, list(cells)))
             if _unresolved_measure(cells) > 0:
                 cells = self._proven_cells(i, self.atlases[i].exact(image, start=cells))

@@ -22,7 +22,9 @@ for the aspect's sake decide only the mode being followed (its postures
 continue the member's, ``certify.engine.ModeProblem.leaf_now(wanted=...)``);
 their other modes are left undecided unless their cells alone say more,
 since proving them would cost as much again for each mode and answer a
-question nobody asked of the search.  Every leaf's claims are what the full
+question nobody asked of the search.  For the same reason a leg's
+unresolved cells that cannot hold the followed root (they do not overlap
+its cell) are not refined in those halves.  Every leaf's claims are what the full
 problem proves of it, so the result is a map like any other: it tiles X0,
 its claims are proven and certified, and ``regions.aspect.home_aspect``
 finds the same aspect in it.
@@ -109,6 +111,37 @@ def _follow(cells, leaf: Leaf):
     return next((m for m in leaf.modes if m.postures == idx), None)
 
 
+@dataclass(frozen=True)
+class _SameRoots:
+    """Wanted: the modes whose postures hold the same roots as ``cells`` (the mode being followed)."""
+
+    cells: tuple
+
+    def __call__(self, cells) -> bool:
+        return all(same_root(a, b) for a, b in zip(self.cells, cells))
+
+    def meets(self, i: int, cell) -> bool:
+        """Leg i's unresolved ``cell``, refined, can give a posture cell that ``same_root`` matches.
+
+        Its pieces lie inside it, so none overlaps the followed cell unless the cell itself does.
+        """
+        a = self.cells[i]
+        return max(a.lo, cell.lo) < min(a.hi, cell.hi)
+
+
+@dataclass(frozen=True)
+class _HoldsCurvatures:
+    """Wanted: the modes whose posture cells hold these curvatures (the home mode)."""
+
+    curvatures: tuple
+
+    def __call__(self, cells) -> bool:
+        return all(c.kind == CellKind.POSTURE and c.lo <= k <= c.hi for c, k in zip(cells, self.curvatures))
+
+    def meets(self, i: int, cell) -> bool:
+        return cell.lo <= self.curvatures[i] <= cell.hi
+
+
 def _mode_cells(leaf: Leaf, postures):
     return [open_cells(leg)[j] for leg, j in zip(leaf.legs, postures)]
 
@@ -165,9 +198,7 @@ def grow_home_aspect(problem, root: Box, eps, home_pose, home_curvatures, coarse
         level = nxt
 
     # 2. the home leaf, cut until the home mode is proven regular in it
-    def holds_home(cells) -> bool:
-        return all(c.kind == CellKind.POSTURE and c.lo <= k <= c.hi for c, k in zip(cells, home_curvatures))
-
+    holds_home = _HoldsCurvatures(tuple(home_curvatures))
     start = None
     while True:
         path = next((p for p, t in tiles.items() if t.leaf.box.contains(home_pose)), None)
@@ -203,7 +234,7 @@ def grow_home_aspect(problem, root: Box, eps, home_pose, home_curvatures, coarse
                 queue.append(other)
             elif tile.split is not None and not tile.finest and _worth_cutting(tile.leaf, mode) \
                     and relevant(tile.leaf.box):
-                cut(other, lambda cs, cells=cells: all(same_root(a, b) for a, b in zip(cells, cs)))
+                cut(other, _SameRoots(tuple(cells)))
                 queue.appendleft(path)            # look again at this member's new neighbours
                 break
     return tree_order([t.leaf for t in tiles.values()]), examined

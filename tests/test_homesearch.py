@@ -1,0 +1,101 @@
+"""certify/homesearch.py: what the home search asks of the boxes it cuts.
+
+The halves of a box cut for the followed mode's sake leave a leg's unresolved
+cells unrefined where ``meets`` says no refinement can give a cell the followed
+mode accepts.  That saves work only if it is exact: a cell it rejects must hold
+no piece the mode would match (else the aspect loses boxes), and a cell it
+accepts must hold one (else nothing is saved).  The refined pieces of a cell lie
+inside it, and the widest such piece is the cell itself, so both directions are
+checked against the cell taken as a posture cell of the followed sign.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import pytest
+from hypothesis import assume, given
+from hypothesis import strategies as st
+from pcr_certify.certify.box import Box, box_from_path
+from pcr_certify.certify.data import Cell, CellKind, open_cells
+from pcr_certify.certify.engine import MapSpec, State
+from pcr_certify.certify.homesearch import _HoldsCurvatures, _SameRoots
+from pcr_certify.certify.paver import Node
+from pcr_certify.jobs import run_settings
+
+from tests.helpers import reference_robot
+
+ends = st.floats(min_value=-200.0, max_value=200.0, allow_nan=False)
+
+
+@st.composite
+def cells(draw, kind):
+    """A cell of positive width (a leg's cells are: they tile its curvature range)."""
+    a, b = sorted((draw(ends), draw(ends)))
+    assume(a < b)
+    return Cell(a, b, kind, sign=draw(st.sampled_from([-1, 1])))
+
+
+@st.composite
+def pieces(draw, cell: Cell):
+    """A sub-interval of ``cell`` (what refining it can give), of either sign."""
+    a, b = sorted((draw(st.floats(cell.lo, cell.hi)), draw(st.floats(cell.lo, cell.hi))))
+    return Cell(a, b, CellKind.POSTURE, sign=draw(st.sampled_from([-1, 1])))
+
+
+@given(st.data(), st.lists(cells(CellKind.POSTURE), min_size=3, max_size=3), st.integers(0, 2))
+def test_an_unresolved_cell_is_refined_exactly_when_a_piece_of_it_can_continue_the_followed_root(data, followed, leg):
+    wanted = _SameRoots(tuple(followed))
+    unresolved = data.draw(cells(CellKind.UNRESOLVED))
+    piece = data.draw(pieces(unresolved))
+    mode = list(followed)
+    mode[leg] = piece
+    if wanted(mode):
+        assert wanted.meets(leg, unresolved)
+    widest = list(followed)
+    widest[leg] = replace(unresolved, kind=CellKind.POSTURE, sign=followed[leg].sign)
+    assert wanted.meets(leg, unresolved) == wanted(widest)
+
+
+@given(st.data(), st.lists(ends, min_size=3, max_size=3), st.integers(0, 2))
+def test_an_unresolved_cell_is_refined_exactly_when_it_holds_the_home_curvature(data, curvatures, leg):
+    wanted = _HoldsCurvatures(tuple(curvatures))
+    unresolved = data.draw(cells(CellKind.UNRESOLVED))
+    piece = data.draw(pieces(unresolved))
+    mode = [Cell(k, k, CellKind.POSTURE, sign=1) for k in curvatures]
+    mode[leg] = piece
+    if wanted(mode):
+        assert wanted.meets(leg, unresolved)
+    mode[leg] = replace(unresolved, kind=CellKind.POSTURE)
+    assert wanted.meets(leg, unresolved) == wanted(mode)
+
+
+# Finest boxes of the 3-FRP example's home search at eps 1/16 where a leg kept unresolved cells away
+# from the followed root (found by logging that search); each is a bisection path from X0.
+FRP_FOCUS_BOXES = ["CcCCABaBabAb", "CcCCABaBabab", "CCccABAbabab"]
+
+
+@pytest.mark.parametrize("path", FRP_FOCUS_BOXES)
+def test_a_followed_mode_is_decided_as_it_is_when_every_cell_is_refined(path):
+    """The home search's halves refine only the legs whose unresolved cells can hold the followed root.
+
+    For each mode of the fully refined leaf (every posture cell proven), the same box decided for that
+    mode alone must give it exactly one matching mode, with the same status and sign: the skipped
+    refinement only leaves other modes open.  At least one leg must differ, or nothing was skipped.
+    """
+    robot = reference_robot("FRP")
+    root = Box(*zip(*robot.workspace))
+    problem = MapSpec(robot, run_settings(root, tuple(w / 16 for w in root.widths)), root, None).build()
+    box = box_from_path(root, path)
+    full, _ = problem.leaf_now(Node(box, State()), True)
+    skipped = False
+    for mode in full.modes:
+        cells = [open_cells(leg)[j] for leg, j in zip(full.legs, mode.postures)]
+        if not all(c.kind == CellKind.POSTURE for c in cells):
+            continue
+        wanted = _SameRoots(tuple(cells))
+        focused, _ = problem.leaf_now(Node(box, State()), True, wanted)
+        matched = [m for m in focused.modes if wanted([open_cells(leg)[j] for leg, j in zip(focused.legs, m.postures)])]
+        assert [(m.status, m.sign) for m in matched] == [(mode.status, mode.sign)]
+        skipped |= focused.legs != full.legs
+    assert skipped
