@@ -288,10 +288,10 @@ class LegCertifier:
                                            dtype=float), ks.shape)
         if not np.all(np.isfinite(g)):
             return []
-        out = [float(ks[i]) for i in range(samples - 1) if (g[i] > 0) != (g[i + 1] > 0)]
-        d = np.diff(g)
-        out += [float(ks[i + 1]) for i in range(samples - 2) if (d[i] > 0) != (d[i + 1] > 0)]
-        return sorted(out)
+        positive, rising = g > 0, np.diff(g) > 0
+        crossings = ks[:-1][positive[:-1] != positive[1:]]       # the left end of each grid step g changes sign on
+        turns = ks[1:-1][rising[:-1] != rising[1:]]               # the grid point where g's slope changes sign
+        return sorted(np.concatenate((crossings, turns)).tolist())
 
     def _good_cut(self, ctx: WBox, lo: float, hi: float, features: list[float]) -> tuple[float, int]:
         """A cut in (lo, hi) where g~ is proven nonzero over all of W, if one is quickly found.
