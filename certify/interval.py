@@ -109,6 +109,10 @@ class _ArbBackend:
 ARB = _ArbBackend()
 
 
+_F_MEMO: dict = {}
+F_MEMO_LIMIT = 100_000      # entries (about 46 MB measured); cleared when full
+
+
 def F_arb(m: int, v: arb) -> arb:
     """Ball enclosure of F(m, v) = 0F1(; m + 1/2; -v^2/4) (see symbolic.special).
 
@@ -117,11 +121,30 @@ def F_arb(m: int, v: arb) -> arb:
     the upward recurrence where |v| >= 1 (no cancellation to speak of), and
     Arb's 0F1 on a ball that straddles |v| = 1; all are intersected with the
     a-priori bound |F(m, v)| <= 1, valid for every real v.
+
+    F's argument is l k: it does not depend on the pose, so the same balls
+    come back for every leg box a curvature is tried on (about half the
+    calls of m >= 2 in a home search).  Those are remembered, keyed by the
+    ball's exact midpoint and radius and the precision: the value returned
+    is the one computed for that very ball.
     """
     if m == 1:
         return v.sinc()   # Arb's own, rigorous and tight through 0
     if m == 0:
         return v.cos()
+    if not v.is_finite():
+        return _F_higher(m, v)
+    key = (m, v.mid().man_exp(), v.rad().man_exp(), ctx.prec)
+    got = _F_MEMO.get(key)
+    if got is None:
+        if len(_F_MEMO) >= F_MEMO_LIMIT:
+            _F_MEMO.clear()
+        got = _F_MEMO[key] = _F_higher(m, v)
+    return got
+
+
+def _F_higher(m: int, v: arb) -> arb:
+    """F(m, v) for m >= 2 (see :func:`F_arb`)."""
     b = v.abs_upper()
     if b < _ONE:
         series, tail = _F_series(m)

@@ -149,6 +149,21 @@ def test_F_at_high_precision_ends_and_is_tight(m, x, prec):
         assert F.rad() <= arb(2) ** -(prec - 8), (m, x, prec, F.rad())
 
 
+@settings(max_examples=100)
+@given(st.integers(2, 6), small, st.floats(0, 0.5), st.floats(1e-3, 0.5))
+def test_F_remembers_each_ball_and_precision_apart(m, c, r, wider):
+    """F_arb remembers its values for m >= 2: each call must return exactly what the evaluation gives for
+    that very ball at that precision, whatever was asked before (the same centre with another radius, the
+    same ball at another precision)."""
+    from pcr_certify.certify.interval import _F_higher, precision
+
+    narrow, wide = ball(c - r, c + r), ball(c - r - wider, c + r + wider)
+    for X, bits in ((narrow, 53), (wide, 53), (narrow, 53), (narrow, 200), (wide, 200), (wide, 53)):
+        with precision(bits):
+            got, fresh = F_arb(m, X), _F_higher(m, X)
+            assert (got.mid(), got.rad()) == (fresh.mid(), fresh.rad()), (m, X, bits)
+
+
 def test_F_is_finite_and_at_most_one_on_wide_balls():
     """|F| <= 1 on the real line; as a ball its end may pass 1 by the rounding of the ball [-1, 1] it is
     intersected with (its 30-bit radius rounded up, then the intersection's: 2^-28 seen, 2^-27 allowed)."""
