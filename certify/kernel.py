@@ -101,6 +101,9 @@ class LegEnclosures:
         # Keyed by the image's identity (the kernel's images are memoised objects), checked with ``is``.
         self._at_k: dict = {}
         self._images_at: dict = {}
+        # the natural extensions over W x [k_lo, k_hi]: a cell's verdict asks for g, then dg/dk, then the
+        # k row of the Hessian over the same balls; each is evaluated once (same identity check)
+        self._natural: dict = {}
 
     # the pose's image in the leg's own coordinates ----------------------------
     def image(self, lo, hi) -> tuple[arb, ...]:
@@ -138,9 +141,22 @@ class LegEnclosures:
             got = self._at_k[key] = (W, self._g_range(W, centre, k_lo, k_hi))
         return got[1]
 
+    def natural(self, which: str, W, k_lo: float, k_hi: float) -> tuple[arb, ...]:
+        """``leg_closure_gradient`` or ``leg_closure_hessian`` (``which``) on the balls W x [k_lo, k_hi]."""
+        fn = self.f.leg_closure_gradient if which == "gradient" else self.f.leg_closure_hessian
+        if k_lo == k_hi:
+            return _balls(fn(ARB, *W, ball(k_lo, k_hi), *self.params))
+        key = (which, id(W), k_lo, k_hi, ctx.prec)
+        got = self._natural.get(key)
+        if got is None or got[0] is not W:
+            if len(self._natural) > 256:
+                self._natural.clear()
+            got = self._natural[key] = (W, _balls(fn(ARB, *W, ball(k_lo, k_hi), *self.params)))
+        return got[1]
+
     def _g_range(self, W, centre, k_lo: float, k_hi: float) -> arb:
         K = ball(k_lo, k_hi)
-        g = _balls(self.f.leg_closure_gradient(ARB, *W, K, *self.params))
+        g = self.natural("gradient", W, k_lo, k_hi)
         kc = midpoint(k_lo, k_hi) if k_hi > k_lo else k_lo
         gc = _balls(self.f.leg_closure(ARB, *(arb(v) for v in centre), arb(kc), *self.params))[0]
         offsets = (*(w - v for w, v in zip(W, centre)), K - kc)
@@ -150,8 +166,8 @@ class LegEnclosures:
         """dg/dk over W x [k_lo, k_hi]: natural extension met with the mean value form (Hessian)."""
         K = ball(k_lo, k_hi)
         kc = midpoint(k_lo, k_hi) if k_hi > k_lo else k_lo
-        natural = _balls(self.f.leg_closure_gradient(ARB, *W, K, *self.params))[-1]
-        h = _balls(self.f.leg_closure_hessian(ARB, *W, K, *self.params))
+        natural = self.natural("gradient", W, k_lo, k_hi)[-1]
+        h = self.natural("hessian", W, k_lo, k_hi)
         n = self.dim + 1
         row = [h[tri(n, j, n - 1)] for j in range(n)]              # d(g_k)/d(w.., k)
         gkc = _balls(self.f.leg_closure_gradient(ARB, *(arb(v) for v in centre), arb(kc), *self.params))[-1]

@@ -43,7 +43,7 @@ from pcr_certify.symbolic.robot import Leg
 
 from .box import Box
 from .data import Cell, CellKind, LegBox, RootCount
-from .interval import ARB, ball, lower, midpoint, sign, upper
+from .interval import ball, lower, midpoint, sign, upper
 from .kernel import LegEnclosures
 
 __all__ = ["WBox", "LegEvaluator", "LegCertifier", "LegAtlas", "end_sign", "merge_unresolved"]
@@ -128,12 +128,13 @@ class LegEvaluator:
         """dg/dk over W x [a, b] (the kernel's enclosure)."""
         return self.enc.gk_range(ctx.X, ctx.centre, a, b)
 
-    def gradient(self, W, K) -> tuple[arb, ...]:
-        """(g, dg/dw.., dg/dk) over the balls W x K, natural extension (steering and split heuristics)."""
-        return tuple(map(_arb, self.fns.leg_closure_gradient(ARB, *W, K, *self.params)))
+    def gradient(self, W, a: float, b: float) -> tuple[arb, ...]:
+        """(g, dg/dw.., dg/dk) over the balls W x [a, b], natural extension (steering and split heuristics)."""
+        return self.enc.natural("gradient", W, a, b)
 
-    def hessian(self, W, K) -> tuple[arb, ...]:
-        return tuple(map(_arb, self.fns.leg_closure_hessian(ARB, *W, K, *self.params)))
+    def hessian(self, W, a: float, b: float) -> tuple[arb, ...]:
+        """g's Hessian over the balls W x [a, b], natural extension, as its upper triangle row by row."""
+        return self.enc.natural("hessian", W, a, b)
 
     def image(self, box) -> tuple[arb, ...]:
         """The kernel's enclosure of w over a pose box."""
@@ -150,7 +151,7 @@ class LegEvaluator:
 
 def _k_row(ev: LegEvaluator, ctx: WBox, a: float, b: float) -> tuple[arb, ...]:
     """d(dg/dk)/d(w.., k) over W x [a, b] (for deciding whether cutting k pays)."""
-    h = ev.hessian(ctx.X, ball(a, b))
+    h = ev.hessian(ctx.X, a, b)
     n = ev.dim + 1
     return tuple(_hess(h, n, j, n - 1) for j in range(n))
 
@@ -327,7 +328,7 @@ class LegCertifier:
 
     def _monotone_hull(self, ctx: WBox, cell: Cell, start) -> tuple[float, float] | None:
         s = cell.sign
-        grad = self.ev.gradient(ctx.X, ball(*start))
+        grad = self.ev.gradient(ctx.X, *start)
         dirs = [sign(g) for g in grad[1:-1]]            # dk/dw_j = -g_wj / g_k: sign -sign(g_wj) * s
         if not all(dirs):
             return self._linear_hull(ctx, cell, start)

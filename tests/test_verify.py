@@ -274,3 +274,27 @@ def test_g_at_one_curvature_is_remembered_per_image_not_per_centre():
     assert enc.g_range(narrow, centre, k, k) is first          # remembered
     second = enc.g_range(wide, centre, k, k)
     assert second.rad() > first.rad() and second.contains(first)
+
+
+def test_natural_extensions_are_remembered_per_image_interval_and_precision():
+    """A cell's verdict asks for g, dg/dk and the Hessian's k row over the same leg image and curvature
+    interval, so the kernel evaluates each natural extension once.  Whatever was asked before (another
+    interval, a wider image about the same centre, another precision), each answer must be exactly the
+    direct evaluation over that very image and interval."""
+    from pcr_certify.certify.interval import ARB, ball, precision
+    from pcr_certify.certify.kernel import LegEnclosures, _balls
+
+    robot = reference_robot("FRP")
+    enc = LegEnclosures(robot.legs[1])
+    box = Box((-0.002, -0.002, -0.02), (0.002, 0.002, 0.02))
+    narrow = enc.image(box.lo, box.hi)
+    wide = tuple(w + arb(0, 10 * float(w.rad())) for w in narrow)
+    fns = {"gradient": enc.f.leg_closure_gradient, "hessian": enc.f.leg_closure_hessian}
+    asks = [(narrow, 1.0, 2.0, 53), (narrow, 1.0, 3.0, 53), (wide, 1.0, 2.0, 53), (narrow, 1.0, 2.0, 120),
+            (narrow, 1.0, 2.0, 53), (wide, 1.0, 3.0, 53)]
+    for which, fn in fns.items():
+        for W, a, b, bits in asks:
+            with precision(bits):
+                got = enc.natural(which, W, a, b)
+                direct = _balls(fn(ARB, *W, ball(a, b), *enc.params))
+                assert [(v.mid(), v.rad()) for v in got] == [(v.mid(), v.rad()) for v in direct], (which, a, b, bits)
