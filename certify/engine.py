@@ -289,8 +289,8 @@ class ModeProblem:
         if finest and _open_question(cells, meets):
             # a fold or limit crossing inside the box is proven on the cells as they are; only what that
             # leaves open is cut again over the box's own image (a leg box up to four times narrower).
-            # (Refining only the cells ``meets`` accepts, not the whole leg, gave the same 3-FRP home map
-            # in the same time: the leg is the unit.)
+            # (Refining only the cells ``meets`` accepts, not the whole leg, gave the same leaves and
+            # volumes of 3-FRP's home map at eps 1/16 and saved no time: the leg is the unit.)
             cells = tuple(leg.prove_presence(box, list(cells)))
             if _unresolved_measure(cells) > 0:
                 cells = self._proven_cells(i, self.atlases[i].exact(image, start=cells))
