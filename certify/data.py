@@ -106,6 +106,14 @@ class Cell:
         """Final over the box: no smaller box can say more of it."""
         return self.kind in (CellKind.FREE, CellKind.POSTURE)
 
+    def holds(self, k: float) -> bool:
+        """k lies in the closed cell."""
+        return self.lo <= k <= self.hi
+
+    def overlaps(self, other: "Cell") -> bool:
+        """The open intervals of the two cells meet."""
+        return max(self.lo, other.lo) < min(self.hi, other.hi)
+
 
 def open_cells(leg: list[Cell]) -> list[Cell]:
     """The cells a mode can pick: all but the root-free ones, in increasing k."""
@@ -119,8 +127,7 @@ def same_root(a: Cell, b: Cell) -> bool:
     union is an interval on which g is strictly monotone, so it has one root there at most, and
     each cell holds one: the same.  (Disjoint cells hold different roots.)
     """
-    return (a.kind == CellKind.POSTURE and b.kind == CellKind.POSTURE and a.sign == b.sign
-            and max(a.lo, b.lo) < min(a.hi, b.hi))
+    return a.kind == CellKind.POSTURE and b.kind == CellKind.POSTURE and a.sign == b.sign and a.overlaps(b)
 
 
 @dataclass(frozen=True)

@@ -245,7 +245,9 @@ class ModeProblem:
         For searches that decide themselves which boxes to cut (the home aspect's): every mode's
         status as far as this box size proves it, validated as any leaf.  ``wanted(cells)``: only
         the modes whose three posture cells it accepts are decided; the others are left
-        ``undecided`` (or what their cells alone say: ``type1``, ``limit``), at no cost.
+        ``undecided`` (or what their cells alone say: ``type1``, ``limit``), at no cost.  If it
+        also has ``meets(i, cell)``, a finest box refines leg i only where an unresolved cell is
+        accepted by it (one that refined could give a cell of a wanted mode).
         """
         if self.pose_only:
             wanted = None           # one det J claim serves every mode: nothing to save, nothing to leave open

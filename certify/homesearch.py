@@ -125,8 +125,7 @@ class _SameRoots:
 
         Its pieces lie inside it, so none overlaps the followed cell unless the cell itself does.
         """
-        a = self.cells[i]
-        return max(a.lo, cell.lo) < min(a.hi, cell.hi)
+        return self.cells[i].overlaps(cell)
 
 
 @dataclass(frozen=True)
@@ -136,10 +135,10 @@ class _HoldsCurvatures:
     curvatures: tuple
 
     def __call__(self, cells) -> bool:
-        return all(c.kind == CellKind.POSTURE and c.lo <= k <= c.hi for c, k in zip(cells, self.curvatures))
+        return all(c.kind == CellKind.POSTURE and c.holds(k) for c, k in zip(cells, self.curvatures))
 
     def meets(self, i: int, cell) -> bool:
-        return cell.lo <= self.curvatures[i] <= cell.hi
+        return cell.holds(self.curvatures[i])
 
 
 def _mode_cells(leaf: Leaf, postures):
@@ -258,7 +257,7 @@ def _home_mode(leaf: Leaf, curvatures):
     idx = []
     for leg, k in zip(leaf.legs, curvatures):
         opens = open_cells(leg)
-        holding = [j for j, c in enumerate(opens) if c.lo <= k <= c.hi and c.kind == CellKind.POSTURE]
+        holding = [j for j, c in enumerate(opens) if c.kind == CellKind.POSTURE and c.holds(k)]
         if len(holding) != 1:
             return None
         idx.append(holding[0])

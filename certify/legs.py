@@ -52,10 +52,6 @@ FREE, POSTURE, FOLD, LIMIT, UNRESOLVED = (CellKind.FREE, CellKind.POSTURE, CellK
                                           CellKind.UNRESOLVED)
 
 
-def _arb(v) -> arb:
-    return v if isinstance(v, arb) else arb(v)
-
-
 @dataclass
 class WBox:
     """A box in some coordinates as balls, with its centre and offsets, computed once per box."""

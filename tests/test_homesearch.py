@@ -43,6 +43,19 @@ def pieces(draw, cell: Cell):
     return Cell(a, b, CellKind.POSTURE, sign=draw(st.sampled_from([-1, 1])))
 
 
+@given(cells(CellKind.POSTURE), cells(CellKind.POSTURE), ends)
+def test_cells_overlap_when_their_open_intervals_meet_and_hold_their_closed_ends(a, b, k):
+    """``Cell.overlaps`` (what ``same_root`` and the search's focus rest on): the open intervals meet,
+    i.e. neither lies wholly at or beyond the other's end; ``Cell.holds``: the closed interval."""
+    assert a.overlaps(b) == b.overlaps(a) == (not (a.hi <= b.lo or b.hi <= a.lo))
+    assert a.holds(a.lo) and a.holds(a.hi) and a.holds(k) == (a.lo <= k and not a.hi < k)
+
+
+def test_touching_cells_do_not_overlap():
+    left, right = Cell(0.0, 1.0, CellKind.POSTURE, sign=1), Cell(1.0, 2.0, CellKind.POSTURE, sign=1)
+    assert not left.overlaps(right) and Cell(0.5, 1.5, CellKind.UNRESOLVED).overlaps(right)
+
+
 @given(st.data(), st.lists(cells(CellKind.POSTURE), min_size=3, max_size=3), st.integers(0, 2))
 def test_an_unresolved_cell_is_refined_exactly_when_a_piece_of_it_can_continue_the_followed_root(data, followed, leg):
     wanted = _SameRoots(tuple(followed))
