@@ -20,27 +20,34 @@ finite = st.floats(-1e6, 1e6, allow_nan=False, allow_infinity=False)
 small = st.floats(-8.0, 8.0, allow_nan=False, allow_infinity=False)
 
 
-DIGITS = 75
-
-
-def reference(value: mpmath.mpf) -> arb:
-    """The reference value (mpmath at 80 digits, printed to 75) as a ball that surely holds the true value:
-    its printed decimal widened by 10^-73 of itself (the printing's and mpmath's own error, with room)."""
+def reference(m: int, x: float, digits: int) -> arb:
+    """F(m, x) = 0F1(; m + 1/2; -x^2/4) by mpmath at ``digits`` + 5, printed to ``digits``, as a ball
+    that surely holds the true value: the decimal widened by 10^-(digits - 2) of itself (the printing's
+    and mpmath's own error, with room)."""
     from pcr_certify.certify.interval import precision
 
-    with precision(400):
-        v = arb(mpmath.nstr(value, DIGITS))
-        return v + arb(0, 10.0 ** -(DIGITS - 2)) * v.abs_upper()
+    with mpmath.workdps(digits + 5):
+        text = mpmath.nstr(mpmath.hyp0f1(mpmath.mpf(m) + mpmath.mpf(1) / 2, -mpmath.mpf(x) ** 2 / 4), digits)
+    with precision(4 * digits + 64):
+        v = arb(text)
+        return v + arb(0, 1) * arb(10) ** -(digits - 2) * v.abs_upper()
 
 
-def encloses(F: arb, ref: arb) -> bool:
-    """F holds the true value, as far as the reference can tell.
+def encloses(F: arb, m: int, x: float) -> bool:
+    """F holds the true value of F(m, x), as far as a reference can tell.
 
-    Where F is wider than the reference, it must contain it; where F is
-    tighter (a near-point ball), it must at least meet it (a wrong F would
-    miss the reference, which holds the true value).
+    The reference ball surely holds the true value: an F that misses it is wrong, one that contains
+    it is right.  Otherwise F's end lies within the reference's width of the true value (Arb's cos of
+    a tiny point is 1 +- an upper bound of x^2 / 2 a millionth above it, closer than 75 digits can
+    tell), so the question is asked again of a reference 40 digits sharper, up to 395 digits.
     """
-    return F.contains(ref) if F.rad() > ref.rad() else F.overlaps(ref)
+    for digits in range(75, 400, 40):
+        ref = reference(m, x, digits)
+        if not F.overlaps(ref):
+            return False
+        if F.contains(ref):
+            return True
+    return True           # an end within 10^-390 of the true value, and on its right side as far as seen
 
 
 @given(st.floats(allow_nan=False, allow_infinity=False), st.floats(allow_nan=False, allow_infinity=False))
@@ -102,10 +109,17 @@ def test_sign_is_proven_or_zero(a, b):
     assert s == 0 or all((x > 0) == (s > 0) and x != 0 for x in (min(a, b), max(a, b)))
 
 
+def test_F_encloses_the_value_at_a_tiny_point_where_its_end_is_closer_than_75_digits():
+    """Found by Hypothesis: cos at -8.8e-35 is 1 +- 3.8786e-69, the true value 1 - 3.878594e-69 a
+    millionth of the radius inside its lower end; the 75-digit reference is wider than that margin."""
+    x = -8.807490054381545e-35
+    assert encloses(F_arb(0, arb(x)), 0, x)
+
+
 @settings(max_examples=200)
 @given(st.integers(0, 6), small, st.floats(0, 0.5))
 def test_F_encloses_the_hypergeometric_function(m, c, r):
-    """F(m, x) = 0F1(; m + 1/2; -x^2/4) for every x of the ball, against mpmath at 50 digits.
+    """F(m, x) = 0F1(; m + 1/2; -x^2/4) for every x of the ball, against mpmath at 75 digits or more.
 
     The points checked are the ball's ends and middle; F's ball must hold the
     reference value exactly (no tolerance: F_arb's series and recurrence carry
@@ -114,8 +128,7 @@ def test_F_encloses_the_hypergeometric_function(m, c, r):
     X = ball(c - r, c + r)
     F = F_arb(m, X)
     for x in (c - r, c, c + r):
-        ref = mpmath.hyp0f1(mpmath.mpf(m) + mpmath.mpf(1) / 2, -mpmath.mpf(x) ** 2 / 4)
-        assert encloses(F, reference(ref)), (m, x, F, ref)
+        assert encloses(F, m, x), (m, x, F)
 
 
 @given(st.integers(1, 6), st.floats(-0.999, 0.999))
