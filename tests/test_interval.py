@@ -11,9 +11,9 @@ import math
 
 import mpmath
 from flint import arb
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
-from pcr_certify.certify.interval import ARB, F_arb, ball, lower, midpoint, sign, upper
+from pcr_certify.certify.interval import ARB, F_arb, ball, lower, midpoint, precision, sign, upper
 
 mpmath.mp.dps = 80
 finite = st.floats(-1e6, 1e6, allow_nan=False, allow_infinity=False)
@@ -24,8 +24,6 @@ def reference(m: int, x: float, digits: int) -> arb:
     """F(m, x) = 0F1(; m + 1/2; -x^2/4) by mpmath at ``digits`` + 5, printed to ``digits``, as a ball
     that surely holds the true value: the decimal widened by 10^-(digits - 2) of itself (the printing's
     and mpmath's own error, with room)."""
-    from pcr_certify.certify.interval import precision
-
     with mpmath.workdps(digits + 5):
         text = mpmath.nstr(mpmath.hyp0f1(mpmath.mpf(m) + mpmath.mpf(1) / 2, -mpmath.mpf(x) ** 2 / 4), digits)
     with precision(4 * digits + 64):
@@ -86,6 +84,7 @@ def test_midpoint_of_adjacent_doubles_is_the_upper_end():
         assert midpoint(lo, hi) == hi
 
 
+@example(1.0, 2.220446049250313e-16)        # found by Hypothesis: the square of 1 - 2^-52 needs 104 bits
 @given(small, st.floats(0, 4))
 def test_sqr_contains_every_square_and_no_negative(c, r):
     lo, hi = c - r, c + r
@@ -94,7 +93,9 @@ def test_sqr_contains_every_square_and_no_negative(c, r):
     for t in (0.0, 0.25, 0.5, 0.75, 1.0):
         # the sample itself clamped into [lo, hi]: lo + 2 r t rounds past hi when r is below an ulp of c
         x = min(max(lo + (hi - lo) * t, lo), hi)
-        assert S.contains(arb(x) * arb(x))
+        with precision(2200):                   # x^2 exactly (a double's square needs at most 2 x 1075 bits)
+            square = arb(x) * arb(x)
+        assert square.is_exact() and S.contains(square)
     if X.contains(0) and not X.is_exact():
         # the dependency a plain X * X loses: the square is not negative, but for the rounding of the
         # union [0, max|X|^2] to a ball, whose midpoint and 30-bit radius are each rounded (2^-30 of the
@@ -148,8 +149,6 @@ def test_F_at_high_precision_ends_and_is_tight(m, x, prec):
     error, far below 2^-prec) and be no wider than 2^-(prec - 8): the tail's
     2^-(prec + 8) plus Horner's rounding, a few ulps at prec bits.
     """
-    from pcr_certify.certify.interval import precision
-
     digits = prec * 3 // 10 + 30
     with mpmath.workdps(digits + 10):
         value = mpmath.hyp0f1(mpmath.mpf(m) + mpmath.mpf(1) / 2, -mpmath.mpf(x) ** 2 / 4)
@@ -168,7 +167,7 @@ def test_F_remembers_each_ball_and_precision_apart(m, c, r, wider):
     """F_arb remembers its values for m >= 2: each call must return exactly what the evaluation gives for
     that very ball at that precision, whatever was asked before (the same centre with another radius, the
     same ball at another precision)."""
-    from pcr_certify.certify.interval import _F_higher, precision
+    from pcr_certify.certify.interval import _F_higher
 
     narrow, wide = ball(c - r, c + r), ball(c - r - wider, c + r + wider)
     for X, bits in ((narrow, 53), (wide, 53), (narrow, 53), (narrow, 200), (wide, 200), (wide, 53)):
