@@ -1,20 +1,21 @@
 """Zones to a tolerance: the largest singularity-free zone about a pose, bracketed until upper / lower - 1 <= tol.
 
 A map's zones are as sharp as its grid.  This job asks the question
-directly: it searches a box just large enough to hold the zone, resolves
-the home-aspect search (``certify.homesearch``) only where the boxes meet
-the zone, reads the zone off the result (``regions.zones``: the lower bound
-from the aspect's leaves, the upper bound from Arb-proven witnesses), and
-repeats on the box of the zone's upper bound with a resolution a few times
-finer than the bracket, until the bracket is within ``tol``:
+directly: it grows the home aspect (``certify.homesearch``), reads the
+zone off the result (``regions.zones``: the lower bound from the aspect's
+leaves, the upper bound from Arb-proven witnesses), and grows it again
+with a resolution a few times finer than the bracket, cutting only boxes
+that meet the zone of the last upper bound, until the bracket is within
+``tol``.  The rounds share one search tree: each goes on from the last
+one's tiles, so a round costs only what its finer resolution adds, not a
+new search of the zone's box from a coarse tiling.  The search box:
 
 * ``disc``: the disc of radius r about the centre in (x, y), at its
-  orientation; the search box is a thin slab in phi (``SLAB`` wide), so the
-  search is planar;
+  orientation; a thin slab in phi (``SLAB`` wide), so the search is planar;
 * ``box``: centre +- s * ratios in (x, y, phi) (ratios default: the first
   search box's half widths);
-* ``orientation``: the orientations about the centre's at its position; the
-  search box is a thin column in (x, y).
+* ``orientation``: the orientations about the centre's at its position; a
+  thin column in (x, y).
 
 Every round's claims are proven as in any map (the last round's map is the
 certificate behind the lower bound); floats only choose where to cut and
@@ -31,7 +32,7 @@ from dataclasses import dataclass, field, replace
 from pcr_certify import __version__
 from pcr_certify.certify.box import SPLIT_RATIO, Box
 from pcr_certify.certify.engine import ENGINE_VERSION, MapSpec
-from pcr_certify.certify.homesearch import grow_home_aspect
+from pcr_certify.certify.homesearch import HomeSearch
 from pcr_certify.regions.aspect import home_aspect
 from pcr_certify.regions.mapfile import RegionMap, make_map
 from pcr_certify.regions.verify import CheckerSpec
@@ -55,7 +56,7 @@ class ZoneRound:
     leaves: int
     boxes: int
     seconds: float
-    box: Box
+    box: Box                            # where the round cut boxes: the zone of the last upper bound's size, boxed
 
 
 @dataclass
@@ -166,25 +167,29 @@ def certify_zone(robot, kind: str = "disc", tol: float = 1e-4, centre=None, post
     if kind == "box":
         ratios = tuple(ratios) if ratios is not None else tuple(w / 2 for w in start.widths)
     run = ZoneRun(None, None, moved, tol=tol, ratios=ratios)
+    root = _search_box(kind, start, moved.home_pose, None, ratios)
+    # one tree for every round: each goes on from the last one's tiles, finer and only where the zone is
+    search = HomeSearch(root, moved.home_pose, moved.home_curvatures)
     reach = gap = None
     for _ in range(max_rounds):
         began = time.monotonic()
-        root = _search_box(kind, start, moved.home_pose, reach, ratios)
         eps = _eps(kind, root, gap, ratios)
         settings = run_settings(root, eps, None, precision, scope="home")
         spec = MapSpec(moved, settings, root, CheckerSpec(moved, root, None, False, SPLIT_RATIO))
-        leaves, boxes = grow_home_aspect(spec.build(), root, eps, moved.home_pose, moved.home_curvatures,
-                                         relevant=_relevant(kind, moved.home_pose, reach, ratios))
+        before = search.examined
+        leaves = search.grow(spec.build(), eps, relevant=_relevant(kind, moved.home_pose, reach, ratios))
+        boxes = search.examined - before
         aspect = home_aspect(moved, leaves, root)
         zone = None if aspect is None else zone_about(kind, moved, aspect, leaves, root, precision, ratios)
         seconds = time.monotonic() - began
-        stats = {"boxes": boxes, "leaves": len(leaves), "seconds": round(seconds, 3), "stopped_early": None}
+        stats = {"boxes": search.examined, "leaves": len(leaves), "seconds": round(seconds, 3), "stopped_early": None}
         m = make_map(moved, root, settings, leaves, stats, __version__, ENGINE_VERSION)
         if zone is None:
             raise ValueError(f"{robot.design_name}: the mode is not proven regular at the centre "
                              f"{list(moved.home_pose)} (a singularity there, or too close to tell)")
         run.zone, run.map = zone, m
-        run.rounds.append(ZoneRound(zone.lower, zone.upper, len(leaves), boxes, seconds, root))
+        run.rounds.append(ZoneRound(zone.lower, zone.upper, len(leaves), boxes, seconds,
+                                    _search_box(kind, root, moved.home_pose, reach, ratios)))
         if progress is not None:
             progress(run.rounds[-1])
         if zone.upper is None:

@@ -39,7 +39,7 @@ from .box import Box, depths_for
 from .data import CellKind, Leaf, Status, open_cells, same_root
 from .paver import Node, Split, tree_order
 
-__all__ = ["grow_home_aspect", "COARSE_FRACTION"]
+__all__ = ["grow_home_aspect", "HomeSearch", "COARSE_FRACTION"]
 
 COARSE_FRACTION = 1 / 8     # the first tiling: boxes about this fraction of X0 per axis
 
@@ -47,8 +47,9 @@ COARSE_FRACTION = 1 / 8     # the first tiling: boxes about this fraction of X0 
 @dataclass
 class _Tile:
     leaf: Leaf
-    split: Split | None         # how to cut it (None: it cannot be cut further)
-    finest: bool
+    split: Split | None         # how to cut it (None: it was finest at the resolution it was examined at)
+    inherited: object           # finest ones: what the parent proved (``Node.state``), to examine it again finer
+    wanted: object              # the modes its examination decided (None: every mode)
 
 
 class _Tree:
@@ -154,89 +155,127 @@ def grow_home_aspect(problem, root: Box, eps, home_pose, home_curvatures, coarse
     it is false is never cut for the aspect's sake (a zone search resolves only what its zone meets).
     Returns (leaves in tree order, the number of boxes examined).
     """
-    relevant = relevant or (lambda box: True)
-    depths = depths_for(root, eps)
-    coarse_depths = tuple(min(c, d) for c, d in zip(depths_for(root, tuple(w * coarse for w in root.widths)), depths))
-    tiles: dict[str, _Tile] = {}
-    tree = _Tree(root)
-    examined = 0
+    search = HomeSearch(root, home_pose, home_curvatures, coarse)
+    leaves = search.grow(problem, eps, relevant)
+    return leaves, search.examined
 
-    def finest(box: Box) -> bool:
-        return all(box.depth(a) >= d for a, d in enumerate(depths))
 
-    def place(node: Node, wanted) -> _Tile:
-        nonlocal examined
-        examined += 1
-        leaf, split = problem.leaf_now(node, finest(node.box), wanted)
-        tile = tiles[node.box.path] = _Tile(leaf, split, finest(node.box))
-        tree.add(node.box)
-        return tile
+class HomeSearch:
+    """The home aspect's search, resumable at a finer resolution (a zone search's rounds share one tree).
 
-    def cut(path: str, wanted) -> list[str]:
-        """Cut a tile; its halves decide only the modes ``wanted`` accepts (the one being followed)."""
-        tile = tiles.pop(path)
-        lo, hi = tile.leaf.box.split(tile.split.axis)
-        for child in (lo, hi):
-            place(Node(child, tile.split.state), wanted)
-        return [lo.path, hi.path]
+    ``grow(problem, eps, relevant)`` resolves the aspect's edge down to ``eps`` where ``relevant``
+    says so; a later call with a smaller eps (and a problem built for it: its depths) goes on from
+    the tiles as they are.  A tile that was finest at the last resolution is looked at again from
+    what its parent proved before it is cut; every other tile, and the aspect found so far, is kept.
+    So the work of a round is only what its finer resolution adds.
+    """
 
-    # 1. the coarse tiling: cut breadth first, every mode deciding, down to the coarse depths
-    level = [problem.root(root)]
-    while level:
-        nxt = []
-        for node in level:
-            examined += 1
-            leaf, split = problem.leaf_now(node, finest(node.box))
-            coarse_done = all(node.box.depth(a) >= d for a, d in enumerate(coarse_depths))
+    def __init__(self, root: Box, home_pose, home_curvatures, coarse=COARSE_FRACTION):
+        self.root = root
+        self.home_pose = home_pose
+        self.holds_home = _HoldsCurvatures(tuple(home_curvatures))
+        self.coarse = coarse
+        self.tiles: dict[str, _Tile] = {}
+        self.tree = _Tree(root)
+        self.examined = 0
+        self.members: dict[str, list] = {}      # tile path -> the followed mode's cells there
+        self.walls: set[str] = set()            # members next to a tile that was not joined nor cut
+
+    def grow(self, problem, eps, relevant=None) -> list[Leaf]:
+        """The leaves (tree order) with the aspect's edge resolved to ``eps`` where ``relevant``."""
+        relevant = relevant or (lambda box: True)
+        depths = depths_for(self.root, eps)
+        tiles, tree = self.tiles, self.tree
+
+        def finest(box: Box) -> bool:
+            return all(box.depth(a) >= d for a, d in enumerate(depths))
+
+        def place(node: Node, wanted) -> _Tile:
+            self.examined += 1
+            # a finest box's last refinements (folds proven, cells cut over its own image) only where it matters
+            leaf, split = problem.leaf_now(node, finest(node.box) and relevant(node.box), wanted)
+            tile = tiles[node.box.path] = _Tile(leaf, split, node.state if split is None else None, wanted)
             tree.add(node.box)
-            if not coarse_done and split is not None and not _final(leaf):
-                lo, hi = node.box.split(split.axis)
-                nxt += [Node(lo, split.state), Node(hi, split.state)]
-            else:
-                tiles[node.box.path] = _Tile(leaf, split, finest(node.box))
-        level = nxt
+            return tile
 
-    # 2. the home leaf, cut until the home mode is proven regular in it
-    holds_home = _HoldsCurvatures(tuple(home_curvatures))
-    start = None
-    while True:
-        path = next((p for p, t in tiles.items() if t.leaf.box.contains(home_pose)), None)
-        if path is None:
-            break
-        tile = tiles[path]
-        mode = _home_mode(tile.leaf, home_curvatures)
-        if mode is not None and mode.status == Status.REGULAR:
-            start = (path, _mode_cells(tile.leaf, mode.postures))
-            break
-        if tile.split is None or tile.finest:
-            break
-        cut(path, holds_home)
-    if start is None:
-        return tree_order([t.leaf for t in tiles.values()]), examined
+        def cuttable(tile: _Tile) -> bool:
+            return not finest(tile.leaf.box)
 
-    # 3. grow the aspect face by face
-    members: dict[str, list] = {start[0]: start[1]}
-    queue = deque([start[0]])
-    while queue:
-        path = queue.popleft()
-        if path not in members or path not in tiles:
-            continue
-        cells = members[path]
-        box = tiles[path].leaf.box
-        for other in sorted(tree.neighbours(box, tiles)):
-            if other in members or other not in tiles:
+        def cut(path: str, wanted) -> list[str]:
+            """Cut a tile; its halves decide only the modes ``wanted`` accepts (the one being followed)."""
+            tile = tiles.pop(path)
+            if tile.split is None:          # finest at an earlier resolution: how to cut it, from its parent's proofs
+                tile = place(Node(tile.leaf.box, tile.inherited), tile.wanted)
+                tiles.pop(path)
+            lo, hi = tile.leaf.box.split(tile.split.axis)
+            for child in (lo, hi):
+                place(Node(child, tile.split.state), wanted)
+            return [lo.path, hi.path]
+
+        if not tiles:
+            self._coarse_tiling(problem, depths, finest)
+        if not self.members:
+            # the home leaf, cut until the home mode is proven regular in it
+            while True:
+                path = next((p for p, t in tiles.items() if t.leaf.box.contains(self.home_pose)), None)
+                if path is None:
+                    break
+                tile = tiles[path]
+                mode = _home_mode(tile.leaf, self.holds_home.curvatures)
+                if mode is not None and mode.status == Status.REGULAR:
+                    self.members[path] = _mode_cells(tile.leaf, mode.postures)
+                    self.walls.add(path)
+                    break
+                if not cuttable(tile):
+                    break
+                cut(path, self.holds_home)
+        if not self.members:
+            return tree_order([t.leaf for t in tiles.values()])
+
+        # grow the aspect face by face, from the members whose edge may move at this resolution
+        members = self.members
+        queue = deque(sorted(self.walls))
+        self.walls = set()
+        while queue:
+            path = queue.popleft()
+            if path not in members or path not in tiles:
                 continue
-            tile = tiles[other]
-            mode = _follow(cells, tile.leaf)
-            if mode is not None and mode.status == Status.REGULAR:
-                members[other] = _mode_cells(tile.leaf, mode.postures)
-                queue.append(other)
-            elif tile.split is not None and not tile.finest and _worth_cutting(tile.leaf, mode) \
-                    and relevant(tile.leaf.box):
-                cut(other, _SameRoots(tuple(cells)))
-                queue.appendleft(path)            # look again at this member's new neighbours
-                break
-    return tree_order([t.leaf for t in tiles.values()]), examined
+            cells = members[path]
+            box = tiles[path].leaf.box
+            for other in sorted(tree.neighbours(box, tiles)):
+                if other in members or other not in tiles:
+                    continue
+                tile = tiles[other]
+                mode = _follow(cells, tile.leaf)
+                if mode is not None and mode.status == Status.REGULAR:
+                    members[other] = _mode_cells(tile.leaf, mode.postures)
+                    queue.append(other)
+                elif cuttable(tile) and _worth_cutting(tile.leaf, mode) and relevant(tile.leaf.box):
+                    cut(other, _SameRoots(tuple(cells)))
+                    queue.appendleft(path)            # look again at this member's new neighbours
+                    break
+                else:
+                    self.walls.add(path)
+        return tree_order([t.leaf for t in tiles.values()])
+
+    def _coarse_tiling(self, problem, depths, finest) -> None:
+        """X0 cut breadth first, every mode deciding, down to the coarse depths."""
+        coarse_depths = tuple(min(c, d) for c, d in
+                              zip(depths_for(self.root, tuple(w * self.coarse for w in self.root.widths)), depths))
+        level = [problem.root(self.root)]
+        while level:
+            nxt = []
+            for node in level:
+                self.examined += 1
+                leaf, split = problem.leaf_now(node, finest(node.box))
+                coarse_done = all(node.box.depth(a) >= d for a, d in enumerate(coarse_depths))
+                self.tree.add(node.box)
+                if not coarse_done and split is not None and not _final(leaf):
+                    lo, hi = node.box.split(split.axis)
+                    nxt += [Node(lo, split.state), Node(hi, split.state)]
+                else:
+                    self.tiles[node.box.path] = _Tile(leaf, split, node.state if split is None else None, None)
+            level = nxt
 
 
 def _final(leaf: Leaf) -> bool:

@@ -45,6 +45,7 @@ from .aspect import Aspect
 __all__ = ["Zone", "size", "OFF_ZONE", "disc_zone", "box_zone", "orientation_zone", "zone_about", "zones", "fold_walls"]
 
 GRID = 5     # candidate witness poses per axis inside a boundary leaf
+FAILURES_PER_WALL = 2    # unsettled root counts after which a fold wall's farther candidates are not tried
 
 
 @dataclass
@@ -181,32 +182,51 @@ class _Witnesses:
 
 
 def fold_walls(aspect: Aspect, leaves: list[Leaf]):
-    """(boundary leaf, its fold cell, the leg, the face shared with the aspect) where the followed posture
-    runs into a proven fold.
+    """(boundary leaf, its wall cell, the leg, the face shared with the aspect) where the followed posture
+    runs into a cell whose ends are proven signed: a proven fold, or an unresolved cell between two proven
+    cells.
 
     The followed posture cell ``a`` of the aspect leaf must meet, among the
-    boundary leaf's cells, only free ones and this one fold cell ``f`` (closed
-    intervals).  Free cells hold no root and ``f``'s ends are signed, so at
-    every pose q of the shared face the followed root r(q), unique in ``a``,
-    lies inside ``f``.  Roots cannot leave ``f`` through its ends anywhere in
-    the leaf; so along the segment from q to a pose p0 where ``f`` holds no
-    root, r must meet another root: a type I singularity of the followed
-    posture lies on [q, p0].
+    boundary leaf's cells, only free ones and this one wall cell ``f`` (closed
+    intervals).  Free cells hold no root and ``f``'s ends are signed over the
+    whole leaf (a fold's own claim; an unresolved cell's neighbours', free or
+    posture cells whose ends the map proves), so at every pose q of the
+    shared face the followed root r(q), unique in ``a``, lies inside ``f``.
+    Roots cannot leave ``f`` through its ends anywhere in the leaf; so along
+    the segment from q to a pose p0 where ``f`` holds no root, r must meet
+    another root: a type I singularity of the followed posture lies on
+    [q, p0].  Nothing of ``f`` but its signed ends is used, so the leaf need
+    not have proven the fold itself (a zone search leaves that to its bound).
     """
     for m, _, status in aspect.boundary:
-        if status != "type1":
+        if status not in ("type1", "undecided"):
             continue
         n = aspect.reached_from[m]
         a_leaf, b_leaf = leaves[n], leaves[m]
         for i, j in enumerate(aspect.leaves[n]):
             a = [c for c in a_leaf.legs[i] if c.kind != "free"][j]
-            met = [c for c in b_leaf.legs[i] if max(a.lo, c.lo) <= min(a.hi, c.hi)]
-            folds = [c for c in met if c.kind == "fold"]
-            if len(folds) == 1 and all(c.kind in ("free", "fold") for c in met) \
-                    and max(a.lo, folds[0].lo) < min(a.hi, folds[0].hi):
+            cells = b_leaf.legs[i]
+            met = [t for t, c in enumerate(cells) if max(a.lo, c.lo) <= min(a.hi, c.hi)]
+            walls = [t for t in met if cells[t].kind != "free"]
+            if len(walls) != 1:
+                continue
+            t = walls[0]
+            f = cells[t]
+            if _signed_ends(cells, t) and max(a.lo, f.lo) < min(a.hi, f.hi):
                 face = (tuple(max(p, q) for p, q in zip(a_leaf.box.lo, b_leaf.box.lo)),
                         tuple(min(p, q) for p, q in zip(a_leaf.box.hi, b_leaf.box.hi)))
-                yield m, folds[0], i, face
+                yield m, f, i, face
+
+
+def _signed_ends(cells: list[Cell], t: int) -> bool:
+    """Cell t's ends are proven signed over its leaf: it is a fold, or an unresolved cell whose neighbours
+    are free or posture cells (g has a proven sign at each end of those)."""
+    if cells[t].kind == "fold":
+        return True
+    if cells[t].kind != "unresolved" or t == 0 or t + 1 == len(cells):
+        return False
+    before, f, after = cells[t - 1], cells[t], cells[t + 1]
+    return before.hi == f.lo and f.hi == after.lo and all(c.kind in ("free", "posture") for c in (before, after))
 
 
 def _clamp(pose, face):
@@ -234,7 +254,10 @@ def _fold_bound(aspect, leaves, witnesses, on_zone, candidates, reach):
         if best is not None and near >= best[0]:
             break
         stored = [tuple(w.pose) for w in (fold.witness or ()) if w.count == 0 and on_zone((w.pose, w.pose)) == tuple(w.pose)]
-        # nearest first: the first pose proven root-free gives this wall's bound
+        # nearest first: the first pose proven root-free gives this wall's bound.  Floats can call a pose
+        # free that lies too near the fold for Arb to settle at this precision (a count then spends its
+        # whole budget), and so are the next ones; after a few such the wall is left (steering only).
+        failures = 0
         for p0 in sorted(set(stored) | set(candidates(leaves[m].box)), key=lambda p: reach(q, p, exact=False)):
             if best is not None and reach(q, p0, exact=False) > float(best[0]) * (1 + 1e-6):
                 break                     # the rest are farther (in floats, up to rounding): none beats the best
@@ -248,6 +271,9 @@ def _fold_bound(aspect, leaves, witnesses, on_zone, candidates, reach):
                 if best is None or r < best[0]:
                     best = (r, (q, p0), "type1", {"kind": "type1", "leaf": leaves[m].box.path, "leg": leg,
                                                   "cell": [fold.lo, fold.hi], "face_pose": list(q), "free": count})
+                break
+            failures += 1
+            if failures >= FAILURES_PER_WALL:
                 break
     return best
 

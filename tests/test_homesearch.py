@@ -112,3 +112,48 @@ def test_a_followed_mode_is_decided_as_it_is_when_every_cell_is_refined(path):
         assert [(m.status, m.sign) for m in matched] == [(mode.status, mode.sign)]
         skipped |= focused.legs != full.legs
     assert skipped
+
+
+def _search_map(robot, root, eps, leaves, examined):
+    from pcr_certify.certify.engine import ENGINE_VERSION
+    from pcr_certify.regions.mapfile import make_map
+
+    settings = run_settings(root, eps, None, 53, scope="home")
+    return make_map(robot, root, settings, leaves, {"boxes": examined, "leaves": len(leaves), "seconds": 0.0,
+                                                    "stopped_early": None}, "test", ENGINE_VERSION)
+
+
+def test_a_resumed_search_goes_on_from_its_tiles_and_is_a_map_that_verifies():
+    """A zone search's rounds share one tree: growing again at a finer eps keeps every tile and member, cuts
+    tiles that were finest before (re-examined from their parent's proofs), and examines fewer boxes than a
+    fresh search at that eps; its leaves still tile X0 and pass the independent checker."""
+    from pcr_certify.certify.homesearch import HomeSearch, grow_home_aspect
+    from pcr_certify.regions.aspect import home_aspect
+    from pcr_certify.regions.verify import CheckerSpec, verify_document
+    from pcr_certify.zonejob import zone_robot
+
+    robot = zone_robot(reference_robot("RFR"))            # with its home curvatures
+    root = Box(*zip(*robot.workspace))
+    coarse, fine = (tuple(w / n for w in root.widths) for n in (8, 16))
+
+    def problem(eps):
+        return MapSpec(robot, run_settings(root, eps, None, 53, scope="home"), root,
+                       CheckerSpec(robot, root, None, False, 0.5)).build()
+
+    search = HomeSearch(root, robot.home_pose, robot.home_curvatures)
+    first = search.grow(problem(coarse), coarse)
+    members = set(search.members)
+    aspect_first = home_aspect(robot, first, root)
+    before = search.examined
+    second = search.grow(problem(fine), fine)
+    resumed = search.examined - before
+    fresh_leaves, fresh = grow_home_aspect(problem(fine), root, fine, robot.home_pose, robot.home_curvatures)
+
+    assert members <= set(search.members)
+    assert sum(lf.box.volume() for lf in second) == root.volume()
+    coarse_depth = max(lf.box.depth(0) for lf in first)
+    assert max(lf.box.depth(0) for lf in second) > coarse_depth           # tiles finest at 1/8 were cut again
+    assert resumed < fresh
+    aspect_second = home_aspect(robot, second, root)
+    assert aspect_second.volume >= aspect_first.volume
+    assert verify_document(_search_map(robot, root, fine, second, search.examined))["leaves"] == len(second)

@@ -234,3 +234,49 @@ def test_a_report_zone_file_that_is_not_one_is_one_line(orientation_run, tmp_pat
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and "--zone-file" in err[0] and "expected" in err[0]
     assert not (tmp_path / "r.html").exists()
+
+
+def _with_cells(m, path, leg, change):
+    """The map with leaf ``path``'s leg cells changed by ``change(cells) -> cells`` (kinds made weaker: the
+    modes on a changed cell become undecided), verified again."""
+    from dataclasses import replace
+
+    from pcr_certify.certify.data import Leaf, ModeResult, Status, open_cells
+    from pcr_certify.regions.verify import verify_document
+
+    leaves = list(m.leaves)
+    n = next(i for i, lf in enumerate(leaves) if lf.box.path == path)
+    leaf = leaves[n]
+    legs = [list(c) for c in leaf.legs]
+    legs[leg] = change(legs[leg])
+    changed = {j for j, c in enumerate(open_cells(legs[leg])) if c.kind == "unresolved"}
+    modes = [md if md.postures is None or md.postures[leg] not in changed else ModeResult(md.postures, Status.UNDECIDED)
+             for md in leaf.modes]
+    leaves[n] = Leaf(leaf.box, legs, modes, leaf.precision)
+    weaker = replace(m, leaves=leaves)
+    verify_document(weaker)
+    return weaker
+
+
+def test_a_fold_wall_needs_only_its_cells_signed_ends(disc_run):
+    """The type I upper bound's argument uses only that the wall cell's ends are signed over its leaf, so it
+    holds when the fold is left unresolved between proven neighbours; an unresolved cell beside an unresolved
+    one, or at an end of the curvature range, has an end nothing signs."""
+    from pcr_certify.certify.data import Cell, CellKind
+    from pcr_certify.regions.zones import _signed_ends
+
+    doc = zone_document(disc_run, "map", "0")
+    cert = doc["certificate"]
+    assert cert["kind"] == "type1"
+    leg, (lo, hi) = cert["leg"], cert["cell"]
+
+    def unprove(cells, beside=0):
+        t = next(t for t, c in enumerate(cells) if (c.lo, c.hi) == (lo, hi))
+        return [Cell(c.lo, c.hi, CellKind.UNRESOLVED, over=c.over) if abs(u - t) <= beside else c
+                for u, c in enumerate(cells)], t
+
+    weaker = _with_cells(disc_run.map, cert["leaf"], leg, lambda cells: unprove(cells)[0])
+    assert check_zone(doc, weaker)["upper"] == doc["upper"]
+    cells = next(lf for lf in disc_run.map.leaves if lf.box.path == cert["leaf"]).legs[leg]
+    assert _signed_ends(*unprove(cells)) and not _signed_ends(*unprove(cells, beside=1))
+    assert not _signed_ends(*unprove(cells[unprove(cells)[1]:]))              # the wall first: its lower end open
