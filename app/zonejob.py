@@ -5,8 +5,9 @@ directly: it grows the home aspect (``certify.homesearch``), reads the
 zone off the result (``regions.zones``: the lower bound from the aspect's
 leaves, the upper bound from Arb-proven witnesses), and grows it again
 with a resolution a few times finer than the bracket, cutting only boxes
-that meet the zone of the last upper bound, until the bracket is within
-``tol``.  The rounds share one search tree: each goes on from the last
+that meet the zone of the last upper bound (shrunk by tol / 2: nothing
+beyond it can pull the lower bound further under the upper bound than
+that), until the bracket is within ``tol``.  The rounds share one search tree: each goes on from the last
 one's tiles, so a round costs only what its finer resolution adds, not a
 new search of the zone's box from a coarse tiling.  The search box:
 
@@ -47,6 +48,7 @@ KINDS = ("disc", "box", "orientation")
 SLAB = 1e-9          # half width of the search box on the axes a disc or an orientation zone does not span
 REFINE = 6           # each round's resolution: the last bracket (upper - lower) over this
 COARSEST = 1 / 8     # the first round's resolution: this fraction of the search box
+TARGET = 0.5         # a round resolves the zone of size upper / (1 + TARGET * tol), the last upper bound's
 
 
 @dataclass
@@ -56,7 +58,7 @@ class ZoneRound:
     leaves: int
     boxes: int
     seconds: float
-    box: Box                            # where the round cut boxes: the zone of the last upper bound's size, boxed
+    box: Box                            # where the round cut boxes: the bounding box of the zone it resolved
 
 
 @dataclass
@@ -177,7 +179,10 @@ def certify_zone(robot, kind: str = "disc", tol: float = 1e-4, centre=None, post
         settings = run_settings(root, eps, None, precision, scope="home")
         spec = MapSpec(moved, settings, root, CheckerSpec(moved, root, None, False, SPLIT_RATIO))
         before = search.examined
-        leaves = search.grow(spec.build(), eps, relevant=_relevant(kind, moved.home_pose, reach, ratios))
+        # a box beyond the zone of size target cannot pull the lower bound under it, and target is within
+        # tol / 2 of the upper bound: cutting it could only sharpen a bracket that is already good enough
+        target = None if reach is None else reach / (1 + TARGET * tol)
+        leaves = search.grow(spec.build(), eps, relevant=_relevant(kind, moved.home_pose, target, ratios))
         boxes = search.examined - before
         aspect = home_aspect(moved, leaves, root)
         zone = None if aspect is None else zone_about(kind, moved, aspect, leaves, root, precision, ratios)
@@ -189,7 +194,7 @@ def certify_zone(robot, kind: str = "disc", tol: float = 1e-4, centre=None, post
                              f"{list(moved.home_pose)} (a singularity there, or too close to tell)")
         run.zone, run.map = zone, m
         run.rounds.append(ZoneRound(zone.lower, zone.upper, len(leaves), boxes, seconds,
-                                    _search_box(kind, root, moved.home_pose, reach, ratios)))
+                                    _search_box(kind, root, moved.home_pose, target, ratios)))
         if progress is not None:
             progress(run.rounds[-1])
         if zone.upper is None:
