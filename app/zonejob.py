@@ -182,7 +182,9 @@ def certify_zone(robot, kind: str = "disc", tol: float = 1e-4, centre=None, post
         # a box beyond the zone of size target cannot pull the lower bound under it, and target is within
         # tol / 2 of the upper bound: cutting it could only sharpen a bracket that is already good enough
         target = None if reach is None else reach / (1 + TARGET * tol)
-        leaves = search.grow(spec.build(), eps, relevant=_relevant(kind, moved.home_pose, target, ratios))
+        # the walls within the last upper bound are still proven at the finest boxes: the next bound is there
+        leaves = search.grow(spec.build(), eps, relevant=_relevant(kind, moved.home_pose, target, ratios),
+                             refined=_relevant(kind, moved.home_pose, reach, ratios))
         boxes = search.examined - before
         aspect = home_aspect(moved, leaves, root)
         zone = None if aspect is None else zone_about(kind, moved, aspect, leaves, root, precision, ratios)
@@ -197,6 +199,8 @@ def certify_zone(robot, kind: str = "disc", tol: float = 1e-4, centre=None, post
                                     _search_box(kind, root, moved.home_pose, target, ratios)))
         if progress is not None:
             progress(run.rounds[-1])
+        if boxes == 0 and len(run.rounds) > 1:
+            break                         # nothing was left to cut where the zone is: a finer round changes nothing
         if zone.upper is None:
             # no singular pose proven in the box: done if the lower bound is the box's edge, else look closer
             if reach is None and zone.lower >= _edge_reach(kind, start, moved.home_pose, ratios) * (1 - 1e-12):

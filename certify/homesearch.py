@@ -181,9 +181,14 @@ class HomeSearch:
         self.members: dict[str, list] = {}      # tile path -> the followed mode's cells there
         self.walls: set[str] = set()            # members next to a tile that was not joined nor cut
 
-    def grow(self, problem, eps, relevant=None) -> list[Leaf]:
-        """The leaves (tree order) with the aspect's edge resolved to ``eps`` where ``relevant``."""
+    def grow(self, problem, eps, relevant=None, refined=None) -> list[Leaf]:
+        """The leaves (tree order) with the aspect's edge resolved to ``eps`` where ``relevant``.
+
+        ``refined(box)``: where a finest box gets its last refinements (folds and type II walls proven,
+        cells cut over its own image; default: where ``relevant``).
+        """
         relevant = relevant or (lambda box: True)
+        refined = refined or relevant
         depths = depths_for(self.root, eps)
         tiles, tree = self.tiles, self.tree
 
@@ -193,7 +198,7 @@ class HomeSearch:
         def place(node: Node, wanted) -> _Tile:
             self.examined += 1
             # a finest box's last refinements (folds proven, cells cut over its own image) only where it matters
-            leaf, split = problem.leaf_now(node, finest(node.box) and relevant(node.box), wanted)
+            leaf, split = problem.leaf_now(node, finest(node.box) and refined(node.box), wanted)
             tile = tiles[node.box.path] = _Tile(leaf, split, node.state if split is None else None, wanted)
             tree.add(node.box)
             return tile

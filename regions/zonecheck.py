@@ -164,7 +164,7 @@ def check_zone(doc: dict, m, where: str = "zone") -> dict:
     kernel = Kernel(robot, m.root, m.split_ratio)
     with precision(m.precision):
         if cert["kind"] == "type2":
-            walls = {(b, mode) for b, mode, status in aspect.boundary if status == "type2"}
+            walls = set(zones.type2_walls(aspect, m.leaves, robot))
             postures = None if cert.get("postures") is None else tuple(cert["postures"])
             if (n, postures) not in walls:
                 raise ZoneError(where, "certificate: the leaf is not a type2 wall of the home aspect in that mode")

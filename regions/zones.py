@@ -16,12 +16,16 @@ down to a double.
 from either kind of wall across the aspect's boundary, both inside one zone
 Z(s), which is convex, so the segment between them is inside too:
 
-* type II: two poses of a leaf where the followed mode is ``type2``, with
-  det J proven of opposite signs along the continued postures; det J
-  vanishes between them;
+* type II: two poses of a leaf where the followed mode is ``type2`` (or
+  undecided on posture cells alone, ``type2_walls``), with det J proven of
+  opposite signs along the continued postures; det J vanishes between them;
 * type I: a pose on the face shared with the aspect and a pose of the
-  leaf where the followed posture's fold cell is proven root-free; the
-  posture folds between them (``fold_walls`` gives the argument).
+  leaf where the cell the followed posture runs into (a fold, or any cell
+  with proven signed ends) is proven root-free; the posture folds between
+  them (``fold_walls`` gives the argument).
+
+Neither needs the leaf to have proven the singularity itself, so a zone
+search leaves the walls beyond what its bound needs unproven.
 
 s_hi is the least such s, rounded up.
 The poses are chosen by floats and proven with Arb
@@ -42,7 +46,8 @@ from pcr_certify.certify.data import Cell, Leaf, open_cells
 
 from .aspect import Aspect
 
-__all__ = ["Zone", "size", "OFF_ZONE", "disc_zone", "box_zone", "orientation_zone", "zone_about", "zones", "fold_walls"]
+__all__ = ["Zone", "size", "OFF_ZONE", "disc_zone", "box_zone", "orientation_zone", "zone_about", "zones", "fold_walls",
+           "type2_walls"]
 
 GRID = 5     # candidate witness poses per axis inside a boundary leaf
 FAILURES_PER_WALL = 2    # unsettled root counts after which a fold wall's farther candidates are not tried
@@ -278,8 +283,22 @@ def _fold_bound(aspect, leaves, witnesses, on_zone, candidates, reach):
     return best
 
 
-def _type2_boundary(aspect: Aspect):
-    return [(m, mode) for m, mode, status in aspect.boundary if status == "type2"]
+def type2_walls(aspect: Aspect, leaves: list[Leaf], robot=None) -> list[tuple[int, tuple | None]]:
+    """(boundary leaf, the followed mode's postures there) where det J of opposite proven signs at two poses
+    proves a type II singularity of the mode between them.
+
+    The mode is ``type2`` there; or, for a ``robot`` without stroke limits, ``undecided`` with every cell
+    a posture cell: one root each, continuous over the leaf, so det J along them is continuous and two
+    signs mean a zero between the poses, whether or not the leaf has proven it.  (With stroke limits an
+    undecided mode may leave them inside the leaf, and the zero would be no pose of the robot.)
+    """
+    free_strokes = robot is not None and all(leg.stroke_limits is None for leg in robot.legs)
+    out = []
+    for m, mode, status in aspect.boundary:
+        if status == "type2" or (free_strokes and status == "undecided" and mode is not None and all(
+                open_cells(leg)[j].kind == "posture" for leg, j in zip(leaves[m].legs, mode))):
+            out.append((m, mode))
+    return out
 
 
 def _grid(lo: float, hi: float) -> list[float]:
@@ -297,7 +316,7 @@ def disc_zone(aspect: Aspect, leaves: list[Leaf], root: Box, home, witnesses: _W
     lower = _sqrt_bounds(min(blockers + d2))[0]
     best = None
     if witnesses is not None:
-        for m, mode in _type2_boundary(aspect):
+        for m, mode in type2_walls(aspect, leaves, witnesses.robot):
             b = leaves[m].box
             if not b.lo[2] <= phi0 <= b.hi[2]:
                 continue
@@ -337,7 +356,7 @@ def box_zone(aspect: Aspect, leaves: list[Leaf], root: Box, home, ratios=None, w
         scales.append(max(_gap(lf.box.lo[a], lf.box.hi[a], home[a]) / r[a] for a in range(3)))
     lower = _down(min(scales))
     best = None
-    for m, mode in _type2_boundary(aspect):
+    for m, mode in type2_walls(aspect, leaves, witnesses.robot if witnesses is not None else None):
         stored = next((md.proof for md in leaves[m].modes if md.postures == mode and md.status == "type2"), None)
         pair = tuple(stored) if stored else None            # the map's own proven witnesses, if the mode has them
         if pair is None and witnesses is not None:
@@ -388,7 +407,7 @@ def orientation_zone(aspect: Aspect, leaves: list[Leaf], root: Box, home, witnes
     lo_plus, lo_minus = _down(min(plus)), _down(min(minus))
     up = {1: None, -1: None}
     if witnesses is not None:
-        for m, mode in _type2_boundary(aspect):
+        for m, mode in type2_walls(aspect, leaves, witnesses.robot):
             b = leaves[m].box
             if not (b.lo[0] <= x0 <= b.hi[0] and b.lo[1] <= y0 <= b.hi[1]):
                 continue

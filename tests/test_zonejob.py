@@ -280,3 +280,29 @@ def test_a_fold_wall_needs_only_its_cells_signed_ends(disc_run):
     cells = next(lf for lf in disc_run.map.leaves if lf.box.path == cert["leaf"]).legs[leg]
     assert _signed_ends(*unprove(cells)) and not _signed_ends(*unprove(cells, beside=1))
     assert not _signed_ends(*unprove(cells[unprove(cells)[1]:]))              # the wall first: its lower end open
+
+
+def test_a_type2_wall_needs_only_posture_cells_and_no_stroke_limits(orientation_run):
+    """det J's two proven signs in a leaf where the followed mode continues on posture cells prove a zero between
+    them whether the leaf's mode is ``type2`` or ``undecided``; not when a stroke limit may end the mode inside."""
+    from dataclasses import replace
+
+    from pcr_certify.certify.data import Leaf, ModeResult, Status
+    from pcr_certify.regions.zonecheck import ZoneError
+
+    doc = zone_document(orientation_run, "map", "0")
+    cert = doc["certificate"]
+    assert cert["kind"] == "type2"
+    m = orientation_run.map
+    leaves = list(m.leaves)
+    n = next(i for i, lf in enumerate(leaves) if lf.box.path == cert["leaf"])
+    mode = tuple(cert["postures"])
+    leaves[n] = Leaf(leaves[n].box, leaves[n].legs,
+                     [ModeResult(md.postures, Status.UNDECIDED) if md.postures == mode else md for md in leaves[n].modes],
+                     leaves[n].precision)
+    undecided = replace(m, leaves=leaves)
+    assert check_zone(doc, undecided)["upper"] == doc["upper"]
+    limited = replace(m.robot, legs=tuple(replace(leg, stroke_limits=(-1.0, 1.0)) for leg in m.robot.legs))
+    with pytest.raises(ZoneError, match="not a type2 wall"):
+        check_zone(doc, replace(undecided, robot=limited))
+    assert check_zone(doc, replace(m, robot=limited))["upper"] == doc["upper"]      # a proven type2 leaf still is
