@@ -170,11 +170,14 @@ class HomeSearch:
     So the work of a round is only what its finer resolution adds.
     """
 
-    def __init__(self, root: Box, home_pose, home_curvatures, coarse=COARSE_FRACTION):
+    def __init__(self, root: Box, home_pose, home_curvatures, coarse=COARSE_FRACTION, every_mode=True):
         self.root = root
         self.home_pose = home_pose
         self.holds_home = _HoldsCurvatures(tuple(home_curvatures))
         self.coarse = coarse
+        # False: the coarse tiling too decides only the home mode (a tile the aspect reaches is decided
+        # for the followed mode when it gets there): a zone asks nothing of the other modes
+        self.every_mode = every_mode
         self.tiles: dict[str, _Tile] = {}
         self.tree = _Tree(root)
         self.examined = 0
@@ -199,7 +202,8 @@ class HomeSearch:
             self.examined += 1
             # a finest box's last refinements (folds proven, cells cut over its own image) only where it matters
             leaf, split = problem.leaf_now(node, finest(node.box) and refined(node.box), wanted)
-            tile = tiles[node.box.path] = _Tile(leaf, split, node.state if split is None else None, wanted)
+            keep = split is None or not self.every_mode
+            tile = tiles[node.box.path] = _Tile(leaf, split, node.state if keep else None, wanted)
             tree.add(node.box)
             return tile
 
@@ -252,6 +256,10 @@ class HomeSearch:
                     continue
                 tile = tiles[other]
                 mode = _follow(cells, tile.leaf)
+                if not self.every_mode and (mode is None or mode.status == Status.UNDECIDED) \
+                        and not _decided_for(tile, cells):
+                    tile = place(Node(tile.leaf.box, tile.inherited), _SameRoots(tuple(cells)))
+                    mode = _follow(cells, tile.leaf)
                 if mode is not None and mode.status == Status.REGULAR:
                     members[other] = _mode_cells(tile.leaf, mode.postures)
                     queue.append(other)
@@ -270,17 +278,25 @@ class HomeSearch:
         level = [problem.root(self.root)]
         while level:
             nxt = []
+            wanted = None if self.every_mode else self.holds_home
             for node in level:
                 self.examined += 1
-                leaf, split = problem.leaf_now(node, finest(node.box))
+                leaf, split = problem.leaf_now(node, finest(node.box), wanted)
                 coarse_done = all(node.box.depth(a) >= d for a, d in enumerate(coarse_depths))
                 self.tree.add(node.box)
                 if not coarse_done and split is not None and not _final(leaf):
                     lo, hi = node.box.split(split.axis)
                     nxt += [Node(lo, split.state), Node(hi, split.state)]
                 else:
-                    self.tiles[node.box.path] = _Tile(leaf, split, node.state if split is None else None, None)
+                    keep = split is None or not self.every_mode
+                    self.tiles[node.box.path] = _Tile(leaf, split, node.state if keep else None, wanted)
             level = nxt
+
+
+def _decided_for(tile: _Tile, cells) -> bool:
+    """The tile's examination decided the mode continuing ``cells`` (or it cannot be examined again)."""
+    return tile.wanted is None or tile.inherited is None or isinstance(tile.wanted, _SameRoots) and \
+        all(same_root(a, b) for a, b in zip(tile.wanted.cells, cells))
 
 
 def _final(leaf: Leaf) -> bool:

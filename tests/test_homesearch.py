@@ -157,3 +157,27 @@ def test_a_resumed_search_goes_on_from_its_tiles_and_is_a_map_that_verifies():
     aspect_second = home_aspect(robot, second, root)
     assert aspect_second.volume >= aspect_first.volume
     assert verify_document(_search_map(robot, root, fine, second, search.examined))["leaves"] == len(second)
+
+
+def test_a_search_for_the_home_mode_alone_finds_the_same_aspect_deciding_fewer_modes():
+    """``every_mode=False`` (a zone search): the coarse tiles decide only the home mode, and a tile the aspect
+    reaches is decided again for the followed mode; the aspect is the one the every-mode search finds, and
+    fewer modes are decided (3-RRF, many modes, at eps 1/8 of a slab about home)."""
+    from pcr_certify.certify.data import Status
+    from pcr_certify.certify.homesearch import HomeSearch
+    from pcr_certify.regions.aspect import home_aspect
+    from pcr_certify.zonejob import zone_robot
+
+    robot = zone_robot(reference_robot("RRF"))
+    ws = Box(*zip(*robot.workspace))
+    root = Box((ws.lo[0], ws.lo[1], -1e-9), (ws.hi[0], ws.hi[1], 1e-9))
+    eps = (ws.widths[0] / 8, ws.widths[1] / 8, root.widths[2])
+    problem = MapSpec(robot, run_settings(root, eps, None, 53, scope="home"), root, None).build()
+    found = {}
+    for every_mode in (True, False):
+        leaves = HomeSearch(root, robot.home_pose, robot.home_curvatures, every_mode=every_mode).grow(problem, eps)
+        aspect = home_aspect(robot, leaves, root)
+        decided = sum(m.status != Status.UNDECIDED for lf in leaves for m in lf.modes)
+        found[every_mode] = (aspect.volume, {lf.box.path for n, lf in enumerate(leaves) if n in aspect.leaves}, decided)
+    assert found[False][:2] == found[True][:2]
+    assert found[False][2] < found[True][2] / 4
