@@ -171,7 +171,7 @@ def certify_zone(robot, kind: str = "disc", tol: float = 1e-4, centre=None, post
     run = ZoneRun(None, None, moved, tol=tol, ratios=ratios)
     root = _search_box(kind, start, moved.home_pose, None, ratios)
     # one tree for every round: each goes on from the last one's tiles, finer and only where the zone is
-    search = HomeSearch(root, moved.home_pose, moved.home_curvatures, every_mode=False)
+    search = HomeSearch(root, moved.home_pose, moved.home_curvatures)
     reach = gap = None
     for _ in range(max_rounds):
         began = time.monotonic()

@@ -50,8 +50,9 @@ from .points import point_proof
 
 __all__ = ["ENGINE_VERSION", "MapSpec", "State", "ModeProblem", "DetSignProblem"]
 
-ENGINE_VERSION = "7"    # 7: the home search's finest halves leave a leg unrefined where none of its unresolved
-#                          cells can hold the followed root (maps of the whole problem are unchanged);
+ENGINE_VERSION = "8"    # 8: the home search's coarse tiles too decide only the home mode (maps of the whole
+#                          problem are unchanged); 7: the home search's finest halves leave a leg unrefined
+#                          where none of its unresolved cells can hold the followed root (the same);
 #                          6: a posture's hull pads each end by what its proof needs (tighter hulls), and where
 #                          the root is not proven monotone its range starts from its linearisation at the centre;
 #                          5: the default curvature limit one ulp inside 2 pi / l where it was outside (its cells'

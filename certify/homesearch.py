@@ -5,8 +5,8 @@ its cost grows with every mode's singular surfaces (hundreds of modes for
 some designs).  A designer first wants the home aspect: the poses reachable
 from home without meeting a singularity.  This search grows it:
 
-1. X0 is cut into a coarse tiling (every mode proven as far as those boxes
-   allow);
+1. X0 is cut into a coarse tiling, each box deciding only the home mode
+   (the postures holding the home curvatures, where they do);
 2. the leaf holding the home pose is cut until the home mode (the postures
    holding the home curvatures) is proven regular in it;
 3. the aspect grows face by face: across a face, each leg's posture
@@ -15,7 +15,9 @@ from home without meeting a singularity.  This search grows it:
    regular joins; one where it is not (or where a posture does not provably
    continue) is cut, and its halves looked at again, until it joins or is
    no wider than eps: then it is a wall (type I, type II, a limit, or
-   undecided: the honest error bar).
+   undecided: the honest error bar).  A tile the aspect reaches that was not
+   decided for the followed mode (a coarse tile, or one decided for another
+   member's postures) is decided for it first.
 
 Boxes away from the aspect's edge stay coarse.  The halves of a box cut
 for the aspect's sake decide only the mode being followed (its postures
@@ -146,7 +148,8 @@ def _mode_cells(leaf: Leaf, postures):
     return [open_cells(leg)[j] for leg, j in zip(leaf.legs, postures)]
 
 
-def grow_home_aspect(problem, root: Box, eps, home_pose, home_curvatures, coarse=COARSE_FRACTION, relevant=None):
+def grow_home_aspect(problem, root: Box, eps, home_pose, home_curvatures, coarse=COARSE_FRACTION, relevant=None,
+                     every_mode=False):
     """The leaves of X0 with the home aspect grown to resolution ``eps`` (see the module docstring).
 
     ``problem``: a ``certify.engine.ModeProblem``; ``home_curvatures``: one curvature per leg, the home
@@ -155,7 +158,7 @@ def grow_home_aspect(problem, root: Box, eps, home_pose, home_curvatures, coarse
     it is false is never cut for the aspect's sake (a zone search resolves only what its zone meets).
     Returns (leaves in tree order, the number of boxes examined).
     """
-    search = HomeSearch(root, home_pose, home_curvatures, coarse)
+    search = HomeSearch(root, home_pose, home_curvatures, coarse, every_mode)
     leaves = search.grow(problem, eps, relevant)
     return leaves, search.examined
 
@@ -170,13 +173,14 @@ class HomeSearch:
     So the work of a round is only what its finer resolution adds.
     """
 
-    def __init__(self, root: Box, home_pose, home_curvatures, coarse=COARSE_FRACTION, every_mode=True):
+    def __init__(self, root: Box, home_pose, home_curvatures, coarse=COARSE_FRACTION, every_mode=False):
         self.root = root
         self.home_pose = home_pose
         self.holds_home = _HoldsCurvatures(tuple(home_curvatures))
         self.coarse = coarse
-        # False: the coarse tiling too decides only the home mode (a tile the aspect reaches is decided
-        # for the followed mode when it gets there): a zone asks nothing of the other modes
+        # True: the coarse tiling decides every mode, as a map of the whole problem would (engine 7 and
+        # before; the same aspects, at twice the cost where modes are many: 3-FPR's home search at eps
+        # 1/16, 47.0 s of CPU against 19.2 s, 3-RPF 26.1 s against 11.9 s)
         self.every_mode = every_mode
         self.tiles: dict[str, _Tile] = {}
         self.tree = _Tree(root)

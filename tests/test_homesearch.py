@@ -160,7 +160,7 @@ def test_a_resumed_search_goes_on_from_its_tiles_and_is_a_map_that_verifies():
 
 
 def test_a_search_for_the_home_mode_alone_finds_the_same_aspect_deciding_fewer_modes():
-    """``every_mode=False`` (a zone search): the coarse tiles decide only the home mode, and a tile the aspect
+    """``every_mode=False`` (the default): the coarse tiles decide only the home mode, and a tile the aspect
     reaches is decided again for the followed mode; the aspect is the one the every-mode search finds, and
     fewer modes are decided (3-RRF, many modes, at eps 1/8 of a slab about home)."""
     from pcr_certify.certify.data import Status
