@@ -66,27 +66,30 @@ class _Tree:
     def __init__(self, root: Box):
         self.root = root.path
         self.boxes: dict[str, Box] = {root.path: root}
+        self.children: dict[str, list[str]] = {}
 
     def add(self, box: Box) -> None:
+        if box.path not in self.boxes and box.path != self.root:
+            self.children.setdefault(box.path[:-1], []).append(box.path)
         self.boxes[box.path] = box
 
     def neighbours(self, box: Box, tiles: dict):
         """Paths of the tiles sharing a piece of a face of positive area with the box."""
         found = set()
+        (x0, y0, z0), (x1, y1, z1) = box.lo, box.hi
+        boxes, children = self.boxes, self.children
         stack = [self.root]
         while stack:
             path = stack.pop()
-            node = self.boxes[path]
-            if not all(node.lo[i] <= box.hi[i] and box.lo[i] <= node.hi[i] for i in range(3)):
-                continue
+            node = boxes[path]
+            (a0, b0, c0), (a1, b1, c1) = node.lo, node.hi
+            if a0 > x1 or x0 > a1 or b0 > y1 or y0 > b1 or c0 > z1 or z0 > c1:
+                continue            # the closed boxes do not meet
             if path in tiles:
                 if path != box.path and _share_face(node, box):
                     found.add(path)
                 continue
-            for low, high in zip("abc", "ABC"):
-                if path + low in self.boxes:
-                    stack += [path + low, path + high]
-                    break
+            stack += children.get(path, ())
         return found
 
 
