@@ -170,15 +170,23 @@ class _Witnesses:
             return plus, minus
         return None
 
-    def float_free(self, leg: int, cell: Cell, pose) -> bool:
-        """Floats see g of the leg keep one sign over the cell at this pose (steering: is a root count worth it?)."""
+    def float_free(self, leg: int, cell: Cell, poses) -> dict:
+        """pose -> whether floats see g of the leg keep one sign over the cell there (steering: is a root
+        count worth it?), for many poses in one evaluation."""
         from pcr_certify.symbolic.numeric import NUMPY, leg_function
 
         lg = self.robot.legs[leg]
+        poses = list(poses)
+        if not poses:
+            return {}
+        P = np.asarray(poses, dtype=float)
         k = np.linspace(cell.lo, cell.hi, 33)
         with np.errstate(all="ignore"):
-            g = np.asarray(leg_function(lg.word, "closure_gradient")(NUMPY, *map(float, pose), k, *lg.parameters())[0])
-        return bool(np.all(np.isfinite(g)) and (np.all(g > 0) or np.all(g < 0)))
+            g = leg_function(lg.word, "closure_gradient")(NUMPY, P[:, 0:1], P[:, 1:2], P[:, 2:3], k[None, :],
+                                                         *lg.parameters())[0]
+        g = np.broadcast_to(np.asarray(g, dtype=float), (len(poses), len(k)))
+        free = np.all(np.isfinite(g), axis=1) & (np.all(g > 0, axis=1) | np.all(g < 0, axis=1))
+        return dict(zip(poses, free.tolist()))
 
     def no_root_at(self, leg: int, cell: Cell, pose):
         """Arb's proof that g of the leg has no root in the cell at this pose (a ``RootCount``), or None."""
@@ -263,11 +271,15 @@ def _fold_bound(aspect, leaves, witnesses, on_zone, candidates, reach):
         # free that lies too near the fold for Arb to settle at this precision (a count then spends its
         # whole budget), and so are the next ones; after a few such the wall is left (steering only).
         failures = 0
-        for p0 in sorted(set(stored) | set(candidates(leaves[m].box)), key=lambda p: reach(q, p, exact=False)):
+        poses = sorted(set(stored) | set(candidates(leaves[m].box)), key=lambda p: reach(q, p, exact=False))
+        free = None
+        for p0 in poses:
             if best is not None and reach(q, p0, exact=False) > float(best[0]) * (1 + 1e-6):
                 break                     # the rest are farther (in floats, up to rounding): none beats the best
-            if p0 not in stored and not witnesses.float_free(leg, fold, p0):
-                continue
+            if p0 not in stored:
+                free = free if free is not None else witnesses.float_free(leg, fold, [p for p in poses if p not in stored])
+                if not free[p0]:
+                    continue
             r = reach(q, p0)
             if best is not None and r >= best[0]:
                 continue
