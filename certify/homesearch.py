@@ -221,7 +221,7 @@ class HomeSearch:
             """Cut a tile; its halves decide only the modes ``wanted`` accepts (the one being followed)."""
             tile = tiles.pop(path)
             if tile.split is None:          # finest at an earlier resolution: how to cut it, from its parent's proofs
-                tile = place(Node(tile.leaf.box, tile.inherited), tile.wanted)
+                tile = place(Node(tile.leaf.box, tile.inherited), wanted)
                 tiles.pop(path)
             lo, hi = tile.leaf.box.split(tile.split.axis)
             for child in (lo, hi):
@@ -264,7 +264,7 @@ class HomeSearch:
                 tile = tiles[other]
                 mode = _follow(cells, tile.leaf)
                 if not self.every_mode and (mode is None or mode.status == Status.UNDECIDED) \
-                        and not _decided_for(tile, cells):
+                        and not _decided_for(tile, mode, cells):
                     tile = place(Node(tile.leaf.box, tile.inherited), _SameRoots(tuple(cells)))
                     mode = _follow(cells, tile.leaf)
                 if mode is not None and mode.status == Status.REGULAR:
@@ -300,10 +300,15 @@ class HomeSearch:
             level = nxt
 
 
-def _decided_for(tile: _Tile, cells) -> bool:
-    """The tile's examination decided the mode continuing ``cells`` (or it cannot be examined again)."""
-    return tile.wanted is None or tile.inherited is None or isinstance(tile.wanted, _SameRoots) and \
-        all(same_root(a, b) for a, b in zip(tile.wanted.cells, cells))
+def _decided_for(tile: _Tile, mode, cells) -> bool:
+    """The tile's examination decided ``mode``, the one continuing the member's ``cells`` (asked of the
+    tile's own cells: "same root" is not transitive), or it cannot be examined again.  Where no mode
+    continues them (``mode`` None), it was decided for them if it was examined for these very roots."""
+    if tile.wanted is None or tile.inherited is None:
+        return True
+    if mode is None:
+        return isinstance(tile.wanted, _SameRoots) and all(same_root(a, b) for a, b in zip(tile.wanted.cells, cells))
+    return tile.wanted(_mode_cells(tile.leaf, mode.postures))
 
 
 def _final(leaf: Leaf) -> bool:

@@ -159,6 +159,10 @@ class Aspect:
     boundary: list[tuple[int, tuple | None, str]] = field(default_factory=list)   # (leaf, mode, status)
     start: int = 0
     reached_from: dict[int, int] = field(default_factory=dict)   # boundary leaf -> the aspect leaf beside it
+    # members on either side of a face across which the postures do not continue into the ones the other
+    # member was reached with (two fronts met with different roots of a leg: around a cusp, a posture
+    # can change without a singularity): no zone may take such a leaf as if one mode held all through
+    seams: set[int] = field(default_factory=set)
 
     @property
     def undecided_touching(self) -> Fraction:
@@ -175,12 +179,15 @@ def aspect_from(leaves: list[Leaf], root: Box, start: int, postures, index: Face
     members: dict[int, tuple | None] = {start: postures}
     boundary: dict[int, tuple] = {}
     reached_from: dict[int, int] = {}
+    seams: set[int] = set()
     queue = deque([start])
     while queue:
         n = queue.popleft()
         here = members[n]
         for m, _, _ in index.neighbours(n):
             if m in members:
+                if _follow(leaves[n], here, leaves[m]) != members[m]:
+                    seams.update((n, m))
                 continue
             nxt = _follow(leaves[n], here, leaves[m])
             if isinstance(nxt, str):                # the postures do not provably continue
@@ -210,7 +217,7 @@ def aspect_from(leaves: list[Leaf], root: Box, start: int, postures, index: Face
                    for a in range(3))
     return Aspect(members, sign, volume, bounds, dict(walls),
                   [(m, mode, status) for m, (mode, status) in sorted(boundary.items())], start,
-                  {m: reached_from[m] for m in boundary})
+                  {m: reached_from[m] for m in boundary}, seams)
 
 
 WALL_OF_KIND = {"fold": "type1", "limit": "limit", "unresolved": "undecided"}

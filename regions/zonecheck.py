@@ -17,12 +17,15 @@ The checker searches nothing:
    pure functions of the verified leaves);
 3. the upper bound's certificate is re-proven with the proof kernel at the
    map's precision: for ``type2``, a leaf across the aspect's boundary where
-   the followed mode is ``type2``, and det J of opposite signs at two of its
-   poses on the roots enclosed there; for ``type1``, a leaf where the
-   followed posture meets only one fold cell (and free cells), a pose on the
-   face it shares with the aspect and a pose of the leaf where the fold cell
-   holds no root (``regions.zones.fold_walls`` gives the argument); and the
-   poses must lie in the zone of the stated upper size.
+   the followed mode is ``type2`` (or, without stroke limits, undecided on
+   posture cells alone: ``regions.zones.type2_walls``), and det J of opposite
+   signs at two of its poses on the roots enclosed there; for ``type1``, a
+   leaf where the followed posture meets only one cell with signed ends (a
+   fold, or an unresolved cell between proven ones) besides free cells, the
+   other legs' postures continue, and the robot has no stroke limits, a pose
+   on the face it shares with the aspect and a pose of the leaf where that
+   cell holds no root (``regions.zones.fold_walls`` gives the argument); and
+   the poses must lie in the zone of the stated upper size.
 """
 
 from __future__ import annotations
@@ -190,7 +193,7 @@ def check_zone(doc: dict, m, where: str = "zone") -> dict:
             if signs != {1, -1}:
                 raise ZoneError(where, "certificate: det J needs both signs")
         else:
-            found = [(fold, leg, face) for b, fold, leg, face in zones.fold_walls(aspect, m.leaves) if b == n]
+            found = [(fold, leg, face) for b, fold, leg, face in zones.fold_walls(aspect, m.leaves, robot) if b == n]
             leg = cert.get("leg")
             cell = cert.get("cell")
             match = [(f, face) for f, i, face in found if i == leg and [f.lo, f.hi] == cell]

@@ -7,10 +7,12 @@ Three families of nested closed convex zones ``Z(s)`` about the home pose h:
 * ``orientation``: the orientations phi in [phi0 - s_minus, phi0 + s_plus] at the home position.
 
 **Lower bound** (every pose of Z(s_lo) is regular in the home mode): s_lo is
-the least s at which Z(s) meets a leaf outside the home aspect, or leaves
-X0.  For s below it, Z(s) lies in the aspect's leaves, and at s_lo too (the
-union of closed leaves is closed).  Computed in exact rationals, rounded
-down to a double.
+the least s at which Z(s) meets a leaf outside the home aspect or on one of
+its seams (``Aspect.seams``: where two fronts of the aspect met holding
+different roots, the mode is not one all through), or leaves X0.  For s
+below it, Z(s) lies in the aspect's leaves, and at s_lo too (the union of
+closed leaves is closed).  Computed in exact rationals, rounded down to a
+double.
 
 **Upper bound** (Z(s_hi) holds a proven singular pose of the home mode),
 from either kind of wall across the aspect's boundary, both inside one zone
@@ -44,7 +46,7 @@ import numpy as np
 from pcr_certify.certify.box import Box
 from pcr_certify.certify.data import Cell, Leaf, open_cells
 
-from .aspect import Aspect
+from .aspect import Aspect, continued_cell
 
 __all__ = ["Zone", "size", "OFF_ZONE", "disc_zone", "box_zone", "orientation_zone", "zone_about", "zones", "fold_walls",
            "type2_walls"]
@@ -194,7 +196,12 @@ class _Witnesses:
         return count if count is not None and count.count == 0 else None
 
 
-def fold_walls(aspect: Aspect, leaves: list[Leaf]):
+def _inside(aspect: Aspect, n: int) -> bool:
+    """Leaf n is one the zone may take as regular in the followed mode: a member, and not on a seam."""
+    return n in aspect.leaves and n not in aspect.seams
+
+
+def fold_walls(aspect: Aspect, leaves: list[Leaf], robot=None):
     """(boundary leaf, its wall cell, the leg, the face shared with the aspect) where the followed posture
     runs into a cell whose ends are proven signed: a proven fold, or an unresolved cell between two proven
     cells.
@@ -210,14 +217,26 @@ def fold_walls(aspect: Aspect, leaves: list[Leaf]):
     another root: a type I singularity of the followed posture lies on
     [q, p0].  Nothing of ``f`` but its signed ends is used, so the leaf need
     not have proven the fold itself (a zone search leaves that to its bound).
+    The other legs' followed postures must continue into posture cells of the
+    leaf, so that their roots exist all along the segment: the fold is then a
+    pose of the mode.  A ``robot`` with stroke limits gets no fold wall (the
+    strokes along the segment are not proven inside them; without a robot,
+    none either): its zones' upper bounds come from proven type II leaves.
     """
+    if robot is None or any(leg.stroke_limits is not None for leg in robot.legs):
+        return
     for m, _, status in aspect.boundary:
         if status not in ("type1", "undecided"):
             continue
         n = aspect.reached_from[m]
+        if n in aspect.seams:
+            continue
         a_leaf, b_leaf = leaves[n], leaves[m]
-        for i, j in enumerate(aspect.leaves[n]):
-            a = [c for c in a_leaf.legs[i] if c.kind != "free"][j]
+        followed = [[c for c in a_leaf.legs[i] if c.kind != "free"][j] for i, j in enumerate(aspect.leaves[n])]
+        continued = [continued_cell(c, b_leaf.legs[i]) is not None for i, c in enumerate(followed)]
+        for i, a in enumerate(followed):
+            if not all(continued[u] for u in range(len(followed)) if u != i):
+                continue
             cells = b_leaf.legs[i]
             met = [t for t, c in enumerate(cells) if max(a.lo, c.lo) <= min(a.hi, c.hi)]
             walls = [t for t in met if cells[t].kind != "free"]
@@ -258,7 +277,7 @@ def _fold_bound(aspect, leaves, witnesses, on_zone, candidates, reach):
     """
     best = None
     walls = []
-    for m, fold, leg, face in fold_walls(aspect, leaves):
+    for m, fold, leg, face in fold_walls(aspect, leaves, witnesses.robot):
         q = on_zone(face)
         if q is not None:
             walls.append((reach(q, q), m, fold, leg, q))
@@ -307,6 +326,8 @@ def type2_walls(aspect: Aspect, leaves: list[Leaf], robot=None) -> list[tuple[in
     free_strokes = robot is not None and all(leg.stroke_limits is None for leg in robot.legs)
     out = []
     for m, mode, status in aspect.boundary:
+        if aspect.reached_from[m] in aspect.seams:
+            continue
         if status == "type2" or (free_strokes and status == "undecided" and mode is not None and all(
                 open_cells(leg)[j].kind == "posture" for leg, j in zip(leaves[m].legs, mode))):
             out.append((m, mode))
@@ -322,7 +343,7 @@ def disc_zone(aspect: Aspect, leaves: list[Leaf], root: Box, home, witnesses: _W
     blockers = [Fraction(0)] if not root.contains(home) else []
     d2 = [min(_gap_in(root, 0, x0), _gap_in(root, 1, y0)) ** 2]           # to X0's edge in the plane
     for n, lf in enumerate(leaves):
-        if n in aspect.leaves or not lf.box.lo[2] <= phi0 <= lf.box.hi[2]:
+        if _inside(aspect, n) or not lf.box.lo[2] <= phi0 <= lf.box.hi[2]:
             continue
         d2.append(_gap(lf.box.lo[0], lf.box.hi[0], x0) ** 2 + _gap(lf.box.lo[1], lf.box.hi[1], y0) ** 2)
     lower = _sqrt_bounds(min(blockers + d2))[0]
@@ -363,14 +384,17 @@ def box_zone(aspect: Aspect, leaves: list[Leaf], root: Box, home, ratios=None, w
     r = [Fraction(v) for v in ratios]
     scales = [min(_gap_in(root, a, home[a]) / r[a] for a in range(3))]
     for n, lf in enumerate(leaves):
-        if n in aspect.leaves:
+        if _inside(aspect, n):
             continue
         scales.append(max(_gap(lf.box.lo[a], lf.box.hi[a], home[a]) / r[a] for a in range(3)))
     lower = _down(min(scales))
     best = None
     for m, mode in type2_walls(aspect, leaves, witnesses.robot if witnesses is not None else None):
-        stored = next((md.proof for md in leaves[m].modes if md.postures == mode and md.status == "type2"), None)
-        pair = tuple(stored) if stored else None            # the map's own proven witnesses, if the mode has them
+        # the map's own proven witnesses, if the leaf proved them at the precision the zone checker re-proves at
+        # (an escalated leaf's, at twice the bits, might not hold at the map's)
+        stored = next((md.proof for md in leaves[m].modes if md.postures == mode and md.status == "type2"), None) \
+            if witnesses is not None and leaves[m].precision == witnesses.bits else None
+        pair = tuple(stored) if stored else None
         if pair is None and witnesses is not None:
             b = leaves[m].box
             pair = witnesses.pair(m, mode, list(product(*(_grid(lo, hi) for lo, hi in zip(b.lo, b.hi)))))
@@ -410,7 +434,7 @@ def orientation_zone(aspect: Aspect, leaves: list[Leaf], root: Box, home, witnes
     minus = [Fraction(phi0) - Fraction(root.lo[2])]
     for n, lf in enumerate(leaves):
         b = lf.box
-        if n in aspect.leaves or not (b.lo[0] <= x0 <= b.hi[0] and b.lo[1] <= y0 <= b.hi[1]):
+        if _inside(aspect, n) or not (b.lo[0] <= x0 <= b.hi[0] and b.lo[1] <= y0 <= b.hi[1]):
             continue
         if b.hi[2] >= phi0:
             plus.append(max(Fraction(0), Fraction(b.lo[2]) - Fraction(phi0)))

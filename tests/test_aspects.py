@@ -244,3 +244,35 @@ def test_run_with_aspect_all_prints_the_aspects_of_the_new_map(tmp_path, capsys)
     assert main(["aspects", str(m)]) == 0
     listed = capsys.readouterr().out.split("\n", 1)[1]        # after the "design: map ..., N leaves" line
     assert listed.strip() and listed.strip() in printed and "8 aspect(s)" in printed
+
+
+def _ring(d_cells):
+    """Four leaves around a vertical edge: A (start) and its two neighbours B, C, and D beside both. Leg 1's
+    home root continues from A into B and C, and from each into one of D's cells."""
+    cells = {"000": [posture(-10.0, -1.0, 1), posture(1.0, 10.0, 1)],
+             "100": [posture(-10.0, -5.0, 1), posture(5.0, 10.0, 1)],
+             "010": [posture(-4.0, -0.5, 1), posture(5.0, 10.0, 1)],
+             "110": d_cells}
+    root = Box((-5.0, -5.0, 0.0), (2.0, 2.0, 1.0))        # X0's edge 1.5 from A's centre: the ring decides
+    leaves = []
+    for path, leg in cells.items():
+        i, j = int(path[0]), int(path[1])
+        modes = [ModeResult((q, 0, 0), Status.REGULAR, 1) for q in range(len(leg))]
+        leaves.append(Leaf(Box((float(i), float(j), 0.0), (i + 1.0, j + 1.0, 1.0), path), [leg, OTHER, OTHER], modes, 53))
+    return root, leaves
+
+
+def test_fronts_meeting_with_different_roots_are_a_seam_no_zone_crosses():
+    """Reached from B, D's first cell holds the home root; reached from C, its second does (around the edge the
+    root changed without a singularity, as around a cusp). Those two members are a seam, and the zone about
+    a pose of A stops where they begin; where the fronts agree there is none."""
+    from pcr_certify.regions.aspect import aspect_from
+    from pcr_certify.regions.zones import disc_zone
+
+    root, leaves = _ring([posture(-10.0, -4.5, 1), posture(-4.5, 10.0, 1)])
+    aspect = aspect_from(leaves, root, 0, (0, 0, 0))
+    assert set(aspect.leaves) == {0, 1, 2, 3} and aspect.seams == {2, 3}
+    assert disc_zone(aspect, leaves, root, (0.5, 0.5, 0.5)).lower == 0.5      # C's box begins 0.5 away
+    root, leaves = _ring([posture(-10.0, 10.0, 1)])
+    aspect = aspect_from(leaves, root, 0, (0, 0, 0))
+    assert aspect.seams == set() and disc_zone(aspect, leaves, root, (0.5, 0.5, 0.5)).lower == 1.5  # X0's edge

@@ -306,3 +306,35 @@ def test_a_type2_wall_needs_only_posture_cells_and_no_stroke_limits(orientation_
     with pytest.raises(ZoneError, match="not a type2 wall"):
         check_zone(doc, replace(undecided, robot=limited))
     assert check_zone(doc, replace(m, robot=limited))["upper"] == doc["upper"]      # a proven type2 leaf still is
+
+
+def test_a_fold_wall_needs_the_other_legs_postures_and_no_stroke_limits(disc_run):
+    """The fold is a pose of the mode only where the other legs' roots go on (posture cells in the wall's leaf),
+    and only where no stroke limit can end the mode first (no robot with stroke limits gets a fold wall)."""
+    from dataclasses import replace
+
+    from pcr_certify.certify.data import Cell, CellKind
+    from pcr_certify.regions.aspect import continued_cell
+    from pcr_certify.regions.zonecheck import ZoneError
+
+    doc = zone_document(disc_run, "map", "0")
+    cert = doc["certificate"]
+    m = disc_run.map
+    limited = replace(m.robot, legs=tuple(replace(leg, stroke_limits=(-1.0, 1.0)) for leg in m.robot.legs))
+    with pytest.raises(ZoneError, match="no fold wall"):
+        check_zone(doc, replace(m, robot=limited))
+    from pcr_certify.regions.aspect import home_aspect
+
+    aspect = home_aspect(m.robot, m.leaves, m.root)
+    n = next(i for i, lf in enumerate(m.leaves) if lf.box.path == cert["leaf"])
+    here = m.leaves[aspect.reached_from[n]]
+    other = next(i for i in range(3) if i != cert["leg"])
+    followed = [c for c in here.legs[other] if c.kind != "free"][aspect.leaves[aspect.reached_from[n]][other]]
+
+    def unprove_continued(cells):
+        t = continued_cell(followed, cells)
+        opens = [u for u, c in enumerate(cells) if c.kind != "free"]
+        return [Cell(c.lo, c.hi, CellKind.UNRESOLVED, over=c.over) if u == opens[t] else c for u, c in enumerate(cells)]
+
+    with pytest.raises(ZoneError, match="no fold wall"):
+        check_zone(doc, _with_cells(m, cert["leaf"], other, unprove_continued))
