@@ -7,9 +7,10 @@ leaves, the upper bound from Arb-proven witnesses), and grows it again
 with a resolution a few times finer than the bracket, cutting only boxes
 that meet the zone of the last upper bound (shrunk by tol / 2: nothing
 beyond it can pull the lower bound further under the upper bound than
-that), until the bracket is within ``tol``.  The rounds share one search tree: each goes on from the last
-one's tiles, so a round costs only what its finer resolution adds, not a
-new search of the zone's box from a coarse tiling.  The search box:
+that), until the bracket is within ``tol``.  The rounds share one search
+tree: each goes on from the last one's tiles, so a round costs only what
+its finer resolution adds, not a new search of the zone's box from a
+coarse tiling.  The search box:
 
 * ``disc``: the disc of radius r about the centre in (x, y), at its
   orientation; a thin slab in phi (``SLAB`` wide), so the search is planar;

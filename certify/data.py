@@ -115,6 +115,16 @@ class Cell:
         return max(self.lo, other.lo) < min(self.hi, other.hi)
 
 
+def end_sign(cell: Cell, side: str) -> int:
+    """The proven sign of g at one end (``"lo"`` or ``"hi"``) of a proven cell, over its whole leg box (0 if
+    none): a free cell's sign; across a posture's root g runs from -s to +s."""
+    if cell.kind == CellKind.FREE:
+        return cell.sign
+    if cell.kind == CellKind.POSTURE:
+        return cell.sign if side == "hi" else -cell.sign
+    return 0
+
+
 def open_cells(leg: list[Cell]) -> list[Cell]:
     """The cells a mode can pick: all but the root-free ones, in increasing k."""
     return [c for c in leg if c.kind != CellKind.FREE]

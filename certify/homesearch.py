@@ -50,7 +50,7 @@ COARSE_FRACTION = 1 / 8     # the first tiling: boxes about this fraction of X0 
 class _Tile:
     leaf: Leaf
     split: Split | None         # how to cut it (None: it was finest at the resolution it was examined at)
-    inherited: object           # finest ones: what the parent proved (``Node.state``), to examine it again finer
+    inherited: object           # what the parent proved (``Node.state``), to examine it again (None: never)
     wanted: object              # the modes its examination decided (None: every mode)
 
 
@@ -159,6 +159,7 @@ def grow_home_aspect(problem, root: Box, eps, home_pose, home_curvatures, coarse
     posture's root at the home pose (floats: they only pick the cells, which are proven).
     ``relevant(box)``: where the aspect's edge is worth resolving (default everywhere); a tile for which
     it is false is never cut for the aspect's sake (a zone search resolves only what its zone meets).
+    ``every_mode``: the coarse tiles decide every mode (see ``HomeSearch``), not only the home mode.
     Returns (leaves in tree order, the number of boxes examined).
     """
     search = HomeSearch(root, home_pose, home_curvatures, coarse, every_mode)
@@ -209,10 +210,8 @@ class HomeSearch:
             self.examined += 1
             # a finest box's last refinements (folds proven, cells cut over its own image) only where it matters
             leaf, split = problem.leaf_now(node, finest(node.box) and refined(node.box), wanted)
-            keep = split is None or not self.every_mode
-            tile = tiles[node.box.path] = _Tile(leaf, split, node.state if keep else None, wanted)
             tree.add(node.box)
-            return tile
+            return self._keep(node, leaf, split, wanted)
 
         def cuttable(tile: _Tile) -> bool:
             return not finest(tile.leaf.box)
@@ -279,7 +278,8 @@ class HomeSearch:
         return tree_order([t.leaf for t in tiles.values()])
 
     def _coarse_tiling(self, problem, depths, finest) -> None:
-        """X0 cut breadth first, every mode deciding, down to the coarse depths."""
+        """X0 cut breadth first down to the coarse depths, each box deciding the home mode (every mode if
+        ``every_mode``)."""
         coarse_depths = tuple(min(c, d) for c, d in
                               zip(depths_for(self.root, tuple(w * self.coarse for w in self.root.widths)), depths))
         level = [problem.root(self.root)]
@@ -295,9 +295,15 @@ class HomeSearch:
                     lo, hi = node.box.split(split.axis)
                     nxt += [Node(lo, split.state), Node(hi, split.state)]
                 else:
-                    keep = split is None or not self.every_mode
-                    self.tiles[node.box.path] = _Tile(leaf, split, node.state if keep else None, wanted)
+                    self._keep(node, leaf, split, wanted)
             level = nxt
+
+    def _keep(self, node: Node, leaf: Leaf, split, wanted) -> _Tile:
+        """The examined box as a tile, with what it needs to be examined again: a finest one (to cut it at a
+        finer resolution), and any where the aspect may ask it for another mode (not ``every_mode``)."""
+        again = split is None or not self.every_mode
+        self.tiles[node.box.path] = _Tile(leaf, split, node.state if again else None, wanted)
+        return self.tiles[node.box.path]
 
 
 def _decided_for(tile: _Tile, mode, cells) -> bool:
@@ -307,7 +313,7 @@ def _decided_for(tile: _Tile, mode, cells) -> bool:
     if tile.wanted is None or tile.inherited is None:
         return True
     if mode is None:
-        return isinstance(tile.wanted, _SameRoots) and all(same_root(a, b) for a, b in zip(tile.wanted.cells, cells))
+        return isinstance(tile.wanted, _SameRoots) and tile.wanted(cells)
     return tile.wanted(_mode_cells(tile.leaf, mode.postures))
 
 

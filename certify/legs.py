@@ -42,11 +42,11 @@ from pcr_certify.symbolic.numeric import NUMPY, SCALAR
 from pcr_certify.symbolic.robot import Leg
 
 from .box import Box
-from .data import Cell, CellKind, LegBox, RootCount
+from .data import Cell, CellKind, LegBox, RootCount, end_sign
 from .interval import ball, lower, midpoint, sign, upper
 from .kernel import LegEnclosures
 
-__all__ = ["WBox", "LegEvaluator", "LegCertifier", "LegAtlas", "end_sign", "merge_unresolved"]
+__all__ = ["WBox", "LegEvaluator", "LegCertifier", "LegAtlas", "merge_unresolved"]
 
 FREE, POSTURE, FOLD, LIMIT, UNRESOLVED = (CellKind.FREE, CellKind.POSTURE, CellKind.FOLD, CellKind.LIMIT,
                                           CellKind.UNRESOLVED)
@@ -606,15 +606,6 @@ def _los(ctx: WBox):
 
 def _his(ctx: WBox):
     return tuple(upper(x) for x in ctx.X)
-
-
-def end_sign(cell: Cell, side: str) -> int:
-    """The proven sign of g at one end of a proven cell, over its whole leg box (0 if none)."""
-    if cell.kind == FREE:
-        return cell.sign
-    if cell.kind == POSTURE:   # g runs from -s to +s across the root
-        return cell.sign if side == "hi" else -cell.sign
-    return 0
 
 
 def merge_unresolved(cells: list) -> list:

@@ -44,7 +44,7 @@ from itertools import product
 
 import numpy as np
 from pcr_certify.certify.box import Box
-from pcr_certify.certify.data import Cell, Leaf, open_cells
+from pcr_certify.certify.data import Cell, Leaf, end_sign, open_cells
 
 from .aspect import Aspect, continued_cell
 
@@ -223,7 +223,7 @@ def fold_walls(aspect: Aspect, leaves: list[Leaf], robot=None):
     strokes along the segment are not proven inside them; without a robot,
     none either): its zones' upper bounds come from proven type II leaves.
     """
-    if robot is None or any(leg.stroke_limits is not None for leg in robot.legs):
+    if not _free_strokes(robot):
         return
     for m, _, status in aspect.boundary:
         if status not in ("type1", "undecided"):
@@ -232,7 +232,7 @@ def fold_walls(aspect: Aspect, leaves: list[Leaf], robot=None):
         if n in aspect.seams:
             continue
         a_leaf, b_leaf = leaves[n], leaves[m]
-        followed = [[c for c in a_leaf.legs[i] if c.kind != "free"][j] for i, j in enumerate(aspect.leaves[n])]
+        followed = [open_cells(leg)[j] for leg, j in zip(a_leaf.legs, aspect.leaves[n])]
         continued = [continued_cell(c, b_leaf.legs[i]) is not None for i, c in enumerate(followed)]
         for i, a in enumerate(followed):
             if not all(continued[u] for u in range(len(followed)) if u != i):
@@ -251,14 +251,19 @@ def fold_walls(aspect: Aspect, leaves: list[Leaf], robot=None):
 
 
 def _signed_ends(cells: list[Cell], t: int) -> bool:
-    """Cell t's ends are proven signed over its leaf: it is a fold, or an unresolved cell whose neighbours
-    are free or posture cells (g has a proven sign at each end of those)."""
+    """Cell t's ends are proven signed over its leaf: it is a fold, or an unresolved cell whose neighbours,
+    touching it, have a proven sign at the shared ends (``end_sign``: free or posture cells)."""
     if cells[t].kind == "fold":
         return True
     if cells[t].kind != "unresolved" or t == 0 or t + 1 == len(cells):
         return False
     before, f, after = cells[t - 1], cells[t], cells[t + 1]
-    return before.hi == f.lo and f.hi == after.lo and all(c.kind in ("free", "posture") for c in (before, after))
+    return before.hi == f.lo and f.hi == after.lo and bool(end_sign(before, "hi")) and bool(end_sign(after, "lo"))
+
+
+def _free_strokes(robot) -> bool:
+    """No leg of the robot has stroke limits (None: no robot to tell, so no)."""
+    return robot is not None and all(leg.stroke_limits is None for leg in robot.legs)
 
 
 def _clamp(pose, face):
@@ -323,7 +328,7 @@ def type2_walls(aspect: Aspect, leaves: list[Leaf], robot=None) -> list[tuple[in
     signs mean a zero between the poses, whether or not the leaf has proven it.  (With stroke limits an
     undecided mode may leave them inside the leaf, and the zero would be no pose of the robot.)
     """
-    free_strokes = robot is not None and all(leg.stroke_limits is None for leg in robot.legs)
+    free_strokes = _free_strokes(robot)
     out = []
     for m, mode, status in aspect.boundary:
         if aspect.reached_from[m] in aspect.seams:
