@@ -30,15 +30,17 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field, replace
+from fractions import Fraction
 
 from pcr_certify import __version__
 from pcr_certify.certify.box import SPLIT_RATIO, Box
 from pcr_certify.certify.engine import ENGINE_VERSION, MapSpec
 from pcr_certify.certify.homesearch import HomeSearch
+from pcr_certify.certify.legzone import disc_through_legs
 from pcr_certify.regions.aspect import home_aspect
 from pcr_certify.regions.mapfile import RegionMap, make_map
 from pcr_certify.regions.verify import CheckerSpec
-from pcr_certify.regions.zones import Zone, zone_about
+from pcr_certify.regions.zones import Zone, legs_zone, zone_about
 from pcr_certify.symbolic.postures import home_postures, leg_roots
 
 from .jobs import run_settings
@@ -195,6 +197,14 @@ def certify_zone(robot, kind: str = "disc", tol: float = 1e-4, centre=None, post
         if zone is None:
             raise ValueError(f"{robot.design_name}: the mode is not proven regular at the centre "
                              f"{list(moved.home_pose)} (a singularity there, or too close to tell)")
+        if kind == "disc" and not run.rounds:
+            # the legs' own coordinates see a disc as one interval each: where they reach the bracket,
+            # no pose boxes along the wall are needed (``certify.legzone``); the first round's map stays
+            # the certificate that the centre is regular in the mode
+            through_legs = disc_through_legs(moved, moved.home_pose, moved.home_curvatures,
+                                             _disc_cap(start, moved.home_pose), start, tol, precision)
+            if through_legs is not None and through_legs[0].radius > zone.lower:
+                zone = legs_zone(*through_legs)
         run.zone, run.map = zone, m
         run.rounds.append(ZoneRound(zone.lower, zone.upper, len(leaves), boxes, seconds,
                                     _search_box(kind, root, moved.home_pose, target, ratios)))
@@ -209,11 +219,19 @@ def certify_zone(robot, kind: str = "disc", tol: float = 1e-4, centre=None, post
                 break
             gap = (zone.lower if gap is None else gap) / 2
             continue
-        if zone.lower > 0 and zone.upper / zone.lower - 1 <= tol:
+        if zone.lower > 0 and zone.upper / zone.lower - 1 <= tol or zone.lower_certificate is not None:
             run.reached = True
             break
         reach, gap = zone.upper, zone.upper - zone.lower
     return run
+
+
+def _disc_cap(box: Box, centre) -> float:
+    """The largest double s with the disc of radius s about the centre inside the box (exact rationals)."""
+    gaps = [min(Fraction(centre[a]) - Fraction(box.lo[a]), Fraction(box.hi[a]) - Fraction(centre[a])) for a in range(2)]
+    q = min(gaps)
+    v = float(q)
+    return v if Fraction(v) <= q else math.nextafter(v, -math.inf)
 
 
 def _edge_reach(kind: str, box: Box, centre, ratios) -> float:

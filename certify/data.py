@@ -17,7 +17,8 @@ from .box import SPLIT_RATIO, Box
 SCOPES = ("all", "home")   # what a map resolves to eps: every working mode, or the home aspect's edge
 
 __all__ = ["SCOPES", "Status", "CellKind", "STATUSES", "FINAL", "SEVERITY", "KINDS", "LegBox", "RootCount", "Cell", "Piece",
-           "SignProof", "PointProof", "ModeResult", "Leaf", "Settings", "RunStats", "open_cells", "same_root", "NO_MODE"]
+           "SignProof", "PointProof", "ModeResult", "Leaf", "Settings", "RunStats", "open_cells", "same_root", "NO_MODE",
+           "LegDisc", "LegFold"]
 
 
 class Status(StrEnum):
@@ -226,3 +227,26 @@ class RunStats:
     seconds: float = 0.0
     stopped_early: str | None = None
     extra: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class LegDisc:
+    """The disc of radius ``radius`` is regular in the followed mode: chains per leg, det J's sign per tile."""
+
+    radius: float
+    chains: tuple[tuple[Cell, ...], ...]
+    joins: tuple[tuple[tuple[float, float], ...], ...]   # per chain: the root at each shared end (Kernel.chain_holds)
+    half: float                                    # the tiled square: centre +- half in x and y
+    tiles: tuple[tuple, ...]                       # (path, det J's sign (0: the tile misses the disc), hulls)
+    precision: int
+
+
+@dataclass(frozen=True)
+class LegFold:
+    """The disc of radius ``radius`` holds a singular pose of the followed mode (see the module docstring)."""
+
+    radius: float
+    leg: int
+    fold: Cell                                     # over a leg box just past the chain: g signed at both ends
+    entry: tuple[float, float]                     # the chain's root at the leg box's near end, inside ``fold``
+    count: RootCount                               # the witness pose, where the cell holds no root

@@ -27,6 +27,7 @@ Nothing here searches, imports the engine, or knows about files.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from fractions import Fraction
 
@@ -39,7 +40,8 @@ from .box import Box, box_from_path
 from .data import CellKind, SignProof
 from .interval import ARB, ball, midpoint, precision, sign
 
-__all__ = ["Kernel", "LegEnclosures", "PoseDetJ", "pose_only", "box_balls", "tighter", "det_range", "branch"]
+__all__ = ["Kernel", "LegEnclosures", "PoseDetJ", "pose_only", "box_balls", "tighter", "det_range", "branch",
+           "tile_root", "meets_disc", "exact_size"]
 
 # Hessian entries in the generated order: xx xy xphi xk yy yphi yk phiphi phik kk
 _H = {(0, 0): 0, (0, 1): 1, (0, 2): 2, (0, 3): 3, (1, 1): 4, (1, 2): 5, (1, 3): 6, (2, 2): 7, (2, 3): 8, (3, 3): 9}
@@ -127,6 +129,32 @@ class LegEnclosures:
             w = self.f.leg_coordinates(ARB, *(arb(v) for v in pose), *self.params)
             got = self._images_at[key] = _balls(w if isinstance(w, tuple) else (w,))
         return got
+
+    def disc_image(self, centre, s: float) -> tuple[arb, ...]:
+        """An enclosure of w over the disc of radius s about the centre in (x, y), at the centre's phi.
+
+        Taylor's formula with the Lagrange remainder about the centre c, d = p - c in the disc:
+        w(p) = w(c) + grad w(c) . d + d^T H d / 2, H at a point of the disc, so over the disc's bounding
+        square.  |grad . d| <= |grad| r and d^T H d lies between lambda_min r^2 and lambda_max r^2
+        (Gershgorin over H's balls), r = |d| in [0, s]; the worst r is taken in closed form.  Exact for
+        w affine in (x, y) (a prismatic leg's stroke axis) and for |B - a|^2 (3-RFR).
+        """
+        x0, y0, phi0 = (arb(v) for v in centre)
+        S = arb(s)
+        square = (x0 + arb(0, s), y0 + arb(0, s), phi0)
+        at_c = _balls(self.f.leg_coordinates_jacobian(ARB, x0, y0, phi0, *self.params))
+        H = _balls(self.f.leg_coordinates_hessian(ARB, *square, *self.params))
+        out = []
+        for i in range(self.dim):
+            gx, gy = at_c[self.dim + 3 * i], at_c[self.dim + 3 * i + 1]
+            G = arb((ARB.sqr(gx) + ARB.sqr(gy)).sqrt().upper())
+            hxx, hxy, hyy = H[6 * i], H[6 * i + 1], H[6 * i + 3]
+            lam_lo = arb(min((hxx - abs(hxy)).lower(), (hyy - abs(hxy)).lower()))
+            lam_hi = arb(max((hxx + abs(hxy)).upper(), (hyy + abs(hxy)).upper()))
+            w = at_c[i]
+            out.append(arb((w - _worst_rise(G, -lam_lo, S)).lower()).union(
+                arb((w + _worst_rise(G, lam_hi, S)).upper())))
+        return tuple(out)
 
     # the closure in the leg's own coordinates ---------------------------------
     def g_range(self, W, centre, k_lo: float, k_hi: float) -> arb:
@@ -234,6 +262,53 @@ class Enclosure:
         """d(dg/dk)/d(x, y, phi, k) over the box."""
         h = self.hessian
         return tuple(hess(h, j, 3) for j in range(4))
+
+
+def tile_root(centre, half: float) -> Box:
+    """The square tiled: centre +- half in (x, y), rounded outwards, at the centre's orientation."""
+    x0, y0, phi0 = centre
+    lo = tuple(_down(Fraction(c) - Fraction(half)) for c in (x0, y0))
+    hi = tuple(_up(Fraction(c) + Fraction(half)) for c in (x0, y0))
+    return Box((*lo, phi0), (*hi, phi0))
+
+
+def meets_disc(tile: Box, centre, radius: float) -> bool:
+    """The closed tile meets the closed disc (exact rationals)."""
+    d2 = Fraction(0)
+    for a in range(2):
+        c = Fraction(centre[a])
+        gap = max(Fraction(tile.lo[a]) - c, c - Fraction(tile.hi[a]), Fraction(0))
+        d2 += gap * gap
+    return d2 <= Fraction(radius) ** 2
+
+
+def exact_size(pose, centre) -> Fraction:
+    """|pose - centre|^2 in (x, y), exactly."""
+    return sum(((Fraction(p) - Fraction(c)) ** 2 for p, c in zip(pose[:2], centre[:2])), Fraction(0))
+
+
+def _down(q: Fraction) -> float:
+    v = float(q)
+    return v if Fraction(v) <= q else math.nextafter(v, -math.inf)
+
+
+def _up(q: Fraction) -> float:
+    v = float(q)
+    return v if Fraction(v) >= q else math.nextafter(v, math.inf)
+
+
+def _worst_rise(G: arb, A: arb, S: arb) -> arb:
+    """An upper bound on max over r in [0, S] of G r + A r^2 / 2 (G >= 0 and A exact balls)."""
+    at_end = G * S + A * S * S / 2
+    if A < 0:
+        vertex = G / (-A)
+        if vertex < S:
+            return G * G / (-2 * A)
+        if not vertex >= S:       # undecided: a bound for either case
+            return arb(max((G * G / (-2 * A)).upper(), at_end.upper()))
+    elif not A >= 0:
+        return G * S + abs(A) * S * S / 2
+    return at_end
 
 
 @dataclass
@@ -743,6 +818,120 @@ class Kernel:
             g = self.legs[i].gradient(*P, k)
             rows += [self.legs[i].factor * g[1 + j] for j in range(3)]
         return sign(_generated.det3(ARB, *rows))
+
+    # -- a disc through the legs' own coordinates ------------------------------------------------
+    def disc_image(self, i: int, centre, s: float) -> tuple[arb, ...]:
+        """An enclosure of leg i's coordinates over the disc of radius s about the centre (at its phi)."""
+        return self.legs[i].disc_image(centre, s)
+
+    def chain_holds(self, i: int, chain, joins) -> str | None:
+        """Why leg i's chain of posture cells does not carry one root across its leg boxes, or None.
+
+        A chain is posture cells over leg boxes that follow each other along the first coordinate
+        (the others the same in each).  ``joins[n - 1]`` holds link n - 1's root at the end it shares
+        with link n (proven at that leg point) and lies in link n's cell, where that root is then the
+        one root: so the roots make one continuous function of w over the chain's leg boxes, never
+        folding (dg/dk signed) and inside the curvature range.
+        """
+        if not chain or len(joins) != len(chain) - 1:
+            return "a chain needs its links and one join between each two"
+        k_lo, k_hi = self.legs[i].k_range
+        for n, cell in enumerate(chain):
+            if cell.kind != CellKind.POSTURE or cell.over is None or cell.tight is None:
+                return f"link {n}: not a posture cell with a leg box and a hull"
+            if not k_lo <= cell.lo < cell.hi <= k_hi:
+                return f"link {n}: the cell leaves the curvature range"
+            why = self.cell(i, cell)
+            if why:
+                return f"link {n}: {why}"
+            if n:
+                before, join = chain[n - 1], joins[n - 1]
+                if before.over.hi[0] != cell.over.lo[0] or before.over.lo[1:] != cell.over.lo[1:] or \
+                        before.over.hi[1:] != cell.over.hi[1:]:
+                    return f"link {n}: its leg box does not follow the last one's"
+                shared = (cell.over.lo[0], *cell.over.lo[1:])
+                if not (cell.lo <= join[0] <= join[1] <= cell.hi and
+                        self.root_at_leg_point(i, before, join, shared)):
+                    return f"link {n}: the last link's root at their shared end is not proven inside this cell"
+        return None
+
+    def clipped_image(self, i: int, tile: Box, disc) -> tuple[tuple[arb, arb], ...] | None:
+        """Leg i's coordinates over the tile's poses inside the disc (whose image is ``disc``): both enclose them.
+
+        As exact ends (lower, upper) per coordinate: a ball of the intersection would round its radius up.
+        """
+        out = []
+        for v, d in zip(self.image(i, tile), disc):
+            lo, hi = max(v.lower(), d.lower()), min(v.upper(), d.upper())
+            if lo > hi:
+                return None
+            out.append((lo, hi))
+        return tuple(out)
+
+    def chain_hull_holds(self, i: int, chain, clipped, hull) -> bool:
+        """The hull holds the chain's root at every w of ``clipped`` (exact ends, inside the chain's leg boxes):
+        over the part of each link's leg box it meets, g has signs -s and +s at its ends (s the link's)."""
+        (lo, hi), rest = clipped[0], clipped[1:]
+        if lo < chain[0].over.lo[0] or hi > chain[-1].over.hi[0]:
+            return False
+        for (a, b), w_lo, w_hi in zip(rest, chain[0].over.lo[1:], chain[0].over.hi[1:]):
+            if a < w_lo or b > w_hi:
+                return False
+        leg = self.legs[i]
+        others = tuple(a.union(b) for a, b in rest)
+        for c in chain:
+            if c.over.lo[0] > hi or lo > c.over.hi[0]:
+                continue
+            if not c.lo <= hull[0] <= hull[1] <= c.hi:
+                return False
+            part = (max(lo, arb(c.over.lo[0])).union(min(hi, arb(c.over.hi[0]))), *others)
+            centre = tuple(float(v.mid()) for v in part)
+            if leg.sign_at(part, centre, hull[0]) != -c.sign or leg.sign_at(part, centre, hull[1]) != c.sign:
+                return False
+        return True
+
+    def root_at_leg_point(self, i: int, cell, interval, w) -> bool:
+        """The interval (inside the posture cell) holds leg i's root at the exact leg point w."""
+        lo, hi = interval
+        if not cell.lo <= lo <= hi <= cell.hi:
+            return False
+        W = tuple(arb(v) for v in w)
+        leg = self.legs[i]
+        return leg.sign_at(W, tuple(w), lo) == -cell.sign and leg.sign_at(W, tuple(w), hi) == cell.sign
+
+    def disc_tile_sign(self, chains, tile: Box, centre, images, hulls) -> int:
+        """det J's proven sign over the tile's poses inside the disc whose images are ``images``, along the
+        chains' roots, ``hulls[i]`` = (hull, root): leg i's root over those poses and at the reference pose
+        (0: not proven).
+
+        The tile's image is clipped to the disc's (the poses that matter are in both); det J is expanded
+        about the tile's pose nearest the centre (inside the disc: the tile meets it), so every segment
+        the centred forms integrate along stays in the tile and the disc.
+        """
+        if self.pose_only:
+            return self.pose_det_sign(tile)
+        ref = tuple(min(max(c, lo), hi) for c, lo, hi in zip(centre, tile.lo, tile.hi))
+        X = tile.balls()
+        deltas = tuple(x - r for x, r in zip(X, ref))
+        branches = []
+        for i, (chain, disc, proposal) in enumerate(zip(chains, images, hulls)):
+            clipped = self.clipped_image(i, tile, disc)
+            if proposal is None or clipped is None:
+                return 0
+            hull, root = proposal
+            if not self.chain_hull_holds(i, chain, clipped, hull) or not hull[0] <= root[0] <= root[1] <= hull[1]:
+                return 0
+            at_ref = self.legs[i].image_at(ref)
+            here = [c for c in chain if self._inside(at_ref, c.over)]
+            kc = None if not here else self.root_at(i, here[0], root, ref)
+            if kc is None:
+                return 0
+            branches.append(branch(self.legs[i], X, ref, deltas, hull, kc))
+        return sign(det_range(tuple(branches), deltas)[0])
+
+    @staticmethod
+    def _inside(image, W) -> bool:
+        return all(v.lower() >= lo and v.upper() <= hi for v, lo, hi in zip(image, W.lo, W.hi))
 
     def sign_proof(self, proof: SignProof, box: Box | None = None) -> str | None:
         """Why the proof does not prove det J's sign over its box, or None (decided once per proof).

@@ -36,7 +36,7 @@ import math
 from fractions import Fraction
 from pathlib import Path
 
-from pcr_certify.certify.data import PointProof, RootCount, open_cells
+from pcr_certify.certify.data import Cell, CellKind, LegBox, PointProof, RootCount, open_cells
 from pcr_certify.certify.interval import precision
 
 from . import zones
@@ -64,9 +64,29 @@ def _proof_json(p: PointProof) -> dict:
     return {"pose": list(p.pose), "det_J_sign": p.sign, "roots": None if p.roots is None else [list(r) for r in p.roots]}
 
 
+def _cell_json(c) -> dict:
+    return {"lo": c.lo, "hi": c.hi, "sign": c.sign, "tight": None if c.tight is None else list(c.tight),
+            "over": {"lo": list(c.over.lo), "hi": list(c.over.hi)}, "cuts": list(c.cuts)}
+
+
+def _leg_disc_json(d) -> dict | None:
+    if d is None:
+        return None
+    return {"kind": "leg-disc", "radius": d.radius, "half": d.half, "precision": d.precision,
+            "chains": [{"links": [_cell_json(c) for c in chain], "joins": [list(j) for j in joins]}
+                       for chain, joins in zip(d.chains, d.joins)],
+            "tiles": [{"path": path, "det_J_sign": sgn,
+                       "hulls": None if hulls is None else [{"hull": list(h), "root": list(r)} for h, r in hulls]}
+                      for path, sgn, hulls in d.tiles]}
+
+
 def _certificate_json(cert: dict | None):
     if cert is None:
         return None
+    if cert["kind"] == "leg-fold":
+        f = cert["fold"]
+        return {"kind": "leg-fold", "leg": f.leg, "fold": _cell_json(f.fold), "entry": list(f.entry),
+                "free": {"pose": list(f.count.pose), "roots": f.count.count, "cuts": list(f.count.cuts)}}
     if cert["kind"] == "type2":
         return {"kind": "type2", "leaf": cert["leaf"], "postures": cert["postures"],
                 "proofs": [_proof_json(p) for p in cert["proofs"]]}
@@ -90,6 +110,7 @@ def zone_document(run, map_path, map_sha256: str) -> dict:
             "upper_from": z.detail.get("upper_from"),
             "witness": None if z.witness is None else [list(p) for p in z.witness],
             "certificate": _certificate_json(z.certificate),
+            "lower_certificate": _leg_disc_json(z.lower_certificate),
             "detail": {k: v for k, v in z.detail.items() if k != "upper_from"},
             "map": {"path": str(map_path), "sha256": map_sha256},
             "rounds": [{"lower": r.lower, "upper": r.upper, "leaves": r.leaves, "boxes": r.boxes,
@@ -150,15 +171,25 @@ def check_zone(doc: dict, m, where: str = "zone") -> dict:
     proven = {"disc": zones.disc_zone, "orientation": zones.orientation_zone}.get(kind)
     derived = proven(aspect, m.leaves, m.root, centre) if proven else \
         zones.box_zone(aspect, m.leaves, m.root, centre, ratios)
+    legs_disc = None
     if lower > derived.lower:
-        raise ZoneError(where, f"lower bound {lower!r} exceeds what the map proves ({derived.lower!r})")
+        if kind != "disc" or not isinstance(doc.get("lower_certificate"), dict):
+            raise ZoneError(where, f"lower bound {lower!r} exceeds what the map proves ({derived.lower!r})")
+        legs_disc = _check_leg_disc(doc["lower_certificate"], robot, m.root, centre, lower, where)
     if upper is None:
         return {"lower": lower, "upper": None}
     if upper < lower:
         raise ZoneError(where, f"upper bound {upper!r} below the lower bound {lower!r}")
     cert = doc.get("certificate")
+    if isinstance(cert, dict) and cert.get("kind") == "leg-fold":
+        if kind != "disc" or not isinstance(doc.get("lower_certificate"), dict):
+            raise ZoneError(where, "a leg-fold certificate needs the leg-disc certificate of the lower bound")
+        if legs_disc is None:
+            legs_disc = _check_leg_disc(doc["lower_certificate"], robot, m.root, centre, 0.0, where)
+        _check_leg_fold(cert, legs_disc, robot, m.root, centre, upper, where)
+        return {"lower": lower, "upper": upper}
     if not isinstance(cert, dict) or cert.get("kind") not in ("type1", "type2"):
-        raise ZoneError(where, "an upper bound needs a certificate of kind type1 or type2")
+        raise ZoneError(where, "an upper bound needs a certificate of kind type1, type2 or leg-fold")
     by_path = {lf.box.path: n for n, lf in enumerate(m.leaves)}
     n = by_path.get(cert.get("leaf"))
     if n is None:
@@ -216,6 +247,150 @@ def check_zone(doc: dict, m, where: str = "zone") -> dict:
                 if zones.size(kind, pose, centre, ratios) > Fraction(upper):
                     raise ZoneError(where, f"certificate: the pose {list(pose)} lies outside the zone of size {upper!r}")
     return {"lower": lower, "upper": upper}
+
+
+# -- a disc proven through the legs' own coordinates (``certify.legzone``) ---------------------------------
+
+def _num(v, where, key) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise MapError(where, key, f"a finite number, got {v!r}")
+    return float(v)
+
+
+def _pair(v, where, key) -> tuple[float, float]:
+    if not isinstance(v, list) or len(v) != 2:
+        raise MapError(where, key, f"[lo, hi], got {v!r}")
+    return (_num(v[0], where, key), _num(v[1], where, key))
+
+
+def _cell(d, kind, where, key) -> Cell:
+    if not isinstance(d, dict) or not isinstance(d.get("over"), dict):
+        raise MapError(where, key, "a cell {lo, hi, sign, tight, over: {lo, hi}}")
+    over = LegBox(tuple(_num(v, where, key) for v in d["over"].get("lo") or ()),
+                  tuple(_num(v, where, key) for v in d["over"].get("hi") or ()))
+    sgn = d.get("sign")
+    tight = None if d.get("tight") is None else _pair(d["tight"], where, key + ".tight")
+    cuts = d.get("cuts") or []
+    if not isinstance(cuts, list):
+        raise MapError(where, key + ".cuts", "a list of numbers")
+    return Cell(_num(d.get("lo"), where, key), _num(d.get("hi"), where, key), kind,
+                sign=sgn if sgn in (-1, 0, 1) else 0, tight=tight, over=over,
+                cuts=tuple(_num(c, where, key + ".cuts") for c in cuts))
+
+
+def _check_leg_disc(cert: dict, robot, X0, centre, lower: float, where: str):
+    """Re-prove a leg-disc certificate (``certify.legzone``'s lower bound); its parsed chains for the fold."""
+    from pcr_certify.certify.box import SPLIT_RATIO, box_from_path
+    from pcr_certify.certify.kernel import Kernel, meets_disc, tile_root
+
+    if cert.get("kind") != "leg-disc":
+        raise ZoneError(where, "lower_certificate: expected kind leg-disc")
+    radius = _num(cert.get("radius"), where, "lower_certificate.radius")
+    half = _num(cert.get("half"), where, "lower_certificate.half")
+    bits = cert.get("precision")
+    if not isinstance(bits, int) or not 16 <= bits <= 4096:
+        raise MapError(where, "lower_certificate.precision", "a precision in bits")
+    if radius < lower:
+        raise ZoneError(where, f"lower_certificate: its disc ({radius!r}) is smaller than the lower bound {lower!r}")
+    for a in range(2):
+        c = Fraction(centre[a])
+        if c - Fraction(radius) < Fraction(X0.lo[a]) or c + Fraction(radius) > Fraction(X0.hi[a]):
+            raise ZoneError(where, "lower_certificate: the disc is not inside the map's box")
+    if half < radius:
+        raise ZoneError(where, "lower_certificate: the tiled square does not hold the disc")
+    chains_doc = cert.get("chains")
+    if not isinstance(chains_doc, list) or len(chains_doc) != 3:
+        raise MapError(where, "lower_certificate.chains", "three chains")
+    kernel = Kernel(robot, X0, SPLIT_RATIO)
+    chains, joins = [], []
+    with precision(bits):
+        for i, ch in enumerate(chains_doc):
+            key = f"lower_certificate.chains[{i}]"
+            if not isinstance(ch, dict) or not isinstance(ch.get("links"), list) or not isinstance(ch.get("joins"), list):
+                raise MapError(where, key, "{links: [...], joins: [...]}")
+            links = tuple(_cell(c, CellKind.POSTURE, where, key + ".links") for c in ch["links"])
+            js = tuple(_pair(j, where, key + ".joins") for j in ch["joins"])
+            why = kernel.chain_holds(i, links, js)
+            if why:
+                raise ZoneError(where, f"{key}: {why}")
+            w0 = kernel.legs[i].image_at(centre)
+            home = [c for c in links if Kernel._inside(w0, c.over)]
+            if not home or not home[0].lo <= robot.home_curvatures[i] <= home[0].hi:
+                raise ZoneError(where, f"{key}: no link holds the centre with its posture")
+            chains.append(links)
+            joins.append(js)
+        images = [kernel.disc_image(i, centre, radius) for i in range(3)]
+        root = tile_root(centre, half)
+        tiles = cert.get("tiles")
+        if not isinstance(tiles, list) or not tiles:
+            raise MapError(where, "lower_certificate.tiles", "a list of tiles")
+        paths = [t.get("path") if isinstance(t, dict) else None for t in tiles]
+        if any(not isinstance(p, str) or not set(p) <= set("aAbB") for p in paths) or \
+                sum((Fraction(1, 2 ** len(p)) for p in paths), Fraction(0)) != 1 or len(set(paths)) != len(paths) or \
+                any(b.startswith(a) for a in paths for b in paths if a != b):
+            raise ZoneError(where, "lower_certificate: the tiles do not partition the square")
+        for t, path in zip(tiles, paths):
+            tile = box_from_path(root, path, SPLIT_RATIO)
+            want = t.get("det_J_sign")
+            if want == 0:
+                if meets_disc(tile, centre, radius):
+                    raise ZoneError(where, f"lower_certificate: tile {path!r} meets the disc")
+                continue
+            hulls = t.get("hulls")
+            hulls = None if hulls is None else tuple((_pair(h.get("hull"), where, "hull"), _pair(h.get("root"), where, "root"))
+                                                    for h in hulls)
+            if want not in (1, -1) or kernel.disc_tile_sign(tuple(chains), tile, centre, images, hulls) != want:
+                raise ZoneError(where, f"lower_certificate: det J not proven of sign {want!r} on tile {path!r}")
+    return {"chains": chains, "joins": joins, "precision": bits, "kernel": kernel}
+
+
+def _check_leg_fold(cert: dict, legs, robot, X0, centre, upper: float, where: str) -> None:
+    """Re-prove a leg-fold certificate: the upper bound of a disc through the legs (``certify.legzone``)."""
+    from pcr_certify.certify.kernel import Kernel, exact_size
+
+    i = cert.get("leg")
+    if i not in (0, 1, 2):
+        raise MapError(where, "certificate.leg", "0, 1 or 2")
+    if robot.legs[i].stroke_limits is not None or any(leg.stroke_limits is not None for leg in robot.legs):
+        raise ZoneError(where, "certificate: a leg-fold needs a robot without stroke limits")
+    fold = _cell(cert.get("fold"), CellKind.FOLD, where, "certificate.fold")
+    entry = _pair(cert.get("entry"), where, "certificate.entry")
+    free = cert.get("free") or {}
+    pose = _pose(free.get("pose"), where, "certificate.free.pose")
+    cuts = free.get("cuts")
+    if not isinstance(cuts, list):
+        raise MapError(where, "certificate.free.cuts", "a list of numbers")
+    chain = legs["chains"][i]
+    kernel = legs["kernel"]
+    with precision(legs["precision"]):
+        if fold.over.lo[0] == chain[-1].over.hi[0]:
+            last, shared, far_side = chain[-1], fold.over.lo, chain[0].over.lo[0]
+            side = 1
+        elif fold.over.hi[0] == chain[0].over.lo[0]:
+            last, shared, far_side = chain[0], fold.over.hi, chain[-1].over.hi[0]
+            side = -1
+        else:
+            raise ZoneError(where, "certificate: the fold's leg box does not follow the chain's end")
+        if fold.over.lo[1:] != last.over.lo[1:] or fold.over.hi[1:] != last.over.hi[1:]:
+            raise ZoneError(where, "certificate: the fold's leg box is not at the chain's other coordinates")
+        k_lo, k_hi = robot.legs[i].k_range
+        if not k_lo <= fold.lo < fold.hi <= k_hi or kernel.cell(i, fold) is not None:
+            raise ZoneError(where, "certificate: g not proven of strict sign at both ends of the fold cell")
+        if not fold.lo <= entry[0] <= entry[1] <= fold.hi or not kernel.root_at_leg_point(i, last, entry, shared):
+            raise ZoneError(where, "certificate: the chain's root at its end is not proven inside the fold cell")
+        if pose[2] != centre[2] or not all(lo <= v <= hi for v, lo, hi in zip(pose, X0.lo, X0.hi)):
+            raise ZoneError(where, f"certificate: {list(pose)} is not a pose of the box at the centre's orientation")
+        if exact_size(pose, centre) > Fraction(upper) ** 2:
+            raise ZoneError(where, f"certificate: the pose {list(pose)} lies outside the zone of size {upper!r}")
+        if not Kernel._inside(kernel.legs[i].image_at(pose), fold.over):
+            raise ZoneError(where, "certificate: the pose's leg coordinates are not in the fold's leg box")
+        if kernel.count(i, pose, fold.lo, fold.hi, tuple(_num(c, where, "cuts") for c in cuts)) != 0:
+            raise ZoneError(where, f"certificate: the fold cell is not proven root-free at {list(pose)}")
+        # the segment from the centre to the pose stays in the disc of size upper: the chain must hold its
+        # leg coordinates on the side away from the fold
+        reach = kernel.disc_image(i, centre, upper)[0]
+        if (side > 0 and far_side > reach.lower()) or (side < 0 and far_side < reach.upper()):
+            raise ZoneError(where, "certificate: the chain does not cover the disc of the upper size away from the fold")
 
 
 def read_zone_file(path) -> dict:

@@ -48,7 +48,8 @@ from pcr_certify.certify.data import Cell, Leaf, end_sign, open_cells
 
 from .aspect import Aspect, continued_cell
 
-__all__ = ["Zone", "size", "OFF_ZONE", "disc_zone", "box_zone", "orientation_zone", "zone_about", "zones", "fold_walls",
+__all__ = ["Zone", "legs_zone", "size", "OFF_ZONE", "disc_zone", "box_zone", "orientation_zone", "zone_about", "zones",
+           "fold_walls",
            "type2_walls"]
 
 GRID = 5     # candidate witness poses per axis inside a boundary leaf
@@ -63,10 +64,20 @@ class Zone:
     witness: tuple | None = None        # the two poses of opposite det J sign behind ``upper``
     detail: dict = field(default_factory=dict)
     certificate: dict | None = None     # what proves ``upper``, for the zone checker (``regions.zonecheck``)
+    lower_certificate: object = None    # a disc proven through the legs (``certify.legzone.LegDisc``), or None:
+                                        # the map's home aspect proves ``lower``
 
     def as_json(self) -> dict:
         return {"kind": self.kind, "lower": self.lower, "upper": self.upper,
                 "witness": None if self.witness is None else [list(p) for p in self.witness], **self.detail}
+
+
+def legs_zone(disc, fold) -> Zone:
+    """The disc zone proven through the legs' own coordinates (``certify.legzone``): its two certificates."""
+    return Zone("disc", disc.radius, fold.radius, (fold.count.pose,),
+                {"upper_from": "type1", "lower_from": "legs", "fold_leg": fold.leg + 1, "tiles": len(disc.tiles),
+                 "links": [len(c) for c in disc.chains]},
+                {"kind": "leg-fold", "fold": fold}, disc)
 
 
 def _down(q: Fraction) -> float:

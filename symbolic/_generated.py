@@ -28,6 +28,7 @@ class LegFunctions(NamedTuple):
     joint_points: Callable
     leg_coordinates: Callable
     leg_coordinates_jacobian: Callable
+    leg_coordinates_hessian: Callable
     leg_closure: Callable             # g(w.., k) alone: where an enclosure needs no derivative
     leg_closure_gradient: Callable
     leg_closure_hessian: Callable
@@ -210,6 +211,24 @@ def RFR_leg_coordinates_jacobian(m, x, y, phi, ax, ay, bx, by, l):
         -2*t6,
         2*t3,
         2*t2*t6 + 2*t3*(-t4 + t5),
+    )
+
+
+def RFR_leg_coordinates_hessian(m, x, y, phi, ax, ay, bx, by, l):
+    """Second derivatives of each w_i in (x, y, phi): xx xy xphi yy yphi phiphi, coordinate by coordinate."""
+    t0 = m.sin(phi)
+    t1 = m.cos(phi)
+    t2 = bx*t0 + by*t1
+    t3 = bx*t1
+    t4 = by*t0
+    t5 = t3 - t4
+    return (
+        2,
+        0,
+        -2*t2,
+        2,
+        2*t5,
+        2*m.sqr(t2) - 2*t2*(-ay + t2 + y) + 2*m.sqr(t5) + 2*t5*(ax - t3 + t4 - x),
     )
 
 
@@ -608,6 +627,37 @@ def RRF_leg_coordinates_jacobian(m, x, y, phi, ax, ay, bx, by, l, psi, L):
     )
 
 
+def RRF_leg_coordinates_hessian(m, x, y, phi, ax, ay, bx, by, l, psi, L):
+    """Second derivatives of each w_i in (x, y, phi): xx xy xphi yy yphi phiphi, coordinate by coordinate."""
+    t0 = m.sin(phi)
+    t1 = m.cos(psi)
+    t2 = m.sin(psi)
+    t3 = m.cos(phi)
+    t4 = t0*t1 + t2*t3
+    t5 = -t4
+    t6 = t0*t2 - t1*t3
+    t7 = bx*t0 + by*t3
+    t8 = bx*t3
+    t9 = by*t0
+    t10 = t8 - t9
+    t11 = -ay + t7 + y
+    t12 = ax - t8 + t9 - x
+    return (
+        0,
+        0,
+        t5,
+        0,
+        -t6,
+        -t10*t6 - t11*t4 - t12*t6 + t4*t7,
+        0,
+        0,
+        t6,
+        0,
+        t5,
+        -t10*t4 + t11*t6 - t12*t4 - t6*t7,
+    )
+
+
 def RRF_leg_closure(m, w1, w2, k, ax, ay, bx, by, l, psi, L):
     """g(w.., k): the closure in the leg's own coordinates, its value alone."""
     t0 = k*l
@@ -926,6 +976,28 @@ def RFP_leg_coordinates_jacobian(m, x, y, phi, ax, ay, bx, by, l, psi, sigma):
         -t0*t1 - t3*t9,
         t0*t3 - t1*t9,
         -t0*(-t1*t6 - t10 - t11*t3 + t3*t5) - t9*(t1*t11 + t1*t4 - t3*t6 + t8),
+    )
+
+
+def RFP_leg_coordinates_hessian(m, x, y, phi, ax, ay, bx, by, l, psi, sigma):
+    """Second derivatives of each w_i in (x, y, phi): xx xy xphi yy yphi phiphi, coordinate by coordinate."""
+    t0 = m.sin(phi)
+    t1 = m.sin(sigma)
+    t2 = m.cos(phi)
+    t3 = m.cos(sigma)
+    t4 = bx*t0 + by*t2
+    t5 = bx*t2
+    t6 = by*t0
+    t7 = t5 - t6
+    t8 = ax - t5 + t6 - x
+    t9 = -ay + t4 + y
+    return (
+        0,
+        0,
+        t0*t1 - t2*t3,
+        0,
+        -t0*t3 - t1*t2,
+        -t1*(t0*t4 - t0*t9 + t2*t7 + t2*t8) - t3*(t0*t7 + t0*t8 - t2*t4 + t2*t9),
     )
 
 
@@ -1462,6 +1534,37 @@ def RPF_leg_coordinates_jacobian(m, x, y, phi, ax, ay, bx, by, l, psi, sigma):
     )
 
 
+def RPF_leg_coordinates_hessian(m, x, y, phi, ax, ay, bx, by, l, psi, sigma):
+    """Second derivatives of each w_i in (x, y, phi): xx xy xphi yy yphi phiphi, coordinate by coordinate."""
+    t0 = m.sin(phi)
+    t1 = m.cos(psi)
+    t2 = m.sin(psi)
+    t3 = m.cos(phi)
+    t4 = t0*t1 + t2*t3
+    t5 = -t4
+    t6 = t0*t2 - t1*t3
+    t7 = bx*t0 + by*t3
+    t8 = bx*t3
+    t9 = by*t0
+    t10 = t8 - t9
+    t11 = -ay + t7 + y
+    t12 = ax - t8 + t9 - x
+    return (
+        0,
+        0,
+        t5,
+        0,
+        -t6,
+        -t10*t6 - t11*t4 - t12*t6 + t4*t7,
+        0,
+        0,
+        t6,
+        0,
+        t5,
+        -t10*t4 + t11*t6 - t12*t4 - t6*t7,
+    )
+
+
 def RPF_leg_closure(m, w1, w2, k, ax, ay, bx, by, l, psi, sigma):
     """g(w.., k): the closure in the leg's own coordinates, its value alone."""
     t0 = k*l
@@ -1780,6 +1883,20 @@ def PFR_leg_coordinates_jacobian(m, x, y, phi, ax, ay, bx, by, l, psi, sigma):
         -t4,
         t0,
         t0*(-t5 + t6) + t3*t4,
+    )
+
+
+def PFR_leg_coordinates_hessian(m, x, y, phi, ax, ay, bx, by, l, psi, sigma):
+    """Second derivatives of each w_i in (x, y, phi): xx xy xphi yy yphi phiphi, coordinate by coordinate."""
+    t0 = m.sin(phi)
+    t1 = m.cos(phi)
+    return (
+        0,
+        0,
+        0,
+        0,
+        0,
+        -(bx*t0 + by*t1)*m.cos(sigma) + (bx*t1 - by*t0)*m.sin(sigma),
     )
 
 
@@ -2176,6 +2293,26 @@ def PRF_leg_coordinates_jacobian(m, x, y, phi, ax, ay, bx, by, l, psi, sigma):
     )
 
 
+def PRF_leg_coordinates_hessian(m, x, y, phi, ax, ay, bx, by, l, psi, sigma):
+    """Second derivatives of each w_i in (x, y, phi): xx xy xphi yy yphi phiphi, coordinate by coordinate."""
+    t0 = m.sin(phi)
+    t1 = m.cos(phi)
+    return (
+        0,
+        0,
+        0,
+        0,
+        0,
+        -(bx*t0 + by*t1)*m.cos(sigma) + (bx*t1 - by*t0)*m.sin(sigma),
+        0,
+        0,
+        0,
+        0,
+        0,
+        0,
+    )
+
+
 def PRF_leg_closure(m, w1, w2, k, ax, ay, bx, by, l, psi, sigma):
     """g(w.., k): the closure in the leg's own coordinates, its value alone."""
     t0 = k*l
@@ -2552,6 +2689,30 @@ def FRR_leg_coordinates_jacobian(m, x, y, phi, ax, ay, bx, by, l, psi, L):
     )
 
 
+def FRR_leg_coordinates_hessian(m, x, y, phi, ax, ay, bx, by, l, psi, L):
+    """Second derivatives of each w_i in (x, y, phi): xx xy xphi yy yphi phiphi, coordinate by coordinate."""
+    t0 = m.sin(psi)
+    t1 = m.sin(phi)
+    t2 = m.cos(phi)
+    t3 = bx*t1 + by*t2
+    t4 = m.cos(psi)
+    t5 = bx*t2 - by*t1
+    return (
+        0,
+        0,
+        0,
+        0,
+        0,
+        -t0*t3 - t4*t5,
+        0,
+        0,
+        0,
+        0,
+        0,
+        t0*t5 - t3*t4,
+    )
+
+
 def FRR_leg_closure(m, w1, w2, k, ax, ay, bx, by, l, psi, L):
     """g(w.., k): the closure in the leg's own coordinates, its value alone."""
     t0 = k*l
@@ -2871,6 +3032,34 @@ def FRP_leg_coordinates_jacobian(m, x, y, phi, ax, ay, bx, by, l, psi, sigma):
         0,
         0,
         1,
+    )
+
+
+def FRP_leg_coordinates_hessian(m, x, y, phi, ax, ay, bx, by, l, psi, sigma):
+    """Second derivatives of each w_i in (x, y, phi): xx xy xphi yy yphi phiphi, coordinate by coordinate."""
+    t0 = m.sin(phi)
+    t1 = m.sin(sigma)
+    t2 = m.cos(phi)
+    t3 = m.cos(sigma)
+    t4 = bx*t0 + by*t2
+    t5 = bx*t2
+    t6 = by*t0
+    t7 = t5 - t6
+    t8 = ax - t5 + t6 - x
+    t9 = -ay + t4 + y
+    return (
+        0,
+        0,
+        t0*t1 - t2*t3,
+        0,
+        -t0*t3 - t1*t2,
+        -t1*(t0*t4 - t0*t9 + t2*t7 + t2*t8) - t3*(t0*t7 + t0*t8 - t2*t4 + t2*t9),
+        0,
+        0,
+        0,
+        0,
+        0,
+        0,
     )
 
 
@@ -3261,6 +3450,30 @@ def FPR_leg_coordinates_jacobian(m, x, y, phi, ax, ay, bx, by, l, psi, sigma):
     )
 
 
+def FPR_leg_coordinates_hessian(m, x, y, phi, ax, ay, bx, by, l, psi, sigma):
+    """Second derivatives of each w_i in (x, y, phi): xx xy xphi yy yphi phiphi, coordinate by coordinate."""
+    t0 = m.sin(psi)
+    t1 = m.sin(phi)
+    t2 = m.cos(phi)
+    t3 = bx*t1 + by*t2
+    t4 = m.cos(psi)
+    t5 = bx*t2 - by*t1
+    return (
+        0,
+        0,
+        0,
+        0,
+        0,
+        -t0*t3 - t4*t5,
+        0,
+        0,
+        0,
+        0,
+        0,
+        t0*t5 - t3*t4,
+    )
+
+
 def FPR_leg_closure(m, w1, w2, k, ax, ay, bx, by, l, psi, sigma):
     """g(w.., k): the closure in the leg's own coordinates, its value alone."""
     t0 = k*l
@@ -3372,13 +3585,13 @@ def FPR_stroke_gradient(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
 
 
 LEGS = {
-    'RFR': LegFunctions(word='RFR', factor=RFR_FACTOR, row_uses_k=RFR_ROW_USES_K, leg_dim=RFR_LEG_DIM, leg_parameters=RFR_LEG_PARAMETERS, closure=RFR_closure, closure_gradient=RFR_closure_gradient, closure_hessian=RFR_closure_hessian, row_entry=RFR_row_entry, row=RFR_row, row_jacobian=RFR_row_jacobian, joint_points=RFR_joint_points, leg_coordinates=RFR_leg_coordinates, leg_coordinates_jacobian=RFR_leg_coordinates_jacobian, leg_closure=RFR_leg_closure, leg_closure_gradient=RFR_leg_closure_gradient, leg_closure_hessian=RFR_leg_closure_hessian, stroke_gradient=None, det_mean_value=RFR_det_mean_value),
-    'RRF': LegFunctions(word='RRF', factor=RRF_FACTOR, row_uses_k=RRF_ROW_USES_K, leg_dim=RRF_LEG_DIM, leg_parameters=RRF_LEG_PARAMETERS, closure=RRF_closure, closure_gradient=RRF_closure_gradient, closure_hessian=RRF_closure_hessian, row_entry=RRF_row_entry, row=RRF_row, row_jacobian=RRF_row_jacobian, joint_points=RRF_joint_points, leg_coordinates=RRF_leg_coordinates, leg_coordinates_jacobian=RRF_leg_coordinates_jacobian, leg_closure=RRF_leg_closure, leg_closure_gradient=RRF_leg_closure_gradient, leg_closure_hessian=RRF_leg_closure_hessian, stroke_gradient=None, det_mean_value=None),
-    'RFP': LegFunctions(word='RFP', factor=RFP_FACTOR, row_uses_k=RFP_ROW_USES_K, leg_dim=RFP_LEG_DIM, leg_parameters=RFP_LEG_PARAMETERS, closure=RFP_closure, closure_gradient=RFP_closure_gradient, closure_hessian=RFP_closure_hessian, row_entry=RFP_row_entry, row=RFP_row, row_jacobian=RFP_row_jacobian, joint_points=RFP_joint_points, leg_coordinates=RFP_leg_coordinates, leg_coordinates_jacobian=RFP_leg_coordinates_jacobian, leg_closure=RFP_leg_closure, leg_closure_gradient=RFP_leg_closure_gradient, leg_closure_hessian=RFP_leg_closure_hessian, stroke_gradient=RFP_stroke_gradient, det_mean_value=RFP_det_mean_value),
-    'RPF': LegFunctions(word='RPF', factor=RPF_FACTOR, row_uses_k=RPF_ROW_USES_K, leg_dim=RPF_LEG_DIM, leg_parameters=RPF_LEG_PARAMETERS, closure=RPF_closure, closure_gradient=RPF_closure_gradient, closure_hessian=RPF_closure_hessian, row_entry=RPF_row_entry, row=RPF_row, row_jacobian=RPF_row_jacobian, joint_points=RPF_joint_points, leg_coordinates=RPF_leg_coordinates, leg_coordinates_jacobian=RPF_leg_coordinates_jacobian, leg_closure=RPF_leg_closure, leg_closure_gradient=RPF_leg_closure_gradient, leg_closure_hessian=RPF_leg_closure_hessian, stroke_gradient=RPF_stroke_gradient, det_mean_value=None),
-    'PFR': LegFunctions(word='PFR', factor=PFR_FACTOR, row_uses_k=PFR_ROW_USES_K, leg_dim=PFR_LEG_DIM, leg_parameters=PFR_LEG_PARAMETERS, closure=PFR_closure, closure_gradient=PFR_closure_gradient, closure_hessian=PFR_closure_hessian, row_entry=PFR_row_entry, row=PFR_row, row_jacobian=PFR_row_jacobian, joint_points=PFR_joint_points, leg_coordinates=PFR_leg_coordinates, leg_coordinates_jacobian=PFR_leg_coordinates_jacobian, leg_closure=PFR_leg_closure, leg_closure_gradient=PFR_leg_closure_gradient, leg_closure_hessian=PFR_leg_closure_hessian, stroke_gradient=PFR_stroke_gradient, det_mean_value=PFR_det_mean_value),
-    'PRF': LegFunctions(word='PRF', factor=PRF_FACTOR, row_uses_k=PRF_ROW_USES_K, leg_dim=PRF_LEG_DIM, leg_parameters=PRF_LEG_PARAMETERS, closure=PRF_closure, closure_gradient=PRF_closure_gradient, closure_hessian=PRF_closure_hessian, row_entry=PRF_row_entry, row=PRF_row, row_jacobian=PRF_row_jacobian, joint_points=PRF_joint_points, leg_coordinates=PRF_leg_coordinates, leg_coordinates_jacobian=PRF_leg_coordinates_jacobian, leg_closure=PRF_leg_closure, leg_closure_gradient=PRF_leg_closure_gradient, leg_closure_hessian=PRF_leg_closure_hessian, stroke_gradient=PRF_stroke_gradient, det_mean_value=None),
-    'FRR': LegFunctions(word='FRR', factor=FRR_FACTOR, row_uses_k=FRR_ROW_USES_K, leg_dim=FRR_LEG_DIM, leg_parameters=FRR_LEG_PARAMETERS, closure=FRR_closure, closure_gradient=FRR_closure_gradient, closure_hessian=FRR_closure_hessian, row_entry=FRR_row_entry, row=FRR_row, row_jacobian=FRR_row_jacobian, joint_points=FRR_joint_points, leg_coordinates=FRR_leg_coordinates, leg_coordinates_jacobian=FRR_leg_coordinates_jacobian, leg_closure=FRR_leg_closure, leg_closure_gradient=FRR_leg_closure_gradient, leg_closure_hessian=FRR_leg_closure_hessian, stroke_gradient=None, det_mean_value=None),
-    'FRP': LegFunctions(word='FRP', factor=FRP_FACTOR, row_uses_k=FRP_ROW_USES_K, leg_dim=FRP_LEG_DIM, leg_parameters=FRP_LEG_PARAMETERS, closure=FRP_closure, closure_gradient=FRP_closure_gradient, closure_hessian=FRP_closure_hessian, row_entry=FRP_row_entry, row=FRP_row, row_jacobian=FRP_row_jacobian, joint_points=FRP_joint_points, leg_coordinates=FRP_leg_coordinates, leg_coordinates_jacobian=FRP_leg_coordinates_jacobian, leg_closure=FRP_leg_closure, leg_closure_gradient=FRP_leg_closure_gradient, leg_closure_hessian=FRP_leg_closure_hessian, stroke_gradient=FRP_stroke_gradient, det_mean_value=None),
-    'FPR': LegFunctions(word='FPR', factor=FPR_FACTOR, row_uses_k=FPR_ROW_USES_K, leg_dim=FPR_LEG_DIM, leg_parameters=FPR_LEG_PARAMETERS, closure=FPR_closure, closure_gradient=FPR_closure_gradient, closure_hessian=FPR_closure_hessian, row_entry=FPR_row_entry, row=FPR_row, row_jacobian=FPR_row_jacobian, joint_points=FPR_joint_points, leg_coordinates=FPR_leg_coordinates, leg_coordinates_jacobian=FPR_leg_coordinates_jacobian, leg_closure=FPR_leg_closure, leg_closure_gradient=FPR_leg_closure_gradient, leg_closure_hessian=FPR_leg_closure_hessian, stroke_gradient=FPR_stroke_gradient, det_mean_value=None),
+    'RFR': LegFunctions(word='RFR', factor=RFR_FACTOR, row_uses_k=RFR_ROW_USES_K, leg_dim=RFR_LEG_DIM, leg_parameters=RFR_LEG_PARAMETERS, closure=RFR_closure, closure_gradient=RFR_closure_gradient, closure_hessian=RFR_closure_hessian, row_entry=RFR_row_entry, row=RFR_row, row_jacobian=RFR_row_jacobian, joint_points=RFR_joint_points, leg_coordinates=RFR_leg_coordinates, leg_coordinates_jacobian=RFR_leg_coordinates_jacobian, leg_coordinates_hessian=RFR_leg_coordinates_hessian, leg_closure=RFR_leg_closure, leg_closure_gradient=RFR_leg_closure_gradient, leg_closure_hessian=RFR_leg_closure_hessian, stroke_gradient=None, det_mean_value=RFR_det_mean_value),
+    'RRF': LegFunctions(word='RRF', factor=RRF_FACTOR, row_uses_k=RRF_ROW_USES_K, leg_dim=RRF_LEG_DIM, leg_parameters=RRF_LEG_PARAMETERS, closure=RRF_closure, closure_gradient=RRF_closure_gradient, closure_hessian=RRF_closure_hessian, row_entry=RRF_row_entry, row=RRF_row, row_jacobian=RRF_row_jacobian, joint_points=RRF_joint_points, leg_coordinates=RRF_leg_coordinates, leg_coordinates_jacobian=RRF_leg_coordinates_jacobian, leg_coordinates_hessian=RRF_leg_coordinates_hessian, leg_closure=RRF_leg_closure, leg_closure_gradient=RRF_leg_closure_gradient, leg_closure_hessian=RRF_leg_closure_hessian, stroke_gradient=None, det_mean_value=None),
+    'RFP': LegFunctions(word='RFP', factor=RFP_FACTOR, row_uses_k=RFP_ROW_USES_K, leg_dim=RFP_LEG_DIM, leg_parameters=RFP_LEG_PARAMETERS, closure=RFP_closure, closure_gradient=RFP_closure_gradient, closure_hessian=RFP_closure_hessian, row_entry=RFP_row_entry, row=RFP_row, row_jacobian=RFP_row_jacobian, joint_points=RFP_joint_points, leg_coordinates=RFP_leg_coordinates, leg_coordinates_jacobian=RFP_leg_coordinates_jacobian, leg_coordinates_hessian=RFP_leg_coordinates_hessian, leg_closure=RFP_leg_closure, leg_closure_gradient=RFP_leg_closure_gradient, leg_closure_hessian=RFP_leg_closure_hessian, stroke_gradient=RFP_stroke_gradient, det_mean_value=RFP_det_mean_value),
+    'RPF': LegFunctions(word='RPF', factor=RPF_FACTOR, row_uses_k=RPF_ROW_USES_K, leg_dim=RPF_LEG_DIM, leg_parameters=RPF_LEG_PARAMETERS, closure=RPF_closure, closure_gradient=RPF_closure_gradient, closure_hessian=RPF_closure_hessian, row_entry=RPF_row_entry, row=RPF_row, row_jacobian=RPF_row_jacobian, joint_points=RPF_joint_points, leg_coordinates=RPF_leg_coordinates, leg_coordinates_jacobian=RPF_leg_coordinates_jacobian, leg_coordinates_hessian=RPF_leg_coordinates_hessian, leg_closure=RPF_leg_closure, leg_closure_gradient=RPF_leg_closure_gradient, leg_closure_hessian=RPF_leg_closure_hessian, stroke_gradient=RPF_stroke_gradient, det_mean_value=None),
+    'PFR': LegFunctions(word='PFR', factor=PFR_FACTOR, row_uses_k=PFR_ROW_USES_K, leg_dim=PFR_LEG_DIM, leg_parameters=PFR_LEG_PARAMETERS, closure=PFR_closure, closure_gradient=PFR_closure_gradient, closure_hessian=PFR_closure_hessian, row_entry=PFR_row_entry, row=PFR_row, row_jacobian=PFR_row_jacobian, joint_points=PFR_joint_points, leg_coordinates=PFR_leg_coordinates, leg_coordinates_jacobian=PFR_leg_coordinates_jacobian, leg_coordinates_hessian=PFR_leg_coordinates_hessian, leg_closure=PFR_leg_closure, leg_closure_gradient=PFR_leg_closure_gradient, leg_closure_hessian=PFR_leg_closure_hessian, stroke_gradient=PFR_stroke_gradient, det_mean_value=PFR_det_mean_value),
+    'PRF': LegFunctions(word='PRF', factor=PRF_FACTOR, row_uses_k=PRF_ROW_USES_K, leg_dim=PRF_LEG_DIM, leg_parameters=PRF_LEG_PARAMETERS, closure=PRF_closure, closure_gradient=PRF_closure_gradient, closure_hessian=PRF_closure_hessian, row_entry=PRF_row_entry, row=PRF_row, row_jacobian=PRF_row_jacobian, joint_points=PRF_joint_points, leg_coordinates=PRF_leg_coordinates, leg_coordinates_jacobian=PRF_leg_coordinates_jacobian, leg_coordinates_hessian=PRF_leg_coordinates_hessian, leg_closure=PRF_leg_closure, leg_closure_gradient=PRF_leg_closure_gradient, leg_closure_hessian=PRF_leg_closure_hessian, stroke_gradient=PRF_stroke_gradient, det_mean_value=None),
+    'FRR': LegFunctions(word='FRR', factor=FRR_FACTOR, row_uses_k=FRR_ROW_USES_K, leg_dim=FRR_LEG_DIM, leg_parameters=FRR_LEG_PARAMETERS, closure=FRR_closure, closure_gradient=FRR_closure_gradient, closure_hessian=FRR_closure_hessian, row_entry=FRR_row_entry, row=FRR_row, row_jacobian=FRR_row_jacobian, joint_points=FRR_joint_points, leg_coordinates=FRR_leg_coordinates, leg_coordinates_jacobian=FRR_leg_coordinates_jacobian, leg_coordinates_hessian=FRR_leg_coordinates_hessian, leg_closure=FRR_leg_closure, leg_closure_gradient=FRR_leg_closure_gradient, leg_closure_hessian=FRR_leg_closure_hessian, stroke_gradient=None, det_mean_value=None),
+    'FRP': LegFunctions(word='FRP', factor=FRP_FACTOR, row_uses_k=FRP_ROW_USES_K, leg_dim=FRP_LEG_DIM, leg_parameters=FRP_LEG_PARAMETERS, closure=FRP_closure, closure_gradient=FRP_closure_gradient, closure_hessian=FRP_closure_hessian, row_entry=FRP_row_entry, row=FRP_row, row_jacobian=FRP_row_jacobian, joint_points=FRP_joint_points, leg_coordinates=FRP_leg_coordinates, leg_coordinates_jacobian=FRP_leg_coordinates_jacobian, leg_coordinates_hessian=FRP_leg_coordinates_hessian, leg_closure=FRP_leg_closure, leg_closure_gradient=FRP_leg_closure_gradient, leg_closure_hessian=FRP_leg_closure_hessian, stroke_gradient=FRP_stroke_gradient, det_mean_value=None),
+    'FPR': LegFunctions(word='FPR', factor=FPR_FACTOR, row_uses_k=FPR_ROW_USES_K, leg_dim=FPR_LEG_DIM, leg_parameters=FPR_LEG_PARAMETERS, closure=FPR_closure, closure_gradient=FPR_closure_gradient, closure_hessian=FPR_closure_hessian, row_entry=FPR_row_entry, row=FPR_row, row_jacobian=FPR_row_jacobian, joint_points=FPR_joint_points, leg_coordinates=FPR_leg_coordinates, leg_coordinates_jacobian=FPR_leg_coordinates_jacobian, leg_coordinates_hessian=FPR_leg_coordinates_hessian, leg_closure=FPR_leg_closure, leg_closure_gradient=FPR_leg_closure_gradient, leg_closure_hessian=FPR_leg_closure_hessian, stroke_gradient=FPR_stroke_gradient, det_mean_value=None),
 }

@@ -205,6 +205,10 @@ def leg_coordinate_functions(word: str) -> list[str]:
         _function_source(f"{word}_leg_coordinates_jacobian", [*POSE, *params],
                          [*w, *(sp.diff(e, v) for e in w for v in POSE)],
                          "(w.., then dw_i/dx, dw_i/dy, dw_i/dphi for each coordinate i)."),
+        _function_source(f"{word}_leg_coordinates_hessian", [*POSE, *params],
+                         [sp.diff(e, POSE[a], POSE[b]) for e in w for a in range(3) for b in range(a, 3)],
+                         "Second derivatives of each w_i in (x, y, phi): xx xy xphi yy yphi phiphi, coordinate by "
+                         "coordinate."),
         _function_source(f"{word}_leg_closure", [*variables, *params], [g],
                          "g(w.., k): the closure in the leg's own coordinates, its value alone."),
         _function_source(f"{word}_leg_closure_gradient", [*variables, *params], [g, *(sp.diff(g, v) for v in variables)],
@@ -217,8 +221,8 @@ def leg_coordinate_functions(word: str) -> list[str]:
 def leg_table(words) -> str:
     """The typed table of every design's generated functions: one lookup, not getattr by name."""
     names = ("closure", "closure_gradient", "closure_hessian", "row_entry", "row", "row_jacobian",
-             "joint_points", "leg_coordinates", "leg_coordinates_jacobian", "leg_closure", "leg_closure_gradient",
-             "leg_closure_hessian")
+             "joint_points", "leg_coordinates", "leg_coordinates_jacobian", "leg_coordinates_hessian", "leg_closure",
+             "leg_closure_gradient", "leg_closure_hessian")
     lines = ["LEGS = {"]
     for word in words:
         model = leg_model(word)
@@ -249,6 +253,7 @@ TABLE_CLASS = '''class LegFunctions(NamedTuple):
     joint_points: Callable
     leg_coordinates: Callable
     leg_coordinates_jacobian: Callable
+    leg_coordinates_hessian: Callable
     leg_closure: Callable             # g(w.., k) alone: where an enclosure needs no derivative
     leg_closure_gradient: Callable
     leg_closure_hessian: Callable

@@ -1,0 +1,398 @@
+"""A disc zone proven through the legs' own coordinates: no pose boxes along the wall.
+
+A leg sees the pose only through its own coordinates w; on the disc of
+radius s about the centre (at the centre's orientation) the designs with one
+such coordinate that moves with (x, y) (3-RFR, 3-RFP, 3-PFR, 3-PRF: |B - a|^2
+or a stroke along the prismatic axis, the other coordinate phi) see the disc
+as one interval of it, enclosed exactly enough by ``Kernel.disc_image``.  So:
+
+* **lower bound**: each leg's postures over that interval are a *chain* of
+  posture cells over consecutive leg boxes (``Kernel.chain_holds``), the
+  first holding the centre's posture: no leg folds anywhere on the disc and
+  each root is one continuous function of the pose; det J is then proven of
+  one sign on a quadtree of tiles covering the disc, each tile's roots the
+  chain's hull over the part of its image inside the disc's
+  (``Kernel.disc_tile_sign``).  The disc's edge near a fold needs no small
+  pose boxes at all: only the chain's leg boxes shrink towards the fold, and
+  they are intervals.
+* **upper bound**: past the end of the chain of the leg whose fold is
+  nearest, a leg box where the curvature cell holding the chain's root has g
+  of one strict sign at both ends (the root cannot leave it there), and a
+  pose of the disc, within X0, whose w lies in that leg box and where the
+  cell holds no root.  Along the segment from the centre to that pose w runs
+  from the chain's start to that leg box, so the posture continued along it
+  must end first: at a fold (a type I singular pose) or at an earlier
+  singularity of any kind, inside the disc of that pose's size.
+
+Floats only steer (where the folds are, how long a leg box to try, which
+pose to take as the witness); every claim is an Arb proof the checker
+(``regions.zonecheck``) repeats from the certificate.  Robots with stroke
+limits are not handled here (a stroke limit could end the posture before the
+fold, and that is not a singular pose): the map search does them.
+"""
+
+from __future__ import annotations
+
+import math
+from fractions import Fraction
+
+import numpy as np
+from flint import arb
+from pcr_certify.symbolic.numeric import SCALAR
+
+from .box import SPLIT_RATIO, Box
+from .data import Cell, CellKind, LegBox, LegDisc, LegFold
+from .interval import lower, precision, upper
+from .kernel import Kernel, _up, exact_size, meets_disc, tile_root
+from .legs import LegCertifier, WBox
+
+__all__ = ["disc_through_legs", "eligible"]
+
+MAX_LINKS = 400          # leg boxes per chain before the search gives up
+MAX_TILE_DEPTH = 24      # cuts of the disc's square before a tile is given up
+MAX_TILES = 20_000
+
+
+def eligible(robot) -> bool:
+    """The legs see a disc through one coordinate each (the others fixed by phi), and no stroke is limited."""
+    from pcr_certify.symbolic._generated import LEGS
+
+    for leg in robot.legs:
+        if leg.stroke_limits is not None:
+            return False
+        fns = LEGS[leg.word]
+        jac = fns.leg_coordinates_jacobian(SCALAR, *robot.home_pose, *leg.parameters())
+        for j in range(1, fns.leg_dim):
+            if jac[fns.leg_dim + 3 * j] != 0 or jac[fns.leg_dim + 3 * j + 1] != 0:
+                return False
+    return True
+
+
+class _LegSteer:
+    """One leg in floats along its first coordinate (the others fixed): where its root folds."""
+
+    def __init__(self, leg, certifier: LegCertifier, fixed: tuple[float, ...]):
+        from pcr_certify.symbolic._generated import LEGS
+
+        self.f = LEGS[leg.word].leg_closure_gradient
+        self.params = leg.parameters()
+        self.fixed = fixed
+        self.certifier = certifier
+
+    def _g(self, u: float, k: float):
+        v = self.f(SCALAR, u, *self.fixed, k, *self.params)
+        return float(v[0]), float(v[1]), float(v[-1])
+
+    def _newton(self, u: float, k: float, sign_k: int) -> float | None:
+        for _ in range(30):
+            g, _, gk = self._g(u, k)
+            if gk == 0 or (gk > 0) != (sign_k > 0):
+                return None
+            step = g / gk
+            k -= step
+            if abs(step) <= 1e-15 * max(1.0, abs(k)):
+                g, _, gk = self._g(u, k)
+                return k if gk != 0 and (gk > 0) == (sign_k > 0) else None
+        return None
+
+    def fold(self, u0: float, k0: float, sign_k: int, direction: int, u_far: float) -> float | None:
+        """The first coordinate where the root through (u0, k0) folds going towards u_far; None if it does not."""
+        span = abs(u_far - u0)
+        h = span / 256
+        u, k = u0, k0
+        while h > 1e-15 * max(1.0, abs(u)):
+            if (u_far - u) * direction <= 0:
+                return None
+            u1 = u + direction * h
+            _, gu, gk = self._g(u, k)
+            k1 = self._newton(u1, k - gu / gk * (u1 - u), sign_k)
+            if k1 is None:
+                h /= 2
+                continue
+            u, k = u1, k1
+            h *= 1.5
+        return u
+
+
+def disc_through_legs(robot, centre, curvatures, cap: float, X0: Box, tol: float, bits: int = 53):
+    """(LegDisc, LegFold) bracketing the disc zone to ``tol``, or None where this route does not reach it."""
+    if not eligible(robot):
+        return None
+    with precision(bits):
+        return _Search(robot, centre, curvatures, cap, X0, tol, bits).run()
+
+
+class _Search:
+    def __init__(self, robot, centre, curvatures, cap, X0, tol, bits):
+        self.robot, self.centre, self.curvatures = robot, tuple(centre), tuple(curvatures)
+        self.cap, self.X0, self.tol, self.bits = cap, X0, tol, bits
+        self.kernel = Kernel(robot, X0, SPLIT_RATIO)
+        self.certifiers = [LegCertifier(leg, enc=self.kernel.legs[i]) for i, leg in enumerate(robot.legs)]
+
+    # -- steering ------------------------------------------------------------------------------
+    def _image(self, i: int, s: float):
+        return self.kernel.disc_image(i, self.centre, s)
+
+    def _radius_at(self, i: int, side: int, u: float, s_max: float) -> float:
+        """The disc radius at which leg i's image reaches u on the side (+1: its upper end), by bisection."""
+        lo, hi = 0.0, s_max
+        for _ in range(80):
+            mid = (lo + hi) / 2
+            end = self._image(i, mid)[0]
+            reach = float(end.upper()) if side > 0 else float(end.lower())
+            if (reach - u) * side >= 0:
+                hi = mid
+            else:
+                lo = mid
+        return hi
+
+    def _home_cell(self, i: int, W: LegBox, cells) -> Cell | None:
+        k = self.curvatures[i]
+        return next((c for c in cells if c.kind == CellKind.POSTURE and c.lo <= k <= c.hi), None)
+
+    def run(self):
+        far = self.cap * (1 + 2 * self.tol) * 1.001
+        folds = []     # (radius, leg, side, u*)
+        starts = []
+        for i, cert in enumerate(self.certifiers):
+            w0 = self.kernel.legs[i].image_at(self.centre)
+            u0 = float(w0[0].mid())
+            fixed = tuple(float(v.mid()) for v in w0[1:])
+            start = self._start(i, u0, fixed)
+            if start is None:
+                return None
+            starts.append((u0, fixed, start))
+            steer = _LegSteer(self.robot.legs[i], cert, fixed)
+            k0 = self.curvatures[i]
+            for side in (1, -1):
+                end = self._image(i, far)[0]
+                u_far = float(end.upper()) if side > 0 else float(end.lower())
+                u_star = steer.fold(u0, k0, start.sign, side, u_far)
+                if u_star is not None:
+                    folds.append((self._radius_at(i, side, u_star, far), i, side, u_star))
+        if not folds:
+            return None
+        s_fold, leg, side, u_star = min(folds)
+        if s_fold > far / 1.001:
+            return None
+        s_lo = min(self.cap, s_fold / (1 + self.tol / 4))
+        s_far = s_fold * (1 + self.tol / 4)
+        chains = []
+        for i, (_, fixed, start) in enumerate(starts):
+            need = self._image(i, s_lo)[0]
+            need_lo, need_hi = lower(need), upper(need)      # doubles outside the exact ends
+            if i == leg:       # the fold's leg: the other side as far as the witness's disc reaches
+                other = self._image(i, s_far)[0]
+                need_lo, need_hi = (lower(other), need_hi) if side > 0 else (need_lo, upper(other))
+            chain = self._chain(i, fixed, start, need_lo, need_hi)
+            if chain is None:
+                return None
+            chains.append(chain)
+        fold = self._fold(leg, side, chains[leg][0], starts[leg][1], u_star, s_fold)
+        if fold is None:
+            return None
+        disc = self._tiles(chains, s_lo)
+        if disc is None:
+            return None
+        if fold.radius / s_lo - 1 > self.tol:
+            return None
+        return disc, fold
+
+    # -- the chains ----------------------------------------------------------------------------
+    def _box(self, a: float, b: float, fixed) -> LegBox:
+        return LegBox((a, *fixed), (b, *fixed))
+
+    def _start(self, i: int, u0: float, fixed) -> Cell | None:
+        h = max(abs(u0), 1e-3) * 2.0**-12
+        for _ in range(20):
+            W = self._box(u0 - h, u0 + h, fixed)
+            cells = self.certifiers[i].cells(W)
+            found = self._home_cell(i, W, cells)
+            if found is not None and self.kernel.chain_holds(i, (found,), ()) is None:
+                return found
+            h /= 4
+        return None
+
+    def _next(self, i: int, a: float, b: float, fixed, after: Cell):
+        """(join, cell): the root of ``after`` at the leg point a, and the posture cell over the leg box between
+        a and b holding it; None if not proven."""
+        join = self._entry(i, after, (a, *fixed))
+        if join is None:
+            return None
+        W = self._box(min(a, b), max(a, b), fixed)
+        cells = self.certifiers[i].cells(W)
+        for attempt in range(2):
+            for c in cells:
+                if c.kind == CellKind.POSTURE and c.lo <= join[0] and join[1] <= c.hi:
+                    return join, c
+            if attempt == 0:
+                cells = self.certifiers[i].refine(W, cells)
+        return None
+
+    def _chain(self, i: int, fixed, start: Cell, need_lo: float, need_hi: float):
+        """(links, joins) from ``start`` out to [need_lo, need_hi], in increasing w; None if not proven."""
+        right, left = [(None, start)], [(None, start)]
+        for side, out, target in ((1, right, need_hi), (-1, left, need_lo)):
+            h = (start.over.hi[0] - start.over.lo[0]) * 4
+            while (target - (out[-1][1].over.hi[0] if side > 0 else out[-1][1].over.lo[0])) * side > 0:
+                if len(right) + len(left) > MAX_LINKS:
+                    return None
+                a = out[-1][1].over.hi[0] if side > 0 else out[-1][1].over.lo[0]
+                b = a + side * h
+                if (b - target) * side > 0:
+                    b = target
+                got = self._next(i, a, b, fixed, out[-1][1])
+                if got is None:
+                    h /= 2
+                    if h < 1e-15 * max(1.0, abs(a)):
+                        return None
+                    continue
+                out.append(got)
+                h *= 2
+        links = [c for _, c in reversed(left[1:])] + [c for _, c in right]
+        # a join is proven at the end its link shares with the one after it: on the left that is the
+        # later link's own start, so the left side's roots are taken again from the lower side
+        joins = []
+        for n in range(1, len(links)):
+            join = self._entry(i, links[n - 1], (links[n].over.lo[0], *fixed))
+            if join is None or not links[n].lo <= join[0] <= join[1] <= links[n].hi:
+                return None
+            joins.append(join)
+        chain = (tuple(links), tuple(joins))
+        return chain if self.kernel.chain_holds(i, *chain) is None else None
+
+    # -- the fold past the chain ----------------------------------------------------------------
+    def _fold(self, i: int, side: int, chain, fixed, u_star: float, s_fold: float) -> LegFold | None:
+        last = chain[-1] if side > 0 else chain[0]
+        a = last.over.hi[0] if side > 0 else last.over.lo[0]
+        gap = abs(u_star - a)
+        for scale in (1.0, 0.5, 0.25, 2.0):
+            b = u_star + side * gap * scale
+            W = self._box(min(a, b), max(a, b), fixed)
+            cert = self.certifiers[i]
+            cells = cert.refine(W, cert.cells(W))
+            entry = self._entry(i, last, (a, *fixed))
+            cell = None if entry is None else _between_free(cells, entry)
+            if cell is None:
+                continue
+            fold = Cell(cell[0], cell[1], CellKind.FOLD, over=W)
+            if self.kernel.cell(i, fold) is not None:
+                continue
+            pose = self._witness(i, side, (u_star + b) / 2, s_fold)
+            if pose is None:
+                continue
+            image = self.kernel.legs[i].image_at(pose)
+            if not Kernel._inside(image, W):
+                continue
+            count = cert.count_at(pose, fold.lo, fold.hi)
+            if count is None or count.count != 0:
+                continue
+            return LegFold(_up(_sqrt_up(exact_size(pose, self.centre))), i, fold, entry, count)
+        return None
+
+    def _entry(self, i: int, cell: Cell, w) -> tuple[float, float] | None:
+        """A tight interval holding the cell's root at the leg point w (Arb-proven signs at its ends)."""
+        r = self.certifiers[i]._float_root_w(w, cell.lo, cell.hi)
+        for delta in (1e-13, 1e-10, 1e-7, 1e-4):
+            d = delta * max(1.0, abs(r))
+            got = (max(cell.lo, r - d), min(cell.hi, r + d))
+            if self.kernel.root_at_leg_point(i, cell, got, w):
+                return got
+        return None
+
+    def _witness(self, i: int, side: int, u_target: float, s_fold: float):
+        """A pose of X0 at the centre's orientation whose w is u_target, near the disc's edge (floats)."""
+        x0, y0, phi0 = self.centre
+        enc = self.kernel.legs[i]
+        angles = np.linspace(0.0, 2 * math.pi, 721)[:-1]
+
+        def u_at(p):
+            return float(enc.image_at(p)[0].mid())
+
+        best = max(angles, key=lambda t: side * u_at((x0 + s_fold * math.cos(t), y0 + s_fold * math.sin(t), phi0)))
+        d = (math.cos(best), math.sin(best))
+        lo, hi = 0.0, 2 * s_fold
+        for _ in range(80):
+            mid = (lo + hi) / 2
+            if (u_at((x0 + mid * d[0], y0 + mid * d[1], phi0)) - u_target) * side >= 0:
+                hi = mid
+            else:
+                lo = mid
+        pose = (x0 + hi * d[0], y0 + hi * d[1], phi0)
+        return pose if self.X0.contains(pose) else None
+
+    # -- det J over the disc ----------------------------------------------------------------------
+    def _hulls(self, chains, tile: Box, images):
+        """Per leg, (hull over the tile's poses in the disc, root at the tile's reference pose): proposals the
+        kernel then proves (None for the designs whose det J ignores the postures)."""
+        if self.kernel.pose_only:
+            return None
+        ref = tuple(min(max(c, lo), hi) for c, lo, hi in zip(self.centre, tile.lo, tile.hi))
+        out = []
+        for i, chain in enumerate(chains):
+            clipped = self.kernel.clipped_image(i, tile, images[i])
+            if clipped is None:
+                return None
+            lo, hi = clipped[0]
+            met = [c for c in chain if c.over.lo[0] <= hi and lo <= c.over.hi[0]]
+            here = [c for c in chain if Kernel._inside(self.kernel.legs[i].image_at(ref), c.over)]
+            if not met or not here:
+                return None
+            others = tuple(a.union(b) for a, b in clipped[1:])
+            parts = []
+            for c in met:
+                part = (max(lo, arb(c.over.lo[0])).union(min(hi, arb(c.over.hi[0]))), *others)
+                parts.append(self.certifiers[i].hull(WBox.of_balls(part), c))
+            hull = (min(p[0] for p in parts), max(p[1] for p in parts))
+            root = self.certifiers[i].root_at(ref, here[0])
+            out.append((hull, (max(hull[0], root[0]), min(hull[1], root[1]))))
+        return tuple(out)
+
+    def _tiles(self, chains_and_joins, s: float) -> LegDisc | None:
+        chains = tuple(c for c, _ in chains_and_joins)
+        joins = tuple(j for _, j in chains_and_joins)
+        images = [self._image(i, s) for i in range(3)]
+        root = tile_root(self.centre, s)
+        stack, done = [root], []
+        while stack:
+            tile = stack.pop()
+            if len(done) > MAX_TILES:
+                return None
+            if not meets_disc(tile, self.centre, s):
+                done.append((tile.path, 0, None))
+                continue
+            hulls = self._hulls(chains, tile, images)
+            got = self.kernel.disc_tile_sign(chains, tile, self.centre, images, hulls)
+            if got:
+                done.append((tile.path, got, hulls))
+                continue
+            if len(tile.path) >= MAX_TILE_DEPTH:
+                return None
+            axis = 0 if tile.width(0) >= tile.width(1) else 1
+            low, high = tile.split(axis)
+            stack += [high, low]
+        return LegDisc(s, chains, joins, s, tuple(done), self.bits)
+
+
+def _between_free(cells, tight) -> tuple[float, float] | None:
+    """The curvatures between the free cells (or the range's ends) around the root's hull: g is signed at
+    both of its ends over the leg box (the free cells' own signs)."""
+    inside = [n for n, c in enumerate(cells) if c.lo <= tight[1] and tight[0] <= c.hi]
+    if not inside:
+        return None
+    n_lo, n_hi = inside[0], inside[-1]
+    while n_lo > 0 and cells[n_lo - 1].kind != CellKind.FREE:
+        n_lo -= 1
+    while n_hi + 1 < len(cells) and cells[n_hi + 1].kind != CellKind.FREE:
+        n_hi += 1
+    if any(c.kind == CellKind.FREE for c in cells[n_lo:n_hi + 1]):
+        return None
+    return (cells[n_lo].lo, cells[n_hi].hi)
+
+
+def _sqrt_up(q: Fraction) -> float:
+    """A double >= sqrt(q)."""
+    v = math.sqrt(float(q))
+    while Fraction(v) ** 2 < q:
+        v = math.nextafter(v, math.inf)
+    return v
