@@ -157,11 +157,14 @@ def _relevant(kind: str, centre, reach, ratios):
 
 
 def certify_zone(robot, kind: str = "disc", tol: float = 1e-4, centre=None, postures=None, box: Box | None = None,
-                 ratios=None, precision: int = 53, max_rounds: int = 12, progress=None) -> ZoneRun:
+                 ratios=None, precision: int = 53, max_rounds: int = 12, progress=None,
+                 through_legs: bool = True) -> ZoneRun:
     """Bracket the zone of ``kind`` about ``centre`` in the mode ``postures`` to ``tol`` (see the module docstring).
 
     ``box``: where to look (default: the robot's workspace); the zone is also limited by its edge.
     ``progress(round)`` is called after each round.  Stops after ``max_rounds`` with ``reached`` False.
+    ``through_legs``: try a disc through the legs' own coordinates after the first round (False: the map
+    search alone, as for the designs and robots that route does not handle).
     """
     if kind not in KINDS:
         raise ValueError(f"--kind {kind}: expected one of {', '.join(KINDS)}")
@@ -197,7 +200,7 @@ def certify_zone(robot, kind: str = "disc", tol: float = 1e-4, centre=None, post
         if zone is None:
             raise ValueError(f"{robot.design_name}: the mode is not proven regular at the centre "
                              f"{list(moved.home_pose)} (a singularity there, or too close to tell)")
-        if kind == "disc" and not run.rounds:
+        if kind == "disc" and through_legs and not run.rounds:
             # the legs' own coordinates see a disc as one interval each: where they reach the bracket,
             # no pose boxes along the wall are needed (``certify.legzone``); the first round's map stays
             # the certificate that the centre is regular in the mode

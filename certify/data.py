@@ -250,3 +250,5 @@ class LegFold:
     fold: Cell                                     # over a leg box just past the chain: g signed at both ends
     entry: tuple[float, float]                     # the chain's root at the leg box's near end, inside ``fold``
     count: RootCount                               # the witness pose, where the cell holds no root
+    approach: tuple = ()                           # floats, for show: the pose on the segment to it where w
+                                                   # reaches the chain's end (the fold lies between the two)

@@ -281,13 +281,14 @@ class _Search:
             pose = self._witness(i, side, (u_star + b) / 2, s_fold)
             if pose is None:
                 continue
+            approach = self._witness(i, side, a, s_fold)
             image = self.kernel.legs[i].image_at(pose)
             if not Kernel._inside(image, W):
                 continue
             count = cert.count_at(pose, fold.lo, fold.hi)
             if count is None or count.count != 0:
                 continue
-            return LegFold(_up(_sqrt_up(exact_size(pose, self.centre))), i, fold, entry, count)
+            return LegFold(_up(_sqrt_up(exact_size(pose, self.centre))), i, fold, entry, count, approach or ())
         return None
 
     def _entry(self, i: int, cell: Cell, w) -> tuple[float, float] | None:

@@ -85,7 +85,8 @@ def _certificate_json(cert: dict | None):
         return None
     if cert["kind"] == "leg-fold":
         f = cert["fold"]
-        return {"kind": "leg-fold", "leg": f.leg, "fold": _cell_json(f.fold), "entry": list(f.entry),
+        fold = {k: v for k, v in _cell_json(f.fold).items() if k not in ("sign", "tight")}
+        return {"kind": "leg-fold", "leg": f.leg, "fold": fold, "entry": list(f.entry),
                 "free": {"pose": list(f.count.pose), "roots": f.count.count, "cuts": list(f.count.cuts)}}
     if cert["kind"] == "type2":
         return {"kind": "type2", "leaf": cert["leaf"], "postures": cert["postures"],

@@ -74,7 +74,8 @@ class Zone:
 
 def legs_zone(disc, fold) -> Zone:
     """The disc zone proven through the legs' own coordinates (``certify.legzone``): its two certificates."""
-    return Zone("disc", disc.radius, fold.radius, (fold.count.pose,),
+    witness = (fold.approach, fold.count.pose) if fold.approach else (fold.count.pose,)
+    return Zone("disc", disc.radius, fold.radius, witness,
                 {"upper_from": "type1", "lower_from": "legs", "fold_leg": fold.leg + 1, "tiles": len(disc.tiles),
                  "links": [len(c) for c in disc.chains]},
                 {"kind": "leg-fold", "fold": fold}, disc)

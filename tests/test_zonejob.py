@@ -80,7 +80,14 @@ def rfr():
 
 @pytest.fixture(scope="module")
 def disc_run(rfr):
-    return certify_zone(rfr, "disc", 2e-2)
+    """The map search alone (the route every design and kind has)."""
+    return certify_zone(rfr, "disc", 2e-2, through_legs=False)
+
+
+@pytest.fixture(scope="module")
+def legs_run(rfr):
+    """The same disc through the legs' own coordinates (``certify.legzone``), to the benchmark's tolerance."""
+    return certify_zone(rfr, "disc", 1e-4)
 
 
 @pytest.fixture(scope="module")
@@ -175,7 +182,7 @@ def test_zones_about_any_centre_verify_and_never_invert(rfr, dx, dy, kind):
     check_zone(json.loads(json.dumps(zone_document(run, "m.json", ""))), run.map)
 
 
-def test_zones_command_writes_a_zone_file_that_verify_accepts(tmp_path, capsys, disc_run):
+def test_zones_command_writes_a_zone_file_that_verify_accepts(tmp_path, capsys, disc_run, legs_run):
     """The orientation zone's upper bound is type II, the disc's type I: between them every field is printed."""
     from tests.test_cli import check_fields
 
@@ -185,7 +192,8 @@ def test_zones_command_writes_a_zone_file_that_verify_accepts(tmp_path, capsys, 
     text = capsys.readouterr().out
     assert code == 0 and "orientation zone: free up to" in text and (tmp_path / "z.map.json").exists()
     _, disc = write_zone(tmp_path, disc_run, "disc")
-    check_fields("zones --json", [json.loads(out.read_text()), disc])
+    _, legs = write_zone(tmp_path, legs_run, "legs")
+    check_fields("zones --json", [json.loads(out.read_text()), disc, legs])
     assert main(["verify", str(out), "--json"]) == 0
     check_fields("verify --json of a zone file", [json.loads(capsys.readouterr().out)])
 
