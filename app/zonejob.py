@@ -36,7 +36,7 @@ from pcr_certify import __version__
 from pcr_certify.certify.box import SPLIT_RATIO, Box
 from pcr_certify.certify.engine import ENGINE_VERSION, MapSpec
 from pcr_certify.certify.homesearch import HomeSearch
-from pcr_certify.certify.legzone import disc_through_legs
+from pcr_certify.certify.legzone import box_through_legs, disc_through_legs
 from pcr_certify.regions.aspect import home_aspect
 from pcr_certify.regions.mapfile import RegionMap, make_map
 from pcr_certify.regions.verify import CheckerSpec
@@ -200,14 +200,17 @@ def certify_zone(robot, kind: str = "disc", tol: float = 1e-4, centre=None, post
         if zone is None:
             raise ValueError(f"{robot.design_name}: the mode is not proven regular at the centre "
                              f"{list(moved.home_pose)} (a singularity there, or too close to tell)")
-        if kind == "disc" and through_legs and not run.rounds:
-            # the legs' own coordinates see a disc as one interval each: where they reach the bracket,
-            # no pose boxes along the wall are needed (``certify.legzone``); the first round's map stays
-            # the certificate that the centre is regular in the mode
-            through_legs = disc_through_legs(moved, moved.home_pose, moved.home_curvatures,
-                                             _disc_cap(start, moved.home_pose), start, tol, precision)
-            if through_legs is not None and through_legs[0].radius > zone.lower:
-                zone = legs_zone(*through_legs)
+        if kind in ("disc", "box") and through_legs and not run.rounds:
+            # the legs' own coordinates see a disc (a box, for the designs with one leg coordinate) as one
+            # interval each: where they reach the bracket, no pose boxes along the wall are needed
+            # (``certify.legzone``); the first round's map stays the certificate that the centre is regular
+            found = disc_through_legs(moved, moved.home_pose, moved.home_curvatures,
+                                      _cap(start, moved.home_pose, (1.0, 1.0)), start, tol, precision) \
+                if kind == "disc" else \
+                box_through_legs(moved, moved.home_pose, moved.home_curvatures, ratios,
+                                 _cap(start, moved.home_pose, ratios), start, tol, precision)
+            if found is not None and found[0].radius > zone.lower:
+                zone = legs_zone(*found, moved.home_pose)
         run.zone, run.map = zone, m
         run.rounds.append(ZoneRound(zone.lower, zone.upper, len(leaves), boxes, seconds,
                                     _search_box(kind, root, moved.home_pose, target, ratios)))
@@ -229,10 +232,11 @@ def certify_zone(robot, kind: str = "disc", tol: float = 1e-4, centre=None, post
     return run
 
 
-def _disc_cap(box: Box, centre) -> float:
-    """The largest double s with the disc of radius s about the centre inside the box (exact rationals)."""
-    gaps = [min(Fraction(centre[a]) - Fraction(box.lo[a]), Fraction(box.hi[a]) - Fraction(centre[a])) for a in range(2)]
-    q = min(gaps)
+def _cap(box: Box, centre, ratios) -> float:
+    """The largest double s with the zone centre +- s * ratios (a disc: ratios 1, 1) inside the box in (x, y)
+    and, for three ratios, phi (exact rationals)."""
+    q = min((min(Fraction(centre[a]) - Fraction(box.lo[a]), Fraction(box.hi[a]) - Fraction(centre[a]))
+             / Fraction(r)) for a, r in enumerate(ratios))
     v = float(q)
     return v if Fraction(v) <= q else math.nextafter(v, -math.inf)
 

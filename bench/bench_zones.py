@@ -4,7 +4,9 @@
 
 Per design and kind: wall seconds, rounds, the last round's leaves, the
 bracket (upper / lower - 1) against the tolerance, what the upper bound is
-(type I or II), and the zone checker's time on the result
+(type I or II), how the lower bound was proven (``via``: the map's home
+aspect, or for a disc the legs' own coordinates, ``certify.legzone``), and
+the zone checker's time on the result
 (``regions.zonecheck``: the map re-verified and the bounds re-proven).  For
 comparison, the bracket the 1/32 map of the same box would give is the
 issue's figure (about 9 % for the 3-RFR disc); no peer tool computes a
@@ -39,7 +41,7 @@ def main() -> None:
     print(f"zones to tol {args.tol:g}, kinds {' '.join(args.kind)}; reproduce: python bench/bench_zones.py "
           f"--tol {args.tol:g} --kind {' '.join(args.kind)} {' '.join(args.designs)}", flush=True)
     print(f"{'design':<7} {'kind':<12} {'seconds':>8} {'rounds':>6} {'leaves':>7} {'lower':>14} {'upper':>14} "
-          f"{'bracket':>9} {'from':>5} {'check s':>8}", flush=True)
+          f"{'bracket':>9} {'from':>5} {'via':>4} {'check s':>8}", flush=True)
     total = 0.0
     with tempfile.TemporaryDirectory() as tmp:
         for word in args.designs:
@@ -64,7 +66,8 @@ def main() -> None:
                 bracket = "-" if z.upper is None else f"{z.upper / z.lower - 1:.2e}"
                 print(f"3-{word:<5} {kind:<12} {seconds:>8.1f} {len(run.rounds):>6} {run.rounds[-1].leaves:>7} "
                       f"{z.lower:>14.9g} {z.upper if z.upper is not None else '-':>14} {bracket:>9} "
-                      f"{z.detail.get('upper_from') or '-':>5} {check:>8.1f}" + ("" if run.reached else "  NOT REACHED"),
+                      f"{z.detail.get('upper_from') or '-':>5} {z.detail.get('lower_from', 'map'):>4} {check:>8.1f}"
+                      + ("" if run.reached else "  NOT REACHED"),
                       flush=True)
     print(f"total {total:.1f} s", flush=True)
 

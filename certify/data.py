@@ -18,7 +18,7 @@ SCOPES = ("all", "home")   # what a map resolves to eps: every working mode, or 
 
 __all__ = ["SCOPES", "Status", "CellKind", "STATUSES", "FINAL", "SEVERITY", "KINDS", "LegBox", "RootCount", "Cell", "Piece",
            "SignProof", "PointProof", "ModeResult", "Leaf", "Settings", "RunStats", "open_cells", "same_root", "NO_MODE",
-           "LegDisc", "LegFold"]
+           "LegDisc", "LegFold", "LegSegment"]
 
 
 class Status(StrEnum):
@@ -239,6 +239,8 @@ class LegDisc:
     half: float                                    # the tiled square: centre +- half in x and y
     tiles: tuple[tuple, ...]                       # (path, det J's sign (0: the tile misses the disc), hulls)
     precision: int
+    kind: str = "disc"                             # or "box": the zone centre +- radius * ratios, tiled as an octree
+    ratios: tuple | None = None
 
 
 @dataclass(frozen=True)
@@ -252,3 +254,15 @@ class LegFold:
     count: RootCount                               # the witness pose, where the cell holds no root
     approach: tuple = ()                           # floats, for show: the pose on the segment to it where w
                                                    # reaches the chain's end (the fold lies between the two)
+
+
+@dataclass(frozen=True)
+class LegSegment:
+    """The zone of size ``radius`` holds a type II singular pose of the followed mode (det J a function of the
+    pose): det J proven of the sign opposite the zone's tiles at ``pose``, and the segment from the centre to
+    it, cut into ``pieces`` boxes, inside every leg's chain (so the postures continue along it)."""
+
+    radius: float
+    pose: tuple[float, float, float]
+    sign: int
+    pieces: int

@@ -41,7 +41,7 @@ from .data import CellKind, SignProof
 from .interval import ARB, ball, midpoint, precision, sign
 
 __all__ = ["Kernel", "LegEnclosures", "PoseDetJ", "pose_only", "box_balls", "tighter", "det_range", "branch",
-           "tile_root", "meets_disc", "exact_size"]
+           "tile_root", "meets_disc", "exact_size", "zone_box"]
 
 # Hessian entries in the generated order: xx xy xphi xk yy yphi yk phiphi phik kk
 _H = {(0, 0): 0, (0, 1): 1, (0, 2): 2, (0, 3): 3, (1, 1): 4, (1, 2): 5, (1, 3): 6, (2, 2): 7, (2, 3): 8, (3, 3): 9}
@@ -295,6 +295,13 @@ def _down(q: Fraction) -> float:
 def _up(q: Fraction) -> float:
     v = float(q)
     return v if Fraction(v) >= q else math.nextafter(v, math.inf)
+
+
+def zone_box(centre, s: float, ratios) -> Box:
+    """The box zone centre +- s * ratios, rounded outwards to doubles."""
+    lo = tuple(_down(Fraction(c) - Fraction(s) * Fraction(r)) for c, r in zip(centre, ratios))
+    hi = tuple(_up(Fraction(c) + Fraction(s) * Fraction(r)) for c, r in zip(centre, ratios))
+    return Box(lo, hi)
 
 
 def _worst_rise(G: arb, A: arb, S: arb) -> arb:
@@ -928,6 +935,33 @@ class Kernel:
                 return 0
             branches.append(branch(self.legs[i], X, ref, deltas, hull, kc))
         return sign(det_range(tuple(branches), deltas)[0])
+
+    def box_tile_sign(self, chains, tile: Box) -> int:
+        """det J's proven sign over a pose box whose image in each leg's one coordinate lies inside its chain's
+        leg boxes (0: not proven).  For the designs whose det J ignores the postures."""
+        if not self.pose_only:
+            return 0
+        for i, chain in enumerate(chains):
+            v = self.image(i, tile)
+            if len(v) != 1 or v[0].lower() < chain[0].over.lo[0] or v[0].upper() > chain[-1].over.hi[0]:
+                return 0
+        return self.pose_det_sign(tile)
+
+    def segment_in_chains(self, chains, centre, pose, pieces: int) -> bool:
+        """Every pose of the segment from the centre to ``pose`` has each leg's one coordinate inside its chain:
+        the segment cut at j / pieces (exact rationals), each piece's bounding box rounded outwards."""
+        if not 1 <= pieces <= 100_000:
+            return False
+        c = [Fraction(v) for v in centre]
+        d = [Fraction(p) - v for p, v in zip(pose, c)]
+        at = [[c[a] + Fraction(j, pieces) * d[a] for a in range(3)] for j in range(pieces + 1)]
+        for p0, p1 in zip(at, at[1:]):
+            box = Box(tuple(_down(min(a, b)) for a, b in zip(p0, p1)), tuple(_up(max(a, b)) for a, b in zip(p0, p1)))
+            for i, chain in enumerate(chains):
+                v = self.image(i, box)
+                if len(v) != 1 or v[0].lower() < chain[0].over.lo[0] or v[0].upper() > chain[-1].over.hi[0]:
+                    return False
+        return True
 
     @staticmethod
     def _inside(image, W) -> bool:

@@ -41,12 +41,12 @@ from flint import arb
 from pcr_certify.symbolic.numeric import SCALAR
 
 from .box import SPLIT_RATIO, Box
-from .data import Cell, CellKind, LegBox, LegDisc, LegFold
+from .data import Cell, CellKind, LegBox, LegDisc, LegFold, LegSegment
 from .interval import lower, precision, upper
-from .kernel import Kernel, _up, exact_size, meets_disc, tile_root
+from .kernel import Kernel, _up, exact_size, meets_disc, tile_root, zone_box
 from .legs import LegCertifier, WBox
 
-__all__ = ["disc_through_legs", "eligible"]
+__all__ = ["disc_through_legs", "box_through_legs", "eligible"]
 
 MAX_LINKS = 400          # leg boxes per chain before the search gives up
 MAX_TILE_DEPTH = 24      # cuts of the disc's square before a tile is given up
@@ -122,6 +122,17 @@ def disc_through_legs(robot, centre, curvatures, cap: float, X0: Box, tol: float
         return _Search(robot, centre, curvatures, cap, X0, tol, bits).run()
 
 
+def box_through_legs(robot, centre, curvatures, ratios, cap: float, X0: Box, tol: float, bits: int = 53):
+    """The same for the box zone centre +- s * ratios: for designs whose det J ignores the postures and whose
+    legs see the pose through one coordinate each (3-RFR, 3-RFP, 3-PFR); None elsewhere."""
+    from pcr_certify.symbolic._generated import LEGS
+
+    if not eligible(robot) or any(LEGS[leg.word].leg_dim != 1 or LEGS[leg.word].row_uses_k for leg in robot.legs):
+        return None
+    with precision(bits):
+        return _BoxSearch(robot, centre, curvatures, cap, X0, tol, bits, tuple(ratios)).run()
+
+
 class _Search:
     def __init__(self, robot, centre, curvatures, cap, X0, tol, bits):
         self.robot, self.centre, self.curvatures = robot, tuple(centre), tuple(curvatures)
@@ -150,10 +161,19 @@ class _Search:
         k = self.curvatures[i]
         return next((c for c in cells if c.kind == CellKind.POSTURE and c.lo <= k <= c.hi), None)
 
+    def _reach(self, i: int, s: float) -> tuple[float, float]:
+        """Where leg i's first coordinate reaches over the zone of size s: (lowest, highest); steering."""
+        end = self._image(i, s)[0]
+        return float(end.lower()), float(end.upper())
+
+    def _size(self, pose) -> float:
+        """The least size of the zone holding the pose, rounded up (exact)."""
+        return _up(_sqrt_up(exact_size(pose, self.centre)))
+
     def run(self):
         far = self.cap * (1 + 2 * self.tol) * 1.001
         folds = []     # (radius, leg, side, u*)
-        starts = []
+        starts, fold_at = [], {}
         for i, cert in enumerate(self.certifiers):
             w0 = self.kernel.legs[i].image_at(self.centre)
             u0 = float(w0[0].mid())
@@ -165,11 +185,14 @@ class _Search:
             steer = _LegSteer(self.robot.legs[i], cert, fixed)
             k0 = self.curvatures[i]
             for side in (1, -1):
-                end = self._image(i, far)[0]
-                u_far = float(end.upper()) if side > 0 else float(end.lower())
+                u_far = self._reach(i, far)[side > 0]
                 u_star = steer.fold(u0, k0, start.sign, side, u_far)
                 if u_star is not None:
+                    fold_at[i, side] = u_star
                     folds.append((self._radius_at(i, side, u_star, far), i, side, u_star))
+        wall = self._type2_wall(far)          # (size, direction) of det J's first sign change, or None
+        if wall is not None and (not folds or wall[0] < min(folds)[0]):
+            return self._type2_zone(wall, starts, fold_at)
         if not folds:
             return None
         s_fold, leg, side, u_star = min(folds)
@@ -177,26 +200,56 @@ class _Search:
             return None
         s_lo = min(self.cap, s_fold / (1 + self.tol / 4))
         s_far = s_fold * (1 + self.tol / 4)
-        chains = []
-        for i, (_, fixed, start) in enumerate(starts):
-            need = self._image(i, s_lo)[0]
-            need_lo, need_hi = lower(need), upper(need)      # doubles outside the exact ends
-            if i == leg:       # the fold's leg: the other side as far as the witness's disc reaches
-                other = self._image(i, s_far)[0]
-                need_lo, need_hi = (lower(other), need_hi) if side > 0 else (need_lo, upper(other))
-            chain = self._chain(i, fixed, start, need_lo, need_hi)
-            if chain is None:
-                return None
-            chains.append(chain)
+        chains = self._chains(starts, fold_at, s_lo, (leg, side, s_far))
+        if chains is None:
+            return None
         fold = self._fold(leg, side, chains[leg][0], starts[leg][1], u_star, s_fold)
         if fold is None:
             return None
-        disc = self._tiles(chains, s_lo)
-        if disc is None:
+        zone = self._tiles(chains, s_lo)
+        if zone is None:
             return None
         if fold.radius / s_lo - 1 > self.tol:
             return None
-        return disc, fold
+        return zone, fold
+
+    margin = 0.0       # a disc's image is enclosed exactly enough: its chain needs no more than the image
+
+    def _chains(self, starts, fold_at, s_lo: float, fold=None):
+        """Each leg's chain over what the zone of size s_lo needs (and, for the fold's leg, the far side of the
+        witness's zone); None if one is not proven."""
+        chains = []
+        for i, (u0, fixed, start) in enumerate(starts):
+            need = list(self._need(i, s_lo))
+            for n, sd in ((0, -1), (1, 1)):
+                # past what the zone's tiles need, towards the fold if there is one (their enclosures are wider
+                # than the zone's image), else a little beyond
+                u_f = fold_at.get((i, sd))
+                need[n] += (0.75 * (u_f - need[n])) if u_f is not None else sd * self.margin * abs(need[n] - u0)
+            if fold is not None and i == fold[0]:     # the other side as far as the witness's zone reaches
+                other = self._image(i, fold[2])[0]
+                if fold[1] > 0:
+                    need[0] = min(need[0], lower(other))
+                else:
+                    need[1] = max(need[1], upper(other))
+            chain = self._chain(i, fixed, start, *need)
+            if chain is None:
+                return None
+            chains.append(chain)
+        return chains
+
+    def _type2_wall(self, far: float):
+        """(size, pose) of det J's first proven-worthy sign change about the centre (floats); None here: a disc's
+        walls are taken as folds (the examples' are), type II walls are left to the map search."""
+        return None
+
+    def _type2_zone(self, wall, starts, fold_at):
+        return None
+
+    def _need(self, i: int, s: float) -> tuple[float, float]:
+        """The first coordinate's range the chain must hold for the zone of size s (doubles outside it)."""
+        end = self._image(i, s)[0]
+        return lower(end), upper(end)
 
     # -- the chains ----------------------------------------------------------------------------
     def _box(self, a: float, b: float, fixed) -> LegBox:
@@ -288,7 +341,7 @@ class _Search:
             count = cert.count_at(pose, fold.lo, fold.hi)
             if count is None or count.count != 0:
                 continue
-            return LegFold(_up(_sqrt_up(exact_size(pose, self.centre))), i, fold, entry, count, approach or ())
+            return LegFold(self._size(pose), i, fold, entry, count, approach or ())
         return None
 
     def _entry(self, i: int, cell: Cell, w) -> tuple[float, float] | None:
@@ -373,6 +426,184 @@ class _Search:
             low, high = tile.split(axis)
             stack += [high, low]
         return LegDisc(s, chains, joins, s, tuple(done), self.bits)
+
+
+class _BoxSearch(_Search):
+    """The box zone centre +- s * ratios (det J a function of the pose; one leg coordinate each).
+
+    The zone's image in a leg coordinate has no closed form, so floats find where it reaches (the
+    corners and a grid of the box) and each tile of the octree over the zone proves its own image
+    inside the chains, by the kernel's enclosure of a pose box; near the fold the tiles shrink only
+    until that enclosure's second-order excess fits between the zone's reach and the chain's end,
+    which the chain takes most of the way to the fold.
+    """
+
+    margin = 0.25
+
+    def __init__(self, robot, centre, curvatures, cap, X0, tol, bits, ratios):
+        super().__init__(robot, centre, curvatures, cap, X0, tol, bits)
+        self.ratios = ratios
+        from pcr_certify.symbolic._generated import LEGS
+        from pcr_certify.symbolic.numeric import NUMPY
+
+        t = np.linspace(-1.0, 1.0, 9)
+        self._grid = np.stack(np.meshgrid(t, t, t, indexing="ij"), -1).reshape(-1, 3)
+        self._numpy = NUMPY
+        self._fns = [LEGS[leg.word].leg_coordinates for leg in robot.legs]
+        self._params = [leg.parameters() for leg in robot.legs]
+
+    def _zone(self, s: float) -> Box:
+        return zone_box(self.centre, s, self.ratios)
+
+    def _image(self, i: int, s: float):
+        return self.kernel.image(i, self._zone(s))
+
+    def _points(self, s: float) -> np.ndarray:
+        return np.array(self.centre)[None, :] + s * np.array(self.ratios)[None, :] * self._grid
+
+    def _u(self, i: int, pts: np.ndarray) -> np.ndarray:
+        with np.errstate(all="ignore"):
+            w = self._fns[i](self._numpy, pts[:, 0], pts[:, 1], pts[:, 2], *self._params[i])
+        return np.broadcast_to(np.asarray(w[0] if isinstance(w, tuple) else w, dtype=float), (len(pts),))
+
+    def _reach(self, i: int, s: float) -> tuple[float, float]:
+        u = self._u(i, self._points(s))
+        return float(u.min()), float(u.max())
+
+    def _need(self, i: int, s: float) -> tuple[float, float]:
+        return self._reach(i, s)
+
+    def _radius_at(self, i: int, side: int, u: float, s_max: float) -> float:
+        lo, hi = 0.0, s_max
+        for _ in range(60):
+            mid = (lo + hi) / 2
+            if (self._reach(i, mid)[side > 0] - u) * side >= 0:
+                hi = mid
+            else:
+                lo = mid
+        return hi
+
+    def _size(self, pose) -> float:
+        return _up(max(abs(Fraction(p) - Fraction(c)) / Fraction(r) for p, c, r in zip(pose, self.centre, self.ratios)))
+
+    def _witness(self, i: int, side: int, u_target: float, s_fold: float):
+        """A pose of X0 whose w is u_target, on the segment from the centre to the zone's farthest grid point."""
+        pts = self._points(s_fold)
+        u = self._u(i, pts)
+        far = pts[int(np.argmax(side * u))]
+        c = np.array(self.centre)
+        lo, hi = 0.0, 2.0
+        for _ in range(80):
+            mid = (lo + hi) / 2
+            if (self._u(i, (c + mid * (far - c))[None, :])[0] - u_target) * side >= 0:
+                hi = mid
+            else:
+                lo = mid
+        pose = tuple(float(v) for v in c + hi * (far - c))
+        return pose if self.X0.contains(pose) else None
+
+    def _det(self, pts: np.ndarray) -> np.ndarray:
+        from .engine import PoseDetFloats
+
+        if not hasattr(self, "_det_floats"):
+            self._det_floats = PoseDetFloats(self.robot)
+        return self._det_floats(pts[:, 0], pts[:, 1], pts[:, 2])
+
+    def _type2_wall(self, far: float):
+        """The least size at which det J changes sign on the zone's surface, and where (floats: a grid of each
+        face, then the best face point refined by coordinate search)."""
+        c, r = np.array(self.centre), np.array(self.ratios)
+        home = np.sign(self._det(c[None, :])[0])
+        t = np.linspace(-1.0, 1.0, 33)
+        a, b = (v.ravel() for v in np.meshgrid(t, t, indexing="ij"))
+        faces = []
+        for axis in range(3):
+            for end in (-1.0, 1.0):
+                f = np.empty((len(a), 3))
+                others = [x for x in range(3) if x != axis]
+                f[:, axis], f[:, others[0]], f[:, others[1]] = end, a, b
+                faces.append(f)
+        faces = np.concatenate(faces)
+
+        def first(points, s_max):
+            """Per direction (rows, unit-box surface points), the least size where det J's sign flips (inf)."""
+            lo = np.zeros(len(points))
+            hi = np.full(len(points), s_max)
+            flips = np.sign(self._det(c + hi[:, None] * r * points)) == -home
+            for _ in range(50):
+                mid = (lo + hi) / 2
+                flip = np.sign(self._det(c + mid[:, None] * r * points)) == -home
+                hi, lo = np.where(flip, mid, hi), np.where(flip, lo, mid)
+            return np.where(flips, hi, np.inf)
+
+        sizes = first(faces, far)
+        n = int(np.argmin(sizes))
+        if not np.isfinite(sizes[n]):
+            return None
+        best = faces[n].copy()
+        axis = int(np.argmax(np.abs(best)))
+        step = 2.0 / 32
+        for _ in range(40):             # coordinate search on the face for a nearer flip
+            moved = False
+            for j in (x for x in range(3) if x != axis):
+                trial = np.array([best, best, best])
+                trial[0, j] = max(-1.0, best[j] - step)
+                trial[2, j] = min(1.0, best[j] + step)
+                got = first(trial, far)
+                k = int(np.argmin(got))
+                if got[k] < sizes[n] and k != 1:
+                    best, sizes[n], moved = trial[k], got[k], True
+            if not moved:
+                step /= 2
+                if step < 1e-9:
+                    break
+        return float(sizes[n]), best
+
+    def _type2_zone(self, wall, starts, fold_at):
+        s_wall, direction = wall
+        s_lo = min(self.cap, s_wall / (1 + self.tol / 4))
+        chains = self._chains(starts, fold_at, s_lo * (1 + self.tol) * 1.01)
+        if chains is None:
+            return None
+        zone = self._tiles(chains, s_lo)
+        if zone is None:
+            return None
+        sign = zone.tiles[0][1]
+        c, r = np.array(self.centre), np.array(self.ratios)
+        for push in (1 / 8, 1 / 4, 1 / 2):
+            pose = tuple(float(v) for v in c + s_wall * (1 + push * self.tol) * r * direction)
+            if not self.X0.contains(pose) or self.kernel.point_det_sign(pose) != -sign:
+                continue
+            segment = LegSegment(self._size(pose), pose, -sign, 64)
+            if segment.radius / s_lo - 1 > self.tol:
+                continue
+            for pieces in (64, 512, 4096):
+                if self.kernel.segment_in_chains(zone.chains, self.centre, pose, pieces):
+                    return zone, LegSegment(segment.radius, pose, -sign, pieces)
+        return None
+
+    def _tiles(self, chains_and_joins, s: float) -> LegDisc | None:
+        chains = tuple(c for c, _ in chains_and_joins)
+        joins = tuple(j for _, j in chains_and_joins)
+        root = self._zone(s)
+        if not all(lo >= a and hi <= b for lo, hi, a, b in zip(root.lo, root.hi, self.X0.lo, self.X0.hi)):
+            return None
+        scale = tuple(w or 1.0 for w in root.widths)
+        stack, done = [root], []
+        while stack:
+            tile = stack.pop()
+            if len(done) > MAX_TILES:
+                return None
+            got = self.kernel.box_tile_sign(chains, tile)
+            if got:
+                done.append((tile.path, got, None))
+                continue
+            if len(tile.path) >= 3 * MAX_TILE_DEPTH // 2:
+                return None
+            axis = max(range(3), key=lambda a: tile.width(a) / scale[a])
+            low, high = tile.split(axis)
+            stack += [high, low]
+        return LegDisc(s, chains, joins, s, tuple(done), self.bits, "box", self.ratios)
 
 
 def _between_free(cells, tight) -> tuple[float, float] | None:

@@ -72,7 +72,8 @@ def _cell_json(c) -> dict:
 def _leg_disc_json(d) -> dict | None:
     if d is None:
         return None
-    return {"kind": "leg-disc", "radius": d.radius, "half": d.half, "precision": d.precision,
+    return {"kind": f"leg-{d.kind}", "radius": d.radius, "half": d.half, "precision": d.precision,
+            "ratios": None if d.ratios is None else list(d.ratios),
             "chains": [{"links": [_cell_json(c) for c in chain], "joins": [list(j) for j in joins]}
                        for chain, joins in zip(d.chains, d.joins)],
             "tiles": [{"path": path, "det_J_sign": sgn,
@@ -83,6 +84,9 @@ def _leg_disc_json(d) -> dict | None:
 def _certificate_json(cert: dict | None):
     if cert is None:
         return None
+    if cert["kind"] == "leg-type2":
+        seg = cert["segment"]
+        return {"kind": "leg-type2", "pose": list(seg.pose), "det_J_sign": seg.sign, "pieces": seg.pieces}
     if cert["kind"] == "leg-fold":
         f = cert["fold"]
         fold = {k: v for k, v in _cell_json(f.fold).items() if k not in ("sign", "tight")}
@@ -172,22 +176,24 @@ def check_zone(doc: dict, m, where: str = "zone") -> dict:
     proven = {"disc": zones.disc_zone, "orientation": zones.orientation_zone}.get(kind)
     derived = proven(aspect, m.leaves, m.root, centre) if proven else \
         zones.box_zone(aspect, m.leaves, m.root, centre, ratios)
-    legs_disc = None
+    legs = None
+    through_legs = kind in ("disc", "box") and isinstance(doc.get("lower_certificate"), dict)
     if lower > derived.lower:
-        if kind != "disc" or not isinstance(doc.get("lower_certificate"), dict):
+        if not through_legs:
             raise ZoneError(where, f"lower bound {lower!r} exceeds what the map proves ({derived.lower!r})")
-        legs_disc = _check_leg_disc(doc["lower_certificate"], robot, m.root, centre, lower, where)
+        legs = _check_leg_zone(doc["lower_certificate"], kind, ratios, robot, m.root, centre, lower, where)
     if upper is None:
         return {"lower": lower, "upper": None}
     if upper < lower:
         raise ZoneError(where, f"upper bound {upper!r} below the lower bound {lower!r}")
     cert = doc.get("certificate")
-    if isinstance(cert, dict) and cert.get("kind") == "leg-fold":
-        if kind != "disc" or not isinstance(doc.get("lower_certificate"), dict):
-            raise ZoneError(where, "a leg-fold certificate needs the leg-disc certificate of the lower bound")
-        if legs_disc is None:
-            legs_disc = _check_leg_disc(doc["lower_certificate"], robot, m.root, centre, 0.0, where)
-        _check_leg_fold(cert, legs_disc, robot, m.root, centre, upper, where)
+    if isinstance(cert, dict) and cert.get("kind") in ("leg-fold", "leg-type2"):
+        if not through_legs:
+            raise ZoneError(where, f"a {cert['kind']} certificate needs the legs' certificate of the lower bound")
+        if legs is None:
+            legs = _check_leg_zone(doc["lower_certificate"], kind, ratios, robot, m.root, centre, 0.0, where)
+        (_check_leg_fold if cert["kind"] == "leg-fold" else _check_leg_type2)(cert, legs, robot, m.root, centre,
+                                                                              upper, where)
         return {"lower": lower, "upper": upper}
     if not isinstance(cert, dict) or cert.get("kind") not in ("type1", "type2"):
         raise ZoneError(where, "an upper bound needs a certificate of kind type1, type2 or leg-fold")
@@ -279,13 +285,16 @@ def _cell(d, kind, where, key) -> Cell:
                 cuts=tuple(_num(c, where, key + ".cuts") for c in cuts))
 
 
-def _check_leg_disc(cert: dict, robot, X0, centre, lower: float, where: str):
-    """Re-prove a leg-disc certificate (``certify.legzone``'s lower bound); its parsed chains for the fold."""
+def _check_leg_zone(cert: dict, kind: str, ratios, robot, X0, centre, lower: float, where: str):
+    """Re-prove a leg-disc or leg-box certificate (``certify.legzone``'s lower bound); what the upper bound's
+    check needs of it (the parsed chains, the tiles' sign)."""
     from pcr_certify.certify.box import SPLIT_RATIO, box_from_path
-    from pcr_certify.certify.kernel import Kernel, meets_disc, tile_root
+    from pcr_certify.certify.kernel import Kernel, meets_disc, tile_root, zone_box
 
-    if cert.get("kind") != "leg-disc":
-        raise ZoneError(where, "lower_certificate: expected kind leg-disc")
+    if cert.get("kind") != f"leg-{kind}":
+        raise ZoneError(where, f"lower_certificate: expected kind leg-{kind}")
+    if kind == "box" and cert.get("ratios") != list(ratios):
+        raise ZoneError(where, "lower_certificate: its ratios are not the zone's")
     radius = _num(cert.get("radius"), where, "lower_certificate.radius")
     half = _num(cert.get("half"), where, "lower_certificate.half")
     bits = cert.get("precision")
@@ -293,12 +302,23 @@ def _check_leg_disc(cert: dict, robot, X0, centre, lower: float, where: str):
         raise MapError(where, "lower_certificate.precision", "a precision in bits")
     if radius < lower:
         raise ZoneError(where, f"lower_certificate: its disc ({radius!r}) is smaller than the lower bound {lower!r}")
-    for a in range(2):
-        c = Fraction(centre[a])
-        if c - Fraction(radius) < Fraction(X0.lo[a]) or c + Fraction(radius) > Fraction(X0.hi[a]):
-            raise ZoneError(where, "lower_certificate: the disc is not inside the map's box")
-    if half < radius:
-        raise ZoneError(where, "lower_certificate: the tiled square does not hold the disc")
+    if kind == "disc":
+        for a in range(2):
+            c = Fraction(centre[a])
+            if c - Fraction(radius) < Fraction(X0.lo[a]) or c + Fraction(radius) > Fraction(X0.hi[a]):
+                raise ZoneError(where, "lower_certificate: the disc is not inside the map's box")
+        if half < radius:
+            raise ZoneError(where, "lower_certificate: the tiled square does not hold the disc")
+        root = tile_root(centre, half)
+    else:
+        from pcr_certify.certify.kernel import pose_only
+        from pcr_certify.symbolic._generated import LEGS
+
+        if not pose_only(robot) or any(LEGS[leg.word].leg_dim != 1 for leg in robot.legs):
+            raise ZoneError(where, "lower_certificate: a leg-box needs det J of the pose alone and one leg coordinate")
+        root = zone_box(centre, radius, ratios)
+        if not all(a >= b and c <= d for a, c, b, d in zip(root.lo, root.hi, X0.lo, X0.hi)):
+            raise ZoneError(where, "lower_certificate: the box zone is not inside the map's box")
     chains_doc = cert.get("chains")
     if not isinstance(chains_doc, list) or len(chains_doc) != 3:
         raise MapError(where, "lower_certificate.chains", "three chains")
@@ -320,19 +340,24 @@ def _check_leg_disc(cert: dict, robot, X0, centre, lower: float, where: str):
                 raise ZoneError(where, f"{key}: no link holds the centre with its posture")
             chains.append(links)
             joins.append(js)
-        images = [kernel.disc_image(i, centre, radius) for i in range(3)]
-        root = tile_root(centre, half)
+        images = [kernel.disc_image(i, centre, radius) for i in range(3)] if kind == "disc" else None
         tiles = cert.get("tiles")
         if not isinstance(tiles, list) or not tiles:
             raise MapError(where, "lower_certificate.tiles", "a list of tiles")
         paths = [t.get("path") if isinstance(t, dict) else None for t in tiles]
-        if any(not isinstance(p, str) or not set(p) <= set("aAbB") for p in paths) or \
+        if any(not isinstance(p, str) or not set(p) <= set("aAbB" if kind == "disc" else "aAbBcC") for p in paths) or \
                 sum((Fraction(1, 2 ** len(p)) for p in paths), Fraction(0)) != 1 or len(set(paths)) != len(paths) or \
                 any(b.startswith(a) for a in paths for b in paths if a != b):
             raise ZoneError(where, "lower_certificate: the tiles do not partition the square")
+        signs = set()
         for t, path in zip(tiles, paths):
             tile = box_from_path(root, path, SPLIT_RATIO)
             want = t.get("det_J_sign")
+            signs.add(want)
+            if kind == "box":
+                if want not in (1, -1) or kernel.box_tile_sign(tuple(chains), tile) != want:
+                    raise ZoneError(where, f"lower_certificate: det J not proven of sign {want!r} on tile {path!r}")
+                continue
             if want == 0:
                 if meets_disc(tile, centre, radius):
                     raise ZoneError(where, f"lower_certificate: tile {path!r} meets the disc")
@@ -342,12 +367,16 @@ def _check_leg_disc(cert: dict, robot, X0, centre, lower: float, where: str):
                                                     for h in hulls)
             if want not in (1, -1) or kernel.disc_tile_sign(tuple(chains), tile, centre, images, hulls) != want:
                 raise ZoneError(where, f"lower_certificate: det J not proven of sign {want!r} on tile {path!r}")
-    return {"chains": chains, "joins": joins, "precision": bits, "kernel": kernel}
+    signs.discard(0)
+    if len(signs) != 1:
+        raise ZoneError(where, "lower_certificate: the tiles' det J signs disagree")    # impossible if proven
+    return {"chains": chains, "joins": joins, "precision": bits, "kernel": kernel, "kind": kind, "ratios": ratios,
+            "sign": signs.pop()}
 
 
 def _check_leg_fold(cert: dict, legs, robot, X0, centre, upper: float, where: str) -> None:
     """Re-prove a leg-fold certificate: the upper bound of a disc through the legs (``certify.legzone``)."""
-    from pcr_certify.certify.kernel import Kernel, exact_size
+    from pcr_certify.certify.kernel import Kernel, zone_box
 
     i = cert.get("leg")
     if i not in (0, 1, 2):
@@ -379,19 +408,48 @@ def _check_leg_fold(cert: dict, legs, robot, X0, centre, upper: float, where: st
             raise ZoneError(where, "certificate: g not proven of strict sign at both ends of the fold cell")
         if not fold.lo <= entry[0] <= entry[1] <= fold.hi or not kernel.root_at_leg_point(i, last, entry, shared):
             raise ZoneError(where, "certificate: the chain's root at its end is not proven inside the fold cell")
-        if pose[2] != centre[2] or not all(lo <= v <= hi for v, lo, hi in zip(pose, X0.lo, X0.hi)):
-            raise ZoneError(where, f"certificate: {list(pose)} is not a pose of the box at the centre's orientation")
-        if exact_size(pose, centre) > Fraction(upper) ** 2:
-            raise ZoneError(where, f"certificate: the pose {list(pose)} lies outside the zone of size {upper!r}")
+        _in_zone(legs, pose, X0, centre, upper, where)
         if not Kernel._inside(kernel.legs[i].image_at(pose), fold.over):
             raise ZoneError(where, "certificate: the pose's leg coordinates are not in the fold's leg box")
         if kernel.count(i, pose, fold.lo, fold.hi, tuple(_num(c, where, "cuts") for c in cuts)) != 0:
             raise ZoneError(where, f"certificate: the fold cell is not proven root-free at {list(pose)}")
         # the segment from the centre to the pose stays in the disc of size upper: the chain must hold its
         # leg coordinates on the side away from the fold
-        reach = kernel.disc_image(i, centre, upper)[0]
+        reach = (kernel.disc_image(i, centre, upper) if legs["kind"] == "disc" else
+                 kernel.image(i, zone_box(centre, upper, legs["ratios"])))[0]
         if (side > 0 and far_side > reach.lower()) or (side < 0 and far_side < reach.upper()):
-            raise ZoneError(where, "certificate: the chain does not cover the disc of the upper size away from the fold")
+            raise ZoneError(where, "certificate: the chain does not cover the zone of the upper size away from the fold")
+
+
+def _in_zone(legs, pose, X0, centre, upper: float, where: str) -> None:
+    """The pose lies in the zone of size ``upper`` (exact) and in the map's box."""
+    from pcr_certify.certify.kernel import exact_size
+
+    if not all(lo <= v <= hi for v, lo, hi in zip(pose, X0.lo, X0.hi)):
+        raise ZoneError(where, f"certificate: {list(pose)} is not a pose of the map's box")
+    outside = (pose[2] != centre[2] or exact_size(pose, centre) > Fraction(upper) ** 2) if legs["kind"] == "disc" \
+        else zones.size("box", pose, centre, legs["ratios"]) > Fraction(upper)
+    if outside:
+        raise ZoneError(where, f"certificate: the pose {list(pose)} lies outside the zone of size {upper!r}")
+
+
+def _check_leg_type2(cert: dict, legs, robot, X0, centre, upper: float, where: str) -> None:
+    """Re-prove a leg-type2 certificate: det J (a function of the pose) of the sign opposite the zone's tiles at a
+    pose of the zone of size ``upper``, and the segment from the centre to it inside every leg's chain, so
+    the postures continue along it to where det J vanishes."""
+    pose = _pose(cert.get("pose"), where, "certificate.pose")
+    pieces = cert.get("pieces")
+    if not isinstance(pieces, int) or isinstance(pieces, bool):
+        raise MapError(where, "certificate.pieces", "a whole number")
+    kernel = legs["kernel"]
+    if not kernel.pose_only:
+        raise ZoneError(where, "certificate: a leg-type2 needs det J of the pose alone")
+    with precision(legs["precision"]):
+        _in_zone(legs, pose, X0, centre, upper, where)
+        if cert.get("det_J_sign") != -legs["sign"] or kernel.point_det_sign(pose) != -legs["sign"]:
+            raise ZoneError(where, f"certificate: det J at {list(pose)} not proven of the sign opposite the zone's")
+        if not kernel.segment_in_chains(legs["chains"], centre, pose, pieces):
+            raise ZoneError(where, "certificate: the segment from the centre is not inside every leg's chain")
 
 
 def read_zone_file(path) -> dict:

@@ -72,13 +72,21 @@ class Zone:
                 "witness": None if self.witness is None else [list(p) for p in self.witness], **self.detail}
 
 
-def legs_zone(disc, fold) -> Zone:
-    """The disc zone proven through the legs' own coordinates (``certify.legzone``): its two certificates."""
-    witness = (fold.approach, fold.count.pose) if fold.approach else (fold.count.pose,)
-    return Zone("disc", disc.radius, fold.radius, witness,
-                {"upper_from": "type1", "lower_from": "legs", "fold_leg": fold.leg + 1, "tiles": len(disc.tiles),
-                 "links": [len(c) for c in disc.chains]},
-                {"kind": "leg-fold", "fold": fold}, disc)
+def legs_zone(zone, wall, centre) -> Zone:
+    """A zone proven through the legs' own coordinates (``certify.legzone``): its two certificates.
+
+    ``zone`` is a ``LegDisc`` (a disc or a box); ``wall`` a ``LegFold`` (type I) or a ``LegSegment`` (type II).
+    """
+    detail = {"lower_from": "legs", "tiles": len(zone.tiles), "links": [len(c) for c in zone.chains]}
+    if zone.kind == "box":
+        detail["ratios"] = list(zone.ratios)
+    if hasattr(wall, "fold"):
+        witness = (wall.approach, wall.count.pose) if wall.approach else (wall.count.pose,)
+        return Zone(zone.kind, zone.radius, wall.radius, witness,
+                    {"upper_from": "type1", **detail, "fold_leg": wall.leg + 1}, {"kind": "leg-fold", "fold": wall}, zone)
+    # det J has the tiles' sign at the centre and the other at the pose: it vanishes on the segment between
+    return Zone(zone.kind, zone.radius, wall.radius, (tuple(centre), wall.pose),
+                {"upper_from": "type2", **detail}, {"kind": "leg-type2", "segment": wall}, zone)
 
 
 def _down(q: Fraction) -> float:
