@@ -252,6 +252,8 @@ class LegFold:
     fold: Cell                                     # over a leg box just past the chain: g signed at both ends
     entry: tuple[float, float]                     # the chain's root at the leg box's near end, inside ``fold``
     count: RootCount                               # the witness pose, where the cell holds no root
+    pieces: int = 16                               # the segment from the centre to it, cut into boxes inside
+                                                   # the other legs' chains: their postures go on along it
     approach: tuple = ()                           # floats, for show: the pose on the segment to it where w
                                                    # reaches the chain's end (the fold lies between the two)
 

@@ -34,6 +34,7 @@ from fractions import Fraction
 from flint import arb, ctx
 from pcr_certify.symbolic import _generated
 from pcr_certify.symbolic._generated import LEGS
+from pcr_certify.symbolic.numeric import SCALAR
 from pcr_certify.symbolic.robot import Leg, Robot
 
 from .box import Box, box_from_path
@@ -41,7 +42,7 @@ from .data import CellKind, SignProof
 from .interval import ARB, ball, midpoint, precision, sign
 
 __all__ = ["Kernel", "LegEnclosures", "PoseDetJ", "pose_only", "box_balls", "tighter", "det_range", "branch",
-           "tile_root", "meets_disc", "exact_size", "zone_box"]
+           "tile_root", "meets_disc", "exact_size", "zone_box", "one_coordinate_zone"]
 
 # Hessian entries in the generated order: xx xy xphi xk yy yphi yk phiphi phik kk
 _H = {(0, 0): 0, (0, 1): 1, (0, 2): 2, (0, 3): 3, (1, 1): 4, (1, 2): 5, (1, 3): 6, (2, 2): 7, (2, 3): 8, (3, 3): 9}
@@ -295,6 +296,22 @@ def _down(q: Fraction) -> float:
 def _up(q: Fraction) -> float:
     v = float(q)
     return v if Fraction(v) >= q else math.nextafter(v, math.inf)
+
+
+def one_coordinate_zone(robot, kind: str) -> bool:
+    """Each leg sees the zone (a disc at the centre's phi, or a box) through one coordinate: the others are
+    fixed by phi (a disc) or absent (a box); and no stroke is limited.  What the legs' route to a zone needs
+    (``certify.legzone``; its checker asks the same)."""
+    for leg in robot.legs:
+        fns = LEGS[leg.word]
+        if leg.stroke_limits is not None or (kind == "box" and fns.leg_dim != 1):
+            return False
+        # the generated code spells an identically zero derivative as the literal 0
+        jac = fns.leg_coordinates_jacobian(SCALAR, *robot.home_pose, *leg.parameters())
+        for j in range(1, fns.leg_dim):
+            if any(not (type(v) is int and v == 0) for v in jac[fns.leg_dim + 3 * j: fns.leg_dim + 3 * j + 2]):
+                return False
+    return True
 
 
 def zone_box(centre, s: float, ratios) -> Box:
@@ -875,15 +892,23 @@ class Kernel:
             out.append((lo, hi))
         return tuple(out)
 
+    @staticmethod
+    def chain_covers(chain, ends) -> bool:
+        """The exact ends (lo, hi) of each coordinate lie inside the chain's leg boxes (one after another along
+        the first coordinate, the same in the others)."""
+        (lo, hi), rest = ends[0], ends[1:]
+        if len(ends) != len(chain[0].over.lo) or lo < chain[0].over.lo[0] or hi > chain[-1].over.hi[0]:
+            return False
+        return all(a >= w_lo and b <= w_hi for (a, b), w_lo, w_hi in zip(rest, chain[0].over.lo[1:], chain[0].over.hi[1:]))
+
     def chain_hull_holds(self, i: int, chain, clipped, hull) -> bool:
         """The hull holds the chain's root at every w of ``clipped`` (exact ends, inside the chain's leg boxes):
         over the part of each link's leg box it meets, g has signs -s and +s at its ends (s the link's)."""
-        (lo, hi), rest = clipped[0], clipped[1:]
-        if lo < chain[0].over.lo[0] or hi > chain[-1].over.hi[0]:
+        if not self.chain_covers(chain, clipped):
             return False
-        for (a, b), w_lo, w_hi in zip(rest, chain[0].over.lo[1:], chain[0].over.hi[1:]):
-            if a < w_lo or b > w_hi:
-                return False
+        if hull is None:
+            return True
+        (lo, hi), rest = clipped[0], clipped[1:]
         leg = self.legs[i]
         others = tuple(a.union(b) for a, b in rest)
         for c in chain:
@@ -947,9 +972,10 @@ class Kernel:
                 return 0
         return self.pose_det_sign(tile)
 
-    def segment_in_chains(self, chains, centre, pose, pieces: int) -> bool:
-        """Every pose of the segment from the centre to ``pose`` has each leg's one coordinate inside its chain:
-        the segment cut at j / pieces (exact rationals), each piece's bounding box rounded outwards."""
+    def segment_in_chains(self, chains, centre, pose, pieces: int, legs=(0, 1, 2)) -> bool:
+        """Every pose of the segment from the centre to ``pose`` has the coordinates of each leg of ``legs``
+        inside its chain: the segment cut at j / pieces (exact rationals), each piece's bounding box rounded
+        outwards and enclosed."""
         if not 1 <= pieces <= 100_000:
             return False
         c = [Fraction(v) for v in centre]
@@ -957,9 +983,8 @@ class Kernel:
         at = [[c[a] + Fraction(j, pieces) * d[a] for a in range(3)] for j in range(pieces + 1)]
         for p0, p1 in zip(at, at[1:]):
             box = Box(tuple(_down(min(a, b)) for a, b in zip(p0, p1)), tuple(_up(max(a, b)) for a, b in zip(p0, p1)))
-            for i, chain in enumerate(chains):
-                v = self.image(i, box)
-                if len(v) != 1 or v[0].lower() < chain[0].over.lo[0] or v[0].upper() > chain[-1].over.hi[0]:
+            for i in legs:
+                if not self.chain_covers(chains[i], tuple((v.lower(), v.upper()) for v in self.image(i, box))):
                     return False
         return True
 

@@ -43,29 +43,14 @@ from pcr_certify.symbolic.numeric import SCALAR
 from .box import SPLIT_RATIO, Box
 from .data import Cell, CellKind, LegBox, LegDisc, LegFold, LegSegment
 from .interval import lower, precision, upper
-from .kernel import Kernel, _up, exact_size, meets_disc, tile_root, zone_box
+from .kernel import Kernel, _up, exact_size, meets_disc, one_coordinate_zone, tile_root, zone_box
 from .legs import LegCertifier, WBox
 
-__all__ = ["disc_through_legs", "box_through_legs", "eligible"]
+__all__ = ["disc_through_legs", "box_through_legs"]
 
 MAX_LINKS = 400          # leg boxes per chain before the search gives up
 MAX_TILE_DEPTH = 24      # cuts of the disc's square before a tile is given up
 MAX_TILES = 20_000
-
-
-def eligible(robot) -> bool:
-    """The legs see a disc through one coordinate each (the others fixed by phi), and no stroke is limited."""
-    from pcr_certify.symbolic._generated import LEGS
-
-    for leg in robot.legs:
-        if leg.stroke_limits is not None:
-            return False
-        fns = LEGS[leg.word]
-        jac = fns.leg_coordinates_jacobian(SCALAR, *robot.home_pose, *leg.parameters())
-        for j in range(1, fns.leg_dim):
-            if jac[fns.leg_dim + 3 * j] != 0 or jac[fns.leg_dim + 3 * j + 1] != 0:
-                return False
-    return True
 
 
 class _LegSteer:
@@ -116,7 +101,7 @@ class _LegSteer:
 
 def disc_through_legs(robot, centre, curvatures, cap: float, X0: Box, tol: float, bits: int = 53):
     """(LegDisc, LegFold) bracketing the disc zone to ``tol``, or None where this route does not reach it."""
-    if not eligible(robot):
+    if not one_coordinate_zone(robot, "disc"):
         return None
     with precision(bits):
         return _Search(robot, centre, curvatures, cap, X0, tol, bits).run()
@@ -127,7 +112,7 @@ def box_through_legs(robot, centre, curvatures, ratios, cap: float, X0: Box, tol
     legs see the pose through one coordinate each (3-RFR, 3-RFP, 3-PFR); None elsewhere."""
     from pcr_certify.symbolic._generated import LEGS
 
-    if not eligible(robot) or any(LEGS[leg.word].leg_dim != 1 or LEGS[leg.word].row_uses_k for leg in robot.legs):
+    if not one_coordinate_zone(robot, "box") or any(LEGS[leg.word].row_uses_k for leg in robot.legs):
         return None
     with precision(bits):
         return _BoxSearch(robot, centre, curvatures, cap, X0, tol, bits, tuple(ratios)).run()
@@ -199,10 +184,11 @@ class _Search:
         if s_fold > far / 1.001:
             return None
         s_lo = min(self.cap, s_fold / (1 + self.tol / 4))
-        s_far = s_fold * (1 + self.tol / 4)
+        s_far = max(s_fold * (1 + self.tol / 4), s_lo * (1 + self.tol))     # as far as any accepted witness
         chains = self._chains(starts, fold_at, s_lo, (leg, side, s_far))
         if chains is None:
             return None
+        self._chains_now = [c for c, _ in chains]
         fold = self._fold(leg, side, chains[leg][0], starts[leg][1], u_star, s_fold)
         if fold is None:
             return None
@@ -221,11 +207,17 @@ class _Search:
         chains = []
         for i, (u0, fixed, start) in enumerate(starts):
             need = list(self._need(i, s_lo))
+            beyond = self._need(i, fold[2]) if fold is not None else need
             for n, sd in ((0, -1), (1, 1)):
                 # past what the zone's tiles need, towards the fold if there is one (their enclosures are wider
-                # than the zone's image), else a little beyond
+                # than the zone's image), else a little beyond, and as far as the witness's zone reaches: the
+                # postures must go on along the segment to the witness
                 u_f = fold_at.get((i, sd))
-                need[n] += (0.75 * (u_f - need[n])) if u_f is not None else sd * self.margin * abs(need[n] - u0)
+                if u_f is not None:
+                    need[n] += 0.75 * (u_f - need[n])
+                else:
+                    need[n] += sd * self.margin * abs(need[n] - u0)
+                    need[n] = min(need[n], beyond[n]) if sd < 0 else max(need[n], beyond[n])
             if fold is not None and i == fold[0]:     # the other side as far as the witness's zone reaches
                 other = self._image(i, fold[2])[0]
                 if fold[1] > 0:
@@ -341,7 +333,12 @@ class _Search:
             count = cert.count_at(pose, fold.lo, fold.hi)
             if count is None or count.count != 0:
                 continue
-            return LegFold(self._size(pose), i, fold, entry, count, approach or ())
+            others = tuple(j for j in range(3) if j != i)
+            pieces = next((n for n in (16, 128, 1024) if self.kernel.segment_in_chains(
+                self._chains_now, self.centre, pose, n, others)), None)
+            if pieces is None:
+                continue
+            return LegFold(self._size(pose), i, fold, entry, count, pieces, approach or ())
         return None
 
     def _entry(self, i: int, cell: Cell, w) -> tuple[float, float] | None:

@@ -42,7 +42,7 @@ from pcr_certify.certify.interval import precision
 from . import zones
 from .aspect import home_aspect
 from .mapfile import MapError, load_map
-from .verify import VerifyError, verify_document
+from .verify import VerifyError, check_tiling, verify_document
 
 __all__ = ["ZONE_SCHEMA", "file_sha256", "zone_document", "write_zone_file", "read_zone_file", "check_zone",
            "check_zone_file"]
@@ -90,7 +90,7 @@ def _certificate_json(cert: dict | None):
     if cert["kind"] == "leg-fold":
         f = cert["fold"]
         fold = {k: v for k, v in _cell_json(f.fold).items() if k not in ("sign", "tight")}
-        return {"kind": "leg-fold", "leg": f.leg, "fold": fold, "entry": list(f.entry),
+        return {"kind": "leg-fold", "leg": f.leg, "fold": fold, "entry": list(f.entry), "pieces": f.pieces,
                 "free": {"pose": list(f.count.pose), "roots": f.count.count, "cuts": list(f.count.cuts)}}
     if cert["kind"] == "type2":
         return {"kind": "type2", "leaf": cert["leaf"], "postures": cert["postures"],
@@ -275,6 +275,8 @@ def _cell(d, kind, where, key) -> Cell:
         raise MapError(where, key, "a cell {lo, hi, sign, tight, over: {lo, hi}}")
     over = LegBox(tuple(_num(v, where, key) for v in d["over"].get("lo") or ()),
                   tuple(_num(v, where, key) for v in d["over"].get("hi") or ()))
+    if len(over.lo) != len(over.hi) or not all(a <= b for a, b in zip(over.lo, over.hi)):
+        raise MapError(where, key + ".over", "a leg box with lo <= hi on each coordinate")
     sgn = d.get("sign")
     tight = None if d.get("tight") is None else _pair(d["tight"], where, key + ".tight")
     cuts = d.get("cuts") or []
@@ -322,6 +324,12 @@ def _check_leg_zone(cert: dict, kind: str, ratios, robot, X0, centre, lower: flo
     chains_doc = cert.get("chains")
     if not isinstance(chains_doc, list) or len(chains_doc) != 3:
         raise MapError(where, "lower_certificate.chains", "three chains")
+    from pcr_certify.certify.kernel import one_coordinate_zone
+
+    # the legs see the zone through one coordinate each: a segment's image is a path in it, so a root
+    # continued along the segment is the chain's (the argument of both bounds)
+    if not one_coordinate_zone(robot, kind):
+        raise ZoneError(where, "lower_certificate: the robot's legs do not see the zone through one coordinate each")
     kernel = Kernel(robot, X0, SPLIT_RATIO)
     chains, joins = [], []
     with precision(bits):
@@ -345,10 +353,18 @@ def _check_leg_zone(cert: dict, kind: str, ratios, robot, X0, centre, lower: flo
         if not isinstance(tiles, list) or not tiles:
             raise MapError(where, "lower_certificate.tiles", "a list of tiles")
         paths = [t.get("path") if isinstance(t, dict) else None for t in tiles]
-        if any(not isinstance(p, str) or not set(p) <= set("aAbB" if kind == "disc" else "aAbBcC") for p in paths) or \
-                sum((Fraction(1, 2 ** len(p)) for p in paths), Fraction(0)) != 1 or len(set(paths)) != len(paths) or \
-                any(b.startswith(a) for a in paths for b in paths if a != b):
-            raise ZoneError(where, "lower_certificate: the tiles do not partition the square")
+        if any(not isinstance(p, str) or not set(p) <= set("aAbB" if kind == "disc" else "aAbBcC") for p in paths):
+            raise ZoneError(where, "lower_certificate: a tile's path has letters other than its axes' cuts")
+        try:
+            check_tiling(root, paths, SPLIT_RATIO)        # the map checker's rule: one bisection tree, tiled
+        except VerifyError as exc:
+            raise ZoneError(where, f"lower_certificate: the tiles do not tile the zone's box ({exc})") from None
+        # every leg's chain holds the zone's whole image (the tiles' clipped hulls check only what det J uses)
+        for i, chain in enumerate(chains):
+            image = images[i] if kind == "disc" else kernel.image(i, root)
+            if kind == "disc" and not kernel.chain_hull_holds(i, chain, tuple((v.lower(), v.upper()) for v in image),
+                                                             None):
+                raise ZoneError(where, f"lower_certificate: leg {i + 1}'s chain does not hold the disc's image")
         signs = set()
         for t, path in zip(tiles, paths):
             tile = box_from_path(root, path, SPLIT_RATIO)
@@ -363,6 +379,9 @@ def _check_leg_zone(cert: dict, kind: str, ratios, robot, X0, centre, lower: flo
                     raise ZoneError(where, f"lower_certificate: tile {path!r} meets the disc")
                 continue
             hulls = t.get("hulls")
+            if hulls is not None and (not isinstance(hulls, list) or len(hulls) != 3 or
+                                      not all(isinstance(h, dict) for h in hulls)):
+                raise MapError(where, f"lower_certificate.tiles[{path!r}].hulls", "three {hull, root} or null")
             hulls = None if hulls is None else tuple((_pair(h.get("hull"), where, "hull"), _pair(h.get("root"), where, "root"))
                                                     for h in hulls)
             if want not in (1, -1) or kernel.disc_tile_sign(tuple(chains), tile, centre, images, hulls) != want:
@@ -413,6 +432,13 @@ def _check_leg_fold(cert: dict, legs, robot, X0, centre, upper: float, where: st
             raise ZoneError(where, "certificate: the pose's leg coordinates are not in the fold's leg box")
         if kernel.count(i, pose, fold.lo, fold.hi, tuple(_num(c, where, "cuts") for c in cuts)) != 0:
             raise ZoneError(where, f"certificate: the fold cell is not proven root-free at {list(pose)}")
+        # the other legs' postures go on along the segment to the pose, so where leg i's ends it is a pose
+        # of the mode (not past another leg's curvature limit)
+        pieces = cert.get("pieces")
+        others = tuple(j for j in range(3) if j != i)
+        if not isinstance(pieces, int) or isinstance(pieces, bool) or \
+                not kernel.segment_in_chains(legs["chains"], centre, pose, pieces, others):
+            raise ZoneError(where, "certificate: the segment to the pose is not inside the other legs' chains")
         # the segment from the centre to the pose stays in the disc of size upper: the chain must hold its
         # leg coordinates on the side away from the fold
         reach = (kernel.disc_image(i, centre, upper) if legs["kind"] == "disc" else

@@ -113,3 +113,103 @@ def test_a_zone_file_through_the_legs_claiming_more_is_rejected(legs_run, tmp_pa
     write_zone_file(bad, _altered(doc, how))
     with pytest.raises((VerifyError, MapError)):
         check_zone_file(bad)
+
+
+@pytest.fixture(scope="module")
+def box_run():
+    """3-RFR's box zone (det J of the pose alone): bounded by a type II wall."""
+    return certify_zone(reference_robot("RFR"), "box", 1e-3)
+
+
+def test_a_box_zone_through_the_legs_is_bracketed_and_floats_agree(box_run):
+    """Along rays c + t * (ratios * u), u on the unit cube's surface, t is the box zone's size: the first
+    singularity of each lies beyond the lower bound (less one scan step), and the one through the type II
+    witness within the upper bound (plus a step)."""
+    z = box_run.zone
+    assert box_run.reached and z.detail["lower_from"] == "legs" and z.detail["upper_from"] == "type2"
+    assert 0 < z.lower <= z.upper <= z.lower * (1 + 1e-3)
+    r = np.array(z.detail["ratios"])
+    rng = np.random.default_rng(7)
+    for _ in range(16):
+        u = rng.uniform(-1, 1, 3)
+        u[rng.integers(3)] = rng.choice([-1.0, 1.0])
+        t = first_singularity(box_run.robot, tuple(r * u), reach=1.0)
+        assert t is None or z.lower <= t + SCAN_STEP, (u, t, z.lower)
+    c = np.array(box_run.robot.home_pose)
+    d = (np.array(z.witness[1]) - c) / r
+    t = first_singularity(box_run.robot, tuple(r * d / np.abs(d).max()), reach=1.0)
+    assert t is not None and t <= z.upper + SCAN_STEP
+
+
+def test_a_box_zone_file_verifies_and_a_bolder_one_does_not(box_run, tmp_path):
+    path, doc = write_zone(tmp_path, box_run)
+    assert check_zone_file(path)["upper"] == box_run.zone.upper
+    for how in ("tile dropped", "type II sign flipped", "upper lowered", "pose pulled inside", "ratios changed"):
+        bad = copy.deepcopy(doc)
+        lc, cert = bad["lower_certificate"], bad["certificate"]
+        if how == "tile dropped":
+            lc["tiles"].pop()
+        elif how == "type II sign flipped":
+            cert["det_J_sign"] = -cert["det_J_sign"]
+        elif how == "upper lowered":
+            bad["upper"] *= 1 - 1e-6
+        elif how == "pose pulled inside":      # det J there has the tiles' sign
+            cert["pose"] = [(p + c) / 2 for p, c in zip(cert["pose"], bad["centre"])]
+        elif how == "ratios changed":
+            bad["detail"]["ratios"][2] *= 2
+        write_zone_file(tmp_path / "bad.json", bad)
+        with pytest.raises((VerifyError, MapError)):
+            check_zone_file(tmp_path / "bad.json")
+
+
+def _det_tiles(run, radius, omit=()):
+    """The disc's quadtree re-tiled on det J alone (what a forger who skips the legs could write); tiles whose
+    path starts with one of ``omit`` are left out, and their siblings' other halves cut the other way."""
+    from pcr_certify.certify.box import SPLIT_RATIO
+    from pcr_certify.certify.interval import precision
+    from pcr_certify.certify.kernel import Kernel, meets_disc, tile_root
+
+    kernel = Kernel(run.robot, run.map.root, SPLIT_RATIO)
+    centre, tiles = run.robot.home_pose, []
+    with precision(53):
+        stack = [tile_root(centre, radius)]
+        while stack:
+            t = stack.pop()
+            if any(t.path.startswith(o) for o in omit):
+                continue
+            if not meets_disc(t, centre, radius):
+                tiles.append({"path": t.path, "det_J_sign": 0, "hulls": None})
+                continue
+            sgn = kernel.pose_det_sign(t)
+            if sgn:
+                tiles.append({"path": t.path, "det_J_sign": sgn, "hulls": None})
+                continue
+            low, high = t.split(0 if t.width(0) >= t.width(1) else 1)
+            stack += [high, low]
+    return tiles
+
+
+def test_a_disc_past_the_chains_is_rejected_even_where_det_j_is_signed(legs_run, tmp_path):
+    """3-RFR's det J ignores the postures, so its tiles ask nothing of the chains: the disc's whole image must
+    still lie in them (a forged disc past the fold, det J re-tiled, found by a review)."""
+    _, doc = write_zone(tmp_path, legs_run)
+    bad = copy.deepcopy(doc)
+    radius = 0.0299                      # past the fold at 0.02899 m, det J still of one sign there
+    bad.update(lower=radius, upper=None, certificate=None, relative_bracket=None)
+    bad["lower_certificate"].update(radius=radius, half=radius, tiles=_det_tiles(legs_run, radius))
+    write_zone_file(tmp_path / "bad.json", bad)
+    with pytest.raises(VerifyError, match="chain does not hold"):
+        check_zone_file(tmp_path / "bad.json")
+
+
+def test_tiles_that_do_not_tile_the_square_are_rejected(legs_run, tmp_path):
+    """Paths that sum to the square's area but part along different axes leave a quadrant out (a review's
+    forgery: {"a..", "B.."} misses "Ab"); the map checker's tiling rule catches it."""
+    _, doc = write_zone(tmp_path, legs_run)
+    bad = copy.deepcopy(doc)
+    tiles = bad["lower_certificate"]["tiles"]
+    bad["lower_certificate"]["tiles"] = [{"path": "a", "det_J_sign": tiles[0]["det_J_sign"], "hulls": None},
+                                         {"path": "B", "det_J_sign": tiles[0]["det_J_sign"], "hulls": None}]
+    write_zone_file(tmp_path / "bad.json", bad)
+    with pytest.raises(VerifyError, match="tile"):
+        check_zone_file(tmp_path / "bad.json")

@@ -91,6 +91,12 @@ def legs_run(rfr):
 
 
 @pytest.fixture(scope="module")
+def box_legs_run():
+    """A box zone through the legs, bounded by type II (3-PFR: det J of the pose, one leg coordinate)."""
+    return certify_zone(reference_robot("PFR"), "box", 1e-3)
+
+
+@pytest.fixture(scope="module")
 def orientation_run(rfr):
     return certify_zone(rfr, "orientation", 1e-3)
 
@@ -182,7 +188,7 @@ def test_zones_about_any_centre_verify_and_never_invert(rfr, dx, dy, kind):
     check_zone(json.loads(json.dumps(zone_document(run, "m.json", ""))), run.map)
 
 
-def test_zones_command_writes_a_zone_file_that_verify_accepts(tmp_path, capsys, disc_run, legs_run):
+def test_zones_command_writes_a_zone_file_that_verify_accepts(tmp_path, capsys, disc_run, legs_run, box_legs_run):
     """The orientation zone's upper bound is type II, the disc's type I: between them every field is printed."""
     from tests.test_cli import check_fields
 
@@ -193,7 +199,8 @@ def test_zones_command_writes_a_zone_file_that_verify_accepts(tmp_path, capsys, 
     assert code == 0 and "orientation zone: free up to" in text and (tmp_path / "z.map.json").exists()
     _, disc = write_zone(tmp_path, disc_run, "disc")
     _, legs = write_zone(tmp_path, legs_run, "legs")
-    check_fields("zones --json", [json.loads(out.read_text()), disc, legs])
+    _, box = write_zone(tmp_path, box_legs_run, "box")
+    check_fields("zones --json", [json.loads(out.read_text()), disc, legs, box])
     assert main(["verify", str(out), "--json"]) == 0
     check_fields("verify --json of a zone file", [json.loads(capsys.readouterr().out)])
 
