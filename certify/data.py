@@ -253,7 +253,7 @@ class LegFold:
     entry: tuple[float, float]                     # the chain's root at the leg box's near end, inside ``fold``
     count: RootCount                               # the witness pose, where the cell holds no root
     pieces: int = 16                               # the segment from the centre to it, cut into boxes inside
-                                                   # the other legs' chains: their postures go on along it
+                                                   # the chains (the fold's leg: its chain and ``fold``'s box)
     approach: tuple = ()                           # floats, for show: the pose on the segment to it where w
                                                    # reaches the chain's end (the fold lies between the two)
 

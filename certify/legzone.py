@@ -50,7 +50,7 @@ __all__ = ["disc_through_legs", "box_through_legs"]
 
 MAX_LINKS = 400          # leg boxes per chain before the search gives up
 MAX_TILE_DEPTH = 24      # cuts of the disc's square before a tile is given up
-MAX_TILES = 20_000
+MAX_TILES = 200_000       # a box zone near a wall parallel to its face needs tens of thousands
 
 
 class _LegSteer:
@@ -185,7 +185,7 @@ class _Search:
             return None
         s_lo = min(self.cap, s_fold / (1 + self.tol / 4))
         s_far = max(s_fold * (1 + self.tol / 4), s_lo * (1 + self.tol))     # as far as any accepted witness
-        chains = self._chains(starts, fold_at, s_lo, (leg, side, s_far))
+        chains = self._chains(starts, fold_at, s_lo, s_far)
         if chains is None:
             return None
         self._chains_now = [c for c, _ in chains]
@@ -201,13 +201,14 @@ class _Search:
 
     margin = 0.0       # a disc's image is enclosed exactly enough: its chain needs no more than the image
 
-    def _chains(self, starts, fold_at, s_lo: float, fold=None):
-        """Each leg's chain over what the zone of size s_lo needs (and, for the fold's leg, the far side of the
-        witness's zone); None if one is not proven."""
+    def _chains(self, starts, fold_at, s_lo: float, s_far: float | None = None):
+        """Each leg's chain over what the zone of size s_lo needs and, on its sides without a fold, what the
+        witness's zone of size s_far reaches (the segment to the witness must stay in the chains); None if one
+        is not proven."""
         chains = []
         for i, (u0, fixed, start) in enumerate(starts):
             need = list(self._need(i, s_lo))
-            beyond = self._need(i, fold[2]) if fold is not None else need
+            beyond = self._need(i, s_far) if s_far is not None else need
             for n, sd in ((0, -1), (1, 1)):
                 # past what the zone's tiles need, towards the fold if there is one (their enclosures are wider
                 # than the zone's image), else a little beyond, and as far as the witness's zone reaches: the
@@ -218,12 +219,6 @@ class _Search:
                 else:
                     need[n] += sd * self.margin * abs(need[n] - u0)
                     need[n] = min(need[n], beyond[n]) if sd < 0 else max(need[n], beyond[n])
-            if fold is not None and i == fold[0]:     # the other side as far as the witness's zone reaches
-                other = self._image(i, fold[2])[0]
-                if fold[1] > 0:
-                    need[0] = min(need[0], lower(other))
-                else:
-                    need[1] = max(need[1], upper(other))
             chain = self._chain(i, fixed, start, *need)
             if chain is None:
                 return None
@@ -333,9 +328,9 @@ class _Search:
             count = cert.count_at(pose, fold.lo, fold.hi)
             if count is None or count.count != 0:
                 continue
-            others = tuple(j for j in range(3) if j != i)
+            reach = [c if j != i else ((*c, fold) if side > 0 else (fold, *c)) for j, c in enumerate(self._chains_now)]
             pieces = next((n for n in (16, 128, 1024) if self.kernel.segment_in_chains(
-                self._chains_now, self.centre, pose, n, others)), None)
+                reach, self.centre, pose, n)), None)
             if pieces is None:
                 continue
             return LegFold(self._size(pose), i, fold, entry, count, pieces, approach or ())

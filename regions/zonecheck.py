@@ -394,8 +394,8 @@ def _check_leg_zone(cert: dict, kind: str, ratios, robot, X0, centre, lower: flo
 
 
 def _check_leg_fold(cert: dict, legs, robot, X0, centre, upper: float, where: str) -> None:
-    """Re-prove a leg-fold certificate: the upper bound of a disc through the legs (``certify.legzone``)."""
-    from pcr_certify.certify.kernel import Kernel, zone_box
+    """Re-prove a leg-fold certificate: the upper bound of a zone through the legs (``certify.legzone``)."""
+    from pcr_certify.certify.kernel import Kernel
 
     i = cert.get("leg")
     if i not in (0, 1, 2):
@@ -413,10 +413,10 @@ def _check_leg_fold(cert: dict, legs, robot, X0, centre, upper: float, where: st
     kernel = legs["kernel"]
     with precision(legs["precision"]):
         if fold.over.lo[0] == chain[-1].over.hi[0]:
-            last, shared, far_side = chain[-1], fold.over.lo, chain[0].over.lo[0]
+            last, shared = chain[-1], fold.over.lo
             side = 1
         elif fold.over.hi[0] == chain[0].over.lo[0]:
-            last, shared, far_side = chain[0], fold.over.hi, chain[-1].over.hi[0]
+            last, shared = chain[0], fold.over.hi
             side = -1
         else:
             raise ZoneError(where, "certificate: the fold's leg box does not follow the chain's end")
@@ -432,19 +432,15 @@ def _check_leg_fold(cert: dict, legs, robot, X0, centre, upper: float, where: st
             raise ZoneError(where, "certificate: the pose's leg coordinates are not in the fold's leg box")
         if kernel.count(i, pose, fold.lo, fold.hi, tuple(_num(c, where, "cuts") for c in cuts)) != 0:
             raise ZoneError(where, f"certificate: the fold cell is not proven root-free at {list(pose)}")
-        # the other legs' postures go on along the segment to the pose, so where leg i's ends it is a pose
-        # of the mode (not past another leg's curvature limit)
+        # along the segment from the centre to the pose leg i's coordinate stays in its chain and the fold's
+        # leg box (its posture is the chain's, then trapped in the fold cell, which holds no root at the
+        # pose: it ends on the way), and the other legs' stay in their chains (their postures go on, so
+        # where leg i's ends is a pose of the mode, not past another leg's curvature limit)
         pieces = cert.get("pieces")
-        others = tuple(j for j in range(3) if j != i)
+        reach = [c if j != i else ((*c, fold) if side > 0 else (fold, *c)) for j, c in enumerate(legs["chains"])]
         if not isinstance(pieces, int) or isinstance(pieces, bool) or \
-                not kernel.segment_in_chains(legs["chains"], centre, pose, pieces, others):
-            raise ZoneError(where, "certificate: the segment to the pose is not inside the other legs' chains")
-        # the segment from the centre to the pose stays in the disc of size upper: the chain must hold its
-        # leg coordinates on the side away from the fold
-        reach = (kernel.disc_image(i, centre, upper) if legs["kind"] == "disc" else
-                 kernel.image(i, zone_box(centre, upper, legs["ratios"])))[0]
-        if (side > 0 and far_side > reach.lower()) or (side < 0 and far_side < reach.upper()):
-            raise ZoneError(where, "certificate: the chain does not cover the zone of the upper size away from the fold")
+                not kernel.segment_in_chains(reach, centre, pose, pieces):
+            raise ZoneError(where, "certificate: the segment to the pose is not inside the chains (and the fold's box)")
 
 
 def _in_zone(legs, pose, X0, centre, upper: float, where: str) -> None:
