@@ -4,14 +4,17 @@ search, and the zone checker's re-proof of both certificates (an honest file pas
 from __future__ import annotations
 
 import copy
+import json
 import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from pcr_certify.cli import main
 from pcr_certify.regions.mapfile import MapError
 from pcr_certify.regions.verify import VerifyError
-from pcr_certify.regions.zonecheck import check_zone_file, write_zone_file
+from pcr_certify.regions.zonecheck import check_zone, check_zone_file, write_zone_file, zone_document
 from pcr_certify.zonejob import certify_zone
 
 from tests.helpers import reference_robot
@@ -213,3 +216,27 @@ def test_tiles_that_do_not_tile_the_square_are_rejected(legs_run, tmp_path):
     write_zone_file(tmp_path / "bad.json", bad)
     with pytest.raises(VerifyError, match="tile"):
         check_zone_file(tmp_path / "bad.json")
+
+
+def test_a_box_zone_bounded_by_a_fold_verifies(tmp_path):
+    """3-RFP's box zone ends at a fold: the leg-fold certificate on an octree of tiles; a bolder file fails."""
+    run = certify_zone(reference_robot("RFP"), "box", 1e-3)
+    z = run.zone
+    assert run.reached and z.detail["lower_from"] == "legs" and z.detail["upper_from"] == "type1"
+    path, doc = write_zone(tmp_path, run)
+    assert check_zone_file(path)["lower"] == z.lower
+    bad = copy.deepcopy(doc)
+    bad["certificate"]["pieces"] = 0
+    write_zone_file(tmp_path / "bad.json", bad)
+    with pytest.raises(VerifyError, match="segment"):
+        check_zone_file(tmp_path / "bad.json")
+
+
+@settings(max_examples=3, deadline=None)
+@given(dx=st.floats(-0.005, 0.005), dy=st.floats(-0.005, 0.005), kind=st.sampled_from(["disc", "box"]))
+def test_zones_through_the_legs_about_any_centre_never_invert_and_verify(dx, dy, kind):
+    """About poses near home, at a coarse tolerance: lower <= upper, and the checker accepts the job's file."""
+    run = certify_zone(reference_robot("PFR"), kind, 0.05, centre=(dx, dy, 0.0))
+    z = run.zone
+    assert z.upper is None or z.lower <= z.upper
+    check_zone(json.loads(json.dumps(zone_document(run, "m.json", ""))), run.map)
