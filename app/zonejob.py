@@ -36,6 +36,7 @@ from pcr_certify import __version__
 from pcr_certify.certify.box import SPLIT_RATIO, Box
 from pcr_certify.certify.engine import ENGINE_VERSION, MapSpec
 from pcr_certify.certify.homesearch import HomeSearch
+from pcr_certify.certify.interval import double_below
 from pcr_certify.certify.legzone import box_through_legs, disc_through_legs
 from pcr_certify.regions.aspect import home_aspect
 from pcr_certify.regions.mapfile import RegionMap, make_map
@@ -235,10 +236,8 @@ def certify_zone(robot, kind: str = "disc", tol: float = 1e-4, centre=None, post
 def _cap(box: Box, centre, ratios) -> float:
     """The largest double s with the zone centre +- s * ratios (a disc: ratios 1, 1) inside the box in (x, y)
     and, for three ratios, phi (exact rationals)."""
-    q = min((min(Fraction(centre[a]) - Fraction(box.lo[a]), Fraction(box.hi[a]) - Fraction(centre[a]))
-             / Fraction(r)) for a, r in enumerate(ratios))
-    v = float(q)
-    return v if Fraction(v) <= q else math.nextafter(v, -math.inf)
+    return double_below(min((min(Fraction(centre[a]) - Fraction(box.lo[a]), Fraction(box.hi[a]) - Fraction(centre[a]))
+                             / Fraction(r)) for a, r in enumerate(ratios)))
 
 
 def _edge_reach(kind: str, box: Box, centre, ratios) -> float:

@@ -11,10 +11,11 @@ from __future__ import annotations
 
 import contextlib
 import math
+from fractions import Fraction
 
 from flint import arb, arb_poly, ctx
 
-__all__ = ["ARB", "ball", "precision", "lower", "upper", "sign", "midpoint", "F_arb"]
+__all__ = ["ARB", "ball", "precision", "lower", "upper", "sign", "midpoint", "F_arb", "double_below", "double_above"]
 
 
 def ball(lo: float, hi: float | None = None) -> arb:
@@ -47,6 +48,18 @@ def sign(v: arb) -> int:
     if v < 0:
         return -1
     return 0
+
+
+def double_below(q: Fraction) -> float:
+    """The largest double <= the exact rational q."""
+    v = float(q)
+    return v if Fraction(v) <= q else math.nextafter(v, -math.inf)
+
+
+def double_above(q: Fraction) -> float:
+    """The smallest double >= the exact rational q."""
+    v = float(q)
+    return v if Fraction(v) >= q else math.nextafter(v, math.inf)
 
 
 def midpoint(lo: float, hi: float) -> float:

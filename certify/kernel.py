@@ -27,7 +27,6 @@ Nothing here searches, imports the engine, or knows about files.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from fractions import Fraction
 
@@ -40,6 +39,8 @@ from pcr_certify.symbolic.robot import Leg, Robot
 from .box import Box, box_from_path
 from .data import CellKind, SignProof
 from .interval import ARB, ball, midpoint, precision, sign
+from .interval import double_above as _up
+from .interval import double_below as _down
 
 __all__ = ["Kernel", "LegEnclosures", "PoseDetJ", "pose_only", "box_balls", "tighter", "det_range", "branch",
            "tile_root", "meets_disc", "exact_size", "zone_box", "one_coordinate_zone"]
@@ -286,16 +287,6 @@ def meets_disc(tile: Box, centre, radius: float) -> bool:
 def exact_size(pose, centre) -> Fraction:
     """|pose - centre|^2 in (x, y), exactly."""
     return sum(((Fraction(p) - Fraction(c)) ** 2 for p, c in zip(pose[:2], centre[:2])), Fraction(0))
-
-
-def _down(q: Fraction) -> float:
-    v = float(q)
-    return v if Fraction(v) <= q else math.nextafter(v, -math.inf)
-
-
-def _up(q: Fraction) -> float:
-    v = float(q)
-    return v if Fraction(v) >= q else math.nextafter(v, math.inf)
 
 
 def one_coordinate_zone(robot, kind: str) -> bool:

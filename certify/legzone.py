@@ -42,8 +42,8 @@ from pcr_certify.symbolic.numeric import SCALAR
 
 from .box import SPLIT_RATIO, Box
 from .data import Cell, CellKind, LegBox, LegDisc, LegFold, LegSegment
-from .interval import lower, precision, upper
-from .kernel import Kernel, _up, exact_size, meets_disc, one_coordinate_zone, tile_root, zone_box
+from .interval import double_above, lower, precision, upper
+from .kernel import Kernel, exact_size, meets_disc, one_coordinate_zone, tile_root, zone_box
 from .legs import LegCertifier, WBox
 
 __all__ = ["disc_through_legs", "box_through_legs"]
@@ -153,7 +153,7 @@ class _Search:
 
     def _size(self, pose) -> float:
         """The least size of the zone holding the pose, rounded up (exact)."""
-        return _up(_sqrt_up(exact_size(pose, self.centre)))
+        return double_above(_sqrt_up(exact_size(pose, self.centre)))
 
     def run(self):
         far = self.cap * (1 + 2 * self.tol) * 1.001
@@ -476,7 +476,7 @@ class _BoxSearch(_Search):
         return hi
 
     def _size(self, pose) -> float:
-        return _up(max(abs(Fraction(p) - Fraction(c)) / Fraction(r) for p, c, r in zip(pose, self.centre, self.ratios)))
+        return double_above(max(abs(Fraction(p) - Fraction(c)) / Fraction(r) for p, c, r in zip(pose, self.centre, self.ratios)))
 
     def _witness(self, i: int, side: int, u_target: float, s_fold: float):
         """A pose of X0 whose w is u_target, on the segment from the centre to the zone's farthest grid point."""

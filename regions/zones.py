@@ -45,6 +45,8 @@ from itertools import product
 import numpy as np
 from pcr_certify.certify.box import Box
 from pcr_certify.certify.data import Cell, Leaf, end_sign, open_cells
+from pcr_certify.certify.interval import double_above as _up
+from pcr_certify.certify.interval import double_below as _down
 
 from .aspect import Aspect, continued_cell
 
@@ -87,17 +89,6 @@ def legs_zone(zone, wall, centre) -> Zone:
     # det J has the tiles' sign at the centre and the other at the pose: it vanishes on the segment between
     return Zone(zone.kind, zone.radius, wall.radius, (tuple(centre), wall.pose),
                 {"upper_from": "type2", **detail}, {"kind": "leg-type2", "segment": wall}, zone)
-
-
-def _down(q: Fraction) -> float:
-    """The largest double <= q."""
-    v = float(q)
-    return v if Fraction(v) <= q else math.nextafter(v, -math.inf)
-
-
-def _up(q: Fraction) -> float:
-    v = float(q)
-    return v if Fraction(v) >= q else math.nextafter(v, math.inf)
 
 
 def _sqrt_bounds(q: Fraction) -> tuple[float, float]:
