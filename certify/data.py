@@ -241,6 +241,7 @@ class LegDisc:
     precision: int
     kind: str = "disc"                             # or "box": the zone centre +- radius * ratios, tiled as an octree
     ratios: tuple | None = None
+    home_roots: tuple = ()                         # per leg, an interval holding the chain's root at the centre
 
 
 @dataclass(frozen=True)

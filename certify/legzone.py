@@ -367,6 +367,15 @@ class _Search:
         pose = (x0 + hi * d[0], y0 + hi * d[1], phi0)
         return pose if self.X0.contains(pose) else None
 
+    def _home_roots(self, chains):
+        """Per leg, a tight interval holding the chain's root at the centre (its ends' signs proven there)."""
+        out = []
+        for i, chain in enumerate(chains):
+            w0 = self.kernel.legs[i].image_at(self.centre)
+            link = next(c for c in chain if Kernel._inside(w0, c.over))
+            out.append(self.certifiers[i].root_at(self.centre, link))
+        return tuple(out)
+
     # -- det J over the disc ----------------------------------------------------------------------
     def _hulls(self, chains, tile: Box, images):
         """Per leg, (hull over the tile's poses in the disc, root at the tile's reference pose): proposals the
@@ -417,7 +426,7 @@ class _Search:
             axis = 0 if tile.width(0) >= tile.width(1) else 1
             low, high = tile.split(axis)
             stack += [high, low]
-        return LegDisc(s, chains, joins, s, tuple(done), self.bits)
+        return LegDisc(s, chains, joins, s, tuple(done), self.bits, home_roots=self._home_roots(chains))
 
 
 class _BoxSearch(_Search):
@@ -595,7 +604,7 @@ class _BoxSearch(_Search):
             axis = max(range(3), key=lambda a: tile.width(a) / scale[a])
             low, high = tile.split(axis)
             stack += [high, low]
-        return LegDisc(s, chains, joins, s, tuple(done), self.bits, "box", self.ratios)
+        return LegDisc(s, chains, joins, s, tuple(done), self.bits, "box", self.ratios, self._home_roots(chains))
 
 
 def _between_free(cells, tight) -> tuple[float, float] | None:

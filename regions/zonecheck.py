@@ -73,6 +73,7 @@ def _leg_disc_json(d) -> dict | None:
     if d is None:
         return None
     return {"kind": f"leg-{d.kind}", "radius": d.radius, "half": d.half, "precision": d.precision,
+            "home_roots": [list(r) for r in d.home_roots],
             "ratios": None if d.ratios is None else list(d.ratios),
             "chains": [{"links": [_cell_json(c) for c in chain], "joins": [list(j) for j in joins]}
                        for chain, joins in zip(d.chains, d.joins)],
@@ -167,8 +168,8 @@ def check_zone(doc: dict, m, where: str = "zone") -> dict:
     ratios = None
     if kind == "box":
         ratios = (doc.get("detail") or {}).get("ratios")
-        if not isinstance(ratios, list) or len(ratios) != 3 or not all(isinstance(r, (int, float)) and r > 0
-                                                                        for r in ratios):
+        if not isinstance(ratios, list) or len(ratios) != 3 or not all(
+                isinstance(r, (int, float)) and not isinstance(r, bool) and math.isfinite(r) and r > 0 for r in ratios):
             raise MapError(where, "detail.ratios", f"three positive numbers, got {ratios!r}")
     aspect = home_aspect(robot, m.leaves, m.root)
     if aspect is None:
@@ -176,12 +177,17 @@ def check_zone(doc: dict, m, where: str = "zone") -> dict:
     proven = {"disc": zones.disc_zone, "orientation": zones.orientation_zone}.get(kind)
     derived = proven(aspect, m.leaves, m.root, centre) if proven else \
         zones.box_zone(aspect, m.leaves, m.root, centre, ratios)
+    if lower < 0:
+        raise MapError(where, "lower", f"a size >= 0, got {lower!r}")
+    if list(doc.get("curvatures") or []) != list(robot.home_curvatures or []):
+        raise ZoneError(where, "the curvatures are not the home curvatures of the map's robot")
     legs = None
     through_legs = kind in ("disc", "box") and isinstance(doc.get("lower_certificate"), dict)
     if lower > derived.lower:
         if not through_legs:
             raise ZoneError(where, f"lower bound {lower!r} exceeds what the map proves ({derived.lower!r})")
-        legs = _check_leg_zone(doc["lower_certificate"], kind, ratios, robot, m.root, centre, lower, where)
+        legs = _check_leg_zone(doc["lower_certificate"], kind, ratios, robot, m.root, centre, lower, where,
+                               _home_cells(aspect, m))
     if upper is None:
         return {"lower": lower, "upper": None}
     if upper < lower:
@@ -191,7 +197,8 @@ def check_zone(doc: dict, m, where: str = "zone") -> dict:
         if not through_legs:
             raise ZoneError(where, f"a {cert['kind']} certificate needs the legs' certificate of the lower bound")
         if legs is None:
-            legs = _check_leg_zone(doc["lower_certificate"], kind, ratios, robot, m.root, centre, 0.0, where)
+            legs = _check_leg_zone(doc["lower_certificate"], kind, ratios, robot, m.root, centre, 0.0, where,
+                                   _home_cells(aspect, m))
         (_check_leg_fold if cert["kind"] == "leg-fold" else _check_leg_type2)(cert, legs, robot, m.root, centre,
                                                                               upper, where)
         return {"lower": lower, "upper": upper}
@@ -287,7 +294,13 @@ def _cell(d, kind, where, key) -> Cell:
                 cuts=tuple(_num(c, where, key + ".cuts") for c in cuts))
 
 
-def _check_leg_zone(cert: dict, kind: str, ratios, robot, X0, centre, lower: float, where: str):
+def _home_cells(aspect, m):
+    """Per leg, the cell of the map's home leaf that holds the mode's posture (the mode the zone is of)."""
+    leaf, postures = m.leaves[aspect.start], aspect.leaves[aspect.start]
+    return None if postures is None else [open_cells(leaf.legs[i])[j] for i, j in enumerate(postures)]
+
+
+def _check_leg_zone(cert: dict, kind: str, ratios, robot, X0, centre, lower: float, where: str, home_cells):
     """Re-prove a leg-disc or leg-box certificate (``certify.legzone``'s lower bound); what the upper bound's
     check needs of it (the parsed chains, the tiles' sign)."""
     from pcr_certify.certify.box import SPLIT_RATIO, box_from_path
@@ -342,10 +355,17 @@ def _check_leg_zone(cert: dict, kind: str, ratios, robot, X0, centre, lower: flo
             why = kernel.chain_holds(i, links, js)
             if why:
                 raise ZoneError(where, f"{key}: {why}")
+            # the chain's root at the centre is the map's home posture: one interval holds both cells' roots
+            # there, inside both cells, and each cell has one root (the mode the map's aspect follows)
             w0 = kernel.legs[i].image_at(centre)
             home = [c for c in links if Kernel._inside(w0, c.over)]
-            if not home or not home[0].lo <= robot.home_curvatures[i] <= home[0].hi:
-                raise ZoneError(where, f"{key}: no link holds the centre with its posture")
+            roots = cert.get("home_roots")
+            if not isinstance(roots, list) or len(roots) != 3:
+                raise MapError(where, "lower_certificate.home_roots", "three [lo, hi] intervals")
+            J = _pair(roots[i], where, "lower_certificate.home_roots")
+            if home_cells is None or not home or kernel.root_at(i, home[0], J, centre) is None or \
+                    kernel.root_at(i, home_cells[i], J, centre) is None:
+                raise ZoneError(where, f"{key}: the chain's root at the centre is not proven the map's home posture")
             chains.append(links)
             joins.append(js)
         images = [kernel.disc_image(i, centre, radius) for i in range(3)] if kind == "disc" else None
@@ -360,10 +380,10 @@ def _check_leg_zone(cert: dict, kind: str, ratios, robot, X0, centre, lower: flo
         except VerifyError as exc:
             raise ZoneError(where, f"lower_certificate: the tiles do not tile the zone's box ({exc})") from None
         # every leg's chain holds the zone's whole image (the tiles' clipped hulls check only what det J uses)
-        for i, chain in enumerate(chains):
-            image = images[i] if kind == "disc" else kernel.image(i, root)
-            if kind == "disc" and not kernel.chain_hull_holds(i, chain, tuple((v.lower(), v.upper()) for v in image),
-                                                             None):
+        # every leg's chain holds the disc's whole image (the tiles' clipped hulls check only what det J uses;
+        # a box's tiles each check their own image)
+        for i, chain in enumerate(chains if kind == "disc" else ()):
+            if not kernel.chain_covers(chain, tuple((v.lower(), v.upper()) for v in images[i])):
                 raise ZoneError(where, f"lower_certificate: leg {i + 1}'s chain does not hold the disc's image")
         signs = set()
         for t, path in zip(tiles, paths):
@@ -445,12 +465,9 @@ def _check_leg_fold(cert: dict, legs, robot, X0, centre, upper: float, where: st
 
 def _in_zone(legs, pose, X0, centre, upper: float, where: str) -> None:
     """The pose lies in the zone of size ``upper`` (exact) and in the map's box."""
-    from pcr_certify.certify.kernel import exact_size
-
     if not all(lo <= v <= hi for v, lo, hi in zip(pose, X0.lo, X0.hi)):
         raise ZoneError(where, f"certificate: {list(pose)} is not a pose of the map's box")
-    outside = (pose[2] != centre[2] or exact_size(pose, centre) > Fraction(upper) ** 2) if legs["kind"] == "disc" \
-        else zones.size("box", pose, centre, legs["ratios"]) > Fraction(upper)
+    outside = zones.size(legs["kind"], pose, centre, legs["ratios"]) > Fraction(upper)
     if outside:
         raise ZoneError(where, f"certificate: the pose {list(pose)} lies outside the zone of size {upper!r}")
 

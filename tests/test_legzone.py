@@ -105,11 +105,18 @@ def _altered(doc, how):
         doc["upper"] = doc["upper"] * (1 - 1e-5)
     elif how == "fold cell narrowed":
         cert["fold"]["hi"] = (cert["fold"]["lo"] + cert["fold"]["hi"]) / 2
+    elif how == "home root moved":      # to the leg's other posture at the centre: not the map's mode
+        lc["home_roots"][0] = [-v for v in reversed(lc["home_roots"][0])]
+    elif how == "another mode named":
+        doc["curvatures"][0] = -doc["curvatures"][0]
+    elif how == "negative sizes":
+        doc["lower"], doc["upper"] = -1.0, -doc["upper"]
     return doc
 
 
 @pytest.mark.parametrize("how", ["disc widened", "tile dropped", "tile sign flipped", "join moved",
-                                 "chain cut short", "witness pose moved", "upper lowered", "fold cell narrowed"])
+                                 "chain cut short", "witness pose moved", "upper lowered", "fold cell narrowed",
+                                 "home root moved", "another mode named", "negative sizes"])
 def test_a_zone_file_through_the_legs_claiming_more_is_rejected(legs_run, tmp_path, how):
     _, doc = write_zone(tmp_path, legs_run)
     bad = tmp_path / "bad.json"
