@@ -515,7 +515,8 @@ def cmd_sweep(args) -> int:
                   f"undecided {row['undecided_fraction']:.2%}, free disc {row['disc_lower_m'] * 1e3:.4g} mm "
                   f"({row['seconds']:.1f} s)", file=sys.stderr)
 
-    rows = run_sweep(candidates, eps, workers, opts["zone_ratios"], progress, scope=args.scope or opts["scope"])
+    rows = run_sweep(candidates, eps, workers, opts["zone_ratios"], progress, scope=args.scope or opts["scope"],
+                     zone_tol=opts["zone_tol"])
     write_table(rows, args.out)
     if args.plot:
         from pcr_certify.regions.plots import save
@@ -541,7 +542,7 @@ def cmd_sweep(args) -> int:
 
 SWEEP_JSON_FIELDS = ("rank", "candidate", "design", "parameters", "aspect_volume_fraction", "aspect_undecided_touching",
                      "undecided_fraction", "scope", "disc_lower_m", "disc_upper_m", "box_lower", "box_upper",
-                     "orientation_lower_rad", "orientation_upper_rad", "leaves", "seconds")
+                     "orientation_lower_rad", "orientation_upper_rad", "zone_tol", "leaves", "seconds")
 
 
 def cmd_verify(args) -> int:

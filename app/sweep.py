@@ -9,6 +9,7 @@ A sweep file (TOML)::
     scope = "home"         # "home" (default): resolve only each home aspect; "all": every mode's full map
     workers = 2            # default: all cores
     zone_ratios = [0.03, 0.03, 0.3]   # optional: the box zone's aspect ratios
+    zone_tol = 1e-3        # optional: each zone bracketed to this tolerance (``pcr-certify zones``), not the map's grid
 
     [parameters]           # with base: the grid of every combination
     link_length = [0.16, 0.18, 0.20]                     # a list, or
@@ -51,6 +52,7 @@ from pcr_certify.regions.robot_file import RobotFileError, load_robot, robot_fro
 from pcr_certify.regions.zones import zones as find_zones
 
 from .jobs import certify_robot
+from .zonejob import certify_zone
 
 __all__ = ["SweepError", "Candidate", "load_sweep", "run_sweep", "write_table", "sweep_figure", "sweep_warnings"]
 
@@ -58,12 +60,12 @@ UNDECIDED_WARNING = 0.25   # a candidate with more of X0 undecided than this: it
 DEFAULT_EPS = 1 / 32
 SCOPES = ("home", "all")
 
-SWEEP_KEYS = {"robots", "base", "eps", "workers", "zone_ratios", "scope"}
+SWEEP_KEYS = {"robots", "base", "eps", "workers", "zone_ratios", "scope", "zone_tol"}
 PARAMETERS = ("link_length", "platform_radius", "base_radius", "twist_deg", "rigid_length",
               "link_angle_offset_deg", "prismatic_angle_offset_deg")
 COLUMNS = ("rank", "candidate", "design", "parameters", "aspect_volume_fraction", "aspect_undecided_touching",
            "disc_lower_m", "disc_upper_m", "box_lower", "box_upper", "orientation_lower_rad",
-           "orientation_upper_rad", "undecided_fraction", "scope", "leaves", "seconds")
+           "orientation_upper_rad", "zone_tol", "undecided_fraction", "scope", "leaves", "seconds")
 
 
 class SweepError(ValueError):
@@ -118,6 +120,10 @@ def load_sweep(path) -> tuple[list[Candidate], dict]:
     if ratios is not None and (not isinstance(ratios, list) or len(ratios) != 3
                                or not all(isinstance(v, (int, float)) and v > 0 for v in ratios)):
         raise SweepError(f"{path}: sweep.zone_ratios: expected three positive numbers")
+    zone_tol = sweep.get("zone_tol")
+    if zone_tol is not None and (not isinstance(zone_tol, (int, float)) or isinstance(zone_tol, bool)
+                                 or not 0 < zone_tol < 1):
+        raise SweepError(f"{path}: sweep.zone_tol: expected a relative tolerance in (0, 1)")
     candidates: list[Candidate] = []
     robots = sweep.get("robots", [])
     if not isinstance(robots, list) or not all(isinstance(r, str) for r in robots):
@@ -156,7 +162,8 @@ def load_sweep(path) -> tuple[list[Candidate], dict]:
             candidates.append(Candidate(label, robot, chosen))
     if not candidates:
         raise SweepError(f"{path}: sweep: expected robots or a base robot")
-    return candidates, {"eps": float(eps), "workers": workers, "zone_ratios": ratios, "scope": scope}
+    return candidates, {"eps": float(eps), "workers": workers, "zone_ratios": ratios, "scope": scope,
+                        "zone_tol": None if zone_tol is None else float(zone_tol)}
 
 
 def _robot(p: Path):
@@ -167,12 +174,13 @@ def _robot(p: Path):
 
 
 def run_sweep(candidates: list[Candidate], eps: float, workers: int = 1, zone_ratios=None, progress=None,
-              scope: str = "home") -> list[dict]:
+              scope: str = "home", zone_tol: float | None = None) -> list[dict]:
     """Certify every candidate over its own workspace; one row per candidate, ranked.
 
     ``scope="home"``: the candidates share the ``workers`` processes, one each;
     ``"all"``: one after another, each on all of them.  The rows are the same either way,
-    apart from their seconds, in whatever order the candidates finish.
+    apart from their seconds, in whatever order the candidates finish.  ``zone_tol``: each candidate's three
+    zones bracketed to that tolerance about home (``zonejob.certify_zone``) instead of read off its map.
     """
     rows: list[dict] = []
 
@@ -183,19 +191,19 @@ def run_sweep(candidates: list[Candidate], eps: float, workers: int = 1, zone_ra
 
     if scope == "home":
         with executor(min(workers, len(candidates))) as ex:
-            futures = [ex.submit(candidate_row, c, eps, zone_ratios, scope, 1) for c in candidates]
+            futures = [ex.submit(candidate_row, c, eps, zone_ratios, scope, 1, zone_tol) for c in candidates]
             for fut in as_completed(ex, futures):
                 record(fut.result())
     else:
         for c in candidates:
-            record(candidate_row(c, eps, zone_ratios, scope, workers))
+            record(candidate_row(c, eps, zone_ratios, scope, workers, zone_tol))
     rows.sort(key=lambda r: (-r["aspect_volume_fraction"], -r["disc_lower_m"], r["candidate"]))
     for rank, r in enumerate(rows, start=1):
         r["rank"] = rank
     return rows
 
 
-def candidate_row(c: Candidate, eps: float, zone_ratios, scope: str, workers: int) -> dict:
+def candidate_row(c: Candidate, eps: float, zone_ratios, scope: str, workers: int, zone_tol=None) -> dict:
     """One candidate certified over its own workspace (a task of its own): its row of the table."""
     t = time.perf_counter()
     root = Box(*zip(*c.robot.workspace))
@@ -203,6 +211,11 @@ def candidate_row(c: Candidate, eps: float, zone_ratios, scope: str, workers: in
     leaves = m.leaves
     asp = home_aspect(c.robot, leaves, root)
     z = find_zones(c.robot, asp, leaves, root, ratios=zone_ratios) if asp is not None else {}
+    if z and zone_tol is not None:
+        # the same three zones, each bracketed to the tolerance by its own search (its file is not kept:
+        # ``pcr-certify zones`` writes one a checker re-proves)
+        z = {kind: certify_zone(c.robot, kind, zone_tol, box=root, ratios=zone_ratios).zone
+             for kind in ("disc", "box", "orientation")}
     if scope == "home":
         # the other modes of the boxes cut for the aspect were left undecided on purpose: what
         # counts is the undecided volume touching the aspect, where a finer eps lets it grow
@@ -217,7 +230,7 @@ def candidate_row(c: Candidate, eps: float, zone_ratios, scope: str, workers: in
             "disc_lower_m": z["disc"].lower if z else 0.0, "disc_upper_m": z["disc"].upper if z else None,
             "box_lower": z["box"].lower if z else 0.0, "box_upper": z["box"].upper if z else None,
             "orientation_lower_rad": z["orientation"].lower if z else 0.0,
-            "orientation_upper_rad": z["orientation"].upper if z else None,
+            "orientation_upper_rad": z["orientation"].upper if z else None, "zone_tol": zone_tol,
             "undecided_fraction": float(undecided), "scope": scope, "leaves": stats["leaves"],
             "seconds": round(time.perf_counter() - t, 2), "_parameters": c.parameters}
 

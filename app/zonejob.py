@@ -226,9 +226,16 @@ def certify_zone(robot, kind: str = "disc", tol: float = 1e-4, centre=None, post
                 break
             gap = (zone.lower if gap is None else gap) / 2
             continue
-        if zone.lower > 0 and zone.upper / zone.lower - 1 <= tol or zone.lower_certificate is not None:
+        if zone.lower > 0 and zone.upper / zone.lower - 1 <= tol:
             run.reached = True
             break
+        if zone.lower >= _edge_reach(kind, start, moved.home_pose, ratios) * (1 - 1e-12):
+            # free up to the box's edge: the zone is as large as the box allows, and a singular pose beyond
+            # it (the upper bound) cannot make it larger, however sharp
+            run.reached = True
+            break
+        if zone.lower_certificate is not None:
+            break             # the legs' route gives its bracket at once; the map search would start afresh
         reach, gap = zone.upper, zone.upper - zone.lower
     return run
 

@@ -195,8 +195,8 @@ class _Search:
         zone = self._tiles(chains, s_lo)
         if zone is None:
             return None
-        if fold.radius / s_lo - 1 > self.tol:
-            return None
+        if fold.radius / s_lo - 1 > self.tol and s_lo < self.cap:
+            return None           # (at the box's edge the zone is as large as the box allows: the bracket stays)
         return zone, fold
 
     margin = 0.0       # a disc's image is enclosed exactly enough: its chain needs no more than the image
@@ -563,7 +563,7 @@ class _BoxSearch(_Search):
     def _type2_zone(self, wall, starts, fold_at):
         s_wall, direction = wall
         s_lo = min(self.cap, s_wall / (1 + self.tol / 4))
-        chains = self._chains(starts, fold_at, s_lo * (1 + self.tol) * 1.01)
+        chains = self._chains(starts, fold_at, s_lo, s_wall * (1 + self.tol / 2))   # the witnesses lie within
         if chains is None:
             return None
         zone = self._tiles(chains, s_lo)
@@ -571,12 +571,12 @@ class _BoxSearch(_Search):
             return None
         sign = zone.tiles[0][1]
         c, r = np.array(self.centre), np.array(self.ratios)
-        for push in (1 / 8, 1 / 4, 1 / 2):
+        for push in (1 / 8, 1 / 4, 1 / 2):      # the witness within the chains' reach (tol / 2 past the wall)
             pose = tuple(float(v) for v in c + s_wall * (1 + push * self.tol) * r * direction)
             if not self.X0.contains(pose) or self.kernel.point_det_sign(pose) != -sign:
                 continue
             segment = LegSegment(self._size(pose), pose, -sign, 64)
-            if segment.radius / s_lo - 1 > self.tol:
+            if segment.radius / s_lo - 1 > self.tol and s_lo < self.cap:
                 continue
             for pieces in (64, 512, 4096):
                 if self.kernel.segment_in_chains(zone.chains, self.centre, pose, pieces):

@@ -246,7 +246,7 @@ def test_sweep_json_fields_are_the_readmes(capsys, tmp_path):
     text = (EXAMPLES / "3-RFR.toml").read_text().replace("x = [-0.03, 0.03]", "x = [-0.01, 0.01]") \
         .replace("y = [-0.03, 0.03]", "y = [-0.01, 0.01]").replace("phi = [-0.3, 0.3]", "phi = [-0.1, 0.1]")
     (tmp_path / "small.toml").write_text(text)
-    (tmp_path / "sweep.toml").write_text('[sweep]\nbase = "small.toml"\neps = 0.5\nworkers = 1\n\n'
+    (tmp_path / "sweep.toml").write_text('[sweep]\nbase = "small.toml"\neps = 0.5\nworkers = 1\nzone_tol = 0.1\n\n'
                                          "[parameters]\nlink_length = [0.17, 0.18]\n")
     out = printed_json(capsys, "sweep", tmp_path / "sweep.toml", "--out", tmp_path / "t.csv", "--plot",
                        tmp_path / "t.png", "--json", "--quiet")

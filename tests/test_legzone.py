@@ -242,8 +242,9 @@ def test_a_box_zone_bounded_by_a_fold_verifies(tmp_path):
 @settings(max_examples=3, deadline=None)
 @given(dx=st.floats(-0.005, 0.005), dy=st.floats(-0.005, 0.005), kind=st.sampled_from(["disc", "box"]))
 def test_zones_through_the_legs_about_any_centre_never_invert_and_verify(dx, dy, kind):
-    """About poses near home, at a coarse tolerance: lower <= upper, and the checker accepts the job's file."""
-    run = certify_zone(reference_robot("PFR"), kind, 0.05, centre=(dx, dy, 0.0))
+    """About poses near home, at a coarse tolerance: lower <= upper, and the checker accepts the job's file (two
+    rounds at most: where the legs' route declines, the map search's first rounds have the same properties)."""
+    run = certify_zone(reference_robot("PFR"), kind, 0.05, centre=(dx, dy, 0.0), max_rounds=2)
     z = run.zone
     assert z.upper is None or z.lower <= z.upper
     check_zone(json.loads(json.dumps(zone_document(run, "m.json", ""))), run.map)

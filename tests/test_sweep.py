@@ -23,7 +23,7 @@ def small_sweep(tmp_path, sweep_lines: str) -> object:
 
 @pytest.mark.parametrize("line, key", [("scope = \"everything\"", "sweep.scope"), ("eps = 0", "sweep.eps"),
                                        ("workers = 0", "sweep.workers"), ("zone_ratios = [1, 2]", "sweep.zone_ratios"),
-                                       ("speed = 1", "speed")])
+                                       ("zone_tol = 0", "sweep.zone_tol"), ("speed = 1", "speed")])
 def test_a_bad_sweep_setting_is_refused_in_one_line_naming_the_file_and_key(tmp_path, line, key):
     path = small_sweep(tmp_path, line)
     with pytest.raises(SweepError) as info:
@@ -52,3 +52,24 @@ def test_the_rows_are_the_same_on_one_worker_and_on_two(tmp_path, scope):
     if scope == "home":
         # the home scope leaves other modes undecided on purpose: its undecided volume is the aspect's edge
         assert all(r["undecided_fraction"] == r["aspect_undecided_touching"] for r in one)
+
+
+def test_zones_to_a_tolerance_sharpen_the_grid_s_brackets(tmp_path):
+    """With ``zone_tol`` each zone is bracketed to it, and both brackets hold the true size (both proven): each
+    lower bound lies under the other's upper bound, and the tolerance's bracket is the narrower.
+
+    3-RFR on the example's workspace at eps 1/4: the disc is a fold's (the legs' route), the orientation range
+    a type II wall's (the map search), both within 1e-3 relative; the box zone need not have an upper bound.
+    """
+    path = tmp_path / "sweep.toml"
+    robot = EXAMPLES / "3-RFR.toml"
+    path.write_text(f'[sweep]\nrobots = ["{robot}"]\neps = 0.25\nzone_tol = 1e-3\n')
+    candidates, opts = load_sweep(path)
+    sharp, = run_sweep(candidates, opts["eps"], 1, zone_tol=opts["zone_tol"])
+    grid, = run_sweep(candidates, opts["eps"], 1)
+    assert sharp["zone_tol"] == 1e-3 and grid["zone_tol"] is None
+    for kind, unit in (("disc", "_m"), ("orientation", "_rad")):
+        lo, hi = sharp[f"{kind}_lower{unit}"], sharp[f"{kind}_upper{unit}"]
+        assert hi is not None and lo <= hi <= lo * (1 + 1e-3)
+        g_lo, g_hi = grid[f"{kind}_lower{unit}"], grid[f"{kind}_upper{unit}"]
+        assert g_lo <= hi and (g_hi is None or (lo <= g_hi and hi - lo < g_hi - g_lo))
