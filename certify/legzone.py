@@ -1,4 +1,4 @@
-"""A disc zone proven through the legs' own coordinates: no pose boxes along the wall.
+"""Disc and box zones proven through the legs' own coordinates: no pose boxes along the wall.
 
 A leg sees the pose only through its own coordinates w; on the disc of
 radius s about the centre (at the centre's orientation) the designs with one
@@ -8,27 +8,37 @@ as one interval of it, enclosed exactly enough by ``Kernel.disc_image``.  So:
 
 * **lower bound**: each leg's postures over that interval are a *chain* of
   posture cells over consecutive leg boxes (``Kernel.chain_holds``), the
-  first holding the centre's posture: no leg folds anywhere on the disc and
-  each root is one continuous function of the pose; det J is then proven of
-  one sign on a quadtree of tiles covering the disc, each tile's roots the
-  chain's hull over the part of its image inside the disc's
-  (``Kernel.disc_tile_sign``).  The disc's edge near a fold needs no small
-  pose boxes at all: only the chain's leg boxes shrink towards the fold, and
-  they are intervals.
+  first holding the centre's posture (the map's home posture: ``home_roots``):
+  no leg folds anywhere on the disc and each root is one continuous function
+  of the pose; det J is then proven of one sign on a quadtree of tiles
+  covering the disc, each tile's roots the chain's hull over the part of its
+  image inside the disc's (``Kernel.disc_tile_sign``).  The disc's edge near
+  a fold needs no small pose boxes at all: only the chain's leg boxes shrink
+  towards the fold, and they are intervals.
 * **upper bound**: past the end of the chain of the leg whose fold is
   nearest, a leg box where the curvature cell holding the chain's root has g
   of one strict sign at both ends (the root cannot leave it there), and a
   pose of the disc, within X0, whose w lies in that leg box and where the
-  cell holds no root.  Along the segment from the centre to that pose w runs
-  from the chain's start to that leg box, so the posture continued along it
-  must end first: at a fold (a type I singular pose) or at an earlier
-  singularity of any kind, inside the disc of that pose's size.
+  cell holds no root.  The segment from the centre to that pose stays in the
+  chains and that leg box (every leg, piece by piece), so the posture
+  continued along it must end first: at a fold (a type I singular pose) or at
+  an earlier singularity of any kind, inside the disc of that pose's size.
 
-Floats only steer (where the folds are, how long a leg box to try, which
-pose to take as the witness); every claim is an Arb proof the checker
+A **box** zone (``box_through_legs``: det J a function of the pose, one leg
+coordinate; 3-RFR, 3-RFP, 3-PFR) has no closed-form image: floats find how
+far it reaches, the chains go most of the way to each fold, and each tile of
+an octree over the box proves its own image inside them and det J's sign
+(``Kernel.box_tile_sign``).  Where det J's sign change comes before any
+fold, the upper bound is a pose of the zone where det J has the other sign,
+its segment from the centre inside every chain (``LegSegment``): the
+postures go on along it to where det J vanishes.
+
+Floats only steer (where the folds and walls are, how long a leg box to try,
+which pose to take as the witness); every claim is an Arb proof the checker
 (``regions.zonecheck``) repeats from the certificate.  Robots with stroke
 limits are not handled here (a stroke limit could end the posture before the
-fold, and that is not a singular pose): the map search does them.
+fold, and that is not a singular pose): the map search does them, as it does
+every design and zone this route declines.
 """
 
 from __future__ import annotations

@@ -26,6 +26,18 @@ The checker searches nothing:
    on the face it shares with the aspect and a pose of the leaf where that
    cell holds no root (``regions.zones.fold_walls`` gives the argument); and
    the poses must lie in the zone of the stated upper size.
+
+A disc or box zone proven through the legs' own coordinates (``certify.legzone``)
+carries its own certificate of the lower bound (``lower_certificate``: per leg a
+chain of posture cells over consecutive leg boxes, the roots at the joins and at
+the centre, and the tiles of the zone with det J's sign), re-proven here with the
+same kernel: the chains (``Kernel.chain_holds``), the centre's roots against the
+map's home cells, the tiles as one bisection tree (``verify.check_tiling``), each
+tile's images inside the chains and its det J sign; its upper bound is a
+``leg-fold`` (a cell past a chain's end the root cannot leave and that holds no
+root at the witness, the segment to which stays in the chains) or, where det J
+is a function of the pose, a ``leg-type2`` (det J of the other sign at a pose
+whose segment from the centre stays in every chain).
 """
 
 from __future__ import annotations
