@@ -43,7 +43,7 @@ from .interval import double_above as _up
 from .interval import double_below as _down
 
 __all__ = ["Kernel", "LegEnclosures", "PoseDetJ", "pose_only", "box_balls", "tighter", "det_range", "branch",
-           "tile_root", "meets_disc", "exact_size", "zone_box", "one_coordinate_zone"]
+           "tile_root", "meets_disc", "exact_size", "zone_box", "one_coordinate_zone", "inside_leg_box"]
 
 # Hessian entries in the generated order: xx xy xphi xk yy yphi yk phiphi phik kk
 _H = {(0, 0): 0, (0, 1): 1, (0, 2): 2, (0, 3): 3, (1, 1): 4, (1, 2): 5, (1, 3): 6, (2, 2): 7, (2, 3): 8, (3, 3): 9}
@@ -287,6 +287,11 @@ def meets_disc(tile: Box, centre, radius: float) -> bool:
 def exact_size(pose, centre) -> Fraction:
     """|pose - centre|^2 in (x, y), exactly."""
     return sum(((Fraction(p) - Fraction(c)) ** 2 for p, c in zip(pose[:2], centre[:2])), Fraction(0))
+
+
+def inside_leg_box(image, W) -> bool:
+    """The balls of a leg image lie inside the leg box W (exact comparisons)."""
+    return all(v.lower() >= lo and v.upper() <= hi for v, lo, hi in zip(image, W.lo, W.hi))
 
 
 def one_coordinate_zone(robot, kind: str) -> bool:
@@ -945,7 +950,7 @@ class Kernel:
             if not self.chain_hull_holds(i, chain, clipped, hull) or not hull[0] <= root[0] <= root[1] <= hull[1]:
                 return 0
             at_ref = self.legs[i].image_at(ref)
-            here = [c for c in chain if self._inside(at_ref, c.over)]
+            here = [c for c in chain if inside_leg_box(at_ref, c.over)]
             kc = None if not here else self.root_at(i, here[0], root, ref)
             if kc is None:
                 return 0
@@ -979,9 +984,6 @@ class Kernel:
                     return False
         return True
 
-    @staticmethod
-    def _inside(image, W) -> bool:
-        return all(v.lower() >= lo and v.upper() <= hi for v, lo, hi in zip(image, W.lo, W.hi))
 
     def sign_proof(self, proof: SignProof, box: Box | None = None) -> str | None:
         """Why the proof does not prove det J's sign over its box, or None (decided once per proof).

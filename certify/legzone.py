@@ -53,7 +53,7 @@ from pcr_certify.symbolic.numeric import SCALAR
 from .box import SPLIT_RATIO, Box
 from .data import Cell, CellKind, LegBox, LegDisc, LegFold, LegSegment
 from .interval import double_above, lower, precision, upper
-from .kernel import Kernel, exact_size, meets_disc, one_coordinate_zone, tile_root, zone_box
+from .kernel import Kernel, exact_size, inside_leg_box, meets_disc, one_coordinate_zone, tile_root, zone_box
 from .legs import LegCertifier, WBox
 
 __all__ = ["disc_through_legs", "box_through_legs"]
@@ -66,13 +66,12 @@ MAX_TILES = 200_000       # a box zone near a wall parallel to its face needs te
 class _LegSteer:
     """One leg in floats along its first coordinate (the others fixed): where its root folds."""
 
-    def __init__(self, leg, certifier: LegCertifier, fixed: tuple[float, ...]):
+    def __init__(self, leg, fixed: tuple[float, ...]):
         from pcr_certify.symbolic._generated import LEGS
 
         self.f = LEGS[leg.word].leg_closure_gradient
         self.params = leg.parameters()
         self.fixed = fixed
-        self.certifier = certifier
 
     def _g(self, u: float, k: float):
         v = self.f(SCALAR, u, *self.fixed, k, *self.params)
@@ -169,7 +168,7 @@ class _Search:
         far = self.cap * (1 + 2 * self.tol) * 1.001
         folds = []     # (radius, leg, side, u*)
         starts, fold_at = [], {}
-        for i, cert in enumerate(self.certifiers):
+        for i in range(3):
             w0 = self.kernel.legs[i].image_at(self.centre)
             u0 = float(w0[0].mid())
             fixed = tuple(float(v.mid()) for v in w0[1:])
@@ -177,7 +176,7 @@ class _Search:
             if start is None:
                 return None
             starts.append((u0, fixed, start))
-            steer = _LegSteer(self.robot.legs[i], cert, fixed)
+            steer = _LegSteer(self.robot.legs[i], fixed)
             k0 = self.curvatures[i]
             for side in (1, -1):
                 u_far = self._reach(i, far)[side > 0]
@@ -198,8 +197,7 @@ class _Search:
         chains = self._chains(starts, fold_at, s_lo, s_far)
         if chains is None:
             return None
-        self._chains_now = [c for c, _ in chains]
-        fold = self._fold(leg, side, chains[leg][0], starts[leg][1], u_star, s_fold)
+        fold = self._fold(leg, side, [c for c, _ in chains], starts[leg][1], u_star, s_fold)
         if fold is None:
             return None
         zone = self._tiles(chains, s_lo)
@@ -312,7 +310,9 @@ class _Search:
         return chain if self.kernel.chain_holds(i, *chain) is None else None
 
     # -- the fold past the chain ----------------------------------------------------------------
-    def _fold(self, i: int, side: int, chain, fixed, u_star: float, s_fold: float) -> LegFold | None:
+    def _fold(self, i: int, side: int, chains, fixed, u_star: float, s_fold: float) -> LegFold | None:
+        """The leg box past leg i's chain, its fold cell, and a witness pose where the cell holds no root."""
+        chain = chains[i]
         last = chain[-1] if side > 0 else chain[0]
         a = last.over.hi[0] if side > 0 else last.over.lo[0]
         gap = abs(u_star - a)
@@ -333,12 +333,12 @@ class _Search:
                 continue
             approach = self._witness(i, side, a, s_fold)
             image = self.kernel.legs[i].image_at(pose)
-            if not Kernel._inside(image, W):
+            if not inside_leg_box(image, W):
                 continue
             count = cert.count_at(pose, fold.lo, fold.hi)
             if count is None or count.count != 0:
                 continue
-            reach = [c if j != i else ((*c, fold) if side > 0 else (fold, *c)) for j, c in enumerate(self._chains_now)]
+            reach = [c if j != i else ((*c, fold) if side > 0 else (fold, *c)) for j, c in enumerate(chains)]
             pieces = next((n for n in (16, 128, 1024) if self.kernel.segment_in_chains(
                 reach, self.centre, pose, n)), None)
             if pieces is None:
@@ -382,7 +382,7 @@ class _Search:
         out = []
         for i, chain in enumerate(chains):
             w0 = self.kernel.legs[i].image_at(self.centre)
-            link = next(c for c in chain if Kernel._inside(w0, c.over))
+            link = next(c for c in chain if inside_leg_box(w0, c.over))
             out.append(self.certifiers[i].root_at(self.centre, link))
         return tuple(out)
 
@@ -400,7 +400,7 @@ class _Search:
                 return None
             lo, hi = clipped[0]
             met = [c for c in chain if c.over.lo[0] <= hi and lo <= c.over.hi[0]]
-            here = [c for c in chain if Kernel._inside(self.kernel.legs[i].image_at(ref), c.over)]
+            here = [c for c in chain if inside_leg_box(self.kernel.legs[i].image_at(ref), c.over)]
             if not met or not here:
                 return None
             others = tuple(a.union(b) for a, b in clipped[1:])

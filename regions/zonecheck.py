@@ -316,7 +316,7 @@ def _check_leg_zone(cert: dict, kind: str, ratios, robot, X0, centre, lower: flo
     """Re-prove a leg-disc or leg-box certificate (``certify.legzone``'s lower bound); what the upper bound's
     check needs of it (the parsed chains, the tiles' sign)."""
     from pcr_certify.certify.box import SPLIT_RATIO, box_from_path
-    from pcr_certify.certify.kernel import Kernel, meets_disc, tile_root, zone_box
+    from pcr_certify.certify.kernel import Kernel, inside_leg_box, meets_disc, tile_root, zone_box
 
     if cert.get("kind") != f"leg-{kind}":
         raise ZoneError(where, f"lower_certificate: expected kind leg-{kind}")
@@ -370,7 +370,7 @@ def _check_leg_zone(cert: dict, kind: str, ratios, robot, X0, centre, lower: flo
             # the chain's root at the centre is the map's home posture: one interval holds both cells' roots
             # there, inside both cells, and each cell has one root (the mode the map's aspect follows)
             w0 = kernel.legs[i].image_at(centre)
-            home = [c for c in links if Kernel._inside(w0, c.over)]
+            home = [c for c in links if inside_leg_box(w0, c.over)]
             roots = cert.get("home_roots")
             if not isinstance(roots, list) or len(roots) != 3:
                 raise MapError(where, "lower_certificate.home_roots", "three [lo, hi] intervals")
@@ -427,7 +427,7 @@ def _check_leg_zone(cert: dict, kind: str, ratios, robot, X0, centre, lower: flo
 
 def _check_leg_fold(cert: dict, legs, robot, X0, centre, upper: float, where: str) -> None:
     """Re-prove a leg-fold certificate: the upper bound of a zone through the legs (``certify.legzone``)."""
-    from pcr_certify.certify.kernel import Kernel
+    from pcr_certify.certify.kernel import inside_leg_box
 
     i = cert.get("leg")
     if i not in (0, 1, 2):
@@ -460,7 +460,7 @@ def _check_leg_fold(cert: dict, legs, robot, X0, centre, upper: float, where: st
         if not fold.lo <= entry[0] <= entry[1] <= fold.hi or not kernel.root_at_leg_point(i, last, entry, shared):
             raise ZoneError(where, "certificate: the chain's root at its end is not proven inside the fold cell")
         _in_zone(legs, pose, X0, centre, upper, where)
-        if not Kernel._inside(kernel.legs[i].image_at(pose), fold.over):
+        if not inside_leg_box(kernel.legs[i].image_at(pose), fold.over):
             raise ZoneError(where, "certificate: the pose's leg coordinates are not in the fold's leg box")
         if kernel.count(i, pose, fold.lo, fold.hi, tuple(_num(c, where, "cuts") for c in cuts)) != 0:
             raise ZoneError(where, f"certificate: the fold cell is not proven root-free at {list(pose)}")
