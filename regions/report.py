@@ -759,8 +759,10 @@ def _tolerance_zone_blocks(a: Analysis) -> list:
         d = z["doc"]
         what, fmt = units.get(d.get("kind"), ("size", repr))
         up = d.get("upper")
+        through_legs = (d.get("detail") or {}).get("lower_from") == "legs"
         rows.append([t(f"{d.get('kind')} about {_pose_words(d.get('centre', (0, 0, 0)))}"), t(what),
-                     t(f"{fmt(d.get('lower'))} ({d.get('lower')!r})"),
+                     t(f"{fmt(d.get('lower'))} ({d.get('lower')!r}), "
+                       + ("through the legs' own coordinates" if through_legs else "from its map's aspect")),
                      t("none proven" if up is None else f"{fmt(up)} ({up!r}), {d.get('upper_from')}"),
                      t("-" if d.get("relative_bracket") is None else f"{d['relative_bracket']:.2e} "
                        f"(tolerance {d.get('tolerance')!r})"), t(z["verdict"]), t(z["path"])])

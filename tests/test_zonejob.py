@@ -227,17 +227,19 @@ def test_a_box_zone_is_limited_by_the_box_searched(rfr):
     assert run.reached and run.zone.upper is None and run.zone.lower == 1.0
 
 
-def test_the_report_shows_zone_files_with_the_checkers_verdict(orientation_run, tmp_path, capsys):
+def test_the_report_shows_zone_files_with_the_checkers_verdict(orientation_run, legs_run, tmp_path, capsys):
     path, doc = write_zone(tmp_path, orientation_run)
+    legs, _ = write_zone(tmp_path, legs_run, "legs")
     bad = tmp_path / "bad.json"
     write_zone_file(bad, _bad(doc, "lower raised"))
     html = tmp_path / "r.html"
     code = main(["report", str(tmp_path / doc["map"]["path"]), "--out", str(html), "--quiet", "--all-aspects",
-                 "--zone-file", str(path), "--zone-file", str(bad)])
+                 "--zone-file", str(path), "--zone-file", str(bad), "--zone-file", str(legs)])
     assert code == 0, capsys.readouterr().err
     page = html.read_text()
     section = page[page.index("Zones to a tolerance"):]
     assert "verified" in section and "REJECTED" in section and "exceeds what the map proves" in section
+    assert "through the legs" in section and "from its map" in section       # how each lower bound was proven
     assert page.count("<tr") > 0 and "aspect" in page
 
 
