@@ -962,11 +962,12 @@ class Kernel:
         leg boxes (0: not proven).  For the designs whose det J ignores the postures."""
         if not self.pose_only:
             return 0
-        for i, chain in enumerate(chains):
+        got = self.pose_det_sign(tile)        # first: near a type II wall it is det J that is not yet proven
+        for i, chain in enumerate(chains if got else ()):
             v = self.image(i, tile)
             if len(v) != 1 or v[0].lower() < chain[0].over.lo[0] or v[0].upper() > chain[-1].over.hi[0]:
                 return 0
-        return self.pose_det_sign(tile)
+        return got
 
     def segment_in_chains(self, chains, centre, pose, pieces: int, legs=(0, 1, 2)) -> bool:
         """Every pose of the segment from the centre to ``pose`` has the coordinates of each leg of ``legs``
