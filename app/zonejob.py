@@ -206,10 +206,10 @@ def certify_zone(robot, kind: str = "disc", tol: float = 1e-4, centre=None, post
             # interval each: where they reach the bracket, no pose boxes along the wall are needed
             # (``certify.legzone``); the first round's map stays the certificate that the centre is regular
             found = disc_through_legs(moved, moved.home_pose, moved.home_curvatures,
-                                      _cap(start, moved.home_pose, (1.0, 1.0)), start, tol, precision) \
+                                      _edge_reach(kind, start, moved.home_pose, ratios), start, tol, precision) \
                 if kind == "disc" else \
                 box_through_legs(moved, moved.home_pose, moved.home_curvatures, ratios,
-                                 _cap(start, moved.home_pose, ratios), start, tol, precision)
+                                 _edge_reach(kind, start, moved.home_pose, ratios), start, tol, precision)
             if found is not None and found[0].radius > zone.lower:
                 zone = legs_zone(*found, moved.home_pose)
         run.zone, run.map = zone, m
@@ -241,17 +241,16 @@ def certify_zone(robot, kind: str = "disc", tol: float = 1e-4, centre=None, post
 
 
 def _cap(box: Box, centre, ratios) -> float:
-    """The largest double s with the zone centre +- s * ratios (a disc: ratios 1, 1) inside the box in (x, y)
-    and, for three ratios, phi (exact rationals)."""
+    """The largest double s with the zone centre +- s * ratios inside the box, exactly (rationals).
+
+    ``ratios`` maps each axis the zone spans to its ratio: a disc {0: 1, 1: 1}, an orientation range {2: 1},
+    a box its three ratios.
+    """
     return double_below(min((min(Fraction(centre[a]) - Fraction(box.lo[a]), Fraction(box.hi[a]) - Fraction(centre[a]))
-                             / Fraction(r)) for a, r in enumerate(ratios)))
+                             / Fraction(r)) for a, r in ratios.items()))
 
 
 def _edge_reach(kind: str, box: Box, centre, ratios) -> float:
-    """The size at which the zone about the centre meets the edge of the box (floats: a stopping rule only)."""
-    gaps = [min(c - lo, hi - c) for c, lo, hi in zip(centre, box.lo, box.hi)]
-    if kind == "disc":
-        return min(gaps[0], gaps[1])
-    if kind == "orientation":
-        return gaps[2]
-    return min(g / r for g, r in zip(gaps, ratios))
+    """The size at which the zone about the centre meets the edge of the box."""
+    spans = {"disc": {0: 1.0, 1: 1.0}, "orientation": {2: 1.0}}.get(kind) or dict(enumerate(ratios))
+    return _cap(box, centre, spans)

@@ -15,7 +15,8 @@ from fractions import Fraction
 
 from flint import arb, arb_poly, ctx
 
-__all__ = ["ARB", "ball", "precision", "lower", "upper", "sign", "midpoint", "F_arb", "double_below", "double_above"]
+__all__ = ["ARB", "ball", "precision", "lower", "upper", "sign", "midpoint", "F_arb", "double_below", "double_above",
+           "sqrt_bounds"]
 
 
 def ball(lo: float, hi: float | None = None) -> arb:
@@ -60,6 +61,19 @@ def double_above(q: Fraction) -> float:
     """The smallest double >= the exact rational q."""
     v = float(q)
     return v if Fraction(v) >= q else math.nextafter(v, math.inf)
+
+
+def sqrt_bounds(q: Fraction) -> tuple[float, float]:
+    """The largest double <= sqrt(q) and the smallest >= it, checked in exact rationals."""
+    v = math.sqrt(float(q))
+    lo = hi = v
+    while Fraction(lo) ** 2 > q:
+        lo = math.nextafter(lo, -math.inf)
+    while Fraction(hi) ** 2 < q:
+        hi = math.nextafter(hi, math.inf)
+    while Fraction(math.nextafter(lo, math.inf)) ** 2 <= q and math.nextafter(lo, math.inf) <= hi:
+        lo = math.nextafter(lo, math.inf)
+    return lo, hi
 
 
 def midpoint(lo: float, hi: float) -> float:

@@ -751,15 +751,16 @@ class Kernel:
 
     def root_at(self, i: int, cell, interval, pose) -> arb | None:
         """The interval (inside the cell) holds leg i's root at the pose: its ends have signs -s, s there."""
+        w = self.legs[i].image_at(pose)
+        return ball(*interval) if self._root_in(i, cell, interval, w, tuple(float(v.mid()) for v in w)) else None
+
+    def _root_in(self, i: int, cell, interval, W, centre) -> bool:
+        """The interval lies in the cell and its ends have g of signs -s, s over the leg balls W."""
         lo, hi = interval
         if not cell.lo <= lo <= hi <= cell.hi:
-            return None
+            return False
         leg = self.legs[i]
-        w = leg.image_at(pose)
-        centre = tuple(float(v.mid()) for v in w)
-        if leg.sign_at(w, centre, lo) != -cell.sign or leg.sign_at(w, centre, hi) != cell.sign:
-            return None
-        return ball(lo, hi)
+        return leg.sign_at(W, centre, lo) == -cell.sign and leg.sign_at(W, centre, hi) == cell.sign
 
     def det_sign(self, cells, hulls, roots, box: Box) -> int:
         """det J's proven sign over a pose box along three posture roots (0: not proven).
@@ -920,12 +921,7 @@ class Kernel:
 
     def root_at_leg_point(self, i: int, cell, interval, w) -> bool:
         """The interval (inside the posture cell) holds leg i's root at the exact leg point w."""
-        lo, hi = interval
-        if not cell.lo <= lo <= hi <= cell.hi:
-            return False
-        W = tuple(arb(v) for v in w)
-        leg = self.legs[i]
-        return leg.sign_at(W, tuple(w), lo) == -cell.sign and leg.sign_at(W, tuple(w), hi) == cell.sign
+        return self._root_in(i, cell, interval, tuple(arb(v) for v in w), tuple(w))
 
     def disc_tile_sign(self, chains, tile: Box, centre, images, hulls) -> int:
         """det J's proven sign over the tile's poses inside the disc whose images are ``images``, along the
@@ -964,8 +960,7 @@ class Kernel:
             return 0
         got = self.pose_det_sign(tile)        # first: near a type II wall it is det J that is not yet proven
         for i, chain in enumerate(chains if got else ()):
-            v = self.image(i, tile)
-            if len(v) != 1 or v[0].lower() < chain[0].over.lo[0] or v[0].upper() > chain[-1].over.hi[0]:
+            if not self.chain_covers(chain, tuple((v.lower(), v.upper()) for v in self.image(i, tile))):
                 return 0
         return got
 

@@ -52,7 +52,7 @@ from pcr_certify.symbolic.numeric import SCALAR
 
 from .box import SPLIT_RATIO, Box
 from .data import Cell, CellKind, LegBox, LegDisc, LegFold, LegSegment
-from .interval import double_above, lower, precision, upper
+from .interval import double_above, lower, precision, sqrt_bounds, upper
 from .kernel import Kernel, exact_size, inside_leg_box, meets_disc, one_coordinate_zone, tile_root, zone_box
 from .legs import LegCertifier, WBox
 
@@ -139,19 +139,17 @@ class _Search:
         return self.kernel.disc_image(i, self.centre, s)
 
     def _radius_at(self, i: int, side: int, u: float, s_max: float) -> float:
-        """The disc radius at which leg i's image reaches u on the side (+1: its upper end), by bisection."""
+        """The zone size at which leg i's reach gets to u on the side (+1: its upper end), by bisection."""
         lo, hi = 0.0, s_max
-        for _ in range(80):
+        for _ in range(60):
             mid = (lo + hi) / 2
-            end = self._image(i, mid)[0]
-            reach = float(end.upper()) if side > 0 else float(end.lower())
-            if (reach - u) * side >= 0:
+            if (self._reach(i, mid)[side > 0] - u) * side >= 0:
                 hi = mid
             else:
                 lo = mid
         return hi
 
-    def _home_cell(self, i: int, W: LegBox, cells) -> Cell | None:
+    def _home_cell(self, i: int, cells) -> Cell | None:
         k = self.curvatures[i]
         return next((c for c in cells if c.kind == CellKind.POSTURE and c.lo <= k <= c.hi), None)
 
@@ -162,7 +160,7 @@ class _Search:
 
     def _size(self, pose) -> float:
         """The least size of the zone holding the pose, rounded up (exact)."""
-        return double_above(_sqrt_up(exact_size(pose, self.centre)))
+        return sqrt_bounds(exact_size(pose, self.centre))[1]
 
     def run(self):
         far = self.cap * (1 + 2 * self.tol) * 1.001
@@ -178,9 +176,9 @@ class _Search:
             starts.append((u0, fixed, start))
             steer = _LegSteer(self.robot.legs[i], fixed)
             k0 = self.curvatures[i]
+            reach = self._reach(i, far)
             for side in (1, -1):
-                u_far = self._reach(i, far)[side > 0]
-                u_star = steer.fold(u0, k0, start.sign, side, u_far)
+                u_star = steer.fold(u0, k0, start.sign, side, reach[side > 0])
                 if u_star is not None:
                     fold_at[i, side] = u_star
                     folds.append((self._radius_at(i, side, u_star, far), i, side, u_star))
@@ -255,7 +253,7 @@ class _Search:
         for _ in range(20):
             W = self._box(u0 - h, u0 + h, fixed)
             cells = self.certifiers[i].cells(W)
-            found = self._home_cell(i, W, cells)
+            found = self._home_cell(i, cells)
             if found is not None and self.kernel.chain_holds(i, (found,), ()) is None:
                 return found
             h /= 4
@@ -462,6 +460,9 @@ class _BoxSearch(_Search):
         self._numpy = NUMPY
         self._fns = [LEGS[leg.word].leg_coordinates for leg in robot.legs]
         self._params = [leg.parameters() for leg in robot.legs]
+        from .engine import PoseDetFloats
+
+        self._det_floats = PoseDetFloats(robot)          # steering: where det J changes sign
 
     def _zone(self, s: float) -> Box:
         return zone_box(self.centre, s, self.ratios)
@@ -484,16 +485,6 @@ class _BoxSearch(_Search):
     def _need(self, i: int, s: float) -> tuple[float, float]:
         return self._reach(i, s)
 
-    def _radius_at(self, i: int, side: int, u: float, s_max: float) -> float:
-        lo, hi = 0.0, s_max
-        for _ in range(60):
-            mid = (lo + hi) / 2
-            if (self._reach(i, mid)[side > 0] - u) * side >= 0:
-                hi = mid
-            else:
-                lo = mid
-        return hi
-
     def _size(self, pose) -> float:
         return double_above(max(abs(Fraction(p) - Fraction(c)) / Fraction(r) for p, c, r in zip(pose, self.centre, self.ratios)))
 
@@ -514,10 +505,6 @@ class _BoxSearch(_Search):
         return pose if self.X0.contains(pose) else None
 
     def _det(self, pts: np.ndarray) -> np.ndarray:
-        from .engine import PoseDetFloats
-
-        if not hasattr(self, "_det_floats"):
-            self._det_floats = PoseDetFloats(self.robot)
         return self._det_floats(pts[:, 0], pts[:, 1], pts[:, 2])
 
     def _type2_wall(self, far: float):
@@ -631,11 +618,3 @@ def _between_free(cells, tight) -> tuple[float, float] | None:
     if any(c.kind == CellKind.FREE for c in cells[n_lo:n_hi + 1]):
         return None
     return (cells[n_lo].lo, cells[n_hi].hi)
-
-
-def _sqrt_up(q: Fraction) -> float:
-    """A double >= sqrt(q)."""
-    v = math.sqrt(float(q))
-    while Fraction(v) ** 2 < q:
-        v = math.nextafter(v, math.inf)
-    return v

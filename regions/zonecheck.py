@@ -53,7 +53,7 @@ from pcr_certify.certify.interval import precision
 
 from . import zones
 from .aspect import home_aspect
-from .mapfile import MapError, load_map
+from .mapfile import MapError, interval, load_map, number
 from .verify import VerifyError, check_tiling, verify_document
 
 __all__ = ["ZONE_SCHEMA", "file_sha256", "zone_document", "write_zone_file", "read_zone_file", "check_zone",
@@ -148,13 +148,6 @@ class ZoneError(VerifyError):
     """The zone file claims something its map and certificate do not prove."""
 
 
-def _real(doc, key, where):
-    v = doc.get(key)
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        raise MapError(where, key, f"a finite number, got {v!r}")
-    return float(v)
-
-
 def _pose(v, where, key):
     if not isinstance(v, list) or len(v) != 3 or not all(isinstance(c, (int, float)) and not isinstance(c, bool)
                                                         and math.isfinite(c) for c in v):
@@ -171,8 +164,8 @@ def check_zone(doc: dict, m, where: str = "zone") -> dict:
     kind = doc.get("kind")
     if kind not in ("disc", "box", "orientation"):
         raise MapError(where, "kind", f"disc, box or orientation, got {kind!r}")
-    lower = _real(doc, "lower", where)
-    upper = None if doc.get("upper") is None else _real(doc, "upper", where)
+    lower = number(doc.get("lower"), where, "lower")
+    upper = None if doc.get("upper") is None else number(doc.get("upper"), where, "upper")
     robot = m.robot
     centre = _pose(doc.get("centre"), where, "centre")
     if centre != tuple(robot.home_pose):
@@ -277,33 +270,21 @@ def check_zone(doc: dict, m, where: str = "zone") -> dict:
 
 # -- a disc proven through the legs' own coordinates (``certify.legzone``) ---------------------------------
 
-def _num(v, where, key) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        raise MapError(where, key, f"a finite number, got {v!r}")
-    return float(v)
-
-
-def _pair(v, where, key) -> tuple[float, float]:
-    if not isinstance(v, list) or len(v) != 2:
-        raise MapError(where, key, f"[lo, hi], got {v!r}")
-    return (_num(v[0], where, key), _num(v[1], where, key))
-
-
 def _cell(d, kind, where, key) -> Cell:
     if not isinstance(d, dict) or not isinstance(d.get("over"), dict):
         raise MapError(where, key, "a cell {lo, hi, sign, tight, over: {lo, hi}}")
-    over = LegBox(tuple(_num(v, where, key) for v in d["over"].get("lo") or ()),
-                  tuple(_num(v, where, key) for v in d["over"].get("hi") or ()))
+    over = LegBox(tuple(number(v, where, key) for v in d["over"].get("lo") or ()),
+                  tuple(number(v, where, key) for v in d["over"].get("hi") or ()))
     if len(over.lo) != len(over.hi) or not all(a <= b for a, b in zip(over.lo, over.hi)):
         raise MapError(where, key + ".over", "a leg box with lo <= hi on each coordinate")
     sgn = d.get("sign")
-    tight = None if d.get("tight") is None else _pair(d["tight"], where, key + ".tight")
+    tight = None if d.get("tight") is None else interval(d["tight"], where, key + ".tight")
     cuts = d.get("cuts") or []
     if not isinstance(cuts, list):
         raise MapError(where, key + ".cuts", "a list of numbers")
-    return Cell(_num(d.get("lo"), where, key), _num(d.get("hi"), where, key), kind,
+    return Cell(number(d.get("lo"), where, key), number(d.get("hi"), where, key), kind,
                 sign=sgn if sgn in (-1, 0, 1) else 0, tight=tight, over=over,
-                cuts=tuple(_num(c, where, key + ".cuts") for c in cuts))
+                cuts=tuple(number(c, where, key + ".cuts") for c in cuts))
 
 
 def _home_cells(aspect, m):
@@ -322,8 +303,8 @@ def _check_leg_zone(cert: dict, kind: str, ratios, robot, X0, centre, lower: flo
         raise ZoneError(where, f"lower_certificate: expected kind leg-{kind}")
     if kind == "box" and cert.get("ratios") != list(ratios):
         raise ZoneError(where, "lower_certificate: its ratios are not the zone's")
-    radius = _num(cert.get("radius"), where, "lower_certificate.radius")
-    half = _num(cert.get("half"), where, "lower_certificate.half")
+    radius = number(cert.get("radius"), where, "lower_certificate.radius")
+    half = number(cert.get("half"), where, "lower_certificate.half")
     bits = cert.get("precision")
     if not isinstance(bits, int) or not 16 <= bits <= 4096:
         raise MapError(where, "lower_certificate.precision", "a precision in bits")
@@ -363,7 +344,7 @@ def _check_leg_zone(cert: dict, kind: str, ratios, robot, X0, centre, lower: flo
             if not isinstance(ch, dict) or not isinstance(ch.get("links"), list) or not isinstance(ch.get("joins"), list):
                 raise MapError(where, key, "{links: [...], joins: [...]}")
             links = tuple(_cell(c, CellKind.POSTURE, where, key + ".links") for c in ch["links"])
-            js = tuple(_pair(j, where, key + ".joins") for j in ch["joins"])
+            js = tuple(interval(j, where, key + ".joins") for j in ch["joins"])
             why = kernel.chain_holds(i, links, js)
             if why:
                 raise ZoneError(where, f"{key}: {why}")
@@ -374,7 +355,7 @@ def _check_leg_zone(cert: dict, kind: str, ratios, robot, X0, centre, lower: flo
             roots = cert.get("home_roots")
             if not isinstance(roots, list) or len(roots) != 3:
                 raise MapError(where, "lower_certificate.home_roots", "three [lo, hi] intervals")
-            J = _pair(roots[i], where, "lower_certificate.home_roots")
+            J = interval(roots[i], where, "lower_certificate.home_roots")
             if home_cells is None or not home or kernel.root_at(i, home[0], J, centre) is None or \
                     kernel.root_at(i, home_cells[i], J, centre) is None:
                 raise ZoneError(where, f"{key}: the chain's root at the centre is not proven the map's home posture")
@@ -414,8 +395,8 @@ def _check_leg_zone(cert: dict, kind: str, ratios, robot, X0, centre, lower: flo
             if hulls is not None and (not isinstance(hulls, list) or len(hulls) != 3 or
                                       not all(isinstance(h, dict) for h in hulls)):
                 raise MapError(where, f"lower_certificate.tiles[{path!r}].hulls", "three {hull, root} or null")
-            hulls = None if hulls is None else tuple((_pair(h.get("hull"), where, "hull"), _pair(h.get("root"), where, "root"))
-                                                    for h in hulls)
+            hulls = None if hulls is None else tuple(
+                (interval(h.get("hull"), where, "hull"), interval(h.get("root"), where, "root")) for h in hulls)
             if want not in (1, -1) or kernel.disc_tile_sign(tuple(chains), tile, centre, images, hulls) != want:
                 raise ZoneError(where, f"lower_certificate: det J not proven of sign {want!r} on tile {path!r}")
     signs.discard(0)
@@ -435,7 +416,7 @@ def _check_leg_fold(cert: dict, legs, robot, X0, centre, upper: float, where: st
     if robot.legs[i].stroke_limits is not None or any(leg.stroke_limits is not None for leg in robot.legs):
         raise ZoneError(where, "certificate: a leg-fold needs a robot without stroke limits")
     fold = _cell(cert.get("fold"), CellKind.FOLD, where, "certificate.fold")
-    entry = _pair(cert.get("entry"), where, "certificate.entry")
+    entry = interval(cert.get("entry"), where, "certificate.entry")
     free = cert.get("free") or {}
     pose = _pose(free.get("pose"), where, "certificate.free.pose")
     cuts = free.get("cuts")
@@ -462,7 +443,7 @@ def _check_leg_fold(cert: dict, legs, robot, X0, centre, upper: float, where: st
         _in_zone(legs, pose, X0, centre, upper, where)
         if not inside_leg_box(kernel.legs[i].image_at(pose), fold.over):
             raise ZoneError(where, "certificate: the pose's leg coordinates are not in the fold's leg box")
-        if kernel.count(i, pose, fold.lo, fold.hi, tuple(_num(c, where, "cuts") for c in cuts)) != 0:
+        if kernel.count(i, pose, fold.lo, fold.hi, tuple(number(c, where, "cuts") for c in cuts)) != 0:
             raise ZoneError(where, f"certificate: the fold cell is not proven root-free at {list(pose)}")
         # along the segment from the centre to the pose leg i's coordinate stays in its chain and the fold's
         # leg box (its posture is the chain's, then trapped in the fold cell, which holds no root at the

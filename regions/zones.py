@@ -47,6 +47,7 @@ from pcr_certify.certify.box import Box
 from pcr_certify.certify.data import Cell, Leaf, end_sign, open_cells
 from pcr_certify.certify.interval import double_above as _up
 from pcr_certify.certify.interval import double_below as _down
+from pcr_certify.certify.interval import sqrt_bounds
 
 from .aspect import Aspect, continued_cell
 
@@ -91,19 +92,6 @@ def legs_zone(zone, wall, centre) -> Zone:
                 {"upper_from": "type2", **detail}, {"kind": "leg-type2", "segment": wall}, zone)
 
 
-def _sqrt_bounds(q: Fraction) -> tuple[float, float]:
-    """The largest double <= sqrt(q) and the smallest >= it, checked in exact rationals."""
-    v = math.sqrt(float(q))
-    lo = hi = v
-    while Fraction(lo) ** 2 > q:
-        lo = math.nextafter(lo, -math.inf)
-    while Fraction(hi) ** 2 < q:
-        hi = math.nextafter(hi, math.inf)
-    while Fraction(math.nextafter(lo, math.inf)) ** 2 <= q and math.nextafter(lo, math.inf) <= hi:
-        lo = math.nextafter(lo, math.inf)
-    return lo, hi
-
-
 OFF_ZONE = Fraction(10) ** 30      # the size of a pose no zone of its kind holds (off a disc's plane, an orientation's line)
 
 
@@ -115,7 +103,7 @@ def size(kind: str, pose, centre, ratios=None) -> Fraction:
     """
     d = [Fraction(p) - Fraction(c) for p, c in zip(pose, centre)]
     if kind == "disc":
-        return OFF_ZONE if d[2] != 0 else Fraction(_sqrt_bounds(d[0] ** 2 + d[1] ** 2)[1])
+        return OFF_ZONE if d[2] != 0 else Fraction(sqrt_bounds(d[0] ** 2 + d[1] ** 2)[1])
     if kind == "orientation":
         return OFF_ZONE if d[0] != 0 or d[1] != 0 else abs(d[2])
     return max(abs(d[a]) / Fraction(ratios[a]) for a in range(3))
@@ -362,7 +350,7 @@ def disc_zone(aspect: Aspect, leaves: list[Leaf], root: Box, home, witnesses: _W
         if _inside(aspect, n) or not lf.box.lo[2] <= phi0 <= lf.box.hi[2]:
             continue
         d2.append(_gap(lf.box.lo[0], lf.box.hi[0], x0) ** 2 + _gap(lf.box.lo[1], lf.box.hi[1], y0) ** 2)
-    lower = _sqrt_bounds(min(blockers + d2))[0]
+    lower = sqrt_bounds(min(blockers + d2))[0]
     best = None
     if witnesses is not None:
         for m, mode in type2_walls(aspect, leaves, witnesses.robot):
