@@ -18,7 +18,7 @@ SCOPES = ("all", "home")   # what a map resolves to eps: every working mode, or 
 
 __all__ = ["SCOPES", "Status", "CellKind", "STATUSES", "FINAL", "SEVERITY", "KINDS", "LegBox", "RootCount", "Cell", "Piece",
            "SignProof", "PointProof", "ModeResult", "Leaf", "Settings", "RunStats", "open_cells", "same_root", "NO_MODE",
-           "LegDisc", "LegFold", "LegSegment"]
+           "Join", "LegDisc", "LegFold", "LegSegment"]
 
 
 class Status(StrEnum):
@@ -230,33 +230,49 @@ class RunStats:
 
 
 @dataclass(frozen=True)
+class Join:
+    """Link ``a``'s root at the leg point ``at`` (inside both links' leg boxes) lies in ``root``, inside both cells.
+
+    Each cell has one root over its leg box and never at its ends, so on the (connected) meet of the two
+    leg boxes the two roots are then one: a join at one point joins them wherever they meet
+    (``Kernel.cover_holds``).  ``b = -1``: the fold cell of a ``LegFold`` (its entries).
+    """
+
+    a: int
+    b: int
+    at: tuple[float, ...]
+    root: tuple[float, float]
+
+
+@dataclass(frozen=True)
 class LegDisc:
-    """The disc of radius ``radius`` is regular in the followed mode: chains per leg, det J's sign per tile."""
+    """The zone of size ``radius`` is regular in the followed mode: a cover per leg, det J's sign per tile."""
 
     radius: float
-    chains: tuple[tuple[Cell, ...], ...]
-    joins: tuple[tuple[tuple[float, float], ...], ...]   # per chain: the root at each shared end (Kernel.chain_holds)
+    chains: tuple[tuple[Cell, ...], ...]           # per leg, the cover's links: posture cells over leg boxes
+    joins: tuple[tuple[Join, ...], ...]            # per leg, a join for every two links whose leg boxes meet
     half: float                                    # the tiled square: centre +- half in x and y
     tiles: tuple[tuple, ...]                       # (path, det J's sign (0: the tile misses the disc), hulls)
     precision: int
     kind: str = "disc"                             # or "box": the zone centre +- radius * ratios, tiled as an octree
     ratios: tuple | None = None
-    home_roots: tuple = ()                         # per leg, an interval holding the chain's root at the centre
+    home_roots: tuple = ()                         # per leg, an interval holding the cover's root at the centre
 
 
 @dataclass(frozen=True)
 class LegFold:
-    """The disc of radius ``radius`` holds a singular pose of the followed mode (see the module docstring)."""
+    """The zone of size ``radius`` holds a singular pose of the followed mode (``certify.legzone``)."""
 
     radius: float
     leg: int
-    fold: Cell                                     # over a leg box just past the chain: g signed at both ends
-    entry: tuple[float, float]                     # the chain's root at the leg box's near end, inside ``fold``
+    fold: Cell                                     # over a leg box at the cover's edge: g signed at both ends
+    entries: tuple[Join, ...]                      # each link of the leg's cover meeting that box: its root
+                                                   # at a point of the meet, inside ``fold`` (b = -1)
     count: RootCount                               # the witness pose, where the cell holds no root
-    pieces: int = 16                               # the segment from the centre to it, cut into boxes inside
-                                                   # the chains (the fold's leg: its chain and ``fold``'s box)
+    pieces: int = 16                               # the segment from the centre to it, cut into boxes: first
+                                                   # inside the covers, then the fold leg's inside ``fold``'s box
     approach: tuple = ()                           # floats, for show: the pose on the segment to it where w
-                                                   # reaches the chain's end (the fold lies between the two)
+                                                   # reaches the cover's edge (the fold lies past it)
 
 
 @dataclass(frozen=True)

@@ -27,6 +27,7 @@ Nothing here searches, imports the engine, or knows about files.
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 from fractions import Fraction
 
@@ -38,7 +39,7 @@ from pcr_certify.symbolic.robot import Leg, Robot
 
 from .box import Box, box_from_path
 from .data import CellKind, SignProof
-from .interval import ARB, ball, midpoint, precision, sign
+from .interval import ARB, ball, lower, midpoint, precision, sign, upper
 from .interval import double_above as _up
 from .interval import double_below as _down
 
@@ -292,6 +293,56 @@ def exact_size(pose, centre) -> Fraction:
 def inside_leg_box(image, W) -> bool:
     """The balls of a leg image lie inside the leg box W (exact comparisons)."""
     return all(v.lower() >= lo and v.upper() <= hi for v, lo, hi in zip(image, W.lo, W.hi))
+
+
+def _holds_point(W, w) -> bool:
+    return all(lo <= v <= hi for v, lo, hi in zip(w, W.lo, W.hi))
+
+
+def _boxes_meet(V, W) -> bool:
+    """The closed leg boxes V and W share a point."""
+    return all(a <= d and c <= b for a, b, c, d in zip(V.lo, V.hi, W.lo, W.hi))
+
+
+def meeting_pairs(boxes) -> list[tuple[int, int]]:
+    """Every (n, m), n < m, of leg boxes that share a point (closed boxes; swept along the first coordinate)."""
+    order = sorted(range(len(boxes)), key=lambda n: boxes[n].lo[0])
+    out = []
+    for a, n in enumerate(order):
+        for m in order[a + 1:]:
+            if boxes[m].lo[0] > boxes[n].hi[0]:
+                break
+            if _boxes_meet(boxes[n], boxes[m]):
+                out.append((min(n, m), max(n, m)))
+    return out
+
+
+def union_holds(boxes, box) -> bool:
+    """The closed box (lo, hi per coordinate, doubles) lies inside the union of the closed leg boxes.
+
+    The boxes' ends inside it cut it into cells no box's face crosses, so a cell is inside a box when its
+    middle is (exact rationals); a coordinate of zero width is its one point.
+    """
+    met = [W for W in boxes if all(W.lo[a] <= hi and lo <= W.hi[a] for a, (lo, hi) in enumerate(box))]
+    if any(all(W.lo[a] <= lo and hi <= W.hi[a] for a, (lo, hi) in enumerate(box)) for W in met):
+        return True
+    if all(W.lo[a] <= lo and hi <= W.hi[a] for W in met for a, (lo, hi) in enumerate(box) if a):
+        # every box met spans the others: the first coordinate's intervals must leave no gap (a chain's case)
+        reach = box[0][0]
+        for W in sorted(met, key=lambda W: W.lo[0]):
+            if W.lo[0] > reach:
+                return False
+            reach = max(reach, W.hi[0])
+        return reach >= box[0][1]
+    points = []
+    for a, (lo, hi) in enumerate(box):
+        if lo == hi:
+            points.append([Fraction(lo)])
+            continue
+        ends = sorted({lo, hi} | {v for W in met for v in (W.lo[a], W.hi[a]) if lo < v < hi})
+        points.append([(Fraction(u) + Fraction(v)) / 2 for u, v in zip(ends, ends[1:])])
+    return all(any(all(W.lo[a] <= p[a] <= W.hi[a] for a in range(len(p))) for W in met)
+               for p in itertools.product(*points))
 
 
 def one_coordinate_zone(robot, kind: str) -> bool:
@@ -845,19 +896,22 @@ class Kernel:
         """An enclosure of leg i's coordinates over the disc of radius s about the centre (at its phi)."""
         return self.legs[i].disc_image(centre, s)
 
-    def chain_holds(self, i: int, chain, joins) -> str | None:
-        """Why leg i's chain of posture cells does not carry one root across its leg boxes, or None.
+    def cover_holds(self, i: int, links, joins) -> str | None:
+        """Why leg i's cover does not carry one root across its links' leg boxes, or None.
 
-        A chain is posture cells over leg boxes that follow each other along the first coordinate
-        (the others the same in each).  ``joins[n - 1]`` holds link n - 1's root at the end it shares
-        with link n (proven at that leg point) and lies in link n's cell, where that root is then the
-        one root: so the roots make one continuous function of w over the chain's leg boxes, never
-        folding (dg/dk signed) and inside the curvature range.
+        A cover is posture cells over leg boxes (its links: one root in each cell over its box, dg/dk
+        signed, g signed at the cell's ends so the root is never there).  Every two links whose leg
+        boxes meet need a join (``Join``): link a's root at a point of the meet proven inside both
+        cells, where it is then link b's one root too; on the meet (a box, connected) the two roots
+        never reach either cell's ends, so they stay equal all over it.  The roots then make one
+        continuous function of w over the union of the (closed) leg boxes: no fold (dg/dk signed),
+        inside the curvature range, and one continuation of the posture along any path in it.
         """
-        if not chain or len(joins) != len(chain) - 1:
-            return "a chain needs its links and one join between each two"
+        if not links:
+            return "a cover needs links"
         k_lo, k_hi = self.legs[i].k_range
-        for n, cell in enumerate(chain):
+        dim = self.legs[i].dim
+        for n, cell in enumerate(links):
             if cell.kind != CellKind.POSTURE or cell.over is None or cell.tight is None:
                 return f"link {n}: not a posture cell with a leg box and a hull"
             if not k_lo <= cell.lo < cell.hi <= k_hi:
@@ -865,15 +919,47 @@ class Kernel:
             why = self.cell(i, cell)
             if why:
                 return f"link {n}: {why}"
-            if n:
-                before, join = chain[n - 1], joins[n - 1]
-                if before.over.hi[0] != cell.over.lo[0] or before.over.lo[1:] != cell.over.lo[1:] or \
-                        before.over.hi[1:] != cell.over.hi[1:]:
-                    return f"link {n}: its leg box does not follow the last one's"
-                shared = (cell.over.lo[0], *cell.over.lo[1:])
-                if not (cell.lo <= join[0] <= join[1] <= cell.hi and
-                        self.root_at_leg_point(i, before, join, shared)):
-                    return f"link {n}: the last link's root at their shared end is not proven inside this cell"
+        joined = set()
+        for n, join in enumerate(joins):
+            if not (0 <= join.a < len(links) and 0 <= join.b < len(links)) or join.a == join.b:
+                return f"join {n}: not two links of the cover"
+            first, second = links[join.a], links[join.b]
+            if len(join.at) != dim or not (_holds_point(first.over, join.at) and _holds_point(second.over, join.at)):
+                return f"join {n}: its point is not in both links' leg boxes"
+            if not (second.lo <= join.root[0] <= join.root[1] <= second.hi and
+                    self.root_at_leg_point(i, first, join.root, join.at)):
+                return f"join {n}: link {join.a}'s root at its point is not proven inside both cells"
+            joined.add((min(join.a, join.b), max(join.a, join.b)))
+        for pair in meeting_pairs([c.over for c in links]):
+            if pair not in joined:
+                return f"links {pair[0]} and {pair[1]}: their leg boxes meet but they are not joined"
+        return None
+
+    def fold_entered(self, i: int, links, fold, entries) -> str | None:
+        """Why the cover's root is not proven to enter the fold cell wherever the cover meets its leg box, or None.
+
+        ``fold``: a cell over a leg box where g has one strict sign at both of its ends (so no root
+        crosses them there).  Each link whose leg box meets the fold's needs an entry (a ``Join`` with
+        b = -1): its root at a point of the meet, inside the fold cell; on the meet that root then stays
+        strictly inside the fold cell (it never reaches the cell's ends there).
+        """
+        k_lo, k_hi = self.legs[i].k_range
+        if fold.over is None or not k_lo <= fold.lo < fold.hi <= k_hi or self.cell(i, fold) is not None:
+            return "g not proven of strict sign at both ends of the fold cell"
+        entered = set()
+        for join in entries:
+            if join.b != -1 or not 0 <= join.a < len(links):
+                return "an entry is not from a link of the cover into the fold cell"
+            link = links[join.a]
+            if not (_holds_point(link.over, join.at) and _holds_point(fold.over, join.at)):
+                return f"entry from link {join.a}: its point is not in both leg boxes"
+            if not (fold.lo <= join.root[0] <= join.root[1] <= fold.hi and
+                    self.root_at_leg_point(i, link, join.root, join.at)):
+                return f"entry from link {join.a}: the link's root is not proven inside the fold cell there"
+            entered.add(join.a)
+        for n, c in enumerate(links):
+            if _boxes_meet(c.over, fold.over) and n not in entered:
+                return f"link {n} meets the fold's leg box without an entry"
         return None
 
     def clipped_image(self, i: int, tile: Box, disc) -> tuple[tuple[arb, arb], ...] | None:
@@ -890,30 +976,28 @@ class Kernel:
         return tuple(out)
 
     @staticmethod
-    def chain_covers(chain, ends) -> bool:
-        """The exact ends (lo, hi) of each coordinate lie inside the chain's leg boxes (one after another along
-        the first coordinate, the same in the others)."""
-        (lo, hi), rest = ends[0], ends[1:]
-        if len(ends) != len(chain[0].over.lo) or lo < chain[0].over.lo[0] or hi > chain[-1].over.hi[0]:
-            return False
-        return all(a >= w_lo and b <= w_hi for (a, b), w_lo, w_hi in zip(rest, chain[0].over.lo[1:], chain[0].over.hi[1:]))
+    def cover_covers(links, ends) -> bool:
+        """The box of w with these ends (lo, hi per coordinate; doubles or exact balls) lies inside the union of
+        the links' leg boxes."""
+        box = tuple((lower(arb(a)), upper(arb(b))) for a, b in ends)
+        return bool(links) and len(box) == len(links[0].over.lo) and union_holds([c.over for c in links], box)
 
-    def chain_hull_holds(self, i: int, chain, clipped, hull) -> bool:
-        """The hull holds the chain's root at every w of ``clipped`` (exact ends, inside the chain's leg boxes):
-        over the part of each link's leg box it meets, g has signs -s and +s at its ends (s the link's)."""
-        if not self.chain_covers(chain, clipped):
+    def cover_hull_holds(self, i: int, links, ends, hull) -> bool:
+        """The hull holds the cover's root at every w of the box ``ends`` (exact ends, inside the cover): over
+        the part of each link's leg box it meets, g has signs -s and +s at the hull's ends (s the link's)."""
+        if not self.cover_covers(links, ends):
             return False
         if hull is None:
             return True
-        (lo, hi), rest = clipped[0], clipped[1:]
         leg = self.legs[i]
-        others = tuple(a.union(b) for a, b in rest)
-        for c in chain:
-            if c.over.lo[0] > hi or lo > c.over.hi[0]:
+        ends = tuple((arb(a), arb(b)) for a, b in ends)
+        for c in links:
+            if not all(lo <= w_hi and w_lo <= hi for (lo, hi), w_lo, w_hi in zip(ends, c.over.lo, c.over.hi)):
                 continue
             if not c.lo <= hull[0] <= hull[1] <= c.hi:
                 return False
-            part = (max(lo, arb(c.over.lo[0])).union(min(hi, arb(c.over.hi[0]))), *others)
+            part = tuple(max(lo, arb(w_lo)).union(min(hi, arb(w_hi)))
+                         for (lo, hi), w_lo, w_hi in zip(ends, c.over.lo, c.over.hi))
             centre = tuple(float(v.mid()) for v in part)
             if leg.sign_at(part, centre, hull[0]) != -c.sign or leg.sign_at(part, centre, hull[1]) != c.sign:
                 return False
@@ -923,9 +1007,9 @@ class Kernel:
         """The interval (inside the posture cell) holds leg i's root at the exact leg point w."""
         return self._root_in(i, cell, interval, tuple(arb(v) for v in w), tuple(w))
 
-    def disc_tile_sign(self, chains, tile: Box, centre, images, hulls) -> int:
+    def disc_tile_sign(self, covers, tile: Box, centre, images, hulls) -> int:
         """det J's proven sign over the tile's poses inside the disc whose images are ``images``, along the
-        chains' roots, ``hulls[i]`` = (hull, root): leg i's root over those poses and at the reference pose
+        covers' roots, ``hulls[i]`` = (hull, root): leg i's root over those poses and at the reference pose
         (0: not proven).
 
         The tile's image is clipped to the disc's (the poses that matter are in both); det J is expanded
@@ -935,51 +1019,70 @@ class Kernel:
         if self.pose_only:
             return self.pose_det_sign(tile)
         ref = tuple(min(max(c, lo), hi) for c, lo, hi in zip(centre, tile.lo, tile.hi))
+        return self._tile_sign(covers, tile, ref, [self.clipped_image(i, tile, d) for i, d in enumerate(images)],
+                               hulls)
+
+    def box_tile_sign(self, covers, tile: Box, hulls=None) -> int:
+        """det J's proven sign over a pose box whose image in each leg's coordinates lies inside its cover
+        (0: not proven); where det J follows the postures, along the covers' roots with ``hulls`` as in
+        ``disc_tile_sign``, expanded about the tile's middle."""
+        ends = [tuple((v.lower(), v.upper()) for v in self.image(i, tile)) for i in range(3)]
+        if not self.pose_only:
+            return self._tile_sign(covers, tile, tuple(midpoint(a, b) for a, b in zip(tile.lo, tile.hi)), ends,
+                                   hulls)
+        got = self.pose_det_sign(tile)        # first: near a type II wall it is det J that is not yet proven
+        return got if got and all(self.cover_covers(c, e) for c, e in zip(covers, ends)) else 0
+
+    def _tile_sign(self, covers, tile: Box, ref, ends, hulls) -> int:
+        """det J's sign over the tile along the covers' roots, the roots over the w boxes ``ends`` (exact ends)
+        held by ``hulls[i][0]`` and at the reference pose (in the tile) by ``hulls[i][1]``."""
+        if hulls is None or len(hulls) != 3:
+            return 0
         X = tile.balls()
         deltas = tuple(x - r for x, r in zip(X, ref))
         branches = []
-        for i, (chain, disc, proposal) in enumerate(zip(chains, images, hulls)):
-            clipped = self.clipped_image(i, tile, disc)
-            if proposal is None or clipped is None:
+        for i, (links, box, proposal) in enumerate(zip(covers, ends, hulls)):
+            if proposal is None or box is None:
                 return 0
             hull, root = proposal
-            if not self.chain_hull_holds(i, chain, clipped, hull) or not hull[0] <= root[0] <= root[1] <= hull[1]:
+            if not self.cover_hull_holds(i, links, box, hull) or not hull[0] <= root[0] <= root[1] <= hull[1]:
                 return 0
             at_ref = self.legs[i].image_at(ref)
-            here = [c for c in chain if inside_leg_box(at_ref, c.over)]
-            kc = None if not here else self.root_at(i, here[0], root, ref)
+            here = next((c for c in links if inside_leg_box(at_ref, c.over)), None)
+            kc = None if here is None else self.root_at(i, here, root, ref)
             if kc is None:
                 return 0
             branches.append(branch(self.legs[i], X, ref, deltas, hull, kc))
         return sign(det_range(tuple(branches), deltas)[0])
 
-    def box_tile_sign(self, chains, tile: Box) -> int:
-        """det J's proven sign over a pose box whose image in each leg's one coordinate lies inside its chain's
-        leg boxes (0: not proven).  For the designs whose det J ignores the postures."""
-        if not self.pose_only:
-            return 0
-        got = self.pose_det_sign(tile)        # first: near a type II wall it is det J that is not yet proven
-        for i, chain in enumerate(chains if got else ()):
-            if not self.chain_covers(chain, tuple((v.lower(), v.upper()) for v in self.image(i, tile))):
-                return 0
-        return got
-
-    def segment_in_chains(self, chains, centre, pose, pieces: int, legs=(0, 1, 2)) -> bool:
+    def segment_in_covers(self, covers, centre, pose, pieces: int, legs=(0, 1, 2), fold=None) -> bool:
         """Every pose of the segment from the centre to ``pose`` has the coordinates of each leg of ``legs``
-        inside its chain: the segment cut at j / pieces (exact rationals), each piece's bounding box rounded
-        outwards and enclosed."""
+        inside its cover: the segment cut at j / pieces (exact rationals), each piece's bounding box rounded
+        outwards and enclosed.
+
+        ``fold = (leg, cell)``: that leg's pieces are first inside its cover and from some piece on (the
+        last at least) inside the fold cell's leg box, never back: its root is the cover's up to there,
+        then trapped in the fold cell (``fold_entered``) to the end.
+        """
         if not 1 <= pieces <= 100_000:
             return False
         c = [Fraction(v) for v in centre]
         d = [Fraction(p) - v for p, v in zip(pose, c)]
         at = [[c[a] + Fraction(j, pieces) * d[a] for a in range(3)] for j in range(pieces + 1)]
-        for p0, p1 in zip(at, at[1:]):
-            box = Box(tuple(_down(min(a, b)) for a, b in zip(p0, p1)), tuple(_up(max(a, b)) for a, b in zip(p0, p1)))
-            for i in legs:
-                if not self.chain_covers(chains[i], tuple((v.lower(), v.upper()) for v in self.image(i, box))):
+        boxes = [Box(tuple(_down(min(a, b)) for a, b in zip(p0, p1)), tuple(_up(max(a, b)) for a, b in zip(p0, p1)))
+                 for p0, p1 in zip(at, at[1:])]
+        for i in legs:
+            ends = [tuple((v.lower(), v.upper()) for v in self.image(i, box)) for box in boxes]
+            inside = len(ends)
+            if fold is not None and fold[0] == i:
+                W = fold[1].over
+                while inside and all(W.lo[a] <= lo and hi <= W.hi[a] for a, (lo, hi) in enumerate(ends[inside - 1])):
+                    inside -= 1
+                if inside == len(ends):
                     return False
+            if not all(self.cover_covers(covers[i], e) for e in ends[:inside]):
+                return False
         return True
-
 
     def sign_proof(self, proof: SignProof, box: Box | None = None) -> str | None:
         """Why the proof does not prove det J's sign over its box, or None (decided once per proof).

@@ -51,9 +51,10 @@ from flint import arb
 from pcr_certify.symbolic.numeric import SCALAR
 
 from .box import SPLIT_RATIO, Box
-from .data import Cell, CellKind, LegBox, LegDisc, LegFold, LegSegment
-from .interval import double_above, lower, precision, sqrt_bounds, upper
-from .kernel import Kernel, exact_size, inside_leg_box, meets_disc, one_coordinate_zone, tile_root, zone_box
+from .data import Cell, CellKind, Join, LegBox, LegDisc, LegFold, LegSegment
+from .interval import double_above, lower, midpoint, precision, sqrt_bounds, upper
+from .kernel import (Kernel, exact_size, inside_leg_box, meeting_pairs, meets_disc, one_coordinate_zone, tile_root,
+                     zone_box)
 from .legs import LegCertifier, WBox
 
 __all__ = ["disc_through_legs", "box_through_legs"]
@@ -170,10 +171,11 @@ class _Search:
             w0 = self.kernel.legs[i].image_at(self.centre)
             u0 = float(w0[0].mid())
             fixed = tuple(float(v.mid()) for v in w0[1:])
-            start = self._start(i, u0, fixed)
+            rest = tuple((f, f) for f in fixed)
+            start = self._start(i, u0, rest)
             if start is None:
                 return None
-            starts.append((u0, fixed, start))
+            starts.append((u0, rest, start))
             steer = _LegSteer(self.robot.legs[i], fixed)
             k0 = self.curvatures[i]
             reach = self._reach(i, far)
@@ -195,7 +197,7 @@ class _Search:
         chains = self._chains(starts, fold_at, s_lo, s_far)
         if chains is None:
             return None
-        fold = self._fold(leg, side, [c for c, _ in chains], starts[leg][1], u_star, s_fold)
+        fold = self._fold(leg, side, [c for c, _ in chains], chains[leg][0], u_star, s_fold)
         if fold is None:
             return None
         zone = self._tiles(chains, s_lo)
@@ -212,7 +214,7 @@ class _Search:
         witness's zone of size s_far reaches (the segment to the witness must stay in the chains); None if one
         is not proven."""
         chains = []
-        for i, (u0, fixed, start) in enumerate(starts):
+        for i, (u0, rest, start) in enumerate(starts):
             need = list(self._need(i, s_lo))
             beyond = self._need(i, s_far) if s_far is not None else need
             for n, sd in ((0, -1), (1, 1)):
@@ -225,10 +227,11 @@ class _Search:
                 else:
                     need[n] += sd * self.margin * abs(need[n] - u0)
                     need[n] = min(need[n], beyond[n]) if sd < 0 else max(need[n], beyond[n])
-            chain = self._chain(i, fixed, start, *need)
-            if chain is None:
+            links = self._chain(i, rest, start, *need)
+            cover = None if links is None else self._cover(i, links)
+            if cover is None:
                 return None
-            chains.append(chain)
+            chains.append(cover)
         return chains
 
     def _type2_wall(self, far: float):
@@ -245,27 +248,35 @@ class _Search:
         return lower(end), upper(end)
 
     # -- the chains ----------------------------------------------------------------------------
-    def _box(self, a: float, b: float, fixed) -> LegBox:
-        return LegBox((a, *fixed), (b, *fixed))
+    @staticmethod
+    def _box(a: float, b: float, rest) -> LegBox:
+        """The leg box [a, b] in the first coordinate, ``rest`` ((lo, hi) each) in the others."""
+        return LegBox((a, *(lo for lo, _ in rest)), (b, *(hi for _, hi in rest)))
 
-    def _start(self, i: int, u0: float, fixed) -> Cell | None:
+    def _start(self, i: int, u0: float, rest, root=None) -> Cell | None:
+        """A posture cell over a small leg box about u0 holding the home curvature (or, given ``root``, that
+        interval of curvatures)."""
         h = max(abs(u0), 1e-3) * 2.0**-12
         for _ in range(20):
-            W = self._box(u0 - h, u0 + h, fixed)
+            W = self._box(u0 - h, u0 + h, rest)
             cells = self.certifiers[i].cells(W)
-            found = self._home_cell(i, cells)
-            if found is not None and self.kernel.chain_holds(i, (found,), ()) is None:
+            if root is None:
+                found = self._home_cell(i, cells)
+            else:
+                found = next((c for c in cells if c.kind == CellKind.POSTURE and c.lo <= root[0] and root[1] <= c.hi),
+                             None)
+            if found is not None and self.kernel.cover_holds(i, (found,), ()) is None:
                 return found
             h /= 4
         return None
 
-    def _next(self, i: int, a: float, b: float, fixed, after: Cell):
+    def _next(self, i: int, a: float, b: float, rest, after: Cell):
         """(join, cell): the root of ``after`` at the leg point a, and the posture cell over the leg box between
         a and b holding it; None if not proven."""
-        join = self._entry(i, after, (a, *fixed))
+        join = self._entry(i, after, (a, *(lo for lo, _ in rest)))
         if join is None:
             return None
-        W = self._box(min(a, b), max(a, b), fixed)
+        W = self._box(min(a, b), max(a, b), rest)
         cells = self.certifiers[i].cells(W)
         for attempt in range(2):
             for c in cells:
@@ -275,8 +286,9 @@ class _Search:
                 cells = self.certifiers[i].refine(W, cells)
         return None
 
-    def _chain(self, i: int, fixed, start: Cell, need_lo: float, need_hi: float):
-        """(links, joins) from ``start`` out to [need_lo, need_hi], in increasing w; None if not proven."""
+    def _chain(self, i: int, rest, start: Cell, need_lo: float, need_hi: float):
+        """Links from ``start`` out to [need_lo, need_hi] along the first coordinate (``rest`` in the others), in
+        increasing w, each holding the last one's root at their shared end; None if not proven."""
         right, left = [(None, start)], [(None, start)]
         for side, out, target in ((1, right, need_hi), (-1, left, need_lo)):
             h = (start.over.hi[0] - start.over.lo[0]) * 4
@@ -287,7 +299,7 @@ class _Search:
                 b = a + side * h
                 if (b - target) * side > 0:
                     b = target
-                got = self._next(i, a, b, fixed, out[-1][1])
+                got = self._next(i, a, b, rest, out[-1][1])
                 if got is None:
                     h /= 2
                     if h < 1e-15 * max(1.0, abs(a)):
@@ -295,36 +307,45 @@ class _Search:
                     continue
                 out.append(got)
                 h *= 2
-        links = [c for _, c in reversed(left[1:])] + [c for _, c in right]
-        # a join is proven at the end its link shares with the one after it: on the left that is the
-        # later link's own start, so the left side's roots are taken again from the lower side
+        return tuple(c for _, c in reversed(left[1:])) + tuple(c for _, c in right)
+
+    def _cover(self, i: int, links):
+        """(links, joins): a join wherever two links' leg boxes meet, at the middle of the meet; None if a join
+        is not proven or the cover does not hold."""
         joins = []
-        for n in range(1, len(links)):
-            join = self._entry(i, links[n - 1], (links[n].over.lo[0], *fixed))
-            if join is None or not links[n].lo <= join[0] <= join[1] <= links[n].hi:
+        for n, m in meeting_pairs([c.over for c in links]):
+            A, B = links[n].over, links[m].over
+            at = tuple(midpoint(max(a, c), min(b, d)) for a, b, c, d in zip(A.lo, A.hi, B.lo, B.hi))
+            root = self._entry(i, links[n], at)
+            if root is None or not links[m].lo <= root[0] <= root[1] <= links[m].hi:
                 return None
-            joins.append(join)
-        chain = (tuple(links), tuple(joins))
-        return chain if self.kernel.chain_holds(i, *chain) is None else None
+            joins.append(Join(n, m, at, root))
+        cover = (tuple(links), tuple(joins))
+        return cover if self.kernel.cover_holds(i, *cover) is None else None
 
     # -- the fold past the chain ----------------------------------------------------------------
-    def _fold(self, i: int, side: int, chains, fixed, u_star: float, s_fold: float) -> LegFold | None:
-        """The leg box past leg i's chain, its fold cell, and a witness pose where the cell holds no root."""
-        chain = chains[i]
+    def _fold(self, i: int, side: int, covers, chain, u_star: float, s_fold: float) -> LegFold | None:
+        """The leg box from the last link of ``chain`` (links along leg i's first coordinate, in its cover) to
+        past the fold, its fold cell entered from every link of the cover it meets, and a witness pose where
+        the cell holds no root."""
         last = chain[-1] if side > 0 else chain[0]
+        rest = tuple(zip(last.over.lo[1:], last.over.hi[1:]))
         a = last.over.hi[0] if side > 0 else last.over.lo[0]
+        near = last.over.lo[0] if side > 0 else last.over.hi[0]      # the box holds the last link too
         gap = abs(u_star - a)
+        cert = self.certifiers[i]
+        links = covers[i]
         for scale in (1.0, 0.5, 0.25, 2.0):
             b = u_star + side * gap * scale
-            W = self._box(min(a, b), max(a, b), fixed)
-            cert = self.certifiers[i]
+            W = self._box(min(near, b), max(near, b), rest)
             cells = cert.refine(W, cert.cells(W))
-            entry = self._entry(i, last, (a, *fixed))
-            cell = None if entry is None else _between_free(cells, entry)
+            tight = self._entry(i, last, (a, *(lo for lo, _ in rest)))
+            cell = None if tight is None else _between_free(cells, tight)
             if cell is None:
                 continue
             fold = Cell(cell[0], cell[1], CellKind.FOLD, over=W)
-            if self.kernel.cell(i, fold) is not None:
+            entries = self._entries(i, links, fold)
+            if entries is None or self.kernel.fold_entered(i, links, fold, entries) is not None:
                 continue
             pose = self._witness(i, side, (u_star + b) / 2, s_fold)
             if pose is None:
@@ -336,13 +357,26 @@ class _Search:
             count = cert.count_at(pose, fold.lo, fold.hi)
             if count is None or count.count != 0:
                 continue
-            reach = [c if j != i else ((*c, fold) if side > 0 else (fold, *c)) for j, c in enumerate(chains)]
-            pieces = next((n for n in (16, 128, 1024) if self.kernel.segment_in_chains(
-                reach, self.centre, pose, n)), None)
+            pieces = next((n for n in (16, 128, 1024) if self.kernel.segment_in_covers(
+                covers, self.centre, pose, n, fold=(i, fold))), None)
             if pieces is None:
                 continue
-            return LegFold(self._size(pose), i, fold, entry, count, pieces, approach or ())
+            return LegFold(self._size(pose), i, fold, entries, count, pieces, approach or ())
         return None
+
+    def _entries(self, i: int, links, fold: Cell):
+        """Per link meeting the fold's leg box, its root at the middle of the meet, inside the fold cell."""
+        out = []
+        for n, c in enumerate(links):
+            A, B = c.over, fold.over
+            if not all(lo <= d and e <= hi for lo, hi, e, d in zip(A.lo, A.hi, B.lo, B.hi)):
+                continue
+            at = tuple(midpoint(max(lo, e), min(hi, d)) for lo, hi, e, d in zip(A.lo, A.hi, B.lo, B.hi))
+            root = self._entry(i, c, at)
+            if root is None or not fold.lo <= root[0] <= root[1] <= fold.hi:
+                return None
+            out.append(Join(n, -1, at, root))
+        return tuple(out)
 
     def _entry(self, i: int, cell: Cell, w) -> tuple[float, float] | None:
         """A tight interval holding the cell's root at the leg point w (Arb-proven signs at its ends)."""
@@ -385,29 +419,30 @@ class _Search:
         return tuple(out)
 
     # -- det J over the disc ----------------------------------------------------------------------
-    def _hulls(self, chains, tile: Box, images):
-        """Per leg, (hull over the tile's poses in the disc, root at the tile's reference pose): proposals the
-        kernel then proves (None for the designs whose det J ignores the postures)."""
+    def _hulls(self, covers, tile: Box, ends, ref):
+        """Per leg, (hull over the w box ``ends[i]`` (exact ends), root at the reference pose ``ref``): proposals
+        the kernel then proves (None for the designs whose det J ignores the postures)."""
         if self.kernel.pose_only:
             return None
-        ref = tuple(min(max(c, lo), hi) for c, lo, hi in zip(self.centre, tile.lo, tile.hi))
         out = []
-        for i, chain in enumerate(chains):
-            clipped = self.kernel.clipped_image(i, tile, images[i])
-            if clipped is None:
+        for i, links in enumerate(covers):
+            box = ends[i]
+            if box is None:
                 return None
-            lo, hi = clipped[0]
-            met = [c for c in chain if c.over.lo[0] <= hi and lo <= c.over.hi[0]]
-            here = [c for c in chain if inside_leg_box(self.kernel.legs[i].image_at(ref), c.over)]
-            if not met or not here:
+            box = tuple((arb(lo), arb(hi)) for lo, hi in box)
+            met = [c for c in links if all(lo <= w_hi and w_lo <= hi for (lo, hi), w_lo, w_hi in
+                                           zip(box, c.over.lo, c.over.hi))]
+            at_ref = self.kernel.legs[i].image_at(ref)
+            here = next((c for c in links if inside_leg_box(at_ref, c.over)), None)
+            if not met or here is None:
                 return None
-            others = tuple(a.union(b) for a, b in clipped[1:])
             parts = []
             for c in met:
-                part = (max(lo, arb(c.over.lo[0])).union(min(hi, arb(c.over.hi[0]))), *others)
+                part = tuple(max(lo, arb(w_lo)).union(min(hi, arb(w_hi)))
+                             for (lo, hi), w_lo, w_hi in zip(box, c.over.lo, c.over.hi))
                 parts.append(self.certifiers[i].hull(WBox.of_balls(part), c))
             hull = (min(p[0] for p in parts), max(p[1] for p in parts))
-            root = self.certifiers[i].root_at(ref, here[0])
+            root = self.certifiers[i].root_at(ref, here)
             out.append((hull, (max(hull[0], root[0]), min(hull[1], root[1]))))
         return tuple(out)
 
@@ -424,7 +459,8 @@ class _Search:
             if not meets_disc(tile, self.centre, s):
                 done.append((tile.path, 0, None))
                 continue
-            hulls = self._hulls(chains, tile, images)
+            ref = tuple(min(max(c, lo), hi) for c, lo, hi in zip(self.centre, tile.lo, tile.hi))
+            hulls = self._hulls(chains, tile, [self.kernel.clipped_image(i, tile, images[i]) for i in range(3)], ref)
             got = self.kernel.disc_tile_sign(chains, tile, self.centre, images, hulls)
             if got:
                 done.append((tile.path, got, hulls))
@@ -576,7 +612,7 @@ class _BoxSearch(_Search):
             if segment.radius / s_lo - 1 > self.tol and s_lo < self.cap:
                 continue
             for pieces in (64, 512, 4096):
-                if self.kernel.segment_in_chains(zone.chains, self.centre, pose, pieces):
+                if self.kernel.segment_in_covers(zone.chains, self.centre, pose, pieces):
                     return zone, LegSegment(segment.radius, pose, -sign, pieces)
         return None
 
@@ -592,9 +628,13 @@ class _BoxSearch(_Search):
             tile = stack.pop()
             if len(done) > MAX_TILES:
                 return None
-            got = self.kernel.box_tile_sign(chains, tile)
+            hulls = None
+            if not self.kernel.pose_only:
+                ends = [tuple((v.lower(), v.upper()) for v in self.kernel.image(i, tile)) for i in range(3)]
+                hulls = self._hulls(chains, tile, ends, tuple(midpoint(a, b) for a, b in zip(tile.lo, tile.hi)))
+            got = self.kernel.box_tile_sign(chains, tile, hulls)
             if got:
-                done.append((tile.path, got, None))
+                done.append((tile.path, got, hulls))
                 continue
             if len(tile.path) >= 3 * MAX_TILE_DEPTH // 2:
                 return None

@@ -48,7 +48,7 @@ import math
 from fractions import Fraction
 from pathlib import Path
 
-from pcr_certify.certify.data import Cell, CellKind, LegBox, PointProof, RootCount, open_cells
+from pcr_certify.certify.data import Cell, CellKind, Join, LegBox, PointProof, RootCount, open_cells
 from pcr_certify.certify.interval import precision
 
 from . import zones
@@ -87,7 +87,8 @@ def _leg_disc_json(d) -> dict | None:
     return {"kind": f"leg-{d.kind}", "radius": d.radius, "half": d.half, "precision": d.precision,
             "home_roots": [list(r) for r in d.home_roots],
             "ratios": None if d.ratios is None else list(d.ratios),
-            "chains": [{"links": [_cell_json(c) for c in chain], "joins": [list(j) for j in joins]}
+            "chains": [{"links": [_cell_json(c) for c in chain],
+                        "joins": [{"a": j.a, "b": j.b, "at": list(j.at), "root": list(j.root)} for j in joins]}
                        for chain, joins in zip(d.chains, d.joins)],
             "tiles": [{"path": path, "det_J_sign": sgn,
                        "hulls": None if hulls is None else [{"hull": list(h), "root": list(r)} for h, r in hulls]}
@@ -103,7 +104,8 @@ def _certificate_json(cert: dict | None):
     if cert["kind"] == "leg-fold":
         f = cert["fold"]
         fold = {k: v for k, v in _cell_json(f.fold).items() if k not in ("sign", "tight")}
-        return {"kind": "leg-fold", "leg": f.leg, "fold": fold, "entry": list(f.entry), "pieces": f.pieces,
+        return {"kind": "leg-fold", "leg": f.leg, "fold": fold, "pieces": f.pieces,
+                "entries": [{"link": j.a, "at": list(j.at), "root": list(j.root)} for j in f.entries],
                 "free": {"pose": list(f.count.pose), "roots": f.count.count, "cuts": list(f.count.cuts)}}
     if cert["kind"] == "type2":
         return {"kind": "type2", "leaf": cert["leaf"], "postures": cert["postures"],
@@ -287,6 +289,17 @@ def _cell(d, kind, where, key) -> Cell:
                 cuts=tuple(number(c, where, key + ".cuts") for c in cuts))
 
 
+def _join(d, where, key, fold: bool = False) -> Join:
+    """A join {a, b, at, root} of two links (or a fold's entry {link, at, root})."""
+    names = ("link",) if fold else ("a", "b")
+    if not isinstance(d, dict) or any(not isinstance(d.get(n), int) or isinstance(d.get(n), bool) for n in names) \
+            or not isinstance(d.get("at"), list):
+        raise MapError(where, key, "{link, at, root}" if fold else "a join {a, b, at, root}")
+    at = tuple(number(v, where, key + ".at") for v in d["at"])
+    root = interval(d.get("root"), where, key + ".root")
+    return Join(d["link"], -1, at, root) if fold else Join(d["a"], d["b"], at, root)
+
+
 def _home_cells(aspect, m):
     """Per leg, the cell of the map's home leaf that holds the mode's posture (the mode the zone is of)."""
     leaf, postures = m.leaves[aspect.start], aspect.leaves[aspect.start]
@@ -319,23 +332,15 @@ def _check_leg_zone(cert: dict, kind: str, ratios, robot, X0, centre, lower: flo
             raise ZoneError(where, "lower_certificate: the tiled square does not hold the disc")
         root = tile_root(centre, half)
     else:
-        from pcr_certify.certify.kernel import pose_only
-        from pcr_certify.symbolic._generated import LEGS
-
-        if not pose_only(robot) or any(LEGS[leg.word].leg_dim != 1 for leg in robot.legs):
-            raise ZoneError(where, "lower_certificate: a leg-box needs det J of the pose alone and one leg coordinate")
         root = zone_box(centre, radius, ratios)
         if not all(a >= b and c <= d for a, c, b, d in zip(root.lo, root.hi, X0.lo, X0.hi)):
             raise ZoneError(where, "lower_certificate: the box zone is not inside the map's box")
     chains_doc = cert.get("chains")
     if not isinstance(chains_doc, list) or len(chains_doc) != 3:
         raise MapError(where, "lower_certificate.chains", "three chains")
-    from pcr_certify.certify.kernel import one_coordinate_zone
-
-    # the legs see the zone through one coordinate each: a segment's image is a path in it, so a root
-    # continued along the segment is the chain's (the argument of both bounds)
-    if not one_coordinate_zone(robot, kind):
-        raise ZoneError(where, "lower_certificate: the robot's legs do not see the zone through one coordinate each")
+    # a stroke limit could end a posture inside the zone without a singular pose: the covers say nothing of it
+    if any(leg.stroke_limits is not None for leg in robot.legs):
+        raise ZoneError(where, "lower_certificate: the legs' route needs a robot without stroke limits")
     kernel = Kernel(robot, X0, SPLIT_RATIO)
     chains, joins = [], []
     with precision(bits):
@@ -344,8 +349,8 @@ def _check_leg_zone(cert: dict, kind: str, ratios, robot, X0, centre, lower: flo
             if not isinstance(ch, dict) or not isinstance(ch.get("links"), list) or not isinstance(ch.get("joins"), list):
                 raise MapError(where, key, "{links: [...], joins: [...]}")
             links = tuple(_cell(c, CellKind.POSTURE, where, key + ".links") for c in ch["links"])
-            js = tuple(interval(j, where, key + ".joins") for j in ch["joins"])
-            why = kernel.chain_holds(i, links, js)
+            js = tuple(_join(j, where, key + ".joins") for j in ch["joins"])
+            why = kernel.cover_holds(i, links, js)
             if why:
                 raise ZoneError(where, f"{key}: {why}")
             # the chain's root at the centre is the map's home posture: one interval holds both cells' roots
@@ -372,22 +377,17 @@ def _check_leg_zone(cert: dict, kind: str, ratios, robot, X0, centre, lower: flo
             check_tiling(root, paths, SPLIT_RATIO)        # the map checker's rule: one bisection tree, tiled
         except VerifyError as exc:
             raise ZoneError(where, f"lower_certificate: the tiles do not tile the zone's box ({exc})") from None
-        # every leg's chain holds the zone's whole image (the tiles' clipped hulls check only what det J uses)
-        # every leg's chain holds the disc's whole image (the tiles' clipped hulls check only what det J uses;
+        # every leg's cover holds the disc's whole image (the tiles' clipped hulls check only what det J uses;
         # a box's tiles each check their own image)
         for i, chain in enumerate(chains if kind == "disc" else ()):
-            if not kernel.chain_covers(chain, tuple((v.lower(), v.upper()) for v in images[i])):
+            if not kernel.cover_covers(chain, tuple((v.lower(), v.upper()) for v in images[i])):
                 raise ZoneError(where, f"lower_certificate: leg {i + 1}'s chain does not hold the disc's image")
         signs = set()
         for t, path in zip(tiles, paths):
             tile = box_from_path(root, path, SPLIT_RATIO)
             want = t.get("det_J_sign")
             signs.add(want)
-            if kind == "box":
-                if want not in (1, -1) or kernel.box_tile_sign(tuple(chains), tile) != want:
-                    raise ZoneError(where, f"lower_certificate: det J not proven of sign {want!r} on tile {path!r}")
-                continue
-            if want == 0:
+            if kind == "disc" and want == 0:
                 if meets_disc(tile, centre, radius):
                     raise ZoneError(where, f"lower_certificate: tile {path!r} meets the disc")
                 continue
@@ -397,7 +397,9 @@ def _check_leg_zone(cert: dict, kind: str, ratios, robot, X0, centre, lower: flo
                 raise MapError(where, f"lower_certificate.tiles[{path!r}].hulls", "three {hull, root} or null")
             hulls = None if hulls is None else tuple(
                 (interval(h.get("hull"), where, "hull"), interval(h.get("root"), where, "root")) for h in hulls)
-            if want not in (1, -1) or kernel.disc_tile_sign(tuple(chains), tile, centre, images, hulls) != want:
+            got = kernel.box_tile_sign(tuple(chains), tile, hulls) if kind == "box" else \
+                kernel.disc_tile_sign(tuple(chains), tile, centre, images, hulls)
+            if want not in (1, -1) or got != want:
                 raise ZoneError(where, f"lower_certificate: det J not proven of sign {want!r} on tile {path!r}")
     signs.discard(0)
     if len(signs) != 1:
@@ -413,47 +415,36 @@ def _check_leg_fold(cert: dict, legs, robot, X0, centre, upper: float, where: st
     i = cert.get("leg")
     if i not in (0, 1, 2):
         raise MapError(where, "certificate.leg", "0, 1 or 2")
-    if robot.legs[i].stroke_limits is not None or any(leg.stroke_limits is not None for leg in robot.legs):
+    if any(leg.stroke_limits is not None for leg in robot.legs):
         raise ZoneError(where, "certificate: a leg-fold needs a robot without stroke limits")
     fold = _cell(cert.get("fold"), CellKind.FOLD, where, "certificate.fold")
-    entry = interval(cert.get("entry"), where, "certificate.entry")
+    entries = cert.get("entries")
+    if not isinstance(entries, list):
+        raise MapError(where, "certificate.entries", "a list of {link, at, root}")
+    entries = tuple(_join(e, where, "certificate.entries", fold=True) for e in entries)
     free = cert.get("free") or {}
     pose = _pose(free.get("pose"), where, "certificate.free.pose")
     cuts = free.get("cuts")
     if not isinstance(cuts, list):
         raise MapError(where, "certificate.free.cuts", "a list of numbers")
-    chain = legs["chains"][i]
     kernel = legs["kernel"]
     with precision(legs["precision"]):
-        if fold.over.lo[0] == chain[-1].over.hi[0]:
-            last, shared = chain[-1], fold.over.lo
-            side = 1
-        elif fold.over.hi[0] == chain[0].over.lo[0]:
-            last, shared = chain[0], fold.over.hi
-            side = -1
-        else:
-            raise ZoneError(where, "certificate: the fold's leg box does not follow the chain's end")
-        if fold.over.lo[1:] != last.over.lo[1:] or fold.over.hi[1:] != last.over.hi[1:]:
-            raise ZoneError(where, "certificate: the fold's leg box is not at the chain's other coordinates")
-        k_lo, k_hi = robot.legs[i].k_range
-        if not k_lo <= fold.lo < fold.hi <= k_hi or kernel.cell(i, fold) is not None:
-            raise ZoneError(where, "certificate: g not proven of strict sign at both ends of the fold cell")
-        if not fold.lo <= entry[0] <= entry[1] <= fold.hi or not kernel.root_at_leg_point(i, last, entry, shared):
-            raise ZoneError(where, "certificate: the chain's root at its end is not proven inside the fold cell")
+        why = kernel.fold_entered(i, legs["chains"][i], fold, entries)
+        if why:
+            raise ZoneError(where, f"certificate: {why}")
         _in_zone(legs, pose, X0, centre, upper, where)
         if not inside_leg_box(kernel.legs[i].image_at(pose), fold.over):
             raise ZoneError(where, "certificate: the pose's leg coordinates are not in the fold's leg box")
         if kernel.count(i, pose, fold.lo, fold.hi, tuple(number(c, where, "cuts") for c in cuts)) != 0:
             raise ZoneError(where, f"certificate: the fold cell is not proven root-free at {list(pose)}")
-        # along the segment from the centre to the pose leg i's coordinate stays in its chain and the fold's
-        # leg box (its posture is the chain's, then trapped in the fold cell, which holds no root at the
-        # pose: it ends on the way), and the other legs' stay in their chains (their postures go on, so
-        # where leg i's ends is a pose of the mode, not past another leg's curvature limit)
+        # along the segment from the centre to the pose leg i's coordinates stay in its cover and then, never
+        # back, in the fold's leg box (its posture is the cover's, then trapped in the fold cell, which holds
+        # no root at the pose: it ends on the way), and the other legs' stay in their covers (their postures
+        # go on, so where leg i's ends is a pose of the mode, not past another leg's curvature limit)
         pieces = cert.get("pieces")
-        reach = [c if j != i else ((*c, fold) if side > 0 else (fold, *c)) for j, c in enumerate(legs["chains"])]
         if not isinstance(pieces, int) or isinstance(pieces, bool) or \
-                not kernel.segment_in_chains(reach, centre, pose, pieces):
-            raise ZoneError(where, "certificate: the segment to the pose is not inside the chains (and the fold's box)")
+                not kernel.segment_in_covers(legs["chains"], centre, pose, pieces, fold=(i, fold)):
+            raise ZoneError(where, "certificate: the segment to the pose is not inside the covers, then the fold's box")
 
 
 def _in_zone(legs, pose, X0, centre, upper: float, where: str) -> None:
@@ -480,8 +471,8 @@ def _check_leg_type2(cert: dict, legs, robot, X0, centre, upper: float, where: s
         _in_zone(legs, pose, X0, centre, upper, where)
         if cert.get("det_J_sign") != -legs["sign"] or kernel.point_det_sign(pose) != -legs["sign"]:
             raise ZoneError(where, f"certificate: det J at {list(pose)} not proven of the sign opposite the zone's")
-        if not kernel.segment_in_chains(legs["chains"], centre, pose, pieces):
-            raise ZoneError(where, "certificate: the segment from the centre is not inside every leg's chain")
+        if not kernel.segment_in_covers(legs["chains"], centre, pose, pieces):
+            raise ZoneError(where, "certificate: the segment from the centre is not inside every leg's cover")
 
 
 def read_zone_file(path) -> dict:
