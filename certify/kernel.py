@@ -320,29 +320,31 @@ def meeting_pairs(boxes) -> list[tuple[int, int]]:
 def union_holds(boxes, box) -> bool:
     """The closed box (lo, hi per coordinate, doubles) lies inside the union of the closed leg boxes.
 
-    The boxes' ends inside it cut it into cells no box's face crosses, so a cell is inside a box when its
-    middle is (exact rationals); a coordinate of zero width is its one point.
+    Along the last coordinate the boxes' ends cut the box into slabs no box's face crosses; each slab's
+    rest must be covered by the boxes spanning the whole slab (the same question, one coordinate less),
+    and along the first coordinate the spans of those boxes must leave no gap.  Exact: comparisons of
+    doubles only.
     """
+    dim = len(box)
     met = [W for W in boxes if all(W.lo[a] <= hi and lo <= W.hi[a] for a, (lo, hi) in enumerate(box))]
     if any(all(W.lo[a] <= lo and hi <= W.hi[a] for a, (lo, hi) in enumerate(box)) for W in met):
         return True
-    if all(W.lo[a] <= lo and hi <= W.hi[a] for W in met for a, (lo, hi) in enumerate(box) if a):
-        # every box met spans the others: the first coordinate's intervals must leave no gap (a chain's case)
+    if dim == 1 or not met:
         reach = box[0][0]
         for W in sorted(met, key=lambda W: W.lo[0]):
             if W.lo[0] > reach:
                 return False
             reach = max(reach, W.hi[0])
-        return reach >= box[0][1]
-    points = []
-    for a, (lo, hi) in enumerate(box):
-        if lo == hi:
-            points.append([Fraction(lo)])
-            continue
-        ends = sorted({lo, hi} | {v for W in met for v in (W.lo[a], W.hi[a]) if lo < v < hi})
-        points.append([(Fraction(u) + Fraction(v)) / 2 for u, v in zip(ends, ends[1:])])
-    return all(any(all(W.lo[a] <= p[a] <= W.hi[a] for a in range(len(p))) for W in met)
-               for p in itertools.product(*points))
+        return bool(met) and reach >= box[0][1]
+    last = dim - 1
+    lo, hi = box[last]
+    cuts = sorted({lo, hi} | {v for W in met for v in (W.lo[last], W.hi[last]) if lo < v < hi})
+    slabs = [(lo, lo)] if lo == hi else list(zip(cuts, cuts[1:]))
+    for a, b in slabs:
+        spanning = [W for W in met if W.lo[last] <= a and b <= W.hi[last]]
+        if not union_holds(spanning, box[:-1]):
+            return False
+    return True
 
 
 def one_coordinate_zone(robot, kind: str) -> bool:
@@ -984,7 +986,8 @@ class Kernel:
 
     def cover_hull_holds(self, i: int, links, ends, hull) -> bool:
         """The hull holds the cover's root at every w of the box ``ends`` (exact ends, inside the cover): over
-        the part of each link's leg box it meets, g has signs -s and +s at the hull's ends (s the link's)."""
+        the part of each link's leg box it meets, g has signs -s and +s at the ends of the hull's part inside
+        the link's cell (s the link's), so the link's root there lies in that part."""
         if not self.cover_covers(links, ends):
             return False
         if hull is None:
@@ -994,12 +997,15 @@ class Kernel:
         for c in links:
             if not all(lo <= w_hi and w_lo <= hi for (lo, hi), w_lo, w_hi in zip(ends, c.over.lo, c.over.hi)):
                 continue
-            if not c.lo <= hull[0] <= hull[1] <= c.hi:
+            # the root there lies in the link's cell: the hull's part inside it must hold it (links of
+            # neighbouring strips have cells of different ends)
+            k_lo, k_hi = max(hull[0], c.lo), min(hull[1], c.hi)
+            if k_lo > k_hi:
                 return False
             part = tuple(max(lo, arb(w_lo)).union(min(hi, arb(w_hi)))
                          for (lo, hi), w_lo, w_hi in zip(ends, c.over.lo, c.over.hi))
             centre = tuple(float(v.mid()) for v in part)
-            if leg.sign_at(part, centre, hull[0]) != -c.sign or leg.sign_at(part, centre, hull[1]) != c.sign:
+            if leg.sign_at(part, centre, k_lo) != -c.sign or leg.sign_at(part, centre, k_hi) != c.sign:
                 return False
         return True
 

@@ -57,7 +57,7 @@ from .kernel import (Kernel, exact_size, inside_leg_box, meeting_pairs, meets_di
                      zone_box)
 from .legs import LegCertifier, WBox
 
-__all__ = ["disc_through_legs", "box_through_legs"]
+__all__ = ["disc_through_legs", "box_through_legs", "phi_strip_zone"]
 
 MAX_LINKS = 400          # leg boxes per chain before the search gives up
 MAX_TILE_DEPTH = 24      # cuts of the disc's square before a tile is given up
@@ -122,10 +122,29 @@ def box_through_legs(robot, centre, curvatures, ratios, cap: float, X0: Box, tol
     legs see the pose through one coordinate each (3-RFR, 3-RFP, 3-PFR); None elsewhere."""
     from pcr_certify.symbolic._generated import LEGS
 
-    if not one_coordinate_zone(robot, "box") or any(LEGS[leg.word].row_uses_k for leg in robot.legs):
+    if one_coordinate_zone(robot, "box") and not any(LEGS[leg.word].row_uses_k for leg in robot.legs):
+        search = _BoxSearch
+    elif phi_strip_zone(robot):
+        search = _StripSearch
+    else:
         return None
     with precision(bits):
-        return _BoxSearch(robot, centre, curvatures, cap, X0, tol, bits, tuple(ratios)).run()
+        return search(robot, centre, curvatures, cap, X0, tol, bits, tuple(ratios)).run()
+
+
+def phi_strip_zone(robot) -> bool:
+    """Each leg sees the pose through (w1, phi) (3-PRF, 3-FRP: an offset along the prismatic axis, and phi), and
+    no stroke is limited: a box zone's legs are covered in strips of phi (``_StripSearch``)."""
+    from pcr_certify.symbolic._generated import LEGS
+
+    for leg in robot.legs:
+        fns = LEGS[leg.word]
+        if leg.stroke_limits is not None or fns.leg_dim != 2:
+            return False
+        jac = fns.leg_coordinates_jacobian(SCALAR, 0.0, 0.0, 0.0, *leg.parameters())
+        if [v if type(v) is int else None for v in jac[5:8]] != [0, 0, 1]:      # literally phi
+            return False
+    return True
 
 
 class _Search:
@@ -289,25 +308,36 @@ class _Search:
     def _chain(self, i: int, rest, start: Cell, need_lo: float, need_hi: float):
         """Links from ``start`` out to [need_lo, need_hi] along the first coordinate (``rest`` in the others), in
         increasing w, each holding the last one's root at their shared end; None if not proven."""
+        links, stuck = self._reach_out(i, rest, start, need_lo, need_hi)
+        return None if stuck else links
+
+    def _reach_out(self, i: int, rest, start: Cell, need_lo: float, need_hi: float):
+        """(links, stuck): the chain as far as it is proven towards each end, and the sides (+1, -1) where it
+        stopped short."""
         right, left = [(None, start)], [(None, start)]
+        stuck = []
         for side, out, target in ((1, right, need_hi), (-1, left, need_lo)):
             h = (start.over.hi[0] - start.over.lo[0]) * 4
+            misses = 0
             while (target - (out[-1][1].over.hi[0] if side > 0 else out[-1][1].over.lo[0])) * side > 0:
                 if len(right) + len(left) > MAX_LINKS:
-                    return None
+                    stuck.append(side)
+                    break
                 a = out[-1][1].over.hi[0] if side > 0 else out[-1][1].over.lo[0]
-                b = a + side * h
-                if (b - target) * side > 0:
-                    b = target
+                h = min(h, abs(target - a))
+                b = target if h == abs(target - a) else a + side * h
                 got = self._next(i, a, b, rest, out[-1][1])
                 if got is None:
                     h /= 2
-                    if h < 1e-15 * max(1.0, abs(a)):
-                        return None
+                    misses += 1
+                    if misses > 12 or h < 1e-15 * max(1.0, abs(a)) or h < abs(target - a) * 2.0**-10:
+                        stuck.append(side)      # a fold (or the strip too wide for one cell) is in the way
+                        break
                     continue
                 out.append(got)
+                misses = 0
                 h *= 2
-        return tuple(c for _, c in reversed(left[1:])) + tuple(c for _, c in right)
+        return tuple(c for _, c in reversed(left[1:])) + tuple(c for _, c in right), stuck
 
     def _cover(self, i: int, links):
         """(links, joins): a join wherever two links' leg boxes meet, at the middle of the meet; None if a join
@@ -658,3 +688,328 @@ def _between_free(cells, tight) -> tuple[float, float] | None:
     if any(c.kind == CellKind.FREE for c in cells[n_lo:n_hi + 1]):
         return None
     return (cells[n_lo].lo, cells[n_hi].hi)
+
+
+MAX_STRIPS = 256          # phi strips per leg before the strip search gives up
+
+
+class _StripSearch(_BoxSearch):
+    """A box zone for legs that see the pose through (w1, phi) (3-PRF, 3-FRP; det J follows the postures).
+
+    Each leg's cover is strips of phi, each a chain of links along w1 over the strip's phi range, joined
+    across the strips wherever two links meet (``Kernel.cover_holds``).  The fold is a curve w1*(phi):
+    floats follow it at a grid of phi, and a strip is halved while the zone's reach in it comes within
+    the fold's nearest point in it, so the strips narrow only where the zone touches the fold.  The
+    tiles carry their roots' hulls; the upper bound is a fold box past the chain of the witness's strip.
+    Type II walls are not looked for: where det J vanishes first, the tiles fail and the map search
+    answers.
+    """
+
+    margin = 0.25
+
+    def __init__(self, robot, centre, curvatures, cap, X0, tol, bits, ratios):
+        _Search.__init__(self, robot, centre, curvatures, cap, X0, tol, bits)
+        self.ratios = ratios
+        from pcr_certify.symbolic._generated import LEGS
+        from pcr_certify.symbolic.numeric import NUMPY
+
+        t = np.linspace(-1.0, 1.0, 17)
+        self._grid = np.stack(np.meshgrid(t, t, t, indexing="ij"), -1).reshape(-1, 3)
+        self._numpy = NUMPY
+        self._fns = [LEGS[leg.word].leg_coordinates for leg in robot.legs]
+        self._params = [leg.parameters() for leg in robot.legs]
+
+    def _type2_wall(self, far: float):
+        return None
+
+    def _phis(self, s: float) -> tuple[float, float]:
+        z = self._zone(s)
+        return z.lo[2], z.hi[2]
+
+    def run(self):
+        far = self.cap * (1 + 2 * self.tol) * 1.001
+        lo, hi = self._phis(far)
+        self._phi_grid = np.linspace(lo, hi, 65)
+        starts, curves = [], {}
+        for i in range(3):
+            w0 = self.kernel.legs[i].image_at(self.centre)
+            u0, phi0 = float(w0[0].mid()), self.centre[2]
+            start = self._start(i, u0, ((phi0, phi0),))
+            if start is None:
+                return None
+            starts.append((u0, start))
+            reach = self._reach(i, far)
+            for side in (1, -1):
+                curve = self._fold_curve(i, u0, start.sign, side, reach[side > 0])
+                if curve is not None:
+                    curves[i, side] = curve
+        self._curves = curves
+        folds = [(self._fold_size(i, side, far), i, side) for i, side in curves]
+        folds = [f for f in folds if f[0] is not None]
+        if not folds:
+            return None
+        s_fold, leg, side = min(folds)
+        s_lo = min(self.cap, s_fold / (1 + self.tol / 4))
+        s_far = max(s_fold * (1 + self.tol / 4), s_lo * (1 + self.tol))
+        covers = []
+        for i in range(3):
+            got = self._strip_cover(i, starts[i], curves, s_lo, s_far)
+            if got is None:
+                return None
+            covers.append(got)
+        fold = self._strip_fold(leg, side, covers, curves[leg, side], s_fold)
+        if fold is None:
+            return None
+        zone = self._tiles([(links, joins) for links, joins, _ in covers], s_lo)
+        if zone is None:
+            return None
+        if fold.radius / s_lo - 1 > self.tol and s_lo < self.cap:
+            return None
+        return zone, fold
+
+    # -- steering: the fold curve --------------------------------------------------------------
+    def _root_along(self, i: int, w_from, w_to, k: float, sign_k: int) -> float | None:
+        """The root through (w_from, k) continued along the straight path to w_to (floats)."""
+        steer = _LegSteer(self.robot.legs[i], ())
+        f = steer.f
+        t, h = 0.0, 1.0 / 16
+        while t < 1.0:
+            t1 = min(1.0, t + h)
+            w = tuple(a + t1 * (b - a) for a, b in zip(w_from, w_to))
+            k1 = k
+            for _ in range(30):
+                v = f(SCALAR, *w, k1, *steer.params)
+                g, gk = float(v[0]), float(v[-1])
+                if gk == 0 or (gk > 0) != (sign_k > 0):
+                    k1 = None
+                    break
+                k1 -= g / gk
+                if abs(g / gk) <= 1e-15 * max(1.0, abs(k1)):
+                    break
+            if k1 is None or not math.isfinite(k1):
+                h /= 2
+                if h < 1e-9:
+                    return None
+                continue
+            t, k = t1, k1
+        return k
+
+    def _fold_curve(self, i: int, u0: float, sign_k: int, side: int, u_far: float):
+        """w1*(phi) on the phi grid (nan where the root does not fold before u_far): steering."""
+        k0 = self.curvatures[i]
+        phi0 = self.centre[2]
+        out = np.full(len(self._phi_grid), np.nan)
+        for n, phi in enumerate(self._phi_grid):
+            k = self._root_along(i, (u0, phi0), (u0, float(phi)), k0, sign_k)
+            if k is None:
+                continue
+            u = _LegSteer(self.robot.legs[i], (float(phi),)).fold(u0, k, sign_k, side, u_far)
+            if u is not None:
+                out[n] = u
+        return None if np.all(np.isnan(out)) else out
+
+    def _past(self, curve, side: int, pts: np.ndarray, i: int) -> np.ndarray:
+        """side * (w1 - w1*(phi)) at the poses (+ past the fold; -inf where no fold is known at that phi)."""
+        known = ~np.isnan(curve)
+        star = np.interp(pts[:, 2], self._phi_grid[known], curve[known])
+        return side * (self._u(i, pts) - star)
+
+    def _fold_size(self, i: int, side: int, far: float) -> float | None:
+        """The least size at which the zone's grid reaches past leg i's fold curve on that side (floats)."""
+        curve = self._curves[i, side]
+        if self._past(curve, side, self._points(far), i).max() < 0:
+            return None
+        lo, hi = 0.0, far
+        for _ in range(60):
+            mid = (lo + hi) / 2
+            if self._past(curve, side, self._points(mid), i).max() >= 0:
+                hi = mid
+            else:
+                lo = mid
+        return hi
+
+    # -- the covers ---------------------------------------------------------------------------
+    def _strip_need(self, i: int, p0: float, p1: float, s: float) -> tuple[float, float]:
+        """The first coordinate's range over the poses of the zone of size s with phi in [p0, p1] (floats)."""
+        z = self._zone(s)
+        a, b = max(p0, z.lo[2]), min(p1, z.hi[2])
+        t = np.linspace(-1.0, 1.0, 17)
+        xs, ys = np.meshgrid(t, t, indexing="ij")
+        pts = []
+        for phi in np.linspace(a, b, 5):
+            pts.append(np.stack([self.centre[0] + s * self.ratios[0] * xs.ravel(),
+                                 self.centre[1] + s * self.ratios[1] * ys.ravel(),
+                                 np.full(xs.size, phi)], -1))
+        u = self._u(i, np.concatenate(pts))
+        return float(u.min()), float(u.max())
+
+    def _strip_limit(self, i: int, side: int, p0: float, p1: float) -> float | None:
+        """The fold curve's nearest point over [p0, p1] on that side (floats; None: no fold known)."""
+        curve = self._curves.get((i, side))
+        if curve is None:
+            return None
+        known = ~np.isnan(curve)
+        phis = np.concatenate([[p0, p1], self._phi_grid[(self._phi_grid > p0) & (self._phi_grid < p1)]])
+        star = np.interp(phis, self._phi_grid[known], curve[known])
+        return float(star.min() if side > 0 else star.max())
+
+    def _strip_cover(self, i: int, start, curves, s_lo: float, s_far: float):
+        """(links, joins, strips) of leg i: strips of phi from the centre's outwards, halved near the fold."""
+        u0, home = start
+        phi0 = self.centre[2]
+        lo, hi = self._phis(s_far * (1 + self.tol))
+        todo_up = [(phi0, phi0 + (hi - phi0) / 2), (phi0 + (hi - phi0) / 2, hi)]
+        todo_down = [(phi0 - (phi0 - lo) / 2, phi0), (lo, phi0 - (phi0 - lo) / 2)]
+        strips = {}
+        links: list[Cell] = []
+        for todo, toward in ((todo_up, 1), (todo_down, -1)):
+            before = None                      # the last strip built, next to this one
+            while todo:
+                if len(strips) > MAX_STRIPS:
+                    return None
+                p0, p1 = todo.pop(0)
+                need = self._strip_range(i, p0, p1, s_lo, s_far)
+                chain = None
+                if need is not None:
+                    # near the fold a wide strip fails too: the roots move with phi, and the cell must hold
+                    # one of them over the whole strip
+                    rest = ((p0, p1),)
+                    if before is None:
+                        first = self._start(i, u0, rest, self._home_tight(i, home, u0))
+                    else:
+                        first = self._strip_start(i, before, p0 if toward > 0 else p1, rest, need)
+                    chain = None if first is None else self._grow(i, p0, p1, first, need, s_lo, s_far)
+                if chain is None:
+                    if p1 - p0 < 1e-9 * max(1.0, abs(p0)):
+                        return None
+                    mid = midpoint(p0, p1)
+                    todo[:0] = [(p0, mid), (mid, p1)] if toward > 0 else [(mid, p1), (p0, mid)]
+                    continue
+                strips[p0, p1] = chain
+                links.extend(chain)
+                before = chain
+        cover = self._cover(i, links)
+        return None if cover is None else (*cover, strips)
+
+    def _grow(self, i: int, p0: float, p1: float, first: Cell, need, s_lo: float, s_far: float, depth: int = 0):
+        """Links over the strip [p0, p1] from ``first`` out to ``need``; where they stop short (the strip too wide
+        near the fold for one cell to hold the root over it), on in each half of the strip from there."""
+        links, stuck = self._reach_out(i, ((p0, p1),), first, *need)
+        if not stuck:
+            return links
+        if depth >= 12 or p1 - p0 < 1e-9 * max(1.0, abs(p0)):
+            return None
+        out = list(links)
+        mid = midpoint(p0, p1)
+        for side in stuck:
+            last = links[-1] if side > 0 else links[0]
+            a = last.over.hi[0] if side > 0 else last.over.lo[0]
+            h = (last.over.hi[0] - last.over.lo[0]) / 2
+            for q0, q1 in ((p0, mid), (mid, p1)):
+                half = self._strip_range(i, q0, q1, s_lo, s_far)
+                if half is None:
+                    return None
+                got = None
+                for _ in range(8):
+                    got = self._next(i, a, a + side * h, ((q0, q1),), last)
+                    if got is not None:
+                        break
+                    h /= 4
+                if got is None:
+                    return None
+                target = (a, half[1]) if side > 0 else (half[0], a)
+                more = self._grow(i, q0, q1, got[1], target, s_lo, s_far, depth + 1)
+                if more is None:
+                    return None
+                out.extend(more)
+        return tuple(out)
+
+    def _home_tight(self, i: int, home: Cell, u0: float):
+        """The home cell's root at the centre's leg point, tight: the home strips start from it."""
+        return self._entry(i, home, (u0, self.centre[2]))
+
+    def _strip_range(self, i: int, p0: float, p1: float, s_lo: float, s_far: float):
+        """What the strip's chain must hold along w1, or None if the zone in it comes too near a fold."""
+        need = list(self._strip_need(i, p0, p1, s_lo))
+        beyond = self._strip_need(i, p0, p1, s_far)
+        u0 = float(self.kernel.legs[i].image_at(self.centre)[0].mid())
+        for n, sd in ((0, -1), (1, 1)):
+            u_f = self._strip_limit(i, sd, p0, p1)
+            if u_f is not None:
+                if (need[n] - u_f) * sd >= 0:
+                    return None
+                need[n] += 0.75 * (u_f - need[n])
+            else:
+                need[n] += sd * self.margin * abs(need[n] - u0)
+                need[n] = min(need[n], beyond[n]) if sd < 0 else max(need[n], beyond[n])
+        return tuple(need)
+
+    def _strip_start(self, i: int, before, t: float, rest, need):
+        """A posture cell over a small box of the new strip, at its phi end t shared with the last strip, holding
+        the last strip's root there."""
+        at_t = [c for c in before if c.over.lo[1] <= t <= c.over.hi[1]]
+        if not at_t:
+            return None
+        lo, hi = min(c.over.lo[0] for c in at_t), max(c.over.hi[0] for c in at_t)
+        u = min(max(float(self.kernel.legs[i].image_at(self.centre)[0].mid()), lo, need[0]), hi, need[1])
+        link = next((c for c in at_t if c.over.lo[0] <= u <= c.over.hi[0]), None)
+        root = None if link is None else self._entry(i, link, (u, t))
+        return None if root is None else self._start(i, u, rest, root)
+
+    # -- the fold past the witness's strip -----------------------------------------------------
+    def _strip_fold(self, i: int, side: int, covers, curve, s_fold: float) -> LegFold | None:
+        """The witness on the segment towards where the zone first passes the fold curve, a little past it, and
+        the fold box past the chain of its strip."""
+        pts = self._points(s_fold * (1 + self.tol / 8))
+        past = self._past(curve, side, pts, i)
+        far = pts[int(np.argmax(past))]
+        c = np.array(self.centre)
+        lo, hi = 0.0, 2.0
+        for _ in range(80):
+            mid = (lo + hi) / 2
+            if self._past(curve, side, (c + mid * (far - c))[None, :], i)[0] >= 0:
+                hi = mid
+            else:
+                lo = mid
+        links = covers[i][0]
+        for push in (1 / 8, 1 / 4, 1 / 2):
+            pose = tuple(float(v) for v in c + hi * (1 + push * self.tol) * (far - c))
+            if not self.X0.contains(pose):
+                continue
+            u_w = float(self.kernel.legs[i].image_at(pose)[0].mid())
+            # the cover's farthest link at the witness's phi: the fold box goes on from it
+            at_phi = [c for c in links if c.over.lo[1] <= pose[2] <= c.over.hi[1]]
+            if not at_phi:
+                continue
+            last = max(at_phi, key=lambda c: c.over.hi[0]) if side > 0 else min(at_phi, key=lambda c: c.over.lo[0])
+            a = last.over.hi[0] if side > 0 else last.over.lo[0]
+            if (u_w - a) * side <= 0:
+                continue
+            rest = tuple(zip(last.over.lo[1:], last.over.hi[1:]))
+            # the box reaches back over the last few pieces of the segment before the cover's end (the links
+            # there are far narrower than a piece), entered from every link it meets
+            u_c = float(self.kernel.legs[i].image_at(self.centre)[0].mid())
+            near = a - side * max(8 * abs(u_w - a), 4 * abs(u_w - u_c) / 1024)
+            cert = self.certifiers[i]
+            for scale in (1.0, 2.0, 0.5):
+                b = u_w + side * abs(u_w - a) * scale
+                W = self._box(min(near, b), max(near, b), rest)
+                cells = cert.refine(W, cert.cells(W))
+                tight = self._entry(i, last, (a, *(lo for lo, _ in rest)))
+                cell = None if tight is None else _between_free(cells, tight)
+                if cell is None:
+                    continue
+                fold = Cell(cell[0], cell[1], CellKind.FOLD, over=W)
+                entries = self._entries(i, links, fold)
+                if entries is None or self.kernel.fold_entered(i, links, fold, entries) is not None:
+                    continue
+                count = cert.count_at(pose, fold.lo, fold.hi)
+                if count is None or count.count != 0:
+                    continue
+                plain = [cv[0] for cv in covers]
+                pieces = next((n for n in (64, 512, 4096) if self.kernel.segment_in_covers(
+                    plain, self.centre, pose, n, fold=(i, fold))), None)
+                if pieces is None:
+                    continue
+                return LegFold(self._size(pose), i, fold, entries, count, pieces, ())
+        return None

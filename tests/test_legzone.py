@@ -94,11 +94,18 @@ def _altered(doc, how):
         t = next(t for t in lc["tiles"] if t["det_J_sign"])
         t["det_J_sign"] = -t["det_J_sign"]
     elif how == "join moved":
-        lc["chains"][0]["joins"][0] = [j + 1.0 for j in lc["chains"][0]["joins"][0]]
-    elif how == "chain cut short":
+        join = lc["chains"][0]["joins"][0]
+        join["root"] = [v + 1.0 for v in join["root"]]
+    elif how == "join dropped":         # two links whose leg boxes meet, their roots not shown to be one
+        lc["chains"][1]["joins"].pop(0)
+    elif how == "chain cut short":      # its last link gone, with the joins and the fold's entry naming it
         chain = lc["chains"][cert["leg"]]
         chain["links"].pop()
-        chain["joins"].pop()
+        n = len(chain["links"])
+        chain["joins"] = [j for j in chain["joins"] if max(j["a"], j["b"]) < n]
+        cert["entries"] = [e for e in cert["entries"] if e["link"] < n]
+    elif how == "entry dropped":        # a link meets the fold's leg box: its root there not shown in the cell
+        cert["entries"].pop()
     elif how == "witness pose moved":
         cert["free"]["pose"] = [(p + c) / 2 for p, c in zip(cert["free"]["pose"], doc["centre"])]
     elif how == "upper lowered":
@@ -114,8 +121,8 @@ def _altered(doc, how):
     return doc
 
 
-@pytest.mark.parametrize("how", ["disc widened", "tile dropped", "tile sign flipped", "join moved",
-                                 "chain cut short", "witness pose moved", "upper lowered", "fold cell narrowed",
+@pytest.mark.parametrize("how", ["disc widened", "tile dropped", "tile sign flipped", "join moved", "join dropped",
+                                 "chain cut short", "entry dropped", "witness pose moved", "upper lowered", "fold cell narrowed",
                                  "home root moved", "another mode named", "negative sizes"])
 def test_a_zone_file_through_the_legs_claiming_more_is_rejected(legs_run, tmp_path, how):
     _, doc = write_zone(tmp_path, legs_run)
