@@ -514,6 +514,8 @@ class _BoxSearch(_Search):
     """
 
     margin = 0.25
+    max_tile_depth = 3 * MAX_TILE_DEPTH // 2
+    split_phi_when_uncovered = False
 
     def __init__(self, robot, centre, curvatures, cap, X0, tol, bits, ratios):
         super().__init__(robot, centre, curvatures, cap, X0, tol, bits)
@@ -666,9 +668,12 @@ class _BoxSearch(_Search):
             if got:
                 done.append((tile.path, got, hulls))
                 continue
-            if len(tile.path) >= 3 * MAX_TILE_DEPTH // 2:
+            if len(tile.path) >= self.max_tile_depth:
                 return None
             axis = max(range(3), key=lambda a: tile.width(a) / scale[a])
+            if not self.kernel.pose_only and self.split_phi_when_uncovered and not all(
+                    self.kernel.cover_covers(c, e) for c, e in zip(chains, ends)):
+                axis = 2          # a cover's reach changes from strip to strip of phi: the tile must fit them
             low, high = tile.split(axis)
             stack += [high, low]
         return LegDisc(s, chains, joins, s, tuple(done), self.bits, "box", self.ratios, self._home_roots(chains))
@@ -706,6 +711,8 @@ class _StripSearch(_BoxSearch):
     """
 
     margin = 0.25
+    max_tile_depth = 60
+    split_phi_when_uncovered = True
 
     def __init__(self, robot, centre, curvatures, cap, X0, tol, bits, ratios):
         _Search.__init__(self, robot, centre, curvatures, cap, X0, tol, bits)
@@ -985,17 +992,20 @@ class _StripSearch(_BoxSearch):
             a = last.over.hi[0] if side > 0 else last.over.lo[0]
             if (u_w - a) * side <= 0:
                 continue
-            rest = tuple(zip(last.over.lo[1:], last.over.hi[1:]))
-            # the box reaches back over the last few pieces of the segment before the cover's end (the links
-            # there are far narrower than a piece), entered from every link it meets
-            u_c = float(self.kernel.legs[i].image_at(self.centre)[0].mid())
-            near = a - side * max(8 * abs(u_w - a), 4 * abs(u_w - u_c) / 1024)
+            # the box holds the segment's last 4/1024 (the links near the fold are far narrower than a piece,
+            # in w1 and in phi), entered from every link it meets
+            back = tuple(float(v) for v in c + (1 - 4 / 1024) * (np.array(pose) - c))
+            u_back = float(self.kernel.legs[i].image_at(back)[0].mid())
+            pad = abs(pose[2] - back[2]) / 16
+            rest = ((min(last.over.lo[1], back[2] - pad, pose[2] - pad), max(last.over.hi[1], back[2] + pad,
+                                                                            pose[2] + pad)),)
+            near = a - side * max(8 * abs(u_w - a), 1.25 * abs(u_w - u_back))
             cert = self.certifiers[i]
             for scale in (1.0, 2.0, 0.5):
                 b = u_w + side * abs(u_w - a) * scale
                 W = self._box(min(near, b), max(near, b), rest)
                 cells = cert.refine(W, cert.cells(W))
-                tight = self._entry(i, last, (a, *(lo for lo, _ in rest)))
+                tight = self._entry(i, last, (a, *last.over.lo[1:]))
                 cell = None if tight is None else _between_free(cells, tight)
                 if cell is None:
                     continue
@@ -1007,7 +1017,7 @@ class _StripSearch(_BoxSearch):
                 if count is None or count.count != 0:
                     continue
                 plain = [cv[0] for cv in covers]
-                pieces = next((n for n in (64, 512, 4096) if self.kernel.segment_in_covers(
+                pieces = next((n for n in (1024, 4096) if self.kernel.segment_in_covers(
                     plain, self.centre, pose, n, fold=(i, fold))), None)
                 if pieces is None:
                     continue
