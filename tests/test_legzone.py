@@ -255,3 +255,110 @@ def test_zones_through_the_legs_about_any_centre_never_invert_and_verify(dx, dy,
     z = run.zone
     assert z.upper is None or z.lower <= z.upper
     check_zone(json.loads(json.dumps(zone_document(run, "m.json", ""))), run.map)
+
+
+# -- covers of two leg coordinates (strips of phi) ------------------------------------------------------------
+
+_cell_ends = st.integers(0, 8)
+
+
+@st.composite
+def _boxes(draw, n_max=6):
+    """Integer boxes in [0, 8]^2 (lo <= hi; some of zero width), as the leg boxes of a cover."""
+    from pcr_certify.certify.data import LegBox
+
+    out = []
+    for _ in range(draw(st.integers(0, n_max))):
+        a, b, c, d = (draw(_cell_ends) for _ in range(4))
+        out.append(LegBox((min(a, b), min(c, d)), (max(a, b), max(c, d))))
+    return out
+
+
+@st.composite
+def _strip_boxes(draw):
+    """Boxes as a strip cover lays them: strips of the second coordinate, each cut along the first, some
+    dropped (so the query is often covered, sometimes just not)."""
+    from pcr_certify.certify.data import LegBox
+
+    ys = sorted(set(draw(st.lists(_cell_ends, min_size=2, max_size=4))))
+    out = []
+    for y0, y1 in zip(ys, ys[1:]):
+        xs = sorted(set(draw(st.lists(_cell_ends, min_size=2, max_size=5))))
+        out += [LegBox((x0, y0), (x1, y1)) for x0, x1 in zip(xs, xs[1:])]
+    return [b for b in out if not draw(st.integers(0, 9)) == 0]
+
+
+@settings(max_examples=400, deadline=None)
+@given(boxes=st.one_of(_boxes(), _strip_boxes()), query=_boxes(n_max=1).filter(bool))
+def test_union_holds_agrees_with_the_unit_cells(boxes, query):
+    """A box of integer ends lies in a union of integer boxes iff each of its unit cells (or, along a coordinate
+    of zero width, its unit segments or its point) lies in one of them: an oracle independent of the sweep."""
+    from itertools import product
+
+    from pcr_certify.certify.kernel import union_holds
+
+    q = query[0]
+    spans = [[(lo, lo)] if lo == hi else [(j, j + 1) for j in range(int(lo), int(hi))] for lo, hi in zip(q.lo, q.hi)]
+    want = all(any(all(W.lo[a] <= c[a][0] and c[a][1] <= W.hi[a] for a in range(2)) for W in boxes)
+               for c in product(*spans))
+    assert union_holds(boxes, tuple(zip(map(float, q.lo), map(float, q.hi)))) == want
+
+
+@pytest.fixture(scope="module")
+def strip_run():
+    """3-PRF's box zone: its legs see the pose through (offset, phi), so each cover is strips of phi."""
+    return certify_zone(reference_robot("PRF"), "box", 1e-3)
+
+
+def test_a_box_zone_through_strips_of_phi_is_bracketed_and_floats_agree(strip_run):
+    """As for 3-RFR's box, with det J along the postures: rays from the centre meet their first singularity no
+    nearer than the lower bound (less a scan step), and the ray through the fold's witness within the upper."""
+    z = strip_run.zone
+    assert strip_run.reached and z.detail["lower_from"] == "legs" and z.detail["upper_from"] == "type1"
+    assert 0 < z.lower <= z.upper <= z.lower * (1 + 1e-3)
+    assert any(len({(c.over.lo[1], c.over.hi[1]) for c in links}) > 1 for links in z.lower_certificate.chains)
+    r = np.array(z.detail["ratios"])
+    rng = np.random.default_rng(11)
+    for _ in range(12):
+        u = rng.uniform(-1, 1, 3)
+        u[rng.integers(3)] = rng.choice([-1.0, 1.0])
+        t = first_singularity(strip_run.robot, tuple(r * u), reach=1.0)
+        assert t is None or z.lower <= t + SCAN_STEP, (u, t, z.lower)
+    c = np.array(strip_run.robot.home_pose)
+    d = (np.array(z.witness[-1]) - c) / r
+    t = first_singularity(strip_run.robot, tuple(r * d / np.abs(d).max()), reach=1.0)
+    assert t is not None and t <= z.upper + SCAN_STEP
+
+
+def _strip_altered(doc, how):
+    doc = copy.deepcopy(doc)
+    lc, cert = doc["lower_certificate"], doc["certificate"]
+    if how == "cross join dropped":        # two links of neighbouring strips, meeting on a face of phi
+        for chain in lc["chains"]:
+            links = chain["links"]
+            cross = [n for n, j in enumerate(chain["joins"])
+                     if links[j["a"]]["over"]["hi"][1] == links[j["b"]]["over"]["lo"][1]
+                     or links[j["b"]]["over"]["hi"][1] == links[j["a"]]["over"]["lo"][1]]
+            if cross:
+                chain["joins"].pop(cross[0])
+                break
+    elif how == "hull narrowed":           # a tile's roots said to be where they are at its middle only
+        t = next(t for t in lc["tiles"] if t["hulls"])
+        h = t["hulls"][cert["leg"]]
+        h["hull"] = list(h["root"])
+    elif how == "entry dropped":
+        cert["entries"].pop(0)
+    elif how == "fold box narrowed in phi":  # the segment's last pieces leave it
+        over = cert["fold"]["over"]
+        over["lo"][1] = over["hi"][1] = (over["lo"][1] + over["hi"][1]) / 2
+    return doc
+
+
+@pytest.mark.parametrize("how, why", [("cross join dropped", "not joined"), ("hull narrowed", "det J not proven"),
+                                      ("entry dropped", "without an entry"), ("fold box narrowed in phi", None)])
+def test_a_strip_zone_file_verifies_and_an_altered_one_does_not(strip_run, tmp_path, how, why):
+    path, doc = write_zone(tmp_path, strip_run)
+    assert check_zone_file(path)["lower"] == strip_run.zone.lower
+    write_zone_file(tmp_path / "bad.json", _strip_altered(doc, how))
+    with pytest.raises((VerifyError, MapError), match=why):
+        check_zone_file(tmp_path / "bad.json")
