@@ -27,10 +27,10 @@ Nothing here searches, imports the engine, or knows about files.
 
 from __future__ import annotations
 
-import itertools
 from dataclasses import dataclass
 from fractions import Fraction
 
+import numpy as np
 from flint import arb, ctx
 from pcr_certify.symbolic import _generated
 from pcr_certify.symbolic._generated import LEGS
@@ -315,6 +315,24 @@ def meeting_pairs(boxes) -> list[tuple[int, int]]:
             if _boxes_meet(boxes[n], boxes[m]):
                 out.append((min(n, m), max(n, m)))
     return out
+
+
+_LINK_BOXES: dict = {}
+
+
+def links_meeting(links, box) -> list:
+    """The links whose leg boxes meet the closed box (lo, hi per coordinate, doubles): exact comparisons of
+    doubles, vectorised over the cover (remembered per cover: tiles ask the same cover again and again)."""
+    got = _LINK_BOXES.get(id(links))
+    if got is None or got[0] is not links:
+        if len(_LINK_BOXES) > 64:
+            _LINK_BOXES.clear()
+        got = _LINK_BOXES[id(links)] = (links, np.array([c.over.lo for c in links], dtype=float),
+                                        np.array([c.over.hi for c in links], dtype=float))
+    _, lo, hi = got
+    b_lo = np.array([a for a, _ in box], dtype=float)
+    b_hi = np.array([b for _, b in box], dtype=float)
+    return [links[n] for n in np.flatnonzero(np.all(lo <= b_hi, axis=1) & np.all(hi >= b_lo, axis=1))]
 
 
 def union_holds(boxes, box) -> bool:
@@ -982,7 +1000,8 @@ class Kernel:
         """The box of w with these ends (lo, hi per coordinate; doubles or exact balls) lies inside the union of
         the links' leg boxes."""
         box = tuple((lower(arb(a)), upper(arb(b))) for a, b in ends)
-        return bool(links) and len(box) == len(links[0].over.lo) and union_holds([c.over for c in links], box)
+        return bool(links) and len(box) == len(links[0].over.lo) and \
+            union_holds([c.over for c in links_meeting(links, box)], box)
 
     def cover_hull_holds(self, i: int, links, ends, hull) -> bool:
         """The hull holds the cover's root at every w of the box ``ends`` (exact ends, inside the cover): over
@@ -994,7 +1013,7 @@ class Kernel:
             return True
         leg = self.legs[i]
         ends = tuple((arb(a), arb(b)) for a, b in ends)
-        for c in links:
+        for c in links_meeting(links, tuple((lower(a), upper(b)) for a, b in ends)):
             if not all(lo <= w_hi and w_lo <= hi for (lo, hi), w_lo, w_hi in zip(ends, c.over.lo, c.over.hi)):
                 continue
             # the root there lies in the link's cell: the hull's part inside it must hold it (links of
@@ -1054,7 +1073,8 @@ class Kernel:
             if not self.cover_hull_holds(i, links, box, hull) or not hull[0] <= root[0] <= root[1] <= hull[1]:
                 return 0
             at_ref = self.legs[i].image_at(ref)
-            here = next((c for c in links if inside_leg_box(at_ref, c.over)), None)
+            near = links_meeting(links, tuple((lower(v), upper(v)) for v in at_ref))
+            here = next((c for c in near if inside_leg_box(at_ref, c.over)), None)
             kc = None if here is None else self.root_at(i, here, root, ref)
             if kc is None:
                 return 0

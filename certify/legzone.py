@@ -6,32 +6,42 @@ such coordinate that moves with (x, y) (3-RFR, 3-RFP, 3-PFR, 3-PRF: |B - a|^2
 or a stroke along the prismatic axis, the other coordinate phi) see the disc
 as one interval of it, enclosed exactly enough by ``Kernel.disc_image``.  So:
 
-* **lower bound**: each leg's postures over that interval are a *chain* of
-  posture cells over consecutive leg boxes (``Kernel.chain_holds``), the
-  first holding the centre's posture (the map's home posture: ``home_roots``):
-  no leg folds anywhere on the disc and each root is one continuous function
-  of the pose; det J is then proven of one sign on a quadtree of tiles
-  covering the disc, each tile's roots the chain's hull over the part of its
-  image inside the disc's (``Kernel.disc_tile_sign``).  The disc's edge near
-  a fold needs no small pose boxes at all: only the chain's leg boxes shrink
-  towards the fold, and they are intervals.
-* **upper bound**: past the end of the chain of the leg whose fold is
-  nearest, a leg box where the curvature cell holding the chain's root has g
-  of one strict sign at both ends (the root cannot leave it there), and a
+* **lower bound**: each leg's postures over that interval are a *cover*:
+  posture cells over leg boxes, here a chain along the coordinate
+  (``Kernel.cover_holds``: every two links whose leg boxes meet are joined,
+  their roots shown to be one at a point of the meet), the link at the
+  centre holding the centre's posture (the map's home posture:
+  ``home_roots``): no leg folds anywhere on the disc and each root is one
+  continuous function of the pose; det J is then proven of one sign on a
+  quadtree of tiles covering the disc, each tile's roots the cover's hull
+  over the part of its image inside the disc's (``Kernel.disc_tile_sign``).
+  The disc's edge near a fold needs no small pose boxes at all: only the
+  chain's leg boxes shrink towards the fold, and they are intervals.
+* **upper bound**: a leg box from the last link of the leg whose fold is
+  nearest to past the fold, where the curvature cell holding the cover's
+  root has g of one strict sign at both ends (the root cannot leave it
+  there), entered from every link it meets (``Kernel.fold_entered``), and a
   pose of the disc, within X0, whose w lies in that leg box and where the
   cell holds no root.  The segment from the centre to that pose stays in the
-  chains and that leg box (every leg, piece by piece), so the posture
-  continued along it must end first: at a fold (a type I singular pose) or at
-  an earlier singularity of any kind, inside the disc of that pose's size.
+  covers and then, for the fold's leg, in that leg box, never back
+  (``Kernel.segment_in_covers``), so the posture continued along it must end
+  first: at a fold (a type I singular pose) or at an earlier singularity of
+  any kind, inside the disc of that pose's size.  (Never back: with two leg
+  coordinates a path may wind round a cusp of the fold inside that box and
+  come out on another root.)
 
-A **box** zone (``box_through_legs``: det J a function of the pose, one leg
-coordinate; 3-RFR, 3-RFP, 3-PFR) has no closed-form image: floats find how
-far it reaches, the chains go most of the way to each fold, and each tile of
-an octree over the box proves its own image inside them and det J's sign
-(``Kernel.box_tile_sign``).  Where det J's sign change comes before any
+A **box** zone (``box_through_legs``) has no closed-form image: floats find
+how far it reaches, the covers go most of the way to each fold, and each tile
+of an octree over the box proves its own image inside them and det J's sign
+(``Kernel.box_tile_sign``).  For det J a function of the pose and one leg
+coordinate (3-RFR, 3-RFP, 3-PFR), where det J's sign change comes before any
 fold, the upper bound is a pose of the zone where det J has the other sign,
-its segment from the centre inside every chain (``LegSegment``): the
-postures go on along it to where det J vanishes.
+its segment from the centre inside every cover (``LegSegment``): the
+postures go on along it to where det J vanishes.  Legs that see a box
+through (w1, phi) (3-PRF, 3-FRP: ``_StripSearch``) are covered by chains over
+strips of phi, joined across the strips; their fold is a curve w1*(phi),
+and the strips narrow only where the zone comes near it; det J follows the
+postures, so each tile carries its roots' hulls.
 
 Floats only steer (where the folds and walls are, how long a leg box to try,
 which pose to take as the witness); every claim is an Arb proof the checker
@@ -53,8 +63,17 @@ from pcr_certify.symbolic.numeric import SCALAR
 from .box import SPLIT_RATIO, Box
 from .data import Cell, CellKind, Join, LegBox, LegDisc, LegFold, LegSegment
 from .interval import double_above, lower, midpoint, precision, sqrt_bounds, upper
-from .kernel import (Kernel, exact_size, inside_leg_box, meeting_pairs, meets_disc, one_coordinate_zone, tile_root,
-                     zone_box)
+from .kernel import (
+    Kernel,
+    exact_size,
+    inside_leg_box,
+    links_meeting,
+    meeting_pairs,
+    meets_disc,
+    one_coordinate_zone,
+    tile_root,
+    zone_box,
+)
 from .legs import LegCertifier, WBox
 
 __all__ = ["disc_through_legs", "box_through_legs", "phi_strip_zone"]
@@ -460,10 +479,11 @@ class _Search:
             if box is None:
                 return None
             box = tuple((arb(lo), arb(hi)) for lo, hi in box)
-            met = [c for c in links if all(lo <= w_hi and w_lo <= hi for (lo, hi), w_lo, w_hi in
-                                           zip(box, c.over.lo, c.over.hi))]
+            met = [c for c in links_meeting(links, tuple((lower(lo), upper(hi)) for lo, hi in box))
+                   if all(lo <= w_hi and w_lo <= hi for (lo, hi), w_lo, w_hi in zip(box, c.over.lo, c.over.hi))]
             at_ref = self.kernel.legs[i].image_at(ref)
-            here = next((c for c in links if inside_leg_box(at_ref, c.over)), None)
+            here = next((c for c in links_meeting(links, tuple((lower(v), upper(v)) for v in at_ref))
+                         if inside_leg_box(at_ref, c.over)), None)
             if not met or here is None:
                 return None
             parts = []
@@ -736,7 +756,7 @@ class _StripSearch(_BoxSearch):
     def run(self):
         far = self.cap * (1 + 2 * self.tol) * 1.001
         lo, hi = self._phis(far)
-        self._phi_grid = np.linspace(lo, hi, 65)
+        self._phi_grid = np.linspace(lo, hi, 33)
         starts, curves = [], {}
         for i in range(3):
             w0 = self.kernel.legs[i].image_at(self.centre)
@@ -751,11 +771,18 @@ class _StripSearch(_BoxSearch):
                 if curve is not None:
                     curves[i, side] = curve
         self._curves = curves
-        folds = [(self._fold_size(i, side, far), i, side) for i, side in curves]
-        folds = [f for f in folds if f[0] is not None]
-        if not folds:
-            return None
-        s_fold, leg, side = min(folds)
+        for _ in range(3):
+            folds = [(self._fold_size(i, side, far), i, side) for i, side in curves]
+            folds = [f for f in folds if f[0] is not None]
+            if not folds:
+                return None
+            s_fold, leg, side = min(folds)
+            # the grid's curve is interpolated: trace the fold again at the phi where the zone first meets it
+            pts = self._points(s_fold)
+            touch = float(pts[int(np.argmax(self._past(curves[leg, side], side, pts, leg))), 2])
+            if np.min(np.abs(self._phi_grid - touch)) <= 1e-12 * max(1.0, abs(touch)):
+                break
+            self._add_phi(touch, starts, far)
         s_lo = min(self.cap, s_fold / (1 + self.tol / 4))
         s_far = max(s_fold * (1 + self.tol / 4), s_lo * (1 + self.tol))
         covers = []
@@ -801,12 +828,13 @@ class _StripSearch(_BoxSearch):
             t, k = t1, k1
         return k
 
-    def _fold_curve(self, i: int, u0: float, sign_k: int, side: int, u_far: float):
+    def _fold_curve(self, i: int, u0: float, sign_k: int, side: int, u_far: float, phis=None):
         """w1*(phi) on the phi grid (nan where the root does not fold before u_far): steering."""
         k0 = self.curvatures[i]
         phi0 = self.centre[2]
-        out = np.full(len(self._phi_grid), np.nan)
-        for n, phi in enumerate(self._phi_grid):
+        phis = self._phi_grid if phis is None else phis
+        out = np.full(len(phis), np.nan)
+        for n, phi in enumerate(phis):
             k = self._root_along(i, (u0, phi0), (u0, float(phi)), k0, sign_k)
             if k is None:
                 continue
@@ -814,6 +842,15 @@ class _StripSearch(_BoxSearch):
             if u is not None:
                 out[n] = u
         return None if np.all(np.isnan(out)) else out
+
+    def _add_phi(self, phi: float, starts, far: float) -> None:
+        """Every fold curve traced again at one more phi of the grid."""
+        n = int(np.searchsorted(self._phi_grid, phi))
+        self._phi_grid = np.insert(self._phi_grid, n, phi)
+        for (i, side), curve in self._curves.items():
+            u0, start = starts[i]
+            got = self._fold_curve(i, u0, start.sign, side, self._reach(i, far)[side > 0], (phi,))
+            self._curves[i, side] = np.insert(curve, n, np.nan if got is None else got[0])
 
     def _past(self, curve, side: int, pts: np.ndarray, i: int) -> np.ndarray:
         """side * (w1 - w1*(phi)) at the poses (+ past the fold; -inf where no fold is known at that phi)."""

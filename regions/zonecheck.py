@@ -29,15 +29,16 @@ The checker searches nothing:
 
 A disc or box zone proven through the legs' own coordinates (``certify.legzone``)
 carries its own certificate of the lower bound (``lower_certificate``: per leg a
-chain of posture cells over consecutive leg boxes, the roots at the joins and at
-the centre, and the tiles of the zone with det J's sign), re-proven here with the
-same kernel: the chains (``Kernel.chain_holds``), the centre's roots against the
-map's home cells, the tiles as one bisection tree (``verify.check_tiling``), each
-tile's images inside the chains and its det J sign; its upper bound is a
-``leg-fold`` (a cell past a chain's end the root cannot leave and that holds no
-root at the witness, the segment to which stays in the chains) or, where det J
-is a function of the pose, a ``leg-type2`` (det J of the other sign at a pose
-whose segment from the centre stays in every chain).
+cover of posture cells over leg boxes, a join wherever two of them meet, the
+roots at the centre, and the tiles of the zone with det J's sign), re-proven here
+with the same kernel: the covers (``Kernel.cover_holds``), the centre's roots
+against the map's home cells, the tiles as one bisection tree
+(``verify.check_tiling``), each tile's images inside the covers and its det J
+sign; its upper bound is a ``leg-fold`` (a leg box from the cover's edge past the
+fold whose cell the root cannot leave, entered from every link it meets, holding
+no root at the witness; the segment to it stays in the covers, then in that box)
+or, where det J is a function of the pose, a ``leg-type2`` (det J of the other
+sign at a pose whose segment from the centre stays in every cover).
 """
 
 from __future__ import annotations
