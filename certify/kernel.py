@@ -72,6 +72,13 @@ def _balls(values):
     return tuple(v if isinstance(v, arb) else arb(v) for v in (values if isinstance(values, tuple) else (values,)))
 
 
+def _centre_inside(W, centre) -> bool:
+    """The mean value form's centre lies in the balls W.  Callers pass the doubles nearest the balls' midpoints:
+    exact at 53 bits or fewer (a midpoint of 53 bits is a double), not always above, where a ball may be
+    narrower than a double's spacing (then the form is not used)."""
+    return ctx.prec <= 53 or all(w.lower() <= v <= w.upper() for w, v in zip(W, centre))
+
+
 def centred(at_centre: arb, gradient, deltas) -> arb:
     """f(c) + sum_j gradient_j * (X_j - c_j)."""
     total = at_centre
@@ -188,6 +195,8 @@ class LegEnclosures:
     def _g_range(self, W, centre, k_lo: float, k_hi: float) -> arb:
         K = ball(k_lo, k_hi)
         g = self.natural("gradient", W, k_lo, k_hi)
+        if not _centre_inside(W, centre):
+            return g[0]
         kc = midpoint(k_lo, k_hi) if k_hi > k_lo else k_lo
         gc = _balls(self.f.leg_closure(ARB, *(arb(v) for v in centre), arb(kc), *self.params))[0]
         offsets = (*(w - v for w, v in zip(W, centre)), K - kc)
@@ -198,6 +207,8 @@ class LegEnclosures:
         K = ball(k_lo, k_hi)
         kc = midpoint(k_lo, k_hi) if k_hi > k_lo else k_lo
         natural = self.natural("gradient", W, k_lo, k_hi)[-1]
+        if not _centre_inside(W, centre):
+            return natural
         h = self.natural("hessian", W, k_lo, k_hi)
         n = self.dim + 1
         row = [h[tri(n, j, n - 1)] for j in range(n)]              # d(g_k)/d(w.., k)
@@ -367,8 +378,9 @@ def union_holds(boxes, box) -> bool:
 
 def one_coordinate_zone(robot, kind: str) -> bool:
     """Each leg sees the zone (a disc at the centre's phi, or a box) through one coordinate: the others are
-    fixed by phi (a disc) or absent (a box); and no stroke is limited.  What the legs' route to a zone needs
-    (``certify.legzone``; its checker asks the same)."""
+    fixed by phi (a disc) or absent (a box); and no stroke is limited.  Where the legs' route to a zone
+    searches in chains along one coordinate (``certify.legzone``; its checker needs only covers, of any
+    dimension)."""
     for leg in robot.legs:
         fns = LEGS[leg.word]
         if leg.stroke_limits is not None or (kind == "box" and fns.leg_dim != 1):
@@ -971,7 +983,8 @@ class Kernel:
             if join.b != -1 or not 0 <= join.a < len(links):
                 return "an entry is not from a link of the cover into the fold cell"
             link = links[join.a]
-            if not (_holds_point(link.over, join.at) and _holds_point(fold.over, join.at)):
+            if len(join.at) != self.legs[i].dim or not (_holds_point(link.over, join.at) and
+                                                        _holds_point(fold.over, join.at)):
                 return f"entry from link {join.a}: its point is not in both leg boxes"
             if not (fold.lo <= join.root[0] <= join.root[1] <= fold.hi and
                     self.root_at_leg_point(i, link, join.root, join.at)):

@@ -189,13 +189,14 @@ def check_zone(doc: dict, m, where: str = "zone") -> dict:
         raise MapError(where, "lower", f"a size >= 0, got {lower!r}")
     if list(doc.get("curvatures") or []) != list(robot.home_curvatures or []):
         raise ZoneError(where, "the curvatures are not the home curvatures of the map's robot")
+    _check_stated(doc, lower, upper, where)
     legs = None
     through_legs = kind in ("disc", "box") and isinstance(doc.get("lower_certificate"), dict)
-    if lower > derived.lower:
-        if not through_legs:
-            raise ZoneError(where, f"lower bound {lower!r} exceeds what the map proves ({derived.lower!r})")
-        legs = _check_leg_zone(doc["lower_certificate"], kind, ratios, robot, m.root, centre, lower, where,
-                               _home_cells(aspect, m))
+    if lower > derived.lower and not through_legs:
+        raise ZoneError(where, f"lower bound {lower!r} exceeds what the map proves ({derived.lower!r})")
+    if through_legs:          # checked whenever present, even where the map alone proves the lower bound
+        legs = _check_leg_zone(doc["lower_certificate"], kind, ratios, robot, m.root, centre,
+                               lower if lower > derived.lower else 0.0, where, _home_cells(aspect, m))
     if upper is None:
         return {"lower": lower, "upper": None}
     if upper < lower:
@@ -269,6 +270,24 @@ def check_zone(doc: dict, m, where: str = "zone") -> dict:
                 if zones.size(kind, pose, centre, ratios) > Fraction(upper):
                     raise ZoneError(where, f"certificate: the pose {list(pose)} lies outside the zone of size {upper!r}")
     return {"lower": lower, "upper": upper}
+
+
+def _check_stated(doc: dict, lower: float, upper: float | None, where: str) -> None:
+    """The fields a reader is shown beside the bounds agree with them and with the certificate (the report
+    prints them next to "verified")."""
+    bracket = None if upper is None or lower <= 0 else upper / lower - 1
+    if doc.get("relative_bracket") != bracket:
+        raise ZoneError(where, f"relative_bracket {doc.get('relative_bracket')!r} is not upper / lower - 1 ({bracket!r})")
+    cert = doc.get("certificate")
+    kind = cert.get("kind") if isinstance(cert, dict) else None
+    stated = {"type1": "type1", "leg-fold": "type1", "type2": "type2", "leg-type2": "type2"}.get(kind)
+    if doc.get("upper_from") != (None if upper is None else stated):
+        raise ZoneError(where, f"upper_from {doc.get('upper_from')!r} is not what the certificate proves ({stated!r})")
+    witness = doc.get("witness")
+    pose = (cert.get("free") or {}).get("pose") if kind == "leg-fold" else cert.get("pose") if kind == "leg-type2" \
+        else None
+    if pose is not None and (not isinstance(witness, list) or not witness or witness[-1] != pose):
+        raise ZoneError(where, "witness: its last pose is not the certificate's")
 
 
 # -- a disc proven through the legs' own coordinates (``certify.legzone``) ---------------------------------

@@ -18,7 +18,7 @@ from pcr_certify.regions.zonecheck import check_zone, check_zone_file, write_zon
 from pcr_certify.zonejob import certify_zone
 
 from tests.helpers import reference_robot
-from tests.test_zonejob import SCAN_STEP, first_singularity, write_zone
+from tests.test_zonejob import SCAN_STEP, first_singularity, restate, write_zone
 
 
 @pytest.fixture(scope="module")
@@ -127,7 +127,7 @@ def _altered(doc, how):
 def test_a_zone_file_through_the_legs_claiming_more_is_rejected(legs_run, tmp_path, how):
     _, doc = write_zone(tmp_path, legs_run)
     bad = tmp_path / "bad.json"
-    write_zone_file(bad, _altered(doc, how))
+    write_zone_file(bad, restate(_altered(doc, how)))
     with pytest.raises((VerifyError, MapError)):
         check_zone_file(bad)
 
@@ -174,7 +174,7 @@ def test_a_box_zone_file_verifies_and_a_bolder_one_does_not(box_run, tmp_path):
             cert["pose"] = [(p + c) / 2 for p, c in zip(cert["pose"], bad["centre"])]
         elif how == "ratios changed":
             bad["detail"]["ratios"][2] *= 2
-        write_zone_file(tmp_path / "bad.json", bad)
+        write_zone_file(tmp_path / "bad.json", restate(bad))
         with pytest.raises((VerifyError, MapError)):
             check_zone_file(tmp_path / "bad.json")
 
@@ -212,7 +212,7 @@ def test_a_disc_past_the_chains_is_rejected_even_where_det_j_is_signed(legs_run,
     _, doc = write_zone(tmp_path, legs_run)
     bad = copy.deepcopy(doc)
     radius = 0.0299                      # past the fold at 0.02899 m, det J still of one sign there
-    bad.update(lower=radius, upper=None, certificate=None, relative_bracket=None)
+    bad.update(lower=radius, upper=None, certificate=None, relative_bracket=None, upper_from=None)
     bad["lower_certificate"].update(radius=radius, half=radius, tiles=_det_tiles(legs_run, radius))
     write_zone_file(tmp_path / "bad.json", bad)
     with pytest.raises(VerifyError, match="chain does not hold"):
@@ -359,6 +359,6 @@ def _strip_altered(doc, how):
 def test_a_strip_zone_file_verifies_and_an_altered_one_does_not(strip_run, tmp_path, how, why):
     path, doc = write_zone(tmp_path, strip_run)
     assert check_zone_file(path)["lower"] == strip_run.zone.lower
-    write_zone_file(tmp_path / "bad.json", _strip_altered(doc, how))
+    write_zone_file(tmp_path / "bad.json", restate(_strip_altered(doc, how)))
     with pytest.raises((VerifyError, MapError), match=why):
         check_zone_file(tmp_path / "bad.json")

@@ -144,6 +144,32 @@ def test_an_honest_zone_file_verifies(disc_run, tmp_path, capsys):
     assert "verified" in out and "lower bound" in out and "re-proven" in out
 
 
+def restate(doc):
+    """A tampered document's shown fields (bracket, what the upper bound is from, the witness) made to agree with
+    its bounds and certificate again, so that the checker judges the claim itself (the shown fields have their
+    own test)."""
+    lower, upper = doc["lower"], doc["upper"]
+    doc["relative_bracket"] = None if upper is None or lower <= 0 else upper / lower - 1
+    cert = doc.get("certificate") or {}
+    doc["upper_from"] = None if upper is None else {"type1": "type1", "leg-fold": "type1", "type2": "type2",
+                                                     "leg-type2": "type2"}.get(cert.get("kind"))
+    pose = (cert.get("free") or {}).get("pose") if cert.get("kind") == "leg-fold" else cert.get("pose")
+    if pose is not None and doc.get("witness"):
+        doc["witness"][-1] = pose
+    return doc
+
+
+@pytest.mark.parametrize("field, value", [("relative_bracket", 1e-12), ("upper_from", "type2"),
+                                          ("witness", [[9.0, 9.0, 9.0]])])
+def test_fields_shown_beside_the_bounds_must_agree_with_them(legs_run, tmp_path, field, value):
+    """The report prints the bracket, the upper bound's kind and its witness next to "verified": a review's
+    forgery changed them alone and passed."""
+    _, doc = write_zone(tmp_path, legs_run)
+    write_zone_file(tmp_path / "bad.json", {**doc, field: value})
+    with pytest.raises(VerifyError, match=field):
+        check_zone_file(tmp_path / "bad.json")
+
+
 def _bad(doc, how):
     doc = copy.deepcopy(doc)
     if how == "lower raised":
@@ -166,7 +192,7 @@ def _bad(doc, how):
 def test_a_zone_file_claiming_more_is_rejected(disc_run, tmp_path, how):
     path, doc = write_zone(tmp_path, disc_run)
     bad = tmp_path / "bad.json"
-    write_zone_file(bad, {**_bad(doc, how), "map": doc["map"]})
+    write_zone_file(bad, {**restate(_bad(doc, how)), "map": doc["map"]})
     with pytest.raises(VerifyError):
         check_zone_file(bad)
 
@@ -231,7 +257,7 @@ def test_the_report_shows_zone_files_with_the_checkers_verdict(orientation_run, 
     path, doc = write_zone(tmp_path, orientation_run)
     legs, _ = write_zone(tmp_path, legs_run, "legs")
     bad = tmp_path / "bad.json"
-    write_zone_file(bad, _bad(doc, "lower raised"))
+    write_zone_file(bad, restate(_bad(doc, "lower raised")))
     html = tmp_path / "r.html"
     code = main(["report", str(tmp_path / doc["map"]["path"]), "--out", str(html), "--quiet", "--all-aspects",
                  "--zone-file", str(path), "--zone-file", str(bad), "--zone-file", str(legs)])
