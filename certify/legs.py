@@ -186,6 +186,10 @@ class LegCertifier:
         ctx = WBox.of_leg_box(W)
         return tuple(self._isolate(ctx, W, self.k_lo, self.k_hi, (0, 0), budget))
 
+    def cells_between(self, W: LegBox, lo: float, hi: float, budget: int = 32) -> tuple[Cell, ...]:
+        """The curvatures [lo, hi] alone over the leg box W, cut into proven cells (and unresolved ones)."""
+        return tuple(self._isolate(WBox.of_leg_box(W), W, lo, hi, (0, 0), budget))
+
     def refine(self, W: LegBox, cells, budget: int = 48) -> tuple[Cell, ...]:
         """The same cells with the unresolved ones cut further over W (their proven neighbours fix end signs)."""
         ctx = WBox.of_leg_box(W)

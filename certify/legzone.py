@@ -315,13 +315,18 @@ class _Search:
         if join is None:
             return None
         W = self._box(min(a, b), max(a, b), rest)
-        cells = self.certifiers[i].cells(W)
-        for attempt in range(2):
-            for c in cells:
-                if c.kind == CellKind.POSTURE and c.lo <= join[0] and join[1] <= c.hi:
-                    return join, c
-            if attempt == 0:
-                cells = self.certifiers[i].refine(W, cells)
+        cert = self.certifiers[i]
+        # first the curvatures about the last cell (the root moves little from one link to the next): the
+        # whole range's cells are the same proofs, far more of them
+        width = after.hi - after.lo
+        window = (max(cert.k_lo, after.lo - width / 2), min(cert.k_hi, after.hi + width / 2))
+        for cells in (cert.cells_between(W, *window), None, "refine"):
+            cells = cert.cells(W) if cells is None else cert.refine(W, last) if cells == "refine" else cells
+            found = next((c for c in cells if c.kind == CellKind.POSTURE and c.lo <= join[0] and join[1] <= c.hi),
+                         None)
+            if found is not None:
+                return join, found
+            last = cells
         return None
 
     def _chain(self, i: int, rest, start: Cell, need_lo: float, need_hi: float):
