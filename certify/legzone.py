@@ -320,14 +320,11 @@ class _Search:
         # whole range's cells are the same proofs, far more of them
         width = after.hi - after.lo
         window = (max(cert.k_lo, after.lo - width / 2), min(cert.k_hi, after.hi + width / 2))
-        for cells in (cert.cells_between(W, *window), None, "refine"):
-            cells = cert.cells(W) if cells is None else cert.refine(W, last) if cells == "refine" else cells
-            found = next((c for c in cells if c.kind == CellKind.POSTURE and c.lo <= join[0] and join[1] <= c.hi),
-                         None)
-            if found is not None:
-                return join, found
-            last = cells
-        return None
+        found = _holding(cert.cells_between(W, *window), join)
+        if found is None:
+            cells = cert.cells(W)
+            found = _holding(cells, join) or _holding(cert.refine(W, cells), join)
+        return None if found is None else (join, found)
 
     def _chain(self, i: int, rest, start: Cell, need_lo: float, need_hi: float):
         """Links from ``start`` out to [need_lo, need_hi] along the first coordinate (``rest`` in the others), in
@@ -392,15 +389,10 @@ class _Search:
         for scale in (1.0, 0.5, 0.25, 2.0):
             b = u_star + side * gap * scale
             W = self._box(min(near, b), max(near, b), rest)
-            cells = cert.refine(W, cert.cells(W))
-            tight = self._entry(i, last, (a, *(lo for lo, _ in rest)))
-            cell = None if tight is None else _between_free(cells, tight)
-            if cell is None:
+            got = self._fold_cell(i, links, last, a, W)
+            if got is None:
                 continue
-            fold = Cell(cell[0], cell[1], CellKind.FOLD, over=W)
-            entries = self._entries(i, links, fold)
-            if entries is None or self.kernel.fold_entered(i, links, fold, entries) is not None:
-                continue
+            fold, entries = got
             pose = self._witness(i, side, (u_star + b) / 2, s_fold)
             if pose is None:
                 continue
@@ -417,6 +409,21 @@ class _Search:
                 continue
             return LegFold(self._size(pose), i, fold, entries, count, pieces, approach or ())
         return None
+
+    def _fold_cell(self, i: int, links, last: Cell, a: float, W: LegBox):
+        """(fold cell over W, its entries): the cells about the root of ``last`` at its end a, between the free
+        cells around it, entered from every link of the cover meeting W; None if not proven."""
+        cert = self.certifiers[i]
+        cells = cert.refine(W, cert.cells(W))
+        tight = self._entry(i, last, (a, *last.over.lo[1:]))
+        cell = None if tight is None else _between_free(cells, tight)
+        if cell is None:
+            return None
+        fold = Cell(cell[0], cell[1], CellKind.FOLD, over=W)
+        entries = self._entries(i, links, fold)
+        if entries is None or self.kernel.fold_entered(i, links, fold, entries) is not None:
+            return None
+        return fold, entries
 
     def _entries(self, i: int, links, fold: Cell):
         """Per link meeting the fold's leg box, its root at the middle of the meet, inside the fold cell."""
@@ -541,6 +548,7 @@ class _BoxSearch(_Search):
     margin = 0.25
     max_tile_depth = 3 * MAX_TILE_DEPTH // 2
     split_phi_when_uncovered = False
+    grid_points = 9            # per axis of the zone, where floats look for its reach
 
     def __init__(self, robot, centre, curvatures, cap, X0, tol, bits, ratios):
         super().__init__(robot, centre, curvatures, cap, X0, tol, bits)
@@ -548,14 +556,15 @@ class _BoxSearch(_Search):
         from pcr_certify.symbolic._generated import LEGS
         from pcr_certify.symbolic.numeric import NUMPY
 
-        t = np.linspace(-1.0, 1.0, 9)
+        from .engine import PoseDetFloats
+
+        t = np.linspace(-1.0, 1.0, self.grid_points)
         self._grid = np.stack(np.meshgrid(t, t, t, indexing="ij"), -1).reshape(-1, 3)
         self._numpy = NUMPY
         self._fns = [LEGS[leg.word].leg_coordinates for leg in robot.legs]
         self._params = [leg.parameters() for leg in robot.legs]
-        from .engine import PoseDetFloats
-
-        self._det_floats = PoseDetFloats(robot)          # steering: where det J changes sign
+        # steering: where det J changes sign, where it is a function of the pose
+        self._det_floats = PoseDetFloats(robot) if self.kernel.pose_only else None
 
     def _zone(self, s: float) -> Box:
         return zone_box(self.centre, s, self.ratios)
@@ -704,6 +713,11 @@ class _BoxSearch(_Search):
         return LegDisc(s, chains, joins, s, tuple(done), self.bits, "box", self.ratios, self._home_roots(chains))
 
 
+def _holding(cells, tight) -> Cell | None:
+    """The posture cell holding the interval of curvatures, if one does."""
+    return next((c for c in cells if c.kind == CellKind.POSTURE and c.lo <= tight[0] and tight[1] <= c.hi), None)
+
+
 def _between_free(cells, tight) -> tuple[float, float] | None:
     """The curvatures between the free cells (or the range's ends) around the root's hull: g is signed at
     both of its ends over the leg box (the free cells' own signs)."""
@@ -738,18 +752,7 @@ class _StripSearch(_BoxSearch):
     margin = 0.25
     max_tile_depth = 60
     split_phi_when_uncovered = True
-
-    def __init__(self, robot, centre, curvatures, cap, X0, tol, bits, ratios):
-        _Search.__init__(self, robot, centre, curvatures, cap, X0, tol, bits)
-        self.ratios = ratios
-        from pcr_certify.symbolic._generated import LEGS
-        from pcr_certify.symbolic.numeric import NUMPY
-
-        t = np.linspace(-1.0, 1.0, 17)
-        self._grid = np.stack(np.meshgrid(t, t, t, indexing="ij"), -1).reshape(-1, 3)
-        self._numpy = NUMPY
-        self._fns = [LEGS[leg.word].leg_coordinates for leg in robot.legs]
-        self._params = [leg.parameters() for leg in robot.legs]
+    grid_points = 17           # the zone first meets a fold curve, not a plane: a finer look
 
     def _type2_wall(self, far: float):
         return None
@@ -1046,15 +1049,10 @@ class _StripSearch(_BoxSearch):
             for scale in (1.0, 2.0, 0.5):
                 b = u_w + side * abs(u_w - a) * scale
                 W = self._box(min(near, b), max(near, b), rest)
-                cells = cert.refine(W, cert.cells(W))
-                tight = self._entry(i, last, (a, *last.over.lo[1:]))
-                cell = None if tight is None else _between_free(cells, tight)
-                if cell is None:
+                got = self._fold_cell(i, links, last, a, W)
+                if got is None:
                     continue
-                fold = Cell(cell[0], cell[1], CellKind.FOLD, over=W)
-                entries = self._entries(i, links, fold)
-                if entries is None or self.kernel.fold_entered(i, links, fold, entries) is not None:
-                    continue
+                fold, entries = got
                 count = cert.count_at(pose, fold.lo, fold.hi)
                 if count is None or count.count != 0:
                     continue

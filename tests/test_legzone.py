@@ -145,16 +145,24 @@ def test_a_box_zone_through_the_legs_is_bracketed_and_floats_agree(box_run):
     z = box_run.zone
     assert box_run.reached and z.detail["lower_from"] == "legs" and z.detail["upper_from"] == "type2"
     assert 0 < z.lower <= z.upper <= z.lower * (1 + 1e-3)
+    _box_rays_agree(box_run, seed=7, rays=16)
+
+
+def _box_rays_agree(run, seed: int, rays: int):
+    """Along rays c + t * (ratios * u), u on the unit cube's surface, t is the box zone's size: the first
+    singularity of each (float continuation of the postures) lies beyond the lower bound, less one scan step;
+    the one through the witness within the upper bound, plus a step."""
+    z = run.zone
     r = np.array(z.detail["ratios"])
-    rng = np.random.default_rng(7)
-    for _ in range(16):
+    rng = np.random.default_rng(seed)
+    for _ in range(rays):
         u = rng.uniform(-1, 1, 3)
         u[rng.integers(3)] = rng.choice([-1.0, 1.0])
-        t = first_singularity(box_run.robot, tuple(r * u), reach=1.0)
+        t = first_singularity(run.robot, tuple(r * u), reach=1.0)
         assert t is None or z.lower <= t + SCAN_STEP, (u, t, z.lower)
-    c = np.array(box_run.robot.home_pose)
-    d = (np.array(z.witness[1]) - c) / r
-    t = first_singularity(box_run.robot, tuple(r * d / np.abs(d).max()), reach=1.0)
+    c = np.array(run.robot.home_pose)
+    d = (np.array(z.witness[-1]) - c) / r
+    t = first_singularity(run.robot, tuple(r * d / np.abs(d).max()), reach=1.0)
     assert t is not None and t <= z.upper + SCAN_STEP
 
 
@@ -311,23 +319,12 @@ def strip_run():
 
 
 def test_a_box_zone_through_strips_of_phi_is_bracketed_and_floats_agree(strip_run):
-    """As for 3-RFR's box, with det J along the postures: rays from the centre meet their first singularity no
-    nearer than the lower bound (less a scan step), and the ray through the fold's witness within the upper."""
+    """As for 3-RFR's box, with det J along the postures, the fold's witness last among the zone's witnesses."""
     z = strip_run.zone
     assert strip_run.reached and z.detail["lower_from"] == "legs" and z.detail["upper_from"] == "type1"
     assert 0 < z.lower <= z.upper <= z.lower * (1 + 1e-3)
     assert any(len({(c.over.lo[1], c.over.hi[1]) for c in links}) > 1 for links in z.lower_certificate.chains)
-    r = np.array(z.detail["ratios"])
-    rng = np.random.default_rng(11)
-    for _ in range(12):
-        u = rng.uniform(-1, 1, 3)
-        u[rng.integers(3)] = rng.choice([-1.0, 1.0])
-        t = first_singularity(strip_run.robot, tuple(r * u), reach=1.0)
-        assert t is None or z.lower <= t + SCAN_STEP, (u, t, z.lower)
-    c = np.array(strip_run.robot.home_pose)
-    d = (np.array(z.witness[-1]) - c) / r
-    t = first_singularity(strip_run.robot, tuple(r * d / np.abs(d).max()), reach=1.0)
-    assert t is not None and t <= z.upper + SCAN_STEP
+    _box_rays_agree(strip_run, seed=11, rays=12)
 
 
 def _strip_altered(doc, how):
