@@ -37,7 +37,7 @@ from pcr_certify.certify.box import SPLIT_RATIO, Box
 from pcr_certify.certify.engine import ENGINE_VERSION, MapSpec
 from pcr_certify.certify.homesearch import HomeSearch
 from pcr_certify.certify.interval import double_below
-from pcr_certify.certify.legzone import box_through_legs, disc_through_legs
+from pcr_certify.certify.legzone import box_through_legs, disc_through_legs, legs_route
 from pcr_certify.regions.aspect import home_aspect
 from pcr_certify.regions.mapfile import RegionMap, make_map
 from pcr_certify.regions.verify import CheckerSpec
@@ -52,6 +52,7 @@ KINDS = ("disc", "box", "orientation")
 SLAB = 1e-9          # half width of the search box on the axes a disc or an orientation zone does not span
 REFINE = 6           # each round's resolution: the last bracket (upper - lower) over this
 COARSEST = 1 / 8     # the first round's resolution: this fraction of the search box
+LEGS_FIRST = 1 / 4   # where the legs' route will take over after it, the first round need only prove the centre
 TARGET = 0.5         # a round resolves the zone of size upper / (1 + TARGET * tol), the last upper bound's
 
 
@@ -123,11 +124,11 @@ def _search_box(kind: str, start: Box, centre, reach, ratios) -> Box:
     return Box(tuple(lo), tuple(hi))
 
 
-def _eps(kind: str, box: Box, gap: float | None, ratios) -> tuple[float, float, float]:
+def _eps(kind: str, box: Box, gap: float | None, ratios, coarsest: float = COARSEST) -> tuple[float, float, float]:
     """The round's resolution; the axes a disc or an orientation zone does not span are never cut."""
     w = box.widths
     if gap is None:
-        coarse = tuple(v * COARSEST for v in w)
+        coarse = tuple(v * coarsest for v in w)
         if kind == "disc":
             return (coarse[0], coarse[1], w[2])
         if kind == "orientation":
@@ -180,9 +181,12 @@ def certify_zone(robot, kind: str = "disc", tol: float = 1e-4, centre=None, post
     # one tree for every round: each goes on from the last one's tiles, finer and only where the zone is
     search = HomeSearch(root, moved.home_pose, moved.home_curvatures)
     reach = gap = None
+    # the first round's map proves the centre regular in its mode (the certificate the legs' route builds on)
+    legs_first = through_legs and kind in ("disc", "box") and legs_route(moved, kind)
+    coarsest = LEGS_FIRST if legs_first else COARSEST
     for _ in range(max_rounds):
         began = time.monotonic()
-        eps = _eps(kind, root, gap, ratios)
+        eps = _eps(kind, root, gap, ratios, coarsest)
         settings = run_settings(root, eps, None, precision, scope="home")
         spec = MapSpec(moved, settings, root, CheckerSpec(moved, root, None, False, SPLIT_RATIO))
         before = search.examined
@@ -198,6 +202,9 @@ def certify_zone(robot, kind: str = "disc", tol: float = 1e-4, centre=None, post
         seconds = time.monotonic() - began
         stats = {"boxes": search.examined, "leaves": len(leaves), "seconds": round(seconds, 3), "stopped_early": None}
         m = make_map(moved, root, settings, leaves, stats, __version__, ENGINE_VERSION)
+        if zone is None and coarsest != COARSEST and not run.rounds:
+            coarsest = COARSEST          # too coarse to prove the centre: the usual first round
+            continue
         if zone is None:
             raise ValueError(f"{robot.design_name}: the mode is not proven regular at the centre "
                              f"{list(moved.home_pose)} (a singularity there, or too close to tell)")

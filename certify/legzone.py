@@ -76,7 +76,7 @@ from .kernel import (
 )
 from .legs import LegCertifier, WBox
 
-__all__ = ["disc_through_legs", "box_through_legs", "phi_strip_zone"]
+__all__ = ["disc_through_legs", "box_through_legs", "legs_route", "phi_strip_zone"]
 
 MAX_LINKS = 400          # leg boxes per chain before the search gives up
 MAX_TILE_DEPTH = 24      # cuts of the disc's square before a tile is given up
@@ -138,17 +138,26 @@ def disc_through_legs(robot, centre, curvatures, cap: float, X0: Box, tol: float
 
 def box_through_legs(robot, centre, curvatures, ratios, cap: float, X0: Box, tol: float, bits: int = 53):
     """The same for the box zone centre +- s * ratios: for designs whose det J ignores the postures and whose
-    legs see the pose through one coordinate each (3-RFR, 3-RFP, 3-PFR); None elsewhere."""
-    from pcr_certify.symbolic._generated import LEGS
+    legs see the pose through one coordinate each (3-RFR, 3-RFP, 3-PFR), or whose legs see it through (w1, phi)
+    (3-PRF, 3-FRP); None elsewhere."""
 
-    if one_coordinate_zone(robot, "box") and not any(LEGS[leg.word].row_uses_k for leg in robot.legs):
-        search = _BoxSearch
-    elif phi_strip_zone(robot):
-        search = _StripSearch
-    else:
+    if not legs_route(robot, "box"):
         return None
+    search = _StripSearch if phi_strip_zone(robot) else _BoxSearch
     with precision(bits):
         return search(robot, centre, curvatures, cap, X0, tol, bits, tuple(ratios)).run()
+
+
+def legs_route(robot, kind: str) -> bool:
+    """This route may prove the zone of this kind (``disc_through_legs``, ``box_through_legs``)."""
+    from pcr_certify.symbolic._generated import LEGS
+
+    if kind == "disc":
+        return one_coordinate_zone(robot, "disc")
+    if kind != "box":
+        return False
+    return (one_coordinate_zone(robot, "box") and not any(LEGS[leg.word].row_uses_k for leg in robot.legs)) or \
+        phi_strip_zone(robot)
 
 
 def phi_strip_zone(robot) -> bool:
