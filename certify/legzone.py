@@ -239,7 +239,7 @@ class _Search:
         s_fold, leg, side, u_star = min(folds)
         if s_fold > far / 1.001:
             return None
-        s_lo = min(self.cap, s_fold / (1 + self.tol / 4))
+        s_lo = min(self.cap, s_fold / (1 + self.tol * self.lower_gap))
         s_far = max(s_fold * (1 + self.tol / 4), s_lo * (1 + self.tol))     # as far as any accepted witness
         chains = self._chains(starts, fold_at, s_lo, s_far)
         if chains is None:
@@ -255,6 +255,9 @@ class _Search:
         return zone, fold
 
     margin = 0.0       # a disc's image is enclosed exactly enough: its chain needs no more than the image
+    # the lower bound sits this share of tol under the wall's float estimate (the witness goes at most an
+    # eighth of tol past it): room for the tiles and links next to the wall, the bracket still within tol
+    lower_gap = 0.6
 
     def _chains(self, starts, fold_at, s_lo: float, s_far: float | None = None):
         """Each leg's chain over what the zone of size s_lo needs and, on its sides without a fold, what the
@@ -670,7 +673,7 @@ class _BoxSearch(_Search):
 
     def _type2_zone(self, wall, starts, fold_at):
         s_wall, direction = wall
-        s_lo = min(self.cap, s_wall / (1 + self.tol / 4))
+        s_lo = min(self.cap, s_wall / (1 + self.tol * self.lower_gap))
         chains = self._chains(starts, fold_at, s_lo, s_wall * (1 + self.tol / 2))   # the witnesses lie within
         if chains is None:
             return None
@@ -800,7 +803,7 @@ class _StripSearch(_BoxSearch):
             if np.min(np.abs(self._phi_grid - touch)) <= 1e-12 * max(1.0, abs(touch)):
                 break
             self._add_phi(touch, starts, far)
-        s_lo = min(self.cap, s_fold / (1 + self.tol / 4))
+        s_lo = min(self.cap, s_fold / (1 + self.tol * self.lower_gap))
         s_far = max(s_fold * (1 + self.tol / 4), s_lo * (1 + self.tol))
         covers = []
         for i in range(3):
