@@ -5,7 +5,7 @@
 Per design and kind: wall seconds, rounds, the last round's leaves, the
 bracket (upper / lower - 1) against the tolerance, what the upper bound is
 (type I or II), how the lower bound was proven (``via``: the map's home
-aspect, or for a disc the legs' own coordinates, ``certify.legzone``), and
+aspect, or for a disc or a box the legs' own coordinates, ``certify.legzone``), and
 the zone checker's time on the result
 (``regions.zonecheck``: the map re-verified and the bounds re-proven).  For
 comparison, the bracket the 1/32 map of the same box would give is the
