@@ -332,8 +332,12 @@ class _Search:
         # whole range's cells are the same proofs, far more of them
         width = after.hi - after.lo
         window = (max(cert.k_lo, after.lo - width / 2), min(cert.k_hi, after.hi + width / 2))
-        found = _holding(cert.cells_between(W, *window), join)
-        if found is None:
+        near = cert.cells_between(W, *window)
+        found = _holding(near, join)
+        if found is None and any(c.kind == CellKind.UNRESOLVED and c.lo <= join[1] and join[0] <= c.hi for c in near):
+            found = _holding(cert.refine(W, near), join)      # unresolved about the root: cut further there
+        elif found is None:
+            # the root is not where the window looked: the whole range
             cells = cert.cells(W)
             found = _holding(cells, join) or _holding(cert.refine(W, cells), join)
         return None if found is None else (join, found)
