@@ -359,3 +359,15 @@ def test_a_strip_zone_file_verifies_and_an_altered_one_does_not(strip_run, tmp_p
     write_zone_file(tmp_path / "bad.json", restate(_strip_altered(doc, how)))
     with pytest.raises((VerifyError, MapError), match=why):
         check_zone_file(tmp_path / "bad.json")
+
+
+@settings(max_examples=3, deadline=None)
+@given(dx=st.floats(-0.004, 0.004), dy=st.floats(-0.004, 0.004), dphi=st.floats(-0.1, 0.1))
+def test_box_zones_through_strips_about_any_centre_never_invert_and_verify(dx, dy, dphi):
+    """3-PRF's box about poses well inside its home aspect (its box zone about home reaches 0.02 m and 0.2 rad),
+    at a coarse tolerance: the strip route's lower bound never exceeds its upper bound, and the checker accepts
+    the job's file."""
+    run = certify_zone(reference_robot("PRF"), "box", 0.05, centre=(dx, dy, dphi), max_rounds=2)
+    z = run.zone
+    assert z.upper is None or z.lower <= z.upper
+    check_zone(json.loads(json.dumps(zone_document(run, "m.json", ""))), run.map)
