@@ -346,6 +346,12 @@ def links_meeting(links, box) -> list:
     return [links[n] for n in np.flatnonzero(np.all(lo <= b_hi, axis=1) & np.all(hi >= b_lo, axis=1))]
 
 
+def _meet_ball(v: arb, lo: float, hi: float) -> arb | None:
+    """A ball holding the part of the ball v inside [lo, hi], None if they do not meet (exact ends)."""
+    a, b = max(v.lower(), arb(lo)), min(v.upper(), arb(hi))
+    return None if a > b else a.union(b)
+
+
 def union_holds(boxes, box) -> bool:
     """The closed box (lo, hi per coordinate, doubles) lies inside the union of the closed leg boxes.
 
@@ -837,6 +843,25 @@ class Kernel:
         w = self.legs[i].image_at(pose)
         return ball(*interval) if self._root_in(i, cell, interval, w, tuple(float(v.mid()) for v in w)) else None
 
+    def cover_root_at(self, i: int, links, interval, pose) -> arb | None:
+        """The interval holds the cover's root at the pose (its leg image in one link, or on the faces between
+        several: then for each link the image meets, over their meet, the interval inside the link's cell with
+        g of signs -s, s at its ends, and the links holding the whole image); None if not proven."""
+        w = self.legs[i].image_at(pose)
+        box = tuple((lower(v), upper(v)) for v in w)
+        near = links_meeting(links, box)
+        here = next((c for c in near if inside_leg_box(w, c.over)), None)
+        if here is not None:
+            return self.root_at(i, here, interval, pose)
+        if not near or not union_holds([c.over for c in near], box):
+            return None
+        for c in near:
+            part = tuple(_meet_ball(v, lo, hi) for v, lo, hi in zip(w, c.over.lo, c.over.hi))
+            if any(p is None for p in part) or \
+                    not self._root_in(i, c, interval, part, tuple(float(p.mid()) for p in part)):
+                return None
+        return ball(*interval)
+
     def _root_in(self, i: int, cell, interval, W, centre) -> bool:
         """The interval lies in the cell and its ends have g of signs -s, s over the leg balls W."""
         lo, hi = interval
@@ -1085,10 +1110,7 @@ class Kernel:
             hull, root = proposal
             if not self.cover_hull_holds(i, links, box, hull) or not hull[0] <= root[0] <= root[1] <= hull[1]:
                 return 0
-            at_ref = self.legs[i].image_at(ref)
-            near = links_meeting(links, tuple((lower(v), upper(v)) for v in at_ref))
-            here = next((c for c in near if inside_leg_box(at_ref, c.over)), None)
-            kc = None if here is None else self.root_at(i, here, root, ref)
+            kc = self.cover_root_at(i, links, root, ref)
             if kc is None:
                 return 0
             branches.append(branch(self.legs[i], X, ref, deltas, hull, kc))

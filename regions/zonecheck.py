@@ -330,7 +330,7 @@ def _check_leg_zone(cert: dict, kind: str, ratios, robot, X0, centre, lower: flo
     """Re-prove a leg-disc or leg-box certificate (``certify.legzone``'s lower bound); what the upper bound's
     check needs of it (the parsed chains, the tiles' sign)."""
     from pcr_certify.certify.box import SPLIT_RATIO, box_from_path
-    from pcr_certify.certify.kernel import Kernel, inside_leg_box, meets_disc, tile_root, zone_box
+    from pcr_certify.certify.kernel import Kernel, meets_disc, tile_root, zone_box
 
     if cert.get("kind") != f"leg-{kind}":
         raise ZoneError(where, f"lower_certificate: expected kind leg-{kind}")
@@ -375,13 +375,11 @@ def _check_leg_zone(cert: dict, kind: str, ratios, robot, X0, centre, lower: flo
                 raise ZoneError(where, f"{key}: {why}")
             # the chain's root at the centre is the map's home posture: one interval holds both cells' roots
             # there, inside both cells, and each cell has one root (the mode the map's aspect follows)
-            w0 = kernel.legs[i].image_at(centre)
-            home = [c for c in links if inside_leg_box(w0, c.over)]
             roots = cert.get("home_roots")
             if not isinstance(roots, list) or len(roots) != 3:
                 raise MapError(where, "lower_certificate.home_roots", "three [lo, hi] intervals")
             J = interval(roots[i], where, "lower_certificate.home_roots")
-            if home_cells is None or not home or kernel.root_at(i, home[0], J, centre) is None or \
+            if home_cells is None or kernel.cover_root_at(i, links, J, centre) is None or \
                     kernel.root_at(i, home_cells[i], J, centre) is None:
                 raise ZoneError(where, f"{key}: the chain's root at the centre is not proven the map's home posture")
             chains.append(links)

@@ -371,3 +371,44 @@ def test_box_zones_through_strips_about_any_centre_never_invert_and_verify(dx, d
     z = run.zone
     assert z.upper is None or z.lower <= z.upper
     check_zone(json.loads(json.dumps(zone_document(run, "m.json", ""))), run.map)
+
+
+def test_a_root_on_the_face_between_two_links_is_proven_from_both(legs_run):
+    """A pose whose leg image (a ball) straddles the end two links share lies in neither link alone: the
+    cover's root there is still proven, from each link over its part of the ball (an honest file from another
+    producer could use such a pose; the review found the checker refused it), and a wrong interval is not."""
+    import math
+
+    from pcr_certify.certify.box import SPLIT_RATIO
+    from pcr_certify.certify.kernel import Kernel, inside_leg_box
+    from pcr_certify.certify.legs import LegCertifier
+
+    run = legs_run
+    kernel = Kernel(run.robot, run.map.root, SPLIT_RATIO)
+    links, enc, c = run.zone.lower_certificate.chains[0], kernel.legs[0], run.robot.home_pose
+    found = None
+    for n in range(1, len(links)):
+        end = links[n].over.lo[0]
+        u = lambda x: float(enc.image_at((x, c[1], c[2]))[0].mid()) - end  # noqa: E731
+        lo, hi = c[0], c[0] + 0.03
+        if u(lo) * u(hi) > 0:
+            continue
+        for _ in range(200):                       # |B - a|^2 = end along x, in floats
+            lo, hi = (lo, (lo + hi) / 2) if u(lo) * u((lo + hi) / 2) <= 0 else ((lo + hi) / 2, hi)
+        x = lo
+        for _ in range(64):                        # a double whose image ball holds the end inside it
+            w = enc.image_at((x, c[1], c[2]))[0]
+            if w.lower() < end < w.upper():
+                found = n, (x, c[1], c[2])
+                break
+            x = math.nextafter(x, math.inf)
+        if found:
+            break
+    assert found is not None
+    n, pose = found
+    assert not any(inside_leg_box(enc.image_at(pose), link.over) for link in links)
+    cert = LegCertifier(run.robot.legs[0], enc=enc)
+    r1, r2 = cert.root_at(pose, links[n - 1]), cert.root_at(pose, links[n])
+    J = (min(r1[0], r2[0]), max(r1[1], r2[1]))
+    assert kernel.cover_root_at(0, links, J, pose) is not None
+    assert kernel.cover_root_at(0, links, (J[1] + 1e-6, J[1] + 1e-3), pose) is None
