@@ -210,10 +210,13 @@ def candidate_row(c: Candidate, eps: float, zone_ratios, scope: str, workers: in
     m, stats = certify_robot(c.robot, root, tuple(w * eps for w in root.widths), workers=workers, scope=scope)
     leaves = m.leaves
     asp = home_aspect(c.robot, leaves, root)
-    z = find_zones(c.robot, asp, leaves, root, ratios=zone_ratios) if asp is not None else {}
-    if z and zone_tol is not None:
-        # the same three zones, each bracketed to the tolerance by its own search (its file is not kept:
-        # ``pcr-certify zones`` writes one a checker re-proves)
+    if asp is None:
+        z = {}
+    elif zone_tol is None:
+        z = find_zones(c.robot, asp, leaves, root, ratios=zone_ratios)
+    else:
+        # the same three zones, each bracketed to the tolerance by its own search instead of read off the map
+        # (its file is not kept: ``pcr-certify zones`` writes one a checker re-proves)
         z = {kind: certify_zone(c.robot, kind, zone_tol, box=root, ratios=zone_ratios).zone
              for kind in ("disc", "box", "orientation")}
     if scope == "home":

@@ -1059,8 +1059,7 @@ class Kernel:
             k_lo, k_hi = max(hull[0], c.lo), min(hull[1], c.hi)
             if k_lo > k_hi:
                 return False
-            part = tuple(max(lo, arb(w_lo)).union(min(hi, arb(w_hi)))
-                         for (lo, hi), w_lo, w_hi in zip(ends, c.over.lo, c.over.hi))
+            part = tuple(_meet_ball(lo.union(hi), w_lo, w_hi) for (lo, hi), w_lo, w_hi in zip(ends, c.over.lo, c.over.hi))
             centre = tuple(float(v.mid()) for v in part)
             if leg.sign_at(part, centre, k_lo) != -c.sign or leg.sign_at(part, centre, k_hi) != c.sign:
                 return False
@@ -1089,12 +1088,15 @@ class Kernel:
         """det J's proven sign over a pose box whose image in each leg's coordinates lies inside its cover
         (0: not proven); where det J follows the postures, along the covers' roots with ``hulls`` as in
         ``disc_tile_sign``, expanded about the tile's middle."""
-        ends = [tuple((v.lower(), v.upper()) for v in self.image(i, tile)) for i in range(3)]
         if not self.pose_only:
-            return self._tile_sign(covers, tile, tuple(midpoint(a, b) for a, b in zip(tile.lo, tile.hi)), ends,
-                                   hulls)
+            return self._tile_sign(covers, tile, tuple(midpoint(a, b) for a, b in zip(tile.lo, tile.hi)),
+                                   [self._image_ends(i, tile) for i in range(3)], hulls)
         got = self.pose_det_sign(tile)        # first: near a type II wall it is det J that is not yet proven
-        return got if got and all(self.cover_covers(c, e) for c, e in zip(covers, ends)) else 0
+        return got if got and all(self.cover_covers(c, self._image_ends(i, tile)) for i, c in enumerate(covers)) else 0
+
+    def _image_ends(self, i: int, box: Box) -> tuple:
+        """Leg i's coordinates over the pose box as exact ends (lower, upper) per coordinate."""
+        return tuple((v.lower(), v.upper()) for v in self.image(i, box))
 
     def _tile_sign(self, covers, tile: Box, ref, ends, hulls) -> int:
         """det J's sign over the tile along the covers' roots, the roots over the w boxes ``ends`` (exact ends)
@@ -1133,15 +1135,13 @@ class Kernel:
         boxes = [Box(tuple(_down(min(a, b)) for a, b in zip(p0, p1)), tuple(_up(max(a, b)) for a, b in zip(p0, p1)))
                  for p0, p1 in zip(at, at[1:])]
         for i in legs:
-            ends = [tuple((v.lower(), v.upper()) for v in self.image(i, box)) for box in boxes]
-            inside = len(ends)
+            inside = len(boxes)
             if fold is not None and fold[0] == i:
-                W = fold[1].over
-                while inside and all(W.lo[a] <= lo and hi <= W.hi[a] for a, (lo, hi) in enumerate(ends[inside - 1])):
+                while inside and self.image_inside(i, boxes[inside - 1], fold[1].over):
                     inside -= 1
-                if inside == len(ends):
+                if inside == len(boxes):
                     return False
-            if not all(self.cover_covers(covers[i], e) for e in ends[:inside]):
+            if not all(self.cover_covers(covers[i], self._image_ends(i, box)) for box in boxes[:inside]):
                 return False
         return True
 

@@ -181,6 +181,8 @@ class _Search:
         self.cap, self.X0, self.tol, self.bits = cap, X0, tol, bits
         self.kernel = Kernel(robot, X0, SPLIT_RATIO)
         self.certifiers = [LegCertifier(leg, enc=self.kernel.legs[i]) for i, leg in enumerate(robot.legs)]
+        self._w0 = tuple(enc.image_at(self.centre) for enc in self.kernel.legs)     # each leg's point at the centre
+        self._u0 = tuple(float(w[0].mid()) for w in self._w0)                        # its first coordinate, steering
 
     # -- steering ------------------------------------------------------------------------------
     def _image(self, i: int, s: float):
@@ -215,9 +217,8 @@ class _Search:
         folds = []     # (radius, leg, side, u*)
         starts, fold_at = [], {}
         for i in range(3):
-            w0 = self.kernel.legs[i].image_at(self.centre)
-            u0 = float(w0[0].mid())
-            fixed = tuple(float(v.mid()) for v in w0[1:])
+            u0 = self._u0[i]
+            fixed = tuple(float(v.mid()) for v in self._w0[i][1:])
             rest = tuple((f, f) for f in fixed)
             start = self._start(i, u0, rest)
             if start is None:
@@ -490,8 +491,7 @@ class _Search:
         """Per leg, a tight interval holding the chain's root at the centre (its ends' signs proven there)."""
         out = []
         for i, chain in enumerate(chains):
-            w0 = self.kernel.legs[i].image_at(self.centre)
-            link = next(c for c in chain if inside_leg_box(w0, c.over))
+            link = next(c for c in chain if inside_leg_box(self._w0[i], c.over))
             out.append(self.certifiers[i].root_at(self.centre, link))
         return tuple(out)
 
@@ -783,8 +783,7 @@ class _StripSearch(_BoxSearch):
         self._phi_grid = np.linspace(lo, hi, 33)
         starts, curves = [], {}
         for i in range(3):
-            w0 = self.kernel.legs[i].image_at(self.centre)
-            u0, phi0 = float(w0[0].mid()), self.centre[2]
+            u0, phi0 = self._u0[i], self.centre[2]
             start = self._start(i, u0, ((phi0, phi0),))
             if start is None:
                 return None
@@ -826,25 +825,14 @@ class _StripSearch(_BoxSearch):
         return zone, fold
 
     # -- steering: the fold curve --------------------------------------------------------------
-    def _root_along(self, i: int, w_from, w_to, k: float, sign_k: int) -> float | None:
-        """The root through (w_from, k) continued along the straight path to w_to (floats)."""
-        steer = _LegSteer(self.robot.legs[i], ())
-        f = steer.f
+    def _root_at_phi(self, i: int, u0: float, phi: float, k: float, sign_k: int) -> float | None:
+        """The root through (u0, the centre's phi, k) continued in phi to (u0, phi), w1 held (floats)."""
+        phi0 = self.centre[2]
         t, h = 0.0, 1.0 / 16
         while t < 1.0:
             t1 = min(1.0, t + h)
-            w = tuple(a + t1 * (b - a) for a, b in zip(w_from, w_to))
-            k1 = k
-            for _ in range(30):
-                v = f(SCALAR, *w, k1, *steer.params)
-                g, gk = float(v[0]), float(v[-1])
-                if gk == 0 or (gk > 0) != (sign_k > 0):
-                    k1 = None
-                    break
-                k1 -= g / gk
-                if abs(g / gk) <= 1e-15 * max(1.0, abs(k1)):
-                    break
-            if k1 is None or not math.isfinite(k1):
+            k1 = _LegSteer(self.robot.legs[i], (phi0 + t1 * (phi - phi0),))._newton(u0, k, sign_k)
+            if k1 is None:
                 h /= 2
                 if h < 1e-9:
                     return None
@@ -855,11 +843,10 @@ class _StripSearch(_BoxSearch):
     def _fold_curve(self, i: int, u0: float, sign_k: int, side: int, u_far: float, phis=None):
         """w1*(phi) on the phi grid (nan where the root does not fold before u_far): steering."""
         k0 = self.curvatures[i]
-        phi0 = self.centre[2]
         phis = self._phi_grid if phis is None else phis
         out = np.full(len(phis), np.nan)
         for n, phi in enumerate(phis):
-            k = self._root_along(i, (u0, phi0), (u0, float(phi)), k0, sign_k)
+            k = self._root_at_phi(i, u0, float(phi), k0, sign_k)
             if k is None:
                 continue
             u = _LegSteer(self.robot.legs[i], (float(phi),)).fold(u0, k, sign_k, side, u_far)
@@ -993,14 +980,14 @@ class _StripSearch(_BoxSearch):
         return tuple(out)
 
     def _home_tight(self, i: int, home: Cell, u0: float):
-        """The home cell's root at the centre's leg point, tight: the home strips start from it."""
+        """The home cell's root at the leg point (u0, the centre's phi), tight: the home strips start from it."""
         return self._entry(i, home, (u0, self.centre[2]))
 
     def _strip_range(self, i: int, p0: float, p1: float, s_lo: float, s_far: float):
         """What the strip's chain must hold along w1, or None if the zone in it comes too near a fold."""
         need = list(self._strip_need(i, p0, p1, s_lo))
         beyond = self._strip_need(i, p0, p1, s_far)
-        u0 = float(self.kernel.legs[i].image_at(self.centre)[0].mid())
+        u0 = self._u0[i]
         for n, sd in ((0, -1), (1, 1)):
             u_f = self._strip_limit(i, sd, p0, p1)
             if u_f is not None:
@@ -1019,7 +1006,7 @@ class _StripSearch(_BoxSearch):
         if not at_t:
             return None
         lo, hi = min(c.over.lo[0] for c in at_t), max(c.over.hi[0] for c in at_t)
-        u = min(max(float(self.kernel.legs[i].image_at(self.centre)[0].mid()), lo, need[0]), hi, need[1])
+        u = min(max(self._u0[i], lo, need[0]), hi, need[1])
         link = next((c for c in at_t if c.over.lo[0] <= u <= c.over.hi[0]), None)
         root = None if link is None else self._entry(i, link, (u, t))
         return None if root is None else self._start(i, u, rest, root)
