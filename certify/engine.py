@@ -50,9 +50,11 @@ from .points import point_proof
 
 __all__ = ["ENGINE_VERSION", "MapSpec", "State", "ModeProblem", "DetSignProblem"]
 
-ENGINE_VERSION = "8"    # 8: the home search's coarse tiles too decide only the home mode (maps of the whole
-#                          problem are unchanged); 7: the home search's finest halves leave a leg unrefined
-#                          where none of its unresolved cells can hold the followed root (the same);
+ENGINE_VERSION = "9"    # 9: a finest box whose own det J enclosure is unbounded tries its cover's eighths first
+#                          (the same verdicts, other pieces); 8: the home search's coarse tiles too decide only
+#                          the home mode (maps of the whole problem are unchanged); 7: the home search's finest
+#                          halves leave a leg unrefined where none of its unresolved cells can hold the followed
+#                          root (the same);
 #                          6: a posture's hull pads each end by what its proof needs (tighter hulls), and where
 #                          the root is not proven monotone its range starts from its linearisation at the centre;
 #                          5: the default curvature limit one ulp inside 2 pi / l where it was outside (its cells'
@@ -442,7 +444,10 @@ class ModeProblem:
             found[sub.path] = p
             return sign(D) == want
 
-        paths = _cover_pieces(box, proven)
+        # an unbounded enclosure of the whole box (a hull not proven, or dg/dk not signed over it) says little
+        # of its halves: on 3-RRF's box zone every half and quarter of such a box failed too (2,923 of 2,923
+        # tries) and the eighths held (3,893 of 3,895), so the eighths are tried first there
+        paths = _cover_pieces(box, proven, finest_first=not D.is_finite())
         if paths is not None:
             pieces = tuple(replace(found[box.path + p], path=p) for p in paths)
             proof = SignProof(box.path, tuple(cells), want, pieces, bits)
@@ -574,22 +579,34 @@ def _cover_worth(values, D: arb) -> bool:
     return min(abs(v) for v in values) > float(D.rad()) / 4
 
 
-def _cover_pieces(box: Box, proven, depth: int = COVER_DEPTH) -> tuple[str, ...] | None:
+def _cover_pieces(box: Box, proven, depth: int = COVER_DEPTH, finest_first: bool = False) -> tuple[str, ...] | None:
     """Relative paths of a cover of the box by halves on each of which ``proven(sub)`` holds; None if none.
 
     Halves are cut across the side widest relative to the box itself, so
     that metres and radians take turns: three levels make the 2 x 2 x 2 cover.
+    ``finest_first``: the pieces of the deepest level are tried first, and are
+    the cover if all of them hold; else the halves, coarsest first, as usual
+    (so the verdict is the same either way: only the pieces may differ).
     """
     scale = tuple(w or 1.0 for w in box.widths)
+
+    def halves(sub: Box):
+        return sub.split(max(range(3), key=lambda a: sub.widths[a] / scale[a]))
+
+    if finest_first:
+        level = [box]
+        for _ in range(depth):
+            level = [half for sub in level for half in halves(sub)]
+        if all(proven(sub) for sub in level):
+            return tuple(sub.path[len(box.path):] for sub in level)
 
     def cover(sub: Box, level: int):
         if proven(sub):
             return [sub.path[len(box.path):]]
         if level == 0:
             return None
-        axis = max(range(3), key=lambda a: sub.widths[a] / scale[a])
         out = []
-        for half in sub.split(axis):
+        for half in halves(sub):
             got = cover(half, level - 1)
             if got is None:
                 return None

@@ -307,3 +307,53 @@ def test_a_posture_hull_over_a_box_holds_every_root_and_the_kernel_proves_it(wor
                 for pose in poses:
                     k = root_in_cell(leg, pose, cell.lo, cell.hi)
                     assert k is not None and hull[0] <= k <= hull[1], (i, cell, hull, pose, k)
+
+
+def _tiles_exactly(box: Box, pieces) -> bool:
+    """The pieces (boxes) fill the box and overlap only on faces: their volumes add up to its volume, exactly,
+    and each lies inside it (so no part of the box is left out or counted twice)."""
+    inside = all(b.lo[a] >= box.lo[a] and b.hi[a] <= box.hi[a] for b in pieces for a in range(3))
+    return inside and sum(b.volume() for b in pieces) == box.volume()
+
+
+def _halves_paths(box: Box, depth: int) -> list[str]:
+    """The relative paths of every piece down to ``depth`` levels of halves, cut as ``_cover_pieces`` cuts
+    (across the side widest relative to the box)."""
+    out, level = [], [box]
+    for _ in range(depth):
+        level = [h for b in level for h in b.split(max(range(3), key=lambda a: b.widths[a] / box.widths[a]))]
+        out += [b.path[len(box.path):] for b in level]
+    return out
+
+
+COVER_BOX = Box((-0.01, 0.02, -0.3), (0.03, 0.05, 0.1))
+
+
+@settings(max_examples=80, deadline=None)
+@given(verdicts=st.lists(st.booleans(), min_size=14, max_size=14), finest_first=st.booleans())
+def test_a_cover_by_halves_tiles_the_box_with_proven_pieces_whichever_level_is_tried_first(verdicts, finest_first):
+    """``_cover_pieces`` with any verdicts on the 14 halves, quarters and eighths of a box: the cover it
+    returns tiles the box with pieces the predicate accepts, and trying the deepest level first changes
+    only the pieces, never whether a cover is found (that one exists is decided here by an independent
+    recursion over the same halves)."""
+    from pcr_certify.certify.box import box_from_path
+    from pcr_certify.certify.engine import COVER_DEPTH, _cover_pieces
+
+    box = COVER_BOX
+    verdict = dict(zip(_halves_paths(box, COVER_DEPTH), verdicts))
+
+    def proven(sub: Box) -> bool:
+        return verdict.get(sub.path[len(box.path):], False)
+
+    def exists(path: str) -> bool:
+        if verdict.get(path, False):
+            return True
+        deeper = [p for p in verdict if len(p) == len(path) + 1 and p.startswith(path)]
+        return bool(deeper) and all(exists(p) for p in deeper)
+
+    got = _cover_pieces(box, proven, finest_first=finest_first)
+    assert (got is not None) == exists("")
+    if got is not None:
+        pieces = [box_from_path(box, p) for p in got]
+        assert all(proven(Box(b.lo, b.hi, box.path + p, b.cuts)) for b, p in zip(pieces, got))
+        assert _tiles_exactly(box, pieces)
