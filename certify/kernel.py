@@ -1044,7 +1044,8 @@ class Kernel:
     def cover_hull_holds(self, i: int, links, ends, hull) -> bool:
         """The hull holds the cover's root at every w of the box ``ends`` (exact ends, inside the cover): over
         the part of each link's leg box it meets, g has signs -s and +s at the ends of the hull's part inside
-        the link's cell (s the link's), so the link's root there lies in that part."""
+        the link's cell (s the link's), so the link's root there lies in that part; or that part holds the
+        link's own hull (``tight``, proven with the cell over its whole leg box), so nothing more is needed."""
         if not self.cover_covers(links, ends):
             return False
         if hull is None:
@@ -1059,6 +1060,9 @@ class Kernel:
             k_lo, k_hi = max(hull[0], c.lo), min(hull[1], c.hi)
             if k_lo > k_hi:
                 return False
+            t_lo, t_hi = c.tight or (c.lo, c.hi)
+            if k_lo <= t_lo and t_hi <= k_hi and self.cell(i, c) is None:
+                continue         # the link's own hull (proven over all of its leg box) lies in the hull's part
             part = tuple(_meet_ball(lo.union(hi), w_lo, w_hi) for (lo, hi), w_lo, w_hi in zip(ends, c.over.lo, c.over.hi))
             centre = tuple(float(v.mid()) for v in part)
             if leg.sign_at(part, centre, k_lo) != -c.sign or leg.sign_at(part, centre, k_hi) != c.sign:

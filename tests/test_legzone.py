@@ -412,3 +412,103 @@ def test_a_root_on_the_face_between_two_links_is_proven_from_both(legs_run):
     J = (min(r1[0], r2[0]), max(r1[1], r2[1]))
     assert kernel.cover_root_at(0, links, J, pose) is not None
     assert kernel.cover_root_at(0, links, (J[1] + 1e-6, J[1] + 1e-3), pose) is None
+
+
+def test_a_tiles_union_hull_is_the_union_over_every_link_it_meets(strip_run):
+    """``_union_hull`` computes a part's hull only where the link's own hull reaches past the union found so
+    far; on 3-PRF's box tiles (12 of them, each leg) that union is the one over every link the tile's image
+    meets, computed part by part as before, and the kernel accepts it."""
+    from flint import arb
+    from pcr_certify.certify.box import Box, box_from_path
+    from pcr_certify.certify.interval import lower, upper
+    from pcr_certify.certify.kernel import links_meeting
+    from pcr_certify.certify.legs import WBox
+    from pcr_certify.certify.legzone import _StripSearch
+
+    run, cert = strip_run, strip_run.zone.lower_certificate
+    robot = run.robot
+    X0 = Box(*zip(*robot.workspace))
+    search = _StripSearch(robot, robot.home_pose, robot.home_curvatures, 1.0, X0, 1e-3, 53, run.ratios)
+    root = search._zone(cert.radius)
+    tiles = [t for t in cert.tiles if t[2] is not None]
+    for path, _, _ in tiles[:: max(1, len(tiles) // 12)][:12]:
+        tile = box_from_path(root, path)
+        for i, links in enumerate(cert.chains):
+            box = tuple((arb(v.lower()), arb(v.upper())) for v in search.kernel.image(i, tile))
+            met = [c for c in links_meeting(links, tuple((lower(a), upper(b)) for a, b in box))
+                   if all(a <= w_hi and w_lo <= b for (a, b), w_lo, w_hi in zip(box, c.over.lo, c.over.hi))]
+            every = [search.certifiers[i].hull(WBox.of_balls(tuple(max(a, arb(w_lo)).union(min(b, arb(w_hi)))
+                                                                    for (a, b), w_lo, w_hi in
+                                                                    zip(box, c.over.lo, c.over.hi))), c)
+                     for c in met]
+            hull = search._union_hull(i, met, box)
+            assert hull == (min(h[0] for h in every), max(h[1] for h in every)), (path, i)
+            ends = tuple((a.lower(), b.upper()) for a, b in box)
+            assert search.kernel.cover_hull_holds(i, links, ends, hull), (path, i)
+
+
+@st.composite
+def _links_with_parts(draw):
+    """Links (posture cells with their own hulls) and, per link, the hull of its root over the tile's part of
+    its leg box: inside the link's hull, anywhere (the tiles' parts need not follow the links' order)."""
+    from pcr_certify.certify.data import Cell, CellKind, LegBox
+
+    n = draw(st.integers(1, 8))
+    links, parts = [], []
+    for j in range(n):
+        t = sorted(draw(st.lists(st.floats(-5, 5), min_size=4, max_size=4)))
+        links.append(Cell(t[0] - 1, t[3] + 1, CellKind.POSTURE, sign=1, tight=(t[0], t[3]),
+                          over=LegBox((float(j), 0.0), (float(j + 1), 1.0))))
+        parts.append((t[1], t[2]))
+    return links, parts
+
+
+@settings(max_examples=300, deadline=None)
+@given(data=_links_with_parts())
+def test_the_union_hull_computes_parts_only_where_a_links_hull_reaches_past_it(data):
+    """``_union_hull`` against the union over every part, with the parts' hulls given (a stand-in certifier):
+    always the same union; and a part whose link's own hull lies inside the union of the parts computed
+    before it is never computed (that is the saving)."""
+    from flint import arb
+    from pcr_certify.certify.legzone import _Search
+
+    links, parts = data
+    asked = []
+
+    class Certifier:
+        def hull(self, ctx, cell):
+            n = links.index(cell)
+            asked.append(n)
+            return parts[n]
+
+    class Search:
+        certifiers = [Certifier()]
+
+    box = ((arb(0), arb(len(links))), (arb(0), arb(1)))
+    got = _Search._union_hull(Search(), 0, links, box)
+    assert got == (min(p[0] for p in parts), max(p[1] for p in parts))
+    assert len(asked) == len(set(asked))
+    lo, hi = math.inf, -math.inf
+    for n in asked:
+        assert links[n].tight[0] < lo or links[n].tight[1] > hi, (n, asked)
+        lo, hi = min(lo, parts[n][0]), max(hi, parts[n][1])
+
+
+def test_a_links_own_hull_excuses_its_part_only_when_the_cell_proves_it(strip_run):
+    """``Kernel.cover_hull_holds`` needs no sign proofs over a link's part when the link's own hull lies in the
+    tile's hull, but only because the cell's proof covers that hull: a link whose stated hull is a point at
+    its cell's lower end (where g is of strict sign: no root there) does not make that point a hull."""
+    from dataclasses import replace
+
+    from pcr_certify.certify.box import SPLIT_RATIO, Box
+    from pcr_certify.certify.kernel import Kernel
+
+    robot = strip_run.robot
+    kernel = Kernel(robot, Box(*zip(*robot.workspace)), SPLIT_RATIO)
+    i, link = 1, strip_run.zone.lower_certificate.chains[1][0]
+    ends = tuple(zip(link.over.lo, link.over.hi))
+    assert kernel.cover_hull_holds(i, (link,), ends, link.tight)
+    assert kernel.cover_hull_holds(i, (link,), ends, (link.lo, link.hi))
+    forged = replace(link, tight=(link.lo, link.lo))
+    assert kernel.cell(i, forged) is not None
+    assert not kernel.cover_hull_holds(i, (forged,), ends, (link.lo, link.lo))
