@@ -194,8 +194,10 @@ def certify_zone(robot, kind: str = "disc", tol: float = 1e-4, centre=None, post
         # tol / 2 of the upper bound: cutting it could only sharpen a bracket that is already good enough
         target = None if reach is None else reach / (1 + TARGET * tol)
         # the walls within the last upper bound are still proven at the finest boxes: the next bound is there
+        # where the legs' route takes over, the first round need only prove the centre regular in its mode
         leaves = search.grow(spec.build(), eps, relevant=_relevant(kind, moved.home_pose, target, ratios),
-                             refined=_relevant(kind, moved.home_pose, reach, ratios))
+                             refined=_relevant(kind, moved.home_pose, reach, ratios),
+                             home_only=legs_first and not run.rounds)
         boxes = search.examined - before
         aspect = home_aspect(moved, leaves, root)
         zone = None if aspect is None else zone_about(kind, moved, aspect, leaves, root, precision, ratios)

@@ -192,11 +192,14 @@ class HomeSearch:
         self.members: dict[str, list] = {}      # tile path -> the followed mode's cells there
         self.walls: set[str] = set()            # members next to a tile that was not joined nor cut
 
-    def grow(self, problem, eps, relevant=None, refined=None) -> list[Leaf]:
+    def grow(self, problem, eps, relevant=None, refined=None, home_only: bool = False) -> list[Leaf]:
         """The leaves (tree order) with the aspect's edge resolved to ``eps`` where ``relevant``.
 
         ``refined(box)``: where a finest box gets its last refinements (folds and type II walls proven,
-        cells cut over its own image; default: where ``relevant``).
+        cells cut over its own image; default: where ``relevant``).  ``home_only``: no coarse tiling and
+        no growth: X0 cut only towards the home pose, until the home mode is proven regular in the leaf
+        holding it (a zone through the legs needs no more of the map); a later call grows the aspect
+        from that leaf as usual.
         """
         relevant = relevant or (lambda box: True)
         refined = refined or relevant
@@ -228,7 +231,10 @@ class HomeSearch:
             return [lo.path, hi.path]
 
         if not tiles:
-            self._coarse_tiling(problem, depths, finest)
+            if home_only:
+                place(problem.root(self.root), self.holds_home)
+            else:
+                self._coarse_tiling(problem, depths, finest)
         if not self.members:
             # the home leaf, cut until the home mode is proven regular in it
             while True:
@@ -244,7 +250,7 @@ class HomeSearch:
                 if not cuttable(tile):
                     break
                 cut(path, self.holds_home)
-        if not self.members:
+        if not self.members or home_only:
             return tree_order([t.leaf for t in tiles.values()])
 
         # grow the aspect face by face, from the members whose edge may move at this resolution

@@ -181,3 +181,38 @@ def test_a_search_for_the_home_mode_alone_finds_the_same_aspect_deciding_fewer_m
         found[every_mode] = (aspect.volume, {lf.box.path for n, lf in enumerate(leaves) if n in aspect.leaves}, decided)
     assert found[False][:2] == found[True][:2]
     assert found[False][2] < found[True][2] / 4
+
+
+def test_a_home_only_search_proves_the_centre_and_grows_from_it_later():
+    """``home_only``: X0 is cut only towards home, until the home mode is proven regular in the leaf holding it
+    (the first round of a zone through the legs): its leaves tile X0, the checker accepts them, the home pose's
+    leaf is regular in the home mode, and it examines under a fifth of the boxes the usual first round does
+    (3-RFP at a quarter of X0's sides).  Growing again afterwards finds the aspect a search from scratch
+    finds at that eps (the same volume)."""
+    from pcr_certify.certify.data import Status
+    from pcr_certify.certify.homesearch import HomeSearch
+    from pcr_certify.regions.aspect import home_aspect
+    from pcr_certify.regions.verify import CheckerSpec, verify_document
+    from pcr_certify.zonejob import zone_robot
+
+    robot = zone_robot(reference_robot("RFP"))
+    root = Box(*zip(*robot.workspace))
+    eps = tuple(w / 4 for w in root.widths)
+
+    def problem():
+        return MapSpec(robot, run_settings(root, eps, None, 53, scope="home"), root,
+                       CheckerSpec(robot, root, None, False, 0.5)).build()
+
+    search = HomeSearch(root, robot.home_pose, robot.home_curvatures)
+    first = search.grow(problem(), eps, home_only=True)
+    assert sum(lf.box.volume() for lf in first) == root.volume()
+    assert verify_document(_search_map(robot, root, eps, first, search.examined))["leaves"] == len(first)
+    aspect = home_aspect(robot, first, root)
+    home_leaf = next(lf for n, lf in enumerate(first) if n in aspect.leaves and lf.box.contains(robot.home_pose))
+    assert any(m.status == Status.REGULAR for m in home_leaf.modes)
+    usual = HomeSearch(root, robot.home_pose, robot.home_curvatures)
+    fresh = usual.grow(problem(), eps)
+    assert search.examined * 5 < usual.examined
+    grown = search.grow(problem(), eps)
+    a, b = home_aspect(robot, grown, root), home_aspect(robot, fresh, root)
+    assert a.volume == b.volume
