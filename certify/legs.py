@@ -639,6 +639,7 @@ MAX_LEVEL = 60        # grid levels below the top cell (2^-60 of it: far below a
 # robot, the candidates of a sweep that keep the link) and runs in the same process share them.
 _SHARED: dict = {}
 SHARED_LIMIT = 200_000
+EXACT_LIMIT = 20_000      # cells over pose boxes' own images remembered per atlas
 
 
 class LegAtlas:
@@ -663,6 +664,7 @@ class LegAtlas:
                         if name in used)
         self.identity = (leg.word, closure, leg.k_range, self.top)
         self.hits = self.misses = 0
+        self._exact: dict = {}
 
     def grid_box(self, image: tuple[arb, ...]) -> tuple[tuple, LegBox] | None:
         """(key, leg box) of the grid cell holding the image; None if none does (a huge or odd image)."""
@@ -714,11 +716,24 @@ class LegAtlas:
         The box is the image widened by a hair (a few SLACK of its width and a few ulps), so that
         an enclosure of the same image at another precision, the checker's, still lies inside it.
         """
+        from flint import ctx
+
+        # the same box is often examined twice (a home search decides a tile again for the mode it follows):
+        # the same image and start give the same cells, so they are remembered
+        key = (tuple((lower(v), upper(v)) for v in image), None if start is None else tuple(start), ctx.prec)
+        got = self._exact.get(key)
+        if got is not None:
+            return got
+        if len(self._exact) > EXACT_LIMIT:
+            self._exact.clear()
         W = _padded(outward(image))
         if start is None:
-            return self.certifier.cells(W, budget=32)
-        return self.certifier.refine(W, tuple(replace(c, over=W) if c.kind == UNRESOLVED else c for c in start),
-                                     budget=32)
+            got = self.certifier.cells(W, budget=32)
+        else:
+            got = self.certifier.refine(W, tuple(replace(c, over=W) if c.kind == UNRESOLVED else c for c in start),
+                                        budget=32)
+        self._exact[key] = got
+        return got
 
 
 def _safeguarded_newton(g, lo: float, hi: float) -> float:

@@ -357,3 +357,37 @@ def test_a_cover_by_halves_tiles_the_box_with_proven_pieces_whichever_level_is_t
         pieces = [box_from_path(box, p) for p in got]
         assert all(proven(Box(b.lo, b.hi, box.path + p, b.cuts)) for b, p in zip(pieces, got))
         assert _tiles_exactly(box, pieces)
+
+
+def test_cells_over_a_boxs_own_image_are_remembered_per_image_start_and_precision():
+    """``LegAtlas.exact`` remembers its cells (a home search examines some boxes twice): asked again with the
+    same image, start and precision it returns them; with another start or precision, what a fresh atlas
+    computes for that start and precision (the key holds all three)."""
+    from pcr_certify.certify.engine import MapSpec
+    from pcr_certify.certify.interval import precision
+    from pcr_certify.jobs import run_settings
+
+    robot = reference_robot("RRF")
+    root = Box(*zip(*robot.workspace))
+
+    def atlas():
+        return MapSpec(robot, run_settings(root, tuple(w / 8 for w in root.widths)), root, None).build()
+
+    problem = atlas()
+    box = Box((0.022, -0.03, 0.22), (0.03, -0.022, 0.3))          # a corner of X0, near a fold of leg 1
+    image = problem.kernel.image(0, box)
+    remembered = problem.atlases[0]
+    start = remembered.cells(image)
+
+    def fresh(start, bits):
+        with precision(bits):
+            return atlas().atlases[0].exact(image, start)
+
+    with precision(53):
+        plain, refined = remembered.exact(image), remembered.exact(image, start)
+        assert remembered.exact(image) is plain and remembered.exact(image, start) is refined
+    with precision(106):
+        finer = remembered.exact(image, start)
+    assert plain == fresh(None, 53) and refined == fresh(start, 53) and finer == fresh(start, 106)
+    assert plain != refined          # the start matters here, so a key without it fails this test (checked);
+    # this box's cells come out the same at both precisions, so the precision in the key is not tested by it
