@@ -50,11 +50,11 @@ from .points import point_proof
 
 __all__ = ["ENGINE_VERSION", "MapSpec", "State", "ModeProblem", "DetSignProblem"]
 
-ENGINE_VERSION = "9"    # 9: a finest box whose own det J enclosure is unbounded tries its cover's eighths first
-#                          (the same verdicts, other pieces); 8: the home search's coarse tiles too decide only
-#                          the home mode (maps of the whole problem are unchanged); 7: the home search's finest
-#                          halves leave a leg unrefined where none of its unresolved cells can hold the followed
-#                          root (the same);
+ENGINE_VERSION = "9"    # 9: a cover's piece whose det J enclosure and whose parent's are unbounded tries its
+#                          deepest pieces first (the same verdicts, other pieces); 8: the home search's coarse
+#                          tiles too decide only the home mode (maps of the whole problem are unchanged); 7: the
+#                          home search's finest halves leave a leg unrefined where none of its unresolved cells
+#                          can hold the followed root (the same);
 #                          6: a posture's hull pads each end by what its proof needs (tighter hulls), and where
 #                          the root is not proven monotone its range starts from its linearisation at the centre;
 #                          5: the default curvature limit one ulp inside 2 pi / l where it was outside (its cells'
@@ -438,16 +438,15 @@ class ModeProblem:
             return ModeResult(idx, Status.UNDECIDED)
         want = 1 if vmin > 0 else -1
         found: dict = {}
+        unbounded = {box.path: not D.is_finite()}
 
         def proven(sub: Box) -> bool:
             D, _, p = self._det_on(cells, sub, work, within=box)
             found[sub.path] = p
+            unbounded[sub.path] = not D.is_finite()
             return sign(D) == want
 
-        # an unbounded enclosure of the whole box (a hull not proven, or dg/dk not signed over it) says little
-        # of its halves: on 3-RRF's box zone every half and quarter of such a box failed too (2,923 of 2,923
-        # tries) and the eighths held (3,893 of 3,895), so the eighths are tried first there
-        paths = _cover_pieces(box, proven, finest_first=not D.is_finite())
+        paths = _cover_pieces(box, proven, unbounded=lambda sub: unbounded.get(sub.path, False))
         if paths is not None:
             pieces = tuple(replace(found[box.path + p], path=p) for p in paths)
             proof = SignProof(box.path, tuple(cells), want, pieces, bits)
@@ -579,41 +578,47 @@ def _cover_worth(values, D: arb) -> bool:
     return min(abs(v) for v in values) > float(D.rad()) / 4
 
 
-def _cover_pieces(box: Box, proven, depth: int = COVER_DEPTH, finest_first: bool = False) -> tuple[str, ...] | None:
+def _cover_pieces(box: Box, proven, depth: int = COVER_DEPTH, unbounded=None) -> tuple[str, ...] | None:
     """Relative paths of a cover of the box by halves on each of which ``proven(sub)`` holds; None if none.
 
     Halves are cut across the side widest relative to the box itself, so
     that metres and radians take turns: three levels make the 2 x 2 x 2 cover.
-    ``finest_first``: the pieces of the deepest level are tried first, and are
-    the cover if all of them hold; else the halves, coarsest first, as usual
-    (so the verdict is the same either way: only the pieces may differ).
+
+    ``unbounded(sub)`` (asked after ``proven(sub)``): the enclosure tried there
+    was unbounded (a hull not proven, or dg/dk not signed over it).  A piece
+    whose enclosure and whose parent's both were unbounded says little of its
+    own halves, so its deepest pieces are tried first and are its cover if
+    they all hold; else its halves, as usual.  So the verdict is the same
+    either way; only the pieces may differ.  (On 3-RRF's box zone every half
+    and quarter of such a box failed, 2,923 of 2,923 tries, and the eighths
+    held; on 3-FRR's, the halves of most such boxes held.)
     """
     scale = tuple(w or 1.0 for w in box.widths)
+    unbounded = unbounded or (lambda sub: False)
 
     def halves(sub: Box):
         return sub.split(max(range(3), key=lambda a: sub.widths[a] / scale[a]))
 
-    if finest_first:
-        level = [box]
-        for _ in range(depth):
-            level = [half for sub in level for half in halves(sub)]
-        if all(proven(sub) for sub in level):
-            return tuple(sub.path[len(box.path):] for sub in level)
-
-    def cover(sub: Box, level: int):
+    def cover(sub: Box, level: int, parent_unbounded: bool):
         if proven(sub):
             return [sub.path[len(box.path):]]
         if level == 0:
             return None
+        if level > 1 and parent_unbounded and unbounded(sub):
+            pieces = [sub]
+            for _ in range(level):
+                pieces = [half for piece in pieces for half in halves(piece)]
+            if all(proven(piece) for piece in pieces):
+                return [piece.path[len(box.path):] for piece in pieces]
         out = []
         for half in halves(sub):
-            got = cover(half, level - 1)
+            got = cover(half, level - 1, unbounded(sub))
             if got is None:
                 return None
             out += got
         return out
 
-    got = cover(box, depth)
+    got = cover(box, depth, False)
     return None if got is None else tuple(got)
 
 

@@ -329,33 +329,37 @@ def _halves_paths(box: Box, depth: int) -> list[str]:
 COVER_BOX = Box((-0.01, 0.02, -0.3), (0.03, 0.05, 0.1))
 
 
-@settings(max_examples=80, deadline=None)
-@given(verdicts=st.lists(st.booleans(), min_size=14, max_size=14), finest_first=st.booleans())
-def test_a_cover_by_halves_tiles_the_box_with_proven_pieces_whichever_level_is_tried_first(verdicts, finest_first):
-    """``_cover_pieces`` with any verdicts on the 14 halves, quarters and eighths of a box: the cover it
-    returns tiles the box with pieces the predicate accepts, and trying the deepest level first changes
-    only the pieces, never whether a cover is found (that one exists is decided here by an independent
+@settings(max_examples=120, deadline=None)
+@given(verdicts=st.lists(st.booleans(), min_size=15, max_size=15),
+       unbounded=st.lists(st.booleans(), min_size=15, max_size=15))
+def test_a_cover_by_halves_tiles_the_box_with_proven_pieces_whichever_level_is_tried_first(verdicts, unbounded):
+    """``_cover_pieces`` with any verdicts on the box and its 14 halves, quarters and eighths, and any of them
+    said to have had unbounded enclosures: the cover it returns tiles the box with pieces the predicate
+    accepts, and trying a piece's deepest pieces first (where it and its parent were unbounded) changes only
+    the pieces, never whether a cover is found (that one exists is decided here by an independent
     recursion over the same halves)."""
     from pcr_certify.certify.box import box_from_path
     from pcr_certify.certify.engine import COVER_DEPTH, _cover_pieces
 
     box = COVER_BOX
-    verdict = dict(zip(_halves_paths(box, COVER_DEPTH), verdicts))
+    paths = ["", *_halves_paths(box, COVER_DEPTH)]
+    verdict, wide = dict(zip(paths, verdicts)), dict(zip(paths, unbounded))
+    verdict[""] = False                    # a cover is looked for only where the box itself failed
 
     def proven(sub: Box) -> bool:
-        return verdict.get(sub.path[len(box.path):], False)
+        return verdict[sub.path[len(box.path):]]
 
     def exists(path: str) -> bool:
-        if verdict.get(path, False):
+        if verdict[path]:
             return True
         deeper = [p for p in verdict if len(p) == len(path) + 1 and p.startswith(path)]
         return bool(deeper) and all(exists(p) for p in deeper)
 
-    got = _cover_pieces(box, proven, finest_first=finest_first)
+    got = _cover_pieces(box, proven, unbounded=lambda sub: wide[sub.path[len(box.path):]])
     assert (got is not None) == exists("")
     if got is not None:
         pieces = [box_from_path(box, p) for p in got]
-        assert all(proven(Box(b.lo, b.hi, box.path + p, b.cuts)) for b, p in zip(pieces, got))
+        assert all(verdict[p] for p in got)
         assert _tiles_exactly(box, pieces)
 
 
