@@ -726,39 +726,6 @@ class _BoxSearch(_Search):
                     return zone, LegSegment(segment.radius, pose, -sign, pieces)
         return None
 
-    def _union_hull(self, i: int, met, box) -> tuple[float, float]:
-        """The union of the root's hulls over each link's part of the w box ``box`` (balls per coordinate).
-
-        A link's own hull (``tight``, proven over its whole leg box) bounds its part's, so a part's hull is
-        computed only where the link's hull reaches past the union found so far: the links are taken by
-        their hulls' lower ends upwards while those lie below the union's, then by their upper ends
-        downwards.  The union is the same as over every part; the links not looked at need no proof
-        either (``Kernel.cover_hull_holds``: their hulls lie inside it).
-        """
-        parts: dict[int, tuple[float, float]] = {}
-
-        def part_hull(n: int) -> tuple[float, float]:
-            if n not in parts:
-                c = met[n]
-                part = tuple(max(lo, arb(w_lo)).union(min(hi, arb(w_hi)))
-                             for (lo, hi), w_lo, w_hi in zip(box, c.over.lo, c.over.hi))
-                parts[n] = self.certifiers[i].hull(WBox.of_balls(part), c)
-            return parts[n]
-
-        tights = [c.tight or (c.lo, c.hi) for c in met]
-        lo, hi = math.inf, -math.inf
-        for n in sorted(range(len(met)), key=lambda n: tights[n][0]):
-            if tights[n][0] >= lo:
-                break
-            a, b = part_hull(n)
-            lo, hi = min(lo, a), max(hi, b)
-        for n in sorted(range(len(met)), key=lambda n: -tights[n][1]):
-            if tights[n][1] <= hi:
-                break
-            a, b = part_hull(n)
-            lo, hi = min(lo, a), max(hi, b)
-        return lo, hi
-
     def _tiles(self, chains_and_joins, s: float) -> LegDisc | None:
         chains = tuple(c for c, _ in chains_and_joins)
         joins = tuple(j for _, j in chains_and_joins)
