@@ -184,20 +184,22 @@ def certify_zone(robot, kind: str = "disc", tol: float = 1e-4, centre=None, post
     # the first round's map proves the centre regular in its mode (the certificate the legs' route builds on)
     legs_first = through_legs and kind in ("disc", "box") and legs_route(moved, kind)
     coarsest = LEGS_FIRST if legs_first else COARSEST
-    for _ in range(max_rounds):
-        began = time.monotonic()
+    # where the legs' route takes over, the first round need only prove the centre regular in its mode; should
+    # the route then find nothing, the round is grown into a map of the aspect like any other (the few leaves
+    # about the centre prove only a tiny zone: a next round resolved to it would cut a hundred times finer)
+    home_only, legs_tried, pending = legs_first, False, None
+    while len(run.rounds) < max_rounds:          # each pass adds a round but for two once-only retries below
+        began, before = pending or (time.monotonic(), search.examined)
+        pending = None
         eps = _eps(kind, root, gap, ratios, coarsest)
         settings = run_settings(root, eps, None, precision, scope="home")
         spec = MapSpec(moved, settings, root, CheckerSpec(moved, root, None, False, SPLIT_RATIO))
-        before = search.examined
         # a box beyond the zone of size target cannot pull the lower bound under it, and target is within
         # tol / 2 of the upper bound: cutting it could only sharpen a bracket that is already good enough
         target = None if reach is None else reach / (1 + TARGET * tol)
         # the walls within the last upper bound are still proven at the finest boxes: the next bound is there
-        # where the legs' route takes over, the first round need only prove the centre regular in its mode
         leaves = search.grow(spec.build(), eps, relevant=_relevant(kind, moved.home_pose, target, ratios),
-                             refined=_relevant(kind, moved.home_pose, reach, ratios),
-                             home_only=legs_first and not run.rounds)
+                             refined=_relevant(kind, moved.home_pose, reach, ratios), home_only=home_only)
         boxes = search.examined - before
         aspect = home_aspect(moved, leaves, root)
         zone = None if aspect is None else zone_about(kind, moved, aspect, leaves, root, precision, ratios)
@@ -205,12 +207,13 @@ def certify_zone(robot, kind: str = "disc", tol: float = 1e-4, centre=None, post
         stats = {"boxes": search.examined, "leaves": len(leaves), "seconds": round(seconds, 3), "stopped_early": None}
         m = make_map(moved, root, settings, leaves, stats, __version__, ENGINE_VERSION)
         if zone is None and coarsest != COARSEST and not run.rounds:
-            coarsest = COARSEST          # too coarse to prove the centre: the usual first round
+            coarsest, pending = COARSEST, (began, before)     # too coarse to prove the centre: the usual first round
             continue
         if zone is None:
             raise ValueError(f"{robot.design_name}: the mode is not proven regular at the centre "
                              f"{list(moved.home_pose)} (a singularity there, or too close to tell)")
-        if kind in ("disc", "box") and through_legs and not run.rounds:
+        if kind in ("disc", "box") and through_legs and not legs_tried:
+            legs_tried = True
             # the legs' own coordinates see a disc (a box, for the designs with one leg coordinate) as one
             # interval each: where they reach the bracket, no pose boxes along the wall are needed
             # (``certify.legzone``); the first round's map stays the certificate that the centre is regular
@@ -221,6 +224,10 @@ def certify_zone(robot, kind: str = "disc", tol: float = 1e-4, centre=None, post
                                  _edge_reach(kind, start, moved.home_pose, ratios), start, tol, precision)
             if found is not None and found[0].radius > zone.lower:
                 zone = legs_zone(*found, moved.home_pose)
+            elif home_only:
+                home_only, pending = False, (began, before)      # the same round, grown on from its tiles
+                continue
+        home_only = False
         run.zone, run.map = zone, m
         run.rounds.append(ZoneRound(zone.lower, zone.upper, len(leaves), boxes, seconds,
                                     _search_box(kind, root, moved.home_pose, target, ratios)))

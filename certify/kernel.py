@@ -1045,7 +1045,8 @@ class Kernel:
         """The hull holds the cover's root at every w of the box ``ends`` (exact ends, inside the cover): over
         the part of each link's leg box it meets, g has signs -s and +s at the ends of the hull's part inside
         the link's cell (s the link's), so the link's root there lies in that part; or that part holds the
-        link's own hull (``tight``, proven with the cell over its whole leg box), so nothing more is needed."""
+        link's own hull (``tight``, proven with the posture cell over its whole leg box), so nothing more is
+        needed."""
         if not self.cover_covers(links, ends):
             return False
         if hull is None:
@@ -1061,7 +1062,7 @@ class Kernel:
             if k_lo > k_hi:
                 return False
             t_lo, t_hi = c.tight or (c.lo, c.hi)
-            if k_lo <= t_lo and t_hi <= k_hi and self.cell(i, c) is None:
+            if c.kind == CellKind.POSTURE and k_lo <= t_lo and t_hi <= k_hi and self.cell(i, c) is None:
                 continue         # the link's own hull (proven over all of its leg box) lies in the hull's part
             part = tuple(_meet_ball(lo.union(hi), w_lo, w_hi) for (lo, hi), w_lo, w_hi in zip(ends, c.over.lo, c.over.hi))
             centre = tuple(float(v.mid()) for v in part)

@@ -501,6 +501,7 @@ def test_a_links_own_hull_excuses_its_part_only_when_the_cell_proves_it(strip_ru
     from dataclasses import replace
 
     from pcr_certify.certify.box import SPLIT_RATIO, Box
+    from pcr_certify.certify.data import CellKind
     from pcr_certify.certify.kernel import Kernel
 
     robot = strip_run.robot
@@ -512,3 +513,8 @@ def test_a_links_own_hull_excuses_its_part_only_when_the_cell_proves_it(strip_ru
     forged = replace(link, tight=(link.lo, link.lo))
     assert kernel.cell(i, forged) is not None
     assert not kernel.cover_hull_holds(i, (forged,), ends, (link.lo, link.lo))
+    # an unresolved cell claims nothing (the kernel finds nothing wrong with it), so its "hull" excuses nothing
+    # either: a review found it did, for a caller that had not checked the cover first
+    unresolved = replace(link, kind=CellKind.UNRESOLVED, sign=0, tight=(link.lo, link.lo))
+    assert kernel.cell(i, unresolved) is None
+    assert not kernel.cover_hull_holds(i, (unresolved,), ends, (link.lo, link.lo))

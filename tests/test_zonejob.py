@@ -381,3 +381,23 @@ def test_a_fold_wall_needs_the_other_legs_postures_and_no_stroke_limits(disc_run
 
     with pytest.raises(ZoneError, match="no fold wall"):
         check_zone(doc, _with_cells(m, cert["leaf"], other, unprove_continued))
+
+
+def test_when_the_legs_route_finds_nothing_the_first_round_becomes_a_map_of_the_aspect(monkeypatch):
+    """Where the legs' route would take over, the first round only proves the centre (a few leaves about it);
+    should the route find nothing, that round is grown into a map of the aspect before the next round is
+    resolved to it.  (Resolved to the few leaves' tiny zone instead, the next round cut about a hundred
+    times finer, and did not end in 15 minutes: a review's finding.)  3-RFP's box with the route forced to
+    fail: its first round proves the zone the map search's first round proves, and the three rounds examine
+    at most five times the map search's boxes (its first round is at a quarter of the box, not an eighth,
+    so its bracket is wider), and the checker accepts the result."""
+    import pcr_certify.zonejob as zonejob
+
+    robot = reference_robot("RFP")
+    plain = certify_zone(robot, "box", 1e-2, max_rounds=3, through_legs=False)
+    monkeypatch.setattr(zonejob, "box_through_legs", lambda *args, **kwargs: None)
+    run = zonejob.certify_zone(robot, "box", 1e-2, max_rounds=3)
+    assert len(run.rounds) == 3 and run.zone.lower_certificate is None
+    assert run.rounds[0].lower >= plain.rounds[0].lower / 2 and run.zone.lower >= run.rounds[0].lower
+    assert sum(r.boxes for r in run.rounds) <= 5 * sum(r.boxes for r in plain.rounds)
+    check_zone(json.loads(json.dumps(zone_document(run, "m.json", ""))), run.map)
