@@ -181,7 +181,7 @@ def certify_zone(robot, kind: str = "disc", tol: float = 1e-4, centre=None, post
     # one tree for every round: each goes on from the last one's tiles, finer and only where the zone is
     search = HomeSearch(root, moved.home_pose, moved.home_curvatures)
     reach = gap = None
-    # the first round's map proves the centre regular in its mode (the certificate the legs' route builds on)
+    # the first round's map proves the centre regular in its mode: the certificate the legs' route builds on
     legs_first = through_legs and kind in ("disc", "box") and legs_route(moved, kind)
     coarsest = LEGS_FIRST if legs_first else COARSEST
     # where the legs' route takes over, the first round need only prove the centre regular in its mode; should

@@ -346,10 +346,16 @@ def links_meeting(links, box) -> list:
     return [links[n] for n in np.flatnonzero(np.all(lo <= b_hi, axis=1) & np.all(hi >= b_lo, axis=1))]
 
 
-def _meet_ball(v: arb, lo: float, hi: float) -> arb | None:
-    """A ball holding the part of the ball v inside [lo, hi], None if they do not meet (exact ends)."""
-    a, b = max(v.lower(), arb(lo)), min(v.upper(), arb(hi))
-    return None if a > b else a.union(b)
+def link_part(ends, link) -> tuple | None:
+    """Balls holding the part of the box with these exact ends (lo, hi per coordinate: doubles or exact balls)
+    inside the link's leg box; None if they do not meet."""
+    part = []
+    for (a, b), lo, hi in zip(ends, link.over.lo, link.over.hi):
+        a, b = max(arb(a), arb(lo)), min(arb(b), arb(hi))
+        if a > b:
+            return None
+        part.append(a.union(b))
+    return tuple(part)
 
 
 def union_holds(boxes, box) -> bool:
@@ -855,10 +861,10 @@ class Kernel:
             return self.root_at(i, here, interval, pose)
         if not near or not union_holds([c.over for c in near], box):
             return None
+        exact = tuple((v.lower(), v.upper()) for v in w)
         for c in near:
-            part = tuple(_meet_ball(v, lo, hi) for v, lo, hi in zip(w, c.over.lo, c.over.hi))
-            if any(p is None for p in part) or \
-                    not self._root_in(i, c, interval, part, tuple(float(p.mid()) for p in part)):
+            part = link_part(exact, c)
+            if part is None or not self._root_in(i, c, interval, part, tuple(float(p.mid()) for p in part)):
                 return None
         return ball(*interval)
 
@@ -1052,10 +1058,7 @@ class Kernel:
         if hull is None:
             return True
         leg = self.legs[i]
-        ends = tuple((arb(a), arb(b)) for a, b in ends)
-        for c in links_meeting(links, tuple((lower(a), upper(b)) for a, b in ends)):
-            if not all(lo <= w_hi and w_lo <= hi for (lo, hi), w_lo, w_hi in zip(ends, c.over.lo, c.over.hi)):
-                continue
+        for c in links_meeting(links, tuple((lower(arb(a)), upper(arb(b))) for a, b in ends)):
             # the root there lies in the link's cell: the hull's part inside it must hold it (links of
             # neighbouring strips have cells of different ends)
             k_lo, k_hi = max(hull[0], c.lo), min(hull[1], c.hi)
@@ -1064,7 +1067,7 @@ class Kernel:
             t_lo, t_hi = c.tight or (c.lo, c.hi)
             if c.kind == CellKind.POSTURE and k_lo <= t_lo and t_hi <= k_hi and self.cell(i, c) is None:
                 continue         # the link's own hull (proven over all of its leg box) lies in the hull's part
-            part = tuple(_meet_ball(lo.union(hi), w_lo, w_hi) for (lo, hi), w_lo, w_hi in zip(ends, c.over.lo, c.over.hi))
+            part = link_part(ends, c)
             centre = tuple(float(v.mid()) for v in part)
             if leg.sign_at(part, centre, k_lo) != -c.sign or leg.sign_at(part, centre, k_hi) != c.sign:
                 return False

@@ -183,8 +183,7 @@ class LegCertifier:
     # -- the cells over a leg box ----------------------------------------------------------
     def cells(self, W: LegBox, budget: int = 64) -> tuple[Cell, ...]:
         """The whole curvature range over the leg box W, cut into proven cells (and unresolved ones)."""
-        ctx = WBox.of_leg_box(W)
-        return tuple(self._isolate(ctx, W, self.k_lo, self.k_hi, (0, 0), budget))
+        return self.cells_between(W, self.k_lo, self.k_hi, budget)
 
     def cells_between(self, W: LegBox, lo: float, hi: float, budget: int = 32) -> tuple[Cell, ...]:
         """The curvatures [lo, hi] alone over the leg box W, cut into proven cells (and unresolved ones)."""

@@ -53,6 +53,7 @@ every design and zone this route declines.
 
 from __future__ import annotations
 
+import copy
 import math
 from fractions import Fraction
 
@@ -67,6 +68,7 @@ from .kernel import (
     Kernel,
     exact_size,
     inside_leg_box,
+    link_part,
     links_meeting,
     meeting_pairs,
     meets_disc,
@@ -92,6 +94,13 @@ class _LegSteer:
         self.f = LEGS[leg.word].leg_closure_gradient
         self.params = leg.parameters()
         self.fixed = fixed
+
+    def at(self, fixed: tuple[float, ...]) -> "_LegSteer":
+        """The same leg with its other coordinates fixed elsewhere (no lookups again: the strip search asks at
+        every step of a continuation in phi)."""
+        moved = copy.copy(self)
+        moved.fixed = fixed
+        return moved
 
     def _g(self, u: float, k: float):
         v = self.f(SCALAR, u, *self.fixed, k, *self.params)
@@ -507,8 +516,7 @@ class _Search:
             if box is None:
                 return None
             box = tuple((arb(lo), arb(hi)) for lo, hi in box)
-            met = [c for c in links_meeting(links, tuple((lower(lo), upper(hi)) for lo, hi in box))
-                   if all(lo <= w_hi and w_lo <= hi for (lo, hi), w_lo, w_hi in zip(box, c.over.lo, c.over.hi))]
+            met = links_meeting(links, tuple((lower(lo), upper(hi)) for lo, hi in box))
             at_ref = self.kernel.legs[i].image_at(ref)
             here = next((c for c in links_meeting(links, tuple((lower(v), upper(v)) for v in at_ref))
                          if inside_leg_box(at_ref, c.over)), None)
@@ -532,10 +540,7 @@ class _Search:
 
         def part_hull(n: int) -> tuple[float, float]:
             if n not in parts:
-                c = met[n]
-                part = tuple(max(lo, arb(w_lo)).union(min(hi, arb(w_hi)))
-                             for (lo, hi), w_lo, w_hi in zip(box, c.over.lo, c.over.hi))
-                parts[n] = self.certifiers[i].hull(WBox.of_balls(part), c)
+                parts[n] = self.certifiers[i].hull(WBox.of_balls(link_part(box, met[n])), met[n])
             return parts[n]
 
         tights = [c.tight or (c.lo, c.hi) for c in met]
@@ -809,6 +814,7 @@ class _StripSearch(_BoxSearch):
         far = self.cap * (1 + 2 * self.tol) * 1.001
         lo, hi = self._phis(far)
         self._phi_grid = np.linspace(lo, hi, 33)
+        self._steers = [_LegSteer(leg, (self.centre[2],)) for leg in self.robot.legs]
         starts, curves = [], {}
         for i in range(3):
             u0, phi0 = self._u0[i], self.centre[2]
@@ -856,10 +862,11 @@ class _StripSearch(_BoxSearch):
     def _root_at_phi(self, i: int, u0: float, phi: float, k: float, sign_k: int) -> float | None:
         """The root through (u0, the centre's phi, k) continued in phi to (u0, phi), w1 held (floats)."""
         phi0 = self.centre[2]
+        steer = self._steers[i]
         t, h = 0.0, 1.0 / 16
         while t < 1.0:
             t1 = min(1.0, t + h)
-            k1 = _LegSteer(self.robot.legs[i], (phi0 + t1 * (phi - phi0),))._newton(u0, k, sign_k)
+            k1 = steer.at((phi0 + t1 * (phi - phi0),))._newton(u0, k, sign_k)
             if k1 is None:
                 h /= 2
                 if h < 1e-9:
@@ -877,7 +884,7 @@ class _StripSearch(_BoxSearch):
             k = self._root_at_phi(i, u0, float(phi), k0, sign_k)
             if k is None:
                 continue
-            u = _LegSteer(self.robot.legs[i], (float(phi),)).fold(u0, k, sign_k, side, u_far)
+            u = self._steers[i].at((float(phi),)).fold(u0, k, sign_k, side, u_far)
             if u is not None:
                 out[n] = u
         return None if np.all(np.isnan(out)) else out

@@ -272,6 +272,18 @@ def check_zone(doc: dict, m, where: str = "zone") -> dict:
     return {"lower": lower, "upper": upper}
 
 
+UPPER_FROM = {"type1": "type1", "leg-fold": "type1", "type2": "type2", "leg-type2": "type2"}   # what each proves
+
+
+def certificate_pose(cert) -> list | None:
+    """The singular side's pose a legs' certificate names (the witness shown last); None for the others."""
+    if not isinstance(cert, dict):
+        return None
+    if cert.get("kind") == "leg-fold":
+        return (cert.get("free") or {}).get("pose")
+    return cert.get("pose") if cert.get("kind") == "leg-type2" else None
+
+
 def _check_stated(doc: dict, lower: float, upper: float | None, where: str) -> None:
     """The fields a reader is shown beside the bounds agree with them and with the certificate (the report
     prints them next to "verified")."""
@@ -279,13 +291,10 @@ def _check_stated(doc: dict, lower: float, upper: float | None, where: str) -> N
     if doc.get("relative_bracket") != bracket:
         raise ZoneError(where, f"relative_bracket {doc.get('relative_bracket')!r} is not upper / lower - 1 ({bracket!r})")
     cert = doc.get("certificate")
-    kind = cert.get("kind") if isinstance(cert, dict) else None
-    stated = {"type1": "type1", "leg-fold": "type1", "type2": "type2", "leg-type2": "type2"}.get(kind)
+    stated = UPPER_FROM.get(cert.get("kind")) if isinstance(cert, dict) else None
     if doc.get("upper_from") != (None if upper is None else stated):
         raise ZoneError(where, f"upper_from {doc.get('upper_from')!r} is not what the certificate proves ({stated!r})")
-    witness = doc.get("witness")
-    pose = (cert.get("free") or {}).get("pose") if kind == "leg-fold" else cert.get("pose") if kind == "leg-type2" \
-        else None
+    witness, pose = doc.get("witness"), certificate_pose(cert)
     if pose is not None and (not isinstance(witness, list) or not witness or witness[-1] != pose):
         raise ZoneError(where, "witness: its last pose is not the certificate's")
 

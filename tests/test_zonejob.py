@@ -148,12 +148,13 @@ def restate(doc):
     """A tampered document's shown fields (bracket, what the upper bound is from, the witness) made to agree with
     its bounds and certificate again, so that the checker judges the claim itself (the shown fields have their
     own test)."""
+    from pcr_certify.regions.zonecheck import UPPER_FROM, certificate_pose
+
     lower, upper = doc["lower"], doc["upper"]
     doc["relative_bracket"] = None if upper is None or lower <= 0 else upper / lower - 1
     cert = doc.get("certificate") or {}
-    doc["upper_from"] = None if upper is None else {"type1": "type1", "leg-fold": "type1", "type2": "type2",
-                                                     "leg-type2": "type2"}.get(cert.get("kind"))
-    pose = (cert.get("free") or {}).get("pose") if cert.get("kind") == "leg-fold" else cert.get("pose")
+    doc["upper_from"] = None if upper is None else UPPER_FROM.get(cert.get("kind"))
+    pose = certificate_pose(cert)
     if pose is not None and doc.get("witness"):
         doc["witness"][-1] = pose
     return doc
