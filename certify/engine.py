@@ -50,9 +50,11 @@ from .points import point_proof
 
 __all__ = ["ENGINE_VERSION", "MapSpec", "State", "ModeProblem", "DetSignProblem"]
 
-ENGINE_VERSION = "9"    # 9: a cover's piece whose det J enclosure and whose parent's are unbounded tries its
-#                          deepest pieces first (the same verdicts, other pieces); 8: the home search's coarse
-#                          tiles too decide only the home mode (maps of the whole problem are unchanged); 7: the
+ENGINE_VERSION = "10"   # 10: the float Newton of the steering stops once converged (the same statuses; hulls
+#                          and roots that differ in their last bits); 9: a cover's piece whose det J enclosure
+#                          and whose parent's are unbounded tries its deepest pieces first (the same verdicts,
+#                          other pieces); 8: the home search's coarse tiles too decide only the home mode (maps
+#                          of the whole problem are unchanged); 7: the
 #                          home search's finest halves leave a leg unrefined where none of its unresolved cells
 #                          can hold the followed root (the same);
 #                          6: a posture's hull pads each end by what its proof needs (tighter hulls), and where

@@ -750,6 +750,10 @@ def _safeguarded_newton(g, lo: float, hi: float) -> float:
         else:
             b = k
         step = k - val / dk if dk else 0.5 * (a + b)
+        if abs(step - k) <= 2e-16 * max(1.0, abs(k)):
+            # converged: the step is rounding noise and may fall just outside the bracket, which k now
+            # ends; bisecting then walked back to k in some 20 halvings (a seventh of 3-FRR's calls did)
+            return step if a <= step <= b else k
         k_new = step if a < step < b else 0.5 * (a + b)
         if abs(k_new - k) <= 2e-16 * max(1.0, abs(k)):
             return k_new

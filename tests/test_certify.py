@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import functools
 import itertools
+import math
 
 import numpy as np
 import pytest
@@ -395,3 +396,24 @@ def test_cells_over_a_boxs_own_image_are_remembered_per_image_start_and_precisio
     assert plain == fresh(None, 53) and refined == fresh(start, 53) and finer == fresh(start, 106)
     assert plain != refined          # the start matters here, so a key without it fails this test (checked);
     # this box's cells come out the same at both precisions, so the precision in the key is not tested by it
+
+
+@pytest.mark.parametrize("c, p", [(2, 5), (3, 5), (5, 3), (7, 3), (10, 3), (11, 5), (17, 3), (23, 5)])
+def test_the_float_newton_of_the_steering_stops_where_it_has_converged(c, p):
+    """``_safeguarded_newton`` on k^p = c in [0, 4]: the root to within 4 ulps (the float step is exact to
+    rounding, so the last iterate is within a few ulps of the true root c^(1/p)), in at most 12 evaluations
+    (Newton from the bracket's midpoint halves the digits it lacks each step: 53 bits need about 6 steps
+    from here, and the bracket's two ends are one more).  These eight cases took 25-61 evaluations when a
+    converged step that fell a rounding error outside the bracket was bisected back (checked)."""
+    from pcr_certify.certify.legs import _safeguarded_newton
+
+    calls = []
+
+    def g(k):
+        calls.append(k)
+        return k ** p - c, p * k ** (p - 1)
+
+    r = _safeguarded_newton(g, 0.0, 4.0)
+    true = c ** (1 / p)
+    assert abs(r - true) <= 4 * math.ulp(true)
+    assert len(calls) <= 12
