@@ -54,9 +54,8 @@ ENGINE_VERSION = "10"   # 10: the float Newton of the steering stops once conver
 #                          and roots that differ in their last bits); 9: a cover's piece whose det J enclosure
 #                          and whose parent's are unbounded tries its deepest pieces first (the same verdicts,
 #                          other pieces); 8: the home search's coarse tiles too decide only the home mode (maps
-#                          of the whole problem are unchanged); 7: the
-#                          home search's finest halves leave a leg unrefined where none of its unresolved cells
-#                          can hold the followed root (the same);
+#                          of the whole problem are unchanged); 7: the home search's finest halves leave a leg
+#                          unrefined where none of its unresolved cells can hold the followed root (the same);
 #                          6: a posture's hull pads each end by what its proof needs (tighter hulls), and where
 #                          the root is not proven monotone its range starts from its linearisation at the centre;
 #                          5: the default curvature limit one ulp inside 2 pi / l where it was outside (its cells'

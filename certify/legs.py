@@ -37,6 +37,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 from flint import arb
+from flint import ctx as flint_ctx  # Arb's working precision (the name ctx is a leg box's here)
 from pcr_certify.symbolic._generated import LEGS
 from pcr_certify.symbolic.numeric import NUMPY, SCALAR
 from pcr_certify.symbolic.robot import Leg
@@ -509,9 +510,7 @@ class LegCertifier:
         Remembered per pose and interval: the presence proofs of neighbouring boxes ask at their
         shared corners.
         """
-        from flint import ctx
-
-        key = (tuple(pose), a, b, budget, ctx.prec)
+        key = (tuple(pose), a, b, budget, flint_ctx.prec)
         if key in self._counts:
             return self._counts[key]
         if len(self._counts) > 200_000:
@@ -715,11 +714,9 @@ class LegAtlas:
         The box is the image widened by a hair (a few SLACK of its width and a few ulps), so that
         an enclosure of the same image at another precision, the checker's, still lies inside it.
         """
-        from flint import ctx
-
         # the same box is often examined twice (a home search decides a tile again for the mode it follows):
         # the same image and start give the same cells, so they are remembered
-        key = (tuple((lower(v), upper(v)) for v in image), None if start is None else tuple(start), ctx.prec)
+        key = (tuple((lower(v), upper(v)) for v in image), None if start is None else tuple(start), flint_ctx.prec)
         got = self._exact.get(key)
         if got is not None:
             return got
@@ -752,7 +749,7 @@ def _safeguarded_newton(g, lo: float, hi: float) -> float:
         step = k - val / dk if dk else 0.5 * (a + b)
         if abs(step - k) <= 2e-16 * max(1.0, abs(k)):
             # converged: the step is rounding noise and may fall just outside the bracket, which k now
-            # ends; bisecting then walked back to k in some 20 halvings (a seventh of 3-FRR's calls did)
+            # ends; bisecting then walked back to k in some 20 halvings (about one call in eight on 3-FRR)
             return step if a <= step <= b else k
         k_new = step if a < step < b else 0.5 * (a + b)
         if abs(k_new - k) <= 2e-16 * max(1.0, abs(k)):

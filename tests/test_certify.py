@@ -401,10 +401,11 @@ def test_cells_over_a_boxs_own_image_are_remembered_per_image_start_and_precisio
 @pytest.mark.parametrize("c, p", [(2, 5), (3, 5), (5, 3), (7, 3), (10, 3), (11, 5), (17, 3), (23, 5)])
 def test_the_float_newton_of_the_steering_stops_where_it_has_converged(c, p):
     """``_safeguarded_newton`` on k^p = c in [0, 4]: the root to within 4 ulps (the float step is exact to
-    rounding, so the last iterate is within a few ulps of the true root c^(1/p)), in at most 12 evaluations
-    (Newton from the bracket's midpoint halves the digits it lacks each step: 53 bits need about 6 steps
-    from here, and the bracket's two ends are one more).  These eight cases took 25-61 evaluations when a
-    converged step that fell a rounding error outside the bracket was bisected back (checked)."""
+    rounding, so the last iterate is within a few ulps of the true root c^(1/p)), in at most 12 evaluations:
+    one at the bracket's lower end, a few damped steps from its midpoint, then Newton's quadratic phase,
+    which doubles the correct digits each step (6-9 evaluations in all for these cases; 12 leaves room for
+    three more damped steps).  These eight cases took 25-61 evaluations when a converged step that fell a
+    rounding error outside the bracket was bisected back (checked)."""
     from pcr_certify.certify.legs import _safeguarded_newton
 
     calls = []
