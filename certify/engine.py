@@ -50,7 +50,9 @@ from .points import point_proof
 
 __all__ = ["ENGINE_VERSION", "MapSpec", "State", "ModeProblem", "DetSignProblem"]
 
-ENGINE_VERSION = "10"   # 10: the float Newton of the steering stops once converged (the same statuses; hulls
+ENGINE_VERSION = "11"   # 11: a box cut for a followed mode refines that mode's unresolved cells over its own
+#                          image at any size (home-scope maps and zones: other leaves; whole maps unchanged);
+#                          10: the float Newton of the steering stops once converged (the same statuses; hulls
 #                          and roots that differ in their last bits); 9: a cover's piece whose det J enclosure
 #                          and whose parent's are unbounded tries its deepest pieces first (the same verdicts,
 #                          other pieces); 8: the home search's coarse tiles too decide only the home mode (maps
@@ -206,8 +208,9 @@ class ModeProblem:
         box, state = node.box, node.state
         ctx = WBox.of_box(box)
         meets = getattr(wanted, "meets", None)
+        eager = getattr(wanted, "eager", False)
         legs = [self._cells(i, ctx, state.legs[i] if state.legs else None, finest, box,
-                            None if meets is None else partial(meets, i)) for i in range(3)]
+                            None if meets is None else partial(meets, i), eager) for i in range(3)]
         if any(not open_cells(cells) for cells in legs):          # some leg closes nowhere in the box
             leaf = Leaf(box, [list(c) for c in legs], [], bits)
             return (leaf, None) if force_leaf else leaf
@@ -251,7 +254,8 @@ class ModeProblem:
         the modes whose three posture cells it accepts are decided; the others are left
         ``undecided`` (or what their cells alone say: ``type1``, ``limit``), at no cost.  If it
         also has ``meets(i, cell)``, a finest box refines leg i only where an unresolved cell is
-        accepted by it (one that refined could give a cell of a wanted mode).
+        accepted by it (one that refined could give a cell of a wanted mode); if it is also ``eager``,
+        a box of any size does (see ``_cells``).
         """
         if self.pose_only:
             wanted = None           # one det J claim serves every mode: nothing to save, nothing to leave open
@@ -264,12 +268,13 @@ class ModeProblem:
                 leaf = again
         return self._validated(leaf), split
 
-    def _cells(self, i: int, ctx: WBox, parent, finest: bool, box: Box, meets=None) -> tuple:
+    def _cells(self, i: int, ctx: WBox, parent, finest: bool, box: Box, meets=None, eager: bool = False) -> tuple:
         """Leg i's cells over the box: the parent's while they are final, else the atlas's (finer).
 
         ``meets(cell)``: whether an unresolved cell can hold a root of the wanted modes; at a finest
         box a leg none of whose unresolved cells it accepts is left as it is (refining it could only
-        prove what no wanted mode asks).
+        prove what no wanted mode asks).  ``eager``: such a cell is refined over the box's own image
+        at any box size, not only at the finest (a search following one mode across faces: below).
         """
         leg = self.legs[i]
         image = self.kernel.image(i, box)
@@ -280,7 +285,9 @@ class ModeProblem:
         cells = None if cells is None else self._proven_cells(i, cells)
         if cells is None or (valid and _unresolved_measure(cells) > _unresolved_measure(parent)):
             cells = parent if valid else self._proven_cells(i, self.atlases[i].exact(image))
-        if self.pose_only and not finest and _unresolved_measure(cells) > 0 and self._no_crossing_seen(i, box, cells):
+        if not finest and _unresolved_measure(cells) > 0 and (
+                (self.pose_only and self._no_crossing_seen(i, box, cells))
+                or (eager and _open_question(cells, meets))):
             # the atlas's leg box is up to four times the image: near a fold that alone can leave a
             # cell unresolved; where floats see no root count change over the box, its own image may settle
             # it.  Only where det J ignores the postures: where it follows them, it costs more than it
@@ -289,6 +296,13 @@ class ModeProblem:
             # wide.  With engine 6's hulls the aspect is the same, 77.89 %, with 1,773 leaves instead of
             # 2,766, but the CPU time is not better: home scope at eps 1/16, 3-RRF 50.8 s against 39.9,
             # 3-FRP 46.3 against 44.0; the 3-FRR example's whole map at eps 1/16, 125.5 s against 116.4.)
+            # But a search following one mode (``eager``) cuts a box only until that mode's root has a cell
+            # in it, and where the atlas leaves that root unresolved it would cut many times over (3-RRF's
+            # box zone: boxes 2^17 times smaller than X0, near a corner where two roots of leg 2 come
+            # close): there its unresolved cells that can hold the root are refined over its own image.
+            # (Engine 11: 3-RRF's box zone 31.3 s against 40.1, its second round 3.3 s against 11.7;
+            # home scope at eps 1/16, 3-FRP 27.8 s against 37.8, 3-PRF 24.3 against 31.5, 3-RRF 38.8
+            # against 36.5.)
             own = self._proven_cells(i, self.atlases[i].exact(image, start=cells))
             if _unresolved_measure(own) < _unresolved_measure(cells):
                 cells = own

@@ -119,9 +119,14 @@ def _follow(cells, leaf: Leaf):
 
 @dataclass(frozen=True)
 class _SameRoots:
-    """Wanted: the modes whose postures hold the same roots as ``cells`` (the mode being followed)."""
+    """Wanted: the modes whose postures hold the same roots as ``cells`` (the mode being followed).
+
+    ``eager``: the box is cut only until those roots have cells in it, so the engine refines the
+    unresolved cells that may hold them over the box's own image at once (``ModeProblem._cells``).
+    """
 
     cells: tuple
+    eager = True
 
     def __call__(self, cells) -> bool:
         return all(same_root(a, b) for a, b in zip(self.cells, cells))
