@@ -216,3 +216,46 @@ def test_a_home_only_search_proves_the_centre_and_grows_from_it_later():
     grown = search.grow(problem(), eps)
     a, b = home_aspect(robot, grown, root), home_aspect(robot, fresh, root)
     assert a.volume == b.volume
+
+
+# A box of the 3-RRF example's box zone (its search box is the workspace) near the corner where leg 2's
+# root about k = 11 comes close to another: the atlas's leg box, up to four times its image, leaves that
+# root unresolved (the zone search once cut boxes down to 2^-17 of X0 there); its own image resolves it.
+RRF_CORNER_BOX = "BCACBACBACBaC"
+
+
+class _NotEager(_SameRoots):
+    eager = False
+
+
+def test_a_box_cut_for_a_followed_mode_resolves_its_root_over_its_own_image_before_the_finest_size():
+    """A box that is not finest, decided for a mode it continues (``_SameRoots``, eager), gets a posture cell
+    holding that mode's root where the atlas alone leaves it unresolved: a mode of the leaf continues the
+    followed one (the fully refined leaf's, at k near 11 for leg 2), and the leaf passes the checker.  Without ``eager`` the
+    followed root stays in an unresolved cell: that is what the refinement is for.
+    """
+    from pcr_certify.certify.homesearch import _follow
+    from pcr_certify.regions.verify import CheckerSpec
+
+    robot = reference_robot("RRF")
+    root = Box(*zip(*robot.workspace))
+    eps = tuple(w / 1024 for w in root.widths)
+    box = box_from_path(root, RRF_CORNER_BOX)
+
+    def problem():
+        return MapSpec(robot, run_settings(root, eps), root, None).build()
+
+    full, _ = problem().leaf_now(Node(box, State()), True)
+    followed = next(cells for m in full.modes
+                    for cells in [[open_cells(leg)[j] for leg, j in zip(full.legs, m.postures)]]
+                    if all(c.kind == CellKind.POSTURE for c in cells) and c_holds(cells[1], 11.0))
+    eager, _ = problem().leaf_now(Node(box, State()), False, _SameRoots(tuple(followed)))
+    lazy, _ = problem().leaf_now(Node(box, State()), False, _NotEager(tuple(followed)))
+    assert _follow(followed, lazy) is None
+    assert any(c.kind == CellKind.UNRESOLVED and c_holds(c, 11.0) for c in lazy.legs[1])
+    assert _follow(followed, eager) is not None
+    CheckerSpec(robot, root).build().check_leaf(eager)
+
+
+def c_holds(cell: Cell, k: float) -> bool:
+    return cell.lo < k < cell.hi
