@@ -30,6 +30,7 @@ anything it refuses is withdrawn, so an honest map always verifies.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, replace
 from functools import partial
 from itertools import product
@@ -51,7 +52,9 @@ from .points import point_proof
 __all__ = ["ENGINE_VERSION", "MapSpec", "State", "ModeProblem", "DetSignProblem"]
 
 ENGINE_VERSION = "11"   # 11: a box cut for a followed mode refines that mode's unresolved cells over its own
-#                          image at any size (home-scope maps and zones: other leaves; whole maps unchanged);
+#                          image at any size (home-scope maps and zones: other leaves; whole maps unchanged),
+#                          and an indeterminate (nan) enclosure no longer voids the one it is intersected with
+#                          (det J where a root's slope is unbounded: tighter, a few more proofs);
 #                          10: the float Newton of the steering stops once converged (the same statuses; hulls
 #                          and roots that differ in their last bits); 9: a cover's piece whose det J enclosure
 #                          and whose parent's are unbounded tries its deepest pieces first (the same verdicts,
@@ -444,21 +447,22 @@ class ModeProblem:
             proof = SignProof(box.path, tuple(cells), s, (piece,), bits)
             if self.check.sign_proof(proof, box):
                 return ModeResult(idx, Status.REGULAR, s, proof=proof)
-        if D.is_finite() and abs(float(D.mid())) > float(D.rad()) / 2:
+        bounded = _bounded(D, grad)
+        if bounded and abs(float(D.mid())) > float(D.rad()) / 2:
             work.near = True
         if not finest:
             hints.append(_variation(values))
             return ModeResult(idx, Status.UNDECIDED)
-        if not covers or not _cover_worth(values, D):
+        if not covers or not _cover_worth(values, D if bounded else _UNBOUNDED):
             return ModeResult(idx, Status.UNDECIDED)
         want = 1 if vmin > 0 else -1
         found: dict = {}
-        unbounded = {box.path: not D.is_finite()}
+        unbounded = {box.path: not bounded}
 
         def proven(sub: Box) -> bool:
-            D, _, p = self._det_on(cells, sub, work, within=box)
+            D, grad, p = self._det_on(cells, sub, work, within=box)
             found[sub.path] = p
-            unbounded[sub.path] = not D.is_finite()
+            unbounded[sub.path] = not _bounded(D, grad)
             return sign(D) == want
 
         paths = _cover_pieces(box, proven, unbounded=lambda sub: unbounded.get(sub.path, False))
@@ -580,6 +584,17 @@ def _variation(values) -> tuple[float, float, float]:
     v = np.asarray(values).reshape(3, 3, 3)
     return (float(np.abs(v[2] - v[0]).mean()), float(np.abs(v[:, 2] - v[:, 0]).mean()),
             float(np.abs(v[:, :, 2] - v[:, :, 0]).mean()))
+
+
+_UNBOUNDED = arb(0, math.inf)
+
+
+def _bounded(D: arb, grad) -> bool:
+    """det J's enclosure and its total gradient are finite.  The gradient is not where a root's slope
+    dk/dz = -g_z / g_k is not (g_k not signed over the box's hull in pose coordinates): D then has only
+    the forms that do without the slope, and the heuristics treat it as they treat an unbounded one
+    (engine 9's measurements were made when such a D came out unbounded)."""
+    return D.is_finite() and all(g.is_finite() for g in grad)
 
 
 def _cover_worth(values, D: arb) -> bool:

@@ -51,7 +51,7 @@ from pcr_certify.symbolic.numeric import SCALAR
 from pcr_certify.symbolic.robot import Leg, Robot
 
 from .box import Box
-from .interval import ARB, ball, lower, midpoint, precision, sign, upper
+from .interval import ARB, ball, lower, midpoint, precision, sign, tighter, upper
 
 __all__ = ["LegBalls", "RootPiece", "isolate_roots", "count_roots", "LegPosture", "Solution", "FKResult",
            "forward_kinematics", "krawczyk", "pose_balls"]
@@ -100,16 +100,11 @@ class LegBalls:
             return grad[0]
         at_c = self.gradient(*(arb(c) for c in centre), k)[0]
         mv = at_c + sum((grad[1 + j] * (P[j] - centre[j]) for j in range(3)), arb(0))
-        return _tighter(grad[0], mv)
+        return tighter(grad[0], mv)
 
 
 def _arb(v) -> arb:
     return v if isinstance(v, arb) else arb(v)
-
-
-def _tighter(a: arb, b: arb) -> arb:
-    """Both enclose the same set: their intersection."""
-    return a.intersection(b) if a.overlaps(b) else a
 
 
 def pose_balls(box) -> tuple[arb, arb, arb]:
@@ -137,7 +132,7 @@ def _piece(lb: LegBalls, P, centre, lo: float, hi: float) -> RootPiece | None:
     grad = lb.gradient(*P, K)
     km = midpoint(lo, hi) if lo < hi else lo
     g_mid = lb.closure_over(P, arb(km), centre)
-    g = _tighter(grad[0], g_mid + grad[4] * (K - km))
+    g = tighter(grad[0], g_mid + grad[4] * (K - km))
     if sign(g):
         return RootPiece(lo, hi, 0, sign(grad[4]))
     slope = sign(grad[4])

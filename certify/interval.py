@@ -15,7 +15,7 @@ from fractions import Fraction
 
 from flint import arb, arb_poly, ctx
 
-__all__ = ["ARB", "ball", "precision", "lower", "upper", "sign", "midpoint", "F_arb", "double_below", "double_above",
+__all__ = ["ARB", "ball", "precision", "lower", "upper", "sign", "tighter", "midpoint", "F_arb", "double_below", "double_above",
            "sqrt_bounds"]
 
 
@@ -49,6 +49,19 @@ def sign(v: arb) -> int:
     if v < 0:
         return -1
     return 0
+
+
+def tighter(a: arb, b: arb) -> arb:
+    """Both are enclosures of the same set: keep their intersection.
+
+    One that is not finite says nothing and is dropped: Arb's ``nan`` (0/0, a quotient by a ball
+    holding 0) overlaps every ball, and intersecting with it would lose the other's bound.
+    """
+    if not b.is_finite():
+        return a
+    if not a.is_finite():
+        return b
+    return a.intersection(b) if a.overlaps(b) else a  # disjoint can only mean a bug upstream
 
 
 def double_below(q: Fraction) -> float:

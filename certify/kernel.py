@@ -39,7 +39,7 @@ from pcr_certify.symbolic.robot import Leg, Robot
 
 from .box import Box, box_from_path
 from .data import CellKind, SignProof
-from .interval import ARB, ball, lower, midpoint, precision, sign, upper
+from .interval import ARB, ball, lower, midpoint, precision, sign, tighter, upper
 from .interval import double_above as _up
 from .interval import double_below as _down
 
@@ -85,11 +85,6 @@ def centred(at_centre: arb, gradient, deltas) -> arb:
     for g, d in zip(gradient, deltas):
         total = total + g * d
     return total
-
-
-def tighter(a: arb, b: arb) -> arb:
-    """Both are enclosures of the same set: keep their intersection."""
-    return a.intersection(b) if a.overlaps(b) else a  # disjoint can only mean a bug upstream
 
 
 class LegEnclosures:

@@ -13,7 +13,7 @@ import mpmath
 from flint import arb
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
-from pcr_certify.certify.interval import ARB, F_arb, ball, lower, midpoint, precision, sign, upper
+from pcr_certify.certify.interval import ARB, F_arb, ball, lower, midpoint, precision, sign, tighter, upper
 
 mpmath.mp.dps = 80
 finite = st.floats(-1e6, 1e6, allow_nan=False, allow_infinity=False)
@@ -108,6 +108,31 @@ def test_sign_is_proven_or_zero(a, b):
     v = ball(min(a, b), max(a, b))
     s = sign(v)
     assert s == 0 or all((x > 0) == (s > 0) and x != 0 for x in (min(a, b), max(a, b)))
+
+
+@given(finite, finite, finite, st.floats(0.0, 1.0))
+def test_tighter_holds_every_point_of_both_enclosures_and_drops_one_that_says_nothing(a, b, c, t):
+    """tighter(A, B) of two enclosures of one set holds every point both hold and is no wider than either.
+
+    Two balls holding a common point x (A = [a, b] and B = [x, c] or [c, x], x between a and b) are such
+    enclosures.  The intersection is a ball again: its midpoint rounded to 53 bits and its radius rounded
+    up to Arb's 30-bit magnitudes, each rounding up by at most 2^-29 of the radius and a few stacking
+    (5.6 x 2^-30 seen), so it may pass the narrower ball's radius by that: 2^-26 and two ulps of the ends
+    are allowed.  An indeterminate one (Arb's nan: 1 / [0 +- 1]; and
+    [0 +- inf]) holds every point: the result is then the other, itself (a nan overlaps every ball, and
+    intersecting with it would lose the finite bound).
+    """
+    a, b = min(a, b), max(a, b)
+    x = a + t * (b - a)
+    A = ball(a, b)
+    B = ball(min(x, c), max(x, c))
+    both = tighter(A, B)
+    narrower = min(float(A.rad()), float(B.rad()))
+    assert both.contains(ball(x))
+    assert float(both.rad()) <= narrower * (1 + 2.0**-26) + 2 * math.ulp(max(abs(a), abs(b), abs(c)))
+    for nothing in (arb(1) / arb(0, 1), arb(0, math.inf)):
+        assert not nothing.is_finite()
+        assert tighter(A, nothing) is A and tighter(nothing, B) is B
 
 
 def test_F_encloses_the_value_at_a_tiny_point_where_its_end_is_closer_than_75_digits():
