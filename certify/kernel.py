@@ -431,6 +431,20 @@ class Branch:
     drows_dk: tuple[arb, arb, arb]             # d row / dk
     k_offset: arb                              # T - k(centre): the root's range about its centre value
     rows_centre: tuple[arb, arb, arb]          # J row at the centre, on its root
+    variations: tuple[arb, arb, arb]           # row(p) - row(centre) over the box (``row_variations``)
+
+
+def _branch(rows, drows, fixed, along_k, k_offset: arb, rows_centre, deltas) -> Branch:
+    """A Branch with its rows' variations over the box: the natural difference met with the centred forms
+    along the branch and in (pose, k).  They depend on the leg alone, so every mode along this posture
+    shares them (3-FPR's leaves have 53 modes on a dozen postures)."""
+    zero = arb(0)
+    split_deltas = (*deltas, k_offset)
+    variations = tuple(
+        tighter(tighter(rows[j] - rows_centre[j], centred(zero, [drows[z][j] for z in range(3)], deltas)),
+                centred(zero, [fixed[z][j] for z in range(3)] + [along_k[j]], split_deltas))
+        for j in range(3))
+    return Branch(rows, drows, fixed, along_k, k_offset, rows_centre, variations)
 
 
 def branch(enc: LegEnclosures, X, centre, deltas, T: tuple[float, float], k_centre: arb) -> Branch:
@@ -447,7 +461,7 @@ def branch(enc: LegEnclosures, X, centre, deltas, T: tuple[float, float], k_cent
     drows = tuple(tuple(fixed[z][j] + along_k[j] * dk[z] for j in range(3)) for z in range(3))
     gc = enc.gradient(*(arb(v) for v in centre), k_centre)
     rows_centre = tuple(c * gc[1 + j] for j in range(3))
-    return Branch(rows, drows, fixed, along_k, ball(*T) - k_centre, rows_centre)
+    return _branch(rows, drows, fixed, along_k, ball(*T) - k_centre, rows_centre, deltas)
 
 
 def pose_branch(enc: LegEnclosures, X, centre, deltas) -> Branch:
@@ -461,7 +475,7 @@ def pose_branch(enc: LegEnclosures, X, centre, deltas) -> Branch:
     rows = tuple(tighter(c * natural[1 + j], c * centred(at_c[1 + j], [hess(h, j, z) for z in range(3)], deltas))
                  for j in range(3))
     zero = (arb(0), arb(0), arb(0))
-    return Branch(rows, fixed, fixed, zero, arb(0), tuple(c * at_c[1 + j] for j in range(3)))
+    return _branch(rows, fixed, fixed, zero, arb(0), tuple(c * at_c[1 + j] for j in range(3)), deltas)
 
 
 def det_range(branches: tuple[Branch, Branch, Branch], deltas) -> tuple[arb, tuple[arb, arb, arb]]:
@@ -489,11 +503,7 @@ def det_range(branches: tuple[Branch, Branch, Branch], deltas) -> tuple[arb, tup
     for i, b in enumerate(branches):
         w = cof[3 * i: 3 * i + 3]
         split_deltas = (*deltas, b.k_offset)
-        d = []
-        for j in range(3):
-            along = centred(zero, [b.drows[z][j] for z in range(3)], deltas)
-            split = centred(zero, [b.drows_fixed_k[z][j] for z in range(3)] + [b.drows_dk[j]], split_deltas)
-            d.append(tighter(tighter(b.rows[j] - r[i][j], along), split))
+        d = b.variations
         variations.append(d)
         total_i = [sum((w[j] * b.drows[z][j] for j in range(3)), zero) for z in range(3)]
         split_i = [sum((w[j] * b.drows_fixed_k[z][j] for j in range(3)), zero) for z in range(3)]
@@ -551,18 +561,9 @@ def _second_order(branches, r, deltas) -> arb:
     return total
 
 
-def row_variations(branches, deltas) -> list[list[arb]]:
-    """row_i(p) - row_i(centre) over the box: natural, and centred along the branch."""
-    out = []
-    for b in branches:
-        d = []
-        for j in range(3):
-            along = centred(arb(0), [b.drows[z][j] for z in range(3)], deltas)
-            split = centred(arb(0), [b.drows_fixed_k[z][j] for z in range(3)] + [b.drows_dk[j]],
-                            (*deltas, b.k_offset))
-            d.append(tighter(tighter(b.rows[j] - b.rows_centre[j], along), split))
-        out.append(d)
-    return out
+def row_variations(branches) -> list[tuple[arb, arb, arb]]:
+    """row_i(p) - row_i(centre) over the box: natural, and centred along the branch (``_branch``)."""
+    return [b.variations for b in branches]
 
 
 def gradient_over(branches, deltas=None) -> tuple[arb, arb, arb]:
@@ -579,7 +580,7 @@ def gradient_over(branches, deltas=None) -> tuple[arb, arb, arb]:
     if deltas is None:
         return tuple(plain)
     r = [b.rows_centre for b in branches]
-    d = row_variations(branches, deltas)
+    d = row_variations(branches)
 
     def det_rows(rows):
         return _generated.det3(ARB, *rows[0], *rows[1], *rows[2])
@@ -660,7 +661,7 @@ class PoseDetJ:
             rc = tuple(_ball(v) for v in self.row(ARB, *P, arb(0), *ps))
             fixed = tuple(tuple(jac[3 + 3 * z + j] for j in range(3)) for z in range(3))
             zero = (arb(0), arb(0), arb(0))
-            branches.append(Branch(tuple(jac[:3]), fixed, fixed, zero, arb(0), rc))
+            branches.append(_branch(tuple(jac[:3]), fixed, fixed, zero, arb(0), rc, deltas))
         return gradient_over(branches, deltas)
 
 
