@@ -303,9 +303,8 @@ class ModeProblem:
             # in it, and where the atlas leaves that root unresolved it would cut many times over (3-RRF's
             # box zone: boxes 2^17 times smaller than X0, near a corner where two roots of leg 2 come
             # close): there its unresolved cells that can hold the root are refined over its own image.
-            # (Engine 11: 3-RRF's box zone 31.3 s against 40.1, its second round 3.3 s against 11.7;
-            # home scope at eps 1/16, 3-FRP 27.8 s against 37.8, 3-PRF 24.3 against 31.5, 3-RRF 38.8
-            # against 36.5.)
+            # (Engine 11: 3-RRF's box zone 32.9 s against 40.8, 664 leaves against 1,624; home scope at
+            # eps 1/16, 3-FRP 27.8 s against 37.8, 3-PRF 24.3 against 31.5, 3-RRF 38.8 against 36.5.)
             own = self._proven_cells(i, self.atlases[i].exact(image, start=cells))
             if _unresolved_measure(own) < _unresolved_measure(cells):
                 cells = own

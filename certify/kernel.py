@@ -437,7 +437,7 @@ class Branch:
 def _branch(rows, drows, fixed, along_k, k_offset: arb, rows_centre, deltas) -> Branch:
     """A Branch with its rows' variations over the box: the natural difference met with the centred forms
     along the branch and in (pose, k).  They depend on the leg alone, so every mode along this posture
-    shares them (3-FPR's leaves have 53 modes on a dozen postures)."""
+    shares them (a 3-FPR map at eps 1/16: 58 regular modes a leaf on average, about 13 branches)."""
     zero = arb(0)
     split_deltas = (*deltas, k_offset)
     variations = tuple(
