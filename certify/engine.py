@@ -30,7 +30,6 @@ anything it refuses is withdrawn, so an honest map always verifies.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field, replace
 from functools import partial
 from itertools import product
@@ -288,9 +287,8 @@ class ModeProblem:
         cells = None if cells is None else self._proven_cells(i, cells)
         if cells is None or (valid and _unresolved_measure(cells) > _unresolved_measure(parent)):
             cells = parent if valid else self._proven_cells(i, self.atlases[i].exact(image))
-        if not finest and _unresolved_measure(cells) > 0 and (
-                (self.pose_only and self._no_crossing_seen(i, box, cells))
-                or (eager and _open_question(cells, meets))):
+        if not finest and (self.pose_only or eager) and _unresolved_measure(cells) > 0 and (
+                (self.pose_only and self._no_crossing_seen(i, box, cells)) or (eager and _open_question(cells, meets))):
             # the atlas's leg box is up to four times the image: near a fold that alone can leave a
             # cell unresolved; where floats see no root count change over the box, its own image may settle
             # it.  Only where det J ignores the postures: where it follows them, it costs more than it
@@ -452,7 +450,7 @@ class ModeProblem:
         if not finest:
             hints.append(_variation(values))
             return ModeResult(idx, Status.UNDECIDED)
-        if not covers or not _cover_worth(values, D if bounded else _UNBOUNDED):
+        if not covers or (bounded and not _cover_worth(values, D)):
             return ModeResult(idx, Status.UNDECIDED)
         want = 1 if vmin > 0 else -1
         found: dict = {}
@@ -585,14 +583,11 @@ def _variation(values) -> tuple[float, float, float]:
             float(np.abs(v[:, :, 2] - v[:, :, 0]).mean()))
 
 
-_UNBOUNDED = arb(0, math.inf)
-
-
 def _bounded(D: arb, grad) -> bool:
     """det J's enclosure and its total gradient are finite.  The gradient is not where a root's slope
     dk/dz = -g_z / g_k is not (g_k not signed over the box's hull in pose coordinates): D then has only
-    the forms that do without the slope, and the heuristics treat it as they treat an unbounded one
-    (engine 9's measurements were made when such a D came out unbounded)."""
+    the forms that do without the slope, and the heuristics treat it as they treat an unbounded one (a
+    cover is always worth trying; engine 9's measurements were made when such a D came out unbounded)."""
     return D.is_finite() and all(g.is_finite() for g in grad)
 
 

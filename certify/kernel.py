@@ -431,7 +431,7 @@ class Branch:
     drows_dk: tuple[arb, arb, arb]             # d row / dk
     k_offset: arb                              # T - k(centre): the root's range about its centre value
     rows_centre: tuple[arb, arb, arb]          # J row at the centre, on its root
-    variations: tuple[arb, arb, arb]           # row(p) - row(centre) over the box (``row_variations``)
+    variations: tuple[arb, arb, arb]           # row(p) - row(centre) over the box (``_branch``)
 
 
 def _branch(rows, drows, fixed, along_k, k_offset: arb, rows_centre, deltas) -> Branch:
@@ -561,11 +561,6 @@ def _second_order(branches, r, deltas) -> arb:
     return total
 
 
-def row_variations(branches) -> list[tuple[arb, arb, arb]]:
-    """row_i(p) - row_i(centre) over the box: natural, and centred along the branch (``_branch``)."""
-    return [b.variations for b in branches]
-
-
 def gradient_over(branches, deltas=None) -> tuple[arb, arb, arb]:
     """d(det J)/d(x, y, phi) over the whole box, along the branches.
 
@@ -580,7 +575,7 @@ def gradient_over(branches, deltas=None) -> tuple[arb, arb, arb]:
     if deltas is None:
         return tuple(plain)
     r = [b.rows_centre for b in branches]
-    d = row_variations(branches)
+    d = [b.variations for b in branches]
 
     def det_rows(rows):
         return _generated.det3(ARB, *rows[0], *rows[1], *rows[2])

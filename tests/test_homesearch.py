@@ -231,8 +231,8 @@ class _NotEager(_SameRoots):
 def test_a_box_cut_for_a_followed_mode_resolves_its_root_over_its_own_image_before_the_finest_size():
     """A box that is not finest, decided for a mode it continues (``_SameRoots``, eager), gets a posture cell
     holding that mode's root where the atlas alone leaves it unresolved: a mode of the leaf continues the
-    followed one (the fully refined leaf's, at k near 11 for leg 2), and the leaf passes the checker.  Without ``eager`` the
-    followed root stays in an unresolved cell: that is what the refinement is for.
+    followed one (the fully refined leaf's, at k near 11 for leg 2), and the leaf passes the checker.
+    Without ``eager`` the followed root stays in an unresolved cell: that is what the refinement is for.
     """
     from pcr_certify.certify.homesearch import _follow
     from pcr_certify.regions.verify import CheckerSpec
@@ -248,14 +248,10 @@ def test_a_box_cut_for_a_followed_mode_resolves_its_root_over_its_own_image_befo
     full, _ = problem().leaf_now(Node(box, State()), True)
     followed = next(cells for m in full.modes
                     for cells in [[open_cells(leg)[j] for leg, j in zip(full.legs, m.postures)]]
-                    if all(c.kind == CellKind.POSTURE for c in cells) and c_holds(cells[1], 11.0))
+                    if all(c.kind == CellKind.POSTURE for c in cells) and cells[1].holds(11.0))
     eager, _ = problem().leaf_now(Node(box, State()), False, _SameRoots(tuple(followed)))
     lazy, _ = problem().leaf_now(Node(box, State()), False, _NotEager(tuple(followed)))
     assert _follow(followed, lazy) is None
-    assert any(c.kind == CellKind.UNRESOLVED and c_holds(c, 11.0) for c in lazy.legs[1])
+    assert any(c.kind == CellKind.UNRESOLVED and c.holds(11.0) for c in lazy.legs[1])
     assert _follow(followed, eager) is not None
     CheckerSpec(robot, root).build().check_leaf(eager)
-
-
-def c_holds(cell: Cell, k: float) -> bool:
-    return cell.lo < k < cell.hi
