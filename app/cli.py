@@ -300,12 +300,12 @@ def cmd_run(args) -> int:
     if workers < 1:
         raise UserError(f"--workers {workers}: expected a positive number of processes")
     if args.scope == "home":
-        for flag, given in (("--resume", args.resume), ("--scheduler", args.scheduler), ("--type2-only", args.type2_only),
+        for flag, given in (("--resume", args.resume), ("--type2-only", args.type2_only),
                             ("--postures", args.postures), ("--max-boxes", args.max_boxes),
                             ("--time-limit", args.time_limit)):
             if given:
-                raise UserError(f"{flag}: expected --scope all (the home-aspect search grows one aspect in one "
-                                f"process, face by face; it does not take {flag})")
+                raise UserError(f"{flag}: expected --scope all (the home-aspect search grows one aspect, wave by "
+                                f"wave; it does not take {flag})")
     _positive(args.time_limit, "--time-limit", "a positive number of seconds")
     _positive(args.max_boxes, "--max-boxes", "a positive number of boxes")
     _positive(args.checkpoint_every, "--checkpoint-every", "a positive number of seconds")
@@ -819,6 +819,7 @@ def cmd_claims(args) -> int:
 def cmd_zones(args) -> int:
     """A zone about a pose bracketed to a tolerance, written as a zone file and its map (both re-checkable)."""
     from pcr_certify.certify.box import Box
+    from pcr_certify.certify.parallel import default_workers
     from pcr_certify.regions.mapfile import write_map
     from pcr_certify.regions.zonecheck import file_sha256, write_zone_file, zone_document
     from pcr_certify.zonejob import certify_zone, zone_robot
@@ -827,6 +828,9 @@ def cmd_zones(args) -> int:
     _positive(args.tol, "--tol", "a positive relative tolerance such as 1e-4")
     if args.max_rounds < 1:
         raise UserError(f"--max-rounds {args.max_rounds}: expected a positive number of rounds")
+    workers = args.workers if args.workers is not None else default_workers()
+    if workers < 1:
+        raise UserError(f"--workers {workers}: expected a positive number of processes")
     pose = _pose(args.pose) if args.pose else None
     postures = _postures_arg([args.postures])[0] if args.postures else None
     box = Box(*zip(*_box_arg(args.box, "--box"))) if args.box else Box(*zip(*robot.workspace))
@@ -857,7 +861,7 @@ def cmd_zones(args) -> int:
     run_rounds: list = []
     try:
         run = certify_zone(robot, args.kind, args.tol, pose, postures, box, ratios, max_rounds=args.max_rounds,
-                           progress=progress)
+                           progress=progress, workers=workers)
     except ValueError as exc:
         print(f"pcr-certify: zones: {exc}", file=sys.stderr)
         return 1
@@ -1042,6 +1046,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--ratios", nargs=3, type=float, metavar=("RX", "RY", "RPHI"),
                    help="box zone: half widths per unit of scale (default: the box's half widths)")
     p.add_argument("--max-rounds", type=int, default=12, help="at most this many refinements (default 12)")
+    p.add_argument("--workers", type=int, help="processes sharing each round's boxes (default: all cores)")
     p.add_argument("--out", required=True, help="the zone file (JSON)")
     p.add_argument("--map-out", help="the zone's map (default: the zone file's name with .map.json)")
     p.add_argument("--json", action="store_true", help="print the zone file")

@@ -64,7 +64,7 @@ def certify_robot(robot, box: Box | None = None, eps=None, postures=None, precis
     checker = CheckerSpec(robot, root, settings.postures, type2_only, SPLIT_RATIO) if validate else None
     spec = MapSpec(robot, settings, root, checker)
     if scope == "home":
-        return _home_scope(robot, root, settings, spec)
+        return _home_scope(robot, root, settings, spec, workers, scheduler)
     saved = load_checkpoint(checkpoint, robot, settings, root, ENGINE_VERSION) if resume and checkpoint is not None \
         else None
     done, seconds_before = {}, 0.0
@@ -90,8 +90,9 @@ def certify_robot(robot, box: Box | None = None, eps=None, postures=None, precis
     return m, stats
 
 
-def _home_scope(robot, root: Box, settings: Settings, spec: MapSpec) -> tuple[RegionMap, dict]:
-    """The home aspect grown to eps (one process: the search follows the aspect's edge face by face)."""
+def _home_scope(robot, root: Box, settings: Settings, spec: MapSpec, workers: int = 1,
+                scheduler: str | None = None) -> tuple[RegionMap, dict]:
+    """The home aspect grown to eps, each wave of its boxes shared by ``workers`` processes (or ``scheduler``)."""
     from pcr_certify.certify.homesearch import grow_home_aspect
     from pcr_certify.symbolic.postures import home_postures, leg_roots
 
@@ -100,7 +101,8 @@ def _home_scope(robot, root: Box, settings: Settings, spec: MapSpec) -> tuple[Re
     if chosen is None:
         raise ValueError(f"{robot.design_name}: no home posture (a leg does not close at the home pose)")
     curvatures = [leg_roots(leg, robot.home_pose)[j] for leg, j in zip(robot.legs, chosen)]
-    leaves, boxes = grow_home_aspect(spec.build(), root, settings.eps, robot.home_pose, curvatures)
+    with executor(workers, scheduler) as ex:
+        leaves, boxes = grow_home_aspect(spec.build(), root, settings.eps, robot.home_pose, curvatures, executor=ex)
     stats = {"boxes": boxes, "leaves": len(leaves), "seconds": round(time.monotonic() - start, 3),
              "stopped_early": None, "resumed_subtrees": 0, "subtrees": 1}
     m = make_map(robot, root, settings, leaves, {k: stats[k] for k in ("boxes", "leaves", "seconds", "stopped_early")},

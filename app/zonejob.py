@@ -38,6 +38,7 @@ from pcr_certify.certify.engine import ENGINE_VERSION, MapSpec
 from pcr_certify.certify.homesearch import HomeSearch
 from pcr_certify.certify.interval import double_below
 from pcr_certify.certify.legzone import box_through_legs, disc_through_legs, legs_route
+from pcr_certify.certify.parallel import executor
 from pcr_certify.regions.aspect import home_aspect
 from pcr_certify.regions.mapfile import RegionMap, make_map
 from pcr_certify.regions.verify import CheckerSpec
@@ -160,13 +161,14 @@ def _relevant(kind: str, centre, reach, ratios):
 
 def certify_zone(robot, kind: str = "disc", tol: float = 1e-4, centre=None, postures=None, box: Box | None = None,
                  ratios=None, precision: int = 53, max_rounds: int = 12, progress=None,
-                 through_legs: bool = True) -> ZoneRun:
+                 through_legs: bool = True, workers: int = 1) -> ZoneRun:
     """Bracket the zone of ``kind`` about ``centre`` in the mode ``postures`` to ``tol`` (see the module docstring).
 
     ``box``: where to look (default: the robot's workspace); the zone is also limited by its edge.
     ``progress(round)`` is called after each round.  Stops after ``max_rounds`` with ``reached`` False.
     ``through_legs``: try a disc through the legs' own coordinates after the first round (False: the map
-    search alone, as for the designs and robots that route does not handle).
+    search alone, as for the designs and robots that route does not handle).  ``workers``: processes sharing
+    each round's boxes (the same zone for any number of them).
     """
     if kind not in KINDS:
         raise ValueError(f"--kind {kind}: expected one of {', '.join(KINDS)}")
@@ -179,80 +181,81 @@ def certify_zone(robot, kind: str = "disc", tol: float = 1e-4, centre=None, post
     run = ZoneRun(None, None, moved, tol=tol, ratios=ratios)
     root = _search_box(kind, start, moved.home_pose, None, ratios)
     # one tree for every round: each goes on from the last one's tiles, finer and only where the zone is
-    search = HomeSearch(root, moved.home_pose, moved.home_curvatures)
-    reach = gap = None
-    # the first round's map proves the centre regular in its mode: the certificate the legs' route builds on
-    legs_first = through_legs and kind in ("disc", "box") and legs_route(moved, kind)
-    coarsest = LEGS_FIRST if legs_first else COARSEST
-    # where the legs' route takes over, the first round need only prove the centre regular in its mode; should
-    # the route then find nothing, the round is grown into a map of the aspect like any other (the few leaves
-    # about the centre prove only a tiny zone: a next round resolved to it would cut a hundred times finer)
-    home_only, legs_tried, pending = legs_first, False, None
-    while len(run.rounds) < max_rounds:          # each pass adds a round but for two once-only retries below
-        began, before = pending or (time.monotonic(), search.examined)
-        pending = None
-        eps = _eps(kind, root, gap, ratios, coarsest)
-        settings = run_settings(root, eps, None, precision, scope="home")
-        spec = MapSpec(moved, settings, root, CheckerSpec(moved, root, None, False, SPLIT_RATIO))
-        # a box beyond the zone of size target cannot pull the lower bound under it, and target is within
-        # tol / 2 of the upper bound: cutting it could only sharpen a bracket that is already good enough
-        target = None if reach is None else reach / (1 + TARGET * tol)
-        # the walls within the last upper bound are still proven at the finest boxes: the next bound is there
-        leaves = search.grow(spec.build(), eps, relevant=_relevant(kind, moved.home_pose, target, ratios),
-                             refined=_relevant(kind, moved.home_pose, reach, ratios), home_only=home_only)
-        boxes = search.examined - before
-        aspect = home_aspect(moved, leaves, root)
-        zone = None if aspect is None else zone_about(kind, moved, aspect, leaves, root, precision, ratios)
-        seconds = time.monotonic() - began
-        stats = {"boxes": search.examined, "leaves": len(leaves), "seconds": round(seconds, 3), "stopped_early": None}
-        m = make_map(moved, root, settings, leaves, stats, __version__, ENGINE_VERSION)
-        if zone is None and coarsest != COARSEST and not run.rounds:
-            coarsest, pending = COARSEST, (began, before)     # too coarse to prove the centre: the usual first round
-            continue
-        if zone is None:
-            raise ValueError(f"{robot.design_name}: the mode is not proven regular at the centre "
-                             f"{list(moved.home_pose)} (a singularity there, or too close to tell)")
-        if kind in ("disc", "box") and through_legs and not legs_tried:
-            legs_tried = True
-            # the legs' own coordinates see a disc (a box, for the designs with one leg coordinate) as one
-            # interval each: where they reach the bracket, no pose boxes along the wall are needed
-            # (``certify.legzone``); the first round's map stays the certificate that the centre is regular
-            found = disc_through_legs(moved, moved.home_pose, moved.home_curvatures,
-                                      _edge_reach(kind, start, moved.home_pose, ratios), start, tol, precision) \
-                if kind == "disc" else \
-                box_through_legs(moved, moved.home_pose, moved.home_curvatures, ratios,
-                                 _edge_reach(kind, start, moved.home_pose, ratios), start, tol, precision)
-            if found is not None and found[0].radius > zone.lower:
-                zone = legs_zone(*found, moved.home_pose)
-            elif home_only:
-                home_only, pending = False, (began, before)      # the same round, grown on from its tiles
+    with executor(workers) as ex:
+        search = HomeSearch(root, moved.home_pose, moved.home_curvatures, executor=ex)
+        reach = gap = None
+        # the first round's map proves the centre regular in its mode: the certificate the legs' route builds on
+        legs_first = through_legs and kind in ("disc", "box") and legs_route(moved, kind)
+        coarsest = LEGS_FIRST if legs_first else COARSEST
+        # where the legs' route takes over, the first round need only prove the centre regular in its mode; should
+        # the route then find nothing, the round is grown into a map of the aspect like any other (the few leaves
+        # about the centre prove only a tiny zone: a next round resolved to it would cut a hundred times finer)
+        home_only, legs_tried, pending = legs_first, False, None
+        while len(run.rounds) < max_rounds:          # each pass adds a round but for two once-only retries below
+            began, before = pending or (time.monotonic(), search.examined)
+            pending = None
+            eps = _eps(kind, root, gap, ratios, coarsest)
+            settings = run_settings(root, eps, None, precision, scope="home")
+            spec = MapSpec(moved, settings, root, CheckerSpec(moved, root, None, False, SPLIT_RATIO))
+            # a box beyond the zone of size target cannot pull the lower bound under it, and target is within
+            # tol / 2 of the upper bound: cutting it could only sharpen a bracket that is already good enough
+            target = None if reach is None else reach / (1 + TARGET * tol)
+            # the walls within the last upper bound are still proven at the finest boxes: the next bound is there
+            leaves = search.grow(spec.build(), eps, relevant=_relevant(kind, moved.home_pose, target, ratios),
+                                 refined=_relevant(kind, moved.home_pose, reach, ratios), home_only=home_only)
+            boxes = search.examined - before
+            aspect = home_aspect(moved, leaves, root)
+            zone = None if aspect is None else zone_about(kind, moved, aspect, leaves, root, precision, ratios)
+            seconds = time.monotonic() - began
+            stats = {"boxes": search.examined, "leaves": len(leaves), "seconds": round(seconds, 3), "stopped_early": None}
+            m = make_map(moved, root, settings, leaves, stats, __version__, ENGINE_VERSION)
+            if zone is None and coarsest != COARSEST and not run.rounds:
+                coarsest, pending = COARSEST, (began, before)     # too coarse to prove the centre: the usual first round
                 continue
-        home_only = False
-        run.zone, run.map = zone, m
-        run.rounds.append(ZoneRound(zone.lower, zone.upper, len(leaves), boxes, seconds,
-                                    _search_box(kind, root, moved.home_pose, target, ratios)))
-        if progress is not None:
-            progress(run.rounds[-1])
-        if boxes == 0 and len(run.rounds) > 1:
-            break                         # nothing was left to cut where the zone is: a finer round changes nothing
-        if zone.upper is None:
-            # no singular pose proven in the box: done if the lower bound is the box's edge, else look closer
-            if reach is None and zone.lower >= _edge_reach(kind, start, moved.home_pose, ratios) * (1 - 1e-12):
+            if zone is None:
+                raise ValueError(f"{robot.design_name}: the mode is not proven regular at the centre "
+                                 f"{list(moved.home_pose)} (a singularity there, or too close to tell)")
+            if kind in ("disc", "box") and through_legs and not legs_tried:
+                legs_tried = True
+                # the legs' own coordinates see a disc (a box, for the designs with one leg coordinate) as one
+                # interval each: where they reach the bracket, no pose boxes along the wall are needed
+                # (``certify.legzone``); the first round's map stays the certificate that the centre is regular
+                found = disc_through_legs(moved, moved.home_pose, moved.home_curvatures,
+                                          _edge_reach(kind, start, moved.home_pose, ratios), start, tol, precision) \
+                    if kind == "disc" else \
+                    box_through_legs(moved, moved.home_pose, moved.home_curvatures, ratios,
+                                     _edge_reach(kind, start, moved.home_pose, ratios), start, tol, precision)
+                if found is not None and found[0].radius > zone.lower:
+                    zone = legs_zone(*found, moved.home_pose)
+                elif home_only:
+                    home_only, pending = False, (began, before)      # the same round, grown on from its tiles
+                    continue
+            home_only = False
+            run.zone, run.map = zone, m
+            run.rounds.append(ZoneRound(zone.lower, zone.upper, len(leaves), boxes, seconds,
+                                        _search_box(kind, root, moved.home_pose, target, ratios)))
+            if progress is not None:
+                progress(run.rounds[-1])
+            if boxes == 0 and len(run.rounds) > 1:
+                break                         # nothing was left to cut where the zone is: a finer round changes nothing
+            if zone.upper is None:
+                # no singular pose proven in the box: done if the lower bound is the box's edge, else look closer
+                if reach is None and zone.lower >= _edge_reach(kind, start, moved.home_pose, ratios) * (1 - 1e-12):
+                    run.reached = True
+                    break
+                gap = (zone.lower if gap is None else gap) / 2
+                continue
+            if zone.lower > 0 and zone.upper / zone.lower - 1 <= tol:
                 run.reached = True
                 break
-            gap = (zone.lower if gap is None else gap) / 2
-            continue
-        if zone.lower > 0 and zone.upper / zone.lower - 1 <= tol:
-            run.reached = True
-            break
-        if zone.lower >= _edge_reach(kind, start, moved.home_pose, ratios) * (1 - 1e-12):
-            # free up to the box's edge: the zone is as large as the box allows, and a singular pose beyond
-            # it (the upper bound) cannot make it larger, however sharp
-            run.reached = True
-            break
-        if zone.lower_certificate is not None:
-            break             # the legs' route gives its bracket at once; the map search would start afresh
-        reach, gap = zone.upper, zone.upper - zone.lower
+            if zone.lower >= _edge_reach(kind, start, moved.home_pose, ratios) * (1 - 1e-12):
+                # free up to the box's edge: the zone is as large as the box allows, and a singular pose beyond
+                # it (the upper bound) cannot make it larger, however sharp
+                run.reached = True
+                break
+            if zone.lower_certificate is not None:
+                break             # the legs' route gives its bracket at once; the map search would start afresh
+            reach, gap = zone.upper, zone.upper - zone.lower
     return run
 
 

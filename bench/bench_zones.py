@@ -1,6 +1,6 @@
-"""Benchmark: zones to a tolerance (``pcr-certify zones``) for the nine example robots, one process each.
+"""Benchmark: zones to a tolerance (``pcr-certify zones``) for the nine example robots, one after another.
 
-    python bench/bench_zones.py [--tol T] [--kind disc|box|orientation ...] [DESIGN ...]
+    python bench/bench_zones.py [--tol T] [--kind disc|box|orientation ...] [--workers N] [DESIGN ...]
 
 Per design and kind: wall seconds, rounds, the last round's leaves, the
 bracket (upper / lower - 1) against the tolerance, what the upper bound is
@@ -37,9 +37,10 @@ def main() -> None:
     p.add_argument("--tol", type=float, default=1e-3)
     p.add_argument("--kind", nargs="+", default=["disc", "orientation"], choices=["disc", "box", "orientation"])
     p.add_argument("--max-rounds", type=int, default=12)
+    p.add_argument("--workers", type=int, default=1, help="processes sharing each zone's boxes (default 1)")
     args = p.parse_args()
     print(f"zones to tol {args.tol:g}, kinds {' '.join(args.kind)}; reproduce: python bench/bench_zones.py "
-          f"--tol {args.tol:g} --kind {' '.join(args.kind)} {' '.join(args.designs)}", flush=True)
+          f"--tol {args.tol:g} --kind {' '.join(args.kind)} --workers {args.workers} {' '.join(args.designs)}", flush=True)
     print(f"{'design':<7} {'kind':<12} {'seconds':>8} {'rounds':>6} {'leaves':>7} {'lower':>14} {'upper':>14} "
           f"{'bracket':>9} {'from':>5} {'via':>4} {'check s':>8}", flush=True)
     total = 0.0
@@ -49,7 +50,7 @@ def main() -> None:
             for kind in args.kind:
                 t = time.perf_counter()
                 try:
-                    run = certify_zone(robot, kind, args.tol, max_rounds=args.max_rounds)
+                    run = certify_zone(robot, kind, args.tol, max_rounds=args.max_rounds, workers=args.workers)
                 except ValueError as exc:
                     print(f"3-{word:<5} {kind:<12} {'-':>8} {exc}", flush=True)
                     continue

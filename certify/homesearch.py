@@ -34,16 +34,19 @@ finds the same aspect in it.
 
 from __future__ import annotations
 
-from collections import deque
 from dataclasses import dataclass
 
 from .box import Box, depths_for
 from .data import CellKind, Leaf, Status, open_cells, same_root
-from .paver import Node, Split, tree_order
+from .paver import Node, Split, built, tree_order
 
-__all__ = ["grow_home_aspect", "HomeSearch", "COARSE_FRACTION"]
+__all__ = ["grow_home_aspect", "HomeSearch", "COARSE_FRACTION", "examine_boxes"]
 
 COARSE_FRACTION = 1 / 8     # the first tiling: boxes about this fraction of X0 per axis
+CHUNKS_PER_WORKER = 4       # a wave's boxes go to each worker in this many tasks: busy to the end, few messages
+# fewer boxes a worker than this are examined here: the search towards the home pose cuts one box at a
+# time, and workers would examine its halves with none of the memos this process has of their parent
+SMALL_WAVE = 4
 
 
 @dataclass
@@ -157,7 +160,7 @@ def _mode_cells(leaf: Leaf, postures):
 
 
 def grow_home_aspect(problem, root: Box, eps, home_pose, home_curvatures, coarse=COARSE_FRACTION, relevant=None,
-                     every_mode=False):
+                     every_mode=False, executor=None):
     """The leaves of X0 with the home aspect grown to resolution ``eps`` (see the module docstring).
 
     ``problem``: a ``certify.engine.ModeProblem``; ``home_curvatures``: one curvature per leg, the home
@@ -165,11 +168,19 @@ def grow_home_aspect(problem, root: Box, eps, home_pose, home_curvatures, coarse
     ``relevant(box)``: where the aspect's edge is worth resolving (default everywhere); a tile for which
     it is false is never cut for the aspect's sake (a zone search resolves only what its zone meets).
     ``every_mode``: the coarse tiles decide every mode (see ``HomeSearch``), not only the home mode.
+    ``executor``: examines the boxes of each wave in parallel (``certify.parallel``; the same leaves
+    for any number of workers).
     Returns (leaves in tree order, the number of boxes examined).
     """
-    search = HomeSearch(root, home_pose, home_curvatures, coarse, every_mode)
+    search = HomeSearch(root, home_pose, home_curvatures, coarse, every_mode, executor)
     leaves = search.grow(problem, eps, relevant)
     return leaves, search.examined
+
+
+def examine_boxes(spec, items) -> list:
+    """Worker side: ``leaf_now`` of each (node, finest, wanted) of the problem ``spec`` builds."""
+    problem = built(spec)
+    return [problem.leaf_now(node, finest, wanted) for node, finest, wanted in items]
 
 
 class HomeSearch:
@@ -180,9 +191,16 @@ class HomeSearch:
     the tiles as they are.  A tile that was finest at the last resolution is looked at again from
     what its parent proved before it is cut; every other tile, and the aspect found so far, is kept.
     So the work of a round is only what its finer resolution adds.
+
+    The aspect grows in waves: every member on the aspect's edge looks at its neighbours at once,
+    and the boxes a wave examines (neighbours decided again for the followed mode, the halves of
+    the tiles it cuts) go to ``executor`` together.  An examination depends on its box, what the
+    box inherited and the modes wanted alone, and a wave's results are applied in a fixed order,
+    so the leaves are the same for any number of workers.
     """
 
-    def __init__(self, root: Box, home_pose, home_curvatures, coarse=COARSE_FRACTION, every_mode=False):
+    def __init__(self, root: Box, home_pose, home_curvatures, coarse=COARSE_FRACTION, every_mode=False,
+                 executor=None):
         self.root = root
         self.home_pose = home_pose
         self.holds_home = _HoldsCurvatures(tuple(home_curvatures))
@@ -191,6 +209,7 @@ class HomeSearch:
         # before; the same aspects, at twice the cost where modes are many: 3-FPR's home search at eps
         # 1/16, 47.0 s of CPU against 19.2 s, 3-RPF 26.1 s against 11.9 s)
         self.every_mode = every_mode
+        self.executor = executor
         self.tiles: dict[str, _Tile] = {}
         self.tree = _Tree(root)
         self.examined = 0
@@ -209,38 +228,42 @@ class HomeSearch:
         relevant = relevant or (lambda box: True)
         refined = refined or relevant
         depths = depths_for(self.root, eps)
-        tiles, tree = self.tiles, self.tree
+        tiles, members = self.tiles, self.members
 
         def finest(box: Box) -> bool:
             return all(box.depth(a) >= d for a, d in enumerate(depths))
 
-        def place(node: Node, wanted) -> _Tile:
-            self.examined += 1
+        def place(nodes: list[tuple[Node, object]]) -> list[_Tile]:
+            """Examine the (node, wanted) pairs (in parallel) and keep them as tiles, in their order."""
             # a finest box's last refinements (folds proven, cells cut over its own image) only where it matters
-            leaf, split = problem.leaf_now(node, finest(node.box) and refined(node.box), wanted)
-            tree.add(node.box)
-            return self._keep(node, leaf, split, wanted)
+            items = [(node, finest(node.box) and refined(node.box), wanted) for node, wanted in nodes]
+            out = []
+            for (node, _, wanted), (leaf, split) in zip(items, self._examine(problem, items)):
+                self.examined += 1
+                self.tree.add(node.box)
+                out.append(self._keep(node, leaf, split, wanted))
+            return out
 
-        def cuttable(tile: _Tile) -> bool:
-            return not finest(tile.leaf.box)
-
-        def cut(path: str, wanted) -> list[str]:
-            """Cut a tile; its halves decide only the modes ``wanted`` accepts (the one being followed)."""
-            tile = tiles.pop(path)
-            if tile.split is None:          # finest at an earlier resolution: how to cut it, from its parent's proofs
-                tile = place(Node(tile.leaf.box, tile.inherited), wanted)
-                tiles.pop(path)
-            lo, hi = tile.leaf.box.split(tile.split.axis)
-            for child in (lo, hi):
-                place(Node(child, tile.split.state), wanted)
-            return [lo.path, hi.path]
+        def cut(cuts: dict[str, object]) -> None:
+            """Cut the tiles (path -> wanted); their halves decide only the modes ``wanted`` accepts."""
+            popped = {path: tiles.pop(path) for path in cuts}
+            # finest at an earlier resolution: how to cut it, from its parent's proofs
+            again = [path for path, tile in popped.items() if tile.split is None]
+            place([(Node(popped[path].leaf.box, popped[path].inherited), cuts[path]) for path in again])
+            for path in again:
+                popped[path] = tiles.pop(path)
+            halves = []
+            for path, tile in popped.items():
+                lo, hi = tile.leaf.box.split(tile.split.axis)
+                halves += [(Node(lo, tile.split.state), cuts[path]), (Node(hi, tile.split.state), cuts[path])]
+            place(halves)
 
         if not tiles:
             if home_only:
-                place(problem.root(self.root), self.holds_home)
+                place([(problem.root(self.root), self.holds_home)])
             else:
-                self._coarse_tiling(problem, depths, finest)
-        if not self.members:
+                self._coarse_tiling(problem, depths, finest, place)
+        if not members:
             # the home leaf, cut until the home mode is proven regular in it
             while True:
                 path = next((p for p, t in tiles.items() if t.leaf.box.contains(self.home_pose)), None)
@@ -249,57 +272,84 @@ class HomeSearch:
                 tile = tiles[path]
                 mode = _home_mode(tile.leaf, self.holds_home.curvatures)
                 if mode is not None and mode.status == Status.REGULAR:
-                    self.members[path] = _mode_cells(tile.leaf, mode.postures)
+                    members[path] = _mode_cells(tile.leaf, mode.postures)
                     self.walls.add(path)
                     break
-                if not cuttable(tile):
+                if finest(tile.leaf.box):
                     break
-                cut(path, self.holds_home)
-        if not self.members or home_only:
+                cut({path: self.holds_home})
+        if not members or home_only:
             return tree_order([t.leaf for t in tiles.values()])
 
-        # grow the aspect face by face, from the members whose edge may move at this resolution
-        members = self.members
-        queue = deque(sorted(self.walls))
+        # grow the aspect in waves, from the members whose edge may move at this resolution
+        edge = sorted(self.walls)
         self.walls = set()
-        while queue:
-            path = queue.popleft()
-            if path not in members or path not in tiles:
-                continue
-            cells = members[path]
-            box = tiles[path].leaf.box
-            for other in sorted(tree.neighbours(box, tiles)):
-                if other in members or other not in tiles:
+        while edge:
+            pairs = [(path, other) for path in edge if path in tiles
+                     for other in sorted(self.tree.neighbours(tiles[path].leaf.box, tiles)) if other not in members]
+            # 1. neighbours not yet decided for the mode followed into them: examined for it (the first member's)
+            again: dict[str, _SameRoots] = {}
+            for path, other in pairs:
+                tile = tiles[other]
+                if other not in again and not self._decided(tile, members[path]):
+                    again[other] = _SameRoots(tuple(members[path]))
+            place([(Node(tiles[p].leaf.box, tiles[p].inherited), wanted) for p, wanted in again.items()])
+            # 2. each neighbour joins the aspect, is cut (its halves looked at in the next wave), or is a wall
+            nxt: set[str] = set()
+            cuts: dict[str, _SameRoots] = {}
+            for path, other in pairs:
+                cells = members[path]
+                if other in members:
+                    continue
+                if other in cuts:
+                    nxt.add(path)
                     continue
                 tile = tiles[other]
+                if not self._decided(tile, cells):
+                    nxt.add(path)             # examined for another member's roots: for these in the next wave
+                    continue
                 mode = _follow(cells, tile.leaf)
-                if not self.every_mode and (mode is None or mode.status == Status.UNDECIDED) \
-                        and not _decided_for(tile, mode, cells):
-                    tile = place(Node(tile.leaf.box, tile.inherited), _SameRoots(tuple(cells)))
-                    mode = _follow(cells, tile.leaf)
                 if mode is not None and mode.status == Status.REGULAR:
                     members[other] = _mode_cells(tile.leaf, mode.postures)
-                    queue.append(other)
-                elif cuttable(tile) and _worth_cutting(tile.leaf, mode) and relevant(tile.leaf.box):
-                    cut(other, _SameRoots(tuple(cells)))
-                    queue.appendleft(path)            # look again at this member's new neighbours
-                    break
+                    nxt.add(other)
+                elif not finest(tile.leaf.box) and _worth_cutting(tile.leaf, mode) and relevant(tile.leaf.box):
+                    cuts[other] = _SameRoots(tuple(cells))
+                    nxt.add(path)             # look again at this member's new neighbours
                 else:
                     self.walls.add(path)
+            cut(cuts)
+            edge = sorted(nxt)
         return tree_order([t.leaf for t in tiles.values()])
 
-    def _coarse_tiling(self, problem, depths, finest) -> None:
+    def _decided(self, tile: _Tile, cells) -> bool:
+        """The tile says what it can of the mode continuing ``cells``: nothing is left to decide again."""
+        if self.every_mode:
+            return True
+        mode = _follow(cells, tile.leaf)
+        return (mode is not None and mode.status != Status.UNDECIDED) or _decided_for(tile, mode, cells)
+
+    def _examine(self, problem, items) -> list:
+        """``problem.leaf_now`` of each (node, finest, wanted), on the executor's workers when there are several."""
+        workers = getattr(self.executor, "workers", 1)
+        if workers <= 1 or len(items) < SMALL_WAVE * workers:
+            return [problem.leaf_now(*item) for item in items]
+        size = -(-len(items) // (CHUNKS_PER_WORKER * workers))
+        futures = [self.executor.submit(examine_boxes, problem.spec, items[n:n + size])
+                   for n in range(0, len(items), size)]
+        return [out for fut in futures for out in fut.result()]
+
+    def _coarse_tiling(self, problem, depths, finest, place) -> None:
         """X0 cut breadth first down to the coarse depths, each box deciding the home mode (every mode if
         ``every_mode``)."""
         coarse_depths = tuple(min(c, d) for c, d in
                               zip(depths_for(self.root, tuple(w * self.coarse for w in self.root.widths)), depths))
+        wanted = None if self.every_mode else self.holds_home
         level = [problem.root(self.root)]
         while level:
             nxt = []
-            wanted = None if self.every_mode else self.holds_home
-            for node in level:
+            items = [(node, finest(node.box), wanted) for node in level]
+            for node, (leaf, split) in zip(level, self._examine(problem, items)):
                 self.examined += 1
-                leaf, split = problem.leaf_now(node, finest(node.box), wanted)
                 coarse_done = all(node.box.depth(a) >= d for a, d in enumerate(coarse_depths))
                 self.tree.add(node.box)
                 if not coarse_done and split is not None and not _final(leaf):

@@ -661,6 +661,7 @@ class PoseDetJ:
 
 
 _UNBOUNDED = arb(0, float("inf"))     # proves nothing
+_UNSEEN = object()                    # a memo's miss (None is an answer: the claim holds)
 
 
 def pose_only(robot: Robot) -> bool:
@@ -722,15 +723,16 @@ class Kernel:
     def cell(self, i: int, cell) -> str | None:
         """Why the cell's claim over its leg box fails, or None when it holds (decided once per precision).
 
-        Remembered by the cell object (kept alive with its answer): leaves share their cells.
+        Remembered by the cell's value: leaves share their cells, and a cell sent to another process
+        and back (the home search's waves) is the same claim, checked once.
         """
-        key = (i, id(cell), ctx.prec)
-        got = self._cells.get(key)
-        if got is None or got[0] is not cell:
+        key = (i, cell, ctx.prec)
+        got = self._cells.get(key, _UNSEEN)
+        if got is _UNSEEN:
             if len(self._cells) > 400_000:
                 self._cells.clear()
-            got = self._cells[key] = (cell, self._cell(self.legs[i], cell))
-        return got[1]
+            got = self._cells[key] = self._cell(self.legs[i], cell)
+        return got
 
     def _cell(self, leg: LegEnclosures, cell) -> str | None:
         if cell.over is None or len(cell.over.lo) != leg.dim or len(cell.over.hi) != leg.dim:
@@ -1148,16 +1150,15 @@ class Kernel:
         """Why the proof does not prove det J's sign over its box, or None (decided once per proof).
 
         ``box``: the box at the proof's path, if the caller has it (else it is cut from X0 again).
+        Remembered by the proof's value, as the cells are (``cell``).
         """
-        key = id(proof)
-        cached = self._proofs.get(key)
-        if cached is not None and cached[0] is proof:
-            return cached[1]
-        with precision(proof.precision):
-            why = self._sign_proof(proof, box if box is not None and box.path == proof.path else None)
-        if len(self._proofs) > 500_000:
-            self._proofs.clear()
-        self._proofs[key] = (proof, why)        # the proof is kept alive, so its id stays its own
+        why = self._proofs.get(proof, _UNSEEN)
+        if why is _UNSEEN:
+            with precision(proof.precision):
+                why = self._sign_proof(proof, box if box is not None and box.path == proof.path else None)
+            if len(self._proofs) > 500_000:
+                self._proofs.clear()
+            self._proofs[proof] = why
         return why
 
     def _sign_proof(self, proof: SignProof, box: Box | None) -> str | None:

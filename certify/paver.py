@@ -150,13 +150,18 @@ def _spent(boxes: int, max_boxes: int | None, deadline: float | None) -> str | N
 _BUILT: dict = {}
 
 
-def search_subtree(spec, node: Node, depths, deadline, max_boxes):
-    """Worker side: build the problem once per spec (memos survive between subtrees), search one subtree."""
+def built(spec):
+    """Worker side: the problem of ``spec``, built once per spec (its memos survive between tasks)."""
     problem = _BUILT.get(spec)
     if problem is None:
         _BUILT.clear()
         problem = _BUILT[spec] = spec.build()
-    return search(problem, node, depths, deadline, max_boxes)
+    return problem
+
+
+def search_subtree(spec, node: Node, depths, deadline, max_boxes):
+    """Worker side: search one subtree of the problem ``spec`` builds."""
+    return search(built(spec), node, depths, deadline, max_boxes)
 
 
 def pave(spec, root: Box, eps, *, executor=None, time_limit: float | None = None, max_boxes: int | None = None,

@@ -117,14 +117,14 @@ class Checker:
     def _leg(self, i: int, leaf: Leaf, cells, where: str) -> None:
         """Leg i's cells partition its range and hold over their leg boxes (once per list of cells), and the
         leaf's image lies inside each leg box (per leaf); fold and limit witnesses are poses of the leaf."""
-        key = (i, tuple(map(id, cells)), leaf.precision)
+        key = (i, tuple(cells), leaf.precision)      # by value: the same cells are the same claims
         known = self._states.get(key)
-        if known is None or known[0] != tuple(cells):
+        if known is None:
             if len(self._states) > 100_000:
                 self._states.clear()
             self._partition(i, cells, where)
-            known = self._states[key] = (tuple(cells), {c.over for c in cells if c.kind != CellKind.UNRESOLVED})
-        for W in known[1]:
+            known = self._states[key] = {c.over for c in cells if c.kind != CellKind.UNRESOLVED}
+        for W in known:
             if not self.kernel.image_inside(i, leaf.box, W):
                 j = next(j for j, c in enumerate(cells) if c.over == W and c.kind != CellKind.UNRESOLVED)
                 raise Rejection(self._where(where, j, cells[j]), "the leaf's image in the leg's coordinates is not "

@@ -255,3 +255,49 @@ def test_a_box_cut_for_a_followed_mode_resolves_its_root_over_its_own_image_befo
     assert any(c.kind == CellKind.UNRESOLVED and c.holds(11.0) for c in lazy.legs[1])
     assert _follow(followed, eager) is not None
     CheckerSpec(robot, root).build().check_leaf(eager)
+
+
+class _Copying:
+    """An executor of two 'workers' that runs each task here on a pickled copy of its arguments and returns a
+    pickled copy of its result, as a process pool does: nothing the search shares by identity survives."""
+
+    workers = 2
+
+    def __init__(self):
+        self.tasks = 0
+
+    def submit(self, fn, *args):
+        import pickle
+        from concurrent.futures import Future
+
+        self.tasks += 1
+        fut: Future = Future()
+        fut.set_result(pickle.loads(pickle.dumps(fn(*pickle.loads(pickle.dumps(args))))))
+        return fut
+
+
+@pytest.mark.parametrize("word", ["RFR", "FRP"])
+def test_the_home_search_gives_the_leaves_of_one_process_on_workers(word):
+    """Each wave's boxes examined elsewhere (pickled there and back, or on a pool of two processes) give
+    the leaves and the count of boxes examined that one process gives: an examination depends on its box,
+    what it inherited and the modes wanted alone, and the results are applied in the wave's order.
+    3-RFR (det J of the pose: no mode followed) and 3-FRP (the home mode followed across faces), eps 1/8."""
+    from pcr_certify.certify.homesearch import grow_home_aspect
+    from pcr_certify.certify.parallel import executor
+    from pcr_certify.symbolic.postures import home_postures, leg_roots
+
+    robot = reference_robot(word)
+    root = Box(*zip(*robot.workspace))
+    eps = tuple(w / 8 for w in root.widths)
+    spec = MapSpec(robot, run_settings(root, eps, None, 53, scope="home"), root, None)
+    curvatures = [leg_roots(leg, robot.home_pose)[j] for leg, j in zip(robot.legs, home_postures(robot))]
+
+    def grow(ex):
+        return grow_home_aspect(spec.build(), root, eps, robot.home_pose, curvatures, executor=ex)
+
+    alone = grow(None)
+    copying = _Copying()
+    assert grow(copying) == alone
+    assert copying.tasks > 0                          # the waves were large enough to be sent out
+    with executor(2) as pool:
+        assert grow(pool) == alone
