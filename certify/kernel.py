@@ -1150,15 +1150,18 @@ class Kernel:
         """Why the proof does not prove det J's sign over its box, or None (decided once per proof).
 
         ``box``: the box at the proof's path, if the caller has it (else it is cut from X0 again).
-        Remembered by the proof's value, as the cells are (``cell``).
+        Remembered by the proof object, not its value as the cells are (``cell``): a map has about 27
+        distinct proofs a leaf on 3-FPR, and hashing each by value made its verify 5 % slower.
         """
-        why = self._proofs.get(proof, _UNSEEN)
-        if why is _UNSEEN:
-            with precision(proof.precision):
-                why = self._sign_proof(proof, box if box is not None and box.path == proof.path else None)
-            if len(self._proofs) > 500_000:
-                self._proofs.clear()
-            self._proofs[proof] = why
+        key = id(proof)
+        cached = self._proofs.get(key)
+        if cached is not None and cached[0] is proof:
+            return cached[1]
+        with precision(proof.precision):
+            why = self._sign_proof(proof, box if box is not None and box.path == proof.path else None)
+        if len(self._proofs) > 500_000:
+            self._proofs.clear()
+        self._proofs[key] = (proof, why)        # the proof is kept alive, so its id stays its own
         return why
 
     def _sign_proof(self, proof: SignProof, box: Box | None) -> str | None:
