@@ -50,7 +50,10 @@ from .points import point_proof
 
 __all__ = ["ENGINE_VERSION", "MapSpec", "State", "ModeProblem", "DetSignProblem"]
 
-ENGINE_VERSION = "11"   # 11: a box cut for a followed mode refines that mode's unresolved cells over its own
+ENGINE_VERSION = "12"   # 12: the home search grows its aspect in waves (home-scope maps and zones: the same
+#                          aspects, other modes decided in a few tiles: 3-PRF at eps 1/32, mode-averaged
+#                          undecided 81.14 % of X0 against 81.17 %; whole maps unchanged);
+#                          11: a box cut for a followed mode refines that mode's unresolved cells over its own
 #                          image at any size (home-scope maps and zones: other leaves; whole maps unchanged),
 #                          and an indeterminate (nan) enclosure no longer voids the one it is intersected with
 #                          (det J where a root's slope is unbounded: tighter, a few more proofs);
