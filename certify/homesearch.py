@@ -9,7 +9,8 @@ from home without meeting a singularity.  This search grows it:
    (the postures holding the home curvatures, where they do);
 2. the leaf holding the home pose is cut until the home mode (the postures
    holding the home curvatures) is proven regular in it;
-3. the aspect grows face by face: across a face, each leg's posture
+3. the aspect grows face by face, in waves (every member on its edge at
+   once, so a wave's boxes can be examined in parallel): across a face, each leg's posture
    continues into the neighbour's posture cell holding the same root
    (``certify.data.same_root``); a neighbour where that mode is proven
    regular joins; one where it is not (or where a posture does not provably
@@ -233,16 +234,14 @@ class HomeSearch:
         def finest(box: Box) -> bool:
             return all(box.depth(a) >= d for a, d in enumerate(depths))
 
-        def place(nodes: list[tuple[Node, object]]) -> list[_Tile]:
+        def place(nodes: list[tuple[Node, object]]) -> None:
             """Examine the (node, wanted) pairs (in parallel) and keep them as tiles, in their order."""
             # a finest box's last refinements (folds proven, cells cut over its own image) only where it matters
             items = [(node, finest(node.box) and refined(node.box), wanted) for node, wanted in nodes]
-            out = []
             for (node, _, wanted), (leaf, split) in zip(items, self._examine(problem, items)):
                 self.examined += 1
                 self.tree.add(node.box)
-                out.append(self._keep(node, leaf, split, wanted))
-            return out
+                self._keep(node, leaf, split, wanted)
 
         def cut(cuts: dict[str, object]) -> None:
             """Cut the tiles (path -> wanted); their halves decide only the modes ``wanted`` accepts."""
@@ -262,7 +261,7 @@ class HomeSearch:
             if home_only:
                 place([(problem.root(self.root), self.holds_home)])
             else:
-                self._coarse_tiling(problem, depths, finest, place)
+                self._coarse_tiling(problem, depths, finest)
         if not members:
             # the home leaf, cut until the home mode is proven regular in it
             while True:
@@ -338,7 +337,7 @@ class HomeSearch:
                    for n in range(0, len(items), size)]
         return [out for fut in futures for out in fut.result()]
 
-    def _coarse_tiling(self, problem, depths, finest, place) -> None:
+    def _coarse_tiling(self, problem, depths, finest) -> None:
         """X0 cut breadth first down to the coarse depths, each box deciding the home mode (every mode if
         ``every_mode``)."""
         coarse_depths = tuple(min(c, d) for c, d in
