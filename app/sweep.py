@@ -27,7 +27,8 @@ The ranking asks one question of each candidate, the size of its home
 aspect, so by default (``scope = "home"``) each candidate's map resolves
 only that (``certify.homesearch``: the aspect's edge cut down to eps, the
 other modes of the boxes cut for it left undecided), and the candidates,
-each one process, share the workers.  Its undecided volume is then the
+each one process, share the workers (a single candidate's home search has
+them all).  Its undecided volume is then the
 undecided volume touching the aspect, where a finer eps would let it grow.
 ``scope = "all"`` maps every mode of each candidate in turn, on all the
 workers, and counts every leaf with an undecided mode.
@@ -177,8 +178,8 @@ def run_sweep(candidates: list[Candidate], eps: float, workers: int = 1, zone_ra
               scope: str = "home", zone_tol: float | None = None) -> list[dict]:
     """Certify every candidate over its own workspace; one row per candidate, ranked.
 
-    ``scope="home"``: the candidates share the ``workers`` processes, one each;
-    ``"all"``: one after another, each on all of them.  The rows are the same either way,
+    ``scope="home"``: the candidates share the ``workers`` processes, one each (a single candidate
+    has them all); ``"all"``: one after another, each on all of them.  The rows are the same either way,
     apart from their seconds, in whatever order the candidates finish.  ``zone_tol``: each candidate's three
     zones bracketed to that tolerance about home (``zonejob.certify_zone``) instead of read off its map.
     """
@@ -189,7 +190,7 @@ def run_sweep(candidates: list[Candidate], eps: float, workers: int = 1, zone_ra
         if progress is not None:
             progress(len(rows), len(candidates), row)
 
-    if scope == "home":
+    if scope == "home" and len(candidates) > 1:
         with executor(min(workers, len(candidates))) as ex:
             futures = [ex.submit(candidate_row, c, eps, zone_ratios, scope, 1, zone_tol) for c in candidates]
             for fut in as_completed(ex, futures):
@@ -217,7 +218,7 @@ def candidate_row(c: Candidate, eps: float, zone_ratios, scope: str, workers: in
     else:
         # the same three zones, each bracketed to the tolerance by its own search instead of read off the map
         # (its file is not kept: ``pcr-certify zones`` writes one a checker re-proves)
-        z = {kind: certify_zone(c.robot, kind, zone_tol, box=root, ratios=zone_ratios).zone
+        z = {kind: certify_zone(c.robot, kind, zone_tol, box=root, ratios=zone_ratios, workers=workers).zone
              for kind in ("disc", "box", "orientation")}
     if scope == "home":
         # the other modes of the boxes cut for the aspect were left undecided on purpose: what

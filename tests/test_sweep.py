@@ -54,6 +54,33 @@ def test_the_rows_are_the_same_on_one_worker_and_on_two(tmp_path, scope):
         assert all(r["undecided_fraction"] == r["aspect_undecided_touching"] for r in one)
 
 
+def test_a_single_candidate_gets_every_worker_and_the_same_row(tmp_path, monkeypatch):
+    """One candidate of the home scope runs its home search on all the workers (not one of them, the
+    others idle): the row is the one a single worker gives."""
+    import pcr_certify.sweep as sweep
+
+    robot = tmp_path / "small.toml"
+    text = (EXAMPLES / "3-RFR.toml").read_text()
+    for old, new in SMALL_BOX:
+        text = text.replace(old, new)
+    robot.write_text(text)
+    path = tmp_path / "sweep.toml"
+    path.write_text(f'[sweep]\nrobots = ["{robot}"]\neps = 0.25\n')
+    candidates, opts = load_sweep(path)
+    asked = []
+    certify = sweep.certify_robot
+
+    def spy(*args, **kwargs):
+        asked.append(kwargs["workers"])
+        return certify(*args, **kwargs)
+
+    monkeypatch.setattr(sweep, "certify_robot", spy)
+    one = run_sweep(candidates, opts["eps"], 1)
+    two = run_sweep(candidates, opts["eps"], 2)
+    assert asked == [1, 2]
+    assert _without_seconds(one) == _without_seconds(two)
+
+
 def test_zones_to_a_tolerance_sharpen_the_grid_s_brackets(tmp_path):
     """With ``zone_tol`` each zone is bracketed to it, and both brackets hold the true size (both proven): each
     lower bound lies under the other's upper bound, and the tolerance's bracket is the narrower.
