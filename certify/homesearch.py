@@ -290,7 +290,7 @@ class HomeSearch:
             again: dict[str, _SameRoots] = {}
             for path, other in pairs:
                 tile = tiles[other]
-                if other not in again and not self._decided(tile, members[path]):
+                if other not in again and not self._decided(tile, _follow(members[path], tile.leaf), members[path]):
                     again[other] = _SameRoots(tuple(members[path]))
             place([(Node(tiles[p].leaf.box, tiles[p].inherited), wanted) for p, wanted in again.items()])
             # 2. each neighbour joins the aspect, is cut (its halves looked at in the next wave), or is a wall
@@ -304,10 +304,10 @@ class HomeSearch:
                     nxt.add(path)
                     continue
                 tile = tiles[other]
-                if not self._decided(tile, cells):
+                mode = _follow(cells, tile.leaf)
+                if not self._decided(tile, mode, cells):
                     nxt.add(path)             # examined for another member's roots: for these in the next wave
                     continue
-                mode = _follow(cells, tile.leaf)
                 if mode is not None and mode.status == Status.REGULAR:
                     members[other] = _mode_cells(tile.leaf, mode.postures)
                     nxt.add(other)
@@ -320,12 +320,11 @@ class HomeSearch:
             edge = sorted(nxt)
         return tree_order([t.leaf for t in tiles.values()])
 
-    def _decided(self, tile: _Tile, cells) -> bool:
-        """The tile says what it can of the mode continuing ``cells``: nothing is left to decide again."""
-        if self.every_mode:
-            return True
-        mode = _follow(cells, tile.leaf)
-        return (mode is not None and mode.status != Status.UNDECIDED) or _decided_for(tile, mode, cells)
+    def _decided(self, tile: _Tile, mode, cells) -> bool:
+        """The tile says what it can of ``mode``, the one continuing ``cells`` (``_follow``): nothing is left to
+        decide again."""
+        return self.every_mode or (mode is not None and mode.status != Status.UNDECIDED) or \
+            _decided_for(tile, mode, cells)
 
     def _examine(self, problem, items) -> list:
         """``problem.leaf_now`` of each (node, finest, wanted), on the executor's workers when there are several."""

@@ -284,16 +284,15 @@ def test_the_home_search_gives_the_leaves_of_one_process_on_workers(word):
     3-RFR (det J of the pose: no mode followed) and 3-FRP (the home mode followed across faces), eps 1/8."""
     from pcr_certify.certify.homesearch import grow_home_aspect
     from pcr_certify.certify.parallel import executor
-    from pcr_certify.symbolic.postures import home_postures, leg_roots
+    from pcr_certify.zonejob import zone_robot
 
-    robot = reference_robot(word)
+    robot = zone_robot(reference_robot(word))            # with its home curvatures
     root = Box(*zip(*robot.workspace))
     eps = tuple(w / 8 for w in root.widths)
     spec = MapSpec(robot, run_settings(root, eps, None, 53, scope="home"), root, None)
-    curvatures = [leg_roots(leg, robot.home_pose)[j] for leg, j in zip(robot.legs, home_postures(robot))]
 
     def grow(ex):
-        return grow_home_aspect(spec.build(), root, eps, robot.home_pose, curvatures, executor=ex)
+        return grow_home_aspect(spec.build(), root, eps, robot.home_pose, robot.home_curvatures, executor=ex)
 
     alone = grow(None)
     copying = _Copying()

@@ -11,11 +11,18 @@ SMALL_BOX = (("x = [-0.03, 0.03]", "x = [-0.01, 0.01]"), ("y = [-0.03, 0.03]", "
              ("phi = [-0.3, 0.3]", "phi = [-0.1, 0.1]"))
 
 
-def small_sweep(tmp_path, sweep_lines: str) -> object:
+def small_robot(tmp_path) -> object:
+    """The 3-RFR example over a small workspace, as ``small.toml``."""
     text = (EXAMPLES / "3-RFR.toml").read_text()
     for old, new in SMALL_BOX:
         text = text.replace(old, new)
-    (tmp_path / "small.toml").write_text(text)
+    path = tmp_path / "small.toml"
+    path.write_text(text)
+    return path
+
+
+def small_sweep(tmp_path, sweep_lines: str) -> object:
+    small_robot(tmp_path)
     path = tmp_path / "sweep.toml"
     path.write_text(f'[sweep]\nbase = "small.toml"\n{sweep_lines}\n[parameters]\nlink_length = [0.17, 0.18, 0.19]\n')
     return path
@@ -59,13 +66,8 @@ def test_a_single_candidate_gets_every_worker_and_the_same_row(tmp_path, monkeyp
     others idle): the row is the one a single worker gives."""
     import pcr_certify.sweep as sweep
 
-    robot = tmp_path / "small.toml"
-    text = (EXAMPLES / "3-RFR.toml").read_text()
-    for old, new in SMALL_BOX:
-        text = text.replace(old, new)
-    robot.write_text(text)
     path = tmp_path / "sweep.toml"
-    path.write_text(f'[sweep]\nrobots = ["{robot}"]\neps = 0.25\n')
+    path.write_text(f'[sweep]\nrobots = ["{small_robot(tmp_path)}"]\neps = 0.25\n')
     candidates, opts = load_sweep(path)
     asked = []
     certify = sweep.certify_robot
