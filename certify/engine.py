@@ -50,7 +50,9 @@ from .points import point_proof
 
 __all__ = ["ENGINE_VERSION", "MapSpec", "State", "ModeProblem", "DetSignProblem"]
 
-ENGINE_VERSION = "12"   # 12: the home search grows its aspect in waves (home-scope maps and zones: the same
+ENGINE_VERSION = "13"   # 13: det J of the pose-only designs (3-RFR, 3-RFP, 3-PFR) is also enclosed from its
+#                          exact expansion in (x, y) (``PoseDetJ._quadratic``): tighter, fewer leaves;
+#                          12: the home search grows its aspect in waves (home-scope maps and zones: the same
 #                          aspects, other modes decided in a few tiles: 3-PRF at eps 1/32, mode-averaged
 #                          undecided 81.14 % of X0 against 81.17 %; whole maps unchanged);
 #                          11: a box cut for a followed mode refines that mode's unresolved cells over its own

@@ -604,6 +604,8 @@ class PoseDetJ:
         self.jacobian = fns.row_jacobian
         self.row = fns.row
         self.mean_value = fns.det_mean_value
+        self.xy_coefficients = fns.det_xy_coefficients
+        self._coefficients: dict = {}
         self.balls = [tuple(ball(lo, hi) for lo, hi in leg.parameter_ranges()) for leg in robot.legs]
         self.flat_balls = tuple(b for ps in self.balls for b in ps)
 
@@ -617,17 +619,26 @@ class PoseDetJ:
     def over(self, box, expanded: bool = False) -> arb:
         """A ball holding det J over the whole box.
 
-        The mean value form D(c) + sum_z D_z(X) (X_z - c_z), D_z by Jacobi's
-        formula over the box, met with the natural extension; where D is
-        proven monotone along some coordinates its extremes lie on two
-        opposite faces (or edges, corners), and those are enclosed instead.
-        ``expanded``: also try Jacobi's formula expanded about the box centre
-        for the monotonicity (tighter, and dearer).
+        det J's exact expansion in (x, y) about the box's centre, its
+        coefficients enclosed over the box's phi range (``_quadratic``); where
+        that is not signed, met with the mean value form D(c) + sum_z D_z(X)
+        (X_z - c_z), D_z by Jacobi's formula over the box, and the natural
+        extension.  Where D is proven monotone along some coordinates (by
+        either form's partials) its extremes lie on two opposite faces (or
+        edges, corners), and those are enclosed instead.  ``expanded``: also
+        try Jacobi's formula expanded about the box centre for the
+        monotonicity (tighter, and dearer).
         """
-        D, grad = self._mean_value(box.lo, box.hi)
+        D, grad = self._quadratic(box.lo, box.hi)
         if sign(D):
             return D
         signs = [sign(g) for g in grad]
+        if not all(signs):
+            mv, mv_grad = self._mean_value(box.lo, box.hi)
+            D = tighter(D, mv)
+            if sign(D):
+                return D
+            signs = [s or sign(g) for s, g in zip(signs, mv_grad)]
         if not any(signs) and expanded:   # Jacobi's formula expanded about the centre is tighter
             signs = [sign(g) for g in self._expanded_gradient(box)]
         if not any(signs):
@@ -636,7 +647,46 @@ class PoseDetJ:
                tuple(box.lo[a] if signs[a] > 0 else box.hi[a] for a in range(3)))
         high = (tuple(box.hi[a] if signs[a] > 0 else box.lo[a] for a in range(3)),
                 tuple(box.lo[a] if signs[a] < 0 else box.hi[a] for a in range(3)))
-        return self._mean_value(*low)[0].union(self._mean_value(*high)[0])
+        return tighter(D, self._face(*low).union(self._face(*high)))
+
+    def _face(self, lo, hi) -> arb:
+        """det J over a face (edge, corner) of a box: both forms."""
+        return tighter(self._quadratic(lo, hi)[0], self._mean_value(lo, hi)[0])
+
+    def _quadratic(self, lo, hi) -> tuple[arb, list[arb]]:
+        """det J over the box [lo, hi] and its partials, from its exact expansion in (x, y) about the centre's
+        (x, y): the polynomial's coefficients (``det_xy_coefficients``) over the box's phi range by their
+        natural extension met with the mean value form in phi; nothing else is enclosed.
+
+        On 3-RFR's face phi = -0.1745 of its box zone about home, det J is 5.96e-9 to 6.12e-9; the mean value
+        form encloses it in [+/- 4.8e-5] (the rows' products cancel to 1e-4 of their size), this form in
+        [5.9555e-9, 6.1212e-9], its true range (det J at a corner and at the centre).
+        """
+        X, c, d = box_balls(lo, hi)
+        xc, yc = arb(c[0]), arb(c[1])
+        over_phi = self._xy_coefficients(lo[2], hi[2])
+        taylor, slopes = _about(over_phi[:6], xc, yc), _about(over_phi[6:], xc, yc)
+        if lo[2] < hi[2]:
+            at_c = _about(self._xy_coefficients(c[2], c[2])[:6], xc, yc)
+            taylor = [tighter(t, a + s * d[2]) for t, a, s in zip(taylor, at_c, slopes)]
+        dx, dy = d[0], d[1]
+        D, Dx, Dy, C20, C11, C02 = taylor
+        value = D + Dx * dx + Dy * dy + C20 * ARB.sqr(dx) + C11 * dx * dy + C02 * ARB.sqr(dy)
+        P, Px, Py, P20, P11, P02 = slopes
+        grad = [Dx + 2 * C20 * dx + C11 * dy, Dy + C11 * dx + 2 * C02 * dy,
+                P + Px * dx + Py * dy + P20 * ARB.sqr(dx) + P11 * dx * dy + P02 * ARB.sqr(dy)]
+        return value, grad
+
+    def _xy_coefficients(self, phi_lo: float, phi_hi: float) -> tuple[arb, ...]:
+        """The polynomial's coefficients and their phi derivatives over [phi_lo, phi_hi] (remembered: they do not
+        depend on x and y, so the boxes of one phi range share them)."""
+        key = (phi_lo, phi_hi, ctx.prec)
+        got = self._coefficients.get(key)
+        if got is None:
+            if len(self._coefficients) > 100_000:
+                self._coefficients.clear()
+            got = self._coefficients[key] = _balls(self.xy_coefficients(ARB, ball(phi_lo, phi_hi), *self.flat_balls))
+        return got
 
     def _mean_value(self, lo, hi):
         X = tuple(ball(a, b) for a, b in zip(lo, hi))
@@ -658,6 +708,14 @@ class PoseDetJ:
             zero = (arb(0), arb(0), arb(0))
             branches.append(_branch(tuple(jac[:3]), fixed, fixed, zero, arb(0), rc, deltas))
         return gradient_over(branches, deltas)
+
+
+def _about(C, xc: arb, yc: arb) -> list[arb]:
+    """The coefficients of C00 + C10 x + C01 y + C20 x^2 + C11 x y + C02 y^2 in the offsets (x - xc, y - yc):
+    (value, d/dx and d/dy at the centre, then C20, C11, C02 as they are)."""
+    C00, C10, C01, C20, C11, C02 = C
+    return [C00 + C10 * xc + C01 * yc + C20 * ARB.sqr(xc) + C11 * xc * yc + C02 * ARB.sqr(yc),
+            C10 + 2 * C20 * xc + C11 * yc, C01 + C11 * xc + 2 * C02 * yc, C20, C11, C02]
 
 
 _UNBOUNDED = arb(0, float("inf"))     # proves nothing

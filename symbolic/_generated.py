@@ -34,6 +34,7 @@ class LegFunctions(NamedTuple):
     leg_closure_hessian: Callable
     stroke_gradient: Callable | None  # the prismatic designs
     det_mean_value: Callable | None   # the designs whose rows ignore k
+    det_xy_coefficients: Callable | None  # the same designs: det J's coefficients as a polynomial in (x, y)
 
 
 def det3(m, a11, a12, a13, a21, a22, a23, a31, a32, a33):
@@ -327,6 +328,361 @@ def RFR_det_mean_value(m, x, y, phi, xc, yc, phic, dx, dy, dphi, ax1, ay1, bx1, 
     natural = det3(m, a0, a1, a2, a3, a4, a5, a6, a7, a8)
     centre = det3(m, c0, c1, c2, c3, c4, c5, c6, c7, c8)
     return natural, centre + gx * dx + gy * dy + gp * dphi, gx, gy, gp
+
+
+def RFR_det_xy_coefficients(m, phi, ax1, ay1, bx1, by1, l1, ax2, ay2, bx2, by2, l2, ax3, ay3, bx3, by3, l3):
+    """(C00, C10, C01, C20, C11, C02 of det J = sum C_ab x^a y^b at phi, then each one's d/dphi)."""
+    t0 = m.sin(phi)
+    t1 = ay3*t0
+    t2 = bx1*t1
+    t3 = ax1*t2
+    t4 = m.cos(phi)
+    t5 = ay3*t4
+    t6 = by1*t5
+    t7 = ax1*t6
+    t8 = ay2*t0
+    t9 = bx3*t8
+    t10 = ax1*t9
+    t11 = ay2*t4
+    t12 = by3*t11
+    t13 = ax1*t12
+    t14 = ay3*bx2
+    t15 = t11*t14
+    t16 = by3*t8
+    t17 = ay3*t16
+    t18 = ay1*t0
+    t19 = bx2*t18
+    t20 = ax2*t19
+    t21 = ay1*t4
+    t22 = by2*t21
+    t23 = ax2*t22
+    t24 = bx3*t21
+    t25 = ay3*t24
+    t26 = by1*t18
+    t27 = ay3*t26
+    t28 = bx1*t21
+    t29 = ay2*t28
+    t30 = by2*t18
+    t31 = ay2*t30
+    t32 = bx2*t1
+    t33 = ax1*t32
+    t34 = by2*t5
+    t35 = ax1*t34
+    t36 = bx1*t8
+    t37 = ax1*t36
+    t38 = by1*t11
+    t39 = ax1*t38
+    t40 = bx3*t11
+    t41 = ay3*t40
+    t42 = ay3*by2
+    t43 = t42*t8
+    t44 = bx3*t18
+    t45 = ax2*t44
+    t46 = by3*t21
+    t47 = ax2*t46
+    t48 = ay3*t28
+    t49 = by3*t18
+    t50 = ay3*t49
+    t51 = bx2*t21
+    t52 = ay2*t51
+    t53 = ay2*t26
+    t54 = ax2*bx2
+    t55 = m.sqr(t0)
+    t56 = ax1*bx3
+    t57 = t55*t56
+    t58 = ax1*by3
+    t59 = m.sqr(t4)
+    t60 = by2*t59
+    t61 = t58*t60
+    t62 = bx1*t55
+    t63 = bx2*t62
+    t64 = ax1*t63
+    t65 = by1*t59
+    t66 = by2*t65
+    t67 = ax1*t66
+    t68 = t56*t65
+    t69 = ay2*by2
+    t70 = t42*t62
+    t71 = ay3*t60
+    t72 = bx2*t58
+    t73 = (t0 * t0 * t0)
+    t74 = bx1*t73
+    t75 = (t4 * t4 * t4)
+    t76 = by1*t75
+    t77 = ax3*t62
+    t78 = bx3*t77
+    t79 = ax3*by3
+    t80 = t65*t79
+    t81 = by3*t59
+    t82 = ay1*bx1
+    t83 = t81*t82
+    t84 = ay1*by3
+    t85 = t55*t84
+    t86 = bx1*t71
+    t87 = ax2*by3
+    t88 = t62*t87
+    t89 = bx3*t73
+    t90 = by1*t89
+    t91 = ax2*bx3
+    t92 = by2*t76
+    t93 = ax3*bx2
+    t94 = ay1*by1
+    t95 = t55*t94
+    t96 = t81*t93
+    t97 = t65*t93
+    t98 = bx3*t55
+    t99 = ay2*t98
+    t100 = by1*t99
+    t101 = ax3*bx1
+    t102 = by2*t89
+    t103 = by2*t75
+    t104 = bx1*t103
+    t105 = bx2*t59
+    t106 = ay2*bx3
+    t107 = t105*t106
+    t108 = t14*t59
+    t109 = bx3*t103
+    t110 = bx2*by3
+    t111 = t110*t73
+    t112 = ay2*bx1
+    t113 = bx3*t59
+    t114 = t112*t113
+    t115 = ay3*by3
+    t116 = by1*t55
+    t117 = t115*t116
+    t118 = t110*t75
+    t119 = by3*t74
+    t120 = bx3*t76
+    t121 = ax1*t0
+    t122 = bx2*t121
+    t123 = ax2*t4
+    t124 = by3*t123
+    t125 = bx3*t121
+    t126 = by2*t123
+    t127 = ax3*t4
+    t128 = by2*t127
+    t129 = bx1*t121
+    t130 = by1*t127
+    t131 = ax1*t4
+    t132 = by3*t131
+    t133 = by2*t8
+    t134 = bx3*t131
+    t135 = by1*t1
+    t136 = by2*t131
+    t137 = ax2*t0
+    t138 = bx1*t137
+    t139 = by3*t127
+    t140 = bx3*t137
+    t141 = bx1*t123
+    t142 = bx2*t123
+    t143 = by1*t123
+    t144 = t1*t143
+    t145 = bx3*t127
+    t146 = bx2*t127
+    t147 = bx1*t18
+    t148 = by3*t19
+    t149 = bx2*t6
+    t150 = t56*t62
+    t151 = t58*t65
+    t152 = ax3*t60
+    t153 = ay2*t62
+    t154 = t14*t65
+    t155 = t14*t55
+    t156 = by2*t56
+    t157 = ax2*t63
+    t158 = ax2*t66
+    t159 = ay1*t98
+    t160 = by1*t159
+    t161 = ay1*t60
+    t162 = bx3*t161
+    t163 = by1*t155
+    t164 = bx3*t65
+    t165 = ay3*t164
+    t166 = bx1*t161
+    t167 = by2*t159
+    t168 = by2*t153
+    t169 = t112*t59
+    t170 = by3*t93
+    t171 = by3*t55
+    t172 = t171*t94
+    t173 = t113*t14
+    t174 = t116*t42
+    t175 = by3*t73
+    t176 = bx2*t106
+    t177 = bx1*t75
+    t178 = bx3*t42
+    t179 = bx2*t131
+    t180 = by1*t8
+    t181 = by2*t1
+    t182 = bx2*t130
+    t183 = bx3*t123
+    t184 = bx1*t127
+    t185 = bx1*t81
+    t186 = bx2*t55
+    t187 = by1*t186
+    t188 = bx2*t65
+    t189 = t143*t98
+    t190 = ax3*t0
+    t191 = bx1*t190
+    t192 = bx3*t60
+    t193 = t128*t62
+    t194 = bx3*t62
+    t195 = by3*t60
+    t196 = bx1*t60
+    t197 = by1*t98
+    t198 = bx2*t81
+    t199 = by2*t62
+    t200 = bx2*t190
+    t201 = by3*t186
+    t202 = t38*t98
+    t203 = by3*t65
+    t204 = ax2*t2
+    t205 = ax2*t6
+    t206 = ax3*t19
+    t207 = ax3*t22
+    t208 = t93*t98
+    t209 = t60*t79
+    t210 = by3*t153
+    t211 = t112*t81
+    t212 = ay2*t198
+    t213 = by3*t155
+    t214 = by3*t121
+    t215 = bx1*t4
+    t216 = by1*t4
+    t217 = by2*t4
+    t218 = by1*t137
+    t219 = bx2*t4
+    t220 = by3*t4
+    t221 = by2*t190
+    t222 = bx3*t4
+    t223 = t54*t98
+    t224 = t60*t87
+    t225 = t186*t94
+    t226 = t186*t84
+    t227 = ay1*t198
+    t228 = ay2*t188
+    t229 = ay2*t164
+    t230 = by2*t99
+    t231 = t115*t62
+    t232 = bx3*t71
+    t233 = by2*t121
+    t234 = t215*t233
+    t235 = t122*t216
+    t236 = by3*t137
+    t237 = t219*t236
+    t238 = t140*t217
+    t239 = t191*t220
+    t240 = by1*t190
+    t241 = t222*t240
+    t242 = t215*t44
+    t243 = t216*t30
+    t244 = t219*t36
+    t245 = t16*t217
+    t246 = t222*t32
+    t247 = t135*t220
+    t248 = ax2*bx1
+    t249 = by1*t131
+    t250 = t56*t60
+    t251 = by2*t55
+    t252 = t251*t56
+    t253 = ax3*by2
+    t254 = t116*t93
+    t255 = t125*t215
+    t256 = t216*t233
+    t257 = t138*t219
+    t258 = t217*t236
+    t259 = t200*t222
+    t260 = t220*t240
+    t261 = t215*t49
+    t262 = t216*t44
+    t263 = t217*t36
+    t264 = t180*t219
+    t265 = t220*t32
+    t266 = t181*t222
+    t267 = ax1*t16
+    t268 = bx2*t5
+    t269 = ax1*t268
+    t270 = ax1*by2
+    t271 = ax2*t24
+    t272 = ax2*t135
+    t273 = ax3*t30
+    t274 = bx1*t11
+    t275 = ax3*t274
+    t276 = bx1*t59
+    t277 = ay3*bx3
+    t278 = ax1*t40
+    t279 = ax1*t181
+    t280 = t58*t62
+    t281 = ax2*t49
+    t282 = bx1*t5
+    t283 = ax2*t282
+    t284 = ax3*t51
+    t285 = ax3*t180
+    t286 = t276*t79
+    t287 = -ax1*t188 + ax3*t197 - t105*t112 + t105*t82 + t107 - t113*t82 - t116*t54 - t116*t69 + t117 - t171*t42 + t171*t54 + t171*t69 - t172 - t173 + t248*t60 + t251*t94 - t253*t98 + t267 + t269 + t270*t62 + t271 + t272 + t273 + t275 + t276*t277 - t278 - t279 - t280 - t281 - t283 - t284 - t285 - t286 - t60*t91 + t68 + t96
+    t288 = -t135 - t16 + t180 + t181 - t24 - t268 - t274 + t282 - t30 + t40 + t49 + t51
+    t289 = -ax1*bx3*t0 - ax1*by3*t4 - ax2*bx1*t0 - ax2*by1*t4 - ax3*bx2*t0 - ax3*by2*t4 + t122 + t124 + t130 + t136 + t140 + t191
+    t290 = -t134 - t141 - t146 + t179 + t183 + t184 + t214 + t218 + t221 - t233 - t236 - t240
+    t291 = t18*t248
+    t292 = by1*t21
+    t293 = ay3*t292
+    t294 = t14*t8
+    t295 = t11*t42
+    t296 = t112*t18
+    t297 = ay2*t292
+    t298 = t54*t58
+    t299 = t116*t56
+    t300 = t101*t60
+    t301 = t55*t58
+    t302 = ay2*t56
+    t303 = t116*t58
+    t304 = by1*t73
+    t305 = t59*t82
+    t306 = t14*t276
+    t307 = ay3*t91
+    t308 = t65*t87
+    t309 = by2*t74
+    t310 = ay1*t63
+    t311 = t113*t93
+    t312 = ay1*t66
+    t313 = t251*t79
+    t314 = by3*t177
+    t315 = t276*t58
+    t316 = t62*t79
+    t317 = ay1*t62
+    t318 = ay2*t63
+    t319 = ay2*t66
+    t320 = 2*t125
+    t321 = 2*t143
+    t322 = 2*t124
+    t323 = by1*t121
+    t324 = 2*t128
+    t325 = 2*t132
+    t326 = 2*t9
+    t327 = 2*t136
+    t328 = 2*t138
+    t329 = 2*t130
+    t330 = 2*t126
+    t331 = 2*t19
+    t332 = 2*t36
+    t333 = 2*t12
+    t334 = 2*t6
+    t335 = ax2*by2
+    t336 = ay2*by3
+    return (
+        ax1*t15 - ax1*t154 + ax1*t17 - ax1*t41 - ax1*t43 + ax1*t70 - ax2*t150 - ax2*t151 - ax2*t160 - ax2*t162 - ax2*t163 - ax2*t165 + ax2*t25 + ax2*t27 + ax2*t3 - ax2*t33 - ax2*t35 - ax2*t48 - ax2*t50 + ax2*t61 + ax2*t7 + ax2*t78 + ax2*t80 + ax2*t83 + ax2*t86 + ax3*t10 + ax3*t100 + ax3*t13 - ax3*t157 - ax3*t158 - ax3*t166 - ax3*t167 - ax3*t168 + ax3*t20 + ax3*t23 + ax3*t29 + ax3*t31 - ax3*t37 - ax3*t39 - ax3*t45 - ax3*t47 - ax3*t52 - ax3*t53 + ax3*t64 + ax3*t67 + ay1*t107 - ay1*t114 - ay1*t173 + ay1*t96 - ay2*t105*t58 + ay2*t117 - ay2*t172 - ay2*t174 + ay2*t68 + ay2*t97 + ay3*t114 + ay3*t88 + bx1*t131*t9 - bx2*t202 - by1*t14*t175 - by2*t11*t44 - by2*t112*t175 + by2*t189 + by3*t144 + by3*t193 - by3*t36*t5 + t101*t102 - t102*t94 + t104*t79 - t104*t87 - t108*t112 + t108*t82 + t109*t82 + t111*t94 + t112*t118 - t118*t82 + t119*t42 - t119*t54 + t12*t147 - t12*t19 + t12*t63 + t120*t14 + t122*t124 + t122*t130 - t122*t139 + t122*t185 - t124*t129 - t124*t199 + t124*t30 + t125*t126 - t125*t128 - t125*t143 - t125*t196 + t128*t129 - t128*t138 - t128*t180 + t128*t26 - t128*t49 + t130*t140 + t130*t16 - t130*t201 + t132*t133 - t132*t180 - t132*t181 + t132*t187 + t134*t32 + t135*t136 - t136*t197 - t137*t182 + t138*t139 - t138*t198 + t140*t188 + t141*t44 + t142*t2 - t143*t181 - t143*t49 + t145*t19 + t146*t36 - t147*t34 + t148*t5 + t148*t65 + t149*t8 + t149*t98 - t152*t58 - t153*t58 - t155*t58 - t156*t74 - t164*t200 - t169*t79 - t170*t76 - t176*t76 - t177*t178 - t179*t2 - t179*t9 - t183*t19 - t183*t2 - t184*t19 - t184*t9 - t19*t6 + t191*t192 + t194*t22 - t194*t34 + t195*t2 - t195*t36 - t203*t32 + t34*t36 + t34*t44 + t38*t44 - t42*t85 + t42*t95 - t44*t66 - t46*t63 + t54*t57 + t54*t85 + t54*t90 + t56*t71 - t56*t92 + t57*t69 - t57*t93 - t6*t9 + t66*t9 + t69*t85 + t69*t90 + t72*t74 + t72*t76 - t90*t93 + t91*t92 + t93*t95,
+        ax2*t32 + ax2*t34 - ax3*t12 + ax3*t36 + ax3*t38 + ax3*t44 + ax3*t46 - ax3*t9 - t10 - t100 + t125*t216 - t13 + t138*t217 - t15 + t150 + t151 + t154 + t157 + t158 + t160 + t162 + t163 + t165 + t166 + t167 + t168 - t17 + t180*t217 + t181*t220 + t19*t215 + t2*t222 - t20 + t200*t220 - t204 - t205 - t206 - t207 + t208 + t209 + t210 + t211 + t212 + t213 + t214*t215 + t216*t49 + t218*t219 + t219*t9 + t221*t222 - t223 - t224 - t225 - t226 - t227 - t228 - t229 - t23 - t230 - t231 - t232 - t234 - t235 - t237 - t238 - t239 - t241 - t242 - t243 - t244 - t245 - t246 - t247 - t25 - t27 - t29 - t3 - t31 + t33 + t35 + t37 + t39 + t41 + t43 + t45 + t47 + t48 + t50 + t52 + t53 - t64 - t67 - t7 - t70 - t78 - t80 - t83 - t86,
+        ax1*ax2*bx2*t0 + ax1*ax2*by2*t4 + ax1*ax3*bx1*t0 + ax1*ax3*by1*t4 + ax1*ay2*by2*t0 + ax1*ay3*bx3*t4 + ax1*bx1*bx2*t0*t4 + ax1*bx2*by3*t55 + ax1*bx2*by3*t59 - ax1*bx2*t11 + ax1*by1*by3*t0*t4 + ax2*ax3*bx3*t0 + ax2*ax3*by3*t4 + ax2*ay1*bx1*t4 + ax2*ay3*by3*t0 + ax2*bx2*bx3*t0*t4 + ax2*bx3*by1*t55 + ax2*bx3*by1*t59 + ax2*by1*by2*t0*t4 - ax2*t249 - ax2*t26 + ax3*ay1*by1*t0 + ax3*ay2*bx2*t4 + ax3*bx1*bx3*t0*t4 + ax3*bx1*by2*t55 + ax3*bx1*by2*t59 + ax3*by2*by3*t0*t4 - ax3*t125 - ax3*t132 - ax3*t28 + ay1*bx1*by2*t0*t4 + ay1*bx2*by1*t0*t4 + ay2*bx2*by3*t0*t4 + ay2*bx3*by2*t0*t4 + ay3*bx1*by3*t0*t4 + ay3*bx3*by1*t0*t4 - t1*t58 - t121*t248 - t123*t253 - t137*t93 - t248*t81 - t250 - t252 - t253*t8 - t254 - t255 - t256 - t257 - t258 - t259 - t260 - t261 - t262 - t263 - t264 - t265 - t266 - t287 - t5*t91 - t88 - t97,
+        t12 + t19 + t2 + t22 - t32 - t34 - t36 - t38 - t44 - t46 + t6 + t9,
+        -t288 - t289,
+        t290,
+        -ax1*t174 - ax1*t254 - ax1*t272 - ax1*t275 + ax1*t283 + ax1*t285 - ax1*t294 - ax1*t295 + ax1*t300 - ax1*t306 + ax1*t97 + ax2*ax3*t164 - ax2*ax3*t197 + ax2*by2*t77 + ax2*t174 + ax2*t250 - ax2*t252 + ax2*t254 - ax2*t269 - ax2*t273 + ax2*t279 + ax2*t280 + ax2*t284 + ax2*t286 + ax2*t293 + ax2*t299 - ax2*t300 + ax2*t306 - ax2*t315 - ax2*t316 - ax2*t68 - ax2*t97 + ax3*bx3*t153 - ax3*t114 - ax3*t250 - ax3*t267 - ax3*t271 + ax3*t278 + ax3*t281 - ax3*t296 - ax3*t297 + ax3*t310 + ax3*t312 - ax3*t318 - ax3*t319 - ay1*t113*t54 - ay1*t154 + ay1*t163 - ay1*t208 - ay1*t209 - ay1*t210 + ay1*t211 - ay1*t212 - ay1*t213 + ay1*t229 - ay1*t251*t87 - ay1*t308 + ay1*t311 + ay1*t313 + ay1*t70 + ay2*t116*t253 - ay2*t116*t79 - ay2*t150 - ay2*t151 + ay2*t154 - ay2*t160 - ay2*t162 - ay2*t163 - ay2*t165 + ay2*t167 + ay2*t206 + ay2*t207 + ay2*t226 + ay2*t303 + ay2*t61 + ay2*t80 + ay3*t10 + ay3*t100 - ay3*t116*t87 + ay3*t13 - ay3*t157 - ay3*t158 + ay3*t162 - ay3*t166 - ay3*t167 + ay3*t210 - ay3*t211 + ay3*t227 + ay3*t291 + ay3*t308 - ay3*t45 - ay3*t47 + ay3*t64 + ay3*t67 + bx2*t189 + bx2*t325*t8 - bx3*t1*t327 + 2*bx3*t144 + bx3*t193 + bx3*t331*t5 + by2*t202 - by2*t304*t91 - by3*t103*t112 - by3*t14*t76 + by3*t34*t62 + t101*t109 - t102*t82 - t104*t56 - t105*t302 + t108*t56 - t109*t94 - t111*t112 + t111*t82 + t112*t71 + t118*t94 - t12*t199 + t120*t54 + t120*t69 - t120*t93 + 2*t122*t184 - t122*t203 - t124*t63 + t125*t66 + t130*t326 + t132*t63 - t133*t334 - t136*t194 + t136*t326 + t138*t195 - t139*t331 + t139*t332 - t14*t90 - t140*t66 - t141*t320 + t142*t320 + t145*t328 - t146*t320 - t146*t328 - t147*t322 + t147*t324 - t153*t42 - t155*t56 + t156*t304 + t159*t54 + t16*t334 + t161*t87 - t164*t32 + t169*t56 + t169*t93 + t170*t304 + t176*t304 + t177*t72 + t178*t74 - 2*t182*t8 - t182*t98 + t185*t19 + t186*t302 + t187*t46 + t188*t9 + t19*t322 + t19*t329 - t191*t195 + t192*t2 - t196*t44 - t197*t22 - t198*t36 + t2*t322 + t2*t327 - t2*t330 + t200*t203 - t201*t6 + t214*t321 + t214*t324 + t218*t324 - t233*t322 - t236*t329 + 2*t249*t32 - t249*t326 + t253*t57 - t253*t95 - t26*t333 + t268*t332 - t270*t77 + 2*t274*t44 - t276*t307 - t282*t326 - t282*t331 - t298*t55 + t298*t59 + t30*t333 + t30*t334 + t301*t42 - t301*t69 + t301*t93 - t304*t72 + t305*t91 - t305*t93 + t307*t62 - t309*t79 + t309*t87 + t314*t42 - t314*t54 - t317*t91 - t32*t321 - t32*t325 - t321*t44 - t323*t324 - t324*t36 - t324*t44 - t325*t36 + t330*t44 - t331*t40 - 2*t34*t49 - t58*t59*t93 - t58*t71 + t87*t95,
+        -ax1*bx1*t60 + ax1*t135 - ax1*t180 + ax1*t187 + ax1*t274 - ax1*t282 - ax2*t181 - ax2*t198 + ax2*t268 + ax2*t30 - ax2*t51 + ax3*t16 - ax3*t164 + ax3*t24 - ax3*t40 - ax3*t49 - ay2*t19 - ay2*t22 - ay3*bx1*t18 - ay3*t12 + ay3*t44 + ay3*t46 - ay3*t9 - bx2*t99 + bx3*t152 + bx3*t317 + by3*t71 - t115*t65 - 2*t122*t215 - 2*t135*t222 + t14*t98 - 2*t140*t219 - 2*t16*t219 - t171*t93 - 2*t19*t216 - 2*t191*t222 - 2*t2*t220 - 2*t214*t216 - 2*t215*t30 - 2*t217*t218 - 2*t217*t9 - 2*t220*t221 + 2*t255 + 2*t256 + 2*t257 + 2*t258 + 2*t259 + 2*t260 + 2*t261 + 2*t262 + 2*t263 + 2*t264 + 2*t265 + 2*t266 - t277*t62 + t287 - t293 + t294 + t295 + t296 + t297 - t299 - t310 - t312 + t315 + t316 + t318 + t319 - t335*t62 + t335*t98 - t336*t60 + t54*t65 + t65*t84,
+        ax1*ax2*bx2*t4 + ax1*ax2*by1*t0 + ax1*ax3*bx1*t4 + ax1*ax3*by3*t0 + ax1*ay2*bx2*t0 + ax1*ay2*by2*t4 + ax1*ay3*bx2*t0 + ax1*ay3*by2*t4 + ax1*bx1*bx2*t59 + ax1*bx1*bx3*t55 + 2*ax1*bx1*by3*t0*t4 + 2*ax1*bx3*by1*t0*t4 + ax1*by1*by2*t55 + ax1*by1*by3*t59 + ax2*ax3*bx3*t4 + ax2*ax3*by2*t0 + ax2*ay1*bx3*t0 + ax2*ay1*by3*t4 + ax2*ay3*bx3*t0 + ax2*ay3*by3*t4 + ax2*bx1*bx2*t55 + 2*ax2*bx1*by2*t0*t4 + ax2*bx2*bx3*t59 + 2*ax2*bx2*by1*t0*t4 + ax2*by1*by2*t59 + ax2*by2*by3*t55 - ax2*t233 - ax2*t292 + ax3*ay1*bx1*t0 + ax3*ay1*by1*t4 + ax3*ay2*bx1*t0 + ax3*ay2*by1*t4 + ax3*bx1*bx3*t59 + ax3*bx2*bx3*t55 + 2*ax3*bx2*by3*t0*t4 + 2*ax3*bx3*by2*t0*t4 + ax3*by1*by3*t55 + ax3*by2*by3*t59 - ax3*t134 - ax3*t236 - ax3*t323 + 2*ay1*bx1*bx2*t0*t4 + ay1*bx1*by2*t59 + ay1*bx1*by3*t55 + ay1*bx2*by1*t59 + ay1*bx3*by1*t55 + 2*ay1*by1*by3*t0*t4 - ay1*t164 + ay2*bx1*by2*t55 + 2*ay2*bx2*bx3*t0*t4 + ay2*bx2*by1*t55 + ay2*bx2*by3*t59 + ay2*bx3*by2*t59 + 2*ay2*by1*by2*t0*t4 + 2*ay3*bx1*bx3*t0*t4 + ay3*bx1*by3*t59 + ay3*bx2*by3*t55 + ay3*bx3*by1*t59 + ay3*bx3*by2*t55 + 2*ay3*by2*by3*t0*t4 - ay3*t197 - ay3*t198 - by2*t317 - t1*t56 - t10 - t11*t253 - t112*t60 - t116*t335 - t123*t93 - t13 - t131*t248 - t186*t336 - t204 - t205 - t206 - t207 - t223 - t224 - t225 - t228 - t230 - t231 - t232 - 2*t234 - 2*t235 - 2*t237 - 2*t238 - 2*t239 - 2*t241 - 2*t242 - 2*t243 - 2*t244 - 2*t245 - 2*t246 - 2*t247 - t276*t54 - t276*t56 - t291 - t303 - t311 - t313 - t5*t58 - t64 - t67 - t78 - t8*t93 - t80 - t83,
+        t288,
+        ay1*bx2*t0 + ay1*by2*t4 + ay2*bx3*t0 + ay2*by3*t4 + ay3*bx1*t0 + ay3*by1*t4 - t290 - t32 - t34 - t36 - t38 - t44 - t46,
+        -t289,
+    )
 
 
 # J_i = c dg/d(x, y, phi), k_i = -c dg/dk with c = p / q:
@@ -1172,6 +1528,82 @@ def RFP_det_mean_value(m, x, y, phi, xc, yc, phic, dx, dy, dphi, ax1, ay1, bx1, 
     natural = det3(m, a0, a1, a2, a3, a4, a5, a6, a7, a8)
     centre = det3(m, c0, c1, c2, c3, c4, c5, c6, c7, c8)
     return natural, centre + gx * dx + gy * dy + gp * dphi, gx, gy, gp
+
+
+def RFP_det_xy_coefficients(m, phi, ax1, ay1, bx1, by1, l1, psi1, sigma1, ax2, ay2, bx2, by2, l2, psi2, sigma2, ax3, ay3, bx3, by3, l3, psi3, sigma3):
+    """(C00, C10, C01, C20, C11, C02 of det J = sum C_ab x^a y^b at phi, then each one's d/dphi)."""
+    t0 = m.cos(sigma3)
+    t1 = m.sin(sigma1)
+    t2 = t0*t1
+    t3 = m.sin(phi)
+    t4 = (t3 * t3 * t3)
+    t5 = m.sin(sigma2)
+    t6 = t4*t5
+    t7 = t2*t6
+    t8 = m.cos(phi)
+    t9 = (t8 * t8 * t8)
+    t10 = m.cos(sigma2)
+    t11 = t10*t9
+    t12 = m.cos(sigma1)
+    t13 = m.sin(sigma3)
+    t14 = t12*t13
+    t15 = t11*t14
+    t16 = t14*t6
+    t17 = t11*t2
+    t18 = t10*t4
+    t19 = t1*t13
+    t20 = ax3*t19
+    t21 = t0*t12
+    t22 = t5*t9
+    t23 = ax3*t22
+    t24 = t14*t18
+    t25 = t11*t19
+    t26 = ay2*t2
+    t27 = t21*t6
+    t28 = t14*t22
+    t29 = t18*t19
+    t30 = ax1*t22
+    t31 = t2*t22
+    t32 = t18*t2
+    t33 = ax1*t5
+    t34 = t3*m.sqr(t8)
+    t35 = t2*t34
+    t36 = m.sqr(t3)*t8
+    t37 = t10*t14
+    t38 = ax1*t37
+    t39 = t34*t5
+    t40 = t14*t39
+    t41 = t10*t36
+    t42 = t2*t41
+    t43 = t10*t34
+    t44 = t36*t5
+    t45 = ax3*t21
+    t46 = t34*t37
+    t47 = t19*t41
+    t48 = t21*t39
+    t49 = t14*t44
+    t50 = t19*t43
+    t51 = t21*t33
+    t52 = t35*t5
+    t53 = t36*t37
+    t54 = t2*t44
+    t55 = t10*t35
+    t56 = t21*t22
+    t57 = t21*t44
+    return (
+        ax1*t15 - ax1*t29 - ax1*t50 + ax1*t7 - ax2*t15 + ax2*t16 + ax2*t17 + ax2*t40 + ax2*t42 - ax2*t52 - ax2*t53 - ax2*t7 - ax3*t16 - ax3*t17 - ax3*t40 - ax3*t42 + ay1*t24 + ay1*t25 - ay1*t27 - ay1*t31 + ay1*t46 + ay1*t47 - ay1*t48 - ay1*t54 - ay2*t24 - ay2*t28 - ay2*t46 - ay2*t49 - ay3*t25 + ay3*t27 + ay3*t28 - ay3*t32 - ay3*t47 + ay3*t48 + ay3*t49 - ay3*t55 + t18*t20 + t18*t26 + t20*t43 + t21*t23 - t21*t30 + t22*t26 + t26*t43 + t26*t44 + t33*t35 + t36*t38 - t36*t51 + t44*t45,
+        0,
+        0,
+        0,
+        0,
+        0,
+        -ax1*t24 - ax1*t25 + ax1*t27 - ax1*t47 + ax2*t24 + ax2*t28 - ax2*t31 - ax2*t32 + ax2*t46 + ax2*t49 - ax2*t54 - ax2*t55 - ax3*t27 + ax3*t32 - ax3*t49 + ax3*t55 + ay1*t15 - ay1*t29 - ay1*t50 + ay1*t52 + ay1*t53 - ay1*t56 - ay1*t57 + ay1*t7 - ay2*t15 + ay2*t16 + ay2*t17 + ay2*t40 - ay2*t53 - ay2*t7 - ay3*t16 - ay3*t17 + ay3*t29 - ay3*t40 - ay3*t42 + ay3*t50 + ay3*t56 + ay3*t57 + t11*t20 - t14*t23 + t2*t30 + t2*t33*t36 + t20*t41 - t26*t39 + t26*t41 - t34*t38 + t34*t51 - t39*t45,
+        0,
+        0,
+        0,
+        0,
+        0,
+    )
 
 
 # J_i = c dg/d(x, y, phi), k_i = -c dg/dk with c = p / q:
@@ -2030,6 +2462,57 @@ def PFR_det_mean_value(m, x, y, phi, xc, yc, phic, dx, dy, dphi, ax1, ay1, bx1, 
     natural = det3(m, a0, a1, a2, a3, a4, a5, a6, a7, a8)
     centre = det3(m, c0, c1, c2, c3, c4, c5, c6, c7, c8)
     return natural, centre + gx * dx + gy * dy + gp * dphi, gx, gy, gp
+
+
+def PFR_det_xy_coefficients(m, phi, ax1, ay1, bx1, by1, l1, psi1, sigma1, ax2, ay2, bx2, by2, l2, psi2, sigma2, ax3, ay3, bx3, by3, l3, psi3, sigma3):
+    """(C00, C10, C01, C20, C11, C02 of det J = sum C_ab x^a y^b at phi, then each one's d/dphi)."""
+    t0 = m.cos(sigma3)
+    t1 = m.sin(sigma2)
+    t2 = m.sin(phi)
+    t3 = m.sin(sigma1)
+    t4 = t2*t3
+    t5 = t1*t4
+    t6 = t0*t5
+    t7 = m.cos(phi)
+    t8 = m.cos(sigma1)
+    t9 = t0*t8
+    t10 = t1*t9
+    t11 = t10*t7
+    t12 = m.sin(sigma3)
+    t13 = t12*t8
+    t14 = t13*t2
+    t15 = t1*t14
+    t16 = m.cos(sigma2)
+    t17 = t16*t7
+    t18 = t13*t17
+    t19 = t16*t4
+    t20 = t12*t19
+    t21 = t17*t3
+    t22 = t0*t21
+    t23 = t14*t16
+    t24 = t1*t7
+    t25 = t24*t3
+    t26 = t0*t25
+    t27 = by2*t0
+    t28 = t13*t24
+    t29 = t10*t2
+    t30 = t12*t21
+    t31 = bx2*t0
+    t32 = bx3*t1
+    return (
+        -bx1*t11 + bx1*t12*t16*t2*t3 + bx1*t12*t16*t7*t8 - bx1*t6 + bx2*t0*t1*t2*t3 + bx2*t0*t16*t3*t7 - bx2*t15 - bx2*t18 + bx3*t0*t1*t7*t8 + bx3*t1*t12*t2*t8 - bx3*t20 - bx3*t22 + by1*t0*t1*t2*t8 + by1*t12*t16*t3*t7 - by1*t23 - by1*t26 + by2*t0*t1*t3*t7 + by2*t12*t16*t2*t8 - by2*t28 + by3*t0*t16*t2*t3 + by3*t1*t12*t7*t8 - by3*t29 - by3*t30 - t19*t27,
+        0,
+        0,
+        0,
+        0,
+        0,
+        bx1*t12*t21 - bx1*t23 - bx1*t26 + bx1*t29 + bx2*t23 - bx2*t28 + bx3*t0*t19 - bx3*t30 + by1*t11 - by1*t18 - by1*t20 + by1*t6 + by2*t15 + by2*t18 - by3*t11 - by3*t15 + by3*t20 + by3*t22 + t13*t32*t7 - t19*t31 - t2*t32*t9 - t21*t27 + t25*t31 - t27*t5,
+        0,
+        0,
+        0,
+        0,
+        0,
+    )
 
 
 # J_i = c dg/d(x, y, phi), k_i = -c dg/dk with c = p / q:
@@ -3585,13 +4068,13 @@ def FPR_stroke_gradient(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
 
 
 LEGS = {
-    'RFR': LegFunctions(word='RFR', factor=RFR_FACTOR, row_uses_k=RFR_ROW_USES_K, leg_dim=RFR_LEG_DIM, leg_parameters=RFR_LEG_PARAMETERS, closure=RFR_closure, closure_gradient=RFR_closure_gradient, closure_hessian=RFR_closure_hessian, row_entry=RFR_row_entry, row=RFR_row, row_jacobian=RFR_row_jacobian, joint_points=RFR_joint_points, leg_coordinates=RFR_leg_coordinates, leg_coordinates_jacobian=RFR_leg_coordinates_jacobian, leg_coordinates_hessian=RFR_leg_coordinates_hessian, leg_closure=RFR_leg_closure, leg_closure_gradient=RFR_leg_closure_gradient, leg_closure_hessian=RFR_leg_closure_hessian, stroke_gradient=None, det_mean_value=RFR_det_mean_value),
-    'RRF': LegFunctions(word='RRF', factor=RRF_FACTOR, row_uses_k=RRF_ROW_USES_K, leg_dim=RRF_LEG_DIM, leg_parameters=RRF_LEG_PARAMETERS, closure=RRF_closure, closure_gradient=RRF_closure_gradient, closure_hessian=RRF_closure_hessian, row_entry=RRF_row_entry, row=RRF_row, row_jacobian=RRF_row_jacobian, joint_points=RRF_joint_points, leg_coordinates=RRF_leg_coordinates, leg_coordinates_jacobian=RRF_leg_coordinates_jacobian, leg_coordinates_hessian=RRF_leg_coordinates_hessian, leg_closure=RRF_leg_closure, leg_closure_gradient=RRF_leg_closure_gradient, leg_closure_hessian=RRF_leg_closure_hessian, stroke_gradient=None, det_mean_value=None),
-    'RFP': LegFunctions(word='RFP', factor=RFP_FACTOR, row_uses_k=RFP_ROW_USES_K, leg_dim=RFP_LEG_DIM, leg_parameters=RFP_LEG_PARAMETERS, closure=RFP_closure, closure_gradient=RFP_closure_gradient, closure_hessian=RFP_closure_hessian, row_entry=RFP_row_entry, row=RFP_row, row_jacobian=RFP_row_jacobian, joint_points=RFP_joint_points, leg_coordinates=RFP_leg_coordinates, leg_coordinates_jacobian=RFP_leg_coordinates_jacobian, leg_coordinates_hessian=RFP_leg_coordinates_hessian, leg_closure=RFP_leg_closure, leg_closure_gradient=RFP_leg_closure_gradient, leg_closure_hessian=RFP_leg_closure_hessian, stroke_gradient=RFP_stroke_gradient, det_mean_value=RFP_det_mean_value),
-    'RPF': LegFunctions(word='RPF', factor=RPF_FACTOR, row_uses_k=RPF_ROW_USES_K, leg_dim=RPF_LEG_DIM, leg_parameters=RPF_LEG_PARAMETERS, closure=RPF_closure, closure_gradient=RPF_closure_gradient, closure_hessian=RPF_closure_hessian, row_entry=RPF_row_entry, row=RPF_row, row_jacobian=RPF_row_jacobian, joint_points=RPF_joint_points, leg_coordinates=RPF_leg_coordinates, leg_coordinates_jacobian=RPF_leg_coordinates_jacobian, leg_coordinates_hessian=RPF_leg_coordinates_hessian, leg_closure=RPF_leg_closure, leg_closure_gradient=RPF_leg_closure_gradient, leg_closure_hessian=RPF_leg_closure_hessian, stroke_gradient=RPF_stroke_gradient, det_mean_value=None),
-    'PFR': LegFunctions(word='PFR', factor=PFR_FACTOR, row_uses_k=PFR_ROW_USES_K, leg_dim=PFR_LEG_DIM, leg_parameters=PFR_LEG_PARAMETERS, closure=PFR_closure, closure_gradient=PFR_closure_gradient, closure_hessian=PFR_closure_hessian, row_entry=PFR_row_entry, row=PFR_row, row_jacobian=PFR_row_jacobian, joint_points=PFR_joint_points, leg_coordinates=PFR_leg_coordinates, leg_coordinates_jacobian=PFR_leg_coordinates_jacobian, leg_coordinates_hessian=PFR_leg_coordinates_hessian, leg_closure=PFR_leg_closure, leg_closure_gradient=PFR_leg_closure_gradient, leg_closure_hessian=PFR_leg_closure_hessian, stroke_gradient=PFR_stroke_gradient, det_mean_value=PFR_det_mean_value),
-    'PRF': LegFunctions(word='PRF', factor=PRF_FACTOR, row_uses_k=PRF_ROW_USES_K, leg_dim=PRF_LEG_DIM, leg_parameters=PRF_LEG_PARAMETERS, closure=PRF_closure, closure_gradient=PRF_closure_gradient, closure_hessian=PRF_closure_hessian, row_entry=PRF_row_entry, row=PRF_row, row_jacobian=PRF_row_jacobian, joint_points=PRF_joint_points, leg_coordinates=PRF_leg_coordinates, leg_coordinates_jacobian=PRF_leg_coordinates_jacobian, leg_coordinates_hessian=PRF_leg_coordinates_hessian, leg_closure=PRF_leg_closure, leg_closure_gradient=PRF_leg_closure_gradient, leg_closure_hessian=PRF_leg_closure_hessian, stroke_gradient=PRF_stroke_gradient, det_mean_value=None),
-    'FRR': LegFunctions(word='FRR', factor=FRR_FACTOR, row_uses_k=FRR_ROW_USES_K, leg_dim=FRR_LEG_DIM, leg_parameters=FRR_LEG_PARAMETERS, closure=FRR_closure, closure_gradient=FRR_closure_gradient, closure_hessian=FRR_closure_hessian, row_entry=FRR_row_entry, row=FRR_row, row_jacobian=FRR_row_jacobian, joint_points=FRR_joint_points, leg_coordinates=FRR_leg_coordinates, leg_coordinates_jacobian=FRR_leg_coordinates_jacobian, leg_coordinates_hessian=FRR_leg_coordinates_hessian, leg_closure=FRR_leg_closure, leg_closure_gradient=FRR_leg_closure_gradient, leg_closure_hessian=FRR_leg_closure_hessian, stroke_gradient=None, det_mean_value=None),
-    'FRP': LegFunctions(word='FRP', factor=FRP_FACTOR, row_uses_k=FRP_ROW_USES_K, leg_dim=FRP_LEG_DIM, leg_parameters=FRP_LEG_PARAMETERS, closure=FRP_closure, closure_gradient=FRP_closure_gradient, closure_hessian=FRP_closure_hessian, row_entry=FRP_row_entry, row=FRP_row, row_jacobian=FRP_row_jacobian, joint_points=FRP_joint_points, leg_coordinates=FRP_leg_coordinates, leg_coordinates_jacobian=FRP_leg_coordinates_jacobian, leg_coordinates_hessian=FRP_leg_coordinates_hessian, leg_closure=FRP_leg_closure, leg_closure_gradient=FRP_leg_closure_gradient, leg_closure_hessian=FRP_leg_closure_hessian, stroke_gradient=FRP_stroke_gradient, det_mean_value=None),
-    'FPR': LegFunctions(word='FPR', factor=FPR_FACTOR, row_uses_k=FPR_ROW_USES_K, leg_dim=FPR_LEG_DIM, leg_parameters=FPR_LEG_PARAMETERS, closure=FPR_closure, closure_gradient=FPR_closure_gradient, closure_hessian=FPR_closure_hessian, row_entry=FPR_row_entry, row=FPR_row, row_jacobian=FPR_row_jacobian, joint_points=FPR_joint_points, leg_coordinates=FPR_leg_coordinates, leg_coordinates_jacobian=FPR_leg_coordinates_jacobian, leg_coordinates_hessian=FPR_leg_coordinates_hessian, leg_closure=FPR_leg_closure, leg_closure_gradient=FPR_leg_closure_gradient, leg_closure_hessian=FPR_leg_closure_hessian, stroke_gradient=FPR_stroke_gradient, det_mean_value=None),
+    'RFR': LegFunctions(word='RFR', factor=RFR_FACTOR, row_uses_k=RFR_ROW_USES_K, leg_dim=RFR_LEG_DIM, leg_parameters=RFR_LEG_PARAMETERS, closure=RFR_closure, closure_gradient=RFR_closure_gradient, closure_hessian=RFR_closure_hessian, row_entry=RFR_row_entry, row=RFR_row, row_jacobian=RFR_row_jacobian, joint_points=RFR_joint_points, leg_coordinates=RFR_leg_coordinates, leg_coordinates_jacobian=RFR_leg_coordinates_jacobian, leg_coordinates_hessian=RFR_leg_coordinates_hessian, leg_closure=RFR_leg_closure, leg_closure_gradient=RFR_leg_closure_gradient, leg_closure_hessian=RFR_leg_closure_hessian, stroke_gradient=None, det_mean_value=RFR_det_mean_value, det_xy_coefficients=RFR_det_xy_coefficients),
+    'RRF': LegFunctions(word='RRF', factor=RRF_FACTOR, row_uses_k=RRF_ROW_USES_K, leg_dim=RRF_LEG_DIM, leg_parameters=RRF_LEG_PARAMETERS, closure=RRF_closure, closure_gradient=RRF_closure_gradient, closure_hessian=RRF_closure_hessian, row_entry=RRF_row_entry, row=RRF_row, row_jacobian=RRF_row_jacobian, joint_points=RRF_joint_points, leg_coordinates=RRF_leg_coordinates, leg_coordinates_jacobian=RRF_leg_coordinates_jacobian, leg_coordinates_hessian=RRF_leg_coordinates_hessian, leg_closure=RRF_leg_closure, leg_closure_gradient=RRF_leg_closure_gradient, leg_closure_hessian=RRF_leg_closure_hessian, stroke_gradient=None, det_mean_value=None, det_xy_coefficients=None),
+    'RFP': LegFunctions(word='RFP', factor=RFP_FACTOR, row_uses_k=RFP_ROW_USES_K, leg_dim=RFP_LEG_DIM, leg_parameters=RFP_LEG_PARAMETERS, closure=RFP_closure, closure_gradient=RFP_closure_gradient, closure_hessian=RFP_closure_hessian, row_entry=RFP_row_entry, row=RFP_row, row_jacobian=RFP_row_jacobian, joint_points=RFP_joint_points, leg_coordinates=RFP_leg_coordinates, leg_coordinates_jacobian=RFP_leg_coordinates_jacobian, leg_coordinates_hessian=RFP_leg_coordinates_hessian, leg_closure=RFP_leg_closure, leg_closure_gradient=RFP_leg_closure_gradient, leg_closure_hessian=RFP_leg_closure_hessian, stroke_gradient=RFP_stroke_gradient, det_mean_value=RFP_det_mean_value, det_xy_coefficients=RFP_det_xy_coefficients),
+    'RPF': LegFunctions(word='RPF', factor=RPF_FACTOR, row_uses_k=RPF_ROW_USES_K, leg_dim=RPF_LEG_DIM, leg_parameters=RPF_LEG_PARAMETERS, closure=RPF_closure, closure_gradient=RPF_closure_gradient, closure_hessian=RPF_closure_hessian, row_entry=RPF_row_entry, row=RPF_row, row_jacobian=RPF_row_jacobian, joint_points=RPF_joint_points, leg_coordinates=RPF_leg_coordinates, leg_coordinates_jacobian=RPF_leg_coordinates_jacobian, leg_coordinates_hessian=RPF_leg_coordinates_hessian, leg_closure=RPF_leg_closure, leg_closure_gradient=RPF_leg_closure_gradient, leg_closure_hessian=RPF_leg_closure_hessian, stroke_gradient=RPF_stroke_gradient, det_mean_value=None, det_xy_coefficients=None),
+    'PFR': LegFunctions(word='PFR', factor=PFR_FACTOR, row_uses_k=PFR_ROW_USES_K, leg_dim=PFR_LEG_DIM, leg_parameters=PFR_LEG_PARAMETERS, closure=PFR_closure, closure_gradient=PFR_closure_gradient, closure_hessian=PFR_closure_hessian, row_entry=PFR_row_entry, row=PFR_row, row_jacobian=PFR_row_jacobian, joint_points=PFR_joint_points, leg_coordinates=PFR_leg_coordinates, leg_coordinates_jacobian=PFR_leg_coordinates_jacobian, leg_coordinates_hessian=PFR_leg_coordinates_hessian, leg_closure=PFR_leg_closure, leg_closure_gradient=PFR_leg_closure_gradient, leg_closure_hessian=PFR_leg_closure_hessian, stroke_gradient=PFR_stroke_gradient, det_mean_value=PFR_det_mean_value, det_xy_coefficients=PFR_det_xy_coefficients),
+    'PRF': LegFunctions(word='PRF', factor=PRF_FACTOR, row_uses_k=PRF_ROW_USES_K, leg_dim=PRF_LEG_DIM, leg_parameters=PRF_LEG_PARAMETERS, closure=PRF_closure, closure_gradient=PRF_closure_gradient, closure_hessian=PRF_closure_hessian, row_entry=PRF_row_entry, row=PRF_row, row_jacobian=PRF_row_jacobian, joint_points=PRF_joint_points, leg_coordinates=PRF_leg_coordinates, leg_coordinates_jacobian=PRF_leg_coordinates_jacobian, leg_coordinates_hessian=PRF_leg_coordinates_hessian, leg_closure=PRF_leg_closure, leg_closure_gradient=PRF_leg_closure_gradient, leg_closure_hessian=PRF_leg_closure_hessian, stroke_gradient=PRF_stroke_gradient, det_mean_value=None, det_xy_coefficients=None),
+    'FRR': LegFunctions(word='FRR', factor=FRR_FACTOR, row_uses_k=FRR_ROW_USES_K, leg_dim=FRR_LEG_DIM, leg_parameters=FRR_LEG_PARAMETERS, closure=FRR_closure, closure_gradient=FRR_closure_gradient, closure_hessian=FRR_closure_hessian, row_entry=FRR_row_entry, row=FRR_row, row_jacobian=FRR_row_jacobian, joint_points=FRR_joint_points, leg_coordinates=FRR_leg_coordinates, leg_coordinates_jacobian=FRR_leg_coordinates_jacobian, leg_coordinates_hessian=FRR_leg_coordinates_hessian, leg_closure=FRR_leg_closure, leg_closure_gradient=FRR_leg_closure_gradient, leg_closure_hessian=FRR_leg_closure_hessian, stroke_gradient=None, det_mean_value=None, det_xy_coefficients=None),
+    'FRP': LegFunctions(word='FRP', factor=FRP_FACTOR, row_uses_k=FRP_ROW_USES_K, leg_dim=FRP_LEG_DIM, leg_parameters=FRP_LEG_PARAMETERS, closure=FRP_closure, closure_gradient=FRP_closure_gradient, closure_hessian=FRP_closure_hessian, row_entry=FRP_row_entry, row=FRP_row, row_jacobian=FRP_row_jacobian, joint_points=FRP_joint_points, leg_coordinates=FRP_leg_coordinates, leg_coordinates_jacobian=FRP_leg_coordinates_jacobian, leg_coordinates_hessian=FRP_leg_coordinates_hessian, leg_closure=FRP_leg_closure, leg_closure_gradient=FRP_leg_closure_gradient, leg_closure_hessian=FRP_leg_closure_hessian, stroke_gradient=FRP_stroke_gradient, det_mean_value=None, det_xy_coefficients=None),
+    'FPR': LegFunctions(word='FPR', factor=FPR_FACTOR, row_uses_k=FPR_ROW_USES_K, leg_dim=FPR_LEG_DIM, leg_parameters=FPR_LEG_PARAMETERS, closure=FPR_closure, closure_gradient=FPR_closure_gradient, closure_hessian=FPR_closure_hessian, row_entry=FPR_row_entry, row=FPR_row, row_jacobian=FPR_row_jacobian, joint_points=FPR_joint_points, leg_coordinates=FPR_leg_coordinates, leg_coordinates_jacobian=FPR_leg_coordinates_jacobian, leg_coordinates_hessian=FPR_leg_coordinates_hessian, leg_closure=FPR_leg_closure, leg_closure_gradient=FPR_leg_closure_gradient, leg_closure_hessian=FPR_leg_closure_hessian, stroke_gradient=FPR_stroke_gradient, det_mean_value=None, det_xy_coefficients=None),
 }

@@ -107,17 +107,14 @@ def pose_det_function(word: str) -> list[str]:
     rows' shared subexpressions (sin and cos of phi) computed once, instead
     of six calls per box.
     """
-    model = leg_model(word)
-    if any(sp.simplify(sp.diff(e, K)) != 0 for e in model.row):
+    legs = _pose_rows(word)
+    if legs is None:
         return []
     xc, yc, phic, dx, dy, dphi = sp.symbols("xc yc phic dx dy dphi", real=True)
     centre = {POSE[0]: xc, POSE[1]: yc, POSE[2]: phic}
     rows, drows, rows_c, leg_args = [], [], [], []
-    for i in (1, 2, 3):
-        subs = {p: sp.Symbol(f"{p.name}{i}", **p.assumptions0) for p in model.params}
-        leg_args += [subs[p] for p in model.params]
-        # the rows do not depend on k (some only after simplification): take them at k = 0, exactly
-        row = [e.subs(subs, simultaneous=True).subs(K, 0) for e in model.row]
+    for row, params in legs:
+        leg_args += params
         rows += row
         drows += [sp.diff(e, v) for v in POSE for e in row]       # leg i: d(row)/dx, /dy, /dphi
         rows_c += [e.subs(centre) for e in row]
@@ -143,6 +140,48 @@ def pose_det_function(word: str) -> list[str]:
     lines.append("    centre = det3(m, " + ", ".join(f"c{n}" for n in range(9)) + ")")
     lines.append("    return natural, centre + gx * dx + gy * dy + gp * dphi, gx, gy, gp")
     return ["\n".join(lines)]
+
+
+def _pose_rows(word: str):
+    """The three legs' rows of J of a design whose rows ignore k, each with its leg's parameter symbols
+    (suffixed 1, 2, 3); None for the designs whose rows depend on k."""
+    model = leg_model(word)
+    if any(sp.simplify(sp.diff(e, K)) != 0 for e in model.row):
+        return None
+    legs = []
+    for i in (1, 2, 3):
+        subs = {p: sp.Symbol(f"{p.name}{i}", **p.assumptions0) for p in model.params}
+        # the rows do not depend on k (some only after simplification): take them at k = 0, exactly
+        legs.append(([e.subs(subs, simultaneous=True).subs(K, 0) for e in model.row], [subs[p] for p in model.params]))
+    return legs
+
+
+def pose_det_quadratic(word: str) -> list[str]:
+    """For designs whose rows ignore k: det J as a polynomial in (x, y), which ends at the second degree.
+
+    A row's first two entries are affine in (x, y) with the same slopes for every leg (x + ..., y + ...
+    for 3-RFR; constants for the prismatic designs), so no term of det J has x or y more than twice: det J
+    is C00 + C10 x + C01 y + C20 x^2 + C11 x y + C02 y^2 with coefficients functions of phi (checked here:
+    its third derivatives in (x, y) vanish).  Returns the six at phi, then each one's derivative in phi.
+    A box's enclosure from them loses only what phi's range costs, where the rows' cancellations make
+    the mean value form's loose (``certify.kernel.PoseDetJ``); and they depend on phi alone, so the
+    boxes of one phi range share them.
+    """
+    legs = _pose_rows(word)
+    if legs is None:
+        return []
+    x, y, phi = POSE
+    D = sp.Matrix([row for row, _ in legs]).det(method="berkowitz")
+    if any(sp.expand(sp.diff(D, x, a, y, 3 - a)) != 0 for a in range(4)):
+        raise ValueError(f"3-{word}: det J is not of degree 2 in (x, y)")
+    origin = {x: 0, y: 0}
+    coefficients = [D.subs(origin), sp.diff(D, x).subs(origin), sp.diff(D, y).subs(origin),
+                    sp.diff(D, x, 2).subs(origin) / 2, sp.diff(D, x, y).subs(origin), sp.diff(D, y, 2).subs(origin) / 2]
+    args = [phi, *(p for _, params in legs for p in params)]
+    return [_function_source(f"{word}_det_xy_coefficients", args,
+                             [*coefficients, *(sp.diff(c, phi) for c in coefficients)],
+                             "(C00, C10, C01, C20, C11, C02 of det J = sum C_ab x^a y^b at phi, then each one's "
+                             "d/dphi).")]
 
 
 def design_functions(word: str) -> list[str]:
@@ -230,7 +269,9 @@ def leg_table(words) -> str:
                   f"leg_dim={word}_LEG_DIM", f"leg_parameters={word}_LEG_PARAMETERS"]
         fields += [f"{n}={word}_{n}" for n in names]
         fields.append(f"stroke_gradient={word + '_stroke_gradient' if model.stroke is not None else None}")
-        fields.append(f"det_mean_value={word + '_det_mean_value' if pose_det_function(word) else None}")
+        pose_det = word + "_det_mean_value" if pose_det_function(word) else None
+        fields.append(f"det_mean_value={pose_det}")
+        fields.append(f"det_xy_coefficients={pose_det and word + '_det_xy_coefficients'}")
         lines.append(f"    {word!r}: LegFunctions(" + ", ".join(fields) + "),")
     lines.append("}")
     return "\n".join(lines)
@@ -258,7 +299,8 @@ TABLE_CLASS = '''class LegFunctions(NamedTuple):
     leg_closure_gradient: Callable
     leg_closure_hessian: Callable
     stroke_gradient: Callable | None  # the prismatic designs
-    det_mean_value: Callable | None   # the designs whose rows ignore k'''
+    det_mean_value: Callable | None   # the designs whose rows ignore k
+    det_xy_coefficients: Callable | None  # the same designs: det J's coefficients as a polynomial in (x, y)'''
 
 
 HEADER = '''"""GENERATED by ``python -m pcr_certify.symbolic.codegen`` from ``symbolic.model``. Do not edit.
@@ -279,6 +321,7 @@ def generate() -> str:
     for word in DESIGNS:
         parts.extend(design_functions(word))
         parts.extend(pose_det_function(word))
+        parts.extend(pose_det_quadratic(word))
     parts.append(leg_table(DESIGNS))
     return "\n\n\n".join(parts) + "\n"
 

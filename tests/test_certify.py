@@ -310,6 +310,37 @@ def test_a_posture_hull_over_a_box_holds_every_root_and_the_kernel_proves_it(wor
                     assert k is not None and hull[0] <= k <= hull[1], (i, cell, hull, pose, k)
 
 
+@pytest.mark.parametrize("word", ["RFR", "RFP", "PFR"])
+@settings(max_examples=30, deadline=None)
+@given(data=st.data(), half=st.tuples(st.floats(1e-6, 0.05), st.floats(1e-6, 0.05), st.floats(1e-5, 0.6)),
+       flat=st.tuples(st.booleans(), st.booleans(), st.booleans()), expanded=st.booleans())
+def test_det_j_over_a_box_holds_det_j_and_its_partials_at_every_pose_of_it(word, data, half, flat, expanded):
+    """f(x) in F(X) for the pose-only designs' det J: ``PoseDetJ.over`` (the polynomial form, the mean value form,
+    the faces of the coordinates it proves monotone) and ``_quadratic``'s value and partials, which steer that
+    choice, hold det J's ball at the box's corners and at 24 poses drawn in it.  That ball (``at``, Arb at the
+    exact pose, about 1e-19 wide) holds det J, so an enclosure that misses it misses det J.  Random robots
+    (tests.strategies) and boxes about their poses, up to half X0 wide; some have zero width along an axis,
+    as the faces ``over`` encloses do."""
+    from pcr_certify.certify.kernel import PoseDetJ
+
+    from tests.strategies import cases
+
+    case = data.draw(cases(word))
+    det = PoseDetJ(case.robot)
+    h = tuple(0.0 if f else w for f, w in zip(flat, half))
+    box = Box(tuple(c - w for c, w in zip(case.pose, h)), tuple(c + w for c, w in zip(case.pose, h)))
+    rng = np.random.default_rng(data.draw(st.integers(0, 2**32 - 1)))
+    poses = [tuple(c) for c in itertools.product(*zip(box.lo, box.hi))] + sample(box, 24, rng)
+    D = det.over(box, expanded)
+    Q, grad = det._quadratic(box.lo, box.hi)
+    for pose in poses:
+        value = det.at(pose)
+        assert D.overlaps(value) and Q.overlaps(value), (pose, D, Q, value)
+        _, partials = det._mean_value(pose, pose)          # D's partials at the exact pose (a point box)
+        for z in range(3):
+            assert grad[z].overlaps(partials[z]), (pose, z, grad[z], partials[z])
+
+
 def _tiles_exactly(box: Box, pieces) -> bool:
     """The pieces (boxes) fill the box and overlap only on faces: their volumes add up to its volume, exactly,
     and each lies inside it (so no part of the box is left out or counted twice)."""

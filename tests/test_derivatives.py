@@ -106,6 +106,16 @@ def det_gradient(word: str):
     return df
 
 
+def xy_coefficients_pair(word):
+    """det J's coefficients as a polynomial in (x, y), as functions of (x, y, phi, *three legs) (they ignore x
+    and y), and their derivatives in phi (outputs 6 to 11)."""
+    coefficients = generated(word, "det_xy_coefficients")
+    if coefficients is None:
+        return None
+    return ((lambda m, x, y, phi, *params: tuple(coefficients(m, phi, *params)[:6])),
+            (lambda m, x, y, phi, *params: tuple(coefficients(m, phi, *params)[6:])))
+
+
 @dataclass(frozen=True)
 class Pair:
     """A generated function f, its generated derivative df, and how df's outputs are laid out."""
@@ -196,6 +206,8 @@ PAIRS = [
     Pair("row_jacobian", leg_pair("row", "row_jacobian"), of=(0, 1, 2), wrt=(X, Y, PHI),
          index=lambda j, v: 3 + 3 * LEG_VARIABLES.index(v) + j),
     Pair("det_mean_value", det_pair, of=(0,), wrt=(X, Y, PHI), index=lambda j, v: LEG_VARIABLES.index(v),
+         three_legs=True),
+    Pair("det_xy_coefficients", xy_coefficients_pair, of=(0, 1, 2, 3, 4, 5), wrt=(PHI,), index=lambda j, v: j,
          three_legs=True),
     Pair("leg_coordinates_jacobian (1 coordinate)", leg_coordinates_pair(1), of=(0,), wrt=(X, Y, PHI),
          index=lambda j, v: 3 * j + LEG_VARIABLES.index(v)),
@@ -343,11 +355,25 @@ def det_values(word):
     return both, (lambda m, *a: rows(m, *a) * 2)
 
 
+def det_polynomial(word):
+    """det J from its coefficients as a polynomial in (x, y), C00 + C10 x + C01 y + C20 x^2 + C11 x y + C02 y^2:
+    det3 of the rows, at every pose."""
+    coefficients = generated(word, "det_xy_coefficients")
+    if coefficients is None:
+        return None
+
+    def polynomial(m, x, y, phi, *params):
+        c00, c10, c01, c20, c11, c02 = coefficients(m, phi, *params)[:6]
+        return (c00 + c10 * x + c01 * y + c20 * x * x + c11 * x * y + c02 * y * y,)
+    return det_of_rows(word), polynomial
+
+
 IDENTITIES = [
     Identity("gradient's value is the closure", gradient_value),
     Identity("row_jacobian's value is the row", row_values),
     Identity("row_entry is c times the gradient", row_entry_from_gradient),
     Identity("det_mean_value at a point is det3 of the rows", det_values, three_legs=True),
+    Identity("det_xy_coefficients make det3 of the rows", det_polynomial, three_legs=True),
 ]
 
 
