@@ -229,9 +229,10 @@ class LegEnclosures:
         return _balls(self._stroke(ARB, x, y, phi, k, *self.params))
 
     # enclosures over a box ----------------------------------------------------
-    def over(self, X, centre, deltas, K: arb, k_centre: float) -> "Enclosure":
-        """Everything about g over X x K, computed lazily and once."""
-        return Enclosure(self, X, centre, deltas, K, k_centre)
+    def over(self, X, centre, deltas, K: arb, k_centre: float, natural=None) -> "Enclosure":
+        """Everything about g over X x K, computed lazily and once (``natural``: its gradient's natural extension
+        there, if already known)."""
+        return Enclosure(self, X, centre, deltas, K, k_centre, natural)
 
     def closure_at_k(self, X, centre, deltas, k: float) -> arb:
         """g over X at one exact curvature (natural and centred)."""
@@ -244,10 +245,10 @@ class LegEnclosures:
 class Enclosure:
     """g, its gradient and dg/dk over one box X x K: natural extensions tightened by centred forms."""
 
-    def __init__(self, enc: LegEnclosures, X, centre, deltas, K: arb, k_centre: float):
+    def __init__(self, enc: LegEnclosures, X, centre, deltas, K: arb, k_centre: float, natural=None):
         self.enc, self.X, self.K = enc, X, K
         self.deltas = (*deltas, K - k_centre)
-        self.natural = enc.gradient(*X, K)                       # g, g_x, g_y, g_phi, g_k
+        self.natural = natural or enc.gradient(*X, K)            # g, g_x, g_y, g_phi, g_k
         self.at_centre = enc.gradient(*(arb(c) for c in centre), arb(k_centre))
         self._hessian = None
 
@@ -447,10 +448,11 @@ def _branch(rows, drows, fixed, along_k, k_offset: arb, rows_centre, deltas) -> 
     return Branch(rows, drows, fixed, along_k, k_offset, rows_centre, variations)
 
 
-def branch(enc: LegEnclosures, X, centre, deltas, T: tuple[float, float], k_centre: arb) -> Branch:
-    """Rows of J along a proven posture: over the box X x T, and at the box centre."""
+def branch(enc: LegEnclosures, X, centre, deltas, T: tuple[float, float], k_centre: arb, natural=None) -> Branch:
+    """Rows of J along a proven posture: over the box X x T, and at the box centre (``natural``: the closure's
+    gradient over X x T, if already known)."""
     c = enc.factor
-    e = enc.over(X, centre, deltas, ball(*T), 0.5 * (T[0] + T[1]))
+    e = enc.over(X, centre, deltas, ball(*T), 0.5 * (T[0] + T[1]), natural)
     g = (None, *(e.partial(z) for z in range(4)))
     h = e.hessian
     dk = tuple(-g[1 + z] / g[4] for z in range(3))
@@ -958,15 +960,32 @@ class Kernel:
             if len(memo) > 20_000:
                 memo.clear()
         X, centre, deltas = box_balls(box.lo, box.hi)
+        # first the natural extension, det3 of the rows over the box x the hulls: it needs the hulls alone, and
+        # where it is signed the centred forms are not built (96 % of the enclosures of a 3-FPR map at eps 1/8,
+        # 99.8 % of a 3-PRF home search at 1/16, 1 % of 3-RRF's map); its gradient is then not computed
+        # (unbounded: only an unsigned enclosure's is asked for); the branches reuse the closure's gradient
+        gradients, rows = [], []
+        for i, (cell, hull) in enumerate(zip(cells, hulls)):
+            key = ("kernel gradient", i, cell, tuple(hull), box.lo, box.hi, ctx.prec)
+            g = memo.get(key)
+            if g is None:
+                g = memo[key] = self.legs[i].gradient(*X, ball(*hull)) if self.hull_holds(i, cell, hull, box) else ()
+            if not g:
+                return _UNBOUNDED, (_UNBOUNDED,) * 3
+            gradients.append(g)
+            rows += [self.legs[i].factor * v for v in g[1:4]]
+        natural = _generated.det3(ARB, *rows)
+        if sign(natural):
+            return natural, (_UNBOUNDED,) * 3
         branches = []
         for i, (cell, hull, root) in enumerate(zip(cells, hulls, roots)):
             key = ("kernel branch", i, cell, tuple(hull), tuple(root), box.lo, box.hi, ctx.prec)
             b = memo.get(key)
             if b is None:
-                kc = self.root_at(i, cell, root, centre) if self.hull_holds(i, cell, hull, box) else None
+                kc = self.root_at(i, cell, root, centre)
                 if kc is None or not (hull[0] <= root[0] and root[1] <= hull[1]):
                     return _UNBOUNDED, (_UNBOUNDED,) * 3
-                b = memo[key] = branch(self.legs[i], X, centre, deltas, hull, kc)
+                b = memo[key] = branch(self.legs[i], X, centre, deltas, hull, kc, gradients[i])
             branches.append(b)
         return det_range(tuple(branches), deltas)
 

@@ -341,6 +341,68 @@ def test_det_j_over_a_box_holds_det_j_and_its_partials_at_every_pose_of_it(word,
             assert grad[z].overlaps(partials[z]), (pose, z, grad[z], partials[z])
 
 
+@pytest.mark.parametrize("word", ["RRF", "PRF", "FRR", "FPR"])
+@settings(max_examples=6, deadline=None)
+@given(half=st.tuples(st.floats(1e-4, 4e-3), st.floats(1e-4, 4e-3), st.floats(1e-3, 4e-2)),
+       offset=st.tuples(st.floats(-0.01, 0.01), st.floats(-0.01, 0.01), st.floats(-0.1, 0.1)))
+def test_det_j_along_the_postures_over_a_box_holds_det_j_at_every_pose_of_it(word, half, offset):
+    """f(x) in F(X) for ``Kernel.det_enclosure`` (det J along three posture roots over a pose box, given their
+    hulls and their roots at the centre, as a proof's piece carries them; the natural extension over the hulls,
+    and where that is not signed the centred forms) and the centred forms on their own (``det_range``, which the
+    small boxes here seldom reach through it) hold det J at 24 poses drawn in the box and at its corners.
+    There det J is Arb's det3 of the rows on each leg's root, itself proven inside a ball of 1e-9 relative width
+    about the float root (``Kernel.root_at``), so an enclosure that misses that ball misses det J.  Each leg's
+    first posture cell over the box; boxes about home of the reference robots, as in the hull test above."""
+    from dataclasses import replace
+
+    from flint import arb
+    from pcr_certify.certify.engine import MapSpec
+    from pcr_certify.certify.interval import ARB, precision
+    from pcr_certify.certify.kernel import box_balls, branch, det_range
+    from pcr_certify.certify.legs import WBox
+    from pcr_certify.jobs import run_settings
+    from pcr_certify.symbolic import _generated
+
+    robot = reference_robot(word)
+    root = Box(*zip(*robot.workspace))
+    problem = MapSpec(robot, run_settings(root, tuple(w / 64 for w in root.widths)), root, None).build()
+    kernel = problem.kernel
+    centre = tuple(h + o for h, o in zip(robot.home_pose, offset))
+    box = Box(tuple(c - h for c, h in zip(centre, half)), tuple(c + h for c, h in zip(centre, half)))
+    rng = np.random.default_rng(1)
+    poses = sample(box, 24, rng) + [tuple(c) for c in itertools.product(*zip(box.lo, box.hi))]
+    with precision(53):
+        cells, hulls, roots = [], [], []
+        for i in range(3):
+            opens = [c for c in problem._cells(i, WBox.of_box(box), None, False, box) if c.kind == CellKind.POSTURE]
+            if not opens:
+                return                    # no posture of this leg over the box: nothing to enclose
+            hull = problem.legs[i].hull(WBox.of_balls(kernel.image(i, box)), opens[0])
+            cells.append(opens[0])
+            hulls.append(hull)
+            roots.append(problem.legs[i].root_at(box.centre, replace(opens[0], tight=hull)))
+        D, _ = kernel.det_enclosure(cells, hulls, roots, box)
+        # the centred forms alone, as the kernel builds them where the natural extension is not signed
+        X, mid, deltas = box_balls(box.lo, box.hi)
+        at_mid = [kernel.root_at(i, cells[i], roots[i], mid) for i in range(3)]
+        assert None not in at_mid, (cells, roots)
+        centred, _ = det_range(tuple(branch(kernel.legs[i], X, mid, deltas, hulls[i], at_mid[i]) for i in range(3)),
+                               deltas)
+        assert D.is_finite() and centred.is_finite(), (cells, hulls, roots)
+        for pose in poses:
+            rows = []
+            for i, (leg, cell) in enumerate(zip(robot.legs, cells)):
+                k = root_in_cell(leg, pose, cell.lo, cell.hi)
+                assert k is not None, (i, cell, pose)
+                pad = 1e-9 * (1 + abs(k))
+                kc = kernel.root_at(i, cell, (k - pad, k + pad), pose)
+                assert kc is not None, (i, cell, pose, k)
+                g = kernel.legs[i].gradient(*(arb(v) for v in pose), kc)
+                rows += [kernel.legs[i].factor * g[1 + j] for j in range(3)]
+            value = _generated.det3(ARB, *rows)
+            assert D.overlaps(value) and centred.overlaps(value), (pose, D, centred, value)
+
+
 def _tiles_exactly(box: Box, pieces) -> bool:
     """The pieces (boxes) fill the box and overlap only on faces: their volumes add up to its volume, exactly,
     and each lies inside it (so no part of the box is left out or counted twice)."""
