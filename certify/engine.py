@@ -51,7 +51,10 @@ from .points import point_proof
 __all__ = ["ENGINE_VERSION", "MapSpec", "State", "ModeProblem", "DetSignProblem"]
 
 ENGINE_VERSION = "13"   # 13: det J of the pose-only designs (3-RFR, 3-RFP, 3-PFR) is also enclosed from its
-#                          exact expansion in (x, y) (``PoseDetJ._quadratic``): tighter, fewer leaves;
+#                          exact expansion in (x, y) (``PoseDetJ._quadratic``): tighter, fewer leaves (the
+#                          Codac box's type II map at side/64: 21,301 against 29,384; the examples' whole maps
+#                          unchanged); det J along the postures stops at its natural extension where that is
+#                          signed (the same maps, faster);
 #                          12: the home search grows its aspect in waves (home-scope maps and zones: the same
 #                          aspects, other modes decided in a few tiles: 3-PRF at eps 1/32, mode-averaged
 #                          undecided 81.14 % of X0 against 81.17 %; whole maps unchanged);
