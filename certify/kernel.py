@@ -653,9 +653,9 @@ class PoseDetJ:
 
     def _face(self, lo, hi) -> arb:
         """det J over a face (edge, corner) of a box: both forms."""
-        return tighter(self._quadratic(lo, hi)[0], self._mean_value(lo, hi)[0])
+        return tighter(self._quadratic(lo, hi, partials=False)[0], self._mean_value(lo, hi)[0])
 
-    def _quadratic(self, lo, hi) -> tuple[arb, list[arb]]:
+    def _quadratic(self, lo, hi, partials: bool = True) -> tuple[arb, list[arb] | None]:
         """det J over the box [lo, hi] and its partials, from its exact expansion in (x, y) about the centre's
         (x, y): the polynomial's coefficients (``det_xy_coefficients``) over the box's phi range by their
         natural extension met with the mean value form in phi; nothing else is enclosed.
@@ -663,21 +663,20 @@ class PoseDetJ:
         On 3-RFR's face phi = -0.1745 of its box zone about home, det J is 5.96e-9 to 6.12e-9; the mean value
         form encloses it in [+/- 4.8e-5] (the rows' products cancel to 1e-4 of their size), this form in
         [5.9555e-9, 6.1212e-9], its true range (det J at a corner and at the centre).
+        ``partials``: also d/dx, d/dy, d/dphi over the box (else None).
         """
-        X, c, d = box_balls(lo, hi)
+        _, c, (dx, dy, dphi) = box_balls(lo, hi)
         xc, yc = arb(c[0]), arb(c[1])
         over_phi = self._xy_coefficients(lo[2], hi[2])
         taylor, slopes = _about(over_phi[:6], xc, yc), _about(over_phi[6:], xc, yc)
         if lo[2] < hi[2]:
             at_c = _about(self._xy_coefficients(c[2], c[2])[:6], xc, yc)
-            taylor = [tighter(t, a + s * d[2]) for t, a, s in zip(taylor, at_c, slopes)]
-        dx, dy = d[0], d[1]
-        D, Dx, Dy, C20, C11, C02 = taylor
-        value = D + Dx * dx + Dy * dy + C20 * ARB.sqr(dx) + C11 * dx * dy + C02 * ARB.sqr(dy)
-        P, Px, Py, P20, P11, P02 = slopes
-        grad = [Dx + 2 * C20 * dx + C11 * dy, Dy + C11 * dx + 2 * C02 * dy,
-                P + Px * dx + Py * dy + P20 * ARB.sqr(dx) + P11 * dx * dy + P02 * ARB.sqr(dy)]
-        return value, grad
+            taylor = [tighter(t, a + s * dphi) for t, a, s in zip(taylor, at_c, slopes)]
+        if not partials:
+            return _offsets_polynomial(taylor, dx, dy), None
+        _, Dx, Dy, C20, C11, C02 = taylor
+        return _offsets_polynomial(taylor, dx, dy), [Dx + 2 * C20 * dx + C11 * dy, Dy + C11 * dx + 2 * C02 * dy,
+                                                    _offsets_polynomial(slopes, dx, dy)]
 
     def _xy_coefficients(self, phi_lo: float, phi_hi: float) -> tuple[arb, ...]:
         """The polynomial's coefficients and their phi derivatives over [phi_lo, phi_hi] (remembered: they do not
@@ -710,6 +709,11 @@ class PoseDetJ:
             zero = (arb(0), arb(0), arb(0))
             branches.append(_branch(tuple(jac[:3]), fixed, fixed, zero, arb(0), rc, deltas))
         return gradient_over(branches, deltas)
+
+
+def _offsets_polynomial(T, dx: arb, dy: arb) -> arb:
+    """T0 + T1 dx + T2 dy + T3 dx^2 + T4 dx dy + T5 dy^2 (the coefficients as ``_about`` gives them)."""
+    return T[0] + T[1] * dx + T[2] * dy + T[3] * ARB.sqr(dx) + T[4] * dx * dy + T[5] * ARB.sqr(dy)
 
 
 def _about(C, xc: arb, yc: arb) -> list[arb]:

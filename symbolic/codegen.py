@@ -269,9 +269,9 @@ def leg_table(words) -> str:
                   f"leg_dim={word}_LEG_DIM", f"leg_parameters={word}_LEG_PARAMETERS"]
         fields += [f"{n}={word}_{n}" for n in names]
         fields.append(f"stroke_gradient={word + '_stroke_gradient' if model.stroke is not None else None}")
-        pose_det = word + "_det_mean_value" if pose_det_function(word) else None
-        fields.append(f"det_mean_value={pose_det}")
-        fields.append(f"det_xy_coefficients={pose_det and word + '_det_xy_coefficients'}")
+        pose_only = _pose_rows(word) is not None      # the designs both pose-only functions are generated for
+        fields.append(f"det_mean_value={word + '_det_mean_value' if pose_only else None}")
+        fields.append(f"det_xy_coefficients={word + '_det_xy_coefficients' if pose_only else None}")
         lines.append(f"    {word!r}: LegFunctions(" + ", ".join(fields) + "),")
     lines.append("}")
     return "\n".join(lines)
