@@ -50,7 +50,12 @@ from .points import point_proof
 
 __all__ = ["ENGINE_VERSION", "MapSpec", "State", "ModeProblem", "DetSignProblem"]
 
-ENGINE_VERSION = "13"   # 13: det J of the pose-only designs (3-RFR, 3-RFP, 3-PFR) is also enclosed from its
+ENGINE_VERSION = "14"   # 14: a box not yet at eps whose image's leg box has corners where floats count other
+#                          roots in an unresolved cell refines it over that image with a budget of 8 cuts, not
+#                          32 (it cannot be proven there; the narrowing still helps its halves): the examples'
+#                          whole maps of 3-RFR and 3-PFR unchanged, 3-RFP's and the Codac box's other leaves,
+#                          the same volumes;
+#                          13: det J of the pose-only designs (3-RFR, 3-RFP, 3-PFR) is also enclosed from its
 #                          exact expansion in (x, y) (``PoseDetJ._quadratic``): tighter, fewer leaves (the
 #                          Codac box's type II map at side/64: 21,301 against 29,384; the examples' whole maps
 #                          unchanged); det J along the postures stops at its natural extension where that is
@@ -311,7 +316,13 @@ class ModeProblem:
             # close): there its unresolved cells that can hold the root are refined over its own image.
             # (Engine 11: 3-RRF's box zone 32.9 s against 40.8, 664 leaves against 1,624; home scope at
             # eps 1/16, 3-FRP 27.8 s against 37.8, 3-PRF 24.3 against 31.5, 3-RRF 38.8 against 36.5.)
-            own = self._proven_cells(i, self.atlases[i].exact(image, start=cells))
+            # where floats count other roots at the corners of the image's leg box, no cell there can be
+            # proven: the cuts only narrow the unresolved cell for the box's halves, and the first few do
+            # that (Codac box's full job at side/64: 1,425 of 1,435 such refinements failed, 7.5 s of 34 with
+            # 32 cuts each; with 8, the same volumes, 29.2 s against 35.2, side by side; with none, 3-PFR's
+            # example at eps 1/32 left 50 % more undecided)
+            budget = 8 if self._counts_change(i, image, cells) else 32
+            own = self._proven_cells(i, self.atlases[i].exact(image, start=cells, budget=budget))
             if _unresolved_measure(own) < _unresolved_measure(cells):
                 cells = own
         if finest and _open_question(cells, meets):
@@ -333,6 +344,11 @@ class ModeProblem:
             if c.kind == UNRESOLVED and len(set(self.legs[i].predicted_counts(points, c.lo, c.hi))) > 1:
                 return False
         return True
+
+    def _counts_change(self, i: int, image, cells) -> bool:
+        """Floats count other roots of some unresolved cell at the corners of the image's leg box (steering)."""
+        W = outward(image)
+        return any(c.kind == UNRESOLVED and self.legs[i].counts_change_over(W, c) for c in cells)
 
     def _proven_cells(self, i: int, cells: tuple) -> tuple:
         """The atlas's proposal as the kernel proves it (once per proposal)."""

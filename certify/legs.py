@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from itertools import product
 
 import numpy as np
 from flint import arb
@@ -578,6 +579,22 @@ class LegCertifier:
         g = np.broadcast_to(g, (len(points), samples))
         return [int(np.count_nonzero(np.sign(row[:-1]) * np.sign(row[1:]) < 0)) for row in g]
 
+    def counts_change_over(self, W: LegBox, cell: Cell, samples: int = 257) -> bool:
+        """Floats at the corners of the leg box W count different roots in the cell (steering only).
+
+        Where they do, no cell there can be proven free or posture over W (a root count is constant
+        over a leg box on which such a cell holds): cutting k over W can narrow the cell, never settle
+        it.  Floats may miss two roots closer than the grid's step: the answer only steers.
+        """
+        corners = np.array(list(product(*zip(W.lo, W.hi))), dtype=float)
+        ks = np.linspace(cell.lo, cell.hi, samples)
+        with np.errstate(all="ignore"):
+            g = self.ev.fns.leg_closure(NUMPY, *(corners[:, j:j + 1] for j in range(self.ev.dim)), ks[None, :],
+                                        *self.ev.nominal)
+        g = np.broadcast_to(np.asarray(g, dtype=float), (len(corners), samples))
+        counts = np.count_nonzero(np.sign(g[:, :-1]) * np.sign(g[:, 1:]) < 0, axis=1)
+        return bool(counts.min() != counts.max())
+
     def _limit(self, box: Box, cell: Cell, ctx: WBox, ends) -> Cell | None:
         """A monotone cell at a curvature limit whose root enters the range inside the box."""
         at_lo, at_hi = cell.lo == self.k_lo, cell.hi == self.k_hi
@@ -708,7 +725,7 @@ class LegAtlas:
             self.hits += 1
         return cells
 
-    def exact(self, image: tuple[arb, ...], start=None) -> tuple[Cell, ...]:
+    def exact(self, image: tuple[arb, ...], start=None, budget: int = 32) -> tuple[Cell, ...]:
         """Cells over the image's own box (not shared): the last resort where grid boxes are too wide.
 
         The box is the image widened by a hair (a few SLACK of its width and a few ulps), so that
@@ -716,7 +733,8 @@ class LegAtlas:
         """
         # the same box is often examined twice (a home search decides a tile again for the mode it follows):
         # the same image and start give the same cells, so they are remembered
-        key = (tuple((lower(v), upper(v)) for v in image), None if start is None else tuple(start), flint_ctx.prec)
+        key = (tuple((lower(v), upper(v)) for v in image), None if start is None else tuple(start), budget,
+               flint_ctx.prec)
         got = self._exact.get(key)
         if got is not None:
             return got
@@ -724,10 +742,10 @@ class LegAtlas:
             self._exact.clear()
         W = _padded(outward(image))
         if start is None:
-            got = self.certifier.cells(W, budget=32)
+            got = self.certifier.cells(W, budget=budget)
         else:
             got = self.certifier.refine(W, tuple(replace(c, over=W) if c.kind == UNRESOLVED else c for c in start),
-                                        budget=32)
+                                        budget=budget)
         self._exact[key] = got
         return got
 

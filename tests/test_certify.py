@@ -511,3 +511,61 @@ def test_the_float_newton_of_the_steering_stops_where_it_has_converged(c, p):
     true = c ** (1 / p)
     assert abs(r - true) <= 4 * math.ulp(true)
     assert len(calls) <= 12
+
+
+@pytest.mark.parametrize("word", ["RFR", "FRR", "PRF"])
+@settings(max_examples=10, deadline=None)
+@given(where=st.tuples(st.floats(0, 1), st.floats(0, 1)), size=st.floats(2.0**-12, 2.0**-3))
+def test_floats_see_no_root_count_change_over_a_leg_box_where_a_cell_is_proven(word, where, size):
+    """``LegCertifier.counts_change_over`` steers the engine away from refining where no cell can be proven.
+    Where the certifier proves a cell free or posture over a leg box, g~ keeps one sign, or is monotone
+    in k with signed ends, for every w of the box: its sign changes on any k grid number 0 or 1 at every
+    corner, the same at all, and the predicate must say "no change".  It must say "change" over the whole
+    image of X0 for a leg whose posture count there is 0 at some poses and 1 at others (checked with the
+    float IK).  (Failed once with the comparison of the corners' counts inverted.)"""
+    from pcr_certify.certify.data import LegBox
+    from pcr_certify.certify.engine import MapSpec
+    from pcr_certify.certify.interval import precision
+    from pcr_certify.certify.legs import outward
+    from pcr_certify.jobs import run_settings
+
+    robot = reference_robot(word)
+    root = Box(*zip(*robot.workspace))
+    problem = MapSpec(robot, run_settings(root, tuple(w / 8 for w in root.widths)), root, None).build()
+    leg = problem.legs[0]
+    with precision(53):
+        top = outward(leg.ev.image(root))
+        lo = tuple(a + t * (1 - size) * (b - a) for a, b, t in zip(top.lo, top.hi, where))
+        W = LegBox(lo, tuple(v + size * (b - a) for v, a, b in zip(lo, top.lo, top.hi)))
+        proven = [c for c in leg.cells(W) if c.kind in (CellKind.FREE, CellKind.POSTURE)]
+    assert proven, "no cell proven: nothing tested"
+    assert not any(leg.counts_change_over(W, c) for c in proven)
+
+
+def test_floats_see_the_root_count_change_over_a_leg_box_spanning_two_poses_of_different_counts():
+    """The other half of ``counts_change_over``'s contract: over the leg box spanned by the images of two
+    poses of 3-RFR's X0 (its leg coordinate is one chord, so the box's corners are those images) where the
+    float IK counts different roots, each root more than four k-grid steps from the others and from the
+    range's ends, the predicate says "change".  (Failed once with the comparison inverted.)"""
+    from pcr_certify.certify.data import Cell, LegBox
+    from pcr_certify.certify.engine import MapSpec
+    from pcr_certify.jobs import run_settings
+
+    robot = reference_robot("RFR")
+    root = Box(*zip(*robot.workspace))
+    problem = MapSpec(robot, run_settings(root, tuple(w / 8 for w in root.widths)), root, None).build()
+    for leg, certifier in zip(robot.legs, problem.legs):  # noqa: B007 (the leg found is used after the loop)
+        lo, hi = leg.k_range
+        step = (hi - lo) / 256
+        seen = {}
+        for pose in itertools.product(*(np.linspace(a, b, 9) for a, b in robot.workspace)):
+            roots = leg_roots(leg, pose)
+            gaps = np.diff([lo, *roots, hi])
+            if np.all(gaps > 4 * step):
+                seen.setdefault(len(roots), pose)
+        if len(seen) > 1:
+            break
+    assert len(seen) > 1, "no leg with two root counts: nothing tested"
+    (p, q) = list(seen.values())[:2]
+    w = sorted(float(certifier.ev.fns.leg_coordinates(SCALAR, *pose, *leg.parameters())) for pose in (p, q))
+    assert certifier.counts_change_over(LegBox((w[0],), (w[1],)), Cell(lo, hi, CellKind.UNRESOLVED))
