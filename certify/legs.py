@@ -521,7 +521,8 @@ class LegCertifier:
 
     def _count_at(self, pose, a: float, b: float, budget: int) -> RootCount | None:
         ctx = WBox.of_balls(self.ev.image_at(pose))
-        stack, count = [(a, b)], 0
+        cuts = [a, *self._count_cuts(ctx, a, b), b]
+        stack, count = list(zip(cuts[-2::-1], cuts[:0:-1])), 0
         done: list[tuple[float, float]] = []
         while stack:
             budget -= 1
@@ -542,6 +543,42 @@ class LegCertifier:
             stack += [(m, hi), (lo, m)]
         cuts = sorted({x for piece in done for x in piece} - {a, b})
         return RootCount(tuple(pose), count, tuple(cuts))
+
+    def _count_cuts(self, ctx: WBox, a: float, b: float, samples: int = 257) -> list[float]:
+        """Where to cut [a, b] first to count the roots at one pose (floats: steering only).
+
+        About each turn t of g~ (its extrema on a k grid), g~ ~ g~(t) + g~''(t) (k - t)^2 / 2: a piece
+        [t - r, t + r] with r = sqrt(|g~(t) / g~''(t)|) / 2 is proven of one sign by the mean value form
+        (its spread there is |g~(t)| / 2), and beyond it g~ is monotone, proven so on pieces that grow
+        outwards, up to half way to the next turn.  dg~/dk ~ g~''(t) (k - t) is nearly linear there, which
+        its mean value form encloses closely, so a piece may be several times wider than its distance to
+        the turn: each is 8 times the last.  (Classify calls a count on the Codac box's full job at
+        side/64: 12.3 halving from [a, b], 9.4 with pieces doubling, 5.6 growing 4 times, 5.1 growing 8
+        times, 6.3 growing 16 times.)
+        """
+        if b - a <= self.k_min_width:
+            return []
+        ks = np.linspace(a, b, samples)
+        with np.errstate(all="ignore"):
+            g = np.broadcast_to(np.asarray(self._leg_numpy(NUMPY, *ctx.centre, ks, *self.ev.nominal)[0],
+                                           dtype=float), ks.shape)
+        if not np.all(np.isfinite(g)):
+            return []
+        rising = np.diff(g) > 0
+        at = np.flatnonzero(rising[:-1] != rising[1:]) + 1
+        step = ks[1] - ks[0]
+        with np.errstate(all="ignore"):
+            reach = np.sqrt(np.abs(g[at]) / (np.abs(g[at - 1] - 2 * g[at] + g[at + 1]) / step**2)) / 2
+        turns = ks[at].tolist()
+        bounds = [a, *(0.5 * (p + q) for p, q in zip(turns, turns[1:])), b]
+        cuts = set(bounds[1:-1])
+        for t, r, lo, hi in zip(turns, reach.tolist(), bounds, bounds[1:]):
+            r = max(r, step) if math.isfinite(r) else step
+            d = r
+            while t - d > lo or t + d < hi:
+                cuts.update(c for c in (t - d, t + d) if lo < c < hi)
+                d *= 8
+        return sorted(cuts)
 
     # -- presence proofs, at the finest pose boxes ------------------------------------------
     def prove_presence(self, box: Box, cells: list[Cell]) -> list[Cell]:

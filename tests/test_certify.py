@@ -569,3 +569,36 @@ def test_floats_see_the_root_count_change_over_a_leg_box_spanning_two_poses_of_d
     (p, q) = list(seen.values())[:2]
     w = sorted(float(certifier.ev.fns.leg_coordinates(SCALAR, *pose, *leg.parameters())) for pose in (p, q))
     assert certifier.counts_change_over(LegBox((w[0],), (w[1],)), Cell(lo, hi, CellKind.UNRESOLVED))
+
+
+@pytest.mark.parametrize("word", ["RFR", "FRR", "PRF", "RRF"])
+@settings(max_examples=12, deadline=None)
+@given(where=st.tuples(st.floats(0, 1), st.floats(0, 1), st.floats(0, 1)), part=st.tuples(st.floats(0, 1),
+                                                                                          st.floats(0, 1)))
+def test_a_root_count_at_a_pose_is_the_float_ik_count_and_the_kernel_proves_it(word, where, part):
+    """``LegCertifier.count_at`` (its pieces first cut about the float turns of g, then halved where not
+    proven) at a pose drawn in X0, over a curvature interval drawn in the range: its count is the number of
+    float IK roots there, and the kernel, given only its cuts, proves the same count.  Poses where a float
+    root lies within 1e-6 of the interval's ends, or two roots within 1e-6 of each other, are left out (the
+    float count is not trusted there).  (Failed once with a first cut outside the interval.)"""
+    from pcr_certify.certify.engine import MapSpec
+    from pcr_certify.certify.interval import precision
+    from pcr_certify.jobs import run_settings
+
+    robot = reference_robot(word)
+    root = Box(*zip(*robot.workspace))
+    problem = MapSpec(robot, run_settings(root, tuple(w / 8 for w in root.widths)), root, None).build()
+    pose = tuple(a + t * (b - a) for (a, b), t in zip(robot.workspace, where))
+    for i, (leg, certifier) in enumerate(zip(robot.legs, problem.legs)):
+        k_lo, k_hi = leg.k_range
+        lo, hi = sorted(k_lo + t * (k_hi - k_lo) for t in part)
+        if hi - lo < 1e-3:
+            continue
+        roots = leg_roots(leg, pose, (lo, hi))
+        if np.any(np.diff(leg_roots(leg, pose)) < 1e-6) or any(min(r - lo, hi - r) < 1e-6 for r in roots):
+            continue
+        with precision(53):
+            found = certifier.count_at(pose, lo, hi)
+            assert found is not None
+            assert found.count == len(roots)
+            assert problem.kernel.count(i, pose, lo, hi, found.cuts) == len(roots)
