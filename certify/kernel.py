@@ -860,13 +860,20 @@ class Kernel:
             return None
         w = leg.image_at(pose)
         centre = tuple(float(v.mid()) for v in w)
-        at = {k: leg.sign_at(w, centre, k) for k in points}
+        signs: dict[float, int] = {}
+
+        def at(k: float) -> int:
+            # only a piece not proven free needs its ends' signs (most cuts lie between free pieces)
+            if k not in signs:
+                signs[k] = leg.sign_at(w, centre, k)
+            return signs[k]
+
         count = 0
         for a, b in zip(points, points[1:]):
             if sign(leg.g_range(w, centre, a, b)):
                 continue
-            if sign(leg.gk_range(w, centre, a, b)) and at[a] and at[b]:
-                count += at[a] != at[b]
+            if sign(leg.gk_range(w, centre, a, b)) and at(a) and at(b):
+                count += at(a) != at(b)
                 continue
             return None
         return count

@@ -641,8 +641,16 @@ class LegCertifier:
         inner = ends[1] if at_lo else ends[0]
         if not s or not inner:
             return None
+        # floats first: where they count the same roots at the centre and every corner the crossing is
+        # rarely inside the box, and each count in Arb costs; else a pose counted 0 and one counted 1 first
+        points = [box.centre, *box.corners()]
+        predicted = self.predicted_counts(points, cell.lo, cell.hi)
+        if len(set(predicted)) < 2:
+            return None
+        order = sorted(range(len(points)), key=lambda j: (predicted[j] != 0, predicted[j] != 1))
+        firsts = [order[0], *(j for j in order if predicted[j] == 1)][:2]
         found: dict[int, RootCount] = {}
-        for p in [box.centre, *box.corners()]:
+        for p in [points[j] for j in firsts] + [points[j] for j in range(len(points)) if j not in firsts]:
             n = self.count_at(p, cell.lo, cell.hi, budget=16)
             if n is not None:
                 found.setdefault(n.count, n)

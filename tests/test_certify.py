@@ -602,3 +602,46 @@ def test_a_root_count_at_a_pose_is_the_float_ik_count_and_the_kernel_proves_it(w
             assert found is not None
             assert found.count == len(roots)
             assert problem.kernel.count(i, pose, lo, hi, found.cuts) == len(roots)
+
+
+def test_a_root_crossing_the_curvature_limit_inside_a_box_is_proven_a_limit_there_and_nowhere_else():
+    """3-RFR with curvature limits [-12, 12] 1/m: on the segment from home to y = 0.02 m, leg 1's two roots
+    (k and -k: its closure is even in k) leave the range together at one y (float IK, bisected to 1e-10 m).
+    A finest box of 1e-5 m about that pose gets a ``limit`` cell for leg 1 at each end of the range, each
+    with witnesses counting 0 and 1 roots, which the kernel proves; a box 1e-3 m short of it gets none.
+    (Failed once with the float gate before the limit proof inverted.)"""
+    from dataclasses import replace as replaced
+
+    from pcr_certify.certify.engine import MapSpec
+    from pcr_certify.certify.interval import precision
+    from pcr_certify.certify.legs import WBox
+    from pcr_certify.jobs import run_settings
+
+    from tests.helpers import box_about
+
+    base = reference_robot("RFR")
+    robot = base.with_legs([replaced(leg, curvature_limits=(-12.0, 12.0)) for leg in base.legs])
+    leg = robot.legs[0]
+
+    def count(y):
+        return len(leg_roots(leg, (0.0, y, 0.0)))
+
+    a, b = 0.0, 0.02
+    assert count(a) != count(b)
+    while b - a > 1e-10:
+        m = 0.5 * (a + b)
+        a, b = (m, b) if count(m) == count(a) else (a, m)
+    root = Box(*zip(*robot.workspace))
+    problem = MapSpec(robot, run_settings(root, tuple(w / 1024 for w in root.widths)), root, None).build()
+
+    def cells(centre):
+        box = box_about(centre, (1e-5, 1e-5, 1e-5))
+        with precision(53):
+            return problem._cells(0, WBox.of_box(box), None, True, box)
+
+    limits = [c for c in cells((0.0, a, 0.0)) if c.kind == CellKind.LIMIT]
+    assert [(c.lo, c.hi) for c in limits if c.lo == leg.k_range[0] or c.hi == leg.k_range[1]] == \
+        [(c.lo, c.hi) for c in limits] and len(limits) == 2
+    for c in limits:
+        assert sorted(n.count for n in c.witness) == [0, 1] and problem.kernel.cell(0, c) is None
+    assert not any(c.kind == CellKind.LIMIT for c in cells((0.0, a - 1e-3, 0.0)))
