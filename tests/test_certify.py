@@ -645,3 +645,29 @@ def test_a_root_crossing_the_curvature_limit_inside_a_box_is_proven_a_limit_ther
     for c in limits:
         assert sorted(n.count for n in c.witness) == [0, 1] and problem.kernel.cell(0, c) is None
     assert not any(c.kind == CellKind.LIMIT for c in cells((0.0, a - 1e-3, 0.0)))
+
+
+_cell_ends = st.integers(0, 8)
+
+
+@settings(max_examples=200, deadline=None)
+@given(proofs=st.lists(st.tuples(*(st.tuples(_cell_ends, st.integers(1, 3), st.sampled_from([-1, 1]))
+                                   for _ in range(3))), min_size=1, max_size=12),
+       mode=st.tuples(*(st.tuples(_cell_ends, st.integers(1, 3), st.sampled_from([-1, 1])) for _ in range(3))))
+def test_the_index_of_an_ancestors_proofs_finds_the_first_proof_holding_a_modes_roots(proofs, mode):
+    """``_ProofIndex.first`` returns what trying every proof in turn with ``same_root`` on its three cells
+    returns (the first such proof, or None), for posture cells on a small grid so that overlaps, shared
+    ends and sign mismatches all occur.  (Failed once returning the last proof instead of the first.)"""
+    from pcr_certify.certify.data import Cell, SignProof, same_root
+    from pcr_certify.certify.engine import _ProofIndex
+
+    def cell(lo, width, s):
+        return Cell(float(lo), float(lo + width), CellKind.POSTURE, sign=s)
+
+    found = {}
+    for n, legs in enumerate(proofs):
+        cells = tuple(cell(*c) for c in legs)
+        found[(n, cells)] = SignProof(str(n), cells, 1, (), 53)
+    cells = [cell(*c) for c in mode]
+    expected = next((p for p in found.values() if all(same_root(a, b) for a, b in zip(p.cells, cells))), None)
+    assert _ProofIndex(found).first(cells) is expected
