@@ -54,7 +54,9 @@ ENGINE_VERSION = "14"   # 14: a box not yet at eps whose image's leg box has cor
 #                          roots in an unresolved cell refines it over that image with a budget of 8 cuts, not
 #                          32 (it cannot be proven there; the narrowing still helps its halves): the examples'
 #                          whole maps of 3-RFR and 3-PFR unchanged, 3-RFP's and the Codac box's other leaves,
-#                          the same volumes;
+#                          the same volumes; a root count at a pose starts from cuts about the float turns of g,
+#                          and a limit crossing is tried only where floats see one (the same statuses, witnesses
+#                          with other cuts or at other corners);
 #                          13: det J of the pose-only designs (3-RFR, 3-RFP, 3-PFR) is also enclosed from its
 #                          exact expansion in (x, y) (``PoseDetJ._quadratic``): tighter, fewer leaves (the
 #                          Codac box's type II map at side/64: 21,301 against 29,384; the examples' whole maps

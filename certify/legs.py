@@ -647,10 +647,9 @@ class LegCertifier:
         predicted = self.predicted_counts(points, cell.lo, cell.hi)
         if len(set(predicted)) < 2:
             return None
-        order = sorted(range(len(points)), key=lambda j: (predicted[j] != 0, predicted[j] != 1))
-        firsts = [order[0], *(j for j in order if predicted[j] == 1)][:2]
+        firsts = [j for j in (predicted.index(n) for n in (0, 1) if n in predicted)]
         found: dict[int, RootCount] = {}
-        for p in [points[j] for j in firsts] + [points[j] for j in range(len(points)) if j not in firsts]:
+        for p in [points[j] for j in firsts] + [p for j, p in enumerate(points) if j not in firsts]:
             n = self.count_at(p, cell.lo, cell.hi, budget=16)
             if n is not None:
                 found.setdefault(n.count, n)
