@@ -212,7 +212,11 @@ class LegEnclosures:
         return tighter(natural, gkc + sum((r * di for r, di in zip(row, offsets)), arb(0)))
 
     def sign_at(self, W, centre, k: float) -> int:
-        return sign(self.g_range(W, centre, k, k))
+        """g's proven sign over W at one curvature (0: none).  The natural extension of g alone first (no
+        gradient): where it is signed, so is every tighter enclosure, with that sign; only where it is not,
+        ``g_range``'s (the mean value form met with it)."""
+        return sign(_balls((self.f.leg_closure(ARB, *W, arb(k), *self.params),))[0]) or \
+            sign(self.g_range(W, centre, k, k))
 
     # raw evaluations on balls -------------------------------------------------
     def g(self, x, y, phi, k) -> arb:

@@ -180,7 +180,8 @@ class LegCertifier:
         return self.ev.g(ctx, k, k)
 
     def sign_at_k(self, ctx: WBox, k: float) -> int:
-        return sign(self.at_k(ctx, k))
+        """g~'s proven sign over W at one curvature (the kernel's: natural extension first)."""
+        return self.ev.enc.sign_at(ctx.X, ctx.centre, k)
 
     # -- the cells over a leg box ----------------------------------------------------------
     def cells(self, W: LegBox, budget: int = 64) -> tuple[Cell, ...]:
@@ -497,13 +498,11 @@ class LegCertifier:
         for delta in (1e-13, 1e-10, 1e-7):
             d = delta * max(1.0, abs(r))
             a, b = max(lo, r - d), min(hi, r + d)
-            if self._point_sign(ctx, a) == -cell.sign and self._point_sign(ctx, b) == cell.sign:
+            if self.sign_at_k(ctx, a) == -cell.sign and self.sign_at_k(ctx, b) == cell.sign:
                 return a, b
         # no tiny bracket holds (the parameters' tolerances spread the root): contract the hull at the pose
         return self._tighten(ctx, cell.lo, cell.hi, cell.sign, (lo, hi), steps=8)
 
-    def _point_sign(self, ctx: WBox, k: float) -> int:
-        return sign(self.ev.g(ctx, k, k))
 
     def count_at(self, pose, a: float, b: float, budget: int = 256) -> RootCount | None:
         """The roots in [a, b] at one exact pose, counted by bisection into proven pieces; None if not settled.
