@@ -211,12 +211,16 @@ class LegEnclosures:
         offsets = (*(w - v for w, v in zip(W, centre)), K - kc)
         return tighter(natural, gkc + sum((r * di for r, di in zip(row, offsets)), arb(0)))
 
-    def sign_at(self, W, centre, k: float) -> int:
-        """g's proven sign over W at one curvature (0: none).  The natural extension of g alone first (no
+    def sign_over(self, W, centre, k_lo: float, k_hi: float) -> int:
+        """g's proven sign over W x [k_lo, k_hi] (0: none).  The natural extension of g alone first (no
         gradient): where it is signed, so is every tighter enclosure, with that sign; only where it is not,
         ``g_range``'s (the mean value form met with it)."""
-        return sign(_balls((self.f.leg_closure(ARB, *W, arb(k), *self.params),))[0]) or \
-            sign(self.g_range(W, centre, k, k))
+        return sign(_balls((self.f.leg_closure(ARB, *W, ball(k_lo, k_hi), *self.params),))[0]) or \
+            sign(self.g_range(W, centre, k_lo, k_hi))
+
+    def sign_at(self, W, centre, k: float) -> int:
+        """g's proven sign over W at one curvature (0: none), as ``sign_over``."""
+        return self.sign_over(W, centre, k, k)
 
     # raw evaluations on balls -------------------------------------------------
     def g(self, x, y, phi, k) -> arb:
@@ -819,7 +823,7 @@ class Kernel:
         if cell.kind == CellKind.FREE:
             if cell.sign not in (1, -1):
                 return "a free cell needs the sign of g"
-            if not cell.cuts and sign(leg.g_range(W, centre, cell.lo, cell.hi)) == cell.sign:
+            if not cell.cuts and leg.sign_over(W, centre, cell.lo, cell.hi) == cell.sign:
                 return None
             if monotone() and at(cell.lo) == cell.sign and at(cell.hi) == cell.sign:
                 return None       # monotone in k with ends of the same sign: no root either
@@ -874,7 +878,7 @@ class Kernel:
 
         count = 0
         for a, b in zip(points, points[1:]):
-            if sign(leg.g_range(w, centre, a, b)):
+            if leg.sign_over(w, centre, a, b):
                 continue
             if sign(leg.gk_range(w, centre, a, b)) and at(a) and at(b):
                 count += at(a) != at(b)

@@ -261,7 +261,7 @@ class LegCertifier:
 
         ``known`` are signs of g~ at the ends already proven over W (0: not known).
         """
-        sg = sign(self.ev.g(ctx, a, b))
+        sg = self.ev.enc.sign_over(ctx.X, ctx.centre, a, b)
         if sg:
             return FREE, sg
         s = sign(self.ev.gk(ctx, a, b))
