@@ -222,6 +222,11 @@ class LegEnclosures:
         """g's proven sign over W at one curvature (0: none), as ``sign_over``."""
         return self.sign_over(W, centre, k, k)
 
+    def gk_sign_over(self, W, centre, k_lo: float, k_hi: float) -> int:
+        """dg/dk's proven sign over W x [k_lo, k_hi] (0: none): its natural extension first, then
+        ``gk_range``'s mean value form (the Hessian) only where that is not signed."""
+        return sign(self.natural("gradient", W, k_lo, k_hi)[-1]) or sign(self.gk_range(W, centre, k_lo, k_hi))
+
     # raw evaluations on balls -------------------------------------------------
     def g(self, x, y, phi, k) -> arb:
         return _balls((self._g(ARB, x, y, phi, k, *self.params),))[0]
@@ -817,7 +822,7 @@ class Kernel:
 
         def monotone() -> int:
             """dg/dk's one sign on every piece between the cuts (0: not proven)."""
-            signs = {sign(leg.gk_range(W, centre, a, b)) for a, b in zip(points, points[1:])}
+            signs = {leg.gk_sign_over(W, centre, a, b) for a, b in zip(points, points[1:])}
             return signs.pop() if len(signs) == 1 else 0
 
         if cell.kind == CellKind.FREE:
@@ -880,7 +885,7 @@ class Kernel:
         for a, b in zip(points, points[1:]):
             if leg.sign_over(w, centre, a, b):
                 continue
-            if sign(leg.gk_range(w, centre, a, b)) and at(a) and at(b):
+            if leg.gk_sign_over(w, centre, a, b) and at(a) and at(b):
                 count += at(a) != at(b)
                 continue
             return None

@@ -264,7 +264,7 @@ class LegCertifier:
         sg = self.ev.enc.sign_over(ctx.X, ctx.centre, a, b)
         if sg:
             return FREE, sg
-        s = sign(self.ev.gk(ctx, a, b))
+        s = self.ev.enc.gk_sign_over(ctx.X, ctx.centre, a, b)
         if s:
             sa = known[0] or self.sign_at_k(ctx, a)
             sb = known[1] or self.sign_at_k(ctx, b)
@@ -636,7 +636,7 @@ class LegCertifier:
         at_lo, at_hi = cell.lo == self.k_lo, cell.hi == self.k_hi
         if at_lo == at_hi:
             return None
-        s = cell.sign or sign(self.ev.gk(ctx, cell.lo, cell.hi))
+        s = cell.sign or self.ev.enc.gk_sign_over(ctx.X, ctx.centre, cell.lo, cell.hi)
         inner = ends[1] if at_lo else ends[0]
         if not s or not inner:
             return None

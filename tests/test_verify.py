@@ -304,13 +304,14 @@ def test_natural_extensions_are_remembered_per_image_interval_and_precision():
 @settings(max_examples=10, deadline=None)
 @given(where=st.tuples(st.floats(0, 1), st.floats(0, 1), st.floats(0, 1)), half=st.floats(1e-6, 4e-3),
        t=st.floats(0, 1), span=st.sampled_from([0.0, 1e-4, 1e-2]))
-def test_the_sign_of_g_over_an_image_and_curvatures_holds_at_every_point_of_them(word, where, half, t, span):
-    """``LegEnclosures.sign_over`` (the natural extension of g first, then the mean value form): where it
-    proves a sign over the image of a pose box and a curvature interval (a point, or 1e-4 or 1e-2 of the
-    range), g of that sign at the corners and at 16 drawn points of the image, each at the interval's ends
-    and middle, in floats (to 1e-9 of the largest |g| among them: the float evaluation's rounding, some
-    1e-15 of g's terms, is far below that); and it is signed wherever ``g_range`` is, with the same sign.
-    (Failed once with the natural extension's sign negated.)"""
+def test_the_signs_of_g_and_dg_dk_over_an_image_and_curvatures_hold_at_every_point_of_them(word, where, half, t, span):
+    """``LegEnclosures.sign_over`` and ``gk_sign_over`` (the natural extension first, then the mean value
+    form): where one proves a sign of g (of dg/dk) over the image of a pose box and a curvature interval (a
+    point, or 1e-4 or 1e-2 of the range), g (dg/dk) has that sign at the corners and at 16 drawn points of
+    the image, each at the interval's ends and middle, in floats (to 1e-9 of the largest value among them:
+    the float evaluation's rounding, some 1e-15 of the terms, is far below that); and each is signed
+    wherever ``g_range`` (``gk_range``) is, with the same sign.  (Failed once with the natural extension's
+    sign negated, in each.)"""
     import itertools
 
     from pcr_certify.certify.interval import lower, sign, upper
@@ -327,15 +328,15 @@ def test_the_sign_of_g_over_an_image_and_curvatures_holds_at_every_point_of_them
         mid = tuple(float(w.mid()) for w in W)
         k_lo = leg.k_range[0] + t * (1 - span) * (leg.k_range[1] - leg.k_range[0])
         k_hi = k_lo + span * (leg.k_range[1] - leg.k_range[0])
-        s = enc.sign_over(W, mid, k_lo, k_hi)
-        full = sign(enc.g_range(W, mid, k_lo, k_hi))
-        assert not full or s == full
-        if not s:
-            continue
         lo, hi = [lower(w) for w in W], [upper(w) for w in W]
         points = list(itertools.product(*zip(lo, hi))) + [tuple(a + u * (b - a) for a, b, u in zip(lo, hi, r))
                                                           for r in rng.random((16, len(W)))]
-        values = [float(enc.f.leg_closure(SCALAR, *w, k, *leg.parameters()))
-                  for w in points for k in (k_lo, 0.5 * (k_lo + k_hi), k_hi)]
-        scale = max(abs(v) for v in values)
-        assert all(v * s > -1e-9 * scale for v in values)
+        gradients = [enc.f.leg_closure_gradient(SCALAR, *w, k, *leg.parameters())
+                     for w in points for k in (k_lo, 0.5 * (k_lo + k_hi), k_hi)]
+        for s, full, values in ((enc.sign_over(W, mid, k_lo, k_hi), sign(enc.g_range(W, mid, k_lo, k_hi)),
+                                 [float(v[0]) for v in gradients]),
+                                (enc.gk_sign_over(W, mid, k_lo, k_hi), sign(enc.gk_range(W, mid, k_lo, k_hi)),
+                                 [float(v[-1]) for v in gradients])):
+            assert not full or s == full
+            scale = max(abs(v) for v in values)
+            assert not s or all(v * s > -1e-9 * scale for v in values)
