@@ -373,9 +373,9 @@ class LegCertifier:
             e = max(bound, r + pad) if pad < 0 else min(bound, r + pad)
             if e == cell_end:
                 return e
-            G = self.at_k(ctx, e)
-            if sign(G) == want:
+            if self.sign_at_k(ctx, e) == want:
                 return e
+            G = self.at_k(ctx, e)
             if e == bound or not G.is_finite():
                 return None
             excess = float(G.upper()) if want < 0 else -float(G.lower())
@@ -411,11 +411,11 @@ class LegCertifier:
             m = midpoint(lo, hi)
             if not lo < m < hi:
                 break
-            gm = self.at_k(ctx, m)
-            sm = sign(gm)
+            sm = self.sign_at_k(ctx, m)
             if sm:
                 lo, hi = (lo, m) if sm == s else (m, hi)
                 continue
+            gm = self.at_k(ctx, m)
             gk = self.ev.gk(ctx, lo, hi)
             if not sign(gk):
                 return self._pull_ends(ctx, lo, m, hi, s)
