@@ -283,18 +283,24 @@ class LegCertifier:
 
     def _centre_features(self, ctx: WBox, a: float, b: float, samples: int = 257) -> list[float]:
         """Sign changes and extrema of g~ at the centre of W on a k grid (floats: steering only)."""
-        if b - a <= self.k_min_width:
+        sampled = self._centre_samples(ctx, a, b, samples)
+        if sampled is None:
             return []
-        ks = np.linspace(a, b, samples)
-        with np.errstate(all="ignore"):
-            g = np.broadcast_to(np.asarray(self._leg_numpy(NUMPY, *ctx.centre, ks, *self.ev.nominal)[0],
-                                           dtype=float), ks.shape)
-        if not np.all(np.isfinite(g)):
-            return []
+        ks, g = sampled
         positive, rising = g > 0, np.diff(g) > 0
         crossings = ks[:-1][positive[:-1] != positive[1:]]       # the left end of each grid step g changes sign on
         turns = ks[1:-1][rising[:-1] != rising[1:]]               # the grid point where g's slope changes sign
         return sorted(np.concatenate((crossings, turns)).tolist())
+
+    def _centre_samples(self, ctx: WBox, a: float, b: float, samples: int):
+        """(k grid, g~ on it at the centre of W) in [a, b]; None if too narrow or not finite (floats)."""
+        if b - a <= self.k_min_width:
+            return None
+        ks = np.linspace(a, b, samples)
+        with np.errstate(all="ignore"):
+            g = np.broadcast_to(np.asarray(self._leg_numpy(NUMPY, *ctx.centre, ks, *self.ev.nominal)[0],
+                                           dtype=float), ks.shape)
+        return (ks, g) if np.all(np.isfinite(g)) else None
 
     def _good_cut(self, ctx: WBox, lo: float, hi: float, features: list[float]) -> tuple[float, int]:
         """A cut in (lo, hi) where g~ is proven nonzero over all of W, if one is quickly found.
@@ -555,14 +561,10 @@ class LegCertifier:
         side/64: 12.3 halving from [a, b], 9.4 with pieces doubling, 5.6 growing 4 times, 5.1 growing 8
         times, 6.3 growing 16 times.)
         """
-        if b - a <= self.k_min_width:
+        sampled = self._centre_samples(ctx, a, b, samples)
+        if sampled is None:
             return []
-        ks = np.linspace(a, b, samples)
-        with np.errstate(all="ignore"):
-            g = np.broadcast_to(np.asarray(self._leg_numpy(NUMPY, *ctx.centre, ks, *self.ev.nominal)[0],
-                                           dtype=float), ks.shape)
-        if not np.all(np.isfinite(g)):
-            return []
+        ks, g = sampled
         rising = np.diff(g) > 0
         at = np.flatnonzero(rising[:-1] != rising[1:]) + 1
         step = ks[1] - ks[0]
