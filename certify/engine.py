@@ -224,9 +224,9 @@ class ModeProblem:
             ctx = WBox.of_box(node.box)
             legs = [self._cells(i, ctx, node.state.legs[i] if node.state.legs else None, False, node.box)
                     for i in range(3)]
-            modes = []
+            modes, work = [], _BoxWork()
             for idx, cells in self._modes(legs):
-                proof = self._inherited(node.state, cells)
+                proof = self._inherited(node.state, cells, work)
                 modes.append(ModeResult(idx, Status.REGULAR, proof.sign, proof=proof) if proof
                              else ModeResult(idx, Status.UNDECIDED))
             return self._validated(Leaf(node.box, [list(c) for c in legs], modes, self.bits))

@@ -107,6 +107,7 @@ class LegEnclosures:
         # search) and then proven (by this kernel), which evaluates the same ends over the same image twice.
         # Keyed by the image's identity (the kernel's images are memoised objects), checked with ``is``.
         self._at_k: dict = {}
+        self._signs: dict = {}
         self._images_at: dict = {}
         # the natural extensions over W x [k_lo, k_hi]: a cell's verdict asks for g, then dg/dk, then the
         # k row of the Hessian over the same balls; each is evaluated once (same identity check)
@@ -166,26 +167,16 @@ class LegEnclosures:
         """g over W x [k_lo, k_hi]: natural extension met with the mean value form."""
         if k_lo != k_hi:
             return self._g_range(W, centre, k_lo, k_hi)
-        key = (id(W), tuple(centre), k_lo, ctx.prec)
-        got = self._at_k.get(key)
-        if got is None or got[0] is not W:
-            if len(self._at_k) > 100_000:
-                self._at_k.clear()
-            got = self._at_k[key] = (W, self._g_range(W, centre, k_lo, k_hi))
-        return got[1]
+        return _per_image(self._at_k, (id(W), tuple(centre), k_lo, ctx.prec), W, 100_000,
+                          lambda: self._g_range(W, centre, k_lo, k_hi))
 
     def natural(self, which: str, W, k_lo: float, k_hi: float) -> tuple[arb, ...]:
         """``leg_closure_gradient`` or ``leg_closure_hessian`` (``which``) on the balls W x [k_lo, k_hi]."""
         fn = self.f.leg_closure_gradient if which == "gradient" else self.f.leg_closure_hessian
         if k_lo == k_hi:
             return _balls(fn(ARB, *W, ball(k_lo, k_hi), *self.params))
-        key = (which, id(W), k_lo, k_hi, ctx.prec)
-        got = self._natural.get(key)
-        if got is None or got[0] is not W:
-            if len(self._natural) > 256:
-                self._natural.clear()
-            got = self._natural[key] = (W, _balls(fn(ARB, *W, ball(k_lo, k_hi), *self.params)))
-        return got[1]
+        return _per_image(self._natural, (which, id(W), k_lo, k_hi, ctx.prec), W, 256,
+                          lambda: _balls(fn(ARB, *W, ball(k_lo, k_hi), *self.params)))
 
     def _g_range(self, W, centre, k_lo: float, k_hi: float) -> arb:
         K = ball(k_lo, k_hi)
@@ -219,8 +210,10 @@ class LegEnclosures:
             sign(self.g_range(W, centre, k_lo, k_hi))
 
     def sign_at(self, W, centre, k: float) -> int:
-        """g's proven sign over W at one curvature (0: none), as ``sign_over``."""
-        return self.sign_over(W, centre, k, k)
+        """g's proven sign over W at one curvature (0: none), as ``sign_over``; remembered per image as
+        ``g_range`` is (a cut's sign is asked by both pieces it ends, and again by their checks)."""
+        return _per_image(self._signs, (id(W), tuple(centre), k, ctx.prec), W, 100_000,
+                          lambda: self.sign_over(W, centre, k, k))
 
     def gk_sign_over(self, W, centre, k_lo: float, k_hi: float) -> int:
         """dg/dk's proven sign over W x [k_lo, k_hi] (0: none): its natural extension first, then
@@ -724,6 +717,17 @@ class PoseDetJ:
         return gradient_over(branches, deltas)
 
 
+def _per_image(memo: dict, key: tuple, W, limit: int, compute):
+    """``compute()`` remembered under ``key``, which holds ``id(W)``: kept with W itself, so that another image
+    given the same id after W is gone never gets W's answer; the memo starts afresh past ``limit`` entries."""
+    got = memo.get(key)
+    if got is None or got[0] is not W:
+        if len(memo) > limit:
+            memo.clear()
+        got = memo[key] = (W, compute())
+    return got[1]
+
+
 def _offsets_polynomial(T, dx: arb, dy: arb) -> arb:
     """T0 + T1 dx + T2 dy + T3 dx^2 + T4 dx dy + T5 dy^2 (the coefficients as ``_about`` gives them)."""
     return T[0] + T[1] * dx + T[2] * dy + T[3] * ARB.sqr(dx) + T[4] * dx * dy + T[5] * ARB.sqr(dy)
@@ -873,20 +877,14 @@ class Kernel:
             return None
         w = leg.image_at(pose)
         centre = tuple(float(v.mid()) for v in w)
-        signs: dict[float, int] = {}
-
-        def at(k: float) -> int:
-            # only a piece not proven free needs its ends' signs (most cuts lie between free pieces)
-            if k not in signs:
-                signs[k] = leg.sign_at(w, centre, k)
-            return signs[k]
-
         count = 0
         for a, b in zip(points, points[1:]):
             if leg.sign_over(w, centre, a, b):
                 continue
-            if leg.gk_sign_over(w, centre, a, b) and at(a) and at(b):
-                count += at(a) != at(b)
+            # only a piece not proven free needs its ends' signs (most cuts lie between free pieces)
+            sa, sb = leg.sign_at(w, centre, a), leg.sign_at(w, centre, b)
+            if leg.gk_sign_over(w, centre, a, b) and sa and sb:
+                count += sa != sb
                 continue
             return None
         return count

@@ -126,6 +126,14 @@ class LegEvaluator:
         """dg/dk over W x [a, b] (the kernel's enclosure)."""
         return self.enc.gk_range(ctx.X, ctx.centre, a, b)
 
+    def g_sign(self, ctx: WBox, a: float, b: float) -> int:
+        """g's proven sign over W x [a, b] (0: none; the kernel's, natural extension first)."""
+        return self.enc.sign_at(ctx.X, ctx.centre, a) if a == b else self.enc.sign_over(ctx.X, ctx.centre, a, b)
+
+    def gk_sign(self, ctx: WBox, a: float, b: float) -> int:
+        """dg/dk's proven sign over W x [a, b] (0: none; the kernel's, natural extension first)."""
+        return self.enc.gk_sign_over(ctx.X, ctx.centre, a, b)
+
     def gradient(self, W, a: float, b: float) -> tuple[arb, ...]:
         """(g, dg/dw.., dg/dk) over the balls W x [a, b], natural extension (steering and split heuristics)."""
         return self.enc.natural("gradient", W, a, b)
@@ -180,8 +188,7 @@ class LegCertifier:
         return self.ev.g(ctx, k, k)
 
     def sign_at_k(self, ctx: WBox, k: float) -> int:
-        """g~'s proven sign over W at one curvature (the kernel's: natural extension first)."""
-        return self.ev.enc.sign_at(ctx.X, ctx.centre, k)
+        return self.ev.g_sign(ctx, k, k)
 
     # -- the cells over a leg box ----------------------------------------------------------
     def cells(self, W: LegBox, budget: int = 64) -> tuple[Cell, ...]:
@@ -261,10 +268,10 @@ class LegCertifier:
 
         ``known`` are signs of g~ at the ends already proven over W (0: not known).
         """
-        sg = self.ev.enc.sign_over(ctx.X, ctx.centre, a, b)
+        sg = self.ev.g_sign(ctx, a, b)
         if sg:
             return FREE, sg
-        s = self.ev.enc.gk_sign_over(ctx.X, ctx.centre, a, b)
+        s = self.ev.gk_sign(ctx, a, b)
         if s:
             sa = known[0] or self.sign_at_k(ctx, a)
             sb = known[1] or self.sign_at_k(ctx, b)
@@ -614,8 +621,7 @@ class LegCertifier:
         ks = np.linspace(lo, hi, samples)
         with np.errstate(all="ignore"):
             g = self.ev.fns.closure(NUMPY, pts[:, 0:1], pts[:, 1:2], pts[:, 2:3], ks[None, :], *self.ev.nominal)
-        g = np.broadcast_to(g, (len(points), samples))
-        return [int(np.count_nonzero(np.sign(row[:-1]) * np.sign(row[1:]) < 0)) for row in g]
+        return _sign_changes(np.broadcast_to(g, (len(points), samples))).tolist()
 
     def counts_change_over(self, W: LegBox, cell: Cell, samples: int = 257) -> bool:
         """Floats at the corners of the leg box W count different roots in the cell (steering only).
@@ -629,8 +635,7 @@ class LegCertifier:
         with np.errstate(all="ignore"):
             g = self.ev.fns.leg_closure(NUMPY, *(corners[:, j:j + 1] for j in range(self.ev.dim)), ks[None, :],
                                         *self.ev.nominal)
-        g = np.broadcast_to(np.asarray(g, dtype=float), (len(corners), samples))
-        counts = np.count_nonzero(np.sign(g[:, :-1]) * np.sign(g[:, 1:]) < 0, axis=1)
+        counts = _sign_changes(np.broadcast_to(np.asarray(g, dtype=float), (len(corners), samples)))
         return bool(counts.min() != counts.max())
 
     def _limit(self, box: Box, cell: Cell, ctx: WBox, ends) -> Cell | None:
@@ -638,7 +643,7 @@ class LegCertifier:
         at_lo, at_hi = cell.lo == self.k_lo, cell.hi == self.k_hi
         if at_lo == at_hi:
             return None
-        s = cell.sign or self.ev.enc.gk_sign_over(ctx.X, ctx.centre, cell.lo, cell.hi)
+        s = cell.sign or self.ev.gk_sign(ctx, cell.lo, cell.hi)
         inner = ends[1] if at_lo else ends[0]
         if not s or not inner:
             return None
@@ -657,6 +662,11 @@ class LegCertifier:
             if 0 in found and 1 in found:
                 return replace(cell, kind=LIMIT, sign=s, witness=(found[0], found[1]))
         return None
+
+
+def _sign_changes(g: np.ndarray) -> np.ndarray:
+    """The sign changes along each row of samples (floats: a guess of each row's root count)."""
+    return np.count_nonzero(np.sign(g[:, :-1]) * np.sign(g[:, 1:]) < 0, axis=1)
 
 
 def _padded(W: LegBox) -> LegBox:
