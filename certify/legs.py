@@ -33,6 +33,7 @@ curvature range; every cell's kind is an Arb proof over the leg box.
 from __future__ import annotations
 
 import math
+from bisect import bisect_left
 from dataclasses import dataclass, replace
 from itertools import product
 
@@ -169,6 +170,55 @@ def _hess(h, n: int, i: int, j: int) -> arb:
     return h[i * n - i * (i - 1) // 2 + (j - i)]
 
 
+@dataclass(frozen=True)
+class CentreProfile:
+    """g~ sampled at a leg box's centre on a k grid (floats: steering only).
+
+    ``features``: where g~ changes sign (the left end of the grid step) and where its slope does
+    (the grid point), sorted: where to cut k.  ``crossing_steps``: the grid steps [k_i, k_i+1]
+    over which g~ changes sign; ``turn_steps``: the pairs of steps [k_i-1, k_i+1] over which its slope does,
+    so dg~/dk takes both signs there (mean value theorem).  Only values clear of the floats'
+    rounding (1e-9 of the largest |g~| sampled) count, so that a sign Arb could prove is not
+    declared lost.
+    """
+
+    features: tuple[float, ...]
+    crossing_steps: tuple[list[float], list[float]]    # (left ends, right ends), both increasing
+    turn_steps: tuple[list[float], list[float]]
+
+    @classmethod
+    def of(cls, ks: np.ndarray, g: np.ndarray) -> "CentreProfile":
+        positive, rising = g > 0, np.diff(g) > 0
+        crossing = positive[:-1] != positive[1:]              # per grid step
+        turn = rising[:-1] != rising[1:]                      # per inner grid point
+        features = sorted(np.concatenate((ks[:-1][crossing], ks[1:-1][turn])).tolist())
+        tol = 1e-9 * float(np.max(np.abs(g)))
+        clear = np.abs(g) > tol
+        steep = np.abs(np.diff(g)) > tol
+        crossings = np.flatnonzero(crossing & clear[:-1] & clear[1:])
+        turns = np.flatnonzero(turn & steep[:-1] & steep[1:]) + 1
+        return cls(tuple(features), (ks[crossings].tolist(), ks[crossings + 1].tolist()),
+                   (ks[turns - 1].tolist(), ks[turns + 1].tolist()))
+
+    def crosses(self, lo: float, hi: float) -> bool:
+        """g~ at the centre takes both strict signs in [lo, hi]."""
+        return _holds_step(self.crossing_steps, lo, hi)
+
+    def turns(self, lo: float, hi: float) -> bool:
+        """dg~/dk at the centre takes both strict signs in [lo, hi]."""
+        return _holds_step(self.turn_steps, lo, hi)
+
+
+CentreProfile.EMPTY = CentreProfile((), ([], []), ([], []))
+
+
+def _holds_step(steps: tuple[list[float], list[float]], lo: float, hi: float) -> bool:
+    """Some step [l, r] lies in [lo, hi]: the first to start at or after lo ends first (both ends increase)."""
+    lefts, rights = steps
+    i = bisect_left(lefts, lo)
+    return i < len(lefts) and rights[i] <= hi
+
+
 class LegCertifier:
     """Proves one leg's cells over boxes of its own coordinates, and counts its roots at poses."""
 
@@ -178,7 +228,6 @@ class LegCertifier:
         self.k_lo, self.k_hi = leg.k_range
         self.k_min_width = (self.k_hi - self.k_lo) * k_resolution
         self._pose_scalar = self.ev.fns.closure_gradient
-        self._leg_numpy = self.ev.fns.leg_closure_gradient
         self._factor = self.ev.fns.factor[0] / self.ev.fns.factor[1]
         self._counts: dict = {}
 
@@ -215,12 +264,12 @@ class LegCertifier:
     def _isolate(self, ctx: WBox, W: LegBox, a: float, b: float, known, budget: int) -> list[Cell]:
         """Cells for [a, b] over W: the whole range first, then cuts where it is not decided."""
         end_signs = {a: known[0], b: known[1]}
-        features = None
+        profile = None
         stack, out = [(a, b)], []
         while stack:
             lo, hi = stack.pop()
             budget -= 1
-            verdict, data = (self.classify(ctx, lo, hi, (end_signs.get(lo, 0), end_signs.get(hi, 0)))
+            verdict, data = (self.classify(ctx, lo, hi, (end_signs.get(lo, 0), end_signs.get(hi, 0)), profile)
                              if budget >= 0 else (UNRESOLVED, None))
             if verdict == FREE:
                 end_signs.setdefault(lo, data)
@@ -231,9 +280,9 @@ class LegCertifier:
             if verdict != "split":
                 out.append((lo, hi, verdict, data))
                 continue
-            if features is None:
-                features = self._centre_features(ctx, a, b)
-            c, sc = self._good_cut(ctx, lo, hi, features)
+            if profile is None:
+                profile = self._centre_profile(ctx, a, b)
+            c, sc = self._good_cut(ctx, lo, hi, profile.features)
             if sc:
                 end_signs[c] = sc
             stack.append((c, hi))
@@ -263,15 +312,17 @@ class LegCertifier:
             return Cell(lo, hi, FREE, sign=data, over=W)
         return Cell(lo, hi, UNRESOLVED, sign=data or 0, over=W)
 
-    def classify(self, ctx: WBox, a: float, b: float, known=(0, 0)):
+    def classify(self, ctx: WBox, a: float, b: float, known=(0, 0), profile: "CentreProfile | None" = None):
         """One cell's verdict over W: free, posture, split (worth cutting k) or unresolved.
 
-        ``known`` are signs of g~ at the ends already proven over W (0: not known).
+        ``known`` are signs of g~ at the ends already proven over W (0: not known).  ``profile``:
+        g~ sampled at W's centre; where it changes sign in [a, b] g~ is not tried for a sign over
+        the cell, and where its slope does, dg~/dk is not (no enclosure over W can be signed there).
         """
-        sg = self.ev.g_sign(ctx, a, b)
+        sg = 0 if profile is not None and profile.crosses(a, b) else self.ev.g_sign(ctx, a, b)
         if sg:
             return FREE, sg
-        s = self.ev.gk_sign(ctx, a, b)
+        s = 0 if profile is not None and profile.turns(a, b) else self.ev.gk_sign(ctx, a, b)
         if s:
             sa = known[0] or self.sign_at_k(ctx, a)
             sb = known[1] or self.sign_at_k(ctx, b)
@@ -288,16 +339,10 @@ class LegCertifier:
             return "split", None
         return UNRESOLVED, None
 
-    def _centre_features(self, ctx: WBox, a: float, b: float, samples: int = 257) -> list[float]:
-        """Sign changes and extrema of g~ at the centre of W on a k grid (floats: steering only)."""
+    def _centre_profile(self, ctx: WBox, a: float, b: float, samples: int = 257) -> "CentreProfile":
+        """g~ at the centre of W on a k grid in [a, b] (floats: steering only)."""
         sampled = self._centre_samples(ctx, a, b, samples)
-        if sampled is None:
-            return []
-        ks, g = sampled
-        positive, rising = g > 0, np.diff(g) > 0
-        crossings = ks[:-1][positive[:-1] != positive[1:]]       # the left end of each grid step g changes sign on
-        turns = ks[1:-1][rising[:-1] != rising[1:]]               # the grid point where g's slope changes sign
-        return sorted(np.concatenate((crossings, turns)).tolist())
+        return CentreProfile.EMPTY if sampled is None else CentreProfile.of(*sampled)
 
     def _centre_samples(self, ctx: WBox, a: float, b: float, samples: int):
         """(k grid, g~ on it at the centre of W) in [a, b]; None if too narrow or not finite (floats)."""
@@ -305,7 +350,7 @@ class LegCertifier:
             return None
         ks = np.linspace(a, b, samples)
         with np.errstate(all="ignore"):
-            g = np.broadcast_to(np.asarray(self._leg_numpy(NUMPY, *ctx.centre, ks, *self.ev.nominal)[0],
+            g = np.broadcast_to(np.asarray(self.ev.fns.leg_closure(NUMPY, *ctx.centre, ks, *self.ev.nominal),
                                            dtype=float), ks.shape)
         return (ks, g) if np.all(np.isfinite(g)) else None
 
@@ -320,12 +365,31 @@ class LegCertifier:
         pts = [lo, *inner, hi]
         candidates = [0.5 * (p + q) for p, q in zip(pts[:-1], pts[1:]) if q - p > 0.1 * (hi - lo)]
         candidates += [lo + t * (hi - lo) for t in (0.5, 0.3, 0.7)]
+        corners = list(product(*zip(_los(ctx), _his(ctx))))
+        corners = [corners[0], corners[-1], *corners[1:-1]]     # opposite corners first: they disagree first
         for c in candidates:
-            if lo < c < hi:
+            # a root crossing the cut for some corner of W makes Arb's sign fail there: not tried (on 3-FRP's
+            # home search at eps 1/16, 45,522 of 55,990 candidates; none of them was ever signed)
+            if lo < c < hi and self._one_sign_at(corners, c):
                 sc = self.sign_at_k(ctx, c)
                 if sc:
                     return c, sc
         return midpoint(lo, hi), 0
+
+    def _one_sign_at(self, points, k: float) -> bool:
+        """Whether floats give g~ one strict sign at every point at curvature k (or are not finite: nothing
+        known).  Steering only: where they do not, g~ has a root at k for some point, and no enclosure
+        over a box holding them can be signed.  One point at a time, in plain floats (cheaper than
+        numpy for so few), stopping at the first that disagrees."""
+        f, params = self.ev.fns.leg_closure, self.ev.nominal
+        first = None
+        for p in points:
+            v = f(SCALAR, *p, k, *params)
+            s = v > 0
+            if v == 0 or not math.isfinite(v) or (first is not None and s != first):
+                return not math.isfinite(v)
+            first = s
+        return True
 
     # -- root hulls ------------------------------------------------------------------------
     def hull(self, ctx: WBox, cell: Cell, start=None, steps: int = 2) -> tuple[float, float]:

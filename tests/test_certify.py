@@ -542,6 +542,55 @@ def test_floats_see_no_root_count_change_over_a_leg_box_where_a_cell_is_proven(w
     assert not any(leg.counts_change_over(W, c) for c in proven)
 
 
+@pytest.mark.parametrize("word", ["RFR", "FRR", "PRF", "FRP"])
+@settings(max_examples=10, deadline=None)
+@given(where=st.tuples(st.floats(0, 1), st.floats(0, 1)), size=st.floats(2.0**-10, 2.0**-2),
+       pad=st.tuples(st.floats(0, 0.2), st.floats(0, 0.2)))
+def test_the_float_screens_never_skip_a_sign_arb_proves(word, where, size, pad):
+    """The leg certifier skips Arb where floats show a sign cannot be proven: g~ over a k interval where its
+    samples at the leg box's centre change sign (``CentreProfile.crosses``), dg~/dk where the samples'
+    slope does (``turns``), and g~ at a cut k where it differs in sign at two corners (``_one_sign_at``).
+    Each skip must be one Arb could not have avoided: over a leg box drawn in the image of X0 and the
+    intervals around each float crossing and turn (widened by drawn fractions of the range), where the
+    screens must fire, and between any two points of a 17-point k grid, Arb's sign (natural extension,
+    then the mean value form) is 0 wherever a screen fires.
+    (Failed once with the crossings' test inverted, once with the corners' agreement inverted.)"""
+    from pcr_certify.certify.data import LegBox
+    from pcr_certify.certify.engine import MapSpec
+    from pcr_certify.certify.interval import precision
+    from pcr_certify.certify.legs import WBox, outward
+    from pcr_certify.jobs import run_settings
+
+    robot = reference_robot(word)
+    root = Box(*zip(*robot.workspace))
+    problem = MapSpec(robot, run_settings(root, tuple(w / 8 for w in root.widths)), root, None).build()
+    leg = problem.legs[0]
+    fired = 0
+    with precision(53):
+        top = outward(leg.ev.image(root))
+        lo = tuple(a + t * (1 - size) * (b - a) for a, b, t in zip(top.lo, top.hi, where))
+        W = LegBox(lo, tuple(v + size * (b - a) for v, a, b in zip(lo, top.lo, top.hi)))
+        ctx = WBox.of_leg_box(W)
+        k_lo, k_hi = leg.k_lo, leg.k_hi
+        profile = leg._centre_profile(ctx, k_lo, k_hi)
+        span = k_hi - k_lo
+        grid = np.linspace(k_lo, k_hi, 17).tolist()
+        for steps, screen, arb_sign in ((profile.crossing_steps, profile.crosses, leg.ev.g_sign),
+                                        (profile.turn_steps, profile.turns, leg.ev.gk_sign)):
+            around = [(max(k_lo, left - pad[0] * span), min(k_hi, right + pad[1] * span)) for left, right in zip(*steps)]
+            assert all(screen(a, b) for a, b in around)
+            for a, b in [*around, *itertools.combinations(grid, 2)]:
+                if screen(a, b):
+                    fired += 1
+                    assert arb_sign(ctx, a, b) == 0, (a, b)
+        corners = list(itertools.product(*zip(W.lo, W.hi)))
+        for k in np.linspace(k_lo, k_hi, 65)[1:-1]:
+            if not leg._one_sign_at(corners, float(k)):
+                fired += 1
+                assert leg.sign_at_k(ctx, float(k)) == 0, k
+    assert fired, "no screen fired: nothing tested"
+
+
 def test_floats_see_the_root_count_change_over_a_leg_box_spanning_two_poses_of_different_counts():
     """The other half of ``counts_change_over``'s contract: over the leg box spanned by the images of two
     poses of 3-RFR's X0 (its leg coordinate is one chord, so the box's corners are those images) where the
