@@ -50,7 +50,9 @@ from .points import point_proof
 
 __all__ = ["ENGINE_VERSION", "MapSpec", "State", "ModeProblem", "DetSignProblem"]
 
-ENGINE_VERSION = "14"   # 14: a box not yet at eps whose image's leg box has corners where floats count other
+ENGINE_VERSION = "15"   # 15: a count's first cuts come from floats of g~ alone (not its gradient's first entry):
+#                          the same statuses, witnesses' cuts moved in their last digits;
+#                          14: a box not yet at eps whose image's leg box has corners where floats count other
 #                          roots in an unresolved cell refines it over that image with a budget of 8 cuts, not
 #                          32 (it cannot be proven there; the narrowing still helps its halves): the examples'
 #                          whole maps of 3-RFR and 3-PFR unchanged, 3-RFP's and the Codac box's other leaves,
