@@ -1306,84 +1306,73 @@ RFP_LEG_PARAMETERS = ('l', 'psi', 'sigma')
 
 def RFP_leg_coordinates(m, x, y, phi, ax, ay, bx, by, l, psi, sigma):
     """w(x, y, phi): the leg's own coordinates."""
-    t0 = m.sin(phi)
-    t1 = m.cos(phi)
-    t2 = ax - bx*t1 + by*t0 - x
-    t3 = -ay + bx*t0 + by*t1 + y
-    return -(-t0*t2 - t1*t3)*m.cos(sigma) - (t0*t3 - t1*t2)*m.sin(sigma)
+    t0 = phi + sigma
+    t1 = m.sin(phi)
+    t2 = m.cos(phi)
+    return (ax - bx*t2 + by*t1 - x)*m.sin(t0) + (-ay + bx*t1 + by*t2 + y)*m.cos(t0)
 
 
 def RFP_leg_coordinates_jacobian(m, x, y, phi, ax, ay, bx, by, l, psi, sigma):
     """(w.., then dw_i/dx, dw_i/dy, dw_i/dphi for each coordinate i)."""
-    t0 = m.cos(sigma)
-    t1 = m.sin(phi)
-    t2 = by*t1
+    t0 = phi + sigma
+    t1 = m.cos(t0)
+    t2 = m.sin(phi)
     t3 = m.cos(phi)
-    t4 = ax - bx*t3 + t2 - x
-    t5 = -t4
-    t6 = bx*t1 + by*t3
-    t7 = -ay + t6 + y
-    t8 = t3*t7
-    t9 = m.sin(sigma)
-    t10 = -t1*t7
-    t11 = bx*t3 - t2
+    t4 = bx*t2 + by*t3
+    t5 = -ay + t4 + y
+    t6 = m.sin(t0)
+    t7 = by*t2
+    t8 = bx*t3
+    t9 = ax + t7 - t8 - x
     return (
-        -t0*(t1*t5 - t8) - t9*(-t10 - t3*t4),
-        -t0*t1 - t3*t9,
-        t0*t3 - t1*t9,
-        -t0*(-t1*t6 - t10 - t11*t3 + t3*t5) - t9*(t1*t11 + t1*t4 - t3*t6 + t8),
+        t1*t5 + t6*t9,
+        -t6,
+        t1,
+        t1*t9 + t1*(-t7 + t8) + t4*t6 - t5*t6,
     )
 
 
 def RFP_leg_coordinates_hessian(m, x, y, phi, ax, ay, bx, by, l, psi, sigma):
     """Second derivatives of each w_i in (x, y, phi): xx xy xphi yy yphi phiphi, coordinate by coordinate."""
-    t0 = m.sin(phi)
-    t1 = m.sin(sigma)
-    t2 = m.cos(phi)
-    t3 = m.cos(sigma)
-    t4 = bx*t0 + by*t2
-    t5 = bx*t2
-    t6 = by*t0
-    t7 = t5 - t6
-    t8 = ax - t5 + t6 - x
-    t9 = -ay + t4 + y
+    t0 = phi + sigma
+    t1 = m.cos(t0)
+    t2 = m.sin(t0)
+    t3 = m.sin(phi)
+    t4 = m.cos(phi)
+    t5 = bx*t3 + by*t4
+    t6 = bx*t4
+    t7 = by*t3
     return (
         0,
         0,
-        t0*t1 - t2*t3,
+        -t1,
         0,
-        -t0*t3 - t1*t2,
-        -t1*(t0*t4 - t0*t9 + t2*t7 + t2*t8) - t3*(t0*t7 + t0*t8 - t2*t4 + t2*t9),
+        -t2,
+        t1*t5 - t1*(-ay + t5 + y) - t2*(t6 - t7) - t2*(ax - t6 + t7 - x),
     )
 
 
 def RFP_leg_closure(m, w1, k, ax, ay, bx, by, l, psi, sigma):
     """g(w.., k): the closure in the leg's own coordinates, its value alone."""
     t0 = k*l
-    t1 = m.sin(psi)
-    t2 = m.sin(sigma)
-    t3 = m.cos(psi)
-    t4 = m.cos(sigma)
-    return k*m.sqr(l)*(t1*t4 - t2*t3)*m.sqr(m.F(1, t0/2))/2 + l*(t1*t2 + t3*t4)*m.F(1, t0) + w1
+    t1 = psi - sigma
+    return k*m.sqr(l)*m.sin(t1)*m.sqr(m.F(1, t0/2))/2 + l*m.cos(t1)*m.F(1, t0) + w1
 
 
 def RFP_leg_closure_gradient(m, w1, k, ax, ay, bx, by, l, psi, sigma):
     """(g, dg/dw.., dg/dk): the closure in the leg's own coordinates."""
     t0 = k*l
-    t1 = m.sin(psi)
-    t2 = m.sin(sigma)
-    t3 = m.cos(psi)
-    t4 = m.cos(sigma)
-    t5 = t1*t2 + t3*t4
-    t6 = m.sqr(l)
-    t7 = t0/2
-    t8 = m.F(1, t7)
-    t9 = m.sqr(t8)
-    t10 = t1*t4 - t2*t3
+    t1 = psi - sigma
+    t2 = m.cos(t1)
+    t3 = m.sqr(l)
+    t4 = t0/2
+    t5 = m.F(1, t4)
+    t6 = m.sqr(t5)
+    t7 = m.sin(t1)
     return (
-        k*t10*t6*t9/2 + l*t5*m.F(1, t0) + w1,
+        k*t3*t6*t7/2 + l*t2*m.F(1, t0) + w1,
         1,
-        t6*(-m.sqr(k)*t10*t6*t8*m.F(2, t7) - 4*t0*t5*m.F(2, t0) + 6*t10*t9)/12,
+        t3*(-m.sqr(k)*t3*t5*t7*m.F(2, t4) - 4*t0*t2*m.F(2, t0) + 6*t6*t7)/12,
     )
 
 
@@ -1391,20 +1380,17 @@ def RFP_leg_closure_hessian(m, w1, k, ax, ay, bx, by, l, psi, sigma):
     """Second derivatives of g(w.., k), upper triangle over (w.., k) row by row."""
     t0 = (l * l * l)
     t1 = k*l
-    t2 = m.sin(psi)
-    t3 = m.sin(sigma)
-    t4 = m.cos(psi)
-    t5 = m.cos(sigma)
-    t6 = t2*t3 + t4*t5
-    t7 = t1/2
-    t8 = m.F(2, t7)
-    t9 = t2*t5 - t3*t4
-    t10 = (k * k * k)*t0*t9
-    t11 = m.F(1, t7)
+    t2 = psi - sigma
+    t3 = m.cos(t2)
+    t4 = t1/2
+    t5 = m.F(2, t4)
+    t6 = m.sin(t2)
+    t7 = (k * k * k)*t0*t6
+    t8 = m.F(1, t4)
     return (
         0,
         0,
-        t0*(48*m.sqr(k)*m.sqr(l)*t6*m.F(3, t1) - 180*t1*t11*t8*t9 + 3*t10*t11*m.F(3, t7) + 5*t10*m.sqr(t8) - 240*t6*m.F(2, t1))/720,
+        t0*(48*m.sqr(k)*m.sqr(l)*t3*m.F(3, t1) - 180*t1*t5*t6*t8 - 240*t3*m.F(2, t1) + 5*m.sqr(t5)*t7 + 3*t7*t8*m.F(3, t4))/720,
     )
 
 
@@ -2000,72 +1986,53 @@ def RPF_leg_coordinates_hessian(m, x, y, phi, ax, ay, bx, by, l, psi, sigma):
 def RPF_leg_closure(m, w1, w2, k, ax, ay, bx, by, l, psi, sigma):
     """g(w.., k): the closure in the leg's own coordinates, its value alone."""
     t0 = k*l
-    t1 = m.cos(t0)
-    t2 = 2*l*m.F(1, t0) + 2*w2
-    t3 = m.sin(t0)
-    t4 = k*m.sqr(l)*m.sqr(m.F(1, t0/2)) + 2*w1
-    return (t1*t2 + t3*t4)*m.cos(sigma)/2 + (-t1*t4 + t2*t3)*m.sin(sigma)/2
+    t1 = -sigma + t0
+    return (l*m.F(1, t0) + w2)*m.cos(t1) + (k*m.sqr(l)*m.sqr(m.F(1, t0/2)) + 2*w1)*m.sin(t1)/2
 
 
 def RPF_leg_closure_gradient(m, w1, w2, k, ax, ay, bx, by, l, psi, sigma):
     """(g, dg/dw.., dg/dk): the closure in the leg's own coordinates."""
-    t0 = m.cos(sigma)
-    t1 = k*l
+    t0 = k*l
+    t1 = -sigma + t0
     t2 = m.cos(t1)
-    t3 = l*m.F(1, t1) + w2
-    t4 = 2*t3
-    t5 = m.sin(t1)
-    t6 = t1/2
-    t7 = m.F(1, t6)
-    t8 = m.sqr(l)
-    t9 = k*t8
-    t10 = m.sqr(t7)*t9 + 2*w1
-    t11 = t10*t5
-    t12 = m.sin(sigma)
-    t13 = t10*t2
-    t14 = 12*t3
-    t15 = m.F(2, t1)
-    t16 = m.sqr(k)*t8*m.F(2, t6) - 6*t7
-    t17 = l*t7
+    t3 = l*m.F(1, t0) + w2
+    t4 = m.sin(t1)
+    t5 = t0/2
+    t6 = m.F(1, t5)
+    t7 = m.sqr(l)
+    t8 = k*t7
+    t9 = m.sqr(t6)*t8 + 2*w1
     return (
-        t0*(t11 + t2*t4)/2 + t12*(-t13 + t4*t5)/2,
-        t0*t5 - t12*t2,
-        t0*t2 + t12*t5,
-        -l*(t0*(-6*t13 + t14*t5 + 4*t15*t2*t9 + t16*t17*t5) + t12*(4*k*t15*t5*t8 - 6*t11 - t14*t2 - t16*t17*t2))/12,
+        t2*t3 + t4*t9/2,
+        t4,
+        t2,
+        l*(-l*t4*t6*(m.sqr(k)*t7*m.F(2, t5) - 6*t6)/12 - t2*t8*m.F(2, t0)/3 + t2*t9/2 - t3*t4),
     )
 
 
 def RPF_leg_closure_hessian(m, w1, w2, k, ax, ay, bx, by, l, psi, sigma):
     """Second derivatives of g(w.., k), upper triangle over (w.., k) row by row."""
-    t0 = m.sin(sigma)
-    t1 = k*l
-    t2 = m.sin(t1)
-    t3 = m.cos(sigma)
-    t4 = m.cos(t1)
+    t0 = k*l
+    t1 = -sigma + t0
+    t2 = m.cos(t1)
+    t3 = l*t2
+    t4 = m.sin(t1)
     t5 = m.sqr(l)
-    t6 = l*t2
-    t7 = m.F(2, t1)
-    t8 = 240*t7
-    t9 = 720*l*m.F(1, t1) + 720*w2
-    t10 = k*t5
-    t11 = 480*t10*t7
-    t12 = m.sqr(k)
-    t13 = 48*(l * l * l)*t12*m.F(3, t1)
-    t14 = t1/2
-    t15 = m.F(1, t14)
-    t16 = 360*t10*m.sqr(t15) + 720*w1
-    t17 = m.F(2, t14)
-    t18 = t12*t5
-    t19 = 120*t15*(-6*t15 + t17*t18)
-    t20 = t10*(-180*t15*t17 + 3*t15*t18*m.F(3, t14) + 5*m.sqr(t17)*t18)
-    t21 = l*t4
+    t6 = m.F(2, t0)
+    t7 = k*t5
+    t8 = t4*t7
+    t9 = m.sqr(k)
+    t10 = t0/2
+    t11 = m.F(1, t10)
+    t12 = m.F(2, t10)
+    t13 = t5*t9
     return (
         0,
         0,
-        l*(t0*t2 + t3*t4),
+        t3,
         0,
-        l*(t0*t4 - t2*t3),
-        -t5*(t0*(t11*t4 - t13*t2 - t16*t4 + t19*t6 + t2*t9 + t20*t4 + t6*t8) + t3*(-t11*t2 - t13*t4 + t16*t2 + t19*t21 - t2*t20 + t21*t8 + t4*t9))/720,
+        -l*t4,
+        -t5*(-(l * l * l)*t2*t9*m.F(3, t0)/15 + t11*t3*(-6*t11 + t12*t13)/6 + t2*(l*m.F(1, t0) + w2) + t3*t6/3 + t4*(m.sqr(t11)*t7 + 2*w1)/2 - 2*t6*t8/3 - t8*(-180*t11*t12 + 3*t11*t13*m.F(3, t10) + 5*m.sqr(t12)*t13)/720),
     )
 
 
@@ -2335,30 +2302,24 @@ def PFR_leg_coordinates_hessian(m, x, y, phi, ax, ay, bx, by, l, psi, sigma):
 def PFR_leg_closure(m, w1, k, ax, ay, bx, by, l, psi, sigma):
     """g(w.., k): the closure in the leg's own coordinates, its value alone."""
     t0 = k*l
-    t1 = m.sin(psi)
-    t2 = m.sin(sigma)
-    t3 = m.cos(psi)
-    t4 = m.cos(sigma)
-    return -k*m.sqr(l)*(t1*t4 - t2*t3)*m.sqr(m.F(1, t0/2))/2 - l*(t1*t2 + t3*t4)*m.F(1, t0) + w1
+    t1 = psi - sigma
+    return -k*m.sqr(l)*m.sin(t1)*m.sqr(m.F(1, t0/2))/2 - l*m.cos(t1)*m.F(1, t0) + w1
 
 
 def PFR_leg_closure_gradient(m, w1, k, ax, ay, bx, by, l, psi, sigma):
     """(g, dg/dw.., dg/dk): the closure in the leg's own coordinates."""
     t0 = k*l
-    t1 = m.sin(psi)
-    t2 = m.sin(sigma)
-    t3 = m.cos(psi)
-    t4 = m.cos(sigma)
-    t5 = t1*t2 + t3*t4
-    t6 = m.sqr(l)
-    t7 = t0/2
-    t8 = m.F(1, t7)
-    t9 = t1*t4 - t2*t3
-    t10 = m.sqr(t8)*t9
+    t1 = psi - sigma
+    t2 = m.cos(t1)
+    t3 = m.sqr(l)
+    t4 = t0/2
+    t5 = m.F(1, t4)
+    t6 = m.sin(t1)
+    t7 = m.sqr(t5)*t6
     return (
-        -k*t10*t6/2 - l*t5*m.F(1, t0) + w1,
+        -k*t3*t7/2 - l*t2*m.F(1, t0) + w1,
         1,
-        t6*(m.sqr(k)*t6*t8*t9*m.F(2, t7) + 4*t0*t5*m.F(2, t0) - 6*t10)/12,
+        t3*(m.sqr(k)*t3*t5*t6*m.F(2, t4) + 4*t0*t2*m.F(2, t0) - 6*t7)/12,
     )
 
 
@@ -2366,20 +2327,17 @@ def PFR_leg_closure_hessian(m, w1, k, ax, ay, bx, by, l, psi, sigma):
     """Second derivatives of g(w.., k), upper triangle over (w.., k) row by row."""
     t0 = (l * l * l)
     t1 = k*l
-    t2 = m.sin(psi)
-    t3 = m.sin(sigma)
-    t4 = m.cos(psi)
-    t5 = m.cos(sigma)
-    t6 = t2*t3 + t4*t5
-    t7 = t1/2
-    t8 = m.F(2, t7)
-    t9 = t2*t5 - t3*t4
-    t10 = (k * k * k)*t0*t9
-    t11 = m.F(1, t7)
+    t2 = psi - sigma
+    t3 = m.cos(t2)
+    t4 = t1/2
+    t5 = m.F(2, t4)
+    t6 = m.sin(t2)
+    t7 = (k * k * k)*t0*t6
+    t8 = m.F(1, t4)
     return (
         0,
         0,
-        -t0*(48*m.sqr(k)*m.sqr(l)*t6*m.F(3, t1) - 180*t1*t11*t8*t9 + 3*t10*t11*m.F(3, t7) + 5*t10*m.sqr(t8) - 240*t6*m.F(2, t1))/720,
+        -t0*(48*m.sqr(k)*m.sqr(l)*t3*m.F(3, t1) - 180*t1*t5*t6*t8 - 240*t3*m.F(2, t1) + 5*m.sqr(t5)*t7 + 3*t7*t8*m.F(3, t4))/720,
     )
 
 
@@ -2799,66 +2757,53 @@ def PRF_leg_coordinates_hessian(m, x, y, phi, ax, ay, bx, by, l, psi, sigma):
 def PRF_leg_closure(m, w1, w2, k, ax, ay, bx, by, l, psi, sigma):
     """g(w.., k): the closure in the leg's own coordinates, its value alone."""
     t0 = k*l
-    t1 = m.sin(sigma)
-    t2 = psi + w2
-    t3 = m.sin(t2)
-    t4 = m.cos(sigma)
-    t5 = m.cos(t2)
-    return -k*m.sqr(l)*(t1*t5 - t3*t4)*m.sqr(m.F(1, t0/2))/2 + l*(t1*t3 + t4*t5)*m.F(1, t0) + w1
+    t1 = psi - sigma + w2
+    return k*m.sqr(l)*m.sin(t1)*m.sqr(m.F(1, t0/2))/2 + l*m.cos(t1)*m.F(1, t0) + w1
 
 
 def PRF_leg_closure_gradient(m, w1, w2, k, ax, ay, bx, by, l, psi, sigma):
     """(g, dg/dw.., dg/dk): the closure in the leg's own coordinates."""
     t0 = k*l
     t1 = m.F(1, t0)
-    t2 = m.sin(sigma)
-    t3 = psi + w2
-    t4 = m.sin(t3)
-    t5 = m.cos(sigma)
-    t6 = m.cos(t3)
-    t7 = t2*t4 + t5*t6
-    t8 = m.sqr(l)
-    t9 = t2*t6 - t4*t5
-    t10 = t0/2
-    t11 = m.F(1, t10)
-    t12 = m.sqr(t11)
-    t13 = t12*t9
+    t2 = psi - sigma + w2
+    t3 = m.cos(t2)
+    t4 = m.sqr(l)
+    t5 = m.sin(t2)
+    t6 = t0/2
+    t7 = m.F(1, t6)
+    t8 = m.sqr(t7)
     return (
-        -k*t13*t8/2 + l*t1*t7 + w1,
+        k*t4*t5*t8/2 + l*t1*t3 + w1,
         1,
-        l*(t1*t9 + t10*t12*t7),
-        t8*(m.sqr(k)*t11*t8*t9*m.F(2, t10) - 4*t0*t7*m.F(2, t0) - 6*t13)/12,
+        l*(-t1*t5 + t3*t6*t8),
+        t4*(-m.sqr(k)*t4*t5*t7*m.F(2, t6) - 4*t0*t3*m.F(2, t0) + 6*t5*t8)/12,
     )
 
 
 def PRF_leg_closure_hessian(m, w1, w2, k, ax, ay, bx, by, l, psi, sigma):
     """Second derivatives of g(w.., k), upper triangle over (w.., k) row by row."""
     t0 = k*l
-    t1 = m.sin(sigma)
-    t2 = psi + w2
-    t3 = m.sin(t2)
-    t4 = m.cos(sigma)
-    t5 = m.cos(t2)
-    t6 = t1*t3 + t4*t5
-    t7 = t0/2
-    t8 = m.F(1, t7)
-    t9 = m.sqr(t8)
-    t10 = t1*t5 - t3*t4
-    t11 = m.sqr(l)
-    t12 = m.F(2, t0)
-    t13 = t0*t10
-    t14 = m.F(2, t7)
-    t15 = t14*t8
-    t16 = m.sqr(k)*t11*t6
-    t17 = (l * l * l)
-    t18 = (k * k * k)*t10*t17
+    t1 = psi - sigma + w2
+    t2 = m.cos(t1)
+    t3 = t0/2
+    t4 = m.F(1, t3)
+    t5 = m.sqr(t4)
+    t6 = m.sin(t1)
+    t7 = m.sqr(l)
+    t8 = m.F(2, t0)
+    t9 = t0*t6
+    t10 = m.F(2, t3)
+    t11 = t10*t4
+    t12 = m.sqr(k)*t2*t7
+    t13 = (l * l * l)
+    t14 = (k * k * k)*t13*t6
     return (
         0,
         0,
         0,
-        l*(t10*t7*t9 - t6*m.F(1, t0)),
-        -t11*(4*t12*t13 + t15*t16 - 6*t6*t9)/12,
-        -t17*(240*t12*t6 - 180*t13*t15 + 5*m.sqr(t14)*t18 - 48*t16*m.F(3, t0) + 3*t18*t8*m.F(3, t7))/720,
+        -l*(t2*m.F(1, t0) + t3*t5*t6),
+        t7*(-t11*t12 + 6*t2*t5 + 4*t8*t9)/12,
+        t13*(5*m.sqr(t10)*t14 - 180*t11*t9 + 48*t12*m.F(3, t0) + 3*t14*t4*m.F(3, t3) - 240*t2*t8)/720,
     )
 
 
@@ -3482,36 +3427,33 @@ FRP_LEG_PARAMETERS = ('l', 'psi', 'sigma')
 
 def FRP_leg_coordinates(m, x, y, phi, ax, ay, bx, by, l, psi, sigma):
     """w(x, y, phi): the leg's own coordinates."""
-    t0 = m.sin(phi)
-    t1 = m.cos(phi)
-    t2 = ax - bx*t1 + by*t0 - x
-    t3 = -ay + bx*t0 + by*t1 + y
+    t0 = phi + sigma
+    t1 = m.sin(phi)
+    t2 = m.cos(phi)
     return (
-        -(-t0*t2 - t1*t3)*m.cos(sigma) - (t0*t3 - t1*t2)*m.sin(sigma),
+        (ax - bx*t2 + by*t1 - x)*m.sin(t0) + (-ay + bx*t1 + by*t2 + y)*m.cos(t0),
         phi,
     )
 
 
 def FRP_leg_coordinates_jacobian(m, x, y, phi, ax, ay, bx, by, l, psi, sigma):
     """(w.., then dw_i/dx, dw_i/dy, dw_i/dphi for each coordinate i)."""
-    t0 = m.cos(sigma)
-    t1 = m.sin(phi)
-    t2 = by*t1
+    t0 = phi + sigma
+    t1 = m.cos(t0)
+    t2 = m.sin(phi)
     t3 = m.cos(phi)
-    t4 = ax - bx*t3 + t2 - x
-    t5 = -t4
-    t6 = bx*t1 + by*t3
-    t7 = -ay + t6 + y
-    t8 = t3*t7
-    t9 = m.sin(sigma)
-    t10 = -t1*t7
-    t11 = bx*t3 - t2
+    t4 = bx*t2 + by*t3
+    t5 = -ay + t4 + y
+    t6 = m.sin(t0)
+    t7 = by*t2
+    t8 = bx*t3
+    t9 = ax + t7 - t8 - x
     return (
-        -t0*(t1*t5 - t8) - t9*(-t10 - t3*t4),
+        t1*t5 + t6*t9,
         phi,
-        -t0*t1 - t3*t9,
-        t0*t3 - t1*t9,
-        -t0*(-t1*t6 - t10 - t11*t3 + t3*t5) - t9*(t1*t11 + t1*t4 - t3*t6 + t8),
+        -t6,
+        t1,
+        t1*t9 + t1*(-t7 + t8) + t4*t6 - t5*t6,
         0,
         0,
         1,
@@ -3520,23 +3462,21 @@ def FRP_leg_coordinates_jacobian(m, x, y, phi, ax, ay, bx, by, l, psi, sigma):
 
 def FRP_leg_coordinates_hessian(m, x, y, phi, ax, ay, bx, by, l, psi, sigma):
     """Second derivatives of each w_i in (x, y, phi): xx xy xphi yy yphi phiphi, coordinate by coordinate."""
-    t0 = m.sin(phi)
-    t1 = m.sin(sigma)
-    t2 = m.cos(phi)
-    t3 = m.cos(sigma)
-    t4 = bx*t0 + by*t2
-    t5 = bx*t2
-    t6 = by*t0
-    t7 = t5 - t6
-    t8 = ax - t5 + t6 - x
-    t9 = -ay + t4 + y
+    t0 = phi + sigma
+    t1 = m.cos(t0)
+    t2 = m.sin(t0)
+    t3 = m.sin(phi)
+    t4 = m.cos(phi)
+    t5 = bx*t3 + by*t4
+    t6 = bx*t4
+    t7 = by*t3
     return (
         0,
         0,
-        t0*t1 - t2*t3,
+        -t1,
         0,
-        -t0*t3 - t1*t2,
-        -t1*(t0*t4 - t0*t9 + t2*t7 + t2*t8) - t3*(t0*t7 + t0*t8 - t2*t4 + t2*t9),
+        -t2,
+        t1*t5 - t1*(-ay + t5 + y) - t2*(t6 - t7) - t2*(ax - t6 + t7 - x),
         0,
         0,
         0,
@@ -3549,66 +3489,54 @@ def FRP_leg_coordinates_hessian(m, x, y, phi, ax, ay, bx, by, l, psi, sigma):
 def FRP_leg_closure(m, w1, w2, k, ax, ay, bx, by, l, psi, sigma):
     """g(w.., k): the closure in the leg's own coordinates, its value alone."""
     t0 = k*l
-    t1 = m.sin(sigma)
-    t2 = psi - w2
-    t3 = m.sin(t2)
-    t4 = m.cos(sigma)
-    t5 = m.cos(t2)
-    return k*m.sqr(l)*(t1*t5 - t3*t4)*m.sqr(m.F(1, t0/2))/2 - l*(t1*t3 + t4*t5)*m.F(1, t0) + w1
+    t1 = -psi + sigma + w2
+    return k*m.sqr(l)*m.sin(t1)*m.sqr(m.F(1, t0/2))/2 - l*m.cos(t1)*m.F(1, t0) + w1
 
 
 def FRP_leg_closure_gradient(m, w1, w2, k, ax, ay, bx, by, l, psi, sigma):
     """(g, dg/dw.., dg/dk): the closure in the leg's own coordinates."""
     t0 = k*l
     t1 = m.F(1, t0)
-    t2 = m.sin(sigma)
-    t3 = psi - w2
-    t4 = m.sin(t3)
-    t5 = m.cos(sigma)
-    t6 = m.cos(t3)
-    t7 = t2*t4 + t5*t6
-    t8 = m.sqr(l)
-    t9 = t2*t6 - t4*t5
-    t10 = t0/2
-    t11 = m.F(1, t10)
-    t12 = m.sqr(t11)
-    t13 = t12*t9
+    t2 = -psi + sigma + w2
+    t3 = m.cos(t2)
+    t4 = m.sqr(l)
+    t5 = m.sin(t2)
+    t6 = t0/2
+    t7 = m.F(1, t6)
+    t8 = m.sqr(t7)
+    t9 = t5*t8
     return (
-        k*t13*t8/2 - l*t1*t7 + w1,
+        k*t4*t9/2 - l*t1*t3 + w1,
         1,
-        l*(t1*t9 + t10*t12*t7),
-        t8*(-m.sqr(k)*t11*t8*t9*m.F(2, t10) + 4*t0*t7*m.F(2, t0) + 6*t13)/12,
+        l*(t1*t5 + t3*t6*t8),
+        t4*(-m.sqr(k)*t4*t5*t7*m.F(2, t6) + 4*t0*t3*m.F(2, t0) + 6*t9)/12,
     )
 
 
 def FRP_leg_closure_hessian(m, w1, w2, k, ax, ay, bx, by, l, psi, sigma):
     """Second derivatives of g(w.., k), upper triangle over (w.., k) row by row."""
     t0 = k*l
-    t1 = m.sin(sigma)
-    t2 = psi - w2
-    t3 = m.sin(t2)
-    t4 = m.cos(sigma)
-    t5 = m.cos(t2)
-    t6 = t1*t3 + t4*t5
-    t7 = t0/2
-    t8 = m.F(1, t7)
-    t9 = m.sqr(t8)
-    t10 = t1*t5 - t3*t4
-    t11 = m.sqr(l)
-    t12 = m.F(2, t0)
-    t13 = t0*t10
-    t14 = m.F(2, t7)
-    t15 = t14*t8
-    t16 = m.sqr(k)*t11*t6
-    t17 = (l * l * l)
-    t18 = (k * k * k)*t10*t17
+    t1 = -psi + sigma + w2
+    t2 = m.cos(t1)
+    t3 = t0/2
+    t4 = m.F(1, t3)
+    t5 = m.sqr(t4)
+    t6 = m.sin(t1)
+    t7 = m.sqr(l)
+    t8 = m.F(2, t0)
+    t9 = t0*t6
+    t10 = m.F(2, t3)
+    t11 = t10*t4
+    t12 = m.sqr(k)*t2*t7
+    t13 = (l * l * l)
+    t14 = (k * k * k)*t13*t6
     return (
         0,
         0,
         0,
-        -l*(t10*t7*t9 - t6*m.F(1, t0)),
-        -t11*(4*t12*t13 + t15*t16 - 6*t6*t9)/12,
-        t17*(240*t12*t6 - 180*t13*t15 + 5*m.sqr(t14)*t18 - 48*t16*m.F(3, t0) + 3*t18*t8*m.F(3, t7))/720,
+        -l*(-t2*m.F(1, t0) + t3*t5*t6),
+        -t7*(t11*t12 - 6*t2*t5 + 4*t8*t9)/12,
+        t13*(5*m.sqr(t10)*t14 - 180*t11*t9 - 48*t12*m.F(3, t0) + 3*t14*t4*m.F(3, t3) + 240*t2*t8)/720,
     )
 
 
@@ -3960,69 +3888,53 @@ def FPR_leg_coordinates_hessian(m, x, y, phi, ax, ay, bx, by, l, psi, sigma):
 def FPR_leg_closure(m, w1, w2, k, ax, ay, bx, by, l, psi, sigma):
     """g(w.., k): the closure in the leg's own coordinates, its value alone."""
     t0 = k*l
-    t1 = m.sin(t0)
-    t2 = l*m.F(1, t0) - w2
-    t3 = m.cos(t0)
-    t4 = k*m.sqr(l)*m.sqr(m.F(1, t0/2)) - 2*w1
-    return (-2*t1*t2 + t3*t4)*m.sin(sigma)/2 - (t1*t4 + 2*t2*t3)*m.cos(sigma)/2
+    t1 = -sigma + t0
+    return -(l*m.F(1, t0) - w2)*m.cos(t1) - (k*m.sqr(l)*m.sqr(m.F(1, t0/2)) - 2*w1)*m.sin(t1)/2
 
 
 def FPR_leg_closure_gradient(m, w1, w2, k, ax, ay, bx, by, l, psi, sigma):
     """(g, dg/dw.., dg/dk): the closure in the leg's own coordinates."""
-    t0 = m.sin(sigma)
-    t1 = k*l
-    t2 = m.sin(t1)
-    t3 = l*m.F(1, t1) - w2
-    t4 = -t3
-    t5 = m.cos(t1)
-    t6 = t1/2
-    t7 = m.F(1, t6)
-    t8 = m.sqr(l)
-    t9 = k*t8
-    t10 = m.sqr(t7)*t9 - 2*w1
-    t11 = -t10
-    t12 = m.cos(sigma)
-    t13 = 4*t9*m.F(2, t1)
-    t14 = l*t7*(m.sqr(k)*t8*m.F(2, t6) - 6*t7)
+    t0 = k*l
+    t1 = -sigma + t0
+    t2 = m.cos(t1)
+    t3 = l*m.F(1, t0) - w2
+    t4 = m.sin(t1)
+    t5 = t0/2
+    t6 = m.F(1, t5)
+    t7 = m.sqr(l)
+    t8 = k*t7
+    t9 = m.sqr(t6)*t8/2 - w1
     return (
-        t0*(-t11*t5 + 2*t2*t4)/2 - t12*(t10*t2 + 2*t3*t5)/2,
-        -t0*t5 + t12*t2,
-        t0*t2 + t12*t5,
-        l*(t0*(6*t11*t2 + t13*t2 - t14*t5 + 12*t4*t5) + t12*(-6*t10*t5 + t13*t5 + t14*t2 + 12*t2*t3))/12,
+        -t2*t3 - t4*t9,
+        t4,
+        t2,
+        l*(l*t4*t6*(m.sqr(k)*t7*m.F(2, t5) - 6*t6)/12 + t2*t8*m.F(2, t0)/3 - t2*t9 + t3*t4),
     )
 
 
 def FPR_leg_closure_hessian(m, w1, w2, k, ax, ay, bx, by, l, psi, sigma):
     """Second derivatives of g(w.., k), upper triangle over (w.., k) row by row."""
-    t0 = m.sin(sigma)
-    t1 = k*l
-    t2 = m.sin(t1)
-    t3 = m.cos(sigma)
-    t4 = m.cos(t1)
+    t0 = k*l
+    t1 = -sigma + t0
+    t2 = m.cos(t1)
+    t3 = l*t2
+    t4 = m.sin(t1)
     t5 = m.sqr(l)
-    t6 = l*t2
-    t7 = m.F(2, t1)
-    t8 = 240*t7
-    t9 = k*t5
-    t10 = 480*t7*t9
-    t11 = 720*l*m.F(1, t1) - 720*w2
-    t12 = m.sqr(k)
-    t13 = 48*(l * l * l)*t12*m.F(3, t1)
-    t14 = t1/2
-    t15 = m.F(1, t14)
-    t16 = 360*m.sqr(t15)*t9 - 720*w1
-    t17 = m.F(2, t14)
-    t18 = t12*t5
-    t19 = 120*t15*(-6*t15 + t17*t18)
-    t20 = t9*(-180*t15*t17 + 3*t15*t18*m.F(3, t14) + 5*m.sqr(t17)*t18)
-    t21 = l*t4
+    t6 = m.F(2, t0)
+    t7 = k*t5
+    t8 = t4*t7
+    t9 = m.sqr(k)
+    t10 = t0/2
+    t11 = m.F(1, t10)
+    t12 = m.F(2, t10)
+    t13 = t5*t9
     return (
         0,
         0,
-        l*(t0*t2 + t3*t4),
+        t3,
         0,
-        l*(t0*t4 - t2*t3),
-        t5*(t0*(t10*t4 + t11*t2 - t13*t2 - t16*t4 + t19*t6 + t20*t4 + t6*t8) + t3*(-t10*t2 + t11*t4 - t13*t4 + t16*t2 + t19*t21 - t2*t20 + t21*t8))/720,
+        -l*t4,
+        t5*(-(l * l * l)*t2*t9*m.F(3, t0)/15 + t11*t3*(-6*t11 + t12*t13)/6 + t2*(l*m.F(1, t0) - w2) + t3*t6/3 + t4*(m.sqr(t11)*t7 - 2*w1)/2 - 2*t6*t8/3 - t8*(-180*t11*t12 + 3*t11*t13*m.F(3, t10) + 5*m.sqr(t12)*t13)/720),
     )
 
 

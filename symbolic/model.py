@@ -45,6 +45,11 @@ def rot(t) -> sp.Matrix:
     return sp.Matrix([[sp.cos(t), -sp.sin(t)], [sp.sin(t), sp.cos(t)]])
 
 
+def normal(t) -> sp.Matrix:
+    """E (cos t, sin t): the unit normal of an axis at angle t (so R(s) normal(t) = normal(t + s))."""
+    return sp.Matrix([-sp.sin(t), sp.cos(t)])
+
+
 def link_tip(l, kk) -> sp.Matrix:
     """u1(k) of Eq. 1 in sinc form: l * [(lk/2) sinc(lk/2)^2, sinc(lk)]."""
     half = l * kk / 2
@@ -229,29 +234,31 @@ def leg_model(word: str) -> LegModel:
         row_p = (n[0], n[1], _dot(n, E * Q * b))                     # Eq. 74
         entry_p = _dot(n, Q1 * Eu1_paper - l * E * v_p)              # Eq. 73
 
-    w, gw = _prismatic_leg_coordinates(word, B - a, Q, Q1, E * axis, psi, u1, l)
+    w, gw = _prismatic_leg_coordinates(word, B - a, Q1, sigma, psi, u1, l)
     return LegModel(d, params, g, sp.Integer(1),
                     {"u": u, "v": v, "n": n, "d": dvec, "C": C, "B": B, "Q1": Q1},
                     stroke=_dot(dvec, v), paper_row=row_p, paper_entry=entry_p,
                     leg_coordinates=w, leg_closure=gw)
 
 
-def _prismatic_leg_coordinates(word, v, Q, Q1, n_body, psi, u1, l):
+def _prismatic_leg_coordinates(word, v, Q1, sigma, psi, u1, l):
     """(w(pose), closure in w) of the six designs with a prismatic joint.
 
-    ``v = B - a``; ``n_body`` is the axis normal in the body that carries the
-    axis (E times the axis at sigma).
+    ``v = B - a``; the axis normal in the body that carries the axis is ``normal(sigma)``, and a rotation
+    of it by t is ``normal(sigma + t)``: one angle, so that each sine and cosine of the closure is of one
+    argument, not products of those of sigma and the rotation (the same function; an enclosure over a
+    box of w or k is tighter by the products' dependency, and two of the sines are not evaluated).
     """
     w1, w2 = W
-    if word == "RFP":      # (Q n0)^T (v + Q R(psi) u1) = n0^T Q^T v + (R(-psi) n0)^T u1
-        return (_dot(n_body, Q.T * v),), w1 + _dot(rot(-psi) * n_body, u1)
+    if word == "RFP":      # (Q n0)^T (v + Q R(psi) u1) = (R(phi) n0)^T v + (R(-psi) n0)^T u1
+        return (_dot(normal(sigma + phi), v),), w1 + _dot(normal(sigma - psi), u1)
     if word == "PFR":      # n^T (v - R(psi) u1)
-        return (_dot(n_body, v),), w1 - _dot(rot(-psi) * n_body, u1)
+        return (_dot(normal(sigma), v),), w1 - _dot(normal(sigma - psi), u1)
     if word == "PRF":      # n^T (v + Q R(psi) u1): the offset along n, and phi
-        return (_dot(n_body, v), phi), w1 + _dot(rot(-(w2 + psi)) * n_body, u1)
-    if word == "FRP":      # (Q n0)^T (v - R(psi) u1) = n0^T Q^T v - (R(phi - psi) n0)^T u1
-        return (_dot(n_body, Q.T * v), phi), w1 - _dot(rot(w2 - psi) * n_body, u1)
-    # RPF, FPR: n = Q1 R(-l k) n2, so n^T (v -+ Q1 u1) = n2^T R(l k) (Q1^T v -+ u1)
+        return (_dot(normal(sigma), v), phi), w1 + _dot(normal(sigma - w2 - psi), u1)
+    if word == "FRP":      # (Q n0)^T (v - R(psi) u1) = (R(phi) n0)^T v - (R(phi - psi) n0)^T u1
+        return (_dot(normal(sigma + phi), v), phi), w1 - _dot(normal(sigma + w2 - psi), u1)
+    # RPF, FPR: n = Q1 R(-l k) n2, so n^T (v -+ Q1 u1) = (R(-l k) n2)^T (Q1^T v -+ u1)
     wv = sp.Matrix(W[:2])
     inner = wv + u1 if word == "RPF" else wv - u1
-    return tuple(Q1.T * v), _dot(n_body, rot(l * k) * inner)
+    return tuple(Q1.T * v), _dot(normal(sigma - l * k), inner)

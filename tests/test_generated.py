@@ -188,3 +188,31 @@ def test_leg_closure_is_the_first_output_of_its_gradient(word, data):
         value = as_balls(fns.leg_closure(ARB, *w, ball(k), *params))[0]
         first = as_balls(fns.leg_closure_gradient(ARB, *w, ball(k), *params))[0]
     assert value.overlaps(first), (word, case.pose, k, value, first)
+
+
+@pytest.mark.parametrize("word", list(DESIGNS))
+@settings(max_examples=25)
+@given(data=st.data())
+def test_leg_closure_at_the_leg_coordinates_of_a_pose_is_the_closure_there(word, data):
+    """g(pose, k) = g~(w(pose), k), the identity every leg box's cells rest on (``symbolic.model``: the
+    two are derived separately, g~ with each rotated axis normal written at one angle).
+
+    At a drawn pose and curvature, at 128 bits, the ball of the pose closure and that of the leg
+    closure at the balls of w(pose) both hold the exact value and must meet; the balls are about
+    1e-38 wide here, so a wrong identity fails unless its error is below that at every draw.
+    (Failed once with the normal of 3-PRF's closure at sigma + w2 + psi instead of sigma - w2 - psi.)
+    """
+    from pcr_certify.symbolic._generated import LEGS
+
+    case = data.draw(cases(word))
+    leg = case.robot.legs[data.draw(st.integers(0, 2))]
+    fns = LEGS[word]
+    kmax = leg.k_range[1]
+    k = pick_k(data.draw(curvature_at), data.draw(st.floats(-kmax, kmax)), kmax)
+    params = [ball(p) for p in leg.parameters()]
+    with precision(128):
+        pose = [ball(v) for v in case.pose]
+        w = as_balls(fns.leg_coordinates(ARB, *pose, *params))
+        on_legs = as_balls(fns.leg_closure(ARB, *w, ball(k), *params))[0]
+        on_pose = as_balls(fns.closure(ARB, *pose, ball(k), *params))[0]
+    assert on_legs.overlaps(on_pose), (word, case.pose, k, on_legs, on_pose)
