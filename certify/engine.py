@@ -53,8 +53,10 @@ __all__ = ["ENGINE_VERSION", "MapSpec", "State", "ModeProblem", "DetSignProblem"
 ENGINE_VERSION = "15"   # 15: the closure in leg coordinates of the six designs with a prismatic joint has each
 #                          rotated axis normal at one angle (sin(sigma - w2 - psi), not products of the sines of
 #                          sigma and w2 + psi): tighter enclosures, larger home aspects (3-PRF, 3-FRP, 3-RFP at
-#                          eps 1/16); a count's first cuts come from floats of g~ alone (not its gradient's first
-#                          entry): witnesses' cuts moved in their last digits;
+#                          eps 1/16); so have the link frame on the platform (R(phi + psi)) and the prismatic
+#                          axes in the pose closures (3-RRF and 3-RPF at eps 1/8: less undecided); a count's
+#                          first cuts come from floats of g~ alone (not its gradient's first entry): witnesses'
+#                          cuts moved in their last digits;
 #                          14: a box not yet at eps whose image's leg box has corners where floats count other
 #                          roots in an unresolved cell refines it over that image with a budget of 8 cuts, not
 #                          32 (it cannot be proven there; the narrowing still helps its halves): the examples'

@@ -695,112 +695,113 @@ RRF_ROW_USES_K = True
 
 def RRF_closure(m, x, y, phi, k, ax, ay, bx, by, l, psi, L):
     """g(x, y, phi, k): the leg's closure."""
-    t0 = m.cos(phi)
+    t0 = m.sin(phi)
     t1 = 2*bx
-    t2 = m.sin(phi)
+    t2 = m.cos(phi)
     t3 = 2*by
-    t4 = m.cos(psi)
-    t5 = m.sin(psi)
-    t6 = t0*t5 + t2*t4
-    t7 = k*l
-    t8 = m.F(1, t7)
-    t9 = -t0*t4 + t2*t5
-    t10 = k*m.sqr(l)*m.sqr(m.F(1, t7/2))
-    return -m.sqr(L) + m.sqr(2*ax + 2*l*t6*t8 - t0*t1 + t10*t9 + t2*t3 - 2*x)/4 + m.sqr(2*ay + 2*l*t8*t9 - t0*t3 - t1*t2 - t10*t6 - 2*y)/4
+    t4 = phi + psi
+    t5 = m.cos(t4)
+    t6 = k*l
+    t7 = 2*l*m.F(1, t6)
+    t8 = m.sin(t4)
+    t9 = k*m.sqr(l)*m.sqr(m.F(1, t6/2))
+    return -m.sqr(L) + m.sqr(2*ax + t0*t3 - t1*t2 - t5*t9 + t7*t8 - 2*x)/4 + m.sqr(-2*ay + t0*t1 + t2*t3 + t5*t7 + t8*t9 + 2*y)/4
 
 
 def RRF_closure_gradient(m, x, y, phi, k, ax, ay, bx, by, l, psi, L):
     """(g, dg/dx, dg/dy, dg/dphi, dg/dk)."""
-    t0 = m.cos(phi)
+    t0 = m.sin(phi)
     t1 = 2*bx
-    t2 = m.sin(phi)
+    t2 = m.cos(phi)
     t3 = 2*by
-    t4 = m.cos(psi)
-    t5 = m.sin(psi)
-    t6 = t0*t5 + t2*t4
-    t7 = k*l
-    t8 = 2*l*m.F(1, t7)
-    t9 = -t0*t4 + t2*t5
-    t10 = m.sqr(l)
-    t11 = t10*t9
-    t12 = t7/2
-    t13 = m.F(1, t12)
-    t14 = m.sqr(t13)
-    t15 = k*t14
-    t16 = -t0*t1 + t11*t15 + t2*t3 + t6*t8
-    t17 = 2*ax + t16 - 2*x
-    t18 = t10*t6
-    t19 = t0*t3 + t1*t2 + t15*t18 - t8*t9
-    t20 = -2*ay + t19 + 2*y
-    t21 = -t20
-    t22 = 4*t7*m.F(2, t7)
-    t23 = 6*t14
-    t24 = m.sqr(k)*t13*m.F(2, t12)
+    t4 = phi + psi
+    t5 = m.cos(t4)
+    t6 = k*l
+    t7 = 2*l*m.F(1, t6)
+    t8 = t6/2
+    t9 = m.F(1, t8)
+    t10 = m.sqr(t9)
+    t11 = k*t10
+    t12 = m.sin(t4)
+    t13 = m.sqr(l)
+    t14 = t12*t13
+    t15 = t0*t1 + t11*t14 + t2*t3 + t5*t7
+    t16 = -2*ay + t15 + 2*y
+    t17 = t1*t2
+    t18 = t0*t3
+    t19 = t12*t7
+    t20 = t13*t5
+    t21 = t11*t20
+    t22 = 2*ax - t17 + t18 + t19 - t21 - 2*x
+    t23 = 4*t6*m.F(2, t6)
+    t24 = 6*t10
+    t25 = m.sqr(k)*t9*m.F(2, t8)
     return (
-        -m.sqr(L) + m.sqr(t17)/4 + m.sqr(t21)/4,
-        -t17,
-        t20,
-        t16*t21/2 + t17*t19/2,
-        -t10*(t17*(t11*t24 + t22*t6 - t23*t9) + t21*(-t18*t24 + t22*t9 + t23*t6))/12,
+        -m.sqr(L) + m.sqr(t16)/4 + m.sqr(t22)/4,
+        -t22,
+        t16,
+        t15*t22/2 + t16*(t17 - t18 - t19 + t21)/2,
+        -t13*(t16*(-t12*t24 + t14*t25 + t23*t5) + t22*(t12*t23 - t20*t25 + t24*t5))/12,
     )
 
 
 def RRF_closure_hessian(m, x, y, phi, k, ax, ay, bx, by, l, psi, L):
     """Second derivatives of g: xx xy xphi xk yy yphi yk phiphi phik kk."""
-    t0 = m.sin(phi)
-    t1 = 2*t0
-    t2 = m.cos(phi)
-    t3 = 2*t2
-    t4 = m.sin(psi)
-    t5 = m.cos(psi)
-    t6 = t0*t4 - t2*t5
-    t7 = k*l
-    t8 = 2*l*m.F(1, t7)
-    t9 = t7/2
-    t10 = m.F(1, t9)
-    t11 = m.sqr(t10)
-    t12 = t0*t5 + t2*t4
-    t13 = t11*t12
-    t14 = m.sqr(l)
-    t15 = k*t14
-    t16 = bx*t1 + by*t3 + t13*t15 - t6*t8
-    t17 = m.F(2, t7)
-    t18 = t17*t7
-    t19 = 2*t18/3
-    t20 = t11*t6
-    t21 = m.sqr(k)*t14
-    t22 = m.F(2, t9)
-    t23 = t10*t6
-    t24 = t22*t23
-    t25 = t21*t24
-    t26 = -bx*t3 + by*t1 + t12*t8 + t15*t20
-    t27 = t12*t21
-    t28 = t10*t22
-    t29 = t27*t28
-    t30 = -2*ay + t16 + 2*y
-    t31 = 2*ax + t26 - 2*x
-    t32 = 4*t18
-    t33 = t12*t32 - 6*t20 + t25
-    t34 = 6*t13 - t29 + t32*t6
-    t35 = (l * l * l)
-    t36 = 5*l
-    t37 = 240*t17
-    t38 = 48*m.F(3, t7)
-    t39 = (k * k * k)*t35
-    t40 = 5*m.sqr(t22)*t39
-    t41 = 180*t7
-    t42 = 3*t39*m.F(3, t9)
+    t0 = 2*m.sin(phi)
+    t1 = 2*m.cos(phi)
+    t2 = phi + psi
+    t3 = m.cos(t2)
+    t4 = k*l
+    t5 = 2*l*m.F(1, t4)
+    t6 = m.sin(t2)
+    t7 = t4/2
+    t8 = m.F(1, t7)
+    t9 = m.sqr(t8)
+    t10 = t6*t9
+    t11 = m.sqr(l)
+    t12 = k*t11
+    t13 = bx*t0 + by*t1 + t10*t12 + t3*t5
+    t14 = t3*t9
+    t15 = m.F(2, t4)
+    t16 = t15*t4
+    t17 = 2*t16/3
+    t18 = m.sqr(k)*t11
+    t19 = t18*t3
+    t20 = m.F(2, t7)
+    t21 = t20*t8
+    t22 = t19*t21
+    t23 = bx*t1
+    t24 = by*t0
+    t25 = t5*t6
+    t26 = t12*t14
+    t27 = t23 - t24 - t25 + t26
+    t28 = t6*t8
+    t29 = t20*t28
+    t30 = t18*t29
+    t31 = -2*ay + t13 + 2*y
+    t32 = 2*ax - t23 + t24 + t25 - t26 - 2*x
+    t33 = 4*t16
+    t34 = -6*t10 + t3*t33 + t30
+    t35 = 6*t14 - t22 + t33*t6
+    t36 = (l * l * l)
+    t37 = 5*l
+    t38 = 240*t15
+    t39 = 48*m.F(3, t4)
+    t40 = (k * k * k)*t36
+    t41 = 5*m.sqr(t20)*t40
+    t42 = 180*t4
+    t43 = 3*t40*m.F(3, t7)
     return (
         2,
         0,
-        -t16,
-        t14*(t12*t19 - t20 + t25/6),
+        -t13,
+        t11*(t14 + t17*t6 - t22/6),
         2,
-        -t26,
-        t14*(t13 + t19*t6 - t29/6),
-        m.sqr(t16)/2 - t16*t30/2 + m.sqr(t26)/2 - t26*t31/2,
-        -t14*(t16*t33 + t26*t34 - t30*t33 - t31*t34)/12,
-        t35*(t30*(t10*t12*t42 - t12*t28*t41 + t12*t40 - t21*t38*t6 + t37*t6)/2 + t31*(-t12*t37 + t23*t42 - t24*t41 + t27*t38 + t40*t6)/2 + m.sqr(t33)*t36 + m.sqr(t34)*t36)/360,
+        t27,
+        -t11*(-t10 + t17*t3 + t30/6),
+        m.sqr(t13)/2 - t13*t31/2 + m.sqr(t27)/2 + t27*t32/2,
+        -t11*(t13*t35 + t27*t34 - t31*t35 + t32*t34)/12,
+        t36*(t31*(t19*t39 + t28*t43 - t29*t42 - t3*t38 + t41*t6)/2 - t32*(-t18*t39*t6 - t21*t3*t42 + t3*t41 + t3*t43*t8 + t38*t6)/2 + m.sqr(t34)*t37 + m.sqr(t35)*t37)/360,
     )
 
 
@@ -809,37 +810,38 @@ def RRF_row_entry(m, x, y, phi, k, ax, ay, bx, by, l, psi, L):
     t0 = m.sin(phi)
     t1 = by*t0
     t2 = m.cos(phi)
-    t3 = m.cos(psi)
-    t4 = m.sin(psi)
-    t5 = t0*t3 + t2*t4
-    t6 = k*l
-    t7 = l*m.F(1, t6)
-    t8 = t5*t7
-    t9 = t0*t4 - t2*t3
-    t10 = m.sqr(l)
-    t11 = t10*t9
-    t12 = t6/2
-    t13 = m.F(1, t12)
-    t14 = m.sqr(t13)
-    t15 = k*t14
-    t16 = t11*t15
-    t17 = bx*t0
-    t18 = by*t2
-    t19 = t7*t9
-    t20 = t10*t5
-    t21 = t15*t20
-    t22 = 2*t17 + 2*t18 - 2*t19 + t21
-    t23 = -2*bx*t2 + 2*t1 + t16 + 2*t8
-    t24 = 2*ax + t23 - 2*x
-    t25 = 2*ay - t22 - 2*y
-    t26 = 4*t6*m.F(2, t6)
-    t27 = 6*t14
-    t28 = m.sqr(k)*t13*m.F(2, t12)
+    t3 = phi + psi
+    t4 = m.sin(t3)
+    t5 = k*l
+    t6 = l*m.F(1, t5)
+    t7 = t4*t6
+    t8 = m.sqr(l)
+    t9 = m.cos(t3)
+    t10 = t5/2
+    t11 = m.F(1, t10)
+    t12 = m.sqr(t11)
+    t13 = bx*t0
+    t14 = by*t2
+    t15 = t6*t9
+    t16 = k*t12
+    t17 = t4*t8
+    t18 = t16*t17
+    t19 = 2*bx*t2
+    t20 = 2*t1
+    t21 = 2*t7
+    t22 = t8*t9
+    t23 = t16*t22
+    t24 = 2*t13 + 2*t14 + 2*t15 + t18
+    t25 = -2*ay + t24 + 2*y
+    t26 = 2*ax - t19 + t20 + t21 - t23 - 2*x
+    t27 = 4*t5*m.F(2, t5)
+    t28 = 6*t12
+    t29 = m.sqr(k)*t11*m.F(2, t10)
     return (
-        -ax + bx*t2 - t1 - t16/2 - t8 + x,
-        -ay + t17 + t18 - t19 + t21/2 + y,
-        t22*t24/4 + t23*t25/4,
-        t10*(t24*(t11*t28 + t26*t5 - t27*t9) + t25*(-t20*t28 + t26*t9 + t27*t5))/24,
+        -ax + bx*t2 + k*t12*t8*t9/2 - t1 - t7 + x,
+        -ay + t13 + t14 + t15 + t18/2 + y,
+        t24*t26/4 + t25*(t19 - t20 - t21 + t23)/4,
+        t8*(t25*(t17*t29 + t27*t9 - t28*t4) + t26*(-t22*t29 + t27*t4 + t28*t9))/24,
     )
 
 
@@ -848,25 +850,28 @@ def RRF_row(m, x, y, phi, k, ax, ay, bx, by, l, psi, L):
     t0 = m.sin(phi)
     t1 = by*t0
     t2 = m.cos(phi)
-    t3 = m.cos(psi)
-    t4 = m.sin(psi)
-    t5 = t0*t3 + t2*t4
-    t6 = k*l
-    t7 = l*m.F(1, t6)
-    t8 = t5*t7
-    t9 = t0*t4 - t2*t3
-    t10 = k*m.sqr(l)*m.sqr(m.F(1, t6/2))
-    t11 = t10*t9
-    t12 = bx*t0
-    t13 = by*t2
-    t14 = t7*t9
-    t15 = t10*t5
-    t16 = 2*t12 + 2*t13 - 2*t14 + t15
-    t17 = -2*bx*t2 + 2*t1 + t11 + 2*t8
+    t3 = phi + psi
+    t4 = m.sin(t3)
+    t5 = k*l
+    t6 = l*m.F(1, t5)
+    t7 = t4*t6
+    t8 = m.sqr(l)
+    t9 = m.cos(t3)
+    t10 = m.sqr(m.F(1, t5/2))
+    t11 = bx*t0
+    t12 = by*t2
+    t13 = t6*t9
+    t14 = k*t10*t8
+    t15 = t14*t4
+    t16 = 2*bx*t2
+    t17 = 2*t1
+    t18 = 2*t7
+    t19 = t14*t9
+    t20 = 2*t11 + 2*t12 + 2*t13 + t15
     return (
-        -ax + bx*t2 - t1 - t11/2 - t8 + x,
-        -ay + t12 + t13 - t14 + t15/2 + y,
-        t16*(2*ax + t17 - 2*x)/4 + t17*(2*ay - t16 - 2*y)/4,
+        -ax + bx*t2 + k*t10*t8*t9/2 - t1 - t7 + x,
+        -ay + t11 + t12 + t13 + t15/2 + y,
+        t20*(2*ax - t16 + t17 + t18 - t19 - 2*x)/4 + (-2*ay + t20 + 2*y)*(t16 - t17 - t18 + t19)/4,
     )
 
 
@@ -875,40 +880,44 @@ def RRF_row_jacobian(m, x, y, phi, k, ax, ay, bx, by, l, psi, L):
     t0 = m.sin(phi)
     t1 = by*t0
     t2 = m.cos(phi)
-    t3 = m.cos(psi)
-    t4 = m.sin(psi)
-    t5 = t0*t3 + t2*t4
-    t6 = k*l
-    t7 = l*m.F(1, t6)
-    t8 = t5*t7
-    t9 = t0*t4 - t2*t3
-    t10 = k*m.sqr(l)*m.sqr(m.F(1, t6/2))
-    t11 = t10*t9
-    t12 = -bx*t2 + t1 + t11/2 + t8
-    t13 = bx*t0
-    t14 = by*t2
-    t15 = t7*t9
-    t16 = t10*t5
-    t17 = t13 + t14 - t15 + t16/2
-    t18 = 2*t13 + 2*t14 - 2*t15 + t16
-    t19 = -2*bx*t2 + 2*t1 + t11 + 2*t8
-    t20 = 2*ax + t19 - 2*x
-    t21 = 2*ay - t18 - 2*y
-    t22 = -t17
-    t23 = -t12
+    t3 = phi + psi
+    t4 = m.sin(t3)
+    t5 = k*l
+    t6 = l*m.F(1, t5)
+    t7 = t4*t6
+    t8 = m.sqr(l)
+    t9 = m.cos(t3)
+    t10 = m.sqr(m.F(1, t5/2))
+    t11 = bx*t0
+    t12 = by*t2
+    t13 = t6*t9
+    t14 = k*t10*t8
+    t15 = t14*t4
+    t16 = t11 + t12 + t13 + t15/2
+    t17 = bx*t2
+    t18 = 2*t17
+    t19 = 2*t1
+    t20 = 2*t7
+    t21 = t14*t9
+    t22 = t18 - t19 - t20 + t21
+    t23 = 2*t11 + 2*t12 + 2*t13 + t15
+    t24 = -2*ay + t23 + 2*y
+    t25 = 2*ax - t18 + t19 + t20 - t21 - 2*x
+    t26 = -t16
+    t27 = -t1 + t17 + t21/2 - t7
     return (
-        -ax - t12 + x,
-        -ay + t17 + y,
-        t18*t20/4 + t19*t21/4,
+        -ax + bx*t2 + k*t10*t8*t9/2 - t1 - t7 + x,
+        -ay + t16 + y,
+        t22*t24/4 + t23*t25/4,
         1,
         0,
-        t22,
+        t26,
         0,
         1,
-        t23,
-        t22,
-        t23,
-        m.sqr(t18)/4 + t18*t21/4 + m.sqr(t19)/4 - t19*t20/4,
+        t27,
+        t26,
+        t27,
+        m.sqr(t22)/4 + t22*t25/4 + m.sqr(t23)/4 - t23*t24/4,
     )
 
 
@@ -916,20 +925,19 @@ def RRF_joint_points(m, x, y, phi, k, ax, ay, bx, by, l, psi, L):
     """(Bx, By[, Cx, Cy]): platform point and link/rest-of-leg joint."""
     t0 = m.cos(phi)
     t1 = m.sin(phi)
-    t2 = by*t1
+    t2 = bx*t0 - by*t1 + x
     t3 = bx*t1 + by*t0 + y
-    t4 = m.cos(psi)
-    t5 = m.sin(psi)
-    t6 = t0*t5 + t1*t4
-    t7 = k*l
-    t8 = l*m.F(1, t7)
-    t9 = -t0*t4 + t1*t5
-    t10 = k*m.sqr(l)*m.sqr(m.F(1, t7/2))/2
+    t4 = phi + psi
+    t5 = m.sin(t4)
+    t6 = k*l
+    t7 = l*m.F(1, t6)
+    t8 = m.cos(t4)
+    t9 = k*m.sqr(l)*m.sqr(m.F(1, t6/2))/2
     return (
-        bx*t0 - t2 + x,
+        t2,
         t3,
-        bx*t0 - t10*t9 - t2 - t6*t8 + x,
-        t10*t6 + t3 - t8*t9,
+        t2 - t5*t7 + t8*t9,
+        t3 + t5*t9 + t7*t8,
     )
 
 
@@ -940,77 +948,73 @@ RRF_LEG_PARAMETERS = ('l', 'L')
 
 def RRF_leg_coordinates(m, x, y, phi, ax, ay, bx, by, l, psi, L):
     """w(x, y, phi): the leg's own coordinates."""
-    t0 = m.sin(phi)
-    t1 = m.cos(psi)
-    t2 = m.sin(psi)
+    t0 = phi + psi
+    t1 = m.cos(t0)
+    t2 = m.sin(phi)
     t3 = m.cos(phi)
-    t4 = t0*t1 + t2*t3
-    t5 = -ay + bx*t0 + by*t3 + y
-    t6 = t0*t2 - t1*t3
-    t7 = ax - bx*t3 + by*t0 - x
+    t4 = ax - bx*t3 + by*t2 - x
+    t5 = m.sin(t0)
+    t6 = -ay + bx*t2 + by*t3 + y
     return (
-        t4*t5 + t6*t7,
-        t4*t7 - t5*t6,
+        -t1*t4 + t5*t6,
+        t1*t6 + t4*t5,
     )
 
 
 def RRF_leg_coordinates_jacobian(m, x, y, phi, ax, ay, bx, by, l, psi, L):
     """(w.., then dw_i/dx, dw_i/dy, dw_i/dphi for each coordinate i)."""
-    t0 = m.sin(phi)
-    t1 = m.cos(psi)
-    t2 = m.sin(psi)
-    t3 = m.cos(phi)
-    t4 = t0*t1 + t2*t3
-    t5 = bx*t0 + by*t3
-    t6 = -ay + t5 + y
-    t7 = t0*t2 - t1*t3
-    t8 = by*t0
-    t9 = bx*t3
-    t10 = ax + t8 - t9 - x
-    t11 = t10*t7 + t4*t6
-    t12 = t6*t7
-    t13 = -t7
-    t14 = -t8 + t9
+    t0 = phi + psi
+    t1 = m.cos(t0)
+    t2 = m.sin(phi)
+    t3 = by*t2
+    t4 = m.cos(phi)
+    t5 = bx*t4
+    t6 = ax + t3 - t5 - x
+    t7 = m.sin(t0)
+    t8 = bx*t2 + by*t4
+    t9 = -ay + t8 + y
+    t10 = t1*t6 - t7*t9
+    t11 = t1*t9 + t6*t7
+    t12 = -t3 + t5
     return (
+        -t10,
         t11,
-        t10*t4 - t12,
-        t13,
-        t4,
-        t10*t4 - t12 + t14*t4 + t5*t7,
-        -t4,
-        t13,
-        -t11 - t14*t7 + t4*t5,
+        t1,
+        t7,
+        -t1*t8 + t11 + t12*t7,
+        -t7,
+        t1,
+        t1*t12 + t10 + t7*t8,
     )
 
 
 def RRF_leg_coordinates_hessian(m, x, y, phi, ax, ay, bx, by, l, psi, L):
     """Second derivatives of each w_i in (x, y, phi): xx xy xphi yy yphi phiphi, coordinate by coordinate."""
-    t0 = m.sin(phi)
-    t1 = m.cos(psi)
-    t2 = m.sin(psi)
-    t3 = m.cos(phi)
-    t4 = t0*t1 + t2*t3
-    t5 = -t4
-    t6 = t0*t2 - t1*t3
-    t7 = bx*t0 + by*t3
-    t8 = bx*t3
-    t9 = by*t0
-    t10 = t8 - t9
-    t11 = -ay + t7 + y
-    t12 = ax - t8 + t9 - x
+    t0 = phi + psi
+    t1 = m.sin(t0)
+    t2 = -t1
+    t3 = m.cos(t0)
+    t4 = m.sin(phi)
+    t5 = m.cos(phi)
+    t6 = bx*t4 + by*t5
+    t7 = bx*t5
+    t8 = by*t4
+    t9 = t7 - t8
+    t10 = ax - t7 + t8 - x
+    t11 = -ay + t6 + y
     return (
         0,
         0,
-        t5,
+        t2,
         0,
-        -t6,
-        -t10*t6 - t11*t4 - t12*t6 + t4*t7,
+        t3,
+        -t1*t11 + t1*t6 + t10*t3 + t3*t9,
         0,
         0,
-        t6,
+        -t3,
         0,
-        t5,
-        -t10*t4 + t11*t6 - t12*t4 - t6*t7,
+        t2,
+        -t1*t10 - t1*t9 - t11*t3 + t3*t6,
     )
 
 
@@ -1071,212 +1075,203 @@ RFP_ROW_USES_K = False
 
 def RFP_closure(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     """g(x, y, phi, k): the leg's closure."""
-    t0 = m.sin(phi)
-    t1 = m.cos(sigma)
-    t2 = m.sin(sigma)
+    t0 = phi + sigma
+    t1 = m.sin(phi)
+    t2 = 2*bx
     t3 = m.cos(phi)
-    t4 = 2*bx
-    t5 = 2*by
-    t6 = m.cos(psi)
-    t7 = m.sin(psi)
-    t8 = t0*t6 + t3*t7
-    t9 = k*l
-    t10 = m.F(1, t9)
-    t11 = t0*t7 - t3*t6
-    t12 = k*m.sqr(l)*m.sqr(m.F(1, t9/2))
-    return (t0*t1 + t2*t3)*(2*ax + 2*l*t10*t8 + t0*t5 + t11*t12 - t3*t4 - 2*x)/2 + (t0*t2 - t1*t3)*(2*ay + 2*l*t10*t11 - t0*t4 - t12*t8 - t3*t5 - 2*y)/2
+    t4 = 2*by
+    t5 = phi + psi
+    t6 = m.cos(t5)
+    t7 = k*l
+    t8 = 2*l*m.F(1, t7)
+    t9 = m.sin(t5)
+    t10 = k*m.sqr(l)*m.sqr(m.F(1, t7/2))
+    return (2*ax + t1*t4 - t10*t6 - t2*t3 + t8*t9 - 2*x)*m.sin(t0)/2 + (-2*ay + t1*t2 + t10*t9 + t3*t4 + t6*t8 + 2*y)*m.cos(t0)/2
 
 
 def RFP_closure_gradient(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     """(g, dg/dx, dg/dy, dg/dphi, dg/dk)."""
-    t0 = m.sin(phi)
-    t1 = m.cos(sigma)
-    t2 = m.sin(sigma)
-    t3 = m.cos(phi)
-    t4 = t0*t1 + t2*t3
-    t5 = 2*bx
-    t6 = 2*by
-    t7 = m.cos(psi)
-    t8 = m.sin(psi)
-    t9 = t0*t7 + t3*t8
-    t10 = k*l
-    t11 = 2*l*m.F(1, t10)
-    t12 = t0*t8 - t3*t7
-    t13 = m.sqr(l)
-    t14 = t12*t13
-    t15 = t10/2
-    t16 = m.F(1, t15)
-    t17 = m.sqr(t16)
-    t18 = k*t17
-    t19 = t0*t6 + t11*t9 + t14*t18 - t3*t5
-    t20 = 2*ax + t19 - 2*x
-    t21 = t0*t2 - t1*t3
-    t22 = t13*t9
-    t23 = t0*t5 - t11*t12 + t18*t22 + t3*t6
-    t24 = 2*ay - t23 - 2*y
-    t25 = 4*t10*m.F(2, t10)
-    t26 = 6*t17
-    t27 = m.sqr(k)*t16*m.F(2, t15)
+    t0 = phi + sigma
+    t1 = m.cos(t0)
+    t2 = m.sin(phi)
+    t3 = 2*bx
+    t4 = m.cos(phi)
+    t5 = 2*by
+    t6 = phi + psi
+    t7 = m.cos(t6)
+    t8 = k*l
+    t9 = 2*l*m.F(1, t8)
+    t10 = t8/2
+    t11 = m.F(1, t10)
+    t12 = m.sqr(t11)
+    t13 = k*t12
+    t14 = m.sin(t6)
+    t15 = m.sqr(l)
+    t16 = t14*t15
+    t17 = t13*t16 + t2*t3 + t4*t5 + t7*t9
+    t18 = -2*ay + t17 + 2*y
+    t19 = m.sin(t0)
+    t20 = t3*t4
+    t21 = t2*t5
+    t22 = t14*t9
+    t23 = t15*t7
+    t24 = t13*t23
+    t25 = 2*ax - t20 + t21 + t22 - t24 - 2*x
+    t26 = 4*t8*m.F(2, t8)
+    t27 = 6*t12
+    t28 = m.sqr(k)*t11*m.F(2, t10)
     return (
-        t20*t4/2 + t21*t24/2,
-        -t4,
-        -t21,
-        t19*t21/2 - t20*t21/2 + t23*t4/2 + t24*t4/2,
-        -t13*(t21*(t12*t25 - t22*t27 + t26*t9) + t4*(-t12*t26 + t14*t27 + t25*t9))/12,
+        t1*t18/2 + t19*t25/2,
+        -t19,
+        t1,
+        t1*t25/2 + t1*(t20 - t21 - t22 + t24)/2 + t17*t19/2 - t18*t19/2,
+        -t15*(t1*(-t14*t27 + t16*t28 + t26*t7) + t19*(t14*t26 - t23*t28 + t27*t7))/12,
     )
 
 
 def RFP_closure_hessian(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     """Second derivatives of g: xx xy xphi xk yy yphi yk phiphi phik kk."""
-    t0 = m.sin(phi)
-    t1 = m.sin(sigma)
-    t2 = m.cos(phi)
-    t3 = m.cos(sigma)
-    t4 = t0*t1 - t2*t3
-    t5 = t0*t3 + t1*t2
-    t6 = 2*bx
-    t7 = 2*by
-    t8 = m.sin(psi)
-    t9 = m.cos(psi)
-    t10 = t0*t8 - t2*t9
-    t11 = k*l
-    t12 = 2*l*m.F(1, t11)
-    t13 = t11/2
-    t14 = m.F(1, t13)
-    t15 = k*m.sqr(t14)
-    t16 = t0*t9 + t2*t8
-    t17 = m.sqr(l)
-    t18 = t16*t17
-    t19 = t0*t6 - t10*t12 + t15*t18 + t2*t7
-    t20 = t10*t17
-    t21 = t0*t7 + t12*t16 + t15*t20 - t2*t6
-    t22 = (l * l * l)
-    t23 = 240*m.F(2, t11)
-    t24 = 48*m.sqr(k)*m.F(3, t11)
-    t25 = (k * k * k)*t22
-    t26 = t16*t25
-    t27 = m.F(2, t13)
-    t28 = 5*m.sqr(t27)
-    t29 = 180*t11*t14*t27
-    t30 = 3*t14*m.F(3, t13)
-    t31 = t10*t25
+    t0 = phi + sigma
+    t1 = m.cos(t0)
+    t2 = m.sin(t0)
+    t3 = 2*m.cos(phi)
+    t4 = bx*t3
+    t5 = 2*m.sin(phi)
+    t6 = by*t5
+    t7 = phi + psi
+    t8 = m.sin(t7)
+    t9 = k*l
+    t10 = 2*l*m.F(1, t9)
+    t11 = t10*t8
+    t12 = t9/2
+    t13 = m.F(1, t12)
+    t14 = k*m.sqr(t13)
+    t15 = m.cos(t7)
+    t16 = m.sqr(l)
+    t17 = t15*t16
+    t18 = t14*t17
+    t19 = t16*t8
+    t20 = bx*t5 + by*t3 + t10*t15 + t14*t19
+    t21 = (l * l * l)
+    t22 = 240*m.F(2, t9)
+    t23 = 48*m.sqr(k)*m.F(3, t9)
+    t24 = (k * k * k)*t21
+    t25 = t24*t8
+    t26 = m.F(2, t12)
+    t27 = 5*m.sqr(t26)
+    t28 = 180*t13*t26*t9
+    t29 = 3*t13*m.F(3, t12)
+    t30 = t15*t24
     return (
         0,
         0,
-        t4,
+        -t1,
         0,
         0,
-        -t5,
+        -t2,
         0,
-        -t19*t4/2 + t21*t5/2 + t4*(-2*ay + t19 + 2*y)/2 - t5*(2*ax + t21 - 2*x)/2,
+        t1*t20/2 - t1*(-2*ay + t20 + 2*y)/2 - t2*(-t11 + t18 + t4 - t6)/2 - t2*(2*ax + t11 - t18 - t4 + t6 - 2*x)/2,
         0,
-        -t22*(t4*(t10*t23 - t16*t29 - t20*t24 + t26*t28 + t26*t30) - t5*(-t10*t29 - t16*t23 + t18*t24 + t28*t31 + t30*t31))/720,
+        t21*(t1*(-t15*t22 + t17*t23 + t25*t27 + t25*t29 - t28*t8) - t2*(-t15*t28 - t19*t23 + t22*t8 + t27*t30 + t29*t30))/720,
     )
 
 
 def RFP_row_entry(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     """(J_i1, J_i2, J_i3, k_i): the paper's row of J and entry of K, derived."""
-    t0 = m.sin(phi)
-    t1 = m.cos(sigma)
-    t2 = m.sin(sigma)
-    t3 = m.cos(phi)
-    t4 = t0*t1 + t2*t3
-    t5 = t0*t2 - t1*t3
-    t6 = 2*bx
-    t7 = 2*by
-    t8 = m.sin(psi)
-    t9 = m.cos(psi)
-    t10 = t0*t8 - t3*t9
-    t11 = k*l
-    t12 = 2*l*m.F(1, t11)
-    t13 = t0*t9 + t3*t8
+    t0 = phi + sigma
+    t1 = m.sin(t0)
+    t2 = m.cos(t0)
+    t3 = 2*m.sin(phi)
+    t4 = 2*m.cos(phi)
+    t5 = phi + psi
+    t6 = m.cos(t5)
+    t7 = k*l
+    t8 = 2*l*m.F(1, t7)
+    t9 = t7/2
+    t10 = m.F(1, t9)
+    t11 = m.sqr(t10)
+    t12 = k*t11
+    t13 = m.sin(t5)
     t14 = m.sqr(l)
     t15 = t13*t14
-    t16 = t11/2
-    t17 = m.F(1, t16)
-    t18 = m.sqr(t17)
-    t19 = k*t18
-    t20 = t0*t6 - t10*t12 + t15*t19 + t3*t7
-    t21 = t10*t14
-    t22 = t0*t7 + t12*t13 + t19*t21 - t3*t6
-    t23 = 4*t11*m.F(2, t11)
-    t24 = 6*t18
-    t25 = m.sqr(k)*t17*m.F(2, t16)
+    t16 = bx*t3 + by*t4 + t12*t15 + t6*t8
+    t17 = bx*t4
+    t18 = by*t3
+    t19 = t13*t8
+    t20 = t14*t6
+    t21 = t12*t20
+    t22 = 4*t7*m.F(2, t7)
+    t23 = 6*t11
+    t24 = m.sqr(k)*t10*m.F(2, t9)
     return (
-        -t4,
-        -t5,
-        t20*t4/2 + t22*t5/2 + t4*(2*ay - t20 - 2*y)/2 - t5*(2*ax + t22 - 2*x)/2,
-        t14*(t4*(-t10*t24 + t13*t23 + t21*t25) + t5*(t10*t23 + t13*t24 - t15*t25))/12,
+        -t1,
+        t2,
+        t1*t16/2 - t1*(-2*ay + t16 + 2*y)/2 + t2*(t17 - t18 - t19 + t21)/2 + t2*(2*ax - t17 + t18 + t19 - t21 - 2*x)/2,
+        t14*(t1*(t13*t22 - t20*t24 + t23*t6) + t2*(-t13*t23 + t15*t24 + t22*t6))/12,
     )
 
 
 def RFP_row(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     """(J_i1, J_i2, J_i3): the row of J alone."""
-    t0 = m.sin(phi)
-    t1 = m.cos(sigma)
-    t2 = m.sin(sigma)
-    t3 = m.cos(phi)
-    t4 = t0*t1 + t2*t3
-    t5 = t0*t2 - t1*t3
-    t6 = 2*bx
-    t7 = 2*by
-    t8 = m.sin(psi)
-    t9 = m.cos(psi)
-    t10 = t0*t8 - t3*t9
-    t11 = k*l
-    t12 = 2*l*m.F(1, t11)
-    t13 = t0*t9 + t3*t8
-    t14 = k*m.sqr(l)*m.sqr(m.F(1, t11/2))
-    t15 = t0*t6 - t10*t12 + t13*t14 + t3*t7
-    t16 = t0*t7 + t10*t14 + t12*t13 - t3*t6
+    t0 = phi + sigma
+    t1 = m.sin(t0)
+    t2 = m.cos(t0)
+    t3 = 2*m.sin(phi)
+    t4 = 2*m.cos(phi)
+    t5 = phi + psi
+    t6 = m.cos(t5)
+    t7 = k*l
+    t8 = 2*l*m.F(1, t7)
+    t9 = m.sin(t5)
+    t10 = k*m.sqr(l)*m.sqr(m.F(1, t7/2))
+    t11 = bx*t3 + by*t4 + t10*t9 + t6*t8
+    t12 = bx*t4
+    t13 = by*t3
+    t14 = t8*t9
+    t15 = t10*t6
     return (
-        -t4,
-        -t5,
-        t15*t4/2 + t16*t5/2 + t4*(2*ay - t15 - 2*y)/2 - t5*(2*ax + t16 - 2*x)/2,
+        -t1,
+        t2,
+        t1*t11/2 - t1*(-2*ay + t11 + 2*y)/2 + t2*(t12 - t13 - t14 + t15)/2 + t2*(2*ax - t12 + t13 + t14 - t15 - 2*x)/2,
     )
 
 
 def RFP_row_jacobian(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     """(J_i1, J_i2, J_i3, then d(J_i1, J_i2, J_i3)/dx, /dy, /dphi) at fixed k."""
-    t0 = m.sin(phi)
-    t1 = m.cos(sigma)
-    t2 = m.sin(sigma)
-    t3 = m.cos(phi)
-    t4 = t0*t1 + t2*t3
-    t5 = -t4
-    t6 = t0*t2 - t1*t3
-    t7 = m.sin(psi)
-    t8 = m.cos(psi)
-    t9 = t0*t7 - t3*t8
-    t10 = k*l
-    t11 = 2*l*m.F(1, t10)
-    t12 = 2*bx
-    t13 = 2*by
-    t14 = t0*t8 + t3*t7
-    t15 = k*m.sqr(l)*m.sqr(m.F(1, t10/2))
-    t16 = t0*t12 + t13*t3 + t14*t15
-    t17 = -t11*t9 + t16
-    t18 = t12*t3
-    t19 = t0*t13
-    t20 = t11*t14
-    t21 = t15*t9 - t18 + t19 + t20
-    t22 = 2*ay - t17 - 2*y
-    t23 = 2*ax + t21 - 2*x
-    t24 = -t9
-    t25 = t6/2
+    t0 = phi + sigma
+    t1 = m.sin(t0)
+    t2 = -t1
+    t3 = m.cos(t0)
+    t4 = 2*m.sin(phi)
+    t5 = 2*m.cos(phi)
+    t6 = phi + psi
+    t7 = m.cos(t6)
+    t8 = k*l
+    t9 = 2*l*m.F(1, t8)
+    t10 = m.sin(t6)
+    t11 = k*m.sqr(l)*m.sqr(m.F(1, t8/2))
+    t12 = bx*t4 + by*t5 + t10*t11 + t7*t9
+    t13 = bx*t5
+    t14 = by*t4
+    t15 = t10*t9
+    t16 = t11*t7
+    t17 = t13 - t14 - t15 + t16
+    t18 = 2*ax - t13 + t14 + t15 - t16 - 2*x
+    t19 = -2*ay + t12 + 2*y
+    t20 = -t3
     return (
-        t5,
-        -t6,
-        t17*t4/2 + t21*t6/2 + t22*t4/2 - t23*t6/2,
+        t2,
+        t3,
+        t1*t12/2 - t1*t19/2 + t17*t3/2 + t18*t3/2,
         0,
         0,
-        t6,
+        t20,
         0,
         0,
-        t5,
-        t6,
-        t5,
-        t21*t4 - t22*t25 - t23*t4/2 - t25*(t11*t24 + t16) + t4*(t15*t24 + t18 - t19 - t20)/2,
+        t2,
+        t20,
+        t2,
+        -t1*t17/2 - t1*t18/2 + t12*t3/2 - t19*t3/2,
     )
 
 
@@ -1284,18 +1279,17 @@ def RFP_joint_points(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     """(Bx, By[, Cx, Cy]): platform point and link/rest-of-leg joint."""
     t0 = m.cos(phi)
     t1 = m.sin(phi)
-    t2 = m.cos(psi)
-    t3 = m.sin(psi)
-    t4 = t0*t3 + t1*t2
-    t5 = k*l
-    t6 = l*m.F(1, t5)
-    t7 = -t0*t2 + t1*t3
-    t8 = k*m.sqr(l)*m.sqr(m.F(1, t5/2))/2
+    t2 = phi + psi
+    t3 = m.sin(t2)
+    t4 = k*l
+    t5 = l*m.F(1, t4)
+    t6 = m.cos(t2)
+    t7 = k*m.sqr(l)*m.sqr(m.F(1, t4/2))/2
     return (
         bx*t0 - by*t1 + x,
         bx*t1 + by*t0 + y,
-        ax + t4*t6 + t7*t8,
-        ay - t4*t8 + t6*t7,
+        ax + t3*t5 - t6*t7,
+        ay - t3*t7 - t5*t6,
     )
 
 
@@ -1396,121 +1390,125 @@ def RFP_leg_closure_hessian(m, w1, k, ax, ay, bx, by, l, psi, sigma):
 
 def RFP_stroke_gradient(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     """(s, ds/dx, ds/dy, ds/dphi, ds/dk): signed prismatic stroke d^T v."""
-    t0 = m.sin(phi)
-    t1 = m.sin(sigma)
+    t0 = phi + sigma
+    t1 = m.cos(t0)
     t2 = m.cos(phi)
-    t3 = m.cos(sigma)
-    t4 = t0*t1 - t2*t3
-    t5 = 2*bx
+    t3 = 2*bx
+    t4 = t2*t3
+    t5 = m.sin(phi)
     t6 = 2*by
-    t7 = m.cos(psi)
-    t8 = m.sin(psi)
-    t9 = t0*t7 + t2*t8
+    t7 = t5*t6
+    t8 = phi + psi
+    t9 = m.sin(t8)
     t10 = k*l
     t11 = 2*l*m.F(1, t10)
-    t12 = t0*t8 - t2*t7
-    t13 = m.sqr(l)
-    t14 = t12*t13
-    t15 = t10/2
-    t16 = m.F(1, t15)
-    t17 = m.sqr(t16)
-    t18 = k*t17
-    t19 = t0*t6 + t11*t9 + t14*t18 - t2*t5
-    t20 = 2*ax + t19 - 2*x
-    t21 = t0*t3 + t1*t2
-    t22 = t13*t9
-    t23 = t0*t5 - t11*t12 + t18*t22 + t2*t6
-    t24 = 2*ay - t23 - 2*y
-    t25 = 4*t10*m.F(2, t10)
-    t26 = 6*t17
-    t27 = m.sqr(k)*t16*m.F(2, t15)
+    t12 = t11*t9
+    t13 = t10/2
+    t14 = m.F(1, t13)
+    t15 = m.sqr(t14)
+    t16 = k*t15
+    t17 = m.cos(t8)
+    t18 = m.sqr(l)
+    t19 = t17*t18
+    t20 = t16*t19
+    t21 = 2*ax + t12 - t20 - t4 + t7 - 2*x
+    t22 = m.sin(t0)
+    t23 = t18*t9
+    t24 = t11*t17 + t16*t23 + t2*t6 + t3*t5
+    t25 = -2*ay + t24 + 2*y
+    t26 = 4*t10*m.F(2, t10)
+    t27 = 6*t15
+    t28 = m.sqr(k)*t14*m.F(2, t13)
     return (
-        t20*t4/2 - t21*t24/2,
-        -t4,
-        t21,
-        -t19*t21/2 + t20*t21/2 + t23*t4/2 + t24*t4/2,
-        t13*(t21*(t12*t25 - t22*t27 + t26*t9) - t4*(-t12*t26 + t14*t27 + t25*t9))/12,
+        -t1*t21/2 + t22*t25/2,
+        t1,
+        t22,
+        -t1*t24/2 + t1*t25/2 + t21*t22/2 + t22*(-t12 + t20 + t4 - t7)/2,
+        t18*(t1*(t17*t27 - t19*t28 + t26*t9) - t22*(t17*t26 + t23*t28 - t27*t9))/12,
     )
 
 
 def RFP_det_mean_value(m, x, y, phi, xc, yc, phic, dx, dy, dphi, ax1, ay1, bx1, by1, l1, psi1, sigma1, ax2, ay2, bx2, by2, l2, psi2, sigma2, ax3, ay3, bx3, by3, l3, psi3, sigma3):
     """(det J over the box, its mean value form, dD/dx, dD/dy, dD/dphi over the box)."""
-    t0 = m.sin(phi)
-    t1 = m.cos(sigma1)
-    t2 = m.sin(sigma1)
-    t3 = m.cos(phi)
-    t4 = t0*t1 + t2*t3
-    t5 = -t4
-    t6 = t0*t2 - t1*t3
-    t7 = m.cos(psi1)
-    t8 = m.sin(psi1)
-    t9 = -bx1*t3 + by1*t0 + l1*(t0*t7 + t3*t8)
-    t10 = bx1*t0 + by1*t3 - l1*(t0*t8 - t3*t7)
-    t11 = -x
-    t12 = ax1 + t11 + t9
-    t13 = -ay1
-    t14 = t10 + t13 + y
-    t15 = m.cos(sigma2)
-    t16 = m.sin(sigma2)
-    t17 = t0*t15 + t16*t3
-    t18 = -t17
-    t19 = t0*t16 - t15*t3
-    t20 = m.cos(psi2)
-    t21 = m.sin(psi2)
-    t22 = -bx2*t3 + by2*t0 + l2*(t0*t20 + t21*t3)
-    t23 = bx2*t0 + by2*t3 - l2*(t0*t21 - t20*t3)
-    t24 = ax2 + t11 + t22
-    t25 = -ay2
-    t26 = t23 + t25 + y
-    t27 = m.cos(sigma3)
-    t28 = m.sin(sigma3)
-    t29 = t0*t27 + t28*t3
-    t30 = -t29
-    t31 = t0*t28 - t27*t3
-    t32 = m.cos(psi3)
-    t33 = m.sin(psi3)
-    t34 = -bx3*t3 + by3*t0 + l3*(t0*t32 + t3*t33)
-    t35 = bx3*t0 + by3*t3 - l3*(t0*t33 - t3*t32)
-    t36 = ax3 + t11 + t34
-    t37 = -ay3
-    t38 = t35 + t37 + y
+    t0 = phi + sigma1
+    t1 = m.sin(t0)
+    t2 = -t1
+    t3 = m.cos(t0)
+    t4 = m.sin(phi)
+    t5 = m.cos(phi)
+    t6 = phi + psi1
+    t7 = bx1*t4 + by1*t5 + l1*m.cos(t6)
+    t8 = -bx1*t5 + by1*t4 + l1*m.sin(t6)
+    t9 = -x
+    t10 = ax1 + t8 + t9
+    t11 = -ay1
+    t12 = t11 + t7 + y
+    t13 = phi + sigma2
+    t14 = m.sin(t13)
+    t15 = -t14
+    t16 = m.cos(t13)
+    t17 = phi + psi2
+    t18 = bx2*t4 + by2*t5 + l2*m.cos(t17)
+    t19 = -bx2*t5 + by2*t4 + l2*m.sin(t17)
+    t20 = ax2 + t19 + t9
+    t21 = -ay2
+    t22 = t18 + t21 + y
+    t23 = phi + sigma3
+    t24 = m.sin(t23)
+    t25 = -t24
+    t26 = m.cos(t23)
+    t27 = phi + psi3
+    t28 = bx3*t4 + by3*t5 + l3*m.cos(t27)
+    t29 = -bx3*t5 + by3*t4 + l3*m.sin(t27)
+    t30 = ax3 + t29 + t9
+    t31 = -ay3
+    t32 = t28 + t31 + y
+    t33 = -t3
+    t34 = -t16
+    t35 = -t26
+    t36 = phic + sigma1
+    t37 = m.sin(t36)
+    t38 = m.cos(t36)
     t39 = m.sin(phic)
     t40 = m.cos(phic)
-    t41 = t1*t39 + t2*t40
-    t42 = -t1*t40 + t2*t39
-    t43 = -bx1*t40 + by1*t39 + l1*(t39*t7 + t40*t8)
-    t44 = bx1*t39 + by1*t40 - l1*(t39*t8 - t40*t7)
-    t45 = -xc
-    t46 = t15*t39 + t16*t40
-    t47 = -t15*t40 + t16*t39
-    t48 = -bx2*t40 + by2*t39 + l2*(t20*t39 + t21*t40)
-    t49 = bx2*t39 + by2*t40 - l2*(-t20*t40 + t21*t39)
-    t50 = t27*t39 + t28*t40
-    t51 = -t27*t40 + t28*t39
-    t52 = -bx3*t40 + by3*t39 + l3*(t32*t39 + t33*t40)
-    t53 = bx3*t39 + by3*t40 - l3*(-t32*t40 + t33*t39)
-    a0 = t5
-    a1 = -t6
-    a2 = t10*t4 - t12*t6 - t14*t4 + t6*t9
-    a3 = t18
-    a4 = -t19
-    a5 = t17*t23 - t17*t26 + t19*t22 - t19*t24
-    a6 = t30
-    a7 = -t31
-    a8 = t29*t35 - t29*t38 + t31*t34 - t31*t36
-    c0 = -t41
-    c1 = -t42
-    c2 = t41*t44 - t41*(t13 + t44 + yc) + t42*t43 - t42*(ax1 + t43 + t45)
+    t41 = phic + psi1
+    t42 = bx1*t39 + by1*t40 + l1*m.cos(t41)
+    t43 = -bx1*t40 + by1*t39 + l1*m.sin(t41)
+    t44 = -xc
+    t45 = phic + sigma2
+    t46 = m.sin(t45)
+    t47 = m.cos(t45)
+    t48 = phic + psi2
+    t49 = bx2*t39 + by2*t40 + l2*m.cos(t48)
+    t50 = -bx2*t40 + by2*t39 + l2*m.sin(t48)
+    t51 = phic + sigma3
+    t52 = m.sin(t51)
+    t53 = m.cos(t51)
+    t54 = phic + psi3
+    t55 = bx3*t39 + by3*t40 + l3*m.cos(t54)
+    t56 = -bx3*t40 + by3*t39 + l3*m.sin(t54)
+    a0 = t2
+    a1 = t3
+    a2 = -t1*t12 + t1*t7 + t10*t3 - t3*t8
+    a3 = t15
+    a4 = t16
+    a5 = t14*t18 - t14*t22 - t16*t19 + t16*t20
+    a6 = t25
+    a7 = t26
+    a8 = t24*t28 - t24*t32 - t26*t29 + t26*t30
+    c0 = -t37
+    c1 = t38
+    c2 = t37*t42 - t37*(t11 + t42 + yc) - t38*t43 + t38*(ax1 + t43 + t44)
     c3 = -t46
-    c4 = -t47
-    c5 = t46*t49 - t46*(t25 + t49 + yc) + t47*t48 - t47*(ax2 + t45 + t48)
-    c6 = -t50
-    c7 = -t51
-    c8 = t50*t53 - t50*(t37 + t53 + yc) + t51*t52 - t51*(ax3 + t45 + t52)
+    c4 = t47
+    c5 = t46*t49 - t46*(t21 + t49 + yc) - t47*t50 + t47*(ax2 + t44 + t50)
+    c6 = -t52
+    c7 = t53
+    c8 = t52*t55 - t52*(t31 + t55 + yc) - t53*t56 + t53*(ax3 + t44 + t56)
     cof = cofactors3(m, a0, a1, a2, a3, a4, a5, a6, a7, a8)
-    gx = (t6) * cof[2] + (t19) * cof[5] + (t31) * cof[8]
-    gy = (t5) * cof[2] + (t18) * cof[5] + (t30) * cof[8]
-    gp = (t6) * cof[0] + (t5) * cof[1] + (-t10*t6 - t12*t4 + t14*t6 + t4*t9) * cof[2] + (t19) * cof[3] + (t18) * cof[4] + (t17*t22 - t17*t24 - t19*t23 + t19*t26) * cof[5] + (t31) * cof[6] + (t30) * cof[7] + (t29*t34 - t29*t36 - t31*t35 + t31*t38) * cof[8]
+    gx = (t33) * cof[2] + (t34) * cof[5] + (t35) * cof[8]
+    gy = (t2) * cof[2] + (t15) * cof[5] + (t25) * cof[8]
+    gp = (t33) * cof[0] + (t2) * cof[1] + (-t1*t10 + t1*t8 - t12*t3 + t3*t7) * cof[2] + (t34) * cof[3] + (t15) * cof[4] + (t14*t19 - t14*t20 + t16*t18 - t16*t22) * cof[5] + (t35) * cof[6] + (t25) * cof[7] + (t24*t29 - t24*t30 + t26*t28 - t26*t32) * cof[8]
     natural = det3(m, a0, a1, a2, a3, a4, a5, a6, a7, a8)
     centre = det3(m, c0, c1, c2, c3, c4, c5, c6, c7, c8)
     return natural, centre + gx * dx + gy * dy + gp * dphi, gx, gy, gp
@@ -1518,72 +1516,32 @@ def RFP_det_mean_value(m, x, y, phi, xc, yc, phic, dx, dy, dphi, ax1, ay1, bx1, 
 
 def RFP_det_xy_coefficients(m, phi, ax1, ay1, bx1, by1, l1, psi1, sigma1, ax2, ay2, bx2, by2, l2, psi2, sigma2, ax3, ay3, bx3, by3, l3, psi3, sigma3):
     """(C00, C10, C01, C20, C11, C02 of det J = sum C_ab x^a y^b at phi, then each one's d/dphi)."""
-    t0 = m.cos(sigma3)
-    t1 = m.sin(sigma1)
-    t2 = t0*t1
-    t3 = m.sin(phi)
-    t4 = (t3 * t3 * t3)
-    t5 = m.sin(sigma2)
-    t6 = t4*t5
-    t7 = t2*t6
-    t8 = m.cos(phi)
-    t9 = (t8 * t8 * t8)
-    t10 = m.cos(sigma2)
-    t11 = t10*t9
-    t12 = m.cos(sigma1)
-    t13 = m.sin(sigma3)
-    t14 = t12*t13
-    t15 = t11*t14
-    t16 = t14*t6
-    t17 = t11*t2
-    t18 = t10*t4
-    t19 = t1*t13
-    t20 = ax3*t19
-    t21 = t0*t12
-    t22 = t5*t9
-    t23 = ax3*t22
-    t24 = t14*t18
-    t25 = t11*t19
-    t26 = ay2*t2
-    t27 = t21*t6
-    t28 = t14*t22
-    t29 = t18*t19
-    t30 = ax1*t22
-    t31 = t2*t22
-    t32 = t18*t2
-    t33 = ax1*t5
-    t34 = t3*m.sqr(t8)
-    t35 = t2*t34
-    t36 = m.sqr(t3)*t8
-    t37 = t10*t14
-    t38 = ax1*t37
-    t39 = t34*t5
-    t40 = t14*t39
-    t41 = t10*t36
-    t42 = t2*t41
-    t43 = t10*t34
-    t44 = t36*t5
-    t45 = ax3*t21
-    t46 = t34*t37
-    t47 = t19*t41
-    t48 = t21*t39
-    t49 = t14*t44
-    t50 = t19*t43
-    t51 = t21*t33
-    t52 = t35*t5
-    t53 = t36*t37
-    t54 = t2*t44
-    t55 = t10*t35
-    t56 = t21*t22
-    t57 = t21*t44
+    t0 = phi + sigma3
+    t1 = m.cos(t0)
+    t2 = phi + sigma2
+    t3 = m.sin(t2)
+    t4 = phi + sigma1
+    t5 = m.cos(t4)
+    t6 = m.cos(t2)
+    t7 = m.sin(t0)
+    t8 = t6*t7
+    t9 = t5*t8
+    t10 = m.sin(t4)
+    t11 = t1*t10
+    t12 = t11*t6
+    t13 = t11*t3
+    t14 = t3*t5
+    t15 = t14*t7
+    t16 = t10*t8
+    t17 = t1*t14
     return (
-        ax1*t15 - ax1*t29 - ax1*t50 + ax1*t7 - ax2*t15 + ax2*t16 + ax2*t17 + ax2*t40 + ax2*t42 - ax2*t52 - ax2*t53 - ax2*t7 - ax3*t16 - ax3*t17 - ax3*t40 - ax3*t42 + ay1*t24 + ay1*t25 - ay1*t27 - ay1*t31 + ay1*t46 + ay1*t47 - ay1*t48 - ay1*t54 - ay2*t24 - ay2*t28 - ay2*t46 - ay2*t49 - ay3*t25 + ay3*t27 + ay3*t28 - ay3*t32 - ay3*t47 + ay3*t48 + ay3*t49 - ay3*t55 + t18*t20 + t18*t26 + t20*t43 + t21*t23 - t21*t30 + t22*t26 + t26*t43 + t26*t44 + t33*t35 + t36*t38 - t36*t51 + t44*t45,
+        -ax1*t1*t3*t5 + ax1*t5*t6*t7 + ax2*t1*t10*t6 - ax2*t9 + ax3*t1*t3*t5 - ax3*t12 + ay1*t10*t6*t7 - ay1*t13 + ay2*t1*t10*t3 - ay2*t15 - ay3*t16 + ay3*t3*t5*t7,
         0,
         0,
         0,
         0,
         0,
-        -ax1*t24 - ax1*t25 + ax1*t27 - ax1*t47 + ax2*t24 + ax2*t28 - ax2*t31 - ax2*t32 + ax2*t46 + ax2*t49 - ax2*t54 - ax2*t55 - ax3*t27 + ax3*t32 - ax3*t49 + ax3*t55 + ay1*t15 - ay1*t29 - ay1*t50 + ay1*t52 + ay1*t53 - ay1*t56 - ay1*t57 + ay1*t7 - ay2*t15 + ay2*t16 + ay2*t17 + ay2*t40 - ay2*t53 - ay2*t7 - ay3*t16 - ay3*t17 + ay3*t29 - ay3*t40 - ay3*t42 + ay3*t50 + ay3*t56 + ay3*t57 + t11*t20 - t14*t23 + t2*t30 + t2*t33*t36 + t20*t41 - t26*t39 + t26*t41 - t34*t38 + t34*t51 - t39*t45,
+        ax1*t13 - ax1*t16 - ax2*t13 + ax2*t15 - ax3*t15 + ax3*t16 - ay1*t17 + ay1*t9 + ay2*t12 - ay2*t9 - ay3*t12 + ay3*t17,
         0,
         0,
         0,
@@ -1602,282 +1560,220 @@ RPF_ROW_USES_K = True
 
 def RPF_closure(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     """g(x, y, phi, k): the leg's closure."""
-    t0 = m.sin(phi)
-    t1 = 2*bx
-    t2 = m.cos(phi)
-    t3 = 2*by
-    t4 = k*l
-    t5 = m.F(1, t4)
-    t6 = m.sin(psi)
-    t7 = m.cos(psi)
-    t8 = t0*t6 - t2*t7
-    t9 = t0*t7 + t2*t6
-    t10 = k*m.sqr(l)*m.sqr(m.F(1, t4/2))
-    t11 = m.sin(sigma)
-    t12 = m.cos(t4)
-    t13 = t12*t9
-    t14 = m.sin(t4)
-    t15 = m.cos(sigma)
-    t16 = t12*t8 - t14*t9
-    return (-t11*t16 - t15*(-t13 - t14*t8))*(2*ax + 2*l*t5*t9 + t0*t3 - t1*t2 + t10*t8 - 2*x)/2 + (t11*(t13 + t14*t8) + t15*t16)*(2*ay + 2*l*t5*t8 - t0*t1 - t10*t9 - t2*t3 - 2*y)/2
+    t0 = k*l
+    t1 = phi + psi
+    t2 = sigma - t0 + t1
+    t3 = m.sin(phi)
+    t4 = 2*bx
+    t5 = m.cos(phi)
+    t6 = 2*by
+    t7 = m.cos(t1)
+    t8 = 2*l*m.F(1, t0)
+    t9 = m.sin(t1)
+    t10 = k*m.sqr(l)*m.sqr(m.F(1, t0/2))
+    return (2*ax - t10*t7 + t3*t6 - t4*t5 + t8*t9 - 2*x)*m.sin(t2)/2 + (-2*ay + t10*t9 + t3*t4 + t5*t6 + t7*t8 + 2*y)*m.cos(t2)/2
 
 
 def RPF_closure_gradient(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     """(g, dg/dx, dg/dy, dg/dphi, dg/dk)."""
-    t0 = m.sin(phi)
-    t1 = 2*bx
-    t2 = m.cos(phi)
-    t3 = 2*by
-    t4 = m.sin(psi)
-    t5 = m.cos(psi)
-    t6 = t0*t4 - t2*t5
-    t7 = k*l
-    t8 = 2*l*m.F(1, t7)
-    t9 = t0*t5 + t2*t4
-    t10 = m.sqr(l)
-    t11 = t10*t9
-    t12 = t7/2
-    t13 = m.F(1, t12)
-    t14 = m.sqr(t13)
-    t15 = k*t14
-    t16 = t0*t1 + t11*t15 + t2*t3 - t6*t8
-    t17 = 2*ay - t16 - 2*y
-    t18 = m.sin(sigma)
-    t19 = m.cos(t7)
-    t20 = t19*t9
-    t21 = m.sin(t7)
-    t22 = t20 + t21*t6
-    t23 = t18*t22
-    t24 = m.cos(sigma)
-    t25 = t21*t9
-    t26 = t19*t6 - t25
-    t27 = t23 + t24*t26
-    t28 = t10*t6
-    t29 = t0*t3 - t1*t2 + t15*t28 + t8*t9
-    t30 = 2*ax + t29 - 2*x
-    t31 = -t6
-    t32 = -t20 + t21*t31
-    t33 = -t26
-    t34 = -t18*t33 + t24*t32
-    t35 = -t34
-    t36 = -t23 + t24*t33
-    t37 = -t32
-    t38 = t19*t31 + t25
-    t39 = 4*t7*m.F(2, t7)
-    t40 = 6*t14
-    t41 = m.sqr(k)*t13*m.F(2, t12)
+    t0 = k*l
+    t1 = phi + psi
+    t2 = sigma - t0 + t1
+    t3 = m.cos(t2)
+    t4 = m.sin(phi)
+    t5 = 2*bx
+    t6 = m.cos(phi)
+    t7 = 2*by
+    t8 = m.cos(t1)
+    t9 = 2*l*m.F(1, t0)
+    t10 = t0/2
+    t11 = m.F(1, t10)
+    t12 = m.sqr(t11)
+    t13 = k*t12
+    t14 = m.sin(t1)
+    t15 = m.sqr(l)
+    t16 = t14*t15
+    t17 = t13*t16 + t4*t5 + t6*t7 + t8*t9
+    t18 = -2*ay + t17 + 2*y
+    t19 = m.sin(t2)
+    t20 = t5*t6
+    t21 = t4*t7
+    t22 = t14*t9
+    t23 = t15*t8
+    t24 = t13*t23
+    t25 = 2*ax - t20 + t21 + t22 - t24 - 2*x
+    t26 = t25*t3
+    t27 = 4*t0*m.F(2, t0)
+    t28 = 6*t12
+    t29 = m.sqr(k)*t11*m.F(2, t10)
     return (
-        t17*t27/2 + t30*t35/2,
-        t34,
-        -t27,
-        t16*t35/2 + t17*(-t18*t26 + t22*t24)/2 + t27*t29/2 + t30*t36/2,
-        l*(l*t36*(-t11*t41 + t39*t6 + t40*t9) - l*(t18*t38 + t24*t37)*(t28*t41 + t39*t9 - t40*t6) - 6*t17*t35 + 6*t30*(t18*t37 - t24*t38))/12,
+        t18*t3/2 + t19*t25/2,
+        -t19,
+        t3,
+        t17*t19/2 - t18*t19/2 + t26/2 + t3*(t20 - t21 - t22 + t24)/2,
+        l*(-l*t19*(t14*t27 - t23*t29 + t28*t8) - l*t3*(-t14*t28 + t16*t29 + t27*t8) + 6*t18*t19 - 6*t26)/12,
     )
 
 
 def RPF_closure_hessian(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     """Second derivatives of g: xx xy xphi xk yy yphi yk phiphi phik kk."""
-    t0 = m.sin(sigma)
-    t1 = k*l
-    t2 = m.cos(t1)
-    t3 = m.sin(phi)
-    t4 = m.cos(psi)
-    t5 = m.sin(psi)
-    t6 = m.cos(phi)
-    t7 = t3*t4 + t5*t6
-    t8 = m.sin(t1)
-    t9 = t3*t5 - t4*t6
-    t10 = t2*t7 + t8*t9
-    t11 = t0*t10
-    t12 = m.cos(sigma)
-    t13 = t2*t9 - t7*t8
-    t14 = t11 + t12*t13
-    t15 = l*t14
-    t16 = -t0*t13 + t10*t12
-    t17 = -t16
-    t18 = l*t16
-    t19 = 2*bx
-    t20 = 2*by
-    t21 = 2*l*m.F(1, t1)
-    t22 = t1/2
-    t23 = m.F(1, t22)
-    t24 = m.sqr(t23)
-    t25 = k*t24
-    t26 = m.sqr(l)
-    t27 = t26*t7
-    t28 = t19*t3 + t20*t6 - t21*t9 + t25*t27
-    t29 = t26*t9
-    t30 = -t19*t6 + t20*t3 + t21*t7 + t25*t29
-    t31 = -2*ay + t28 + 2*y
-    t32 = 2*ax + t30 - 2*x
-    t33 = t16*t32
-    t34 = t11 + t12*t13
-    t35 = t14*t31
-    t36 = 6*t24
-    t37 = t1*t9
-    t38 = m.F(2, t1)
-    t39 = 4*t38
-    t40 = m.sqr(k)
-    t41 = t27*t40
-    t42 = m.F(2, t22)
-    t43 = t23*t42
-    t44 = t36*t7 + t37*t39 - t41*t43
-    t45 = t18*t44
-    t46 = t1*t7
-    t47 = t29*t40
-    t48 = 240*t38
-    t49 = 48*m.F(3, t1)
-    t50 = (k * k * k)*(l * l * l)
-    t51 = t50*t7
-    t52 = 5*m.sqr(t42)
-    t53 = 180*t43
-    t54 = 3*t23*m.F(3, t22)
-    t55 = t50*t9
+    t0 = k*l
+    t1 = phi + psi
+    t2 = sigma - t0 + t1
+    t3 = m.cos(t2)
+    t4 = l*t3
+    t5 = m.sin(t2)
+    t6 = l*t5
+    t7 = 2*m.cos(phi)
+    t8 = bx*t7
+    t9 = 2*m.sin(phi)
+    t10 = by*t9
+    t11 = m.sin(t1)
+    t12 = 2*l*m.F(1, t0)
+    t13 = t11*t12
+    t14 = t0/2
+    t15 = m.F(1, t14)
+    t16 = m.sqr(t15)
+    t17 = k*t16
+    t18 = m.cos(t1)
+    t19 = m.sqr(l)
+    t20 = t18*t19
+    t21 = t17*t20
+    t22 = t11*t19
+    t23 = bx*t9 + by*t7 + t12*t18 + t17*t22
+    t24 = t3*(-2*ay + t23 + 2*y)
+    t25 = t5*(2*ax + t10 + t13 - t21 - t8 - 2*x)
+    t26 = -t23*t3 + t24 + t25 + t5*(-t10 - t13 + t21 + t8)
+    t27 = m.F(2, t0)
+    t28 = 4*t27
+    t29 = t0*t18
+    t30 = 6*t16
+    t31 = m.sqr(k)
+    t32 = t22*t31
+    t33 = m.F(2, t14)
+    t34 = t15*t33
+    t35 = t0*t11
+    t36 = t20*t31
+    t37 = 240*t27
+    t38 = 48*m.F(3, t0)
+    t39 = (k * k * k)*(l * l * l)
+    t40 = t18*t39
+    t41 = 5*m.sqr(t33)
+    t42 = 180*t34
+    t43 = 3*t15*m.F(3, t14)
+    t44 = t11*t39
     return (
         0,
         0,
-        t14,
-        -t15,
+        -t3,
+        t4,
         0,
-        t17,
-        t18,
-        -t14*t28/2 + t14*t31/2 + t16*t30/2 - t33/2,
-        -l*(l*t17*t44 + 6*t16*t30 + 6*t17*t32 - 6*t28*t34 + 6*t35 + t45)/12,
-        -t26*(120*l*t34*(-t36*t9 + t39*t46 + t43*t47) + t15*(-t46*t53 - t47*t49 + t48*t9 + t51*t52 + t51*t54) - t18*(-t37*t53 + t41*t49 - t48*t7 + t52*t55 + t54*t55) + 360*t33 - 360*t35 - 120*t45)/720,
+        -t5,
+        t6,
+        -t26/2,
+        l*t26/2,
+        -t19*(360*t24 + 360*t25 - 120*t4*(t18*t30 + t28*t35 - t34*t36) - t4*(-t18*t37 - t35*t42 + t36*t38 + t41*t44 + t43*t44) + 120*t6*(-t11*t30 + t28*t29 + t32*t34) + t6*(t11*t37 - t29*t42 - t32*t38 + t40*t41 + t40*t43))/720,
     )
 
 
 def RPF_row_entry(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     """(J_i1, J_i2, J_i3, k_i): the paper's row of J and entry of K, derived."""
-    t0 = m.cos(sigma)
-    t1 = k*l
-    t2 = m.sin(t1)
-    t3 = m.sin(phi)
-    t4 = m.sin(psi)
-    t5 = m.cos(phi)
-    t6 = m.cos(psi)
-    t7 = t3*t4 - t5*t6
-    t8 = -t7
-    t9 = m.cos(t1)
-    t10 = t3*t6 + t4*t5
-    t11 = t10*t9
-    t12 = -t11 + t2*t8
-    t13 = m.sin(sigma)
-    t14 = -t10*t2 + t7*t9
-    t15 = -t14
-    t16 = t0*t12 - t13*t15
-    t17 = t11 + t2*t7
-    t18 = t13*t17
-    t19 = t0*t14 + t18
-    t20 = 2*bx
-    t21 = 2*by
-    t22 = 2*l*m.F(1, t1)
-    t23 = t1/2
-    t24 = m.F(1, t23)
-    t25 = m.sqr(t24)
-    t26 = k*t25
-    t27 = m.sqr(l)
-    t28 = t27*t7
-    t29 = t10*t22 - t20*t5 + t21*t3 + t26*t28
-    t30 = t10*t27
-    t31 = t20*t3 + t21*t5 - t22*t7 + t26*t30
-    t32 = -t16
-    t33 = 2*ax + t29 - 2*x
-    t34 = t0*t15 - t18
-    t35 = 2*ay - t31 - 2*y
-    t36 = -t12
-    t37 = t10*t2 + t8*t9
-    t38 = 4*t1*m.F(2, t1)
-    t39 = 6*t25
-    t40 = m.sqr(k)*t24*m.F(2, t23)
+    t0 = k*l
+    t1 = phi + psi
+    t2 = sigma - t0 + t1
+    t3 = m.sin(t2)
+    t4 = m.cos(t2)
+    t5 = 2*m.sin(phi)
+    t6 = 2*m.cos(phi)
+    t7 = m.cos(t1)
+    t8 = 2*l*m.F(1, t0)
+    t9 = t0/2
+    t10 = m.F(1, t9)
+    t11 = m.sqr(t10)
+    t12 = k*t11
+    t13 = m.sin(t1)
+    t14 = m.sqr(l)
+    t15 = t13*t14
+    t16 = bx*t5 + by*t6 + t12*t15 + t7*t8
+    t17 = bx*t6
+    t18 = by*t5
+    t19 = t13*t8
+    t20 = t14*t7
+    t21 = t12*t20
+    t22 = t4*(2*ax - t17 + t18 + t19 - t21 - 2*x)
+    t23 = t3*(-2*ay + t16 + 2*y)
+    t24 = 4*t0*m.F(2, t0)
+    t25 = 6*t11
+    t26 = m.sqr(k)*t10*m.F(2, t9)
     return (
-        t16,
-        -t19,
-        t19*t29/2 + t31*t32/2 + t33*t34/2 + t35*(t0*t17 - t13*t14)/2,
-        l*(-l*t34*(t10*t39 - t30*t40 + t38*t7) + l*(t0*t36 + t13*t37)*(t10*t38 + t28*t40 - t39*t7) + 6*t32*t35 - 6*t33*(-t0*t37 + t13*t36))/12,
+        -t3,
+        t4,
+        t16*t3/2 + t22/2 - t23/2 + t4*(t17 - t18 - t19 + t21)/2,
+        l*(l*t3*(t13*t24 - t20*t26 + t25*t7) + l*t4*(-t13*t25 + t15*t26 + t24*t7) + 6*t22 - 6*t23)/12,
     )
 
 
 def RPF_row(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     """(J_i1, J_i2, J_i3): the row of J alone."""
-    t0 = m.cos(sigma)
-    t1 = k*l
-    t2 = m.sin(t1)
-    t3 = m.sin(phi)
-    t4 = m.sin(psi)
-    t5 = m.cos(phi)
-    t6 = m.cos(psi)
-    t7 = t3*t4 - t5*t6
-    t8 = m.cos(t1)
-    t9 = t3*t6 + t4*t5
-    t10 = t8*t9
-    t11 = m.sin(sigma)
-    t12 = -t2*t9 + t7*t8
-    t13 = -t12
-    t14 = t0*(-t10 - t2*t7) - t11*t13
-    t15 = t10 + t2*t7
-    t16 = t11*t15
-    t17 = t0*t12 + t16
-    t18 = 2*bx
-    t19 = 2*by
-    t20 = 2*l*m.F(1, t1)
-    t21 = k*m.sqr(l)*m.sqr(m.F(1, t1/2))
-    t22 = -t18*t5 + t19*t3 + t20*t9 + t21*t7
-    t23 = t18*t3 + t19*t5 - t20*t7 + t21*t9
+    t0 = k*l
+    t1 = phi + psi
+    t2 = sigma - t0 + t1
+    t3 = m.sin(t2)
+    t4 = m.cos(t2)
+    t5 = 2*m.sin(phi)
+    t6 = 2*m.cos(phi)
+    t7 = m.cos(t1)
+    t8 = 2*l*m.F(1, t0)
+    t9 = m.sin(t1)
+    t10 = k*m.sqr(l)*m.sqr(m.F(1, t0/2))
+    t11 = bx*t5 + by*t6 + t10*t9 + t7*t8
+    t12 = bx*t6
+    t13 = by*t5
+    t14 = t8*t9
+    t15 = t10*t7
     return (
-        t14,
-        -t17,
-        -t14*t23/2 + t17*t22/2 + (t0*t13 - t16)*(2*ax + t22 - 2*x)/2 + (t0*t15 - t11*t12)*(2*ay - t23 - 2*y)/2,
+        -t3,
+        t4,
+        t11*t3/2 - t3*(-2*ay + t11 + 2*y)/2 + t4*(t12 - t13 - t14 + t15)/2 + t4*(2*ax - t12 + t13 + t14 - t15 - 2*x)/2,
     )
 
 
 def RPF_row_jacobian(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     """(J_i1, J_i2, J_i3, then d(J_i1, J_i2, J_i3)/dx, /dy, /dphi) at fixed k."""
-    t0 = m.cos(sigma)
-    t1 = k*l
-    t2 = m.sin(t1)
-    t3 = m.sin(phi)
-    t4 = m.sin(psi)
-    t5 = m.cos(phi)
-    t6 = m.cos(psi)
-    t7 = t3*t4 - t5*t6
+    t0 = k*l
+    t1 = phi + psi
+    t2 = sigma - t0 + t1
+    t3 = m.sin(t2)
+    t4 = -t3
+    t5 = m.cos(t2)
+    t6 = 2*m.sin(phi)
+    t7 = 2*m.cos(phi)
     t8 = m.cos(t1)
-    t9 = t3*t6 + t4*t5
-    t10 = t8*t9
-    t11 = m.sin(sigma)
-    t12 = -t2*t9 + t7*t8
-    t13 = -t12
-    t14 = t0*(-t10 - t2*t7) - t11*t13
-    t15 = t10 + t2*t7
-    t16 = t11*t15
-    t17 = t0*t12 + t16
-    t18 = 2*bx
-    t19 = 2*by
-    t20 = 2*l*m.F(1, t1)
-    t21 = k*m.sqr(l)*m.sqr(m.F(1, t1/2))
-    t22 = -t18*t5 + t19*t3 + t20*t9 + t21*t7
-    t23 = t18*t3 + t19*t5 - t20*t7 + t21*t9
-    t24 = -t14
-    t25 = 2*ax + t22 - 2*x
-    t26 = -t0*t13 + t16
-    t27 = -t26
-    t28 = 2*ay - t23 - 2*y
-    t29 = t0*t15 - t11*t12
-    t30 = -t29
-    t31 = t17/2
+    t9 = 2*l*m.F(1, t0)
+    t10 = m.sin(t1)
+    t11 = k*m.sqr(l)*m.sqr(m.F(1, t0/2))
+    t12 = bx*t6 + by*t7 + t10*t11 + t8*t9
+    t13 = bx*t7
+    t14 = by*t6
+    t15 = t10*t9
+    t16 = t11*t8
+    t17 = t13 - t14 - t15 + t16
+    t18 = 2*ax - t13 + t14 + t15 - t16 - 2*x
+    t19 = -2*ay + t12 + 2*y
+    t20 = -t5
     return (
-        t14,
-        -t17,
-        t17*t22/2 + t23*t24/2 + t25*t27/2 + t28*t29/2,
+        t4,
+        t5,
+        t12*t3/2 + t17*t5/2 + t18*t5/2 - t19*t3/2,
         0,
         0,
-        t26,
+        t20,
         0,
         0,
-        t30,
-        t26,
-        t30,
-        -t22*t24/2 + t22*t29 + t23*t27 + t23*t31 + t25*t30/2 - t28*t31,
+        t4,
+        t20,
+        t4,
+        t12*t5/2 - t17*t3/2 - t18*t3/2 - t19*t5/2,
     )
 
 
@@ -1885,20 +1781,19 @@ def RPF_joint_points(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     """(Bx, By[, Cx, Cy]): platform point and link/rest-of-leg joint."""
     t0 = m.cos(phi)
     t1 = m.sin(phi)
-    t2 = by*t1
+    t2 = bx*t0 - by*t1 + x
     t3 = bx*t1 + by*t0 + y
-    t4 = m.cos(psi)
-    t5 = m.sin(psi)
-    t6 = t0*t5 + t1*t4
-    t7 = k*l
-    t8 = l*m.F(1, t7)
-    t9 = -t0*t4 + t1*t5
-    t10 = k*m.sqr(l)*m.sqr(m.F(1, t7/2))/2
+    t4 = phi + psi
+    t5 = m.sin(t4)
+    t6 = k*l
+    t7 = l*m.F(1, t6)
+    t8 = m.cos(t4)
+    t9 = k*m.sqr(l)*m.sqr(m.F(1, t6/2))/2
     return (
-        bx*t0 - t2 + x,
+        t2,
         t3,
-        bx*t0 - t10*t9 - t2 - t6*t8 + x,
-        t10*t6 + t3 - t8*t9,
+        t2 - t5*t7 + t8*t9,
+        t3 + t5*t9 + t7*t8,
     )
 
 
@@ -1909,77 +1804,73 @@ RPF_LEG_PARAMETERS = ('l', 'sigma')
 
 def RPF_leg_coordinates(m, x, y, phi, ax, ay, bx, by, l, psi, sigma):
     """w(x, y, phi): the leg's own coordinates."""
-    t0 = m.sin(phi)
-    t1 = m.cos(psi)
-    t2 = m.sin(psi)
+    t0 = phi + psi
+    t1 = m.cos(t0)
+    t2 = m.sin(phi)
     t3 = m.cos(phi)
-    t4 = t0*t1 + t2*t3
-    t5 = -ay + bx*t0 + by*t3 + y
-    t6 = t0*t2 - t1*t3
-    t7 = ax - bx*t3 + by*t0 - x
+    t4 = ax - bx*t3 + by*t2 - x
+    t5 = m.sin(t0)
+    t6 = -ay + bx*t2 + by*t3 + y
     return (
-        t4*t5 + t6*t7,
-        t4*t7 - t5*t6,
+        -t1*t4 + t5*t6,
+        t1*t6 + t4*t5,
     )
 
 
 def RPF_leg_coordinates_jacobian(m, x, y, phi, ax, ay, bx, by, l, psi, sigma):
     """(w.., then dw_i/dx, dw_i/dy, dw_i/dphi for each coordinate i)."""
-    t0 = m.sin(phi)
-    t1 = m.cos(psi)
-    t2 = m.sin(psi)
-    t3 = m.cos(phi)
-    t4 = t0*t1 + t2*t3
-    t5 = bx*t0 + by*t3
-    t6 = -ay + t5 + y
-    t7 = t0*t2 - t1*t3
-    t8 = by*t0
-    t9 = bx*t3
-    t10 = ax + t8 - t9 - x
-    t11 = t10*t7 + t4*t6
-    t12 = t6*t7
-    t13 = -t7
-    t14 = -t8 + t9
+    t0 = phi + psi
+    t1 = m.cos(t0)
+    t2 = m.sin(phi)
+    t3 = by*t2
+    t4 = m.cos(phi)
+    t5 = bx*t4
+    t6 = ax + t3 - t5 - x
+    t7 = m.sin(t0)
+    t8 = bx*t2 + by*t4
+    t9 = -ay + t8 + y
+    t10 = t1*t6 - t7*t9
+    t11 = t1*t9 + t6*t7
+    t12 = -t3 + t5
     return (
+        -t10,
         t11,
-        t10*t4 - t12,
-        t13,
-        t4,
-        t10*t4 - t12 + t14*t4 + t5*t7,
-        -t4,
-        t13,
-        -t11 - t14*t7 + t4*t5,
+        t1,
+        t7,
+        -t1*t8 + t11 + t12*t7,
+        -t7,
+        t1,
+        t1*t12 + t10 + t7*t8,
     )
 
 
 def RPF_leg_coordinates_hessian(m, x, y, phi, ax, ay, bx, by, l, psi, sigma):
     """Second derivatives of each w_i in (x, y, phi): xx xy xphi yy yphi phiphi, coordinate by coordinate."""
-    t0 = m.sin(phi)
-    t1 = m.cos(psi)
-    t2 = m.sin(psi)
-    t3 = m.cos(phi)
-    t4 = t0*t1 + t2*t3
-    t5 = -t4
-    t6 = t0*t2 - t1*t3
-    t7 = bx*t0 + by*t3
-    t8 = bx*t3
-    t9 = by*t0
-    t10 = t8 - t9
-    t11 = -ay + t7 + y
-    t12 = ax - t8 + t9 - x
+    t0 = phi + psi
+    t1 = m.sin(t0)
+    t2 = -t1
+    t3 = m.cos(t0)
+    t4 = m.sin(phi)
+    t5 = m.cos(phi)
+    t6 = bx*t4 + by*t5
+    t7 = bx*t5
+    t8 = by*t4
+    t9 = t7 - t8
+    t10 = ax - t7 + t8 - x
+    t11 = -ay + t6 + y
     return (
         0,
         0,
-        t5,
+        t2,
         0,
-        -t6,
-        -t10*t6 - t11*t4 - t12*t6 + t4*t7,
+        t3,
+        -t1*t11 + t1*t6 + t10*t3 + t3*t9,
         0,
         0,
-        t6,
+        -t3,
         0,
-        t5,
-        -t10*t4 + t11*t6 - t12*t4 - t6*t7,
+        t2,
+        -t1*t10 - t1*t9 - t11*t3 + t3*t6,
     )
 
 
@@ -2038,52 +1929,43 @@ def RPF_leg_closure_hessian(m, w1, w2, k, ax, ay, bx, by, l, psi, sigma):
 
 def RPF_stroke_gradient(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     """(s, ds/dx, ds/dy, ds/dphi, ds/dk): signed prismatic stroke d^T v."""
-    t0 = m.cos(phi)
-    t1 = 2*bx
-    t2 = m.sin(phi)
-    t3 = 2*by
-    t4 = m.cos(psi)
-    t5 = m.sin(psi)
-    t6 = t0*t5 + t2*t4
-    t7 = k*l
-    t8 = m.F(1, t7)
-    t9 = 2*l*t8
-    t10 = -t0*t4 + t2*t5
-    t11 = m.sqr(l)
+    t0 = k*l
+    t1 = phi + psi
+    t2 = sigma - t0 + t1
+    t3 = m.cos(t2)
+    t4 = m.cos(phi)
+    t5 = 2*bx
+    t6 = t4*t5
+    t7 = m.sin(phi)
+    t8 = 2*by
+    t9 = t7*t8
+    t10 = m.sin(t1)
+    t11 = 2*l*m.F(1, t0)
     t12 = t10*t11
-    t13 = t7/2
+    t13 = t0/2
     t14 = m.F(1, t13)
     t15 = m.sqr(t14)
     t16 = k*t15
-    t17 = -t0*t1 + t12*t16 + t2*t3 + t6*t9
-    t18 = 2*ax + t17 - 2*x
-    t19 = m.sin(sigma)
-    t20 = m.cos(t7)
-    t21 = t20*t6
-    t22 = m.sin(t7)
-    t23 = t10*t22 + t21
-    t24 = t19*t23
-    t25 = m.cos(sigma)
-    t26 = t10*t20 - t22*t6
-    t27 = -t26
-    t28 = -t24 + t25*t27
-    t29 = t11*t6
-    t30 = t0*t3 + t1*t2 + t16*t29
-    t31 = 2*ay + 2*l*t10*t8 - t30 - 2*y
-    t32 = -t10
-    t33 = -t21 + t22*t32
-    t34 = -t19*t27 + t25*t33
-    t35 = -t34
-    t36 = t24 + t25*t26
-    t37 = 4*t7*m.F(2, t7)
-    t38 = 6*t15
-    t39 = m.sqr(k)*t14*m.F(2, t13)
+    t17 = m.cos(t1)
+    t18 = m.sqr(l)
+    t19 = t17*t18
+    t20 = t16*t19
+    t21 = 2*ax + t12 - t20 - t6 + t9 - 2*x
+    t22 = m.sin(t2)
+    t23 = t10*t18
+    t24 = t11*t17 + t16*t23 + t4*t8 + t5*t7
+    t25 = -2*ay + t24 + 2*y
+    t26 = t25*t3
+    t27 = t21*t22
+    t28 = 4*t0*m.F(2, t0)
+    t29 = 6*t15
+    t30 = m.sqr(k)*t14*m.F(2, t13)
     return (
-        -t18*t28/2 - t31*t35/2,
-        -t36,
-        t35,
-        -t17*t35/2 - t18*(t19*t26 - t23*t25)/2 - t28*t31/2 - t28*(t30 + t32*t9)/2,
-        l*(-l*t34*(t10*t37 - t29*t39 + t38*t6) - l*t36*(-t10*t38 + t12*t39 + t37*t6) + 6*t18*t34 + 6*t31*(t19*t33 + t25*(t20*t32 + t22*t6)))/12,
+        -t21*t3/2 + t22*t25/2,
+        t3,
+        t22,
+        t22*(-t12 + t20 + t6 - t9)/2 - t24*t3/2 + t26/2 + t27/2,
+        l*(-l*t22*(-t10*t29 + t17*t28 + t23*t30) + l*t3*(t10*t28 + t17*t29 - t19*t30) - 6*t26 - 6*t27)/12,
     )
 
 
@@ -2483,96 +2365,93 @@ PRF_ROW_USES_K = True
 
 def PRF_closure(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     """g(x, y, phi, k): the leg's closure."""
-    t0 = m.cos(phi)
+    t0 = m.sin(phi)
     t1 = 2*bx
-    t2 = m.sin(phi)
+    t2 = m.cos(phi)
     t3 = 2*by
-    t4 = m.cos(psi)
-    t5 = m.sin(psi)
-    t6 = t0*t5 + t2*t4
-    t7 = k*l
-    t8 = m.F(1, t7)
-    t9 = -t0*t4 + t2*t5
-    t10 = k*m.sqr(l)*m.sqr(m.F(1, t7/2))
-    return (2*ax + 2*l*t6*t8 - t0*t1 + t10*t9 + t2*t3 - 2*x)*m.sin(sigma)/2 - (2*ay + 2*l*t8*t9 - t0*t3 - t1*t2 - t10*t6 - 2*y)*m.cos(sigma)/2
+    t4 = phi + psi
+    t5 = m.cos(t4)
+    t6 = k*l
+    t7 = 2*l*m.F(1, t6)
+    t8 = m.sin(t4)
+    t9 = k*m.sqr(l)*m.sqr(m.F(1, t6/2))
+    return (2*ax + t0*t3 - t1*t2 - t5*t9 + t7*t8 - 2*x)*m.sin(sigma)/2 + (-2*ay + t0*t1 + t2*t3 + t5*t7 + t8*t9 + 2*y)*m.cos(sigma)/2
 
 
 def PRF_closure_gradient(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     """(g, dg/dx, dg/dy, dg/dphi, dg/dk)."""
-    t0 = m.sin(sigma)
-    t1 = m.cos(phi)
+    t0 = m.cos(sigma)
+    t1 = m.sin(phi)
     t2 = 2*bx
-    t3 = m.sin(phi)
+    t3 = m.cos(phi)
     t4 = 2*by
-    t5 = m.cos(psi)
-    t6 = m.sin(psi)
-    t7 = t1*t6 + t3*t5
-    t8 = k*l
-    t9 = m.F(1, t8)
-    t10 = 2*l*t9
-    t11 = -t1*t5 + t3*t6
-    t12 = m.sqr(l)
-    t13 = t11*t12
-    t14 = t8/2
-    t15 = m.F(1, t14)
-    t16 = m.sqr(t15)
-    t17 = k*t16
-    t18 = -t1*t2 + t10*t7 + t13*t17 + t3*t4
-    t19 = m.cos(sigma)
-    t20 = t12*t7
-    t21 = t1*t4 + t17*t20 + t2*t3
-    t22 = 4*t8*m.F(2, t8)
-    t23 = 6*t16
-    t24 = m.sqr(k)*t15*m.F(2, t14)
+    t5 = phi + psi
+    t6 = m.cos(t5)
+    t7 = k*l
+    t8 = 2*l*m.F(1, t7)
+    t9 = t7/2
+    t10 = m.F(1, t9)
+    t11 = m.sqr(t10)
+    t12 = k*t11
+    t13 = m.sin(t5)
+    t14 = m.sqr(l)
+    t15 = t13*t14
+    t16 = t1*t2 + t12*t15 + t3*t4 + t6*t8
+    t17 = m.sin(sigma)
+    t18 = t2*t3
+    t19 = t1*t4
+    t20 = t13*t8
+    t21 = t14*t6
+    t22 = t12*t21
+    t23 = 4*t7*m.F(2, t7)
+    t24 = 6*t11
+    t25 = m.sqr(k)*t10*m.F(2, t9)
     return (
-        t0*(2*ax + t18 - 2*x)/2 - t19*(2*ay + 2*l*t11*t9 - t21 - 2*y)/2,
-        -t0,
-        t19,
-        t0*(-t10*t11 + t21)/2 - t18*t19/2,
-        t12*(-t0*(-t11*t23 + t13*t24 + t22*t7) + t19*(t11*t22 - t20*t24 + t23*t7))/12,
+        t0*(-2*ay + t16 + 2*y)/2 + t17*(2*ax - t18 + t19 + t20 - t22 - 2*x)/2,
+        -t17,
+        t0,
+        t0*(t18 - t19 - t20 + t22)/2 + t16*t17/2,
+        -t14*(t0*(-t13*t24 + t15*t25 + t23*t6) + t17*(t13*t23 - t21*t25 + t24*t6))/12,
     )
 
 
 def PRF_closure_hessian(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     """Second derivatives of g: xx xy xphi xk yy yphi yk phiphi phik kk."""
     t0 = m.cos(sigma)
-    t1 = m.sin(phi)
-    t2 = 2*bx
-    t3 = m.cos(phi)
-    t4 = 2*by
-    t5 = m.sin(psi)
-    t6 = m.cos(psi)
-    t7 = t1*t5 - t3*t6
-    t8 = k*l
-    t9 = 2*l*m.F(1, t8)
-    t10 = t8/2
-    t11 = m.F(1, t10)
-    t12 = m.sqr(t11)
-    t13 = k*t12
-    t14 = t1*t6 + t3*t5
-    t15 = m.sqr(l)
-    t16 = t14*t15
-    t17 = m.sin(sigma)
-    t18 = t15*t7
-    t19 = t14*t8
-    t20 = m.F(2, t8)
-    t21 = 4*t20
-    t22 = 6*t12
-    t23 = m.sqr(k)
-    t24 = t18*t23
-    t25 = m.F(2, t10)
-    t26 = t11*t25
-    t27 = t7*t8
-    t28 = t16*t23
-    t29 = (l * l * l)
-    t30 = 240*t20
-    t31 = 48*m.F(3, t8)
-    t32 = 5*m.sqr(t25)
-    t33 = (k * k * k)*t29
-    t34 = t14*t33
-    t35 = 180*t26
-    t36 = 3*t11*m.F(3, t10)
-    t37 = t33*t7
+    t1 = 2*m.sin(phi)
+    t2 = 2*m.cos(phi)
+    t3 = phi + psi
+    t4 = m.cos(t3)
+    t5 = k*l
+    t6 = 2*l*m.F(1, t5)
+    t7 = t5/2
+    t8 = m.F(1, t7)
+    t9 = m.sqr(t8)
+    t10 = k*t9
+    t11 = m.sin(t3)
+    t12 = m.sqr(l)
+    t13 = t11*t12
+    t14 = m.sin(sigma)
+    t15 = t12*t4
+    t16 = t4*t5
+    t17 = m.F(2, t5)
+    t18 = 4*t17
+    t19 = 6*t9
+    t20 = m.sqr(k)
+    t21 = t13*t20
+    t22 = m.F(2, t7)
+    t23 = t22*t8
+    t24 = t11*t5
+    t25 = t15*t20
+    t26 = (l * l * l)
+    t27 = 240*t17
+    t28 = 48*m.F(3, t5)
+    t29 = (k * k * k)*t26
+    t30 = t11*t29
+    t31 = 5*m.sqr(t22)
+    t32 = 180*t23
+    t33 = 3*t8*m.F(3, t7)
+    t34 = t29*t4
     return (
         0,
         0,
@@ -2581,9 +2460,9 @@ def PRF_closure_hessian(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
         0,
         0,
         0,
-        -t0*(t1*t2 + t13*t16 + t3*t4 - t7*t9)/2 - t17*(t1*t4 + t13*t18 + t14*t9 - t2*t3)/2,
-        t15*(t0*(t19*t21 - t22*t7 + t24*t26) + t17*(t14*t22 + t21*t27 - t26*t28))/12,
-        t29*(t0*(-t19*t35 - t24*t31 + t30*t7 + t32*t34 + t34*t36) + t17*(-t14*t30 - t27*t35 + t28*t31 + t32*t37 + t36*t37))/720,
+        -t0*(bx*t1 + by*t2 + t10*t13 + t4*t6)/2 + t14*(bx*t2 - by*t1 + t10*t15 - t11*t6)/2,
+        -t12*(-t0*(t18*t24 + t19*t4 - t23*t25) + t14*(-t11*t19 + t16*t18 + t21*t23))/12,
+        t26*(t0*(-t24*t32 + t25*t28 - t27*t4 + t30*t31 + t30*t33) - t14*(t11*t27 - t16*t32 - t21*t28 + t31*t34 + t33*t34))/720,
     )
 
 
@@ -2591,31 +2470,28 @@ def PRF_row_entry(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     """(J_i1, J_i2, J_i3, k_i): the paper's row of J and entry of K, derived."""
     t0 = m.sin(sigma)
     t1 = m.cos(sigma)
-    t2 = m.sin(phi)
-    t3 = 2*bx
-    t4 = m.cos(phi)
-    t5 = 2*by
-    t6 = m.sin(psi)
-    t7 = m.cos(psi)
-    t8 = t2*t6 - t4*t7
-    t9 = k*l
-    t10 = 2*l*m.F(1, t9)
-    t11 = t2*t7 + t4*t6
-    t12 = m.sqr(l)
-    t13 = t11*t12
-    t14 = t9/2
-    t15 = m.F(1, t14)
-    t16 = m.sqr(t15)
-    t17 = k*t16
-    t18 = t12*t8
-    t19 = 4*t9*m.F(2, t9)
-    t20 = 6*t16
-    t21 = m.sqr(k)*t15*m.F(2, t14)
+    t2 = 2*m.sin(phi)
+    t3 = 2*m.cos(phi)
+    t4 = phi + psi
+    t5 = m.cos(t4)
+    t6 = k*l
+    t7 = 2*l*m.F(1, t6)
+    t8 = t6/2
+    t9 = m.F(1, t8)
+    t10 = m.sqr(t9)
+    t11 = k*t10
+    t12 = m.sin(t4)
+    t13 = m.sqr(l)
+    t14 = t12*t13
+    t15 = t13*t5
+    t16 = 4*t6*m.F(2, t6)
+    t17 = 6*t10
+    t18 = m.sqr(k)*t9*m.F(2, t8)
     return (
         -t0,
         t1,
-        t0*(-t10*t8 + t13*t17 + t2*t3 + t4*t5)/2 - t1*(t10*t11 + t17*t18 + t2*t5 - t3*t4)/2,
-        t12*(t0*(t11*t19 + t18*t21 - t20*t8) - t1*(t11*t20 - t13*t21 + t19*t8))/12,
+        t0*(bx*t2 + by*t3 + t11*t14 + t5*t7)/2 + t1*(bx*t3 - by*t2 + t11*t15 - t12*t7)/2,
+        t13*(t0*(t12*t16 - t15*t18 + t17*t5) + t1*(-t12*t17 + t14*t18 + t16*t5))/12,
     )
 
 
@@ -2623,21 +2499,18 @@ def PRF_row(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     """(J_i1, J_i2, J_i3): the row of J alone."""
     t0 = m.sin(sigma)
     t1 = m.cos(sigma)
-    t2 = m.sin(phi)
-    t3 = 2*bx
-    t4 = m.cos(phi)
-    t5 = 2*by
-    t6 = m.sin(psi)
-    t7 = m.cos(psi)
-    t8 = t2*t6 - t4*t7
-    t9 = k*l
-    t10 = 2*l*m.F(1, t9)
-    t11 = t2*t7 + t4*t6
-    t12 = k*m.sqr(l)*m.sqr(m.F(1, t9/2))
+    t2 = 2*m.sin(phi)
+    t3 = 2*m.cos(phi)
+    t4 = phi + psi
+    t5 = m.cos(t4)
+    t6 = k*l
+    t7 = 2*l*m.F(1, t6)
+    t8 = m.sin(t4)
+    t9 = k*m.sqr(l)*m.sqr(m.F(1, t6/2))
     return (
         -t0,
         t1,
-        t0*(-t10*t8 + t11*t12 + t2*t3 + t4*t5)/2 - t1*(t10*t11 + t12*t8 + t2*t5 - t3*t4)/2,
+        t0*(bx*t2 + by*t3 + t5*t7 + t8*t9)/2 + t1*(bx*t3 - by*t2 + t5*t9 - t7*t8)/2,
     )
 
 
@@ -2645,26 +2518,20 @@ def PRF_row_jacobian(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     """(J_i1, J_i2, J_i3, then d(J_i1, J_i2, J_i3)/dx, /dy, /dphi) at fixed k."""
     t0 = m.sin(sigma)
     t1 = m.cos(sigma)
-    t2 = m.sin(phi)
-    t3 = 2*bx
-    t4 = m.cos(phi)
-    t5 = 2*by
-    t6 = m.sin(psi)
-    t7 = m.cos(psi)
-    t8 = t2*t6 - t4*t7
-    t9 = -t8
-    t10 = k*l
-    t11 = 2*l*m.F(1, t10)
-    t12 = t2*t7 + t4*t6
-    t13 = k*m.sqr(l)*m.sqr(m.F(1, t10/2))
-    t14 = t11*t9 + t12*t13 + t2*t3 + t4*t5
-    t15 = t3*t4
-    t16 = t2*t5
-    t17 = t11*t12
+    t2 = 2*m.sin(phi)
+    t3 = 2*m.cos(phi)
+    t4 = phi + psi
+    t5 = m.cos(t4)
+    t6 = k*l
+    t7 = 2*l*m.F(1, t6)
+    t8 = m.sin(t4)
+    t9 = k*m.sqr(l)*m.sqr(m.F(1, t6/2))
+    t10 = bx*t2 + by*t3 + t5*t7 + t8*t9
+    t11 = bx*t3 - by*t2 + t5*t9 - t7*t8
     return (
         -t0,
         t1,
-        t0*t14/2 - t1*(t13*t8 - t15 + t16 + t17)/2,
+        t0*t10/2 + t1*t11/2,
         0,
         0,
         0,
@@ -2673,7 +2540,7 @@ def PRF_row_jacobian(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
         0,
         0,
         0,
-        t0*(t13*t9 + t15 - t16 - t17)/2 - t1*t14/2,
+        t0*t11/2 - t1*t10/2,
     )
 
 
@@ -2681,20 +2548,19 @@ def PRF_joint_points(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     """(Bx, By[, Cx, Cy]): platform point and link/rest-of-leg joint."""
     t0 = m.cos(phi)
     t1 = m.sin(phi)
-    t2 = by*t1
+    t2 = bx*t0 - by*t1 + x
     t3 = bx*t1 + by*t0 + y
-    t4 = m.cos(psi)
-    t5 = m.sin(psi)
-    t6 = t0*t5 + t1*t4
-    t7 = k*l
-    t8 = l*m.F(1, t7)
-    t9 = -t0*t4 + t1*t5
-    t10 = k*m.sqr(l)*m.sqr(m.F(1, t7/2))/2
+    t4 = phi + psi
+    t5 = m.sin(t4)
+    t6 = k*l
+    t7 = l*m.F(1, t6)
+    t8 = m.cos(t4)
+    t9 = k*m.sqr(l)*m.sqr(m.F(1, t6/2))/2
     return (
-        bx*t0 - t2 + x,
+        t2,
         t3,
-        bx*t0 - t10*t9 - t2 - t6*t8 + x,
-        t10*t6 + t3 - t8*t9,
+        t2 - t5*t7 + t8*t9,
+        t3 + t5*t9 + t7*t8,
     )
 
 
@@ -2812,34 +2678,35 @@ def PRF_stroke_gradient(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     t0 = m.cos(sigma)
     t1 = m.cos(phi)
     t2 = 2*bx
-    t3 = m.sin(phi)
-    t4 = 2*by
-    t5 = m.cos(psi)
-    t6 = m.sin(psi)
-    t7 = t1*t6 + t3*t5
-    t8 = k*l
-    t9 = m.F(1, t8)
-    t10 = 2*l*t9
-    t11 = -t1*t5 + t3*t6
-    t12 = m.sqr(l)
-    t13 = t11*t12
-    t14 = t8/2
-    t15 = m.F(1, t14)
-    t16 = m.sqr(t15)
-    t17 = k*t16
-    t18 = -t1*t2 + t10*t7 + t13*t17 + t3*t4
-    t19 = m.sin(sigma)
-    t20 = t12*t7
-    t21 = t1*t4 + t17*t20 + t2*t3
-    t22 = 4*t8*m.F(2, t8)
-    t23 = 6*t16
-    t24 = m.sqr(k)*t15*m.F(2, t14)
+    t3 = t1*t2
+    t4 = m.sin(phi)
+    t5 = 2*by
+    t6 = t4*t5
+    t7 = phi + psi
+    t8 = m.sin(t7)
+    t9 = k*l
+    t10 = 2*l*m.F(1, t9)
+    t11 = t10*t8
+    t12 = t9/2
+    t13 = m.F(1, t12)
+    t14 = m.sqr(t13)
+    t15 = k*t14
+    t16 = m.cos(t7)
+    t17 = m.sqr(l)
+    t18 = t16*t17
+    t19 = t15*t18
+    t20 = m.sin(sigma)
+    t21 = t17*t8
+    t22 = t1*t5 + t10*t16 + t15*t21 + t2*t4
+    t23 = 4*t9*m.F(2, t9)
+    t24 = 6*t14
+    t25 = m.sqr(k)*t13*m.F(2, t12)
     return (
-        -t0*(2*ax + t18 - 2*x)/2 - t19*(2*ay + 2*l*t11*t9 - t21 - 2*y)/2,
+        -t0*(2*ax + t11 - t19 - t3 + t6 - 2*x)/2 + t20*(-2*ay + t22 + 2*y)/2,
         t0,
-        t19,
-        -t0*(-t10*t11 + t21)/2 - t18*t19/2,
-        t12*(t0*(-t11*t23 + t13*t24 + t22*t7) + t19*(t11*t22 - t20*t24 + t23*t7))/12,
+        t20,
+        -t0*t22/2 + t20*(-t11 + t19 + t3 - t6)/2,
+        t17*(t0*(t16*t24 - t18*t25 + t23*t8) - t20*(t16*t23 + t21*t25 - t24*t8))/12,
     )
 
 
@@ -3198,208 +3065,203 @@ FRP_ROW_USES_K = True
 
 def FRP_closure(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     """g(x, y, phi, k): the leg's closure."""
-    t0 = m.sin(phi)
-    t1 = m.cos(sigma)
-    t2 = m.sin(sigma)
-    t3 = m.cos(phi)
-    t4 = 2*bx
-    t5 = 2*by
-    t6 = m.sin(psi)
-    t7 = k*l
-    t8 = 2*l*m.F(1, t7)
-    t9 = m.cos(psi)
-    t10 = k*m.sqr(l)*m.sqr(m.F(1, t7/2))
-    return (t0*t1 + t2*t3)*(2*ax + t0*t5 + t10*t9 - t3*t4 - t6*t8 - 2*x)/2 + (t0*t2 - t1*t3)*(2*ay - t0*t4 + t10*t6 - t3*t5 + t8*t9 - 2*y)/2
+    t0 = phi + sigma
+    t1 = m.cos(phi)
+    t2 = 2*bx
+    t3 = m.sin(phi)
+    t4 = 2*by
+    t5 = m.sin(psi)
+    t6 = k*l
+    t7 = 2*l*m.F(1, t6)
+    t8 = m.cos(psi)
+    t9 = k*m.sqr(l)*m.sqr(m.F(1, t6/2))
+    return (2*ax - t1*t2 + t3*t4 - t5*t7 + t8*t9 - 2*x)*m.sin(t0)/2 - (2*ay - t1*t4 - t2*t3 + t5*t9 + t7*t8 - 2*y)*m.cos(t0)/2
 
 
 def FRP_closure_gradient(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     """(g, dg/dx, dg/dy, dg/dphi, dg/dk)."""
-    t0 = m.sin(phi)
-    t1 = m.cos(sigma)
-    t2 = m.sin(sigma)
-    t3 = m.cos(phi)
-    t4 = t0*t1 + t2*t3
-    t5 = bx*t3
-    t6 = by*t0
-    t7 = m.sin(psi)
-    t8 = k*l
-    t9 = 2*l*m.F(1, t8)
-    t10 = m.cos(psi)
-    t11 = m.sqr(l)
-    t12 = t10*t11
-    t13 = t8/2
-    t14 = m.F(1, t13)
-    t15 = m.sqr(t14)
-    t16 = k*t15
-    t17 = 2*ax + t12*t16 - 2*t5 + 2*t6 - t7*t9 - 2*x
-    t18 = t0*t2 - t1*t3
-    t19 = bx*t0
-    t20 = by*t3
-    t21 = t11*t7
-    t22 = 2*ay + t10*t9 + t16*t21 - 2*t19 - 2*t20 - 2*y
-    t23 = 4*t8*m.F(2, t8)
-    t24 = 6*t15
-    t25 = m.sqr(k)*t14*m.F(2, t13)
+    t0 = phi + sigma
+    t1 = m.sin(t0)
+    t2 = m.cos(phi)
+    t3 = bx*t2
+    t4 = m.sin(phi)
+    t5 = by*t4
+    t6 = m.sin(psi)
+    t7 = k*l
+    t8 = 2*l*m.F(1, t7)
+    t9 = m.cos(psi)
+    t10 = m.sqr(l)
+    t11 = t10*t9
+    t12 = t7/2
+    t13 = m.F(1, t12)
+    t14 = m.sqr(t13)
+    t15 = k*t14
+    t16 = 2*ax + t11*t15 - 2*t3 + 2*t5 - t6*t8 - 2*x
+    t17 = m.cos(t0)
+    t18 = bx*t4
+    t19 = by*t2
+    t20 = t10*t6
+    t21 = 2*ay + t15*t20 - 2*t18 - 2*t19 + t8*t9 - 2*y
+    t22 = 4*t7*m.F(2, t7)
+    t23 = 6*t14
+    t24 = m.sqr(k)*t13*m.F(2, t12)
     return (
-        t17*t4/2 + t18*t22/2,
-        -t4,
-        -t18,
-        -t17*t18/2 - t18*(t5 - t6) + t22*t4/2 + t4*(t19 + t20),
-        t11*(-t18*(t10*t23 + t21*t25 - t24*t7) + t4*(t10*t24 - t12*t25 + t23*t7))/12,
+        t1*t16/2 - t17*t21/2,
+        -t1,
+        t17,
+        t1*t21/2 + t1*(t18 + t19) + t16*t17/2 + t17*(t3 - t5),
+        t10*(t1*(-t11*t24 + t22*t6 + t23*t9) + t17*(t20*t24 + t22*t9 - t23*t6))/12,
     )
 
 
 def FRP_closure_hessian(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     """Second derivatives of g: xx xy xphi xk yy yphi yk phiphi phik kk."""
-    t0 = m.sin(phi)
-    t1 = m.sin(sigma)
-    t2 = m.cos(phi)
-    t3 = m.cos(sigma)
-    t4 = t0*t1 - t2*t3
-    t5 = t0*t3 + t1*t2
-    t6 = bx*t0
-    t7 = by*t2
-    t8 = bx*t2
-    t9 = by*t0
-    t10 = m.sin(psi)
-    t11 = k*l
-    t12 = 2*l*m.F(1, t11)
-    t13 = m.cos(psi)
-    t14 = m.sqr(l)
-    t15 = t13*t14
-    t16 = t11/2
-    t17 = m.F(1, t16)
-    t18 = m.sqr(t17)
-    t19 = k*t18
-    t20 = t10*t14
-    t21 = t11*t13
-    t22 = m.F(2, t11)
-    t23 = 4*t22
-    t24 = 6*t18
-    t25 = m.sqr(k)
-    t26 = t20*t25
-    t27 = m.F(2, t16)
-    t28 = t17*t27
-    t29 = t10*t11
-    t30 = t15*t25
-    t31 = (l * l * l)
-    t32 = 240*t22
-    t33 = 48*m.F(3, t11)
-    t34 = (k * k * k)*t31
-    t35 = t13*t34
-    t36 = 5*m.sqr(t27)
-    t37 = 180*t28
-    t38 = 3*t17*m.F(3, t16)
-    t39 = t10*t34
+    t0 = phi + sigma
+    t1 = m.cos(t0)
+    t2 = m.sin(t0)
+    t3 = m.sin(phi)
+    t4 = bx*t3
+    t5 = m.cos(phi)
+    t6 = by*t5
+    t7 = bx*t5
+    t8 = by*t3
+    t9 = m.sin(psi)
+    t10 = k*l
+    t11 = 2*l*m.F(1, t10)
+    t12 = t10/2
+    t13 = m.F(1, t12)
+    t14 = m.sqr(t13)
+    t15 = k*t14
+    t16 = m.cos(psi)
+    t17 = m.sqr(l)
+    t18 = t16*t17
+    t19 = t17*t9
+    t20 = t10*t16
+    t21 = m.F(2, t10)
+    t22 = 4*t21
+    t23 = 6*t14
+    t24 = m.sqr(k)
+    t25 = t19*t24
+    t26 = m.F(2, t12)
+    t27 = t13*t26
+    t28 = t10*t9
+    t29 = t18*t24
+    t30 = (l * l * l)
+    t31 = 240*t21
+    t32 = 48*m.F(3, t10)
+    t33 = (k * k * k)*t30
+    t34 = t33*t9
+    t35 = 5*m.sqr(t26)
+    t36 = 180*t27
+    t37 = 3*t13*m.F(3, t12)
+    t38 = t16*t33
     return (
         0,
         0,
-        t4,
+        -t1,
         0,
         0,
-        -t5,
+        -t2,
         0,
-        -t4*(t6 + t7) - t4*(2*ay + t12*t13 + t19*t20 - 2*t6 - 2*t7 - 2*y)/2 - t5*(t8 - t9) - t5*(2*ax - t10*t12 + t15*t19 - 2*t8 + 2*t9 - 2*x)/2,
-        -t14*(t4*(t13*t24 + t23*t29 - t28*t30) + t5*(-t10*t24 + t21*t23 + t26*t28))/12,
-        t31*(t4*(-t13*t32 - t29*t37 + t30*t33 + t36*t39 + t38*t39) + t5*(t10*t32 - t21*t37 - t26*t33 + t35*t36 + t35*t38))/720,
+        t1*(t4 + t6) + t1*(2*ay + t11*t16 + t15*t19 - 2*t4 - 2*t6 - 2*y)/2 - t2*(t7 - t8) - t2*(2*ax - t11*t9 + t15*t18 - 2*t7 + 2*t8 - 2*x)/2,
+        -t17*(-t1*(t16*t23 + t22*t28 - t27*t29) + t2*(t20*t22 - t23*t9 + t25*t27))/12,
+        -t30*(t1*(-t16*t31 - t28*t36 + t29*t32 + t34*t35 + t34*t37) - t2*(-t20*t36 - t25*t32 + t31*t9 + t35*t38 + t37*t38))/720,
     )
 
 
 def FRP_row_entry(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     """(J_i1, J_i2, J_i3, k_i): the paper's row of J and entry of K, derived."""
-    t0 = m.sin(phi)
-    t1 = m.cos(sigma)
-    t2 = m.sin(sigma)
-    t3 = m.cos(phi)
-    t4 = t0*t1 + t2*t3
-    t5 = t0*t2 - t1*t3
-    t6 = bx*t0
-    t7 = by*t3
-    t8 = bx*t3
-    t9 = by*t0
-    t10 = m.cos(psi)
-    t11 = k*l
-    t12 = 2*l*m.F(1, t11)
-    t13 = m.sin(psi)
-    t14 = m.sqr(l)
-    t15 = t13*t14
-    t16 = t11/2
-    t17 = m.F(1, t16)
-    t18 = m.sqr(t17)
-    t19 = k*t18
-    t20 = t10*t14
-    t21 = 4*t11*m.F(2, t11)
-    t22 = 6*t18
-    t23 = m.sqr(k)*t17*m.F(2, t16)
+    t0 = phi + sigma
+    t1 = m.sin(t0)
+    t2 = m.cos(t0)
+    t3 = m.sin(phi)
+    t4 = bx*t3
+    t5 = m.cos(phi)
+    t6 = by*t5
+    t7 = bx*t5
+    t8 = by*t3
+    t9 = m.sin(psi)
+    t10 = k*l
+    t11 = 2*l*m.F(1, t10)
+    t12 = m.cos(psi)
+    t13 = m.sqr(l)
+    t14 = t12*t13
+    t15 = t10/2
+    t16 = m.F(1, t15)
+    t17 = m.sqr(t16)
+    t18 = k*t17
+    t19 = t13*t9
+    t20 = 4*t10*m.F(2, t10)
+    t21 = 6*t17
+    t22 = m.sqr(k)*t16*m.F(2, t15)
     return (
-        -t4,
-        -t5,
-        t4*(t6 + t7) + t4*(2*ay + t10*t12 + t15*t19 - 2*t6 - 2*t7 - 2*y)/2 - t5*(t8 - t9) - t5*(2*ax - t12*t13 + t19*t20 - 2*t8 + 2*t9 - 2*x)/2,
-        t14*(-t4*(t10*t22 + t13*t21 - t20*t23) + t5*(t10*t21 - t13*t22 + t15*t23))/12,
+        -t1,
+        t2,
+        t1*(t4 + t6) + t1*(2*ay + t11*t12 + t18*t19 - 2*t4 - 2*t6 - 2*y)/2 + t2*(t7 - t8) + t2*(2*ax - t11*t9 + t14*t18 - 2*t7 + 2*t8 - 2*x)/2,
+        -t13*(t1*(t12*t21 - t14*t22 + t20*t9) + t2*(t12*t20 + t19*t22 - t21*t9))/12,
     )
 
 
 def FRP_row(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     """(J_i1, J_i2, J_i3): the row of J alone."""
-    t0 = m.sin(phi)
-    t1 = m.cos(sigma)
-    t2 = m.sin(sigma)
-    t3 = m.cos(phi)
-    t4 = t0*t1 + t2*t3
-    t5 = t0*t2 - t1*t3
-    t6 = bx*t0
-    t7 = by*t3
-    t8 = bx*t3
-    t9 = by*t0
-    t10 = m.cos(psi)
-    t11 = k*l
-    t12 = 2*l*m.F(1, t11)
-    t13 = m.sin(psi)
-    t14 = k*m.sqr(l)*m.sqr(m.F(1, t11/2))
+    t0 = phi + sigma
+    t1 = m.sin(t0)
+    t2 = m.cos(t0)
+    t3 = m.sin(phi)
+    t4 = bx*t3
+    t5 = m.cos(phi)
+    t6 = by*t5
+    t7 = bx*t5
+    t8 = by*t3
+    t9 = m.sin(psi)
+    t10 = k*l
+    t11 = 2*l*m.F(1, t10)
+    t12 = m.cos(psi)
+    t13 = k*m.sqr(l)*m.sqr(m.F(1, t10/2))
     return (
-        -t4,
-        -t5,
-        t4*(t6 + t7) + t4*(2*ay + t10*t12 + t13*t14 - 2*t6 - 2*t7 - 2*y)/2 - t5*(t8 - t9) - t5*(2*ax + t10*t14 - t12*t13 - 2*t8 + 2*t9 - 2*x)/2,
+        -t1,
+        t2,
+        t1*(t4 + t6) + t1*(2*ay + t11*t12 + t13*t9 - 2*t4 - 2*t6 - 2*y)/2 + t2*(t7 - t8) + t2*(2*ax - t11*t9 + t12*t13 - 2*t7 + 2*t8 - 2*x)/2,
     )
 
 
 def FRP_row_jacobian(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     """(J_i1, J_i2, J_i3, then d(J_i1, J_i2, J_i3)/dx, /dy, /dphi) at fixed k."""
-    t0 = m.sin(phi)
-    t1 = m.cos(sigma)
-    t2 = m.sin(sigma)
-    t3 = m.cos(phi)
-    t4 = t0*t1 + t2*t3
-    t5 = -t4
-    t6 = t0*t2 - t1*t3
-    t7 = bx*t0
-    t8 = by*t3
-    t9 = t7 + t8
-    t10 = bx*t3
-    t11 = by*t0
-    t12 = t10 - t11
-    t13 = m.cos(psi)
-    t14 = k*l
-    t15 = 2*l*m.F(1, t14)
-    t16 = m.sin(psi)
-    t17 = k*m.sqr(l)*m.sqr(m.F(1, t14/2))
-    t18 = 2*ay + t13*t15 + t16*t17 - 2*t7 - 2*t8 - 2*y
-    t19 = t4/2
-    t20 = 2*ax - 2*t10 + 2*t11 + t13*t17 - t15*t16 - 2*x
-    t21 = t6/2
+    t0 = phi + sigma
+    t1 = m.sin(t0)
+    t2 = -t1
+    t3 = m.cos(t0)
+    t4 = m.sin(phi)
+    t5 = bx*t4
+    t6 = m.cos(phi)
+    t7 = by*t6
+    t8 = t5 + t7
+    t9 = bx*t6
+    t10 = by*t4
+    t11 = -t10 + t9
+    t12 = m.sin(psi)
+    t13 = k*l
+    t14 = 2*l*m.F(1, t13)
+    t15 = m.cos(psi)
+    t16 = k*m.sqr(l)*m.sqr(m.F(1, t13/2))
+    t17 = 2*ax + 2*t10 - t12*t14 + t15*t16 - 2*t9 - 2*x
+    t18 = t3/2
+    t19 = 2*ay + t12*t16 + t14*t15 - 2*t5 - 2*t7 - 2*y
+    t20 = t1/2
+    t21 = -t3
     return (
-        t5,
-        -t6,
-        -t12*t6 + t18*t19 - t20*t21 + t4*t9,
+        t2,
+        t3,
+        t1*t8 + t11*t3 + t17*t18 + t19*t20,
         0,
         0,
-        t6,
+        t21,
         0,
         0,
-        t5,
-        t6,
-        t5,
-        -t12*t4 - t18*t21 - t19*t20 - t6*t9,
+        t2,
+        t21,
+        t2,
+        -t1*t11 - t17*t20 + t18*t19 + t3*t8,
     )
 
 
@@ -3542,38 +3404,37 @@ def FRP_leg_closure_hessian(m, w1, w2, k, ax, ay, bx, by, l, psi, sigma):
 
 def FRP_stroke_gradient(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     """(s, ds/dx, ds/dy, ds/dphi, ds/dk): signed prismatic stroke d^T v."""
-    t0 = m.sin(phi)
-    t1 = m.sin(sigma)
+    t0 = phi + sigma
+    t1 = m.cos(t0)
     t2 = m.cos(phi)
-    t3 = m.cos(sigma)
-    t4 = t0*t1 - t2*t3
-    t5 = bx*t2
-    t6 = by*t0
-    t7 = m.sin(psi)
-    t8 = k*l
-    t9 = 2*l*m.F(1, t8)
-    t10 = m.cos(psi)
-    t11 = m.sqr(l)
-    t12 = t10*t11
-    t13 = t8/2
-    t14 = m.F(1, t13)
-    t15 = m.sqr(t14)
-    t16 = k*t15
-    t17 = 2*ax + t12*t16 - 2*t5 + 2*t6 - t7*t9 - 2*x
-    t18 = t0*t3 + t1*t2
-    t19 = bx*t0
-    t20 = by*t2
-    t21 = t11*t7
-    t22 = 2*ay + t10*t9 + t16*t21 - 2*t19 - 2*t20 - 2*y
-    t23 = 4*t8*m.F(2, t8)
-    t24 = 6*t15
-    t25 = m.sqr(k)*t14*m.F(2, t13)
+    t3 = bx*t2
+    t4 = m.sin(phi)
+    t5 = by*t4
+    t6 = m.sin(psi)
+    t7 = k*l
+    t8 = 2*l*m.F(1, t7)
+    t9 = m.cos(psi)
+    t10 = m.sqr(l)
+    t11 = t10*t9
+    t12 = t7/2
+    t13 = m.F(1, t12)
+    t14 = m.sqr(t13)
+    t15 = k*t14
+    t16 = 2*ax + t11*t15 - 2*t3 + 2*t5 - t6*t8 - 2*x
+    t17 = m.sin(t0)
+    t18 = bx*t4
+    t19 = by*t2
+    t20 = t10*t6
+    t21 = 2*ay + t15*t20 - 2*t18 - 2*t19 + t8*t9 - 2*y
+    t22 = 4*t7*m.F(2, t7)
+    t23 = 6*t14
+    t24 = m.sqr(k)*t13*m.F(2, t12)
     return (
-        t17*t4/2 - t18*t22/2,
-        -t4,
-        t18,
-        t17*t18/2 + t18*(t5 - t6) + t22*t4/2 + t4*(t19 + t20),
-        t11*(t18*(t10*t23 + t21*t25 - t24*t7) + t4*(t10*t24 - t12*t25 + t23*t7))/12,
+        -t1*t16/2 - t17*t21/2,
+        t1,
+        t17,
+        -t1*t21/2 - t1*(t18 + t19) + t16*t17/2 + t17*(t3 - t5),
+        t10*(-t1*(-t11*t24 + t22*t6 + t23*t9) + t17*(t20*t24 + t22*t9 - t23*t6))/12,
     )
 
 
@@ -3587,208 +3448,172 @@ FPR_ROW_USES_K = True
 
 def FPR_closure(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     """g(x, y, phi, k): the leg's closure."""
-    t0 = m.sin(sigma)
-    t1 = m.sin(psi)
-    t2 = k*l
-    t3 = m.sin(t2)
-    t4 = m.cos(psi)
-    t5 = m.cos(t2)
-    t6 = t1*t3 + t4*t5
-    t7 = m.cos(sigma)
-    t8 = t1*t5 - t3*t4
-    t9 = m.cos(phi)
-    t10 = 2*bx
-    t11 = m.sin(phi)
-    t12 = 2*by
-    t13 = 2*l*m.F(1, t2)
-    t14 = k*m.sqr(l)*m.sqr(m.F(1, t2/2))
-    return (t0*t6 + t7*t8)*(2*ax - t1*t13 - t10*t9 + t11*t12 + t14*t4 - 2*x)/2 - (-t0*t8 + t6*t7)*(2*ay + t1*t14 - t10*t11 - t12*t9 + t13*t4 - 2*y)/2
+    t0 = k*l
+    t1 = psi + sigma - t0
+    t2 = m.cos(phi)
+    t3 = 2*bx
+    t4 = m.sin(phi)
+    t5 = 2*by
+    t6 = m.sin(psi)
+    t7 = 2*l*m.F(1, t0)
+    t8 = m.cos(psi)
+    t9 = k*m.sqr(l)*m.sqr(m.F(1, t0/2))
+    return (2*ax - t2*t3 + t4*t5 - t6*t7 + t8*t9 - 2*x)*m.sin(t1)/2 - (2*ay - t2*t5 - t3*t4 + t6*t9 + t7*t8 - 2*y)*m.cos(t1)/2
 
 
 def FPR_closure_gradient(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     """(g, dg/dx, dg/dy, dg/dphi, dg/dk)."""
-    t0 = m.sin(sigma)
-    t1 = m.sin(psi)
-    t2 = k*l
-    t3 = m.sin(t2)
-    t4 = m.cos(psi)
-    t5 = m.cos(t2)
-    t6 = t1*t3 + t4*t5
-    t7 = m.cos(sigma)
-    t8 = t1*t5 - t3*t4
-    t9 = t0*t6 + t7*t8
-    t10 = m.cos(phi)
-    t11 = bx*t10
-    t12 = m.sin(phi)
-    t13 = by*t12
-    t14 = 2*l*m.F(1, t2)
-    t15 = m.sqr(l)
-    t16 = t15*t4
-    t17 = t2/2
-    t18 = m.F(1, t17)
-    t19 = m.sqr(t18)
-    t20 = k*t19
-    t21 = 2*ax - t1*t14 - 2*t11 + 2*t13 + t16*t20 - 2*x
-    t22 = -t0*t8 + t6*t7
-    t23 = bx*t12
-    t24 = by*t10
-    t25 = t1*t15
-    t26 = 2*ay + t14*t4 + t20*t25 - 2*t23 - 2*t24 - 2*y
-    t27 = 4*t2*m.F(2, t2)
-    t28 = 6*t19
-    t29 = m.sqr(k)*t18*m.F(2, t17)
+    t0 = k*l
+    t1 = psi + sigma - t0
+    t2 = m.sin(t1)
+    t3 = m.cos(phi)
+    t4 = bx*t3
+    t5 = m.sin(phi)
+    t6 = by*t5
+    t7 = m.sin(psi)
+    t8 = 2*l*m.F(1, t0)
+    t9 = m.cos(psi)
+    t10 = m.sqr(l)
+    t11 = t10*t9
+    t12 = t0/2
+    t13 = m.F(1, t12)
+    t14 = m.sqr(t13)
+    t15 = k*t14
+    t16 = 2*ax + t11*t15 - 2*t4 + 2*t6 - t7*t8 - 2*x
+    t17 = m.cos(t1)
+    t18 = bx*t5
+    t19 = by*t3
+    t20 = t10*t7
+    t21 = 2*ay + t15*t20 - 2*t18 - 2*t19 + t8*t9 - 2*y
+    t22 = 4*t0*m.F(2, t0)
+    t23 = 6*t14
+    t24 = m.sqr(k)*t13*m.F(2, t12)
     return (
-        t21*t9/2 - t22*t26/2,
-        -t9,
-        t22,
-        t22*(t11 - t13) + t9*(t23 + t24),
-        l*(l*t22*(-t1*t28 + t25*t29 + t27*t4) + l*t9*(t1*t27 - t16*t29 + t28*t4) - 6*t21*t22 - 6*t26*t9)/12,
+        t16*t2/2 - t17*t21/2,
+        -t2,
+        t17,
+        t17*(t4 - t6) + t2*(t18 + t19),
+        l*(l*t17*(t20*t24 + t22*t9 - t23*t7) + l*t2*(-t11*t24 + t22*t7 + t23*t9) - 6*t16*t17 - 6*t2*t21)/12,
     )
 
 
 def FPR_closure_hessian(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     """Second derivatives of g: xx xy xphi xk yy yphi yk phiphi phik kk."""
-    t0 = m.cos(sigma)
-    t1 = m.sin(psi)
-    t2 = k*l
-    t3 = m.sin(t2)
-    t4 = m.cos(psi)
-    t5 = m.cos(t2)
-    t6 = t1*t3 + t4*t5
-    t7 = m.sin(sigma)
-    t8 = t1*t5 - t3*t4
-    t9 = t0*t6 - t7*t8
-    t10 = l*t9
-    t11 = t0*t8 + t6*t7
-    t12 = l*t11
-    t13 = m.sin(phi)
-    t14 = bx*t13
-    t15 = m.cos(phi)
-    t16 = by*t15
-    t17 = bx*t15
-    t18 = by*t13
-    t19 = -t11*(t17 - t18) + t9*(t14 + t16)
-    t20 = m.sqr(l)
-    t21 = 2*l*m.F(1, t2)
-    t22 = t20*t4
-    t23 = t2/2
-    t24 = m.F(1, t23)
-    t25 = m.sqr(t24)
-    t26 = k*t25
-    t27 = t1*t20
-    t28 = m.F(2, t2)
-    t29 = 4*t28
-    t30 = t2*t4
-    t31 = 6*t25
-    t32 = m.sqr(k)
-    t33 = t27*t32
-    t34 = m.F(2, t23)
-    t35 = t24*t34
-    t36 = t1*t2
-    t37 = t22*t32
-    t38 = 240*t28
-    t39 = 48*m.F(3, t2)
-    t40 = (k * k * k)*(l * l * l)
-    t41 = t4*t40
-    t42 = 5*m.sqr(t34)
-    t43 = 180*t35
-    t44 = 3*t24*m.F(3, t23)
-    t45 = t1*t40
+    t0 = k*l
+    t1 = psi + sigma - t0
+    t2 = m.cos(t1)
+    t3 = l*t2
+    t4 = m.sin(t1)
+    t5 = l*t4
+    t6 = m.sin(phi)
+    t7 = bx*t6
+    t8 = m.cos(phi)
+    t9 = by*t8
+    t10 = bx*t8
+    t11 = by*t6
+    t12 = t2*(t7 + t9) - t4*(t10 - t11)
+    t13 = m.sqr(l)
+    t14 = m.sin(psi)
+    t15 = 2*l*m.F(1, t0)
+    t16 = m.cos(psi)
+    t17 = t13*t16
+    t18 = t0/2
+    t19 = m.F(1, t18)
+    t20 = m.sqr(t19)
+    t21 = k*t20
+    t22 = t13*t14
+    t23 = m.F(2, t0)
+    t24 = 4*t23
+    t25 = t0*t16
+    t26 = 6*t20
+    t27 = m.sqr(k)
+    t28 = t22*t27
+    t29 = m.F(2, t18)
+    t30 = t19*t29
+    t31 = t0*t14
+    t32 = t17*t27
+    t33 = 240*t23
+    t34 = 48*m.F(3, t0)
+    t35 = (k * k * k)*(l * l * l)
+    t36 = t16*t35
+    t37 = 5*m.sqr(t29)
+    t38 = 180*t30
+    t39 = 3*t19*m.F(3, t18)
+    t40 = t14*t35
     return (
         0,
         0,
         0,
-        t10,
+        t3,
         0,
         0,
-        t12,
-        -t19,
-        -l*t19,
-        t20*(-120*t10*(t29*t36 + t31*t4 - t35*t37) - t10*(-t36*t43 + t37*t39 - t38*t4 + t42*t45 + t44*t45) - 360*t11*(2*ax - t1*t21 - 2*t17 + 2*t18 + t22*t26 - 2*x) + 120*t12*(-t1*t31 + t29*t30 + t33*t35) + t12*(t1*t38 - t30*t43 - t33*t39 + t41*t42 + t41*t44) + 360*t9*(2*ay - 2*t14 - 2*t16 + t21*t4 + t26*t27 - 2*y))/720,
+        t5,
+        -t12,
+        -l*t12,
+        t13*(360*t2*(2*ay + t15*t16 + t21*t22 - 2*t7 - 2*t9 - 2*y) - 120*t3*(t16*t26 + t24*t31 - t30*t32) - t3*(-t16*t33 - t31*t38 + t32*t34 + t37*t40 + t39*t40) - 360*t4*(2*ax - 2*t10 + 2*t11 - t14*t15 + t17*t21 - 2*x) + 120*t5*(-t14*t26 + t24*t25 + t28*t30) + t5*(t14*t33 - t25*t38 - t28*t34 + t36*t37 + t36*t39))/720,
     )
 
 
 def FPR_row_entry(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     """(J_i1, J_i2, J_i3, k_i): the paper's row of J and entry of K, derived."""
-    t0 = m.sin(sigma)
-    t1 = m.sin(psi)
-    t2 = k*l
-    t3 = m.sin(t2)
-    t4 = m.cos(psi)
-    t5 = m.cos(t2)
-    t6 = t1*t3 + t4*t5
-    t7 = m.cos(sigma)
-    t8 = t1*t5 - t3*t4
-    t9 = t0*t6 + t7*t8
-    t10 = -t0*t8 + t6*t7
-    t11 = m.sin(phi)
-    t12 = bx*t11
-    t13 = m.cos(phi)
-    t14 = by*t13
-    t15 = bx*t13
-    t16 = by*t11
-    t17 = 2*l*m.F(1, t2)
-    t18 = t2/2
-    t19 = m.F(1, t18)
-    t20 = m.sqr(t19)
-    t21 = k*t20
-    t22 = m.sqr(l)
-    t23 = t1*t22
-    t24 = t22*t4
-    t25 = 4*t2*m.F(2, t2)
-    t26 = 6*t20
-    t27 = m.sqr(k)*t19*m.F(2, t18)
+    t0 = k*l
+    t1 = psi + sigma - t0
+    t2 = m.sin(t1)
+    t3 = m.cos(t1)
+    t4 = m.sin(phi)
+    t5 = bx*t4
+    t6 = m.cos(phi)
+    t7 = by*t6
+    t8 = bx*t6
+    t9 = by*t4
+    t10 = m.sin(psi)
+    t11 = 2*l*m.F(1, t0)
+    t12 = m.cos(psi)
+    t13 = m.sqr(l)
+    t14 = t12*t13
+    t15 = t0/2
+    t16 = m.F(1, t15)
+    t17 = m.sqr(t16)
+    t18 = k*t17
+    t19 = t10*t13
+    t20 = 4*t0*m.F(2, t0)
+    t21 = 6*t17
+    t22 = m.sqr(k)*t16*m.F(2, t15)
     return (
-        -t9,
-        t10,
-        t10*(t15 - t16) + t9*(t12 + t14),
-        l*(-l*t10*(-t1*t26 + t23*t27 + t25*t4) - l*t9*(t1*t25 - t24*t27 + t26*t4) + 6*t10*(2*ax - t1*t17 - 2*t15 + 2*t16 + t21*t24 - 2*x) + 6*t9*(2*ay - 2*t12 - 2*t14 + t17*t4 + t21*t23 - 2*y))/12,
+        -t2,
+        t3,
+        t2*(t5 + t7) + t3*(t8 - t9),
+        l*(-l*t2*(t10*t20 + t12*t21 - t14*t22) - l*t3*(-t10*t21 + t12*t20 + t19*t22) + 6*t2*(2*ay + t11*t12 + t18*t19 - 2*t5 - 2*t7 - 2*y) + 6*t3*(2*ax - t10*t11 + t14*t18 - 2*t8 + 2*t9 - 2*x))/12,
     )
 
 
 def FPR_row(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     """(J_i1, J_i2, J_i3): the row of J alone."""
-    t0 = m.sin(sigma)
-    t1 = m.sin(psi)
-    t2 = k*l
-    t3 = m.sin(t2)
-    t4 = m.cos(psi)
-    t5 = m.cos(t2)
-    t6 = t1*t3 + t4*t5
-    t7 = m.cos(sigma)
-    t8 = t1*t5 - t3*t4
-    t9 = t0*t6 + t7*t8
-    t10 = -t0*t8 + t6*t7
-    t11 = m.sin(phi)
-    t12 = m.cos(phi)
+    t0 = -k*l + psi + sigma
+    t1 = m.sin(t0)
+    t2 = m.cos(t0)
+    t3 = m.sin(phi)
+    t4 = m.cos(phi)
     return (
-        -t9,
-        t10,
-        t10*(bx*t12 - by*t11) + t9*(bx*t11 + by*t12),
+        -t1,
+        t2,
+        t1*(bx*t3 + by*t4) + t2*(bx*t4 - by*t3),
     )
 
 
 def FPR_row_jacobian(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     """(J_i1, J_i2, J_i3, then d(J_i1, J_i2, J_i3)/dx, /dy, /dphi) at fixed k."""
-    t0 = m.sin(sigma)
-    t1 = m.sin(psi)
-    t2 = k*l
-    t3 = m.sin(t2)
-    t4 = m.cos(psi)
-    t5 = m.cos(t2)
-    t6 = t1*t3 + t4*t5
-    t7 = m.cos(sigma)
-    t8 = t1*t5 - t3*t4
-    t9 = t0*t6 + t7*t8
-    t10 = -t0*t8 + t6*t7
-    t11 = m.sin(phi)
-    t12 = m.cos(phi)
-    t13 = bx*t11 + by*t12
-    t14 = bx*t12 - by*t11
+    t0 = -k*l + psi + sigma
+    t1 = m.sin(t0)
+    t2 = m.cos(t0)
+    t3 = m.sin(phi)
+    t4 = m.cos(phi)
+    t5 = bx*t3 + by*t4
+    t6 = bx*t4 - by*t3
     return (
-        -t9,
-        t10,
-        t10*t14 + t13*t9,
+        -t1,
+        t2,
+        t1*t5 + t2*t6,
         0,
         0,
         0,
@@ -3797,7 +3622,7 @@ def FPR_row_jacobian(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
         0,
         0,
         0,
-        -t10*t13 + t14*t9,
+        t1*t6 - t2*t5,
     )
 
 
@@ -3940,42 +3765,37 @@ def FPR_leg_closure_hessian(m, w1, w2, k, ax, ay, bx, by, l, psi, sigma):
 
 def FPR_stroke_gradient(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     """(s, ds/dx, ds/dy, ds/dphi, ds/dk): signed prismatic stroke d^T v."""
-    t0 = m.sin(sigma)
-    t1 = m.sin(psi)
-    t2 = k*l
-    t3 = m.sin(t2)
-    t4 = m.cos(psi)
-    t5 = m.cos(t2)
-    t6 = t1*t3 + t4*t5
-    t7 = m.cos(sigma)
-    t8 = t1*t5 - t3*t4
-    t9 = t0*t6 + t7*t8
-    t10 = m.sin(phi)
-    t11 = bx*t10
-    t12 = m.cos(phi)
-    t13 = by*t12
-    t14 = 2*l*m.F(1, t2)
-    t15 = t2/2
-    t16 = m.F(1, t15)
-    t17 = m.sqr(t16)
-    t18 = k*t17
-    t19 = m.sqr(l)
-    t20 = t1*t19
-    t21 = 2*ay - 2*t11 - 2*t13 + t14*t4 + t18*t20 - 2*y
-    t22 = -t0*t8 + t6*t7
-    t23 = bx*t12
-    t24 = by*t10
-    t25 = t19*t4
-    t26 = 2*ax - t1*t14 + t18*t25 - 2*t23 + 2*t24 - 2*x
-    t27 = 4*t2*m.F(2, t2)
-    t28 = 6*t17
-    t29 = m.sqr(k)*t16*m.F(2, t15)
+    t0 = k*l
+    t1 = psi + sigma - t0
+    t2 = m.cos(t1)
+    t3 = m.cos(phi)
+    t4 = bx*t3
+    t5 = m.sin(phi)
+    t6 = by*t5
+    t7 = m.sin(psi)
+    t8 = 2*l*m.F(1, t0)
+    t9 = m.cos(psi)
+    t10 = m.sqr(l)
+    t11 = t10*t9
+    t12 = t0/2
+    t13 = m.F(1, t12)
+    t14 = m.sqr(t13)
+    t15 = k*t14
+    t16 = 2*ax + t11*t15 - 2*t4 + 2*t6 - t7*t8 - 2*x
+    t17 = m.sin(t1)
+    t18 = bx*t5
+    t19 = by*t3
+    t20 = t10*t7
+    t21 = 2*ay + t15*t20 - 2*t18 - 2*t19 + t8*t9 - 2*y
+    t22 = 4*t0*m.F(2, t0)
+    t23 = 6*t14
+    t24 = m.sqr(k)*t13*m.F(2, t12)
     return (
-        -t21*t9/2 - t22*t26/2,
-        t22,
-        t9,
-        -t22*(t11 + t13) + t9*(t23 - t24),
-        l*(-l*t22*(t1*t27 - t25*t29 + t28*t4) + l*t9*(-t1*t28 + t20*t29 + t27*t4) + 6*t21*t22 - 6*t26*t9)/12,
+        -t16*t2/2 - t17*t21/2,
+        t2,
+        t17,
+        t17*(t4 - t6) - t2*(t18 + t19),
+        l*(l*t17*(t20*t24 + t22*t9 - t23*t7) - l*t2*(-t11*t24 + t22*t7 + t23*t9) - 6*t16*t17 + 6*t2*t21)/12,
     )
 
 

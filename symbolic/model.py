@@ -163,7 +163,10 @@ def leg_model(word: str) -> LegModel:
                         leg_closure=W[0] - rho**2)
 
     psi = s["psi"]
-    Q1 = rot(psi) if d.link_frame == "base" else Q * rot(psi)
+    # Q1 = Q R(psi) on the platform is R(phi + psi): one angle, so its sines are of one argument (an
+    # enclosure over a box is tighter than that of the products of those of phi and psi)
+    link_angle = psi if d.link_frame == "base" else phi + psi
+    Q1 = rot(link_angle)
 
     if word in ("FRR", "RRF"):
         L = s["L"]
@@ -192,16 +195,15 @@ def leg_model(word: str) -> LegModel:
                         paper_row=row_p, paper_entry=entry_p,
                         leg_coordinates=tuple(w), leg_closure=gw - L**2)
 
-    sigma = s["sigma"]
-    axis = sp.Matrix([sp.cos(sigma), sp.sin(sigma)])  # the prismatic axis in its body
-
+    sigma = s["sigma"]                                # the prismatic axis's angle in its body
     if d.prismatic == "platform":                     # RFP, FRP: axis Q d0
-        dvec = Q * axis
+        axis_angle = phi + sigma
     elif d.prismatic == "base":                       # PFR, PRF: axis d fixed
-        dvec = axis
-    else:                                             # RPF, FPR: axis d2 in the link-end frame
-        dvec = Q1 * rot(-l * k) * axis
-    n = E * dvec
+        axis_angle = sigma
+    else:                                             # RPF, FPR: axis d2 in the link-end frame, Q1 R(-l k) d2
+        axis_angle = link_angle - l * k + sigma
+    dvec = sp.Matrix([sp.cos(axis_angle), sp.sin(axis_angle)])
+    n = normal(axis_angle)                            # E dvec
 
     if word in ("RFP", "RPF", "PRF"):
         u, u_p = -Q1 * u1, -Q1 * u1_paper
