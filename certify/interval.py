@@ -119,11 +119,11 @@ class _ArbBackend:
 
     @staticmethod
     def sin(v):
-        return arb(v).sin()
+        return v.sin() if type(v) is arb else arb(v).sin()
 
     @staticmethod
     def cos(v):
-        return arb(v).cos()
+        return v.cos() if type(v) is arb else arb(v).cos()
 
     @property
     def pi(self):
@@ -140,14 +140,6 @@ class _ArbBackend:
             top = v.abs_upper()
             return arb(0).union(top * top)
         return v * v
-
-    @staticmethod
-    def F(m, v):
-        return F_arb(m, v)
-
-
-ARB = _ArbBackend()
-
 
 _F_MEMO: dict = {}
 F_MEMO_LIMIT = 100_000      # entries (about 46 MB measured); cleared when full
@@ -181,6 +173,10 @@ def F_arb(m: int, v: arb) -> arb:
             _F_MEMO.clear()
         got = _F_MEMO[key] = _F_higher(m, v)
     return got
+
+
+_ArbBackend.F = staticmethod(F_arb)   # the generated code's m.F, with no wrapper between
+ARB = _ArbBackend()
 
 
 def _F_higher(m: int, v: arb) -> arb:

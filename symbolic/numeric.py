@@ -70,7 +70,12 @@ def F_float(m, x):
     if m <= 1:
         # cos and sinc: no cancellation anywhere (sin(x) / x keeps sin's relative accuracy down to 0)
         with np.errstate(invalid="ignore", divide="ignore"):
-            out = np.cos(x) if m == 0 else np.where(x == 0, 1.0, np.sin(x) / np.where(x == 0, 1.0, x))
+            if m == 0:
+                out = np.cos(x)
+            elif x.all():                    # no 0 to mend (the common case: half the time of the masks)
+                out = np.sin(x) / x
+            else:
+                out = np.where(x == 0, 1.0, np.sin(x) / np.where(x == 0, 1.0, x))
         return float(out) if scalar else out
     small = np.abs(x) < SERIES_RADIUS
     if small.all():
