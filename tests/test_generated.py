@@ -168,39 +168,16 @@ def test_enclosures_stay_tight_at_zero_and_full_circle_curvature(word, where):
 @pytest.mark.parametrize("word", list(DESIGNS))
 @settings(max_examples=25)
 @given(data=st.data())
-def test_leg_closure_is_the_first_output_of_its_gradient(word, data):
-    """g(w, k) alone (the kernel's centre value) and g as the gradient's first output are one value.
+def test_leg_closure_is_its_gradients_first_output_and_the_closure_at_the_poses_leg_coordinates(word, data):
+    """g~(w, k) alone (the kernel's centre value) is one value with g~ as its gradient's first output, and
+    with the pose closure: g(pose, k) = g~(w(pose), k), the identity every leg box's cells rest on
+    (``symbolic.model`` derives the two separately, g~ with each rotated axis normal at one angle).
 
-    At the leg coordinates of a drawn pose, both at 128 bits: the two balls
-    must meet (both hold the exact value), and the finite-difference test of
-    test_derivatives ties the value to the gradient only up to a constant.
-    """
-    from pcr_certify.symbolic._generated import LEGS
-
-    case = data.draw(cases(word))
-    leg = case.robot.legs[data.draw(st.integers(0, 2))]
-    fns = LEGS[word]
-    kmax = leg.k_range[1]
-    k = pick_k(data.draw(curvature_at), data.draw(st.floats(-kmax, kmax)), kmax)
-    params = [ball(p) for p in leg.parameters()]
-    with precision(128):
-        w = as_balls(fns.leg_coordinates(ARB, *(ball(v) for v in case.pose), *params))
-        value = as_balls(fns.leg_closure(ARB, *w, ball(k), *params))[0]
-        first = as_balls(fns.leg_closure_gradient(ARB, *w, ball(k), *params))[0]
-    assert value.overlaps(first), (word, case.pose, k, value, first)
-
-
-@pytest.mark.parametrize("word", list(DESIGNS))
-@settings(max_examples=25)
-@given(data=st.data())
-def test_leg_closure_at_the_leg_coordinates_of_a_pose_is_the_closure_there(word, data):
-    """g(pose, k) = g~(w(pose), k), the identity every leg box's cells rest on (``symbolic.model``: the
-    two are derived separately, g~ with each rotated axis normal written at one angle).
-
-    At a drawn pose and curvature, at 128 bits, the ball of the pose closure and that of the leg
-    closure at the balls of w(pose) both hold the exact value and must meet; the balls are about
-    1e-38 wide here, so a wrong identity fails unless its error is below that at every draw.
-    (Failed once with the normal of 3-PRF's closure at sigma + w2 + psi instead of sigma - w2 - psi.)
+    At the leg coordinates of a drawn pose and a drawn curvature, all at 128 bits: the balls must meet
+    pairwise (each holds the exact value; they are about 1e-38 wide here, so a wrong identity fails unless
+    its error is below that at every draw), and the finite-difference test of test_derivatives ties the
+    value to the gradient only up to a constant.  (The second failed once with the normal of 3-PRF's
+    closure at sigma + w2 + psi instead of sigma - w2 - psi.)
     """
     from pcr_certify.symbolic._generated import LEGS
 
@@ -213,6 +190,8 @@ def test_leg_closure_at_the_leg_coordinates_of_a_pose_is_the_closure_there(word,
     with precision(128):
         pose = [ball(v) for v in case.pose]
         w = as_balls(fns.leg_coordinates(ARB, *pose, *params))
-        on_legs = as_balls(fns.leg_closure(ARB, *w, ball(k), *params))[0]
+        value = as_balls(fns.leg_closure(ARB, *w, ball(k), *params))[0]
+        first = as_balls(fns.leg_closure_gradient(ARB, *w, ball(k), *params))[0]
         on_pose = as_balls(fns.closure(ARB, *pose, ball(k), *params))[0]
-    assert on_legs.overlaps(on_pose), (word, case.pose, k, on_legs, on_pose)
+    assert value.overlaps(first), (word, case.pose, k, value, first)
+    assert value.overlaps(on_pose), (word, case.pose, k, value, on_pose)
