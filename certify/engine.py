@@ -539,7 +539,7 @@ class ModeProblem:
             key = (i, c)
             if key not in work.float_rows:
                 lo, hi = c.tight or (c.lo, c.hi)
-                work.float_rows[key] = self.legs[i].float_rows(P, self.legs[i].float_roots(P, lo, hi, box.centre))
+                work.float_rows[key] = self.legs[i].float_rows(P, lo, hi, box.centre)
             rows += [work.float_rows[key][:, j] for j in range(3)]
         return det3(NUMPY, *rows)
 

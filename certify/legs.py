@@ -534,12 +534,15 @@ class LegCertifier:
 
         return _safeguarded_newton(g, lo, hi)
 
-    def float_roots(self, points: np.ndarray, lo: float, hi: float, centre=None) -> np.ndarray:
-        """The root in [lo, hi] at each of many poses (rows of ``points``), roughly: steering only.
+    def float_rows(self, points: np.ndarray, lo: float, hi: float, centre=None) -> np.ndarray:
+        """The leg's row of J at many poses (rows of ``points``) on the posture's root in [lo, hi], roughly:
+        an (n, 3) array, steering only.
 
-        Newton from the root at ``centre`` (a pose near them all) moved along its gradient,
-        a few vectorised steps, kept inside [lo, hi]: accurate enough to pick witness poses,
-        which Arb then proves.
+        The root at each pose is the one at ``centre`` (a pose near them all) moved along its gradient,
+        kept inside [lo, hi]; its error is of the square of the poses' distance to the centre, and the
+        rows' of that times their slope in k, which steering does not see.  (A Newton step from there
+        before the rows were evaluated again gave the same maps of 3-PRF and 3-FRP, and cost a third of
+        the float det J's time.)
         """
         x, y, phi = points[:, 0], points[:, 1], points[:, 2]
         params = self.ev.nominal
@@ -550,17 +553,8 @@ class LegCertifier:
         with np.errstate(all="ignore"):
             k = kc - (gc[1] * (x - c[0]) + gc[2] * (y - c[1]) + gc[3] * (phi - c[2])) / gc[4]
             k = np.clip(np.where(np.isfinite(k), k, kc), lo, hi)
-            for _ in range(1):           # one Newton step after the linear guess: enough to steer
-                v = f(NUMPY, x, y, phi, k, *params)
-                step = np.broadcast_to(v[0], k.shape) / np.broadcast_to(v[4], k.shape)
-                k = np.clip(np.where(np.isfinite(step), k - step, k), lo, hi)
-        return k
-
-    def float_rows(self, points: np.ndarray, ks: np.ndarray) -> np.ndarray:
-        """The leg's row of J at many (pose, curvature) pairs, in floats: an (n, 3) array."""
-        with np.errstate(all="ignore"):
-            g = self._pose_scalar(NUMPY, points[:, 0], points[:, 1], points[:, 2], ks, *self.ev.nominal)
-        return self._factor * np.stack([np.broadcast_to(g[j], ks.shape) for j in (1, 2, 3)], axis=1)
+            v = f(NUMPY, x, y, phi, k, *params)
+        return self._factor * np.stack([np.broadcast_to(v[j], k.shape) for j in (1, 2, 3)], axis=1)
 
     def float_row(self, pose, k: float) -> list[float]:
         """The leg's row of J at one pose and curvature, in floats (steering only)."""
