@@ -327,7 +327,8 @@ class ModeProblem:
         """
         leg = self.legs[i]
         image = self.kernel.image(i, box)
-        valid = parent is not None and all(c.over is None or contains(c.over, image) for c in parent)
+        # the parent's cells share a few leg boxes (the atlas's, their own image's): each is checked once
+        valid = parent is not None and all(contains(W, image) for W in {c.over for c in parent if c.over is not None})
         if valid and _unresolved_measure(parent) == 0:
             return parent
         cells = self.atlases[i].cells(image)
