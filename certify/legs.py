@@ -540,9 +540,9 @@ class LegCertifier:
 
         The root at each pose is the one at ``centre`` (a pose near them all) moved along its gradient,
         kept inside [lo, hi]; its error is of the square of the poses' distance to the centre, and the
-        rows' of that times their slope in k, which steering does not see.  (A Newton step from there
-        before the rows were evaluated again gave the same maps of 3-PRF and 3-FRP, and cost a third of
-        the float det J's time.)
+        rows' of that times their slope in k, which steering does not see.  (A Newton step from there,
+        the rows then evaluated again, cost a third of the float det J's time for the same maps of 3-PRF,
+        3-FRP and 3-FPR; 3-RRF's home search at eps 1/32 ended with 2,497 leaves, not 2,488.)
         """
         x, y, phi = points[:, 0], points[:, 1], points[:, 2]
         params = self.ev.nominal
