@@ -57,7 +57,9 @@ ENGINE_VERSION = "15"   # 15: the closure in leg coordinates of the six designs 
 #                          axes in the pose closures (3-RRF and 3-RPF at eps 1/8: less undecided); a count's
 #                          first cuts come from floats of g~ alone (not its gradient's first entry): witnesses'
 #                          cuts moved in their last digits; the float det J's rows at the roots' linear guess
-#                          (steering: 3-RRF's home search at eps 1/32 ends with 2,488 leaves, not 2,497);
+#                          (steering: 3-RRF's home search at eps 1/32 ends with 2,488 leaves, not 2,497); the
+#                          home search's coarse tiles cut no axis past the coarse size (the same aspects, fewer
+#                          leaves);
 #                          14: a box not yet at eps whose image's leg box has corners where floats count other
 #                          roots in an unresolved cell refines it over that image with a budget of 8 cuts, not
 #                          32 (it cannot be proven there; the narrowing still helps its halves): the examples'

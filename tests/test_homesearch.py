@@ -300,3 +300,29 @@ def test_the_home_search_gives_the_leaves_of_one_process_on_workers(word):
     assert copying.tasks > 0                          # the waves were large enough to be sent out
     with executor(2) as pool:
         assert grow(pool) == alone
+
+
+def test_the_coarse_tiling_cuts_no_box_past_the_coarse_size_on_any_axis():
+    """The first tiling stops at boxes of ``COARSE_FRACTION`` of X0 per axis, and a box the engine would cut
+    along an axis already that fine is cut along the coarsest other: every coarse tile's depth is at most the
+    coarse depth on each axis (3-FRR at eps 1/16, where the engine's own axis choices went to depth 4 on one
+    axis before the others reached 3; at eps 1/32 the nine examples' home aspects were the same, with up to
+    75 % fewer leaves).
+    (Failed before the change: tiles of depth 4.)"""
+    from pcr_certify.certify.box import depths_for
+    from pcr_certify.certify.homesearch import COARSE_FRACTION, HomeSearch
+
+    robot = reference_robot("FRR")
+    root = Box(*zip(*robot.workspace))
+    eps = tuple(w / 16 for w in root.widths)
+    problem = MapSpec(robot, run_settings(root, eps, None, 53, scope="home"), root, None).build()
+    depths = depths_for(root, eps)
+    coarse = depths_for(root, tuple(w * COARSE_FRACTION for w in root.widths))
+    from pcr_certify.symbolic.postures import home_postures, leg_roots
+
+    curvatures = [leg_roots(leg, robot.home_pose)[j] for leg, j in zip(robot.legs, home_postures(robot))]
+    search = HomeSearch(root, robot.home_pose, curvatures)
+    search._coarse_tiling(problem, depths, lambda box: all(box.depth(a) >= d for a, d in enumerate(depths)))
+    assert search.tiles
+    too_deep = [p for p, t in search.tiles.items() if any(t.leaf.box.depth(a) > coarse[a] for a in range(3))]
+    assert not too_deep, too_deep[:5]
