@@ -404,7 +404,7 @@ class ModeProblem:
             if wanted is None or idx in wanted:
                 yield idx, [lists[i][j] for i, j in enumerate(idx)]
 
-    def _inherited(self, state: State, cells, work: _BoxWork | None = None) -> SignProof | None:
+    def _inherited(self, state: State, cells, work: _BoxWork) -> SignProof | None:
         if self.pose_only:
             return state.det if state.det is not None and all(c.kind == POSTURE for c in cells) else None
         if not state.proofs:
@@ -413,12 +413,9 @@ class ModeProblem:
         if proof is not None:
             return proof
         # a leg was refined: the same roots in new cells (the box's modes share one index of the proofs)
-        index = work.proof_index if work is not None else None
-        if index is None:
-            index = _ProofIndex(state.proofs)
-            if work is not None:
-                work.proof_index = index
-        return index.first(cells)
+        if work.proof_index is None:
+            work.proof_index = _ProofIndex(state.proofs)
+        return work.proof_index.first(cells)
 
     def _mode(self, idx, cells, box: Box, ctx: WBox, state: State, work: _BoxWork, finest, bits, hints,
               covers: bool) -> ModeResult:

@@ -114,33 +114,6 @@ _ONE = arb(1)
 _NARROW = arb(2.0**-20)   # F's argument this narrow (relative): one series evaluation is as tight
 
 
-class _ArbBackend:
-    """The back end ``m`` of the generated code, for Arb balls."""
-
-    @staticmethod
-    def sin(v):
-        return v.sin() if type(v) is arb else arb(v).sin()
-
-    @staticmethod
-    def cos(v):
-        return v.cos() if type(v) is arb else arb(v).cos()
-
-    @property
-    def pi(self):
-        return arb.pi()
-
-    @staticmethod
-    def frac(p, q):
-        return arb(p) / q
-
-    @staticmethod
-    def sqr(v):
-        """v^2 with no dependency loss: [0, max|v|^2] when v straddles 0."""
-        if v.contains(0) and not v.is_exact():
-            top = v.abs_upper()
-            return arb(0).union(top * top)
-        return v * v
-
 _F_MEMO: dict = {}
 F_MEMO_LIMIT = 100_000      # entries (about 46 MB measured); cleared when full
 
@@ -175,7 +148,36 @@ def F_arb(m: int, v: arb) -> arb:
     return got
 
 
-_ArbBackend.F = staticmethod(F_arb)   # the generated code's m.F, with no wrapper between
+class _ArbBackend:
+    """The back end ``m`` of the generated code, for Arb balls."""
+
+    @staticmethod
+    def sin(v):
+        return v.sin() if type(v) is arb else arb(v).sin()
+
+    @staticmethod
+    def cos(v):
+        return v.cos() if type(v) is arb else arb(v).cos()
+
+    @property
+    def pi(self):
+        return arb.pi()
+
+    @staticmethod
+    def frac(p, q):
+        return arb(p) / q
+
+    @staticmethod
+    def sqr(v):
+        """v^2 with no dependency loss: [0, max|v|^2] when v straddles 0."""
+        if v.contains(0) and not v.is_exact():
+            top = v.abs_upper()
+            return arb(0).union(top * top)
+        return v * v
+
+    F = staticmethod(F_arb)   # the generated code's m.F, with no wrapper between
+
+
 ARB = _ArbBackend()
 
 

@@ -264,7 +264,7 @@ class LegCertifier:
     def _isolate(self, ctx: WBox, W: LegBox, a: float, b: float, known, budget: int) -> list[Cell]:
         """Cells for [a, b] over W: the whole range first, then cuts where it is not decided."""
         end_signs = {a: known[0], b: known[1]}
-        profile = None
+        profile = corners = None
         stack, out = [(a, b)], []
         while stack:
             lo, hi = stack.pop()
@@ -282,7 +282,9 @@ class LegCertifier:
                 continue
             if profile is None:
                 profile = self._centre_profile(ctx, a, b)
-            c, sc = self._good_cut(ctx, lo, hi, profile.features)
+                corners = list(product(*zip(_los(ctx), _his(ctx))))
+                corners = [corners[0], corners[-1], *corners[1:-1]]     # opposite corners first: they disagree first
+            c, sc = self._good_cut(ctx, lo, hi, profile.features, corners)
             if sc:
                 end_signs[c] = sc
             stack.append((c, hi))
@@ -354,7 +356,7 @@ class LegCertifier:
                                            dtype=float), ks.shape)
         return (ks, g) if np.all(np.isfinite(g)) else None
 
-    def _good_cut(self, ctx: WBox, lo: float, hi: float, features: list[float]) -> tuple[float, int]:
+    def _good_cut(self, ctx: WBox, lo: float, hi: float, features, corners) -> tuple[float, int]:
         """A cut in (lo, hi) where g~ is proven nonzero over all of W, if one is quickly found.
 
         A cut crossed by a root for some w leaves both halves undecidable, so
@@ -365,8 +367,6 @@ class LegCertifier:
         pts = [lo, *inner, hi]
         candidates = [0.5 * (p + q) for p, q in zip(pts[:-1], pts[1:]) if q - p > 0.1 * (hi - lo)]
         candidates += [lo + t * (hi - lo) for t in (0.5, 0.3, 0.7)]
-        corners = list(product(*zip(_los(ctx), _his(ctx))))
-        corners = [corners[0], corners[-1], *corners[1:-1]]     # opposite corners first: they disagree first
         for c in candidates:
             # a root crossing the cut for some corner of W makes Arb's sign fail there: not tried (on 3-FRP's
             # home search at eps 1/16, 45,522 of 55,990 candidates; none of them was ever signed)
