@@ -45,9 +45,15 @@ from pcr_certify.certify.data import Cell, CellKind, Leaf, Status
 
 POSTURE = CellKind.POSTURE
 
-__all__ = ["FaceIndex", "continued_cell", "home_cells", "Aspect", "aspect_from", "home_aspect",
+__all__ = ["MapContradiction", "FaceIndex", "continued_cell", "home_cells", "Aspect", "aspect_from", "home_aspect",
            "GeneralAspect", "FoldMeeting", "all_aspects", "aspect_of_pose", "aspects_summary", "aspects_report",
            "aspects_text"]
+
+
+class MapContradiction(ValueError):
+    """The map's own claims contradict each other (regular leaves of opposite signs across a face): only a
+    wrong map does that, and the verifier rejects it; what reads the map stops there."""
+
 
 def _overlap(a_lo, a_hi, b_lo, b_hi) -> bool:
     """Open intervals meet: the closed ones share more than an end."""
@@ -199,7 +205,7 @@ def aspect_from(leaves: list[Leaf], root: Box, start: int, postures, index: Face
             status = "unreachable" if mode is None else mode.status
             if status == "regular":
                 if mode.sign != sign:
-                    raise ValueError(f"det J changes sign across a face between regular leaves "
+                    raise MapContradiction(f"det J changes sign across a face between regular leaves "
                                      f"{leaves[n].box.path!r} and {leaves[m].box.path!r}: expected one sign across the face "
                                      "(det J cannot vanish there): the map is wrong, run verify")
                 members[m] = nxt
@@ -403,7 +409,7 @@ def _grow(leaves, index, start: int, postures, sgn):
             status = "unreachable" if mode is None else mode.status
             if status == Status.REGULAR:
                 if mode.sign != sgn:
-                    raise ValueError(f"det J changes sign across a face between regular leaves "
+                    raise MapContradiction(f"det J changes sign across a face between regular leaves "
                                      f"{leaves[n].box.path!r} and {leaves[m].box.path!r}: expected one sign across the face "
                                      "(det J cannot vanish there): the map is wrong, run verify")
                 members[(m, nxt)] = None

@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 from pcr_certify.certify.data import NO_MODE, CellKind, Status
 
-from .aspect import home_aspect
+from .aspect import MapContradiction, home_aspect
 from .claims import check_claims
 from .export import write_file
 from .mapfile import SCHEMA, RegionMap
@@ -129,21 +129,28 @@ def analyse(m: RegionMap, verify: bool = True, ratios=None, workers: int = 1, pr
                                                     f"checker at {r['precision']} bits")
         except VerifyError as exc:
             verification = Verification("rejected", f"REJECTED: {exc}")
-    with step("the home aspect"):
-        aspect = home_aspect(m.robot, m.leaves, m.root)
-    with step("the zones about home and their upper bounds"):
-        zones = find_zones(m.robot, aspect, m.leaves, m.root, m.precision, ratios) if aspect is not None else {}
-    aspects, found = ([aspect] if aspect is not None else []), None
-    if all_aspects:
-        from .aspect import all_aspects as every_aspect
+    try:
+        with step("the home aspect"):
+            aspect = home_aspect(m.robot, m.leaves, m.root)
+        with step("the zones about home and their upper bounds"):
+            zones = find_zones(m.robot, aspect, m.leaves, m.root, m.precision, ratios) if aspect is not None else {}
+        aspects, found = ([aspect] if aspect is not None else []), None
+        if all_aspects:
+            from .aspect import all_aspects as every_aspect
 
-        with step("every aspect"):
-            found = every_aspect(m.robot, m.leaves, m.root)
-            aspects += _other_aspects(found, aspect)
-    with step("the paper's claims"):
-        # the map's evidence only: the symbolic and direct proofs are the ``claims`` command's
-        claims = check_claims(m.robot, m.leaves, m.root, symbolic=False, direct=False, aspects=found,
-                              every_aspect=all_aspects)
+            with step("every aspect"):
+                found = every_aspect(m.robot, m.leaves, m.root)
+                aspects += _other_aspects(found, aspect)
+        with step("the paper's claims"):
+            # the map's evidence only: the symbolic and direct proofs are the ``claims`` command's
+            claims = check_claims(m.robot, m.leaves, m.root, symbolic=False, direct=False, aspects=found,
+                                  every_aspect=all_aspects)
+    except MapContradiction as exc:
+        # a map whose claims contradict each other is wrong, verified or not (the verifier rejects it, with
+        # its own reason where it ran): the report says so, and draws no aspect, zone or claim from it
+        if verification.status != "rejected":
+            verification = Verification("rejected", f"REJECTED: the map contradicts itself: {exc}")
+        aspect, zones, aspects, claims = None, {}, [], []
     tolerance_zones = []
     if zone_files:
         with step("the zone files"):

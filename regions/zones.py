@@ -231,6 +231,8 @@ def fold_walls(aspect: Aspect, leaves: list[Leaf], robot=None):
         if n in aspect.seams:
             continue
         a_leaf, b_leaf = leaves[n], leaves[m]
+        if aspect.leaves[n] is None:
+            continue        # a type2_only map follows no postures (and claims no fold: the verifier says so)
         followed = [open_cells(leg)[j] for leg, j in zip(a_leaf.legs, aspect.leaves[n])]
         continued = [continued_cell(c, b_leaf.legs[i]) is not None for i, c in enumerate(followed)]
         for i, a in enumerate(followed):

@@ -543,10 +543,12 @@ def check_map_file(case: MapCase, path, capsys, *, false_claim=False, pictures=F
     monkeypatch.setattr(report_module, "_png", _no_png)
     html_out = path.parent / "report.html"
     code, out, err = run_cli(capsys, ["report", path, "--no-verify", "--out", html_out])
-    assert code in (0, 2), (code, err)
+    assert code in (0, 1, 2), (code, err)
     assert (code == 2) == (verify_code == 2), (verify_code, code, err)
     if code == 2:
         assert one_line(err).startswith(f"pcr-certify: error: {path}: ")
+    elif code == 1:       # the analysis met claims that contradict each other: only a false map has them
+        assert verify_code == 1 and "(REJECTED: the map contradicts itself: " in out and html_out.exists()
     else:
         assert "verification not run" in out and html_out.exists()
     for kind, suffix in (("slice", "png"), ("singular", "svg")):

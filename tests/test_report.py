@@ -305,3 +305,35 @@ def test_a_map_without_a_home_aspect_says_there_is_no_zone(tmp_path):
     assert a.aspect is None and a.zones == {}
     text = visible_text(render_html(a, report_blocks(a, figures=[])))
     assert "proves no singularity-free zone about home" in text and "NOT verified" in text
+
+
+@pytest.mark.parametrize("signs, contradicts", [((1, -1), True), ((1, 1), False)])
+def test_a_map_whose_regular_leaves_change_sign_across_a_face_is_reported_rejected_not_crashed(signs, contradicts):
+    """Two regular leaves of a det-J-only map share a face; det J cannot vanish there, so opposite signs are
+    a false map (which only a corrupted file holds).  Unverified, its analysis says it contradicts itself
+    (status rejected, no aspect, zones or claims drawn from it) instead of raising; of one sign, it is the
+    one aspect of both leaves, and nothing is rejected."""
+    from tests.test_plots import leaf, mode, synthetic_map
+
+    m = synthetic_map([leaf(((0.0, 0.5), (0.0, 1.0), (-1.0, 1.0)), [mode(None, "regular", signs[0])], legs=[]),
+                       leaf(((0.5, 1.0), (0.0, 1.0), (-1.0, 1.0)), [mode(None, "regular", signs[1])], legs=[])],
+                      type2_only=True, home=(0.25, 0.5, 0.0))
+    a = analyse(m, verify=False)
+    if contradicts:
+        assert a.verification.status == "rejected" and "the map contradicts itself" in str(a.verification)
+        assert a.aspect is None and a.zones == {} and a.claims == []
+    else:
+        assert a.verification.status is None and a.aspect is not None and len(a.aspect.leaves) == 2
+
+
+def test_a_det_j_only_map_with_a_type1_leaf_is_analysed_without_fold_walls():
+    """A det-J-only map follows no postures, so the zones' fold walls (which follow them) have nothing to
+    follow: a type1 leaf next to its home aspect (a false claim there, which the verifier rejects) leaves the
+    analysis with the aspect of the regular leaf, instead of failing on the legs it does not have."""
+    from tests.test_plots import leaf, mode, synthetic_map
+
+    m = synthetic_map([leaf(((0.0, 0.5), (0.0, 1.0), (-1.0, 1.0)), [mode(None, "regular", 1)], legs=[]),
+                       leaf(((0.5, 1.0), (0.0, 1.0), (-1.0, 1.0)), [mode(None, "type1")], legs=[])],
+                      type2_only=True, home=(0.25, 0.5, 0.0))
+    a = analyse(m, verify=False)
+    assert a.aspect is not None and len(a.aspect.leaves) == 1 and a.verification.status is None
