@@ -525,14 +525,14 @@ class LegCertifier:
 
     # -- points ----------------------------------------------------------------------------
     def float_root(self, pose, lo: float, hi: float) -> float:
-        """Safeguarded Newton on floats for the unique root in [lo, hi] (steering only)."""
-        params = self.ev.nominal
+        """Safeguarded Newton on floats for the unique root in [lo, hi] (steering only).
 
-        def g(k):
-            v = self._pose_scalar(SCALAR, *pose, k, *params)
-            return v[0], v[4]
-
-        return _safeguarded_newton(g, lo, hi)
+        On g~ at the pose's leg coordinates, which has the pose closure's roots: w is evaluated once, and
+        each step then costs half a step on the pose closure (3-FRR: 12 us against 21 us a call, about 6
+        calls a root).
+        """
+        w = self.ev.fns.leg_coordinates(SCALAR, *pose, *self.ev.nominal)
+        return self._float_root_w(w if isinstance(w, tuple) else (w,), lo, hi)
 
     def float_rows(self, points: np.ndarray, lo: float, hi: float, centre=None) -> np.ndarray:
         """The leg's row of J at many poses (rows of ``points``) on the posture's root in [lo, hi], roughly:
