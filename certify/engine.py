@@ -50,7 +50,13 @@ from .points import point_proof
 
 __all__ = ["ENGINE_VERSION", "MapSpec", "State", "ModeProblem", "DetSignProblem"]
 
-ENGINE_VERSION = "15"   # 15: the closure in leg coordinates of the six designs with a prismatic joint has each
+ENGINE_VERSION = "16"   # 16: det J's sign alone (``type2_only``) tries a proof where the floats' least |det J|
+#                          is a tenth of their spread, not 0.35 of it (fewer, larger leaves; the same volumes on
+#                          the Codac box), and a finest box's cover by halves cuts first across det J's
+#                          variation, then as before (more covers found, fewer pieces tried); a face's
+#                          enclosure meets the mean value form only where the expansion in (x, y) is not
+#                          signed (the same signs; wider enclosures may change which covers are tried);
+#                          15: the closure in leg coordinates of the six designs with a prismatic joint has each
 #                          rotated axis normal at one angle (sin(sigma - w2 - psi), not products of the sines of
 #                          sigma and w2 + psi): tighter enclosures, larger home aspects (3-PRF, 3-FRP, 3-RFP at
 #                          eps 1/16); so have the link frame on the platform (R(phi + psi)) and the prismatic
@@ -664,7 +670,8 @@ def _cover_worth(values, D: arb) -> bool:
     return min(abs(v) for v in values) > float(D.rad()) / 4
 
 
-def _cover_pieces(box: Box, proven, depth: int = COVER_DEPTH, unbounded=None) -> tuple[str, ...] | None:
+def _cover_pieces(box: Box, proven, depth: int = COVER_DEPTH, unbounded=None,
+                  weights=(1.0, 1.0, 1.0)) -> tuple[str, ...] | None:
     """Relative paths of a cover of the box by halves on each of which ``proven(sub)`` holds; None if none.
 
     Halves are cut across the side widest relative to the box itself, so
@@ -683,7 +690,7 @@ def _cover_pieces(box: Box, proven, depth: int = COVER_DEPTH, unbounded=None) ->
     unbounded = unbounded or (lambda sub: False)
 
     def halves(sub: Box):
-        return sub.split(max(range(3), key=lambda a: sub.widths[a] / scale[a]))
+        return sub.split(max(range(3), key=lambda a: weights[a] * sub.widths[a] / scale[a]))
 
     def cover(sub: Box, level: int, parent_unbounded: bool):
         if proven(sub):
@@ -710,8 +717,16 @@ def _cover_pieces(box: Box, proven, depth: int = COVER_DEPTH, unbounded=None) ->
 
 # -- det J's sign alone ------------------------------------------------------------------------
 
+CLEARANCE = 0.35   # float steering: try a proof when min |det J| > CLEARANCE * its spread over the box
+# The same for det J's sign alone (``DetSignProblem``), where a failed proof costs one enclosure and a box
+# proven early saves its subtree: on the Codac box at eps side/64 (and side/128), 0.1 leaves 12,156 leaves
+# (47,599) against 21,301 (74,818) at 0.35, the same volumes, and runs in 20 % less time; 0.05 is no faster.
+TYPE2_CLEARANCE = 0.1
+
+
 def pose_det_claim(kernel: Kernel, box: Box, pts, values, finest: bool, bits: int, covers: bool,
-                   gate: bool, cover_gate: bool = True) -> ModeResult | None:
+                   gate: bool, cover_gate: bool = True, clearance: float = CLEARANCE,
+                   spread: tuple[float, float] | None = None) -> ModeResult | None:
     """det J's status over a box for the designs whose det J ignores the postures; None: cut the box.
 
     Floats on the box's 27-point grid steer: one sign, clear of 0 against its
@@ -720,13 +735,13 @@ def pose_det_claim(kernel: Kernel, box: Box, pts, values, finest: bool, bits: in
     a sign change at the finest boxes is proven by two point values.  What a
     finest box cannot settle that way gets a finer float look (5 x 5 x 5) and
     a cover by halves (``cover_gate``: only where floats say it may succeed).
+    ``spread``: the values' (min, max), where the caller has them.
     """
-    vmin, vmax = float(np.min(values)), float(np.max(values))
+    vmin, vmax = spread if spread is not None else (float(np.min(values)), float(np.max(values)))
     one_sign = vmin > 0 or vmax < 0
     if one_sign:
         want = 1 if vmin > 0 else -1
-        clearance = min(abs(vmin), abs(vmax)) / (vmax - vmin + 1e-300)
-        if finest or not gate or clearance > CLEARANCE:
+        if finest or not gate or min(abs(vmin), abs(vmax)) > clearance * (vmax - vmin):
             for form in ("", "expanded") if finest else ("",):
                 proof = SignProof(box.path, None, want, precision=bits, form=form)
                 if not kernel.sign_proof(proof, box):
@@ -746,7 +761,10 @@ def pose_det_claim(kernel: Kernel, box: Box, pts, values, finest: bool, bits: in
     if not covers or (cover_gate and not _cover_worth(values, kernel.pose_det_enclosure(box, True))):
         return ModeResult(None, Status.UNDECIDED)
     want = 1 if v[0] > 0 else -1
-    pieces = _cover_pieces(box, lambda sub: kernel.pose_det_sign(sub, True) == want)
+    def proven(sub: Box) -> bool:
+        return kernel.pose_det_proves(sub, want, True)
+
+    pieces = _cover_pieces(box, proven, weights=_variation(values)) or _cover_pieces(box, proven)
     if pieces is not None:
         proof = SignProof(box.path, None, want, tuple(Piece(p) for p in pieces), bits, "expanded")
         if not kernel.sign_proof(proof, box):
@@ -776,7 +794,6 @@ def kernel_floats(kernel: Kernel) -> "PoseDetFloats":
     return got[1]
 
 
-CLEARANCE = 0.35   # float steering: try a proof when min |det J| > CLEARANCE * its spread over the box
 _UNIT_GRID = np.array([(i, j, k) for i in range(3) for j in range(3) for k in range(3)], dtype=float) / 2.0
 
 
@@ -842,11 +859,13 @@ class DetSignProblem:
         out = []
         with precision(self.bits):
             for n, box in enumerate(boxes):
-                out.append(self._one(box, finest[n], pts[n], values[n], vmin[n], vmax[n], variation[n]))
+                out.append(self._one(box, finest[n], pts[n], values[n], float(vmin[n]), float(vmax[n]),
+                                     variation[n]))
         return out
 
-    def _one(self, box: Box, finest: bool, pts, values, vmin, vmax, variation):
-        result = pose_det_claim(self.kernel, box, pts, values, finest, self.bits, True, gate=True, cover_gate=False)
+    def _one(self, box: Box, finest: bool, pts, values, vmin: float, vmax: float, variation):
+        result = pose_det_claim(self.kernel, box, pts, values, finest, self.bits, True, gate=True, cover_gate=False,
+                                clearance=TYPE2_CLEARANCE, spread=(vmin, vmax))
         if result is not None:
             return self._leaf(box, result)
         open_axes = [a for a in range(3) if box.depth(a) < self.depths[a]]

@@ -637,29 +637,44 @@ class PoseDetJ:
         try Jacobi's formula expanded about the box centre for the
         monotonicity (tighter, and dearer).
         """
+        D, signs = self._whole(box, expanded)
+        if sign(D) or not any(signs):
+            return D
+        low, high = _extreme_faces(box, signs)
+        return tighter(D, self._face(*low).union(self._face(*high)))
+
+    def proves_sign(self, box, want: int, expanded: bool = False) -> bool:
+        """det J has the sign ``want`` (+1 or -1) at every pose of the box: as ``over`` proves it, but where D
+        is proven monotone along some coordinates only the face (edge, corner) of its extreme towards 0 is
+        enclosed (D's least value lies on the low one, its greatest on the high one): one face, not two."""
+        D, signs = self._whole(box, expanded)
+        if sign(D) or not any(signs):
+            return sign(D) == want
+        low, high = _extreme_faces(box, signs)
+        return sign(self._face(*(low if want > 0 else high))) == want
+
+    def _whole(self, box, expanded: bool) -> tuple[arb, list[int]]:
+        """(det J over the box by both forms, the signs of its partials proven over it: 0 where none)."""
         D, grad = self._quadratic(box.lo, box.hi)
         if sign(D):
-            return D
+            return D, [0, 0, 0]
         signs = [sign(g) for g in grad]
         if not all(signs):
             mv, mv_grad = self._mean_value(box.lo, box.hi)
             D = tighter(D, mv)
             if sign(D):
-                return D
+                return D, signs
             signs = [s or sign(g) for s, g in zip(signs, mv_grad)]
         if not any(signs) and expanded:   # Jacobi's formula expanded about the centre is tighter
             signs = [sign(g) for g in self._expanded_gradient(box)]
-        if not any(signs):
-            return D
-        low = (tuple(box.hi[a] if signs[a] < 0 else box.lo[a] for a in range(3)),
-               tuple(box.lo[a] if signs[a] > 0 else box.hi[a] for a in range(3)))
-        high = (tuple(box.hi[a] if signs[a] > 0 else box.lo[a] for a in range(3)),
-                tuple(box.lo[a] if signs[a] < 0 else box.hi[a] for a in range(3)))
-        return tighter(D, self._face(*low).union(self._face(*high)))
+        return D, signs
 
     def _face(self, lo, hi) -> arb:
-        """det J over a face (edge, corner) of a box: both forms."""
-        return tighter(self._quadratic(lo, hi, partials=False)[0], self._mean_value(lo, hi)[0])
+        """det J over a face (edge, corner) of a box: the expansion in (x, y), then, where that is not
+        signed, met with the mean value form (on 3-RFR's Codac box at eps side/64 the first signs
+        nearly every face, and the second cost a sixth of the run)."""
+        D = self._quadratic(lo, hi, partials=False)[0]
+        return D if sign(D) else tighter(D, self._mean_value(lo, hi)[0])
 
     def _quadratic(self, lo, hi, partials: bool = True) -> tuple[arb, list[arb] | None]:
         """det J over the box [lo, hi] and its partials, from its exact expansion in (x, y) about the centre's
@@ -715,6 +730,16 @@ class PoseDetJ:
             zero = (arb(0), arb(0), arb(0))
             branches.append(_branch(tuple(jac[:3]), fixed, fixed, zero, arb(0), rc, deltas))
         return gradient_over(branches, deltas)
+
+
+def _extreme_faces(box, signs) -> tuple[tuple, tuple]:
+    """(low, high): the faces (edges, corners) of the box, as (lo, hi) corners, holding D's least and greatest
+    values where D's partials have the proven ``signs`` (0: not monotone along that axis, the whole side)."""
+    low = (tuple(box.hi[a] if signs[a] < 0 else box.lo[a] for a in range(3)),
+           tuple(box.lo[a] if signs[a] > 0 else box.hi[a] for a in range(3)))
+    high = (tuple(box.hi[a] if signs[a] > 0 else box.lo[a] for a in range(3)),
+            tuple(box.lo[a] if signs[a] < 0 else box.hi[a] for a in range(3)))
+    return low, high
 
 
 def _per_image(memo: dict, key: tuple, W, limit: int, compute):
@@ -1024,6 +1049,20 @@ class Kernel:
     def pose_det_sign(self, box: Box, expanded: bool = False) -> int:
         return sign(self.pose_det_enclosure(box, expanded))
 
+    def pose_det_proves(self, box: Box, want: int, expanded: bool = False) -> bool:
+        """det J is proven of the sign ``want`` over the box (``PoseDetJ.proves_sign``; memoised per box, form
+        and sign; an enclosure already made for the box answers first)."""
+        D = self._dets.get((box.lo, box.hi, expanded, ctx.prec))
+        if D is not None:
+            return sign(D) == want
+        key = (box.lo, box.hi, expanded, want, ctx.prec)
+        got = self._dets.get(key)
+        if got is None:
+            if len(self._dets) > 400_000:
+                self._dets.clear()
+            got = self._dets[key] = self.pose_det.proves_sign(box, want, expanded)
+        return got
+
     def point_det_sign(self, pose, cells=None, roots=None) -> int:
         """det J's proven sign at one exact pose, on roots enclosed in ``roots`` (k-dependent designs)."""
         if self.pose_only:
@@ -1293,7 +1332,7 @@ class Kernel:
         for piece in proof.pieces:
             sub = box_from_path(box, piece.path, self.ratio) if piece.path else box
             if self.pose_only:
-                s = self.pose_det_sign(sub, proof.form == "expanded")
+                s = proof.sign if self.pose_det_proves(sub, proof.sign, proof.form == "expanded") else 0
             else:
                 if piece.hulls is None or len(piece.hulls) != 3 or piece.roots is None or len(piece.roots) != 3:
                     return "a cover piece without root hulls"

@@ -320,7 +320,9 @@ def test_det_j_over_a_box_holds_det_j_and_its_partials_at_every_pose_of_it(word,
     choice, hold det J's ball at the box's corners and at 24 poses drawn in it.  That ball (``at``, Arb at the
     exact pose, about 1e-19 wide) holds det J, so an enclosure that misses it misses det J.  Random robots
     (tests.strategies) and boxes about their poses, up to half X0 wide; some have zero width along an axis,
-    as the faces ``over`` encloses do."""
+    as the faces ``over`` encloses do.  ``proves_sign`` (one face, of the extreme towards 0) proves a sign
+    wherever ``over`` does, and never one that det J at a pose of the box is proven not to have."""
+    from pcr_certify.certify.interval import sign
     from pcr_certify.certify.kernel import PoseDetJ
 
     from tests.strategies import cases
@@ -333,9 +335,12 @@ def test_det_j_over_a_box_holds_det_j_and_its_partials_at_every_pose_of_it(word,
     poses = [tuple(c) for c in itertools.product(*zip(box.lo, box.hi))] + sample(box, 24, rng)
     D = det.over(box, expanded)
     Q, grad = det._quadratic(box.lo, box.hi)
+    proven = [want for want in (1, -1) if det.proves_sign(box, want, expanded)]
+    assert sign(D) == 0 or sign(D) in proven, (D, proven)
     for pose in poses:
         value = det.at(pose)
         assert D.overlaps(value) and Q.overlaps(value), (pose, D, Q, value)
+        assert all(sign(value) != -want for want in proven), (pose, value, proven)
         _, partials = det._mean_value(pose, pose)          # D's partials at the exact pose (a point box)
         for z in range(3):
             assert grad[z].overlaps(partials[z]), (pose, z, grad[z], partials[z])
@@ -410,12 +415,13 @@ def _tiles_exactly(box: Box, pieces) -> bool:
     return inside and sum(b.volume() for b in pieces) == box.volume()
 
 
-def _halves_paths(box: Box, depth: int) -> list[str]:
+def _halves_paths(box: Box, depth: int, weights=(1.0, 1.0, 1.0)) -> list[str]:
     """The relative paths of every piece down to ``depth`` levels of halves, cut as ``_cover_pieces`` cuts
-    (across the side widest relative to the box)."""
+    (across the side widest relative to the box, each side's width weighted)."""
     out, level = [], [box]
     for _ in range(depth):
-        level = [h for b in level for h in b.split(max(range(3), key=lambda a: b.widths[a] / box.widths[a]))]
+        level = [h for b in level
+                 for h in b.split(max(range(3), key=lambda a: weights[a] * b.widths[a] / box.widths[a]))]
         out += [b.path[len(box.path):] for b in level]
     return out
 
@@ -423,20 +429,24 @@ def _halves_paths(box: Box, depth: int) -> list[str]:
 COVER_BOX = Box((-0.01, 0.02, -0.3), (0.03, 0.05, 0.1))
 
 
-@settings(max_examples=120, deadline=None)
+@settings(max_examples=160, deadline=None)
 @given(verdicts=st.lists(st.booleans(), min_size=15, max_size=15),
-       unbounded=st.lists(st.booleans(), min_size=15, max_size=15))
-def test_a_cover_by_halves_tiles_the_box_with_proven_pieces_whichever_level_is_tried_first(verdicts, unbounded):
+       unbounded=st.lists(st.booleans(), min_size=15, max_size=15),
+       weights=st.one_of(st.just((1.0, 1.0, 1.0)),
+                         st.tuples(*[st.floats(1e-3, 1e3, allow_nan=False)] * 3)))
+def test_a_cover_by_halves_tiles_the_box_with_proven_pieces_whichever_level_is_tried_first(verdicts, unbounded,
+                                                                                          weights):
     """``_cover_pieces`` with any verdicts on the box and its 14 halves, quarters and eighths, and any of them
     said to have had unbounded enclosures: the cover it returns tiles the box with pieces the predicate
     accepts, and trying a piece's deepest pieces first (where it and its parent were unbounded) changes only
     the pieces, never whether a cover is found (that one exists is decided here by an independent
-    recursion over the same halves)."""
+    recursion over the same halves).  With any weights of the sides (det J's variation along each axis, as
+    the sign-alone paver gives them), the halves are those the weights choose."""
     from pcr_certify.certify.box import box_from_path
     from pcr_certify.certify.engine import COVER_DEPTH, _cover_pieces
 
     box = COVER_BOX
-    paths = ["", *_halves_paths(box, COVER_DEPTH)]
+    paths = ["", *_halves_paths(box, COVER_DEPTH, weights)]
     verdict, wide = dict(zip(paths, verdicts)), dict(zip(paths, unbounded))
     verdict[""] = False                    # a cover is looked for only where the box itself failed
 
@@ -449,7 +459,7 @@ def test_a_cover_by_halves_tiles_the_box_with_proven_pieces_whichever_level_is_t
         deeper = [p for p in verdict if len(p) == len(path) + 1 and p.startswith(path)]
         return bool(deeper) and all(exists(p) for p in deeper)
 
-    got = _cover_pieces(box, proven, unbounded=lambda sub: wide[sub.path[len(box.path):]])
+    got = _cover_pieces(box, proven, unbounded=lambda sub: wide[sub.path[len(box.path):]], weights=weights)
     assert (got is not None) == exists("")
     if got is not None:
         pieces = [box_from_path(box, p) for p in got]
