@@ -53,9 +53,11 @@ __all__ = ["ENGINE_VERSION", "MapSpec", "State", "ModeProblem", "DetSignProblem"
 ENGINE_VERSION = "16"   # 16: det J's sign alone (``type2_only``) tries a proof where the floats' least |det J|
 #                          is a tenth of their spread, not 0.35 of it (fewer, larger leaves; the same volumes on
 #                          the Codac box), and a finest box's cover by halves cuts first across det J's
-#                          variation, then as before (more covers found, fewer pieces tried); a face's
-#                          enclosure meets the mean value form only where the expansion in (x, y) is not
-#                          signed (the same signs; wider enclosures may change which covers are tried);
+#                          variation, then as before (more covers found, fewer pieces tried); a sign proof
+#                          of det J (pose-only designs) encloses, where det J is proven monotone, only the
+#                          face of its extreme towards 0 (it proves every sign the two faces proved), and a
+#                          face's enclosure meets the mean value form only where the expansion in (x, y) is
+#                          not signed; the examples' maps of 3-RFR and 3-PFR at eps 1/16 are the same;
 #                          15: the closure in leg coordinates of the six designs with a prismatic joint has each
 #                          rotated axis normal at one angle (sin(sigma - w2 - psi), not products of the sines of
 #                          sigma and w2 + psi): tighter enclosures, larger home aspects (3-PRF, 3-FRP, 3-RFP at
@@ -761,6 +763,7 @@ def pose_det_claim(kernel: Kernel, box: Box, pts, values, finest: bool, bits: in
     if not covers or (cover_gate and not _cover_worth(values, kernel.pose_det_enclosure(box, True))):
         return ModeResult(None, Status.UNDECIDED)
     want = 1 if v[0] > 0 else -1
+
     def proven(sub: Box) -> bool:
         return kernel.pose_det_proves(sub, want, True)
 

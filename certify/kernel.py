@@ -1051,10 +1051,8 @@ class Kernel:
 
     def pose_det_proves(self, box: Box, want: int, expanded: bool = False) -> bool:
         """det J is proven of the sign ``want`` over the box (``PoseDetJ.proves_sign``; memoised per box, form
-        and sign; an enclosure already made for the box answers first)."""
-        D = self._dets.get((box.lo, box.hi, expanded, ctx.prec))
-        if D is not None:
-            return sign(D) == want
+        and sign).  It proves every sign ``pose_det_sign`` proves, so what the engine claimed either way, the
+        checker, which asks this, re-proves."""
         key = (box.lo, box.hi, expanded, want, ctx.prec)
         got = self._dets.get(key)
         if got is None:

@@ -206,8 +206,8 @@ def aspect_from(leaves: list[Leaf], root: Box, start: int, postures, index: Face
             if status == "regular":
                 if mode.sign != sign:
                     raise MapContradiction(f"det J changes sign across a face between regular leaves "
-                                     f"{leaves[n].box.path!r} and {leaves[m].box.path!r}: expected one sign across the face "
-                                     "(det J cannot vanish there): the map is wrong, run verify")
+                                           f"{leaves[n].box.path!r} and {leaves[m].box.path!r}: expected one sign "
+                                           "across the face (det J cannot vanish there): the map is wrong, run verify")
                 members[m] = nxt
                 boundary.pop(m, None)
                 queue.append(m)
@@ -410,8 +410,8 @@ def _grow(leaves, index, start: int, postures, sgn):
             if status == Status.REGULAR:
                 if mode.sign != sgn:
                     raise MapContradiction(f"det J changes sign across a face between regular leaves "
-                                     f"{leaves[n].box.path!r} and {leaves[m].box.path!r}: expected one sign across the face "
-                                     "(det J cannot vanish there): the map is wrong, run verify")
+                                           f"{leaves[n].box.path!r} and {leaves[m].box.path!r}: expected one sign "
+                                           "across the face (det J cannot vanish there): the map is wrong, run verify")
                 members[(m, nxt)] = None
                 queue.append((m, nxt))
             else:
