@@ -57,7 +57,12 @@ ENGINE_VERSION = "16"   # 16: det J's sign alone (``type2_only``) tries a proof 
 #                          of det J (pose-only designs) encloses, where det J is proven monotone, only the
 #                          face of its extreme towards 0 (it proves every sign the two faces proved), and a
 #                          face's enclosure meets the mean value form only where the expansion in (x, y) is
-#                          not signed; the examples' maps of 3-RFR and 3-PFR at eps 1/16 are the same;
+#                          not signed; the examples' maps of 3-RFR and 3-PFR at eps 1/16 are the same; a
+#                          float root at a pose is found on g~ at its leg coordinates (steering, and the
+#                          brackets of point proofs: roots move in their last bits, up to 4e-14 relative; the
+#                          maps compared are the same: 3-PRF's home scope at eps 1/16 and 1/32, 3-FPR's whole
+#                          map at eps 1/8); the clearance's test is written without a division (the same but
+#                          at ties);
 #                          15: the closure in leg coordinates of the six designs with a prismatic joint has each
 #                          rotated axis normal at one angle (sin(sigma - w2 - psi), not products of the sines of
 #                          sigma and w2 + psi): tighter enclosures, larger home aspects (3-PRF, 3-FRP, 3-RFP at

@@ -78,6 +78,7 @@ class Analysis:
     created: str = ""
     command: str = ""
     tolerance_zones: list = field(default_factory=list)     # zone files (pcr-certify-zone/1) given, with checks
+    contradiction: str = ""     # why the map's own claims contradict each other: no aspect, zone or claim drawn
 
     # the names older callers use
     @property
@@ -148,9 +149,12 @@ def analyse(m: RegionMap, verify: bool = True, ratios=None, workers: int = 1, pr
     except MapContradiction as exc:
         # a map whose claims contradict each other is wrong, verified or not (the verifier rejects it, with
         # its own reason where it ran): the report says so, and draws no aspect, zone or claim from it
+        contradiction = str(exc)
         if verification.status != "rejected":
             verification = Verification("rejected", f"REJECTED: the map contradicts itself: {exc}")
         aspect, zones, aspects, claims = None, {}, [], []
+    else:
+        contradiction = ""
     tolerance_zones = []
     if zone_files:
         with step("the zone files"):
@@ -159,7 +163,7 @@ def analyse(m: RegionMap, verify: bool = True, ratios=None, workers: int = 1, pr
     return Analysis(m, volumes(m.leaves, m.root.volume()), aspect, zones, claims, verification,
                     aspects, sha, size,
                     datetime.datetime.now(datetime.timezone.utc).replace(microsecond=0).isoformat(), command,
-                    tolerance_zones)
+                    tolerance_zones, contradiction)
 
 
 def _other_aspects(found, home) -> list:
@@ -214,6 +218,8 @@ def analysis_json(a: Analysis) -> dict:
 
 def analysis_text(a: Analysis) -> str:
     """The aspect and the zones in a few lines (``run --aspect home``), in mm and degrees."""
+    if a.contradiction:
+        return f"home aspect: not drawn (the map contradicts itself: {a.contradiction})"
     if a.aspect is None:
         return "home aspect: none (the home mode is not proven regular at the home pose)"
     d = analysis_json(a)["aspect"]
@@ -545,7 +551,10 @@ def _first_screen(a: Analysis) -> list:
     if v.status == "verified":
         out.append(Banner("ok", "Map verified", t(v.text)))
     elif v.status == "rejected":
-        out.append(Banner("bad", "Map REJECTED by the checker: do not use these results", t(v.text)))
+        # the checker's verdict where it ran; else the analysis found the map contradicting itself
+        by_analysis = a.contradiction and v.text == f"REJECTED: the map contradicts itself: {a.contradiction}"
+        who = ": its own claims contradict each other" if by_analysis else " by the checker"
+        out.append(Banner("bad", f"Map REJECTED{who}: do not use these results", t(v.text)))
     else:
         out.append(Banner("warn", "Map NOT verified: the independent checker was not run",
                           "The figures below are the engine's claims, not yet re-proven. Run "
@@ -555,7 +564,10 @@ def _first_screen(a: Analysis) -> list:
         out.append(Banner("warn", "The run stopped early",
                           f"{t(m.run['stopped_early'])}: the rest of X0 is undecided."))
     out.append(Heading(2, "Singularity-free zones about home", "zones"))
-    if a.aspect is None:
+    if a.contradiction:
+        out.append(Para("<b>Not drawn.</b> The map's own claims contradict each other "
+                        f"({t(a.contradiction)}): no zone is drawn from it.", "bad"))
+    elif a.aspect is None:
         out.append(Para("<b>None.</b> The home working mode is not proven regular at the home pose (or home lies "
                         "outside X0, or does not close): the map proves no singularity-free zone about home.", "bad"))
     else:
@@ -658,8 +670,12 @@ def _details(a: Analysis) -> list:
             Table(["mode"] + [str(s_) for s_ in Status], mode_rows, "numbers")]
     out += _aspect_blocks(a)
     out += _zone_detail_blocks(a)
-    out += [Heading(2, "The paper's claims", "claims"),
-            Para("Each claim checked on this map only: 'confirmed on X0' means no counterexample in this box, for "
+    out.append(Heading(2, "The paper's claims", "claims"))
+    if a.contradiction:
+        out.append(Para("<b>Not checked.</b> The map's own claims contradict each other: no claim is checked on it.",
+                        "bad"))
+        return out
+    out += [Para("Each claim checked on this map only: 'confirmed on X0' means no counterexample in this box, for "
                  "this robot; 'not contradicted' means none proven, with undecided volume left."),
             Table(["claim", "paper", "verdict", "evidence"],
                   [[t(c.get("claim", "")), t(c.get("paper", "")), f"<b>{t(c.get('verdict', ''))}</b>",
@@ -696,7 +712,10 @@ def _aspect_rows(a: Analysis) -> list:
 
 def _aspect_blocks(a: Analysis) -> list:
     out = [Heading(2, "Home aspect", "home-aspect")]
-    if a.aspect is None:
+    if a.contradiction:
+        out.append(Para("<b>Not drawn.</b> The map's own claims contradict each other: no aspect is drawn from it.",
+                        "bad"))
+    elif a.aspect is None:
         out.append(Para("No home aspect: the home mode is not proven regular at the home pose (or home is outside X0, "
                         "or does not close)."))
     else:

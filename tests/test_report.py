@@ -27,6 +27,7 @@ from pcr_certify.regions.mapfile import load_map, write_map
 from pcr_certify.regions.report import (
     Verification,
     analyse,
+    analysis_text,
     render_html,
     report_blocks,
     report_figures,
@@ -321,7 +322,12 @@ def test_a_map_whose_regular_leaves_change_sign_across_a_face_is_reported_reject
     a = analyse(m, verify=False)
     if contradicts:
         assert a.verification.status == "rejected" and "the map contradicts itself" in str(a.verification)
-        assert a.aspect is None and a.zones == {} and a.claims == []
+        assert a.aspect is None and a.zones == {} and a.claims == [] and "'" in a.contradiction
+        # what a designer reads says why, not that home is merely not proven regular
+        page = html.unescape(render_html(a, report_blocks(a)))
+        assert "Map REJECTED: its own claims contradict each other" in page and "Not drawn." in page
+        assert "Not checked." in page and "not proven regular at the home pose" not in page
+        assert analysis_text(a).startswith("home aspect: not drawn (the map contradicts itself: ")
     else:
         assert a.verification.status is None and a.aspect is not None and len(a.aspect.leaves) == 2
 
