@@ -727,7 +727,7 @@ _STEPS: dict = {}
 
 def _k_grid(lo: float, hi: float, samples: int) -> np.ndarray:
     """``np.linspace(lo, hi, samples)``, the same doubles (i * step + lo, the last one hi), without its
-    overhead: 16 us a call against 3 us, some 30,000 calls on the Codac box's full job at side/64."""
+    overhead: 4 us a call against 15 us, some 30,000 calls on the Codac box's full job at side/64."""
     steps = _STEPS.get(samples)
     if steps is None:
         steps = _STEPS[samples] = np.arange(samples, dtype=float)
