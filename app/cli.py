@@ -419,8 +419,8 @@ def cmd_report(args) -> int:
         write_report(analysis, args.out, args.pdf)
     _honour_umask(args.out, args.pdf)
     print(f"report written to {args.out}" + (f" and {args.pdf}" if args.pdf else "")
-          + f" ({analysis.verification})")
-    return 1 if analysis.verification.status == "rejected" else 0
+          + f" ({analysis.verdict()})")
+    return 1 if analysis.rejected else 0
 
 
 def cmd_plot(args) -> int:
@@ -488,8 +488,8 @@ def cmd_export(args) -> int:
         export.leaves_vtu(m, args.vtu, a.aspect)
     if args.zones:
         export.zone_file(a, args.zones)
-    print("written: " + ", ".join(p for p in written if p) + f" ({a.verification})")
-    return 1 if a.verification.status == "rejected" else 0
+    print("written: " + ", ".join(p for p in written if p) + f" ({a.verdict()})")
+    return 1 if a.rejected else 0
 
 
 def cmd_sweep(args) -> int:

@@ -147,7 +147,7 @@ def zone_document(a) -> dict:
     doc = {"schema": ZONE_SCHEMA, "units": {"length": "m", "angle": "rad"},
            "robot": {"design": robot.design_name, "name": robot.name},
            "map": {"path": str(m.path), "sha256": a.sha256},
-           "verified": {"verified": True, "rejected": False}.get(a.verification.status),
+           "verified": False if a.rejected else {"verified": True}.get(a.verification.status),
            "meaning": "every pose inside a zone is proven regular in the home working mode (Arb, from the map's "
                       "boxes); the upper bounds are proven to hold a singular pose of that mode",
            "home": {"pose": [x0, y0, phi0]}, "zones": None}

@@ -80,6 +80,16 @@ class Analysis:
     tolerance_zones: list = field(default_factory=list)     # zone files (pcr-certify-zone/1) given, with checks
     contradiction: str = ""     # why the map's own claims contradict each other: no aspect, zone or claim drawn
 
+    @property
+    def rejected(self) -> bool:
+        """The checker rejected the map, or its claims contradict each other."""
+        return self.verification.status == "rejected" or bool(self.contradiction)
+
+    def verdict(self) -> str:
+        """The checker's word on the map, and the contradiction where the analysis met one."""
+        contradicts = f"; REJECTED: the map contradicts itself: {self.contradiction}" if self.contradiction else ""
+        return f"{self.verification}{contradicts}"
+
     # the names older callers use
     @property
     def robot(self):
@@ -147,11 +157,9 @@ def analyse(m: RegionMap, verify: bool = True, ratios=None, workers: int = 1, pr
             claims = check_claims(m.robot, m.leaves, m.root, symbolic=False, direct=False, aspects=found,
                                   every_aspect=all_aspects)
     except MapContradiction as exc:
-        # a map whose claims contradict each other is wrong, verified or not (the verifier rejects it, with
-        # its own reason where it ran): the report says so, and draws no aspect, zone or claim from it
+        # a map whose claims contradict each other is wrong (the checker, where it ran, rejects it too): the
+        # report says so beside the checker's word, and draws no aspect, zone or claim from it
         contradiction = str(exc)
-        if verification.status != "rejected":
-            verification = Verification("rejected", f"REJECTED: the map contradicts itself: {exc}")
         aspect, zones, aspects, claims = None, {}, [], []
     else:
         contradiction = ""
@@ -548,13 +556,13 @@ def _first_screen(a: Analysis) -> list:
            Para(f"Map <code>{t(m.path)}</code> · sha256 <code>{t(a.sha256[:16])}…</code> · "
                 f"report of {t(a.created)} · pcr-certify {t(_version())}", "meta")]
     v = a.verification
+    if a.contradiction:
+        out.append(Banner("bad", "Map REJECTED: its own claims contradict each other: do not use these results",
+                          t(a.contradiction)))
     if v.status == "verified":
         out.append(Banner("ok", "Map verified", t(v.text)))
     elif v.status == "rejected":
-        # the checker's verdict where it ran; else the analysis found the map contradicting itself
-        by_analysis = a.contradiction and v.text == f"REJECTED: the map contradicts itself: {a.contradiction}"
-        who = ": its own claims contradict each other" if by_analysis else " by the checker"
-        out.append(Banner("bad", f"Map REJECTED{who}: do not use these results", t(v.text)))
+        out.append(Banner("bad", "Map REJECTED by the checker: do not use these results", t(v.text)))
     else:
         out.append(Banner("warn", "Map NOT verified: the independent checker was not run",
                           "The figures below are the engine's claims, not yet re-proven. Run "

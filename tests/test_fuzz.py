@@ -548,7 +548,7 @@ def check_map_file(case: MapCase, path, capsys, *, false_claim=False, pictures=F
     if code == 2:
         assert one_line(err).startswith(f"pcr-certify: error: {path}: ")
     elif code == 1:       # the analysis met claims that contradict each other: only a false map has them
-        assert verify_code == 1 and "(REJECTED: the map contradicts itself: " in out and html_out.exists()
+        assert verify_code == 1 and "; REJECTED: the map contradicts itself: " in out and html_out.exists()
     else:
         assert "verification not run" in out and html_out.exists()
     for kind, suffix in (("slice", "png"), ("singular", "svg")):

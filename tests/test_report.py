@@ -321,15 +321,17 @@ def test_a_map_whose_regular_leaves_change_sign_across_a_face_is_reported_reject
                       type2_only=True, home=(0.25, 0.5, 0.0))
     a = analyse(m, verify=False)
     if contradicts:
-        assert a.verification.status == "rejected" and "the map contradicts itself" in str(a.verification)
-        assert a.aspect is None and a.zones == {} and a.claims == [] and "'" in a.contradiction
+        assert a.rejected and a.verification.status is None     # the checker did not run: it is not said to
+        assert "the map contradicts itself: det J changes sign" in a.verdict()
+        assert a.aspect is None and a.zones == {} and a.claims == []
         # what a designer reads says why, not that home is merely not proven regular
         page = html.unescape(render_html(a, report_blocks(a)))
         assert "Map REJECTED: its own claims contradict each other" in page and "Not drawn." in page
+        assert "Map NOT verified: the independent checker was not run" in page
         assert "Not checked." in page and "not proven regular at the home pose" not in page
         assert analysis_text(a).startswith("home aspect: not drawn (the map contradicts itself: ")
     else:
-        assert a.verification.status is None and a.aspect is not None and len(a.aspect.leaves) == 2
+        assert not a.rejected and a.aspect is not None and len(a.aspect.leaves) == 2
 
 
 def test_a_det_j_only_map_with_a_type1_leaf_is_analysed_without_fold_walls():
