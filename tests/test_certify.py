@@ -337,6 +337,9 @@ def test_det_j_over_a_box_holds_det_j_and_its_partials_at_every_pose_of_it(word,
     Q, grad = det._quadratic(box.lo, box.hi)
     proven = [want for want in (1, -1) if det.proves_sign(box, want, expanded)]
     assert sign(D) == 0 or sign(D) in proven, (D, proven)
+    if proven:      # a wrong face shows only near where det J is least (greatest): look on a 5 x 5 x 5 grid too
+        poses += [tuple(lo + (hi - lo) * t for lo, hi, t in zip(box.lo, box.hi, ts))
+                  for ts in itertools.product((0.0, 0.25, 0.5, 0.75, 1.0), repeat=3)]
     for pose in poses:
         value = det.at(pose)
         assert D.overlaps(value) and Q.overlaps(value), (pose, D, Q, value)
