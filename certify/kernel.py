@@ -133,7 +133,7 @@ class LegEnclosures:
             if len(self._images_at) > 50_000:
                 self._images_at.clear()
             w = self.f.leg_coordinates(ARB, *(arb(v) for v in pose), *self.params)
-            got = self._images_at[key] = _balls(w if isinstance(w, tuple) else (w,))
+            got = self._images_at[key] = _balls(w)
         return got
 
     def disc_image(self, centre, s: float) -> tuple[arb, ...]:
@@ -614,6 +614,7 @@ class PoseDetJ:
         self.mean_value = fns.det_mean_value
         self.xy_coefficients = fns.det_xy_coefficients
         self._coefficients: dict = {}
+        self._wholes: dict = {}
         self.balls = [tuple(ball(lo, hi) for lo, hi in leg.parameter_ranges()) for leg in robot.legs]
         self.flat_balls = tuple(b for ps in self.balls for b in ps)
 
@@ -654,7 +655,17 @@ class PoseDetJ:
         return sign(self._face(*(low if want > 0 else high))) == want
 
     def _whole(self, box, expanded: bool) -> tuple[arb, list[int]]:
-        """(det J over the box by both forms, the signs of its partials proven over it: 0 where none)."""
+        """(det J over the box by both forms, the signs of its partials proven over it: 0 where none).
+
+        The forms without the expanded gradient are remembered per box: a finest box tries the plain form,
+        then the expanded one, and a cover asks its enclosure and its sign; each adds only what differs.
+        """
+        D, signs = _remembered(self._wholes, (box.lo, box.hi, ctx.prec), 100_000, lambda: self._forms(box))
+        if not sign(D) and not any(signs) and expanded:   # Jacobi's formula expanded about the centre is tighter
+            signs = [sign(g) for g in self._expanded_gradient(box)]
+        return D, signs
+
+    def _forms(self, box) -> tuple[arb, list[int]]:
         D, grad = self._quadratic(box.lo, box.hi)
         if sign(D):
             return D, [0, 0, 0]
@@ -665,8 +676,6 @@ class PoseDetJ:
             if sign(D):
                 return D, signs
             signs = [s or sign(g) for s, g in zip(signs, mv_grad)]
-        if not any(signs) and expanded:   # Jacobi's formula expanded about the centre is tighter
-            signs = [sign(g) for g in self._expanded_gradient(box)]
         return D, signs
 
     def _face(self, lo, hi) -> arb:
@@ -740,6 +749,17 @@ def _extreme_faces(box, signs) -> tuple[tuple, tuple]:
     high = (tuple(box.hi[a] if signs[a] > 0 else box.lo[a] for a in range(3)),
             tuple(box.lo[a] if signs[a] < 0 else box.hi[a] for a in range(3)))
     return low, high
+
+
+def _remembered(memo: dict, key: tuple, limit: int, compute):
+    """``compute()`` remembered under ``key`` (its value is a function of the key alone); the memo starts
+    afresh past ``limit`` entries."""
+    got = memo.get(key)
+    if got is None:
+        if len(memo) > limit:
+            memo.clear()
+        got = memo[key] = compute()
+    return got
 
 
 def _per_image(memo: dict, key: tuple, W, limit: int, compute):
@@ -1038,13 +1058,8 @@ class Kernel:
 
     def pose_det_enclosure(self, box: Box, expanded: bool = False) -> arb:
         """det J over the box, for the designs whose det J ignores the postures (memoised per box and form)."""
-        key = (box.lo, box.hi, expanded, ctx.prec)
-        D = self._dets.get(key)
-        if D is None:
-            if len(self._dets) > 400_000:
-                self._dets.clear()
-            D = self._dets[key] = self.pose_det.over(box, expanded)
-        return D
+        return _remembered(self._dets, (box.lo, box.hi, expanded, ctx.prec), 400_000,
+                           lambda: self.pose_det.over(box, expanded))
 
     def pose_det_sign(self, box: Box, expanded: bool = False) -> int:
         return sign(self.pose_det_enclosure(box, expanded))
@@ -1053,24 +1068,14 @@ class Kernel:
         """det J is proven of the sign ``want`` over the box (``PoseDetJ.proves_sign``; memoised per box, form
         and sign).  It proves every sign ``pose_det_sign`` proves, so what the engine claimed either way, the
         checker, which asks this, re-proves."""
-        key = (box.lo, box.hi, expanded, want, ctx.prec)
-        got = self._dets.get(key)
-        if got is None:
-            if len(self._dets) > 400_000:
-                self._dets.clear()
-            got = self._dets[key] = self.pose_det.proves_sign(box, want, expanded)
-        return got
+        return _remembered(self._dets, (box.lo, box.hi, expanded, want, ctx.prec), 400_000,
+                           lambda: self.pose_det.proves_sign(box, want, expanded))
 
     def point_det_sign(self, pose, cells=None, roots=None) -> int:
         """det J's proven sign at one exact pose, on roots enclosed in ``roots`` (k-dependent designs)."""
         if self.pose_only:
-            key = (tuple(pose), ctx.prec)
-            s = self._points.get(key)
-            if s is None:
-                if len(self._points) > 1_000_000:
-                    self._points.clear()
-                s = self._points[key] = sign(self.pose_det.at(pose))
-            return s
+            return _remembered(self._points, (tuple(pose), ctx.prec), 1_000_000,
+                               lambda: sign(self.pose_det.at(pose)))
         if cells is None or roots is None or len(roots) != 3:
             return 0
         P = tuple(arb(v) for v in pose)
@@ -1330,11 +1335,11 @@ class Kernel:
         for piece in proof.pieces:
             sub = box_from_path(box, piece.path, self.ratio) if piece.path else box
             if self.pose_only:
-                s = proof.sign if self.pose_det_proves(sub, proof.sign, proof.form == "expanded") else 0
+                proven = self.pose_det_proves(sub, proof.sign, proof.form == "expanded")
             else:
                 if piece.hulls is None or len(piece.hulls) != 3 or piece.roots is None or len(piece.roots) != 3:
                     return "a cover piece without root hulls"
-                s = self.det_sign(proof.cells, piece.hulls, piece.roots, sub)
-            if s != proof.sign:
+                proven = self.det_sign(proof.cells, piece.hulls, piece.roots, sub) == proof.sign
+            if not proven:
                 return f"det J not proven of sign {proof.sign:+d} on cover piece {piece.path!r}"
         return None

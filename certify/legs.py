@@ -150,6 +150,11 @@ class LegEvaluator:
     def image_at(self, pose) -> tuple[arb, ...]:
         return self.enc.image_at(pose)
 
+    def image_at_floats(self, pose) -> tuple[float, ...]:
+        """w at one pose, in floats (steering)."""
+        w = self.fns.leg_coordinates(SCALAR, *pose, *self.nominal)
+        return w if isinstance(w, tuple) else (w,)
+
     def image_jacobian_floats(self, pose) -> np.ndarray:
         """dw/d(x, y, phi) at a pose, in floats (steering: which pose axis moves the leg most)."""
         jac = self.fns.leg_coordinates_jacobian(SCALAR, *pose, *self.nominal)
@@ -350,7 +355,7 @@ class LegCertifier:
         """(k grid, g~ on it at the centre of W) in [a, b]; None if too narrow or not finite (floats)."""
         if b - a <= self.k_min_width:
             return None
-        ks = _k_grid(a, b, samples)
+        ks = np.linspace(a, b, samples)
         with np.errstate(all="ignore"):
             g = np.broadcast_to(np.asarray(self.ev.fns.leg_closure(NUMPY, *ctx.centre, ks, *self.ev.nominal),
                                            dtype=float), ks.shape)
@@ -531,8 +536,7 @@ class LegCertifier:
         each step then costs half a step on the pose closure (3-FRR: 12 us against 21 us a call, about 6
         calls a root).
         """
-        w = self.ev.fns.leg_coordinates(SCALAR, *pose, *self.ev.nominal)
-        return self._float_root_w(w if isinstance(w, tuple) else (w,), lo, hi)
+        return self._float_root_w(self.ev.image_at_floats(pose), lo, hi)
 
     def float_rows(self, points: np.ndarray, lo: float, hi: float, centre=None) -> np.ndarray:
         """The leg's row of J at many poses (rows of ``points``) on the posture's root in [lo, hi], roughly:
@@ -676,7 +680,7 @@ class LegCertifier:
     def predicted_counts(self, points, lo: float, hi: float, samples: int = 65) -> list[int]:
         """Sign changes of g on a k grid at each point: a float guess of the root count."""
         pts = np.asarray(points, dtype=float)
-        ks = _k_grid(lo, hi, samples)
+        ks = np.linspace(lo, hi, samples)
         with np.errstate(all="ignore"):
             g = self.ev.fns.closure(NUMPY, pts[:, 0:1], pts[:, 1:2], pts[:, 2:3], ks[None, :], *self.ev.nominal)
         return _sign_changes(np.broadcast_to(g, (len(points), samples))).tolist()
@@ -689,7 +693,7 @@ class LegCertifier:
         it.  Floats may miss two roots closer than the grid's step: the answer only steers.
         """
         corners = np.array(list(product(*zip(W.lo, W.hi))), dtype=float)
-        ks = _k_grid(cell.lo, cell.hi, samples)
+        ks = np.linspace(cell.lo, cell.hi, samples)
         with np.errstate(all="ignore"):
             g = self.ev.fns.leg_closure(NUMPY, *(corners[:, j:j + 1] for j in range(self.ev.dim)), ks[None, :],
                                         *self.ev.nominal)
@@ -720,22 +724,6 @@ class LegCertifier:
             if 0 in found and 1 in found:
                 return replace(cell, kind=LIMIT, sign=s, witness=(found[0], found[1]))
         return None
-
-
-_STEPS: dict = {}
-
-
-def _k_grid(lo: float, hi: float, samples: int) -> np.ndarray:
-    """``np.linspace(lo, hi, samples)``, the same doubles (i * step + lo, the last one hi), without its
-    overhead: 4 us a call against 15 us, some 30,000 calls on the Codac box's full job at side/64."""
-    steps = _STEPS.get(samples)
-    if steps is None:
-        steps = _STEPS[samples] = np.arange(samples, dtype=float)
-    step = (hi - lo) / (samples - 1)
-    # as numpy does it, down to a step that underflows to 0 (subnormal widths: scaled after the division)
-    ks = (steps * step if step != 0 else steps / (samples - 1) * (hi - lo)) + lo
-    ks[-1] = hi
-    return ks
 
 
 def _sign_changes(g: np.ndarray) -> np.ndarray:

@@ -140,6 +140,7 @@ def analyse(m: RegionMap, verify: bool = True, ratios=None, workers: int = 1, pr
                                                     f"checker at {r['precision']} bits")
         except VerifyError as exc:
             verification = Verification("rejected", f"REJECTED: {exc}")
+    contradiction = ""
     try:
         with step("the home aspect"):
             aspect = home_aspect(m.robot, m.leaves, m.root)
@@ -161,8 +162,6 @@ def analyse(m: RegionMap, verify: bool = True, ratios=None, workers: int = 1, pr
         # report says so beside the checker's word, and draws no aspect, zone or claim from it
         contradiction = str(exc)
         aspect, zones, aspects, claims = None, {}, [], []
-    else:
-        contradiction = ""
     tolerance_zones = []
     if zone_files:
         with step("the zone files"):

@@ -733,14 +733,3 @@ def test_the_index_of_an_ancestors_proofs_finds_the_first_proof_holding_a_modes_
     cells = [cell(*c) for c in mode]
     expected = next((p for p in found.values() if all(same_root(a, b) for a, b in zip(p.cells, cells))), None)
     assert _ProofIndex(found).first(cells) is expected
-
-
-@settings(max_examples=300, deadline=None)
-@given(lo=st.floats(-1e3, 1e3), width=st.floats(0.0, 1e3), samples=st.sampled_from([2, 3, 5, 65, 257]))
-def test_the_k_grid_is_numpys_linspace_double_for_double(lo, width, samples):
-    """The leg certifier's k grids (float steering) are built without ``np.linspace``'s overhead; they must be
-    the very same doubles, so that the steering, and so the maps, are what they were with it."""
-    from pcr_certify.certify.legs import _k_grid
-
-    hi = lo + width
-    assert np.array_equal(_k_grid(lo, hi, samples), np.linspace(lo, hi, samples))
