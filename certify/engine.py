@@ -50,7 +50,12 @@ from .points import point_proof
 
 __all__ = ["ENGINE_VERSION", "MapSpec", "State", "ModeProblem", "DetSignProblem"]
 
-ENGINE_VERSION = "16"   # 16: det J's sign alone (``type2_only``) tries a proof where the floats' least |det J|
+ENGINE_VERSION = "17"   # 17: det J of the pose-only designs over a box: its coefficients in (x, y) also by the
+#                          second-order Taylor form in phi (Lagrange's remainder on d2C/dphi2), and d/dphi by
+#                          the mean value form on it; det J at an exact pose from those coefficients at its phi,
+#                          met with the rows' determinant where that is not signed (fewer, larger leaves: the
+#                          Codac box's det J map at eps side/64 has 11,591 leaves against 12,156);
+#                          16: det J's sign alone (``type2_only``) tries a proof where the floats' least |det J|
 #                          is a tenth of their spread, not 0.35 of it (fewer, larger leaves; the same volumes on
 #                          the Codac box), and a finest box's cover by halves cuts first across det J's
 #                          variation, then as before (more covers found, fewer pieces tried); a sign proof

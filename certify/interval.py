@@ -110,6 +110,7 @@ def precision(bits: int):
 
 
 _UNIT = arb(0, 1)  # the ball [-1, 1]
+_ZERO = arb(0)
 _ONE = arb(1)
 _NARROW = arb(2.0**-20)   # F's argument this narrow (relative): one series evaluation is as tight
 
@@ -169,11 +170,15 @@ class _ArbBackend:
 
     @staticmethod
     def sqr(v):
-        """v^2 with no dependency loss: [0, max|v|^2] when v straddles 0."""
-        if v.contains(0) and not v.is_exact():
-            top = v.abs_upper()
-            return arb(0).union(top * top)
-        return v * v
+        """v^2 with no dependency loss: [0, max|v|^2] when v straddles 0.
+
+        Asked as two comparisons with a made zero, not ``v.contains(0)``: the same test (a ball of one
+        strict sign holds no 0), at half the cost (python-flint converts the 0 each call); a million calls
+        in the Codac box's full job."""
+        if v > _ZERO or v < _ZERO or v.is_exact():
+            return v * v
+        top = v.abs_upper()
+        return _ZERO.union(top * top)
 
     F = staticmethod(F_arb)   # the generated code's m.F, with no wrapper between
 

@@ -619,7 +619,15 @@ class PoseDetJ:
         self.flat_balls = tuple(b for ps in self.balls for b in ps)
 
     def at(self, pose) -> arb:
-        """det J at one exact pose."""
+        """det J at one exact pose: its polynomial in (x, y) on the coefficients at the pose's phi (which the
+        poses of one phi share: remembered), met with the rows' determinant only where that is not signed.
+        (On the Codac box at eps side/64 the two witnesses of a sign change cost a tenth of the run on the
+        rows alone.)"""
+        x, y, phi = pose
+        D = _about(self._xy_coefficients(phi, phi)[:6], arb(x), arb(y))[0]
+        return D if sign(D) else tighter(D, self._rows_det(pose))
+
+    def _rows_det(self, pose) -> arb:
         P = tuple(arb(v) for v in pose)
         k0 = arb(0)
         rows = [_ball(v) for ps in self.balls for v in self.row(ARB, *P, k0, *ps)]
@@ -666,12 +674,13 @@ class PoseDetJ:
         return D, signs
 
     def _forms(self, box) -> tuple[arb, list[int]]:
-        D, grad = self._quadratic(box.lo, box.hi)
+        balls = box_balls(box.lo, box.hi)       # both forms' (X, centre, offsets)
+        D, grad = self._quadratic(box.lo, box.hi, balls=balls)
         if sign(D):
             return D, [0, 0, 0]
         signs = [sign(g) for g in grad]
         if not all(signs):
-            mv, mv_grad = self._mean_value(box.lo, box.hi)
+            mv, mv_grad = self._mean_value(box.lo, box.hi, balls)
             D = tighter(D, mv)
             if sign(D):
                 return D, signs
@@ -682,31 +691,45 @@ class PoseDetJ:
         """det J over a face (edge, corner) of a box: the expansion in (x, y), then, where that is not
         signed, met with the mean value form (on 3-RFR's Codac box at eps side/64 the first signs
         nearly every face, and the second cost a sixth of the run)."""
-        D = self._quadratic(lo, hi, partials=False)[0]
-        return D if sign(D) else tighter(D, self._mean_value(lo, hi)[0])
+        balls = box_balls(lo, hi)
+        D = self._quadratic(lo, hi, partials=False, balls=balls)[0]
+        return D if sign(D) else tighter(D, self._mean_value(lo, hi, balls)[0])
 
-    def _quadratic(self, lo, hi, partials: bool = True) -> tuple[arb, list[arb] | None]:
+    def _quadratic(self, lo, hi, partials: bool = True, balls=None) -> tuple[arb, list[arb] | None]:
         """det J over the box [lo, hi] and its partials, from its exact expansion in (x, y) about the centre's
         (x, y): the polynomial's coefficients (``det_xy_coefficients``) over the box's phi range by their
-        natural extension met with the mean value form in phi; nothing else is enclosed.
+        natural extension met with the mean value form and the second-order Taylor form in phi; nothing else
+        is enclosed.
 
         On 3-RFR's face phi = -0.1745 of its box zone about home, det J is 5.96e-9 to 6.12e-9; the mean value
         form encloses it in [+/- 4.8e-5] (the rows' products cancel to 1e-4 of their size), this form in
         [5.9555e-9, 6.1212e-9], its true range (det J at a corner and at the centre).
-        ``partials``: also d/dx, d/dy, d/dphi over the box (else None).
+        ``partials``: also d/dx, d/dy, d/dphi over the box (else None).  ``balls``: ``box_balls(lo, hi)``, where
+        the caller has them.
         """
-        _, c, (dx, dy, dphi) = box_balls(lo, hi)
+        _, c, (dx, dy, dphi) = balls or box_balls(lo, hi)
         xc, yc = arb(c[0]), arb(c[1])
         over_phi = self._xy_coefficients(lo[2], hi[2])
-        taylor, slopes = _about(over_phi[:6], xc, yc), _about(over_phi[6:], xc, yc)
+        taylor, slopes = _about(over_phi[:6], xc, yc), _about(over_phi[6:12], xc, yc)
         if lo[2] < hi[2]:
-            at_c = _about(self._xy_coefficients(c[2], c[2])[:6], xc, yc)
-            taylor = [tighter(t, a + s * dphi) for t, a, s in zip(taylor, at_c, slopes)]
+            # T(phi) in T(c) + T'(Phi) dphi (mean value form), and in T(c) + T'(c) dphi + T''(Phi) dphi^2 / 2
+            # (Taylor's, Lagrange's remainder); T'(phi) in T'(c) + T''(Phi) dphi.  T = A C(phi) with A fixed by
+            # (xc, yc), so T'' = A C''.  The second order keeps most of what the rows' cancellation in phi
+            # leaves: on the Codac box at eps side/64, of 6,210 mean value forms asked where this one alone
+            # did not sign D or all its partials, 800 helped; with it, 364 are asked (and 5,114 faces' against
+            # 121), and the map has 11,591 leaves against 12,156, in 40 % less time.
+            at_pc = self._xy_coefficients(c[2], c[2])
+            at_c, slopes_c, curv = _about(at_pc[:6], xc, yc), _about(at_pc[6:12], xc, yc), _about(over_phi[12:], xc, yc)
+            half_sq = ARB.sqr(dphi) / 2
+            taylor = [tighter(tighter(t, a + s * dphi), a + sc * dphi + q * half_sq)
+                      for t, a, s, sc, q in zip(taylor, at_c, slopes, slopes_c, curv)]
+            slopes = [tighter(s, sc + q * dphi) for s, sc, q in zip(slopes, slopes_c, curv)]
+        monomials = (dx, dy, ARB.sqr(dx), ARB.sqr(dy))     # shared by the value and d/dphi
         if not partials:
-            return _offsets_polynomial(taylor, dx, dy), None
+            return _offsets_polynomial(taylor, monomials), None
         _, Dx, Dy, C20, C11, C02 = taylor
-        return _offsets_polynomial(taylor, dx, dy), [Dx + 2 * C20 * dx + C11 * dy, Dy + C11 * dx + 2 * C02 * dy,
-                                                    _offsets_polynomial(slopes, dx, dy)]
+        return _offsets_polynomial(taylor, monomials), [Dx + 2 * C20 * dx + C11 * dy, Dy + C11 * dx + 2 * C02 * dy,
+                                                       _offsets_polynomial(slopes, monomials)]
 
     def _xy_coefficients(self, phi_lo: float, phi_hi: float) -> tuple[arb, ...]:
         """The polynomial's coefficients and their phi derivatives over [phi_lo, phi_hi] (remembered: they do not
@@ -719,11 +742,9 @@ class PoseDetJ:
             got = self._coefficients[key] = _balls(self.xy_coefficients(ARB, ball(phi_lo, phi_hi), *self.flat_balls))
         return got
 
-    def _mean_value(self, lo, hi):
-        X = tuple(ball(a, b) for a, b in zip(lo, hi))
-        c = tuple(midpoint(a, b) if b > a else a for a, b in zip(lo, hi))
-        natural, mv, *grad = self.mean_value(ARB, *X, *(arb(v) for v in c), *(x - v for x, v in zip(X, c)),
-                                              *self.flat_balls)
+    def _mean_value(self, lo, hi, balls=None):
+        X, c, offsets = balls or box_balls(lo, hi)
+        natural, mv, *grad = self.mean_value(ARB, *X, *(arb(v) for v in c), *offsets, *self.flat_balls)
         return tighter(_ball(natural), _ball(mv)), [_ball(g) for g in grad]
 
     def _expanded_gradient(self, box: Box):
@@ -773,16 +794,19 @@ def _per_image(memo: dict, key: tuple, W, limit: int, compute):
     return got[1]
 
 
-def _offsets_polynomial(T, dx: arb, dy: arb) -> arb:
-    """T0 + T1 dx + T2 dy + T3 dx^2 + T4 dx dy + T5 dy^2 (the coefficients as ``_about`` gives them)."""
-    return T[0] + T[1] * dx + T[2] * dy + T[3] * ARB.sqr(dx) + T[4] * dx * dy + T[5] * ARB.sqr(dy)
+def _offsets_polynomial(T, monomials) -> arb:
+    """T0 + T1 dx + T2 dy + T3 dx^2 + T4 dx dy + T5 dy^2 (the coefficients as ``_about`` gives them), the
+    offsets and their squares given as (dx, dy, dx^2, dy^2)."""
+    dx, dy, dx2, dy2 = monomials
+    return T[0] + T[1] * dx + T[2] * dy + T[3] * dx2 + T[4] * dx * dy + T[5] * dy2
 
 
 def _about(C, xc: arb, yc: arb) -> list[arb]:
     """The coefficients of C00 + C10 x + C01 y + C20 x^2 + C11 x y + C02 y^2 in the offsets (x - xc, y - yc):
-    (value, d/dx and d/dy at the centre, then C20, C11, C02 as they are)."""
+    (value, d/dx and d/dy at the centre, then C20, C11, C02 as they are).  xc and yc are exact points, so
+    their squares are plain products."""
     C00, C10, C01, C20, C11, C02 = C
-    return [C00 + C10 * xc + C01 * yc + C20 * ARB.sqr(xc) + C11 * xc * yc + C02 * ARB.sqr(yc),
+    return [C00 + C10 * xc + C01 * yc + C20 * (xc * xc) + C11 * xc * yc + C02 * (yc * yc),
             C10 + 2 * C20 * xc + C11 * yc, C01 + C11 * xc + 2 * C02 * yc, C20, C11, C02]
 
 

@@ -162,7 +162,8 @@ def pose_det_quadratic(word: str) -> list[str]:
     A row's first two entries are affine in (x, y) with the same slopes for every leg (x + ..., y + ...
     for 3-RFR; constants for the prismatic designs), so no term of det J has x or y more than twice: det J
     is C00 + C10 x + C01 y + C20 x^2 + C11 x y + C02 y^2 with coefficients functions of phi (checked here:
-    its third derivatives in (x, y) vanish).  Returns the six at phi, then each one's derivative in phi.
+    its third derivatives in (x, y) vanish).  Returns the six at phi, then each one's first derivative in
+    phi, then each one's second.
     A box's enclosure from them loses only what phi's range costs, where the rows' cancellations make
     the mean value form's loose (``certify.kernel.PoseDetJ``); and they depend on phi alone, so the
     boxes of one phi range share them.
@@ -179,9 +180,10 @@ def pose_det_quadratic(word: str) -> list[str]:
                     sp.diff(D, x, 2).subs(origin) / 2, sp.diff(D, x, y).subs(origin), sp.diff(D, y, 2).subs(origin) / 2]
     args = [phi, *(p for _, params in legs for p in params)]
     return [_function_source(f"{word}_det_xy_coefficients", args,
-                             [*coefficients, *(sp.diff(c, phi) for c in coefficients)],
+                             [*coefficients, *(sp.diff(c, phi) for c in coefficients),
+                              *(sp.diff(c, phi, 2) for c in coefficients)],
                              "(C00, C10, C01, C20, C11, C02 of det J = sum C_ab x^a y^b at phi, then each one's "
-                             "d/dphi).")]
+                             "d/dphi, then each one's d2/dphi2).")]
 
 
 def design_functions(word: str) -> list[str]:

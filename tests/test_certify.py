@@ -317,8 +317,9 @@ def test_a_posture_hull_over_a_box_holds_every_root_and_the_kernel_proves_it(wor
 def test_det_j_over_a_box_holds_det_j_and_its_partials_at_every_pose_of_it(word, data, half, flat, expanded):
     """f(x) in F(X) for the pose-only designs' det J: ``PoseDetJ.over`` (the polynomial form, the mean value form,
     the faces of the coordinates it proves monotone) and ``_quadratic``'s value and partials, which steer that
-    choice, hold det J's ball at the box's corners and at 24 poses drawn in it.  That ball (``at``, Arb at the
-    exact pose, about 1e-19 wide) holds det J, so an enclosure that misses it misses det J.  Random robots
+    choice, hold det J's ball at the box's corners and at 24 poses drawn in it.  That ball (``_rows_det``: Arb
+    on the rows of J at the exact pose, about 1e-19 wide, not the polynomial the forms are built on) holds
+    det J, so an enclosure that misses it misses det J; ``at``, the polynomial at the pose, overlaps it.  Random robots
     (tests.strategies) and boxes about their poses, up to half X0 wide; some have zero width along an axis,
     as the faces ``over`` encloses do.  ``proves_sign`` (one face, of the extreme towards 0) proves a sign
     wherever ``over`` does, and never one that det J at a pose of the box is proven not to have."""
@@ -341,7 +342,8 @@ def test_det_j_over_a_box_holds_det_j_and_its_partials_at_every_pose_of_it(word,
         poses += [tuple(lo + (hi - lo) * t for lo, hi, t in zip(box.lo, box.hi, ts))
                   for ts in itertools.product((0.0, 0.25, 0.5, 0.75, 1.0), repeat=3)]
     for pose in poses:
-        value = det.at(pose)
+        value = det._rows_det(pose)
+        assert det.at(pose).overlaps(value), (pose, det.at(pose), value)
         assert D.overlaps(value) and Q.overlaps(value), (pose, D, Q, value)
         assert all(sign(value) != -want for want in proven), (pose, value, proven)
         _, partials = det._mean_value(pose, pose)          # D's partials at the exact pose (a point box)
