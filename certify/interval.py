@@ -43,10 +43,11 @@ def upper(v: arb) -> float:
 
 
 def sign(v: arb) -> int:
-    """+1 or -1 when v is proven to have that strict sign, else 0."""
-    if v > 0:
+    """+1 or -1 when v is proven to have that strict sign, else 0 (compared with a made zero: python-flint
+    would convert an int each call)."""
+    if v > _ZERO:
         return 1
-    if v < 0:
+    if v < _ZERO:
         return -1
     return 0
 

@@ -68,8 +68,31 @@ def box_balls(lo, hi):
     return X, c, tuple(x - ci for x, ci in zip(X, c))
 
 
-def _balls(values):
-    return tuple(v if isinstance(v, arb) else arb(v) for v in (values if isinstance(values, tuple) else (values,)))
+def _balls(values) -> tuple[arb, ...]:
+    """The generated code's output (a value or a tuple) as a tuple of balls; its constants (0, 1) made balls.
+    Most outputs are balls already, and are returned as they are (a fifth of the cost of converting each:
+    half a million calls in the Codac box's full job)."""
+    if type(values) is not tuple:
+        return (values if type(values) is arb else arb(values),)
+    for v in values:
+        if type(v) is not arb:
+            return tuple(v if type(v) is arb else arb(v) for v in values)
+    return values
+
+
+_K_BALLS: dict = {}
+
+
+def k_ball(k_lo: float, k_hi: float) -> arb:
+    """``ball(k_lo, k_hi)``, remembered per precision: a curvature range comes back for many leg boxes (the
+    cells' cuts), and each sign over it asks for it up to three times."""
+    key = (k_lo, k_hi, ctx.prec)
+    got = _K_BALLS.get(key)
+    if got is None:
+        if len(_K_BALLS) > 200_000:
+            _K_BALLS.clear()
+        got = _K_BALLS[key] = ball(k_lo, k_hi)
+    return got
 
 
 def _centre_inside(W, centre) -> bool:
@@ -174,12 +197,12 @@ class LegEnclosures:
         """``leg_closure_gradient`` or ``leg_closure_hessian`` (``which``) on the balls W x [k_lo, k_hi]."""
         fn = self.f.leg_closure_gradient if which == "gradient" else self.f.leg_closure_hessian
         if k_lo == k_hi:
-            return _balls(fn(ARB, *W, ball(k_lo, k_hi), *self.params))
+            return _balls(fn(ARB, *W, k_ball(k_lo, k_hi), *self.params))
         return _per_image(self._natural, (which, id(W), k_lo, k_hi, ctx.prec), W, 256,
-                          lambda: _balls(fn(ARB, *W, ball(k_lo, k_hi), *self.params)))
+                          lambda: _balls(fn(ARB, *W, k_ball(k_lo, k_hi), *self.params)))
 
     def _g_range(self, W, centre, k_lo: float, k_hi: float) -> arb:
-        K = ball(k_lo, k_hi)
+        K = k_ball(k_lo, k_hi)
         g = self.natural("gradient", W, k_lo, k_hi)
         if not _centre_inside(W, centre):
             return g[0]
@@ -190,7 +213,7 @@ class LegEnclosures:
 
     def gk_range(self, W, centre, k_lo: float, k_hi: float) -> arb:
         """dg/dk over W x [k_lo, k_hi]: natural extension met with the mean value form (Hessian)."""
-        K = ball(k_lo, k_hi)
+        K = k_ball(k_lo, k_hi)
         kc = midpoint(k_lo, k_hi) if k_hi > k_lo else k_lo
         natural = self.natural("gradient", W, k_lo, k_hi)[-1]
         if not _centre_inside(W, centre):
@@ -206,7 +229,7 @@ class LegEnclosures:
         """g's proven sign over W x [k_lo, k_hi] (0: none).  The natural extension of g alone first (no
         gradient): where it is signed, so is every tighter enclosure, with that sign; only where it is not,
         ``g_range``'s (the mean value form met with it)."""
-        return sign(_balls((self.f.leg_closure(ARB, *W, ball(k_lo, k_hi), *self.params),))[0]) or \
+        return sign(_balls(self.f.leg_closure(ARB, *W, k_ball(k_lo, k_hi), *self.params))[0]) or \
             sign(self.g_range(W, centre, k_lo, k_hi))
 
     def sign_at(self, W, centre, k: float) -> int:

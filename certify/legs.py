@@ -355,7 +355,7 @@ class LegCertifier:
         """(k grid, g~ on it at the centre of W) in [a, b]; None if too narrow or not finite (floats)."""
         if b - a <= self.k_min_width:
             return None
-        ks = np.linspace(a, b, samples)
+        ks = k_grid(a, b, samples)
         with np.errstate(all="ignore"):
             g = np.broadcast_to(np.asarray(self.ev.fns.leg_closure(NUMPY, *ctx.centre, ks, *self.ev.nominal),
                                            dtype=float), ks.shape)
@@ -669,8 +669,11 @@ class LegCertifier:
             return None
         points = [box.centre, *box.corners()]
         predicted = dict(zip(points, self.predicted_counts(points, cell.lo, cell.hi)))
+        # the widest predicted gap first; among equal gaps, the pair with the fewest counts not yet made
+        # (corners are shared by up to eight boxes, and a neighbour along the fold has often counted them)
+        unknown = {p: (tuple(p), cell.lo, cell.hi, 256, flint_ctx.prec) not in self._counts for p in predicted}
         pairs = sorted(((p, q) for p in predicted for q in predicted if predicted[p] < predicted[q]),
-                       key=lambda pq: predicted[pq[0]] - predicted[pq[1]])
+                       key=lambda pq: (predicted[pq[0]] - predicted[pq[1]], unknown[pq[0]] + unknown[pq[1]]))
         for p, q in pairs[:4]:
             n_p, n_q = self.count_at(p, cell.lo, cell.hi), self.count_at(q, cell.lo, cell.hi)
             if n_p is not None and n_q is not None and n_p.count != n_q.count:
@@ -678,11 +681,18 @@ class LegCertifier:
         return None
 
     def predicted_counts(self, points, lo: float, hi: float, samples: int = 65) -> list[int]:
-        """Sign changes of g on a k grid at each point: a float guess of the root count."""
+        """Sign changes of g~ on a k grid at each point's leg coordinates: a float guess of the root count.
+
+        g~ has the pose closure's roots, and w is evaluated once a point, not at every curvature: on
+        the Codac box's full job these guesses took a tenth of the run on the pose closure.
+        """
         pts = np.asarray(points, dtype=float)
-        ks = np.linspace(lo, hi, samples)
+        ks = k_grid(lo, hi, samples)
         with np.errstate(all="ignore"):
-            g = self.ev.fns.closure(NUMPY, pts[:, 0:1], pts[:, 1:2], pts[:, 2:3], ks[None, :], *self.ev.nominal)
+            w = self.ev.fns.leg_coordinates(NUMPY, pts[:, 0], pts[:, 1], pts[:, 2], *self.ev.nominal)
+            w = w if isinstance(w, tuple) else (w,)
+            g = self.ev.fns.leg_closure(NUMPY, *(np.broadcast_to(np.asarray(v, dtype=float), (len(pts),))[:, None]
+                                                 for v in w), ks[None, :], *self.ev.nominal)
         return _sign_changes(np.broadcast_to(g, (len(points), samples))).tolist()
 
     def counts_change_over(self, W: LegBox, cell: Cell, samples: int = 257) -> bool:
@@ -693,7 +703,7 @@ class LegCertifier:
         it.  Floats may miss two roots closer than the grid's step: the answer only steers.
         """
         corners = np.array(list(product(*zip(W.lo, W.hi))), dtype=float)
-        ks = np.linspace(cell.lo, cell.hi, samples)
+        ks = k_grid(cell.lo, cell.hi, samples)
         with np.errstate(all="ignore"):
             g = self.ev.fns.leg_closure(NUMPY, *(corners[:, j:j + 1] for j in range(self.ev.dim)), ks[None, :],
                                         *self.ev.nominal)
@@ -726,9 +736,25 @@ class LegCertifier:
         return None
 
 
+_UNIT_GRIDS: dict[int, np.ndarray] = {}
+
+
+def k_grid(lo: float, hi: float, samples: int) -> np.ndarray:
+    """``samples`` evenly spaced curvatures from lo to hi, both ends exact (floats: steering only).  From a
+    grid on [0, 1] made once per size: ``np.linspace`` costs three times as much a call, and the float
+    guesses on the Codac box's full job make 30,000 of them."""
+    unit = _UNIT_GRIDS.get(samples)
+    if unit is None:
+        unit = _UNIT_GRIDS[samples] = np.linspace(0.0, 1.0, samples)
+    ks = lo + (hi - lo) * unit
+    ks[-1] = hi
+    return ks
+
+
 def _sign_changes(g: np.ndarray) -> np.ndarray:
     """The sign changes along each row of samples (floats: a guess of each row's root count)."""
-    return np.count_nonzero(np.sign(g[:, :-1]) * np.sign(g[:, 1:]) < 0, axis=1)
+    s = np.sign(g)
+    return np.count_nonzero(s[:, :-1] * s[:, 1:] < 0, axis=1)
 
 
 def _padded(W: LegBox) -> LegBox:

@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from pcr_certify.certify.box import Box
 from pcr_certify.certify.data import CellKind, Status
@@ -735,3 +735,54 @@ def test_the_index_of_an_ancestors_proofs_finds_the_first_proof_holding_a_modes_
     cells = [cell(*c) for c in mode]
     expected = next((p for p in found.values() if all(same_root(a, b) for a, b in zip(p.cells, cells))), None)
     assert _ProofIndex(found).first(cells) is expected
+
+
+@settings(max_examples=200, deadline=None)
+@given(ends=st.tuples(st.floats(-50, 50), st.floats(-50, 50)).map(sorted), samples=st.integers(2, 300))
+@example(ends=(-0.1, 1e-17), samples=5)      # lo + (hi - lo) rounds to 0, not to hi
+def test_a_k_grid_is_linspace_with_exact_ends(ends, samples):
+    """``k_grid`` (steering's curvature samples) starts at lo and ends at hi exactly, does not decrease, and is
+    np.linspace up to rounding.  Each is lo plus a rounded product of magnitude at most |hi - lo| (t = i / (n - 1)
+    rounded once, the product once: 2^-53 |hi - lo| each), the sum rounded once (2^-53 max(|lo|, |hi|)); the two
+    differ by at most twice that, under 4 * 2^-53 (|hi - lo| + max(|lo|, |hi|)), and among subnormals by the
+    three roundings' absolute half-spacings, 2^-1075 each, twice over: 3 * 2^-1074."""
+    from pcr_certify.certify.legs import k_grid
+
+    lo, hi = ends
+    ks = k_grid(lo, hi, samples)
+    assert ks[0] == lo and ks[-1] == hi and len(ks) == samples
+    assert np.all(np.diff(ks) >= 0)
+    tol = 4 * 2.0**-53 * ((hi - lo) + max(abs(lo), abs(hi))) + 3 * 2.0**-1074
+    assert np.max(np.abs(ks - np.linspace(lo, hi, samples))) <= tol
+
+
+@settings(max_examples=100, deadline=None)
+@given(a=st.floats(-10, 10), width=st.floats(0, 1), bits=st.sampled_from([30, 53, 106]))
+def test_a_remembered_k_ball_holds_its_range_at_its_precision(a, width, bits):
+    """``k_ball`` holds [k_lo, k_hi] (Arb's containment at the ends), is ``ball``'s value at the precision it is
+    asked at, and another precision gets its own (a memo keyed without it would hand a 30-bit ball to a
+    106-bit caller)."""
+    from flint import arb
+    from pcr_certify.certify.interval import ball, precision
+    from pcr_certify.certify.kernel import k_ball
+
+    b = a + width
+    for p in (bits, 30 if bits != 30 else 106):
+        with precision(p):
+            K = k_ball(a, b)
+            assert K.contains(arb(a)) and K.contains(arb(b))
+            ref = ball(a, b)
+            assert K.mid() == ref.mid() and K.rad() == ref.rad()
+
+
+def test_balls_makes_every_output_of_the_generated_code_a_ball():
+    """``_balls``: a tuple of balls comes back as it is; a constant (the generated code's 0 and 1) inside one, or a
+    lone value, becomes a ball of the same value."""
+    from flint import arb
+    from pcr_certify.certify.kernel import _balls
+
+    t = (arb(1), arb(2))
+    assert _balls(t) is t
+    mixed = _balls((arb("0.5"), 1, 0))
+    assert all(type(v) is arb for v in mixed) and [float(v.mid()) for v in mixed] == [0.5, 1.0, 0.0]
+    assert _balls(3)[0] == arb(3) and type(_balls(arb(2))[0]) is arb and len(_balls(arb(2))) == 1
