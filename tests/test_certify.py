@@ -786,3 +786,30 @@ def test_balls_makes_every_output_of_the_generated_code_a_ball():
     mixed = _balls((arb("0.5"), 1, 0))
     assert all(type(v) is arb for v in mixed) and [float(v.mid()) for v in mixed] == [0.5, 1.0, 0.0]
     assert _balls(3)[0] == arb(3) and type(_balls(arb(2))[0]) is arb and len(_balls(arb(2))) == 1
+
+
+@pytest.mark.parametrize("word", ["RFR", "RRF", "RFP", "RPF", "PFR", "PRF", "FRR", "FRP", "FPR"])
+@settings(max_examples=25, deadline=None)
+@given(data=st.data(), half=st.tuples(st.floats(1e-6, 0.05), st.floats(1e-6, 0.05), st.floats(1e-5, 0.8)),
+       flat=st.tuples(st.booleans(), st.booleans(), st.booleans()))
+def test_a_leg_image_over_a_box_holds_the_leg_coordinates_at_every_pose_of_it(word, data, half, flat):
+    """f(x) in F(X) for each leg's coordinates w over a pose box (``LegEnclosures.image``: the natural extension,
+    the mean value form and the second-order Taylor form met): the box's corners and 24 poses drawn in it have
+    w (Arb at the exact pose, ``image_at``, a ball about 1e-19 wide) overlapping the box's image.  Random robots
+    (tests.strategies) and boxes about their poses, phi up to 0.8 rad either side; some of zero width along an
+    axis."""
+    from pcr_certify.certify.kernel import LegEnclosures
+
+    from tests.strategies import cases
+
+    case = data.draw(cases(word))
+    h = tuple(0.0 if f else w for f, w in zip(flat, half))
+    box = Box(tuple(c - w for c, w in zip(case.pose, h)), tuple(c + w for c, w in zip(case.pose, h)))
+    rng = np.random.default_rng(data.draw(st.integers(0, 2**32 - 1)))
+    poses = [tuple(c) for c in itertools.product(*zip(box.lo, box.hi))] + sample(box, 24, rng)
+    for leg in case.robot.legs:
+        enc = LegEnclosures(leg)
+        image = enc.image(box.lo, box.hi)
+        for pose in poses:
+            at = enc.image_at(pose)
+            assert all(W.overlaps(w) for W, w in zip(image, at)), (pose, image, at)
