@@ -57,7 +57,7 @@ ENGINE_VERSION = "17"   # 17: det J of the pose-only designs over a box: its coe
 #                          Codac box's det J map at eps side/64 has 11,591 leaves against 12,156); a leg's
 #                          image over a pose box also by the second-order Taylor form (the full job there:
 #                          5,919 leaves against 6,412, less undecided); a fold's witnesses among equal
-#                          predicted gaps where root counts are already made;
+#                          predicted gaps at corners before the centre;
 #                          16: det J's sign alone (``type2_only``) tries a proof where the floats' least |det J|
 #                          is a tenth of their spread, not 0.35 of it (fewer, larger leaves; the same volumes on
 #                          the Codac box), and a finest box's cover by halves cuts first across det J's

@@ -669,11 +669,12 @@ class LegCertifier:
             return None
         points = [box.centre, *box.corners()]
         predicted = dict(zip(points, self.predicted_counts(points, cell.lo, cell.hi)))
-        # the widest predicted gap first; among equal gaps, the pair with the fewest counts not yet made
-        # (corners are shared by up to eight boxes, and a neighbour along the fold has often counted them)
-        unknown = {p: (tuple(p), cell.lo, cell.hi, 256, flint_ctx.prec) not in self._counts for p in predicted}
+        # the widest predicted gap first; among equal gaps, corners before the centre: a corner is shared by
+        # up to eight boxes, and a neighbour along the fold has often counted it already.  (Not "the pair whose
+        # counts are remembered": that depends on what this process examined before, and the map must not.)
+        centre = points[0]
         pairs = sorted(((p, q) for p in predicted for q in predicted if predicted[p] < predicted[q]),
-                       key=lambda pq: (predicted[pq[0]] - predicted[pq[1]], unknown[pq[0]] + unknown[pq[1]]))
+                       key=lambda pq: (predicted[pq[0]] - predicted[pq[1]], (pq[0] == centre) + (pq[1] == centre)))
         for p, q in pairs[:4]:
             n_p, n_q = self.count_at(p, cell.lo, cell.hi), self.count_at(q, cell.lo, cell.hi)
             if n_p is not None and n_q is not None and n_p.count != n_q.count:
