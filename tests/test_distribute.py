@@ -204,3 +204,31 @@ def test_resume_reads_no_pickle(tmp_path):
         names = {n.names[0].name for n in ast.walk(tree) if isinstance(n, (ast.Import, ast.ImportFrom))} | \
             {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)}
         assert not {"pickle", "dill", "cloudpickle"} & names, module
+
+
+def test_a_subtree_gets_the_same_leaves_whatever_the_process_examined_before():
+    """A box's leaves are a function of the box alone, not of the memos its process filled before: the
+    upper half of the 3-RFR example's workspace (cut in x), searched in a fresh problem, and again in one
+    that has searched the lower half and then that very half (every count, cell and proof it needs is then
+    remembered), gives the same leaves, fold witnesses included; a worker's share of the tree or a resumed
+    run differs from a whole run only in what came before.  The half holds proven folds, else the test
+    could not fail (it did when a fold's witness pair was chosen among the poses already counted)."""
+    robot = reference_robot("RFR")
+    root = Box(*zip(*robot.workspace))
+    low, high = root.split(0, 0.5)
+    eps = tuple(w / 8 for w in root.widths)
+
+    def search_in(problem, box):
+        from pcr_certify.certify.box import depths_for
+        from pcr_certify.certify.paver import tree_order
+
+        leaves, _, _ = search(problem, problem.root(box), depths_for(root, eps))
+        return tree_order(leaves)
+
+    warm = spec_for(robot, root, eps).build()
+    search_in(warm, low)
+    search_in(warm, high)
+    after = search_in(warm, high)
+    fresh = search_in(spec_for(robot, root, eps).build(), high)
+    assert any(c.kind == "fold" for lf in fresh for cells in lf.legs for c in cells)
+    assert after == fresh
