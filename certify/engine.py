@@ -52,12 +52,15 @@ __all__ = ["ENGINE_VERSION", "MapSpec", "State", "ModeProblem", "DetSignProblem"
 
 ENGINE_VERSION = "17"   # 17: det J of the pose-only designs over a box: its coefficients in (x, y) also by the
 #                          second-order Taylor form in phi (Lagrange's remainder on d2C/dphi2), and d/dphi by
-#                          the mean value form on it; det J at an exact pose from those coefficients at its phi,
-#                          met with the rows' determinant where that is not signed (fewer, larger leaves: the
-#                          Codac box's det J map at eps side/64 has 11,591 leaves against 12,156); a leg's
-#                          image over a pose box also by the second-order Taylor form (the full job there:
-#                          5,919 leaves against 6,412, less undecided); a fold's witnesses among equal
-#                          predicted gaps at corners before the centre;
+#                          the mean value form on it (fewer, larger leaves: the Codac box's det J map at eps
+#                          side/64 has 11,591 leaves against 12,156); det J at an exact pose from those
+#                          coefficients at its phi, met with the rows' determinant where that is not signed (the
+#                          same map); a leg's image over a pose box also by the second-order Taylor form (the
+#                          full job there: 5,919 leaves against 6,412, less undecided); ``tighter`` keeps a
+#                          sign either ball proves where the rounded intersection loses it; steering that can
+#                          move leaves: a fold's witnesses among equal predicted gaps at corners before the
+#                          centre, root-count guesses on g~ at the points' leg coordinates, k grids from one
+#                          unit grid (np.linspace's values up to rounding);
 #                          16: det J's sign alone (``type2_only``) tries a proof where the floats' least |det J|
 #                          is a tenth of their spread, not 0.35 of it (fewer, larger leaves; the same volumes on
 #                          the Codac box), and a finest box's cover by halves cuts first across det J's

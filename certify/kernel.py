@@ -662,7 +662,7 @@ class PoseDetJ:
         rows alone.)"""
         x, y, phi = pose
         D = _about(self._xy_coefficients(phi, phi)[:6], arb(x), arb(y))[0]
-        return D if sign(D) else tighter(D, self._rows_det(pose))
+        return D if sign(D) else tighter(D, self._rows_det(pose))     # tighter keeps the rows' sign
 
     def _rows_det(self, pose) -> arb:
         P = tuple(arb(v) for v in pose)

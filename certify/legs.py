@@ -744,6 +744,8 @@ def k_grid(lo: float, hi: float, samples: int) -> np.ndarray:
     """``samples`` evenly spaced curvatures from lo to hi, both ends exact (floats: steering only).  From a
     grid on [0, 1] made once per size: ``np.linspace`` costs three times as much a call, and the float
     guesses on the Codac box's full job make 30,000 of them."""
+    if samples < 2:
+        return np.linspace(lo, hi, samples)
     unit = _UNIT_GRIDS.get(samples)
     if unit is None:
         unit = _UNIT_GRIDS[samples] = np.linspace(0.0, 1.0, samples)

@@ -742,10 +742,11 @@ def test_the_index_of_an_ancestors_proofs_finds_the_first_proof_holding_a_modes_
 @example(ends=(-0.1, 1e-17), samples=5)      # lo + (hi - lo) rounds to 0, not to hi
 def test_a_k_grid_is_linspace_with_exact_ends(ends, samples):
     """``k_grid`` (steering's curvature samples) starts at lo and ends at hi exactly, does not decrease, and is
-    np.linspace up to rounding.  Each is lo plus a rounded product of magnitude at most |hi - lo| (t = i / (n - 1)
-    rounded once, the product once: 2^-53 |hi - lo| each), the sum rounded once (2^-53 max(|lo|, |hi|)); the two
-    differ by at most twice that, under 4 * 2^-53 (|hi - lo| + max(|lo|, |hi|)), and among subnormals by the
-    three roundings' absolute half-spacings, 2^-1075 each, twice over: 3 * 2^-1074."""
+    np.linspace up to rounding.  Each is lo plus a term of magnitude at most D = |hi - lo|: k_grid rounds D, t = i /
+    (n - 1) and their product (three errors of at most 2^-53 D), linspace its step and i * step (two); each then
+    rounds the sum (2^-53 max(|lo|, |hi|)).  So they differ by at most 5 * 2^-53 D + 2 * 2^-53 max, under
+    4 * 2^-53 (D + max) since D <= 2 max, and among subnormals by a few absolute half-spacings, 2^-1075 each:
+    3 * 2^-1074 is allowed for them."""
     from pcr_certify.certify.legs import k_grid
 
     lo, hi = ends

@@ -1270,12 +1270,12 @@ def test_a_leaf_twice_under_two_paths_is_rejected(maps, tmp_path, capsys):
     head, records = copy.deepcopy(case.head), copy.deepcopy(case.records)
     twin = copy.deepcopy(_leaf_line(records, "cba"))
     twin[1] = "bca"                      # x, y, phi cut in another order: the same box
-    regular = next(r for r in records if r[0] == "F" and not r[1].startswith("c"))   # a leaf of the upper half in x
-    records[records.index(regular)] = twin     # ... in place of it: the leaf count stays, its box is left out
+    other = next(r for r in records if r[0] == "F" and r[1] != "cba")     # any leaf but the one duplicated
+    records[records.index(other)] = twin     # ... in place of it: the leaf count stays, its box is left out
     path = write_json_map(tmp_path, head, records)
     assert float_contradiction(load_map(path)) == "leaves 'cba' and 'bca' overlap"
     code, _, err = run_cli(capsys, ["verify", path, "--workers", "1"])
-    assert code == 1, f"verified a map that lists one box twice and leaves leaf {regular[1]!r} out"
+    assert code == 1, f"verified a map that lists one box twice and leaves leaf {other[1]!r} out"
 
 
 def test_a_partial_map_with_a_leaf_twice_is_rejected(maps, tmp_path, capsys):

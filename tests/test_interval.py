@@ -11,7 +11,7 @@ import math
 
 import mpmath
 from flint import arb
-from hypothesis import example, given, settings
+from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 from pcr_certify.certify.interval import ARB, F_arb, ball, lower, midpoint, precision, sign, tighter, upper
 
@@ -118,7 +118,8 @@ def test_tighter_holds_every_point_of_both_enclosures_and_drops_one_that_says_no
     enclosures.  The intersection is a ball again: its midpoint rounded to 53 bits and its radius rounded
     up to Arb's 30-bit magnitudes, each rounding up by at most 2^-29 of the radius and a few stacking
     (5.6 x 2^-30 seen), so it may pass the narrower ball's radius by that: 2^-26 and two ulps of the ends
-    are allowed.  An indeterminate one (Arb's nan: 1 / [0 +- 1]; and
+    are allowed, but where that rounding takes away a sign one of them proves (the intersection holds 0, one
+    ball does not), the signed ball is kept as it is.  An indeterminate one (Arb's nan: 1 / [0 +- 1]; and
     [0 +- inf]) holds every point: the result is then the other, itself (a nan overlaps every ball, and
     intersecting with it would lose the finite bound).
     """
@@ -129,7 +130,9 @@ def test_tighter_holds_every_point_of_both_enclosures_and_drops_one_that_says_no
     both = tighter(A, B)
     narrower = min(float(A.rad()), float(B.rad()))
     assert both.contains(ball(x))
-    assert float(both.rad()) <= narrower * (1 + 2.0**-26) + 2 * math.ulp(max(abs(a), abs(b), abs(c)))
+    kept_sign = both is A or both is B      # the intersection, rounded, lost a sign one of them proves
+    assert kept_sign or float(both.rad()) <= narrower * (1 + 2.0**-26) + 2 * math.ulp(max(abs(a), abs(b), abs(c)))
+    assert not kept_sign or (sign(both) != 0 and sign(A.intersection(B)) == 0)
     for nothing in (arb(1) / arb(0, 1), arb(0, math.inf)):
         assert not nothing.is_finite()
         assert tighter(A, nothing) is A and tighter(nothing, B) is B
@@ -208,3 +211,23 @@ def test_F_is_finite_and_at_most_one_on_wide_balls():
         for X in (ball(-50.0, 50.0), ball(0.9, 1.1), ball(-1e-300, 1e-300)):
             F = F_arb(m, X)
             assert F.is_finite() and F.abs_upper() <= 1 + 2.0**-27
+
+
+@settings(max_examples=300)
+@given(st.floats(1e-3, 1.0), st.floats(3.0, 12.0), st.floats(0.0, 1.0), st.floats(0.0, 1.0), st.booleans())
+@example(0.893847935898902, 9.31, 0.36118993472238414, 0.1659560571297456, False)   # a sign Arb's intersection loses
+def test_tighter_never_loses_a_sign_either_ball_proves(mid, digits, below, cut, negative):
+    """A barely positive ball A (midpoint m, radius m - m 10^-digits: Arb's own ball, as a rows' determinant
+    is) and a ball B holding 0 that cuts A's top between its ends: the exact intersection is positive, but
+    its ball, whose midpoint needs more bits than the precision and is rounded, may hold 0 (the example: a
+    search found it; the review's trials lost the sign in 8,525 of 105,870 such pairs).  tighter keeps A's
+    sign either way; mirrored for a negative A.  (Balls A that their own rounding leaves unsigned are not
+    drawn.)"""
+    s = -1 if negative else 1
+    A = s * arb(mid, mid - mid * 10.0**-digits)
+    assume(sign(A) == s)
+    lo, hi = float(A.lower()), float(A.upper())
+    top = lo + cut * (hi - lo) if s > 0 else hi - cut * (hi - lo)
+    B = ball(*sorted((-s * below, top)))
+    assume(sign(B) == 0 and B.overlaps(A))
+    assert sign(tighter(A, B)) == s and sign(tighter(B, A)) == s
