@@ -15,8 +15,8 @@ from fractions import Fraction
 
 from flint import arb, arb_poly, ctx
 
-__all__ = ["ARB", "ball", "precision", "lower", "upper", "sign", "tighter", "midpoint", "F_arb", "double_below", "double_above",
-           "sqrt_bounds"]
+__all__ = ["ARB", "ball", "precision", "lower", "upper", "sign", "meet", "tighter", "midpoint", "F_arb", "double_below",
+           "double_above", "sqrt_bounds"]
 
 
 def ball(lo: float, hi: float | None = None) -> arb:
@@ -52,25 +52,28 @@ def sign(v: arb) -> int:
     return 0
 
 
-def tighter(a: arb, b: arb) -> arb:
-    """Both are enclosures of the same set: keep their intersection.
+def meet(a: arb, b: arb) -> arb:
+    """Both are enclosures of the same set: keep their intersection (for a value whose sign is not asked:
+    a coefficient, a coordinate; ``tighter`` for one whose sign is).
 
     One that is not finite says nothing and is dropped: Arb's ``nan`` (0/0, a quotient by a ball
-    holding 0) overlaps every ball, and intersecting with it would lose the other's bound.  Where the
-    intersection, rounded, holds 0 but one of the two is of one strict sign, that one is kept: a sign
-    either proves is never lost.
+    holding 0) overlaps every ball, and intersecting with it would lose the other's bound.
     """
     if not b.is_finite():
         return a
     if not a.is_finite():
         return b
-    if not a.overlaps(b):
-        return a                    # disjoint can only mean a bug upstream
-    r = a.intersection(b)
+    return a.intersection(b) if a.overlaps(b) else a  # disjoint can only mean a bug upstream
+
+
+def tighter(a: arb, b: arb) -> arb:
+    """``meet``, but where the intersection, rounded, holds 0 while one of the two is of one strict sign,
+    that one is kept: a sign either proves is never lost.  (The intersection's midpoint and radius are
+    rounded outward; where one ball is barely of one sign that can take the sign away: in random trials
+    of barely signed balls, 8,525 of 105,870.)"""
+    r = meet(a, b)
     if r > _ZERO or r < _ZERO:
         return r
-    # the intersection's radius is rounded outward, and where one ball is barely of one sign that can take
-    # the sign away (in random trials of barely signed balls, 8,525 of 105,870): keep the signed one, as sound
     return a if (a > _ZERO or a < _ZERO) else b if (b > _ZERO or b < _ZERO) else r
 
 

@@ -39,7 +39,7 @@ from pcr_certify.symbolic.robot import Leg, Robot
 
 from .box import Box, box_from_path
 from .data import CellKind, SignProof
-from .interval import ARB, ball, lower, midpoint, precision, sign, tighter, upper
+from .interval import ARB, ball, lower, meet, midpoint, precision, sign, tighter, upper
 from .interval import double_above as _up
 from .interval import double_below as _down
 
@@ -146,7 +146,7 @@ class LegEnclosures:
         out = []
         for i in range(self.dim):
             grads = jac[self.dim + 3 * i: self.dim + 3 * i + 3]
-            out.append(tighter(jac[i], at_c[i] + sum((g * dz for g, dz in zip(grads, d)), arb(0))))
+            out.append(meet(jac[i], at_c[i] + sum((g * dz for g, dz in zip(grads, d)), arb(0))))
         # and the second-order Taylor form: w(c) + grad w(c) . d + d^T H(X) d / 2 (Lagrange's remainder, H over
         # the box).  The mean value form's gradient over the box loses what phi's range turns; this keeps the
         # first order exact: on the Codac box's full job at side/64, 5,919 leaves against 6,412 and 3,579
@@ -159,7 +159,7 @@ class LegEnclosures:
             xx, xy, xphi, yy, yphi, phiphi = H[6 * i: 6 * i + 6]
             q = (q + xx * half_sq[0] + yy * half_sq[1] + phiphi * half_sq[2]
                  + xy * d[0] * d[1] + xphi * d[0] * d[2] + yphi * d[1] * d[2])
-            out[i] = tighter(out[i], q)
+            out[i] = meet(out[i], q)
         return tuple(out)
 
     def image_at(self, pose) -> tuple[arb, ...]:
@@ -485,7 +485,7 @@ def _branch(rows, drows, fixed, along_k, k_offset: arb, rows_centre, deltas) -> 
     zero = arb(0)
     split_deltas = (*deltas, k_offset)
     variations = tuple(
-        tighter(tighter(rows[j] - rows_centre[j], centred(zero, [drows[z][j] for z in range(3)], deltas)),
+        meet(meet(rows[j] - rows_centre[j], centred(zero, [drows[z][j] for z in range(3)], deltas)),
                 centred(zero, [fixed[z][j] for z in range(3)] + [along_k[j]], split_deltas))
         for j in range(3))
     return Branch(rows, drows, fixed, along_k, k_offset, rows_centre, variations)
@@ -517,7 +517,7 @@ def pose_branch(enc: LegEnclosures, X, centre, deltas) -> Branch:
     h = enc.hessian(*X, k0)
     at_c = enc.gradient(*(arb(v) for v in centre), k0)
     fixed = tuple(tuple(c * hess(h, j, z) for j in range(3)) for z in range(3))
-    rows = tuple(tighter(c * natural[1 + j], c * centred(at_c[1 + j], [hess(h, j, z) for z in range(3)], deltas))
+    rows = tuple(meet(c * natural[1 + j], c * centred(at_c[1 + j], [hess(h, j, z) for z in range(3)], deltas))
                  for j in range(3))
     zero = (arb(0), arb(0), arb(0))
     return _branch(rows, fixed, fixed, zero, arb(0), tuple(c * at_c[1 + j] for j in range(3)), deltas)
@@ -553,7 +553,7 @@ def det_range(branches: tuple[Branch, Branch, Branch], deltas) -> tuple[arb, tup
         total_i = [sum((w[j] * b.drows[z][j] for j in range(3)), zero) for z in range(3)]
         split_i = [sum((w[j] * b.drows_fixed_k[z][j] for j in range(3)), zero) for z in range(3)]
         split_i.append(sum((w[j] * b.drows_dk[j] for j in range(3)), zero))
-        lin = tighter(tighter(centred(zero, total_i, deltas), centred(zero, split_i, split_deltas)),
+        lin = meet(meet(centred(zero, total_i, deltas), centred(zero, split_i, split_deltas)),
                       sum((w[j] * d[j] for j in range(3)), zero))
         first = first + lin
         grad = [g + t for g, t in zip(grad, total_i)]
@@ -758,9 +758,9 @@ class PoseDetJ:
             at_pc = self._xy_coefficients(c[2], c[2])
             at_c, slopes_c, curv = _about(at_pc[:6], xc, yc), _about(at_pc[6:12], xc, yc), _about(over_phi[12:], xc, yc)
             half_sq = ARB.sqr(dphi) / 2
-            taylor = [tighter(tighter(t, a + s * dphi), a + sc * dphi + q * half_sq)
+            taylor = [meet(meet(t, a + s * dphi), a + sc * dphi + q * half_sq)
                       for t, a, s, sc, q in zip(taylor, at_c, slopes, slopes_c, curv)]
-            slopes = [tighter(s, sc + q * dphi) for s, sc, q in zip(slopes, slopes_c, curv)]
+            slopes = [meet(s, sc + q * dphi) for s, sc, q in zip(slopes, slopes_c, curv)]
         monomials = (dx, dy, ARB.sqr(dx), ARB.sqr(dy))     # shared by the value and d/dphi
         if not partials:
             return _offsets_polynomial(taylor, monomials), None

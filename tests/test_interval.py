@@ -13,7 +13,7 @@ import mpmath
 from flint import arb
 from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
-from pcr_certify.certify.interval import ARB, F_arb, ball, lower, midpoint, precision, sign, tighter, upper
+from pcr_certify.certify.interval import ARB, F_arb, ball, lower, meet, midpoint, precision, sign, tighter, upper
 
 mpmath.mp.dps = 80
 finite = st.floats(-1e6, 1e6, allow_nan=False, allow_infinity=False)
@@ -112,7 +112,8 @@ def test_sign_is_proven_or_zero(a, b):
 
 @given(finite, finite, finite, st.floats(0.0, 1.0))
 def test_tighter_holds_every_point_of_both_enclosures_and_drops_one_that_says_nothing(a, b, c, t):
-    """tighter(A, B) of two enclosures of one set holds every point both hold and is no wider than either.
+    """meet(A, B) of two enclosures of one set holds every point both hold and is no wider than either;
+    tighter(A, B) is the same ball but where that lost a sign A or B proves, and then the signed one.
 
     Two balls holding a common point x (A = [a, b] and B = [x, c] or [c, x], x between a and b) are such
     enclosures.  The intersection is a ball again: its midpoint rounded to 53 bits and its radius rounded
@@ -127,15 +128,18 @@ def test_tighter_holds_every_point_of_both_enclosures_and_drops_one_that_says_no
     x = a + t * (b - a)
     A = ball(a, b)
     B = ball(min(x, c), max(x, c))
-    both = tighter(A, B)
     narrower = min(float(A.rad()), float(B.rad()))
+    slack = 2 * math.ulp(max(abs(a), abs(b), abs(c)))
+    met = meet(A, B)
+    assert met.contains(ball(x)) and float(met.rad()) <= narrower * (1 + 2.0**-26) + slack
+    both = tighter(A, B)
     assert both.contains(ball(x))
-    kept_sign = both is A or both is B      # the intersection, rounded, lost a sign one of them proves
-    assert kept_sign or float(both.rad()) <= narrower * (1 + 2.0**-26) + 2 * math.ulp(max(abs(a), abs(b), abs(c)))
-    assert not kept_sign or (sign(both) != 0 and sign(A.intersection(B)) == 0)
+    kept_sign = sign(met) == 0 and sign(both) != 0      # the intersection, rounded, lost a sign one of them proves
+    assert (both is A or both is B) if kept_sign else both.mid() == met.mid() and both.rad() == met.rad()
     for nothing in (arb(1) / arb(0, 1), arb(0, math.inf)):
         assert not nothing.is_finite()
         assert tighter(A, nothing) is A and tighter(nothing, B) is B
+        assert meet(A, nothing) is A and meet(nothing, B) is B
 
 
 def test_F_encloses_the_value_at_a_tiny_point_where_its_end_is_closer_than_75_digits():
