@@ -37,10 +37,12 @@ def tiny_map(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def mixed_map(tmp_path_factory):
-    """A 3-RFR map with regular, type I and undecided leaves (81 leaves, a few seconds)."""
-    robot = reference_robot("RFR")
-    root = Box((-0.03, -0.03, -0.1), (0.03, 0.03, 0.1))
-    doc, _ = certify_robot(robot, root, (0.01, 0.01, 0.1))
+    """A map with regular, type I and undecided leaves, the last two on its home aspect's edge (a few seconds):
+    3-RFP at eps (10 mm, 10 mm, 0.2 rad), 128 leaves at engine 17.  (The 3-RFR map it replaced, +-0.1 rad at
+    eps (10 mm, 10 mm, 0.1 rad), has no undecided leaf on that edge since engine 17.)"""
+    robot = reference_robot("RFP")
+    root = Box((-0.03, -0.03, -0.2), (0.03, 0.03, 0.2))
+    doc, _ = certify_robot(robot, root, (0.01, 0.01, 0.2))
     path = tmp_path_factory.mktemp("mixed") / "rfr.json"
     write_map(path, doc)
     return path
