@@ -59,8 +59,8 @@ ENGINE_VERSION = "17"   # 17: det J of the pose-only designs over a box: its coe
 #                          full job there: 5,919 leaves against 6,412, less undecided); ``tighter`` keeps a
 #                          sign either ball proves where the rounded intersection loses it; steering that can
 #                          move leaves: a fold's witnesses among equal predicted gaps at corners before the
-#                          centre, root-count guesses on g~ at the points' leg coordinates, k grids from one
-#                          unit grid (np.linspace's values up to rounding);
+#                          centre, root-count guesses on g~ at the points' leg coordinates (the k grids are
+#                          np.linspace's doubles, as at engine 16);
 #                          16: det J's sign alone (``type2_only``) tries a proof where the floats' least |det J|
 #                          is a tenth of their spread, not 0.35 of it (fewer, larger leaves; the same volumes on
 #                          the Codac box), and a finest box's cover by halves cuts first across det J's

@@ -355,7 +355,7 @@ class LegCertifier:
         """(k grid, g~ on it at the centre of W) in [a, b]; None if too narrow or not finite (floats)."""
         if b - a <= self.k_min_width:
             return None
-        ks = k_grid(a, b, samples)
+        ks = _k_grid(a, b, samples)
         with np.errstate(all="ignore"):
             g = np.broadcast_to(np.asarray(self.ev.fns.leg_closure(NUMPY, *ctx.centre, ks, *self.ev.nominal),
                                            dtype=float), ks.shape)
@@ -688,7 +688,7 @@ class LegCertifier:
         the Codac box's full job these guesses took a tenth of the run on the pose closure.
         """
         pts = np.asarray(points, dtype=float)
-        ks = k_grid(lo, hi, samples)
+        ks = _k_grid(lo, hi, samples)
         with np.errstate(all="ignore"):
             w = self.ev.fns.leg_coordinates(NUMPY, pts[:, 0], pts[:, 1], pts[:, 2], *self.ev.nominal)
             w = w if isinstance(w, tuple) else (w,)
@@ -704,7 +704,7 @@ class LegCertifier:
         it.  Floats may miss two roots closer than the grid's step: the answer only steers.
         """
         corners = np.array(list(product(*zip(W.lo, W.hi))), dtype=float)
-        ks = k_grid(cell.lo, cell.hi, samples)
+        ks = _k_grid(cell.lo, cell.hi, samples)
         with np.errstate(all="ignore"):
             g = self.ev.fns.leg_closure(NUMPY, *(corners[:, j:j + 1] for j in range(self.ev.dim)), ks[None, :],
                                         *self.ev.nominal)
@@ -737,19 +737,18 @@ class LegCertifier:
         return None
 
 
-_UNIT_GRIDS: dict[int, np.ndarray] = {}
+_STEPS: dict = {}
 
 
-def k_grid(lo: float, hi: float, samples: int) -> np.ndarray:
-    """``samples`` evenly spaced curvatures from lo to hi, both ends exact (floats: steering only).  From a
-    grid on [0, 1] made once per size: ``np.linspace`` costs three times as much a call, and the float
-    guesses on the Codac box's full job make 30,000 of them."""
-    if samples < 2:
-        return np.linspace(lo, hi, samples)
-    unit = _UNIT_GRIDS.get(samples)
-    if unit is None:
-        unit = _UNIT_GRIDS[samples] = np.linspace(0.0, 1.0, samples)
-    ks = lo + (hi - lo) * unit
+def _k_grid(lo: float, hi: float, samples: int) -> np.ndarray:
+    """``np.linspace(lo, hi, samples)`` for samples >= 2, the same doubles (i * step + lo, the last one hi),
+    without its overhead: about 4 us a call against 9-16 us, some 30,000 calls on the Codac box's full job."""
+    steps = _STEPS.get(samples)
+    if steps is None:
+        steps = _STEPS[samples] = np.arange(samples, dtype=float)
+    step = (hi - lo) / (samples - 1)
+    # as numpy does it, down to a step that underflows to 0 (subnormal widths: scaled after the division)
+    ks = (steps * step if step != 0 else steps / (samples - 1) * (hi - lo)) + lo
     ks[-1] = hi
     return ks
 

@@ -737,24 +737,18 @@ def test_the_index_of_an_ancestors_proofs_finds_the_first_proof_holding_a_modes_
     assert _ProofIndex(found).first(cells) is expected
 
 
-@settings(max_examples=200, deadline=None)
-@given(ends=st.tuples(st.floats(-50, 50), st.floats(-50, 50)).map(sorted), samples=st.integers(2, 300))
-@example(ends=(-0.1, 1e-17), samples=5)      # lo + (hi - lo) rounds to 0, not to hi
-def test_a_k_grid_is_linspace_with_exact_ends(ends, samples):
-    """``k_grid`` (steering's curvature samples) starts at lo and ends at hi exactly, does not decrease, and is
-    np.linspace up to rounding.  Each is lo plus a term of magnitude at most D = |hi - lo|: k_grid rounds D, t = i /
-    (n - 1) and their product (three errors of at most 2^-53 D), linspace its step and i * step (two); each then
-    rounds the sum (2^-53 max(|lo|, |hi|)).  So they differ by at most 5 * 2^-53 D + 2 * 2^-53 max, under
-    4 * 2^-53 (D + max) since D <= 2 max, and among subnormals by a few absolute half-spacings, 2^-1075 each:
-    3 * 2^-1074 is allowed for them."""
-    from pcr_certify.certify.legs import k_grid
+@settings(max_examples=300, deadline=None)
+@given(ends=st.tuples(st.floats(-1e3, 1e3), st.floats(-1e3, 1e3)).map(sorted),
+       samples=st.sampled_from([2, 3, 5, 65, 257]))
+@example(ends=(-0.1, 1e-17), samples=5)               # lo + (hi - lo) rounds to 0, not to hi
+@example(ends=(0.0, 2.2250738585e-313), samples=65)   # a subnormal width: the step underflows
+def test_the_k_grid_is_numpys_linspace_double_for_double(ends, samples):
+    """The leg certifier's k grids (float steering) are built without ``np.linspace``'s overhead; they must be
+    the very same doubles, so that the steering, and so the maps, are what they were with it."""
+    from pcr_certify.certify.legs import _k_grid
 
     lo, hi = ends
-    ks = k_grid(lo, hi, samples)
-    assert ks[0] == lo and ks[-1] == hi and len(ks) == samples
-    assert np.all(np.diff(ks) >= 0)
-    tol = 4 * 2.0**-53 * ((hi - lo) + max(abs(lo), abs(hi))) + 3 * 2.0**-1074
-    assert np.max(np.abs(ks - np.linspace(lo, hi, samples))) <= tol
+    assert np.array_equal(_k_grid(lo, hi, samples), np.linspace(lo, hi, samples))
 
 
 @settings(max_examples=100, deadline=None)
