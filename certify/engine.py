@@ -30,6 +30,7 @@ anything it refuses is withdrawn, so an honest map always verifies.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, replace
 from functools import partial
 from itertools import product
@@ -50,7 +51,11 @@ from .points import point_proof
 
 __all__ = ["ENGINE_VERSION", "MapSpec", "State", "ModeProblem", "DetSignProblem"]
 
-ENGINE_VERSION = "17"   # 17: det J of the pose-only designs over a box: its coefficients in (x, y) also by the
+ENGINE_VERSION = "18"   # 18: a cover whose box's own enclosure was unbounded and far from signed (rad > 2 |mid|)
+#                          tries the box's deepest pieces first (3-RRF's box zone: 4,801 tries against 5,749);
+#                          the statuses of the maps compared are the same: 3-FRR's box and 3-RRF's example at
+#                          eps 1/16, home scope
+#                          17: det J of the pose-only designs over a box: its coefficients in (x, y) also by the
 #                          second-order Taylor form in phi (Lagrange's remainder on d2C/dphi2), and d/dphi by
 #                          the mean value form on it (fewer, larger leaves: the Codac box's det J map at eps
 #                          side/64 has 11,591 leaves against 12,156); det J at an exact pose from those
@@ -548,7 +553,8 @@ class ModeProblem:
             unbounded[sub.path] = not _bounded(D, grad)
             return sign(D) == want
 
-        paths = _cover_pieces(box, proven, unbounded=lambda sub: unbounded.get(sub.path, False))
+        paths = _cover_pieces(box, proven, unbounded=lambda sub: unbounded.get(sub.path, False),
+                              deepest_first=not bounded and _overshoot(D) > DEEPEST_FIRST)
         if paths is not None:
             pieces = tuple(replace(found[box.path + p], path=p) for p in paths)
             proof = SignProof(box.path, tuple(cells), want, pieces, bits)
@@ -688,8 +694,14 @@ def _cover_worth(values, D: arb) -> bool:
     return min(abs(v) for v in values) > float(D.rad()) / 4
 
 
+def _overshoot(D: arb) -> float:
+    """How far an unsigned enclosure's radius passes its distance from 0: rad / |mid| (inf if not finite)."""
+    mid = abs(float(D.mid())) if D.is_finite() else 0.0
+    return float(D.rad()) / mid if mid > 0 else math.inf
+
+
 def _cover_pieces(box: Box, proven, depth: int = COVER_DEPTH, unbounded=None,
-                  weights=(1.0, 1.0, 1.0)) -> tuple[str, ...] | None:
+                  weights=(1.0, 1.0, 1.0), deepest_first: bool = False) -> tuple[str, ...] | None:
     """Relative paths of a cover of the box by halves on each of which ``proven(sub)`` holds; None if none.
 
     Halves are cut across the side widest relative to the box itself, so
@@ -702,7 +714,10 @@ def _cover_pieces(box: Box, proven, depth: int = COVER_DEPTH, unbounded=None,
     they all hold; else its halves, as usual.  So the verdict is the same
     either way; only the pieces may differ.  (On 3-RRF's box zone every half
     and quarter of such a box failed, 2,923 of 2,923 tries, and the eighths
-    held; on 3-FRR's, the halves of most such boxes held.)
+    held; on 3-FRR's, the halves of most such boxes held.)  ``deepest_first``:
+    the box's own enclosure was such (unbounded, and far from signed): its
+    deepest pieces are tried first too.  (3-RRF's box zone: 4,801 tries
+    against 5,749, the same pieces for 484 of its 499 covers.)
     """
     scale = tuple(w or 1.0 for w in box.widths)
     unbounded = unbounded or (lambda sub: False)
@@ -729,12 +744,16 @@ def _cover_pieces(box: Box, proven, depth: int = COVER_DEPTH, unbounded=None,
             out += got
         return out
 
-    got = cover(box, depth, False)
+    got = cover(box, depth, deepest_first)
     return None if got is None else tuple(got)
 
 
 # -- det J's sign alone ------------------------------------------------------------------------
 
+# A cover's first try at its deepest pieces, where the box's own enclosure was unbounded and its radius passed
+# its distance from 0 by more than this: one cut halves an enclosure's overestimation at best, so halves could
+# not prove it.
+DEEPEST_FIRST = 2.0
 CLEARANCE = 0.35   # float steering: try a proof when min |det J| > CLEARANCE * its spread over the box
 # The same for det J's sign alone (``DetSignProblem``), where a failed proof costs one enclosure and a box
 # proven early saves its subtree: on the Codac box at eps side/64 (and side/128), 0.1 leaves 12,156 leaves

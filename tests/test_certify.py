@@ -438,15 +438,17 @@ COVER_BOX = Box((-0.01, 0.02, -0.3), (0.03, 0.05, 0.1))
 @given(verdicts=st.lists(st.booleans(), min_size=15, max_size=15),
        unbounded=st.lists(st.booleans(), min_size=15, max_size=15),
        weights=st.one_of(st.just((1.0, 1.0, 1.0)),
-                         st.tuples(*[st.floats(1e-3, 1e3, allow_nan=False)] * 3)))
+                         st.tuples(*[st.floats(1e-3, 1e3, allow_nan=False)] * 3)),
+       deepest_first=st.booleans())
 def test_a_cover_by_halves_tiles_the_box_with_proven_pieces_whichever_level_is_tried_first(verdicts, unbounded,
-                                                                                          weights):
+                                                                                          weights, deepest_first):
     """``_cover_pieces`` with any verdicts on the box and its 14 halves, quarters and eighths, and any of them
     said to have had unbounded enclosures: the cover it returns tiles the box with pieces the predicate
     accepts, and trying a piece's deepest pieces first (where it and its parent were unbounded) changes only
     the pieces, never whether a cover is found (that one exists is decided here by an independent
-    recursion over the same halves).  With any weights of the sides (det J's variation along each axis, as
-    the sign-alone paver gives them), the halves are those the weights choose."""
+    recursion over the same halves); nor does trying the box's own deepest pieces first (``deepest_first``).
+    With any weights of the sides (det J's variation along each axis, as the sign-alone paver gives them),
+    the halves are those the weights choose."""
     from pcr_certify.certify.box import box_from_path
     from pcr_certify.certify.engine import COVER_DEPTH, _cover_pieces
 
@@ -464,7 +466,8 @@ def test_a_cover_by_halves_tiles_the_box_with_proven_pieces_whichever_level_is_t
         deeper = [p for p in verdict if len(p) == len(path) + 1 and p.startswith(path)]
         return bool(deeper) and all(exists(p) for p in deeper)
 
-    got = _cover_pieces(box, proven, unbounded=lambda sub: wide[sub.path[len(box.path):]], weights=weights)
+    got = _cover_pieces(box, proven, unbounded=lambda sub: wide[sub.path[len(box.path):]], weights=weights,
+                        deepest_first=deepest_first)
     assert (got is not None) == exists("")
     if got is not None:
         pieces = [box_from_path(box, p) for p in got]
