@@ -158,6 +158,7 @@ class _BoxWork:
     rows: dict = field(default_factory=dict)        # the kernel's memo of each leg's rows over a (sub-)box
     pose_det: ModeResult | None = None              # designs whose det J ignores the postures: its status
     near: bool = False                              # a proof failed narrowly: worth another go at more bits
+    complete: bool = False                          # every leg's cells are free or posture cells
     inherited: dict | None = None                   # the parent's hulls: (leg, cell) -> hull over the parent
     proof_index: "_ProofIndex | None" = None         # the parent's proofs by each leg's cell
 
@@ -295,7 +296,8 @@ class ModeProblem:
         if any(not open_cells(cells) for cells in legs):          # some leg closes nowhere in the box
             leaf = Leaf(box, [list(c) for c in legs], [], bits)
             return (leaf, None) if force_leaf else leaf
-        work = _BoxWork(inherited=state.hulls)
+        work = _BoxWork(inherited=state.hulls,
+                        complete=all(c.kind in (FREE, POSTURE) for cells in legs for c in cells))
         modes, proofs = [], {}
         det = state.det
         det_open = False
@@ -540,7 +542,10 @@ class ModeProblem:
             work.near = True
         if not finest:
             hints.append(_variation(values))
-            return ModeResult(idx, Status.UNDECIDED)
+            # a box that could be cut tries a cover only where its legs are final (else it is cut for them
+            # anyway) and its enclosure missed a sign narrowly: halves, as its halves would try on their own
+            if not (covers and work.complete and _overshoot(D) < COARSE_COVER):
+                return ModeResult(idx, Status.UNDECIDED)
         if not covers or (bounded and not _cover_worth(values, D)):
             return ModeResult(idx, Status.UNDECIDED)
         want = 1 if vmin > 0 else -1
@@ -754,6 +759,7 @@ def _cover_pieces(box: Box, proven, depth: int = COVER_DEPTH, unbounded=None,
 # its distance from 0 by more than this: one cut halves an enclosure's overestimation at best, so halves could
 # not prove it.
 DEEPEST_FIRST = 2.0
+COARSE_COVER = 2.0
 CLEARANCE = 0.35   # float steering: try a proof when min |det J| > CLEARANCE * its spread over the box
 # The same for det J's sign alone (``DetSignProblem``), where a failed proof costs one enclosure and a box
 # proven early saves its subtree: on the Codac box at eps side/64 (and side/128), 0.1 leaves 12,156 leaves
