@@ -542,9 +542,9 @@ class ModeProblem:
             work.near = True
         if not finest:
             hints.append(_variation(values))
-            # a box that could be cut tries a cover only where its legs are final (else it is cut for them
-            # anyway) and its enclosure missed a sign narrowly: halves, as its halves would try on their own
-            if not (covers and work.complete and _overshoot(D) < COARSE_COVER):
+            # a box that could be cut tries a cover too, where its legs' cells are final (else it is cut for them
+            # anyway): a cover's pieces are what its halves would try first, without their legs and modes
+            if not (covers and work.complete):
                 return ModeResult(idx, Status.UNDECIDED)
         if not covers or (bounded and not _cover_worth(values, D)):
             return ModeResult(idx, Status.UNDECIDED)
@@ -759,7 +759,6 @@ def _cover_pieces(box: Box, proven, depth: int = COVER_DEPTH, unbounded=None,
 # its distance from 0 by more than this: one cut halves an enclosure's overestimation at best, so halves could
 # not prove it.
 DEEPEST_FIRST = 2.0
-COARSE_COVER = 2.0
 CLEARANCE = 0.35   # float steering: try a proof when min |det J| > CLEARANCE * its spread over the box
 # The same for det J's sign alone (``DetSignProblem``), where a failed proof costs one enclosure and a box
 # proven early saves its subtree: on the Codac box at eps side/64 (and side/128), 0.1 leaves 12,156 leaves
