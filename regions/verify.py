@@ -43,7 +43,7 @@ from fractions import Fraction
 from itertools import product
 from math import prod
 
-from pcr_certify.certify.box import Box
+from pcr_certify.certify.box import SPLIT_RATIO, Box
 from pcr_certify.certify.data import CellKind, Leaf, SignProof, Status, open_cells, same_root
 from pcr_certify.certify.interval import precision
 from pcr_certify.certify.kernel import Kernel
@@ -79,7 +79,7 @@ class CheckerSpec:
     root: Box
     selection: frozenset | None = None
     type2_only: bool = False
-    split_ratio: float = 0.5
+    split_ratio: float = SPLIT_RATIO     # where the engine cuts boxes (a map records its own): its pieces' paths
 
     def build(self, kernel: Kernel | None = None) -> "Checker":
         return Checker(self.robot, self.root, self.selection, self.type2_only, self.split_ratio, kernel)
@@ -88,7 +88,7 @@ class CheckerSpec:
 class Checker:
     """Re-proves a map's claims leaf by leaf with the proof kernel; what several leaves share is checked once."""
 
-    def __init__(self, robot, root: Box, selection=None, type2_only: bool = False, split_ratio: float = 0.5,
+    def __init__(self, robot, root: Box, selection=None, type2_only: bool = False, split_ratio: float = SPLIT_RATIO,
                  kernel: Kernel | None = None):
         self.robot = robot
         self.root = root

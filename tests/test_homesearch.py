@@ -16,7 +16,7 @@ from dataclasses import replace
 import pytest
 from hypothesis import assume, given
 from hypothesis import strategies as st
-from pcr_certify.certify.box import Box, box_from_path
+from pcr_certify.certify.box import SPLIT_RATIO, Box, box_from_path
 from pcr_certify.certify.data import Cell, CellKind, open_cells
 from pcr_certify.certify.engine import MapSpec, State
 from pcr_certify.certify.homesearch import _HoldsCurvatures, _SameRoots
@@ -138,7 +138,7 @@ def test_a_resumed_search_goes_on_from_its_tiles_and_is_a_map_that_verifies():
 
     def problem(eps):
         return MapSpec(robot, run_settings(root, eps, None, 53, scope="home"), root,
-                       CheckerSpec(robot, root, None, False, 0.5)).build()
+                       CheckerSpec(robot, root, None, False, SPLIT_RATIO)).build()
 
     search = HomeSearch(root, robot.home_pose, robot.home_curvatures)
     first = search.grow(problem(coarse), coarse)
@@ -201,7 +201,7 @@ def test_a_home_only_search_proves_the_centre_and_grows_from_it_later():
 
     def problem():
         return MapSpec(robot, run_settings(root, eps, None, 53, scope="home"), root,
-                       CheckerSpec(robot, root, None, False, 0.5)).build()
+                       CheckerSpec(robot, root, None, False, SPLIT_RATIO)).build()
 
     search = HomeSearch(root, robot.home_pose, robot.home_curvatures)
     first = search.grow(problem(), eps, home_only=True)
