@@ -32,17 +32,23 @@ def scale(c, v):
     return (c * v[0], c * v[1])
 
 
+def _sinc(t: float) -> float:
+    return math.sin(t) / t if t else 1.0
+
+
 def arc_tip(l, k):
     """Eq. 1, u1(k) = [(1 - cos lk)/k, sin(lk)/k], in a form without cancellation.
 
-    1 - cos(lk) = 2 sin(lk/2)^2: every operation is then a product, a quotient or a
-    correctly rounded sin, so each component is within a few ulp of the exact arc for
-    every k != 0 (the textbook form loses all digits of the first component once
-    (lk)^2 / 2 is below the rounding of cos).  At k = 0 the limit (0, l).
+    1 - cos(lk) = 2 sin(lk/2)^2, and with t = lk the components are l (t/2) sinc(t/2)^2 and
+    l sinc(t): every operation is then a product, a quotient or a correctly rounded sin, so each
+    component is within a few ulp of the exact arc (the textbook form loses all digits of the
+    first component once (lk)^2 / 2 is below the rounding of cos).  Dividing by k instead of t
+    lost the second component's digits where lk is subnormal: sin(lk) / k with lk rounded to a
+    few bits put a leg built at k = 2.2e-313 2.7e-11 of its length too far to close.  At k = 0
+    the limit (0, l).
     """
-    if k == 0:
-        return (0.0, l)
-    return (2 * math.sin(l * k / 2) ** 2 / k, math.sin(l * k) / k)
+    t = l * k
+    return (l * (t / 2) * _sinc(t / 2) ** 2, l * _sinc(t))
 
 
 @dataclass(frozen=True)

@@ -264,3 +264,18 @@ def test_postures_report_joint_values_and_limits():
     for leg in robot.legs:
         for p in leg_postures(leg, robot.home_pose):
             assert p.stroke is not None and set(p.revolute) == {"R_B"} and p.within_limits
+
+
+def test_an_rfr_leg_built_at_a_subnormal_curvature_closes_at_its_pose():
+    """The strategies' legs close at their pose with their drawn curvature, down to subnormal ones: a leg built
+    at k0 = 2.2250738585e-313 (the example Hypothesis found: |B - a| came out 2.7e-11 of the link length too
+    long, so the leg reached nowhere and the pairs test above found no root) has |B - a| = l to the last ulp,
+    and leg_roots finds its double root at 0 (g(0) = |B - a|^2 - l^2 is then exactly 0), within the reach the
+    pairs test allows it."""
+    from tests.strategies import arc_tip, leg_closing_at
+
+    l, k0 = 0.15625, 2.2250738585e-313
+    assert math.hypot(*arc_tip(l, k0)) == l
+    leg = leg_closing_at("RFR", (0.0, 0.0, 0.0), l=l, k0=k0, b=(0.0, 0.0), beta=0.0)
+    roots = leg_roots(leg, (0.0, 0.0, 0.0))
+    assert len(roots) == 1 and abs(roots[0]) <= double_root_reach(leg, (0.0, 0.0, 0.0), 0.0), roots
