@@ -51,10 +51,12 @@ from .points import point_proof
 
 __all__ = ["ENGINE_VERSION", "MapSpec", "State", "ModeProblem", "DetSignProblem"]
 
-ENGINE_VERSION = "18"   # 18: a cover whose box's own enclosure was unbounded and far from signed (rad > 2 |mid|)
-#                          tries the box's deepest pieces first (3-RRF's box zone: 4,801 tries against 5,749);
-#                          the statuses of the maps compared are the same: 3-FRR's box and 3-RRF's example at
-#                          eps 1/16, home scope
+ENGINE_VERSION = "18"   # 18: det J along the postures: a box that can still be cut tries a cover by halves too,
+#                          where its legs' cells are final (3-FRR's box at eps 1/16, home scope: 1,667 leaves
+#                          against 2,595, the same aspect and undecided volume; 3-RRF's example 1,122 against
+#                          2,198); a cover whose box's own enclosure was unbounded and far from signed (rad >
+#                          2 |mid|) tries the box's deepest pieces first (3-RRF's box zone: 4,801 tries against
+#                          5,749)
 #                          17: det J of the pose-only designs over a box: its coefficients in (x, y) also by the
 #                          second-order Taylor form in phi (Lagrange's remainder on d2C/dphi2), and d/dphi by
 #                          the mean value form on it (fewer, larger leaves: the Codac box's det J map at eps
