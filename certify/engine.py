@@ -125,7 +125,7 @@ ENGINE_VERSION = "18"   # 18: det J along the postures: a box that can still be 
 FREE, POSTURE, FOLD, LIMIT, UNRESOLVED = (CellKind.FREE, CellKind.POSTURE, CellKind.FOLD, CellKind.LIMIT,
                                           CellKind.UNRESOLVED)
 REFERENCE_MARGIN = 2.0**-20      # the atlas's reference box: the image of X0 widened by this fraction
-COVER_DEPTH = 3                  # a finest box's claim may rest on up to 2^3 pieces
+COVER_DEPTH = 3                  # a box's det J claim may rest on up to 2^3 pieces
 
 
 @dataclass(frozen=True)
@@ -514,6 +514,10 @@ class ModeProblem:
         cut (or, at the finest boxes, the change is proven by two point values);
         floats of one sign but close to 0 against their spread make a proof over
         the whole box unlikely, so a box that can still be cut is cut instead.
+        Where the box's own enclosure is not signed, a cover by halves is tried
+        (at any box size once the legs' cells are final: 3-RRF's and 3-FRR's
+        enclosures along the postures seldom hold over a box whose roots move
+        far over it, and the halves' are what its children would try first).
         """
         pts = _grid(box)
         values = self._float_dets(cells, box, pts, work)
