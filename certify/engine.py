@@ -126,6 +126,10 @@ FREE, POSTURE, FOLD, LIMIT, UNRESOLVED = (CellKind.FREE, CellKind.POSTURE, CellK
                                           CellKind.UNRESOLVED)
 REFERENCE_MARGIN = 2.0**-20      # the atlas's reference box: the image of X0 widened by this fraction
 COVER_DEPTH = 3                  # a box's det J claim may rest on up to 2^3 pieces
+# A cover tries its deepest pieces first where the box's own enclosure was unbounded and its radius passed its
+# distance from 0 by more than this (steering: halves seldom halve an overshoot; on 3-RRF's box zone the halves
+# of 484 of 499 such covers failed and their eighths held)
+DEEPEST_FIRST = 2.0
 
 
 @dataclass(frozen=True)
@@ -318,8 +322,7 @@ class ModeProblem:
                 det_open = True
             modes.append(result)
         self._near = work.near
-        complete = all(c.kind in (FREE, POSTURE) for cells in legs for c in cells)
-        if force_leaf or finest or (complete and all(m.status in FINAL for m in modes)):
+        if force_leaf or finest or (work.complete and all(m.status in FINAL for m in modes)):
             leaf = Leaf(box, [list(c) for c in legs], modes, bits)
             if not force_leaf:
                 return leaf
@@ -517,7 +520,8 @@ class ModeProblem:
         Where the box's own enclosure is not signed, a cover by halves is tried
         (at any box size once the legs' cells are final: 3-RRF's and 3-FRR's
         enclosures along the postures seldom hold over a box whose roots move
-        far over it, and the halves' are what its children would try first).
+        far over it, and its pieces, about the size of its halves, cost less
+        than examining the halves).
         """
         pts = _grid(box)
         values = self._float_dets(cells, box, pts, work)
@@ -546,14 +550,15 @@ class ModeProblem:
         bounded = _bounded(D, grad)
         if bounded and abs(float(D.mid())) > float(D.rad()) / 2:
             work.near = True
-        if not finest:
-            hints.append(_variation(values))
-            # a box that could be cut tries a cover too, where its legs' cells are final (else it is cut for them
-            # anyway): a cover's pieces are what its halves would try first, without their legs and modes
-            if not (covers and work.complete):
-                return ModeResult(idx, Status.UNDECIDED)
-        if not covers or (bounded and not _cover_worth(values, D)):
+        def undecided() -> ModeResult:
+            if not finest:
+                hints.append(_variation(values))       # the box is cut: det J's variation steers the axis
             return ModeResult(idx, Status.UNDECIDED)
+
+        # a box that can still be cut tries a cover too, where its legs' cells are final (else it is cut for them
+        # anyway): pieces about the size of its halves, proven without their legs' cells and modes
+        if not covers or (not finest and not work.complete) or (bounded and not _cover_worth(values, D)):
+            return undecided()
         want = 1 if vmin > 0 else -1
         found: dict = {}
         unbounded = {box.path: not bounded}
@@ -571,7 +576,7 @@ class ModeProblem:
             proof = SignProof(box.path, tuple(cells), want, pieces, bits)
             if self.check.sign_proof(proof, box):
                 return ModeResult(idx, Status.REGULAR, want, proof=proof)
-        return ModeResult(idx, Status.UNDECIDED)
+        return undecided()
 
     def _float_dets(self, cells, box: Box, pts, work: _BoxWork) -> np.ndarray:
         """det J at the grid poses on the postures' float roots (steering only)."""
@@ -761,10 +766,6 @@ def _cover_pieces(box: Box, proven, depth: int = COVER_DEPTH, unbounded=None,
 
 # -- det J's sign alone ------------------------------------------------------------------------
 
-# A cover's first try at its deepest pieces, where the box's own enclosure was unbounded and its radius passed
-# its distance from 0 by more than this: one cut halves an enclosure's overestimation at best, so halves could
-# not prove it.
-DEEPEST_FIRST = 2.0
 CLEARANCE = 0.35   # float steering: try a proof when min |det J| > CLEARANCE * its spread over the box
 # The same for det J's sign alone (``DetSignProblem``), where a failed proof costs one enclosure and a box
 # proven early saves its subtree: on the Codac box at eps side/64 (and side/128), 0.1 leaves 12,156 leaves

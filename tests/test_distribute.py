@@ -10,7 +10,7 @@ import sys
 import time
 
 import pytest
-from pcr_certify.certify.box import Box
+from pcr_certify.certify.box import SPLIT_RATIO, Box
 from pcr_certify.certify.engine import MapSpec
 from pcr_certify.certify.paver import cut_frontier, pave, search
 from pcr_certify.jobs import certify_robot, run_settings
@@ -38,7 +38,7 @@ def frr():
 
 
 def spec_for(robot, box=BOX, eps=EPS):
-    return MapSpec(robot, run_settings(box, eps), box, CheckerSpec(robot, box, None, False, 127 / 256))
+    return MapSpec(robot, run_settings(box, eps), box, CheckerSpec(robot, box, None, False, SPLIT_RATIO))
 
 
 @pytest.fixture(scope="module")

@@ -326,3 +326,41 @@ def test_the_coarse_tiling_cuts_no_box_past_the_coarse_size_on_any_axis():
     assert search.tiles
     too_deep = [p for p, t in search.tiles.items() if any(t.leaf.box.depth(a) > coarse[a] for a in range(3))]
     assert not too_deep, too_deep[:5]
+
+
+def test_a_cover_at_a_box_that_can_still_be_cut_is_re_proven_there_and_in_the_halves_that_inherit_it():
+    """det J's sign along a mode's postures proven by a cover of halves at a box that is not finest (engine 18)
+    is a claim like any other: a fresh checker, with its own kernel and the engine's split ratio, re-proves the
+    leaf from a pickled copy, and re-proves the half that inherits that proof (its pieces relative to the
+    parent's box, which the checker cuts again from X0).  A checker cutting at 0.5 instead cuts other pieces
+    and must reject the same leaf: the pieces are the parent's, not any halves.  3-RRF near a corner of X0
+    (the box of the test above), the followed mode as the home search follows it."""
+    import pickle
+
+    from pcr_certify.certify.data import Status
+    from pcr_certify.regions.verify import CheckerSpec, Rejection
+
+    robot = reference_robot("RRF")
+    root = Box(*zip(*robot.workspace))
+    eps = tuple(w / 1024 for w in root.widths)
+    box = box_from_path(root, RRF_CORNER_BOX)
+
+    def problem():
+        return MapSpec(robot, run_settings(root, eps), root, CheckerSpec(robot, root, None, False, SPLIT_RATIO)).build()
+
+    full, _ = problem().leaf_now(Node(box, State()), True)
+    followed = next(cells for m in full.modes
+                    for cells in [[open_cells(leg)[j] for leg, j in zip(full.legs, m.postures)]]
+                    if all(c.kind == CellKind.POSTURE for c in cells) and cells[1].holds(11.0))
+    wanted = _SameRoots(tuple(followed))
+    leaf, split = problem().leaf_now(Node(box, State()), False, wanted)
+    covered = [m for m in leaf.modes if m.status == Status.REGULAR and len(m.proof.pieces) > 1]
+    assert covered and split is not None, [m.status for m in leaf.modes]
+    CheckerSpec(robot, root).build().check_leaf(pickle.loads(pickle.dumps(leaf)))
+    with pytest.raises(Rejection):
+        CheckerSpec(robot, root, None, False, 0.5).build().check_leaf(pickle.loads(pickle.dumps(leaf)))
+    lo, _ = box.split(split.axis)
+    child, _ = problem().leaf_now(Node(lo, pickle.loads(pickle.dumps(split.state))), False, wanted)
+    inherited = [m for m in child.modes if m.status == Status.REGULAR and m.proof.path == box.path]
+    assert inherited and all(len(m.proof.pieces) > 1 for m in inherited), [m.status for m in child.modes]
+    CheckerSpec(robot, root).build().check_leaf(pickle.loads(pickle.dumps(child)))

@@ -340,3 +340,19 @@ def test_the_signs_of_g_and_dg_dk_over_an_image_and_curvatures_hold_at_every_poi
             assert not full or s == full
             scale = max(abs(v) for v in values)
             assert not s or all(v * s > -1e-9 * scale for v in values)
+
+
+def test_a_checker_refuses_a_kernel_that_cuts_cover_pieces_at_another_ratio():
+    """The kernel cuts a sign proof's cover pieces from its box at the checker's split ratio: a checker handed a
+    kernel of another ratio would re-prove other boxes than the engine proved, so it refuses it; one of the same
+    ratio is taken as it is."""
+    from pcr_certify.certify.box import SPLIT_RATIO
+    from pcr_certify.certify.kernel import Kernel
+    from pcr_certify.regions.verify import Checker
+
+    robot = reference_robot("RFR")
+    root = Box(*zip(*robot.workspace))
+    kernel = Kernel(robot, root, 0.5)
+    with pytest.raises(ValueError, match="split ratio"):
+        Checker(robot, root, split_ratio=SPLIT_RATIO, kernel=kernel)
+    assert Checker(robot, root, split_ratio=0.5, kernel=kernel).kernel is kernel
