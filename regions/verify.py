@@ -94,7 +94,6 @@ class Checker:
         self.root = root
         self.selection = selection
         self.type2_only = type2_only
-        self.ratio = split_ratio
         if kernel is not None and kernel.ratio != split_ratio:
             # the kernel cuts a proof's cover pieces: at another ratio it would re-prove other boxes
             raise ValueError(f"the checker's split ratio {split_ratio} is not its kernel's {kernel.ratio}")
