@@ -56,7 +56,8 @@ class LegBox:
 
     A leg sees the pose only through w(pose), so what is proven of its
     curvature cells over a leg box holds for every pose box whose image lies
-    inside it: one proof serves many pose boxes.
+    inside it: one proof serves many pose boxes.  With three coordinates it is a
+    box of poses, the pose frame's (``pcr_certify.symbolic.frames``).
     """
 
     lo: tuple[float, ...]
@@ -83,7 +84,9 @@ class Cell:
     ``over`` is the leg box over which ``kind`` is proven (``free``: g of sign ``sign``;
     ``posture``: dg/dk of sign ``sign`` and g of opposite signs at the ends, ``tight`` a
     sub-interval whose ends have those signs too; ``fold``/``limit``: g of strict sign at the
-    ends), so the claim holds for every pose whose w lies in it.  A ``fold`` or ``limit`` cell
+    ends), so the claim holds for every pose whose w lies in it.  A leg box of three coordinates is
+    a box of poses (``symbolic.frames``): the claim is proven over those poses themselves, in the pose
+    frame (where the smallest leg box holding a box's image crosses a fold the image avoids).  A ``fold`` or ``limit`` cell
     also carries two ``RootCount`` witnesses at poses of its leaf.  Where dg/dk's sign was proven
     on pieces of the cell (a run of monotone pieces with one sign is monotone as a whole), ``cuts``
     are the pieces' inner ends.

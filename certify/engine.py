@@ -38,11 +38,26 @@ from itertools import product
 import numpy as np
 from flint import arb
 from pcr_certify.symbolic._generated import LEGS, det3
+from pcr_certify.symbolic.frames import is_pose_frame
 from pcr_certify.symbolic.numeric import NUMPY
 from pcr_certify.symbolic.robot import Robot
 
 from .box import SPLIT_RATIO, Box, depths_for
-from .data import FINAL, Cell, CellKind, Leaf, ModeResult, Piece, PointProof, Settings, SignProof, Status, open_cells, same_root
+from .data import (
+    FINAL,
+    Cell,
+    CellKind,
+    Leaf,
+    LegBox,
+    ModeResult,
+    Piece,
+    PointProof,
+    Settings,
+    SignProof,
+    Status,
+    open_cells,
+    same_root,
+)
 from .interval import midpoint, precision, sign
 from .kernel import Kernel, pose_only
 from .legs import LegAtlas, LegCertifier, WBox, contains, outward
@@ -201,6 +216,11 @@ def _unresolved_measure(cells) -> float:
     return sum(c.hi - c.lo for c in cells if c.kind == UNRESOLVED)
 
 
+def _holding(cells, piece: Cell) -> Cell:
+    """The cell holding the piece's curvatures."""
+    return next(c for c in cells if c.lo <= piece.lo and piece.hi <= c.hi)
+
+
 def _open_question(cells, meets=None) -> bool:
     """Some unresolved cell is left that ``meets`` accepts (default: any)."""
     return any(c.kind == UNRESOLVED and (meets is None or meets(c)) for c in cells)
@@ -251,6 +271,7 @@ class ModeProblem:
         self.check = _Checked(spec)
         self.kernel = self.check.kernel
         self.legs = [LegCertifier(leg, enc=enc) for leg, enc in zip(spec.robot.legs, self.kernel.legs)]
+        self.pose_legs = [LegCertifier(leg, enc=enc) for leg, enc in zip(spec.robot.legs, self.kernel.pose_legs)]
         self.pose_only = pose_only(spec.robot)
         self.floats = PoseDetFloats(spec.robot) if self.pose_only else None
         self._validated_cells: dict = {}
@@ -367,7 +388,8 @@ class ModeProblem:
         leg = self.legs[i]
         image = self.kernel.image(i, box)
         # the parent's cells share a few leg boxes (the atlas's, their own image's): each is checked once
-        valid = parent is not None and all(contains(W, image) for W in {c.over for c in parent if c.over is not None})
+        valid = parent is not None and all(self.kernel.image_inside(i, box, W) if is_pose_frame(W.lo) else
+                                           contains(W, image) for W in {c.over for c in parent if c.over is not None})
         if valid and _unresolved_measure(parent) == 0:
             return parent
         cells = self.atlases[i].cells(image)
@@ -409,7 +431,26 @@ class ModeProblem:
                 cells = self._proven_cells(i, self.atlases[i].exact(image, start=cells))
                 if _unresolved_measure(cells) > 0:
                     cells = tuple(leg.prove_presence(box, list(cells)))
+            if _open_question(cells, meets) and self._no_crossing_seen(i, box, cells):
+                cells = self._over_pose_box(i, box, cells)
         return tuple(cells)
+
+    def _over_pose_box(self, i: int, box: Box, cells) -> tuple:
+        """The unresolved cells cut again over the pose box itself (``symbolic.frames``), where floats see the
+        same roots all over it: the smallest leg box holding the box's image can cross a fold that the image
+        stays clear of (a leg's two roots close together, at the edge of the home aspect), and then no cell
+        over it is proven.  Kept where it leaves less unresolved; an unresolved cell keeps its own leg box.
+
+        (3-RRF over the issue's box at eps 1/32: of 401 such cells at the home aspect's undecided edge, whose
+        floats counted two roots all over the box, 41 were separated over the image's leg box and 388 over
+        the pose box, by the same mean value form.)
+        """
+        W = LegBox(box.lo, box.hi)
+        start = tuple(replace(c, over=W) if c.kind == UNRESOLVED else c for c in cells)
+        posed = self._proven_cells(i, self.pose_legs[i].refine(W, start, budget=32))
+        if not _unresolved_measure(posed) < _unresolved_measure(cells):
+            return tuple(cells)
+        return tuple(replace(c, over=_holding(cells, c).over) if c.kind == UNRESOLVED else c for c in posed)
 
     def _no_crossing_seen(self, i: int, box: Box, cells) -> bool:
         """Floats at the box's centre and corners count the same roots in each unresolved cell (steering)."""
@@ -485,8 +526,10 @@ class ModeProblem:
         """(hull over the box, root interval at its centre) of leg i's posture in a cell: proposals."""
         key = (i, cell, sub.lo, sub.hi)
         if key not in work.hulls:
-            leg = self.legs[i]
-            image = WBox.of_balls(self.kernel.image(i, sub))          # as the kernel checks the hull
+            if is_pose_frame(cell.over.lo):
+                leg, image = self.pose_legs[i], WBox.of_balls(self.kernel.pose_image(sub))
+            else:
+                leg, image = self.legs[i], WBox.of_balls(self.kernel.image(i, sub))    # as the kernel checks it
             hull = leg.hull(image, cell, start)
             root = leg.root_at(sub.centre, replace(cell, tight=hull))
             work.hulls[key] = (hull, root)

@@ -32,7 +32,7 @@ from fractions import Fraction
 
 import numpy as np
 from flint import arb, ctx
-from pcr_certify.symbolic import _generated
+from pcr_certify.symbolic import _generated, frames
 from pcr_certify.symbolic._generated import LEGS
 from pcr_certify.symbolic.numeric import SCALAR
 from pcr_certify.symbolic.robot import Leg, Robot
@@ -111,12 +111,16 @@ def centred(at_centre: arb, gradient, deltas) -> arb:
 
 
 class LegEnclosures:
-    """Arb evaluations of one leg's generated functions (the leg's parameters as balls, tolerances included)."""
+    """Arb evaluations of one leg's generated functions (the leg's parameters as balls, tolerances included).
 
-    def __init__(self, leg: Leg):
+    ``pose_frame``: the leg's coordinates are the pose itself (``symbolic.frames``): its leg boxes are
+    pose boxes, and what is proven over one holds for the poses in it."""
+
+    def __init__(self, leg: Leg, pose_frame: bool = False):
         self.leg = leg
         self.word = leg.word
-        fns = self.f = LEGS[leg.word]
+        self.pose_frame = pose_frame
+        fns = self.f = frames.pose_frame(LEGS[leg.word]) if pose_frame else LEGS[leg.word]
         self.dim = fns.leg_dim
         p, q = fns.factor
         self.factor = arb(p) / q
@@ -141,6 +145,8 @@ class LegEnclosures:
         """An enclosure of w over a pose box: natural extension met with the mean value form and the
         second-order Taylor form."""
         X, c, d = box_balls(lo, hi)
+        if self.pose_frame:
+            return X
         jac = _balls(self.f.leg_coordinates_jacobian(ARB, *X, *self.params))
         at_c = self.image_at(c)
         out = []
@@ -872,6 +878,8 @@ class Kernel:
         self.root = root
         self.ratio = split_ratio
         self.legs = [LegEnclosures(leg) for leg in robot.legs]
+        # the same closures with the pose as the leg's coordinates: cells proven over a pose box itself
+        self.pose_legs = [LegEnclosures(leg, pose_frame=True) for leg in robot.legs]
         self.pose_only = pose_only(robot)
         self.pose_det = PoseDetJ(robot) if self.pose_only else None
         self._cells: dict = {}
@@ -903,9 +911,28 @@ class Kernel:
         return got
 
     def image_inside(self, i: int, box: Box, W) -> bool:
-        """The box's image in leg i's coordinates lies inside the leg box W (exact comparisons)."""
+        """The box's image in leg i's coordinates lies inside the leg box W (exact comparisons); for a box W
+        of the pose frame, the box itself."""
+        if frames.is_pose_frame(W.lo):
+            return all(lo <= a and b <= hi for a, b, lo, hi in zip(box.lo, box.hi, W.lo, W.hi))
         image = self.image(i, box)
-        return all(v.lower() >= lo and v.upper() <= hi for v, lo, hi in zip(image, W.lo, W.hi))
+        return len(W.lo) == len(image) and all(v.lower() >= lo and v.upper() <= hi
+                                               for v, lo, hi in zip(image, W.lo, W.hi))
+
+    def pose_image(self, box: Box) -> tuple[arb, ...]:
+        """The box as balls: its image in the pose frame (remembered, as ``image`` is: the same object for
+        every caller, which the enclosures' memos key on)."""
+        key = ("pose", box.lo, box.hi, ctx.prec)
+        got = self._images.get(key)
+        if got is None:
+            if len(self._images) > 200_000:
+                self._images.clear()
+            got = self._images[key] = box_balls(box.lo, box.hi)[0]
+        return got
+
+    def frame(self, i: int, W) -> LegEnclosures:
+        """Leg i's enclosures in the frame of the box W: its own coordinates, or the pose's."""
+        return self.pose_legs[i] if frames.is_pose_frame(W.lo) else self.legs[i]
 
     def cell(self, i: int, cell) -> str | None:
         """Why the cell's claim over its leg box fails, or None when it holds (decided once per precision).
@@ -918,12 +945,12 @@ class Kernel:
         if got is _UNSEEN:
             if len(self._cells) > 400_000:
                 self._cells.clear()
-            got = self._cells[key] = self._cell(self.legs[i], cell)
+            got = self._cells[key] = self._cell(self.legs[i] if cell.over is None else self.frame(i, cell.over), cell)
         return got
 
     def _cell(self, leg: LegEnclosures, cell) -> str | None:
         if cell.over is None or len(cell.over.lo) != leg.dim or len(cell.over.hi) != leg.dim:
-            return f"no leg box of {leg.dim} coordinates for the cell"
+            return "no box of the leg's coordinates (nor a pose box) for the cell"
         W, centre, _ = box_balls(cell.over.lo, cell.over.hi)
         at = lambda k: leg.sign_at(W, centre, k)  # noqa: E731
         points = [cell.lo, *cell.cuts, cell.hi]
@@ -1020,9 +1047,16 @@ class Kernel:
         lo, hi = hull
         if not cell.lo <= lo <= hi <= cell.hi:
             return False
-        leg = self.legs[i]
-        w = self.image(i, box)
-        centre = tuple(float(v.mid()) for v in w)
+        if cell.over is not None and frames.is_pose_frame(cell.over.lo):
+            # a cell proven over the pose box: its hull too (the box's image in the leg's coordinates may be
+            # what kept the cell from being proven there)
+            leg = self.pose_legs[i]
+            w = self.pose_image(box)
+            centre = box.centre
+        else:
+            leg = self.legs[i]
+            w = self.image(i, box)
+            centre = tuple(float(v.mid()) for v in w)
         return leg.sign_at(w, centre, lo) == -cell.sign and leg.sign_at(w, centre, hi) == cell.sign
 
     def root_at(self, i: int, cell, interval, pose) -> arb | None:

@@ -40,7 +40,6 @@ from itertools import product
 import numpy as np
 from flint import arb
 from flint import ctx as flint_ctx  # Arb's working precision (the name ctx is a leg box's here)
-from pcr_certify.symbolic._generated import LEGS
 from pcr_certify.symbolic.numeric import NUMPY, SCALAR
 from pcr_certify.symbolic.robot import Leg
 
@@ -113,7 +112,7 @@ class LegEvaluator:
     def __init__(self, leg: Leg, enc: LegEnclosures | None = None):
         self.leg = leg
         self.enc = enc or LegEnclosures(leg)
-        self.fns = LEGS[leg.word]
+        self.fns = self.enc.f           # the leg's own coordinates, or the pose frame's (``symbolic.frames``)
         self.dim = self.fns.leg_dim
         self.params = self.enc.params
         self.nominal = leg.parameters()

@@ -49,6 +49,7 @@ from pcr_certify.certify.data import (
     Status,
 )
 from pcr_certify.symbolic._generated import LEGS
+from pcr_certify.symbolic.frames import POSE_DIM, is_pose_frame
 from pcr_certify.symbolic.robot import Leg, Robot
 
 SCHEMA = "pcr-region-map/2"
@@ -588,7 +589,9 @@ class _Reader:
             return self.leaf(r, key)
         if tag == "B":
             _array(r, self.path, key, 3, "entries ['B', lo, hi]")
-            lo, hi = numbers(r[1], self.path, f"{key}[1]", self.dim), numbers(r[2], self.path, f"{key}[2]", self.dim)
+            # a box of the leg's own coordinates, or of the pose (three: a cell proven over a pose box itself)
+            n_lo = POSE_DIM if isinstance(r[1], list) and len(r[1]) == POSE_DIM else self.dim
+            lo, hi = numbers(r[1], self.path, f"{key}[1]", n_lo), numbers(r[2], self.path, f"{key}[2]", n_lo)
             if not all(a <= b for a, b in zip(lo, hi)):
                 raise MapError(self.path, key, "a leg box with lo <= hi")
             self.legboxes.append(LegBox(lo, hi))
@@ -839,17 +842,23 @@ _STATUS_CODE = {s: i for i, s in enumerate(STATUSES)}
 def write_npz(path, m: RegionMap) -> None:
     """The map as compressed columns (see the README's map section, field by field)."""
     t, leaves = encode(m.leaves, m.selection is not None)
-    legboxes = list(t.legboxes)
+    # the leg's own boxes, then the pose boxes (cells proven over a pose box itself), numbered in that order
+    legboxes = [W for W in t.legboxes if not is_pose_frame(W.lo)]
+    poseboxes = [W for W in t.legboxes if is_pose_frame(W.lo)]
+    numbered = {W: n for n, W in enumerate(legboxes + poseboxes)}
     cells = list(t.cells)
     arrays = {"head": np.frombuffer(json.dumps(head_document(m)).encode(), dtype=np.uint8)}
     dim = LEGS[m.robot.design].leg_dim
     arrays["legbox_lo"] = np.array([W.lo for W in legboxes], dtype=float).reshape(-1, dim)
     arrays["legbox_hi"] = np.array([W.hi for W in legboxes], dtype=float).reshape(-1, dim)
+    if poseboxes:
+        arrays["posebox_lo"] = np.array([W.lo for W in poseboxes], dtype=float).reshape(-1, POSE_DIM)
+        arrays["posebox_hi"] = np.array([W.hi for W in poseboxes], dtype=float).reshape(-1, POSE_DIM)
     arrays["cell_leg"] = np.array([leg for leg, _ in cells], dtype=np.int8)
     arrays["cell_k"] = np.array([(c.lo, c.hi) for _, c in cells], dtype=float).reshape(-1, 2)
     arrays["cell_kind"] = np.array([_KIND_CODE[c.kind] for _, c in cells], dtype=np.int8)
     arrays["cell_sign"] = np.array([c.sign for _, c in cells], dtype=np.int8)
-    arrays["cell_over"] = np.array([-1 if c.over is None else t.legboxes[c.over] for _, c in cells], dtype=np.int32)
+    arrays["cell_over"] = np.array([-1 if c.over is None else numbered[c.over] for _, c in cells], dtype=np.int32)
     arrays["cell_hull"] = np.array([c.tight or (np.nan, np.nan) for _, c in cells], dtype=float).reshape(-1, 2)
     arrays["cell_cuts"], arrays["cell_cuts_offsets"] = _flat([c.cuts for _, c in cells], float)
     wit = [(n, w) for n, (_, c) in enumerate(cells) for w in (c.witness or ())]
@@ -904,7 +913,8 @@ def _string(buf, offsets, i) -> str:
     return bytes(buf[offsets[i]:offsets[i + 1]]).decode()
 
 
-_FLOAT_ARRAYS = frozenset({"legbox_lo", "legbox_hi", "cell_k", "cell_hull", "cell_cuts", "witness_pose", "witness_cuts",
+_FLOAT_ARRAYS = frozenset({"legbox_lo", "legbox_hi", "posebox_lo", "posebox_hi",
+                           "cell_k", "cell_hull", "cell_cuts", "witness_pose", "witness_cuts",
                            "piece_hulls", "piece_roots", "point_pose", "point_roots"})
 
 
@@ -956,6 +966,9 @@ def stream_npz(path):
     def records():
         for lo, hi in zip(get("legbox_lo"), get("legbox_hi")):
             yield ["B", [f(v) for v in lo], [f(v) for v in hi]]
+        if "posebox_lo" in a or "posebox_hi" in a:     # maps with no cell over a pose box have none
+            for lo, hi in zip(get("posebox_lo"), get("posebox_hi")):
+                yield ["B", [f(v) for v in lo], [f(v) for v in hi]]
         wc, wp, wn = get("witness_cell"), get("witness_pose"), get("witness_count")
         cuts, cut_off = get("witness_cuts"), get("witness_cuts_offsets")
         by_cell: dict = {}
