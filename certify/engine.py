@@ -427,12 +427,12 @@ class ModeProblem:
             # (Refining only the cells ``meets`` accepts, not the whole leg, gave the same leaves and
             # volumes of 3-FRP's home map at eps 1/16 and saved no time: the leg is the unit.)
             cells = tuple(leg.prove_presence(box, list(cells)))
+            if _open_question(cells, meets) and self._no_crossing_seen(i, box, cells):
+                cells = self._over_pose_box(i, box, cells)
             if _unresolved_measure(cells) > 0:
                 cells = self._proven_cells(i, self.atlases[i].exact(image, start=cells))
                 if _unresolved_measure(cells) > 0:
                     cells = tuple(leg.prove_presence(box, list(cells)))
-            if _open_question(cells, meets) and self._no_crossing_seen(i, box, cells):
-                cells = self._over_pose_box(i, box, cells)
         return tuple(cells)
 
     def _over_pose_box(self, i: int, box: Box, cells) -> tuple:

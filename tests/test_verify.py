@@ -300,18 +300,21 @@ def test_natural_extensions_are_remembered_per_image_interval_and_precision():
                 assert [(v.mid(), v.rad()) for v in got] == [(v.mid(), v.rad()) for v in direct], (which, a, b, bits)
 
 
+@pytest.mark.parametrize("pose_frame", [False, True])
 @pytest.mark.parametrize("word", ["RFR", "FRR", "PRF", "RRF"])
 @settings(max_examples=10, deadline=None)
 @given(where=st.tuples(st.floats(0, 1), st.floats(0, 1), st.floats(0, 1)), half=st.floats(1e-6, 4e-3),
        t=st.floats(0, 1), span=st.sampled_from([0.0, 1e-4, 1e-2]))
-def test_the_signs_of_g_and_dg_dk_over_an_image_and_curvatures_hold_at_every_point_of_them(word, where, half, t, span):
+def test_the_signs_of_g_and_dg_dk_over_an_image_and_curvatures_hold_at_every_point_of_them(word, pose_frame, where,
+                                                                                         half, t, span):
     """``LegEnclosures.sign_over`` and ``gk_sign_over`` (the natural extension first, then the mean value
     form): where one proves a sign of g (of dg/dk) over the image of a pose box and a curvature interval (a
     point, or 1e-4 or 1e-2 of the range), g (dg/dk) has that sign at the corners and at 16 drawn points of
     the image, each at the interval's ends and middle, in floats (to 1e-9 of the largest value among them:
     the float evaluation's rounding, some 1e-15 of the terms, is far below that); and each is signed
-    wherever ``g_range`` (``gk_range``) is, with the same sign.  (Failed once with the natural extension's
-    sign negated, in each.)"""
+    wherever ``g_range`` (``gk_range``) is, with the same sign.  In the leg's own coordinates and in the pose
+    frame (the image is then the pose box, and g the closure in the pose).  (Failed once with the natural
+    extension's sign negated, in each; and in the pose frame with its closure negated.)"""
     import itertools
 
     from pcr_certify.certify.interval import lower, sign, upper
@@ -323,7 +326,7 @@ def test_the_signs_of_g_and_dg_dk_over_an_image_and_curvatures_hold_at_every_poi
     box = Box(tuple(c - half for c in centre), tuple(c + half for c in centre))
     rng = np.random.default_rng(0)
     for leg in robot.legs:
-        enc = LegEnclosures(leg)
+        enc = LegEnclosures(leg, pose_frame=pose_frame)
         W = enc.image(box.lo, box.hi)
         mid = tuple(float(w.mid()) for w in W)
         k_lo = leg.k_range[0] + t * (1 - span) * (leg.k_range[1] - leg.k_range[0])
@@ -356,3 +359,47 @@ def test_a_checker_refuses_a_kernel_that_cuts_cover_pieces_at_another_ratio():
     with pytest.raises(ValueError, match="split ratio"):
         Checker(robot, root, split_ratio=SPLIT_RATIO, kernel=kernel)
     assert Checker(robot, root, split_ratio=0.5, kernel=kernel).kernel is kernel
+
+
+def test_cells_proven_over_a_pose_box_are_written_read_and_verified(tmp_path, capsys):
+    """Cells in the pose frame (``symbolic.frames``), end to end.  3-RRF's finest box 'bcacabcABcABcab' of issue
+    11's box at eps 1/32 lies at the edge of its home aspect, where a leg's two roots come close (a fold just
+    outside the box): the smallest leg box holding the box's image crosses that fold, so no cells separating
+    the roots are proven over it, and over the pose box itself they are.  The box alone, as a map of one leaf:
+    its cells over the pose box are over the leaf's own box; some posture among them fails over the image's leg
+    box (the frame was needed); a regular mode rests on one; the map read back from JSON lines and from .npz
+    has the same leaves, and both verify.  A pose box cut to the leaf's lower half in x (the leaf no longer
+    inside it) is rejected.  (Failed once with the pose frame not tried, no cell then over the pose box; and
+    once with a pose box's containment of the leaf not checked, the cut box then verified.)"""
+    from dataclasses import replace
+
+    from pcr_certify.certify.box import SPLIT_RATIO, box_from_path
+    from pcr_certify.certify.data import CellKind, LegBox, Status, open_cells
+    from pcr_certify.certify.kernel import Kernel
+    from pcr_certify.certify.legs import outward
+    from pcr_certify.symbolic.frames import is_pose_frame
+
+    robot = reference_robot("RRF")
+    cut = box_from_path(Box((-0.06, -0.06, -0.5236), (0.06, 0.06, 0.5236)), "bcacabcABcABcab", SPLIT_RATIO)
+    root = Box(cut.lo, cut.hi)
+    m, _ = certify_robot(robot, root, root.widths)
+    (leaf,) = m.leaves
+    posed = [(i, c) for i, leg in enumerate(leaf.legs) for c in leg if c.over is not None and is_pose_frame(c.over.lo)]
+    assert posed and all(c.over == LegBox(root.lo, root.hi) for _, c in posed)
+    kernel = Kernel(robot, root, SPLIT_RATIO)
+    assert all(kernel.cell(i, c) is None for i, c in posed)
+    assert any(kernel.cell(i, replace(c, over=outward(kernel.image(i, root)))) for i, c in posed
+               if c.kind == CellKind.POSTURE)
+    assert any(mode.status == Status.REGULAR and any(is_pose_frame(open_cells(leaf.legs[i])[j].over.lo)
+                                                     for i, j in enumerate(mode.postures)) for mode in leaf.modes)
+    for name in ("one.json", "one.npz"):
+        write_map(tmp_path / name, m)
+        assert load_map(tmp_path / name).leaves == m.leaves
+        assert main(["verify", str(tmp_path / name), "--workers", "1"]) == 0
+    capsys.readouterr()
+    head, recs = records(tmp_path / "one.json")
+    box = next(r for r in recs if r[0] == "B" and len(r[1]) == 3)
+    box[2][0] = 0.5 * (box[1][0] + box[2][0])
+    write_records(tmp_path / "bad.json", head, recs)
+    assert main(["verify", str(tmp_path / "bad.json"), "--workers", "1"]) == 1
+    assert "not inside" in capsys.readouterr().err
