@@ -66,7 +66,12 @@ from .points import point_proof
 
 __all__ = ["ENGINE_VERSION", "MapSpec", "State", "ModeProblem", "DetSignProblem"]
 
-ENGINE_VERSION = "18"   # 18: det J along the postures: a box that can still be cut tries a cover by halves too,
+ENGINE_VERSION = "19"   # 19: a finest box's unresolved cells, where floats see the same roots all over it, are
+#                          cut again over the pose box itself (the pose frame, ``symbolic.frames``): the
+#                          smallest leg box holding the box's image can cross a fold the image avoids (3-RRF
+#                          over issue 11's box at eps 1/32, home scope: the aspect 51.2 % of X0 with 1.6 %
+#                          undecided touching it, against 45.9 % and 5.9 %)
+#                          18: det J along the postures: a box that can still be cut tries a cover by halves too,
 #                          where its legs' cells are final (3-FRR's box at eps 1/16, home scope: 1,667 leaves
 #                          against 2,595, the same aspect and undecided volume; 3-RRF's example 1,122 against
 #                          2,198); a cover whose box's own enclosure was unbounded and far from signed (rad >
@@ -443,11 +448,13 @@ class ModeProblem:
 
         (3-RRF over the issue's box at eps 1/32: of 401 such cells at the home aspect's undecided edge, whose
         floats counted two roots all over the box, 41 were separated over the image's leg box and 388 over
-        the pose box, by the same mean value form.)
+        the pose box, by the same mean value form.)  The cuts it takes are many: at eps 1/16 that box's
+        home aspect is 29.8 % of X0 with 11.7 % undecided touching it with a budget of 8 cuts, 31.4 and
+        11.6 % with 16, 38.3 and 7.9 % with 32, 39.0 and 7.3 % with 64 (90.4 s against 92.0 with 32).
         """
         W = LegBox(box.lo, box.hi)
         start = tuple(replace(c, over=W) if c.kind == UNRESOLVED else c for c in cells)
-        posed = self._proven_cells(i, self.pose_legs[i].refine(W, start, budget=32))
+        posed = self._proven_cells(i, self.pose_legs[i].refine(W, start, budget=64))
         if not _unresolved_measure(posed) < _unresolved_measure(cells):
             return tuple(cells)
         return tuple(replace(c, over=_holding(cells, c).over) if c.kind == UNRESOLVED else c for c in posed)
