@@ -217,13 +217,9 @@ def _load_map(path):
     from pcr_certify.regions.mapfile import MapError, load_map
 
     try:
-        m = load_map(path)
-    except MapError as exc:
+        return load_map(path)
+    except MapError as exc:        # a flat X0 too (``read_head``): every command reading a map says so alike
         raise UserError(str(exc)) from None
-    if not all(w > 0 for w in m.root.widths):       # a flat X0 has no volume to map (and no faces to follow)
-        raise UserError(f"{path}: X0: expected lower < upper on every axis, got "
-                        + ", ".join(f"[{lo!r}, {hi!r}]" for lo, hi in zip(m.root.lo, m.root.hi)))
-    return m
 
 
 def _box_arg(values, flag):

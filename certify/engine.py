@@ -222,8 +222,8 @@ def _unresolved_measure(cells) -> float:
 
 
 def _holding(cells, piece: Cell) -> Cell:
-    """The cell holding the piece's curvatures."""
-    return next(c for c in cells if c.lo <= piece.lo and piece.hi <= c.hi)
+    """The cell where the piece starts (a refined piece may span several unresolved cells, merged)."""
+    return next(c for c in cells if c.lo <= piece.lo < c.hi)
 
 
 def _open_question(cells, meets=None) -> bool:
@@ -258,7 +258,7 @@ class _Checked:
         """Leg i's cells with any the kernel does not prove made unresolved (decided once per cell)."""
         out = []
         for c in cells:
-            if c.kind in (CellKind.FREE, CellKind.POSTURE) and self.kernel.cell(i, c):
+            if c.kind in (CellKind.FREE, CellKind.POSTURE) and self.kernel.cell(i, c, pose_frame=True):
                 c = Cell(c.lo, c.hi, CellKind.UNRESOLVED, over=c.over)
             out.append(c)
         return tuple(out)
@@ -392,9 +392,9 @@ class ModeProblem:
         """
         leg = self.legs[i]
         image = self.kernel.image(i, box)
-        # the parent's cells share a few leg boxes (the atlas's, their own image's): each is checked once
-        valid = parent is not None and all(self.kernel.image_inside(i, box, W) if is_pose_frame(W.lo) else
-                                           contains(W, image) for W in {c.over for c in parent if c.over is not None})
+        # the parent's cells share a few leg boxes (the atlas's, their own image's, a pose box): each is checked once
+        valid = parent is not None and all(self._holds(i, box, image, W)
+                                           for W in {c.over for c in parent if c.over is not None})
         if valid and _unresolved_measure(parent) == 0:
             return parent
         cells = self.atlases[i].cells(image)
@@ -454,10 +454,18 @@ class ModeProblem:
         """
         W = LegBox(box.lo, box.hi)
         start = tuple(replace(c, over=W) if c.kind == UNRESOLVED else c for c in cells)
-        posed = self._proven_cells(i, self.pose_legs[i].refine(W, start, budget=64))
+        # proven directly, not through ``_proven_cells``: each proposal is new, remembering them would only grow
+        posed = self.check.cells(i, self.pose_legs[i].refine(W, start, budget=64))
         if not _unresolved_measure(posed) < _unresolved_measure(cells):
             return tuple(cells)
+        # an unresolved cell keeps a box of the leg's own coordinates: ``prove_presence`` and ``LegAtlas.exact``
+        # work it over again in them (``WBox.of_leg_box(cell.over)``)
         return tuple(replace(c, over=_holding(cells, c).over) if c.kind == UNRESOLVED else c for c in posed)
+
+    def _holds(self, i: int, box: Box, image, W) -> bool:
+        """The box's image lies inside the leg box W, with room (``contains``), or the box inside W, a box of
+        poses (exactly: a pose box is the same at any precision)."""
+        return self.kernel.image_inside(i, box, W) if is_pose_frame(W.lo) else contains(W, image)
 
     def _no_crossing_seen(self, i: int, box: Box, cells) -> bool:
         """Floats at the box's centre and corners count the same roots in each unresolved cell (steering)."""

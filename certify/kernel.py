@@ -348,16 +348,17 @@ def exact_size(pose, centre) -> Fraction:
 
 def inside_leg_box(image, W) -> bool:
     """The balls of a leg image lie inside the leg box W (exact comparisons)."""
-    return all(v.lower() >= lo and v.upper() <= hi for v, lo, hi in zip(image, W.lo, W.hi))
+    return all(v.lower() >= lo and v.upper() <= hi for v, lo, hi in zip(image, W.lo, W.hi, strict=True))
 
 
+# strict: a box of other coordinates (a pose box, three) never compares with a leg's as if it were one
 def _holds_point(W, w) -> bool:
-    return all(lo <= v <= hi for v, lo, hi in zip(w, W.lo, W.hi))
+    return all(lo <= v <= hi for v, lo, hi in zip(w, W.lo, W.hi, strict=True))
 
 
 def _boxes_meet(V, W) -> bool:
     """The closed leg boxes V and W share a point."""
-    return all(a <= d and c <= b for a, b, c, d in zip(V.lo, V.hi, W.lo, W.hi))
+    return all(a <= d and c <= b for a, b, c, d in zip(V.lo, V.hi, W.lo, W.hi, strict=True))
 
 
 def meeting_pairs(boxes) -> list[tuple[int, int]]:
@@ -395,7 +396,7 @@ def link_part(ends, link) -> tuple | None:
     """Balls holding the part of the box with these exact ends (lo, hi per coordinate: doubles or exact balls)
     inside the link's leg box; None if they do not meet."""
     part = []
-    for (a, b), lo, hi in zip(ends, link.over.lo, link.over.hi):
+    for (a, b), lo, hi in zip(ends, link.over.lo, link.over.hi, strict=True):
         a, b = max(arb(a), arb(lo)), min(arb(b), arb(hi))
         if a > b:
             return None
@@ -934,12 +935,18 @@ class Kernel:
         """Leg i's enclosures in the frame of the box W: its own coordinates, or the pose's."""
         return self.pose_legs[i] if frames.is_pose_frame(W.lo) else self.legs[i]
 
-    def cell(self, i: int, cell) -> str | None:
+    def cell(self, i: int, cell, pose_frame: bool = False) -> str | None:
         """Why the cell's claim over its leg box fails, or None when it holds (decided once per precision).
+
+        ``pose_frame``: the cell's box may be a box of poses (``symbolic.frames``): a leaf's cells and a sign
+        proof's postures, whose boxes are checked to hold the leaf's (or the proof's) box.  A zone's covers
+        are chains of leg boxes met and joined in the leg's coordinates: there a pose box is refused.
 
         Remembered by the cell's value: leaves share their cells, and a cell sent to another process
         and back (the home search's waves) is the same claim, checked once.
         """
+        if not pose_frame and cell.over is not None and frames.is_pose_frame(cell.over.lo):
+            return "a box of poses where a box of the leg's own coordinates is needed"
         key = (i, cell, ctx.prec)
         got = self._cells.get(key, _UNSEEN)
         if got is _UNSEEN:
@@ -1050,13 +1057,10 @@ class Kernel:
         if cell.over is not None and frames.is_pose_frame(cell.over.lo):
             # a cell proven over the pose box: its hull too (the box's image in the leg's coordinates may be
             # what kept the cell from being proven there)
-            leg = self.pose_legs[i]
-            w = self.pose_image(box)
-            centre = box.centre
+            leg, w = self.pose_legs[i], self.pose_image(box)
         else:
-            leg = self.legs[i]
-            w = self.image(i, box)
-            centre = tuple(float(v.mid()) for v in w)
+            leg, w = self.legs[i], self.image(i, box)
+        centre = tuple(float(v.mid()) for v in w)       # the engine's, which proposed the hull (``WBox.of_balls``)
         return leg.sign_at(w, centre, lo) == -cell.sign and leg.sign_at(w, centre, hi) == cell.sign
 
     def root_at(self, i: int, cell, interval, pose) -> arb | None:
@@ -1424,7 +1428,7 @@ class Kernel:
                     return "the sign proof's postures are not proven posture cells"
                 if not self.image_inside(i, box, cell.over):
                     return f"the box's image is not inside the leg box of posture {i + 1}"
-                why = self.cell(i, cell)
+                why = self.cell(i, cell, pose_frame=True)
                 if why:
                     return f"posture {i + 1}: {why}"
         for piece in proof.pieces:

@@ -260,10 +260,16 @@ class LegCertifier:
             if c.kind != UNRESOLVED:
                 out.append(c)
                 continue
-            known = (end_sign(cells[i - 1], "hi") if i > 0 else 0,
-                     end_sign(cells[i + 1], "lo") if i + 1 < len(cells) else 0)
+            known = (self._end_sign(cells[i - 1], "hi") if i > 0 else 0,
+                     self._end_sign(cells[i + 1], "lo") if i + 1 < len(cells) else 0)
             out += self._isolate(ctx, W, c.lo, c.hi, known, budget)
         return tuple(merge_unresolved(out))
+
+    def _end_sign(self, cell: Cell, end: str) -> int:
+        """A neighbour's proven sign of g at its end, taken as known only where it was proven in this
+        certifier's frame: a sign over a pose box says nothing of a leg box, and one over a leg box is
+        re-proven over a pose box by another enclosure, which may not sign it (``symbolic.frames``)."""
+        return end_sign(cell, end) if cell.over is None or len(cell.over.lo) == self.ev.dim else 0
 
     def _isolate(self, ctx: WBox, W: LegBox, a: float, b: float, known, budget: int) -> list[Cell]:
         """Cells for [a, b] over W: the whole range first, then cuts where it is not decided."""
@@ -658,8 +664,8 @@ class LegCertifier:
                 out.append(cell)
                 continue
             ctx = WBox.of_leg_box(cell.over)
-            ends = (end_sign(cells[i - 1], "hi") if i > 0 else 0) or self.sign_at_k(ctx, cell.lo), \
-                (end_sign(cells[i + 1], "lo") if i + 1 < len(cells) else 0) or self.sign_at_k(ctx, cell.hi)
+            ends = (self._end_sign(cells[i - 1], "hi") if i > 0 else 0) or self.sign_at_k(ctx, cell.lo), \
+                (self._end_sign(cells[i + 1], "lo") if i + 1 < len(cells) else 0) or self.sign_at_k(ctx, cell.hi)
             out.append(self._fold(box, cell, ends) or self._limit(box, cell, ctx, ends) or cell)
         return out
 

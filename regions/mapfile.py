@@ -527,6 +527,9 @@ def read_head(doc, path) -> MapHead:
             raise MapError(path, key, "a value (the key is missing)")
     robot = robot_from_map(doc["robot"], path)
     root = Box(*box_bounds(doc["X0"], path, "X0"))
+    if not all(w > 0 for w in root.widths):       # a flat X0 has no volume to map (and no faces to follow)
+        raise MapError(path, "X0", "lower < upper on every axis, got "
+                       + ", ".join(f"[{lo!r}, {hi!r}]" for lo, hi in zip(root.lo, root.hi)))
     engine = _table(doc["engine"], path, "engine")
     settings = dict(_table(doc["settings"], path, "settings"))
     settings["eps"] = list(numbers(settings.get("eps"), path, "settings.eps", 3))

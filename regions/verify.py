@@ -19,7 +19,9 @@ What is checked, leaf by leaf (the first failure is reported, with its leaf):
   ``X0`` gives, the paths are prefix-free and their volumes add up to 1;
 * per leg, the cells partition the curvature range, and each cell's leg box
   holds the image of the leaf in the leg's own coordinates (``w(leaf)``,
-  enclosed here); over its leg box a ``free`` cell has g of its sign, a
+  enclosed here), or the leaf itself for a box of poses (the pose frame,
+  ``symbolic.frames``: the claim is then proven with the closure in the
+  pose); over its leg box a ``free`` cell has g of its sign, a
   ``posture`` cell dg/dk of its sign and g of opposite strict signs at its
   ends and at its hull's ends; a ``fold`` has strictly signed ends and two
   witness poses of the leaf whose root counts (each a partition of the cell
@@ -47,6 +49,7 @@ from pcr_certify.certify.box import SPLIT_RATIO, Box
 from pcr_certify.certify.data import CellKind, Leaf, SignProof, Status, open_cells, same_root
 from pcr_certify.certify.interval import precision
 from pcr_certify.certify.kernel import Kernel
+from pcr_certify.symbolic.frames import is_pose_frame
 
 from .mapfile import MapError
 
@@ -118,7 +121,8 @@ class Checker:
 
     def _leg(self, i: int, leaf: Leaf, cells, where: str) -> None:
         """Leg i's cells partition its range and hold over their leg boxes (once per list of cells), and the
-        leaf's image lies inside each leg box (per leaf); fold and limit witnesses are poses of the leaf."""
+        leaf's image lies inside each leg box, or the leaf inside each box of poses (per leaf); fold and limit
+        witnesses are poses of the leaf."""
         key = (i, tuple(cells), leaf.precision)      # by value: the same cells are the same claims
         known = self._states.get(key)
         if known is None:
@@ -129,7 +133,8 @@ class Checker:
         for W in known:
             if not self.kernel.image_inside(i, leaf.box, W):
                 j = next(j for j, c in enumerate(cells) if c.over == W and c.kind != CellKind.UNRESOLVED)
-                raise Rejection(self._where(where, j, cells[j]), "the leaf's image in the leg's coordinates is not "
+                raise Rejection(self._where(where, j, cells[j]), "the leaf is not inside the cell's box of poses"
+                                if is_pose_frame(W.lo) else "the leaf's image in the leg's coordinates is not "
                                 "inside the cell's leg box", ("cell", i, j))
         for j, cell in enumerate(cells):
             if cell.kind in (CellKind.FOLD, CellKind.LIMIT):
@@ -152,7 +157,7 @@ class Checker:
                 raise Rejection(self._where(where, j, cell), "empty cell", ("cell", i, j))
             if cell.kind == CellKind.UNRESOLVED:
                 continue
-            why = kernel.cell(i, cell)
+            why = kernel.cell(i, cell, pose_frame=True)
             if why:
                 raise Rejection(self._where(where, j, cell), why, ("cell", i, j))
 

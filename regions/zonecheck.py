@@ -51,6 +51,7 @@ from pathlib import Path
 
 from pcr_certify.certify.data import Cell, CellKind, Join, LegBox, PointProof, RootCount, open_cells
 from pcr_certify.certify.interval import precision
+from pcr_certify.symbolic._generated import LEGS
 
 from . import zones
 from .aspect import home_aspect
@@ -301,13 +302,14 @@ def _check_stated(doc: dict, lower: float, upper: float | None, where: str) -> N
 
 # -- a disc proven through the legs' own coordinates (``certify.legzone``) ---------------------------------
 
-def _cell(d, kind, where, key) -> Cell:
+def _cell(d, kind, where, key, dim: int) -> Cell:
+    """A cell over a box of the leg's own ``dim`` coordinates (a zone's covers are met and joined in them)."""
     if not isinstance(d, dict) or not isinstance(d.get("over"), dict):
         raise MapError(where, key, "a cell {lo, hi, sign, tight, over: {lo, hi}}")
     over = LegBox(tuple(number(v, where, key) for v in d["over"].get("lo") or ()),
                   tuple(number(v, where, key) for v in d["over"].get("hi") or ()))
-    if len(over.lo) != len(over.hi) or not all(a <= b for a, b in zip(over.lo, over.hi)):
-        raise MapError(where, key + ".over", "a leg box with lo <= hi on each coordinate")
+    if len(over.lo) != dim or len(over.hi) != dim or not all(a <= b for a, b in zip(over.lo, over.hi)):
+        raise MapError(where, key + ".over", f"a leg box of the leg's {dim} coordinates with lo <= hi on each")
     sgn = d.get("sign")
     tight = None if d.get("tight") is None else interval(d["tight"], where, key + ".tight")
     cuts = d.get("cuts") or []
@@ -377,7 +379,7 @@ def _check_leg_zone(cert: dict, kind: str, ratios, robot, X0, centre, lower: flo
             key = f"lower_certificate.chains[{i}]"
             if not isinstance(ch, dict) or not isinstance(ch.get("links"), list) or not isinstance(ch.get("joins"), list):
                 raise MapError(where, key, "{links: [...], joins: [...]}")
-            links = tuple(_cell(c, CellKind.POSTURE, where, key + ".links") for c in ch["links"])
+            links = tuple(_cell(c, CellKind.POSTURE, where, key + ".links", kernel.legs[i].dim) for c in ch["links"])
             js = tuple(_join(j, where, key + ".joins") for j in ch["joins"])
             why = kernel.cover_holds(i, links, js)
             if why:
@@ -444,7 +446,7 @@ def _check_leg_fold(cert: dict, legs, robot, X0, centre, upper: float, where: st
         raise MapError(where, "certificate.leg", "0, 1 or 2")
     if any(leg.stroke_limits is not None for leg in robot.legs):
         raise ZoneError(where, "certificate: a leg-fold needs a robot without stroke limits")
-    fold = _cell(cert.get("fold"), CellKind.FOLD, where, "certificate.fold")
+    fold = _cell(cert.get("fold"), CellKind.FOLD, where, "certificate.fold", LEGS[robot.design].leg_dim)
     entries = cert.get("entries")
     if not isinstance(entries, list):
         raise MapError(where, "certificate.entries", "a list of {link, at, root}")

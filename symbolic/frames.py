@@ -18,6 +18,8 @@ checks it at drawn poses), so a cell proven in either frame is the same claim.
 
 from __future__ import annotations
 
+import inspect
+
 from ._generated import LegFunctions
 
 __all__ = ["POSE_DIM", "pose_frame", "is_pose_frame"]
@@ -40,9 +42,12 @@ def _identity_hessian(m, x, y, phi, *params):
 def pose_frame(fns: LegFunctions) -> LegFunctions:
     """The leg's functions with the pose as its coordinates (see the module docstring)."""
     assert fns.leg_dim < POSE_DIM, "a leg box and a pose box would not be told apart by their dimension"
-    return fns._replace(leg_dim=POSE_DIM, leg_closure=fns.closure, leg_closure_gradient=fns.closure_gradient,
-                        leg_closure_hessian=fns.closure_hessian, leg_coordinates=_identity,
-                        leg_coordinates_jacobian=_identity_jacobian, leg_coordinates_hessian=_identity_hessian)
+    # the closure in the pose sees every parameter of the leg (its anchors too), not only those of w's closure
+    parameters = tuple(inspect.signature(fns.closure).parameters)[5:]      # after m, x, y, phi, k
+    return fns._replace(leg_dim=POSE_DIM, leg_parameters=parameters, leg_closure=fns.closure,
+                        leg_closure_gradient=fns.closure_gradient, leg_closure_hessian=fns.closure_hessian,
+                        leg_coordinates=_identity, leg_coordinates_jacobian=_identity_jacobian,
+                        leg_coordinates_hessian=_identity_hessian)
 
 
 def is_pose_frame(lo) -> bool:

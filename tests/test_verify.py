@@ -313,12 +313,14 @@ def test_the_signs_of_g_and_dg_dk_over_an_image_and_curvatures_hold_at_every_poi
     the image, each at the interval's ends and middle, in floats (to 1e-9 of the largest value among them:
     the float evaluation's rounding, some 1e-15 of the terms, is far below that); and each is signed
     wherever ``g_range`` (``gk_range``) is, with the same sign.  In the leg's own coordinates and in the pose
-    frame (the image is then the pose box, and g the closure in the pose).  (Failed once with the natural
-    extension's sign negated, in each; and in the pose frame with its closure negated.)"""
+    frame (the image is then the pose box, and g the closure in the pose; the float reference is still the
+    closure in w, at w(pose)).  (Failed once with the natural extension's sign negated, in each; and in the
+    pose frame with its closure negated.)"""
     import itertools
 
     from pcr_certify.certify.interval import lower, sign, upper
     from pcr_certify.certify.kernel import LegEnclosures
+    from pcr_certify.symbolic._generated import LEGS
     from pcr_certify.symbolic.numeric import SCALAR
 
     robot = reference_robot(word)
@@ -334,8 +336,11 @@ def test_the_signs_of_g_and_dg_dk_over_an_image_and_curvatures_hold_at_every_poi
         lo, hi = [lower(w) for w in W], [upper(w) for w in W]
         points = list(itertools.product(*zip(lo, hi))) + [tuple(a + u * (b - a) for a, b, u in zip(lo, hi, r))
                                                           for r in rng.random((16, len(W)))]
-        gradients = [enc.f.leg_closure_gradient(SCALAR, *w, k, *leg.parameters())
-                     for w in points for k in (k_lo, 0.5 * (k_lo + k_hi), k_hi)]
+        # the reference in the leg's own coordinates, whatever the frame (in the pose frame: at w(pose))
+        own = LEGS[leg.word]
+        at = [own.leg_coordinates(SCALAR, *p, *leg.parameters()) if pose_frame else p for p in points]
+        gradients = [own.leg_closure_gradient(SCALAR, *(w if isinstance(w, tuple) else (w,)), k, *leg.parameters())
+                     for w in at for k in (k_lo, 0.5 * (k_lo + k_hi), k_hi)]
         for s, full, values in ((enc.sign_over(W, mid, k_lo, k_hi), sign(enc.g_range(W, mid, k_lo, k_hi)),
                                  [float(v[0]) for v in gradients]),
                                 (enc.gk_sign_over(W, mid, k_lo, k_hi), sign(enc.gk_range(W, mid, k_lo, k_hi)),
@@ -369,8 +374,12 @@ def test_cells_proven_over_a_pose_box_are_written_read_and_verified(tmp_path, ca
     its cells over the pose box are over the leaf's own box; some posture among them fails over the image's leg
     box (the frame was needed); a regular mode rests on one; the map read back from JSON lines and from .npz
     has the same leaves, and both verify.  A pose box cut to the leaf's lower half in x (the leaf no longer
-    inside it) is rejected.  (Failed once with the pose frame not tried, no cell then over the pose box; and
-    once with a pose box's containment of the leaf not checked, the cut box then verified.)"""
+    inside it) is rejected; one widened to issue 11's whole box (the leaf inside it, the claims not proven
+    over it) is rejected too.  Outside a leaf (a zone's covers, met and joined in the leg's coordinates) the
+    kernel refuses a cell over a pose box.  (Failed once with the pose frame not tried, no cell then over the
+    pose box; once with a pose box's containment of the leaf not checked, the cut box then verified; once
+    with a pose box's claims not checked, the widened box then verified; and once with a pose box accepted
+    outside a leaf.)"""
     from dataclasses import replace
 
     from pcr_certify.certify.box import SPLIT_RATIO, box_from_path
@@ -387,8 +396,8 @@ def test_cells_proven_over_a_pose_box_are_written_read_and_verified(tmp_path, ca
     posed = [(i, c) for i, leg in enumerate(leaf.legs) for c in leg if c.over is not None and is_pose_frame(c.over.lo)]
     assert posed and all(c.over == LegBox(root.lo, root.hi) for _, c in posed)
     kernel = Kernel(robot, root, SPLIT_RATIO)
-    assert all(kernel.cell(i, c) is None for i, c in posed)
-    assert any(kernel.cell(i, replace(c, over=outward(kernel.image(i, root)))) for i, c in posed
+    assert all(kernel.cell(i, c, pose_frame=True) is None for i, c in posed)
+    assert any(kernel.cell(i, replace(c, over=outward(kernel.image(i, root))), pose_frame=True) for i, c in posed
                if c.kind == CellKind.POSTURE)
     assert any(mode.status == Status.REGULAR and any(is_pose_frame(open_cells(leaf.legs[i])[j].over.lo)
                                                      for i, j in enumerate(mode.postures)) for mode in leaf.modes)
@@ -397,9 +406,16 @@ def test_cells_proven_over_a_pose_box_are_written_read_and_verified(tmp_path, ca
         assert load_map(tmp_path / name).leaves == m.leaves
         assert main(["verify", str(tmp_path / name), "--workers", "1"]) == 0
     capsys.readouterr()
-    head, recs = records(tmp_path / "one.json")
-    box = next(r for r in recs if r[0] == "B" and len(r[1]) == 3)
-    box[2][0] = 0.5 * (box[1][0] + box[2][0])
-    write_records(tmp_path / "bad.json", head, recs)
-    assert main(["verify", str(tmp_path / "bad.json"), "--workers", "1"]) == 1
-    assert "not inside" in capsys.readouterr().err
+    for how, why in (("cut", "not inside"), ("widened", "not proven")):
+        head, recs = records(tmp_path / "one.json")
+        box = next(r for r in recs if r[0] == "B" and len(r[1]) == 3)
+        if how == "cut":
+            box[2][0] = 0.5 * (box[1][0] + box[2][0])
+        else:
+            box[1], box[2] = [-0.06, -0.06, -0.5236], [0.06, 0.06, 0.5236]
+        write_records(tmp_path / "bad.json", head, recs)
+        assert main(["verify", str(tmp_path / "bad.json"), "--workers", "1"]) == 1, how
+        assert why in capsys.readouterr().err, how
+    i, c = next((i, c) for i, c in posed if c.kind == CellKind.POSTURE)
+    assert kernel.cell(i, c) and "leg's own coordinates" in kernel.cell(i, c)
+    assert kernel.cover_holds(i, (c,), ())
