@@ -40,6 +40,7 @@ from itertools import product
 import numpy as np
 from flint import arb
 from flint import ctx as flint_ctx  # Arb's working precision (the name ctx is a leg box's here)
+from pcr_certify.symbolic.frames import is_pose_frame
 from pcr_certify.symbolic.numeric import NUMPY, SCALAR
 from pcr_certify.symbolic.robot import Leg
 
@@ -266,10 +267,14 @@ class LegCertifier:
         return tuple(merge_unresolved(out))
 
     def _end_sign(self, cell: Cell, end: str) -> int:
-        """A neighbour's proven sign of g at its end, taken as known only where it was proven in this
-        certifier's frame: a sign over a pose box says nothing of a leg box, and one over a leg box is
-        re-proven over a pose box by another enclosure, which may not sign it (``symbolic.frames``)."""
-        return end_sign(cell, end) if cell.over is None or len(cell.over.lo) == self.ev.dim else 0
+        """A neighbour's proven sign of g at its end, taken as known where it holds over the box being cut:
+        not one proven over a pose box when a leg box is cut (it says nothing of the leg box's other points).
+        One proven over a leg box holds at every pose whose image lies in it: a pose box cut takes it (the
+        kernel proves it again there; 3-RRF over issue 11's box at eps 1/16, home scope: the aspect 39.0 %
+        of X0 with 7.3 % undecided touching it, against 37.4 % and 8.7 % when such signs were not taken)."""
+        if cell.over is not None and is_pose_frame(cell.over.lo) and self.ev.dim != len(cell.over.lo):
+            return 0
+        return end_sign(cell, end)
 
     def _isolate(self, ctx: WBox, W: LegBox, a: float, b: float, known, budget: int) -> list[Cell]:
         """Cells for [a, b] over W: the whole range first, then cuts where it is not decided."""
