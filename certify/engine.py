@@ -432,7 +432,10 @@ class ModeProblem:
             # (Refining only the cells ``meets`` accepts, not the whole leg, gave the same leaves and
             # volumes of 3-FRP's home map at eps 1/16 and saved no time: the leg is the unit.)
             cells = tuple(leg.prove_presence(box, list(cells)))
-            if _open_question(cells, meets) and self._no_crossing_seen(i, box, cells):
+            if leg.ev.dim > 1 and _open_question(cells, meets) and self._no_crossing_seen(i, box, cells):
+                # (a leg of one coordinate has an interval for an image: its leg box holds no pose beyond it;
+                # 3-RFP's home scope at eps 1/32 with the pose frame: 84.18 % of X0 with 0.062 % undecided
+                # touching it, against 84.21 % and 0.034 % without)
                 cells = self._over_pose_box(i, box, cells)
             if _unresolved_measure(cells) > 0:
                 cells = self._proven_cells(i, self.atlases[i].exact(image, start=cells))
