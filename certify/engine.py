@@ -432,15 +432,18 @@ class ModeProblem:
             # (Refining only the cells ``meets`` accepts, not the whole leg, gave the same leaves and
             # volumes of 3-FRP's home map at eps 1/16 and saved no time: the leg is the unit.)
             cells = tuple(leg.prove_presence(box, list(cells)))
-            if leg.ev.dim > 1 and _open_question(cells, meets) and self._no_crossing_seen(i, box, cells):
-                # (a leg of one coordinate has an interval for an image: its leg box holds no pose beyond it;
-                # 3-RFP's home scope at eps 1/32 with the pose frame: 84.18 % of X0 with 0.062 % undecided
-                # touching it, against 84.21 % and 0.034 % without)
-                cells = self._over_pose_box(i, box, cells)
             if _unresolved_measure(cells) > 0:
                 cells = self._proven_cells(i, self.atlases[i].exact(image, start=cells))
                 if _unresolved_measure(cells) > 0:
                     cells = tuple(leg.prove_presence(box, list(cells)))
+            if leg.ev.dim > 1 and _open_question(cells, meets) and self._no_crossing_seen(i, box, cells):
+                # last, over the pose box: where the image's own leg box settles a cell, the map stays engine 18's
+                # (3-PRF's home scope at eps 1/32: the same status hash; tried first, its aspect was 83.065 % of X0
+                # with 0.052 % undecided touching it against 83.080 % and 0.037 %; 3-RRF's box at eps 1/32: 51.25 %
+                # and 1.50 % against 51.2 % and 1.6 %).  A leg of one coordinate has an interval for an image: its
+                # leg box holds no pose beyond it (3-RFP's home scope with the pose frame: 84.18 % with 0.062 %
+                # undecided touching it, against 84.21 % and 0.034 % without)
+                cells = self._over_pose_box(i, box, cells)
         return tuple(cells)
 
     def _over_pose_box(self, i: int, box: Box, cells) -> tuple:
@@ -453,7 +456,8 @@ class ModeProblem:
         floats counted two roots all over the box, 41 were separated over the image's leg box and 388 over
         the pose box, by the same mean value form.)  The cuts it takes are many: at eps 1/16 that box's
         home aspect is 29.8 % of X0 with 11.7 % undecided touching it with a budget of 8 cuts, 31.4 and
-        11.6 % with 16, 38.3 and 7.9 % with 32, 39.0 and 7.3 % with 64 (90.4 s against 92.0 with 32).
+        11.6 % with 16, 38.3 and 7.9 % with 32, 39.0 and 7.3 % with 64 (90.4 s against 92.0 with 32; measured with
+        the pose box tried before the image's leg box).
         """
         W = LegBox(box.lo, box.hi)
         start = tuple(replace(c, over=W) if c.kind == UNRESOLVED else c for c in cells)
