@@ -37,6 +37,7 @@ from itertools import product
 
 import numpy as np
 from flint import arb
+from flint import ctx as flint_ctx  # Arb's working precision
 from pcr_certify.symbolic._generated import LEGS, det3
 from pcr_certify.symbolic.frames import is_pose_frame
 from pcr_certify.symbolic.numeric import NUMPY
@@ -69,8 +70,8 @@ __all__ = ["ENGINE_VERSION", "MapSpec", "State", "ModeProblem", "DetSignProblem"
 ENGINE_VERSION = "19"   # 19: a finest box's unresolved cells, where floats see the same roots all over it, are
 #                          cut again over the pose box itself (the pose frame, ``symbolic.frames``): the
 #                          smallest leg box holding the box's image can cross a fold the image avoids (3-RRF
-#                          over issue 11's box at eps 1/32, home scope: the aspect 51.2 % of X0 with 1.6 %
-#                          undecided touching it, against 45.9 % and 5.9 %)
+#                          over issue 11's box at eps 1/32, home scope: the aspect 51.25 % of X0 with 1.50 %
+#                          undecided touching it, against 45.9 % and 5.85 %)
 #                          18: det J along the postures: a box that can still be cut tries a cover by halves too,
 #                          where its legs' cells are final (3-FRR's box at eps 1/16, home scope: 1,667 leaves
 #                          against 2,595, the same aspect and undecided volume; 3-RRF's example 1,122 against
@@ -150,6 +151,7 @@ COVER_DEPTH = 3                  # a box's det J claim may rest on up to 2^3 pie
 # distance from 0 by more than this (steering: halves seldom halve an overshoot; on 3-RRF's box zone the halves
 # of 484 of 499 such covers failed and their eighths held)
 DEEPEST_FIRST = 2.0
+POSED_LIMIT = 20_000            # cells cut over pose boxes remembered (as ``legs.EXACT_LIMIT``)
 
 
 @dataclass(frozen=True)
@@ -280,6 +282,7 @@ class ModeProblem:
         self.pose_only = pose_only(spec.robot)
         self.floats = PoseDetFloats(spec.robot) if self.pose_only else None
         self._validated_cells: dict = {}
+        self._posed: dict = {}          # (leg, box, cells, precision) -> its cells cut over the pose box
         with precision(self.bits):
             self.atlases = [LegAtlas(c, _widened(outward(c.ev.image(spec.root)))) for c in self.legs]
 
@@ -459,12 +462,21 @@ class ModeProblem:
         11.6 % with 16, 38.3 and 7.9 % with 32, 39.0 and 7.3 % with 64 (90.4 s against 92.0 with 32; measured with
         the pose box tried before the image's leg box).
         """
+        # a home search examines a tile again for the mode it follows: the same box and cells give the same cells
+        key = (i, box.lo, box.hi, tuple(cells), flint_ctx.prec)
+        got = self._posed.get(key)
+        if got is None:
+            if len(self._posed) > POSED_LIMIT:
+                self._posed.clear()
+            got = self._posed[key] = self._cut_over_pose_box(i, box, tuple(cells))
+        return got
+
+    def _cut_over_pose_box(self, i: int, box: Box, cells: tuple) -> tuple:
         W = LegBox(box.lo, box.hi)
         start = tuple(replace(c, over=W) if c.kind == UNRESOLVED else c for c in cells)
-        # proven directly, not through ``_proven_cells``: each proposal is new, remembering them would only grow
         posed = self.check.cells(i, self.pose_legs[i].refine(W, start, budget=64))
         if not _unresolved_measure(posed) < _unresolved_measure(cells):
-            return tuple(cells)
+            return cells
         # an unresolved cell keeps a box of the leg's own coordinates: ``prove_presence`` and ``LegAtlas.exact``
         # work it over again in them (``WBox.of_leg_box(cell.over)``)
         return tuple(replace(c, over=_holding(cells, c).over) if c.kind == UNRESOLVED else c for c in posed)
@@ -548,10 +560,9 @@ class ModeProblem:
         """(hull over the box, root interval at its centre) of leg i's posture in a cell: proposals."""
         key = (i, cell, sub.lo, sub.hi)
         if key not in work.hulls:
-            if is_pose_frame(cell.over.lo):
-                leg, image = self.pose_legs[i], WBox.of_balls(self.kernel.pose_image(sub))
-            else:
-                leg, image = self.legs[i], WBox.of_balls(self.kernel.image(i, sub))    # as the kernel checks it
+            # in the cell's frame, as the kernel checks the hull (``Kernel.hull_holds``)
+            leg = (self.pose_legs if is_pose_frame(cell.over.lo) else self.legs)[i]
+            image = WBox.of_balls(self.kernel.image_in_frame(i, sub, cell.over))
             hull = leg.hull(image, cell, start)
             root = leg.root_at(sub.centre, replace(cell, tight=hull))
             work.hulls[key] = (hull, root)

@@ -935,6 +935,10 @@ class Kernel:
         """Leg i's enclosures in the frame of the box W: its own coordinates, or the pose's."""
         return self.pose_legs[i] if frames.is_pose_frame(W.lo) else self.legs[i]
 
+    def image_in_frame(self, i: int, box: Box, W) -> tuple[arb, ...]:
+        """The box's image in the frame of the box W (``frame``): in leg i's coordinates, or the box itself."""
+        return self.pose_image(box) if frames.is_pose_frame(W.lo) else self.image(i, box)
+
     def cell(self, i: int, cell, pose_frame: bool = False) -> str | None:
         """Why the cell's claim over its leg box fails, or None when it holds (decided once per precision).
 
@@ -1054,12 +1058,10 @@ class Kernel:
         lo, hi = hull
         if not cell.lo <= lo <= hi <= cell.hi:
             return False
-        if cell.over is not None and frames.is_pose_frame(cell.over.lo):
-            # a cell proven over the pose box: its hull too (the box's image in the leg's coordinates may be
-            # what kept the cell from being proven there)
-            leg, w = self.pose_legs[i], self.pose_image(box)
-        else:
-            leg, w = self.legs[i], self.image(i, box)
+        # in the cell's frame: where it was proven over the pose box, the box's image in the leg's coordinates may
+        # be what kept it from being proven there
+        leg, w = (self.frame(i, cell.over), self.image_in_frame(i, box, cell.over)) if cell.over is not None else \
+            (self.legs[i], self.image(i, box))
         centre = tuple(float(v.mid()) for v in w)       # the engine's, which proposed the hull (``WBox.of_balls``)
         return leg.sign_at(w, centre, lo) == -cell.sign and leg.sign_at(w, centre, hi) == cell.sign
 

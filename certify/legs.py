@@ -272,7 +272,7 @@ class LegCertifier:
         One proven over a leg box holds at every pose whose image lies in it: a pose box cut takes it (the
         kernel proves it again there; 3-RRF over issue 11's box at eps 1/16, home scope: the aspect 39.0 %
         of X0 with 7.3 % undecided touching it, against 37.4 % and 8.7 % when such signs were not taken)."""
-        if cell.over is not None and is_pose_frame(cell.over.lo) and self.ev.dim != len(cell.over.lo):
+        if cell.over is not None and is_pose_frame(cell.over.lo) and not self.ev.enc.pose_frame:
             return 0
         return end_sign(cell, end)
 
