@@ -548,27 +548,37 @@ class LegCertifier:
         """
         return self._float_root_w(self.ev.image_at_floats(pose), lo, hi)
 
-    def float_rows(self, points: np.ndarray, lo: float, hi: float, centre=None) -> np.ndarray:
-        """The leg's row of J at many poses (rows of ``points``) on the posture's root in [lo, hi], roughly:
-        an (n, 3) array, steering only.
+    def float_rows(self, points: np.ndarray, intervals, centre=None) -> list[np.ndarray]:
+        """The leg's row of J at many poses (rows of ``points``) on each posture's root in one of
+        ``intervals`` ((lo, hi) pairs), roughly: an (n, 3) array per interval, steering only.
 
         The root at each pose is the one at ``centre`` (a pose near them all) moved along its gradient,
         kept inside [lo, hi]; its error is of the square of the poses' distance to the centre, and the
         rows' of that times their slope in k, which steering does not see.  (A Newton step from there,
         the rows then evaluated again, cost a third of the float det J's time for the same maps of 3-PRF,
-        3-FRP and 3-FPR; 3-RRF's home search at eps 1/32 ended with 2,497 leaves, not 2,488.)
+        3-FRP and 3-FPR; 3-RRF's home search at eps 1/32 ended with 2,497 leaves, not 2,488.)  The
+        postures of a leg are evaluated in one vectorised call: its cost is numpy's per operation, not
+        per element, at 27 poses a posture.
         """
-        x, y, phi = points[:, 0], points[:, 1], points[:, 2]
+        n = len(points)
         params = self.ev.nominal
         f = self._pose_scalar
         c = tuple(points.mean(axis=0)) if centre is None else tuple(centre)
-        kc = self.float_root(c, lo, hi)
-        gc = f(SCALAR, *c, kc, *params)
+        ks, lows, highs = [], [], []
+        x, y, phi = points[:, 0], points[:, 1], points[:, 2]
         with np.errstate(all="ignore"):
-            k = kc - (gc[1] * (x - c[0]) + gc[2] * (y - c[1]) + gc[3] * (phi - c[2])) / gc[4]
-            k = np.clip(np.where(np.isfinite(k), k, kc), lo, hi)
-            v = f(NUMPY, x, y, phi, k, *params)
-        return self._factor * np.stack([np.broadcast_to(v[j], k.shape) for j in (1, 2, 3)], axis=1)
+            for lo, hi in intervals:
+                kc = self.float_root(c, lo, hi)
+                gc = f(SCALAR, *c, kc, *params)
+                k = kc - (gc[1] * (x - c[0]) + gc[2] * (y - c[1]) + gc[3] * (phi - c[2])) / gc[4]
+                ks.append(np.where(np.isfinite(k), k, kc))
+                lows.append(lo)
+                highs.append(hi)
+            m = len(ks)
+            k = np.clip(np.concatenate(ks), np.repeat(lows, n), np.repeat(highs, n))
+            v = f(NUMPY, np.tile(x, m), np.tile(y, m), np.tile(phi, m), k, *params)
+        rows = self._factor * np.stack([np.broadcast_to(v[j], k.shape) for j in (1, 2, 3)], axis=1)
+        return [rows[j * n:(j + 1) * n] for j in range(m)]
 
     def float_row(self, pose, k: float) -> list[float]:
         """The leg's row of J at one pose and curvature, in floats (steering only)."""
