@@ -183,7 +183,7 @@ class _BoxWork:
 
     hulls: dict = field(default_factory=dict)       # (leg, cell, sub-box) -> (hull, root at its centre)
     float_rows: dict = field(default_factory=dict)  # (leg, cell) -> rows of J at the box's grid poses, floats
-    postures: tuple = ()                            # each leg's open cells (its float rows are made together)
+    batch: tuple = ()                               # each leg's posture cells whose float rows are made together
     rows: dict = field(default_factory=dict)        # the kernel's memo of each leg's rows over a (sub-)box
     pose_det: ModeResult | None = None              # designs whose det J ignores the postures: its status
     near: bool = False                              # a proof failed narrowly: worth another go at more bits
@@ -332,7 +332,11 @@ class ModeProblem:
         if any(not open_cells(cells) for cells in legs):          # some leg closes nowhere in the box
             leaf = Leaf(box, [list(c) for c in legs], [], bits)
             return (leaf, None) if force_leaf else leaf
-        work = _BoxWork(inherited=state.hulls, postures=tuple(open_cells(cells) for cells in legs),
+        # a whole map examines every mode, so each leg's posture cells are all asked for their float rows (made in
+        # one call); a search for some modes asks for a few of them
+        batch = tuple(tuple(c for c in cells if c.kind == POSTURE) for cells in legs) \
+            if wanted is None and self.settings.postures is None else ()
+        work = _BoxWork(inherited=state.hulls, batch=batch,
                         complete=all(c.kind in (FREE, POSTURE) for cells in legs for c in cells))
         modes, proofs = [], {}
         det = state.det
@@ -661,8 +665,8 @@ class ModeProblem:
         rows = []
         for i, c in enumerate(cells):
             if (i, c) not in work.float_rows:
-                # every posture of the leg at once: most of the cost is per call (3-RPF: 4 postures a leg)
-                todo = [d for d in (work.postures[i] if work.postures else ()) if (i, d) not in work.float_rows]
+                # every posture of the leg at once: much of the cost is per call (3-RPF: 4 postures a leg)
+                todo = [d for d in (work.batch[i] if work.batch else ()) if (i, d) not in work.float_rows]
                 todo = todo if c in todo else [*todo, c]
                 got = self.legs[i].float_rows(P, [d.tight or (d.lo, d.hi) for d in todo], box.centre)
                 work.float_rows.update(((i, d), r) for d, r in zip(todo, got))

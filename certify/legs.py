@@ -557,8 +557,8 @@ class LegCertifier:
         rows' of that times their slope in k, which steering does not see.  (A Newton step from there,
         the rows then evaluated again, cost a third of the float det J's time for the same maps of 3-PRF,
         3-FRP and 3-FPR; 3-RRF's home search at eps 1/32 ended with 2,497 leaves, not 2,488.)  The
-        postures of a leg are evaluated in one vectorised call: its cost is numpy's per operation, not
-        per element, at 27 poses a posture.
+        intervals' rows are evaluated in one vectorised call (numpy's cost at 27 poses an interval is
+        mostly per operation); each interval's root at the centre is still found on its own.
         """
         n = len(points)
         params = self.ev.nominal
@@ -574,11 +574,11 @@ class LegCertifier:
                 ks.append(np.where(np.isfinite(k), k, kc))
                 lows.append(lo)
                 highs.append(hi)
-            m = len(ks)
+            count = len(ks)
             k = np.clip(np.concatenate(ks), np.repeat(lows, n), np.repeat(highs, n))
-            v = f(NUMPY, np.tile(x, m), np.tile(y, m), np.tile(phi, m), k, *params)
+            v = f(NUMPY, np.tile(x, count), np.tile(y, count), np.tile(phi, count), k, *params)
         rows = self._factor * np.stack([np.broadcast_to(v[j], k.shape) for j in (1, 2, 3)], axis=1)
-        return [rows[j * n:(j + 1) * n] for j in range(m)]
+        return [rows[j * n:(j + 1) * n] for j in range(count)]
 
     def float_row(self, pose, k: float) -> list[float]:
         """The leg's row of J at one pose and curvature, in floats (steering only)."""
