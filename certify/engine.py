@@ -564,14 +564,14 @@ class ModeProblem:
     def _hull(self, i: int, cell: Cell, sub: Box, work: _BoxWork, start=None) -> tuple:
         """(hull over the box, root interval at its centre) of leg i's posture in a cell: proposals."""
         key = (i, cell, sub.lo, sub.hi)
-        if key not in work.hulls:
+        got = work.hulls.get(key)       # one lookup: asked for by every mode along the cell (64 a leaf on 3-RPF)
+        if got is None:
             # in the cell's frame, as the kernel checks the hull (``Kernel.hull_holds``)
             leg = (self.pose_legs if is_pose_frame(cell.over.lo) else self.legs)[i]
             image = WBox.of_balls(self.kernel.image_in_frame(i, sub, cell.over))
             hull = leg.hull(image, cell, start)
-            root = leg.root_at(sub.centre, replace(cell, tight=hull))
-            work.hulls[key] = (hull, root)
-        return work.hulls[key]
+            got = work.hulls[key] = (hull, leg.root_at(sub.centre, replace(cell, tight=hull)))
+        return got
 
     def _det_on(self, cells, sub: Box, work: _BoxWork, within: Box | None = None,
                 inherit: bool = False) -> tuple[arb, tuple, Piece]:

@@ -564,18 +564,16 @@ class LegCertifier:
         params = self.ev.nominal
         f = self._pose_scalar
         c = tuple(points.mean(axis=0)) if centre is None else tuple(centre)
-        ks, lows, highs = [], [], []
+        ks = []
         x, y, phi = points[:, 0], points[:, 1], points[:, 2]
         with np.errstate(all="ignore"):
             for lo, hi in intervals:
                 kc = self.float_root(c, lo, hi)
                 gc = f(SCALAR, *c, kc, *params)
                 k = kc - (gc[1] * (x - c[0]) + gc[2] * (y - c[1]) + gc[3] * (phi - c[2])) / gc[4]
-                ks.append(np.where(np.isfinite(k), k, kc))
-                lows.append(lo)
-                highs.append(hi)
+                ks.append(np.clip(np.where(np.isfinite(k), k, kc), lo, hi))
             count = len(ks)
-            k = np.clip(np.concatenate(ks), np.repeat(lows, n), np.repeat(highs, n))
+            k = np.concatenate(ks)
             v = f(NUMPY, np.tile(x, count), np.tile(y, count), np.tile(phi, count), k, *params)
         rows = self._factor * np.stack([np.broadcast_to(v[j], k.shape) for j in (1, 2, 3)], axis=1)
         return [rows[j * n:(j + 1) * n] for j in range(count)]

@@ -51,7 +51,6 @@ from pathlib import Path
 
 from pcr_certify.certify.data import Cell, CellKind, Join, LegBox, PointProof, RootCount, open_cells
 from pcr_certify.certify.interval import precision
-from pcr_certify.symbolic._generated import LEGS
 
 from . import zones
 from .aspect import home_aspect
@@ -446,7 +445,8 @@ def _check_leg_fold(cert: dict, legs, robot, X0, centre, upper: float, where: st
         raise MapError(where, "certificate.leg", "0, 1 or 2")
     if any(leg.stroke_limits is not None for leg in robot.legs):
         raise ZoneError(where, "certificate: a leg-fold needs a robot without stroke limits")
-    fold = _cell(cert.get("fold"), CellKind.FOLD, where, "certificate.fold", LEGS[robot.design].leg_dim)
+    kernel = legs["kernel"]
+    fold = _cell(cert.get("fold"), CellKind.FOLD, where, "certificate.fold", kernel.legs[i].dim)
     entries = cert.get("entries")
     if not isinstance(entries, list):
         raise MapError(where, "certificate.entries", "a list of {link, at, root}")
@@ -456,7 +456,6 @@ def _check_leg_fold(cert: dict, legs, robot, X0, centre, upper: float, where: st
     cuts = free.get("cuts")
     if not isinstance(cuts, list):
         raise MapError(where, "certificate.free.cuts", "a list of numbers")
-    kernel = legs["kernel"]
     with precision(legs["precision"]):
         why = kernel.fold_entered(i, legs["chains"][i], fold, entries)
         if why:
