@@ -67,7 +67,10 @@ from .points import point_proof
 
 __all__ = ["ENGINE_VERSION", "MapSpec", "State", "ModeProblem", "DetSignProblem"]
 
-ENGINE_VERSION = "19"   # 19: a finest box's unresolved cells, where floats see the same roots all over it, are
+ENGINE_VERSION = "20"   # 20: where det J follows the postures, a box that can still be cut settles the unresolved
+#                          cells at the ends of the curvature range over its own image (below, ``_cells``): whole
+#                          maps at eps 1/32 RESULTS
+#                          19: a finest box's unresolved cells, where floats see the same roots all over it, are
 #                          cut again over the pose box itself (the pose frame, ``symbolic.frames``): the
 #                          smallest leg box holding the box's image can cross a fold the image avoids (3-RRF
 #                          over issue 11's box at eps 1/32, home scope: the aspect 51.25 % of X0 with 1.50 %
@@ -227,6 +230,11 @@ def _unresolved_measure(cells) -> float:
 def _holding(cells, piece: Cell) -> Cell:
     """The cell where the piece starts (a refined piece may span several unresolved cells, merged)."""
     return next(c for c in cells if c.lo <= piece.lo < c.hi)
+
+
+def _at_range_ends(leg: LegCertifier, cells) -> bool:
+    """Every unresolved cell reaches an end of the leg's curvature range."""
+    return all(c.lo == leg.k_lo or c.hi == leg.k_hi for c in cells if c.kind == UNRESOLVED)
 
 
 def _open_question(cells, meets=None) -> bool:
@@ -409,12 +417,20 @@ class ModeProblem:
         cells = None if cells is None else self._proven_cells(i, cells)
         if cells is None or (valid and _unresolved_measure(cells) > _unresolved_measure(parent)):
             cells = parent if valid else self._proven_cells(i, self.atlases[i].exact(image))
-        if not finest and (self.pose_only or eager) and _unresolved_measure(cells) > 0 and (
-                (self.pose_only and self._no_crossing_seen(i, box, cells)) or (eager and _open_question(cells, meets))):
+        if not finest and _unresolved_measure(cells) > 0 and (
+                ((self.pose_only or (not eager and _at_range_ends(leg, cells))) and self._no_crossing_seen(i, box, cells))
+                or (eager and _open_question(cells, meets))):
             # the atlas's leg box is up to four times the image: near a fold that alone can leave a
             # cell unresolved; where floats see no root count change over the box, its own image may settle
-            # it.  Only where det J ignores the postures: where it follows them, it costs more than it
-            # saves.  (Engine 5 lost part of 3-PRF's home aspect this way, 69 % of X0 instead of 78 % at
+            # it.  Where det J follows the postures, only cells at the ends of the curvature range: there a
+            # root is close to its limit (the closed circle, |k| l = 2 pi, where 3-RPF's and 3-FPR's postures
+            # come), and the atlas's wider leg box lets it cross; the image's own box settles it as a posture
+            # or a free cell, and the box may be a leaf at once (engine 20; whole maps at eps 1/16, 1 worker,
+            # the same volumes: 3-RPF 23.0 s and 2,064 leaves against 59.4 s and 3,910, 3-FPR 18.7 s against
+            # 53.8, 3-FRP 22.5 s against 33.1; 3-PRF has no such cells and keeps its map).  Inner cells are
+            # near folds, and there it costs more than it saves (refining every such cell: 3-RRF's whole map
+            # at eps 1/8 36.0 s against 28.8, 3-PRF's at 1/16 22.8 against 21.9).  (Engine 5, refining them
+            # all where det J follows the postures, lost part of 3-PRF's home aspect, 69 % of X0 instead of 78 % at
             # eps 1/16: near a fold the roots are not monotone over a box, and their hulls were then
             # wide.  With engine 6's hulls the aspect is the same, 77.89 %, with 1,773 leaves instead of
             # 2,766, but the CPU time is not better: home scope at eps 1/16, 3-RRF 50.8 s against 39.9,

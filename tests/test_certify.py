@@ -279,6 +279,39 @@ def test_a_box_near_a_fold_is_settled_on_its_own_image_before_it_is_cut():
     assert len(postures) == len(roots) and all(any(p.lo <= k <= p.hi for p in postures) for k in roots)
 
 
+def test_cells_at_the_ends_of_the_curvature_range_are_settled_on_a_boxs_own_image_before_it_is_cut():
+    """Where det J follows the postures, only unresolved cells reaching an end of the curvature range
+    (|k| = 2 pi / l, where 3-RPF's roots come close) are cut again over a coarse box's own image.
+
+    The box: 3-RPF's example workspace cut six times (path aBcBca, about a quarter of X0 per axis);
+    leg 3's atlas leg box leaves both end cells unresolved.  The settled cells are checked as the
+    verifier would (the kernel proves each over its leg box, which holds the image), and their
+    postures against the float roots at the box's centre.
+    """
+    from pcr_certify.certify.engine import MapSpec, _unresolved_measure
+    from pcr_certify.certify.interval import precision
+    from pcr_certify.certify.legs import WBox, contains
+    from pcr_certify.jobs import run_settings
+
+    robot = reference_robot("RPF")
+    root = Box(*zip(*robot.workspace))
+    problem = MapSpec(robot, run_settings(root, tuple(w / 16 for w in root.widths)), root, None).build()
+    box = problem.kernel.box("aBcBca")
+    leg = problem.legs[2]
+    with precision(53):
+        image = problem.kernel.image(2, box)
+        atlas = problem.atlases[2].cells(image)
+        unresolved = [c for c in atlas if c.kind == CellKind.UNRESOLVED]
+        assert unresolved and all(c.lo == leg.k_lo or c.hi == leg.k_hi for c in unresolved)
+        cells = problem._cells(2, WBox.of_box(box), None, False, box)
+        assert _unresolved_measure(cells) == 0
+        for cell in cells:
+            assert contains(cell.over, image) and problem.kernel.cell(2, cell) is None
+    postures = [cell for cell in cells if cell.kind == CellKind.POSTURE]
+    roots = leg_roots(robot.legs[2], box.centre)
+    assert len(postures) == len(roots) and all(any(p.lo <= k <= p.hi for p in postures) for k in roots)
+
+
 @pytest.mark.parametrize("word", ["RRF", "PRF", "FRR", "RFR"])
 @settings(max_examples=8, deadline=None)
 @given(half=st.tuples(st.floats(1e-4, 4e-3), st.floats(1e-4, 4e-3), st.floats(1e-3, 4e-2)),
