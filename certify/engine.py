@@ -335,8 +335,12 @@ class ModeProblem:
         ctx = WBox.of_box(box)
         meets = getattr(wanted, "meets", None)
         eager = getattr(wanted, "eager", False)
+        # a search deciding its own cuts (``leaf_now``) keeps engine 19's cells (3-FRP's home scope at eps 1/16
+        # settling the ends too: the aspect 90.81 % of X0 with 0.174 % undecided touching it, against 90.84 % and
+        # 0.148 %)
         legs = [self._cells(i, ctx, state.legs[i] if state.legs else None, finest, box,
-                            None if meets is None else partial(meets, i), eager) for i in range(3)]
+                            None if meets is None else partial(meets, i), eager, ends=not force_leaf)
+                for i in range(3)]
         if any(not open_cells(cells) for cells in legs):          # some leg closes nowhere in the box
             leaf = Leaf(box, [list(c) for c in legs], [], bits)
             return (leaf, None) if force_leaf else leaf
@@ -398,13 +402,16 @@ class ModeProblem:
                 leaf = again
         return self._validated(leaf), split
 
-    def _cells(self, i: int, ctx: WBox, parent, finest: bool, box: Box, meets=None, eager: bool = False) -> tuple:
+    def _cells(self, i: int, ctx: WBox, parent, finest: bool, box: Box, meets=None, eager: bool = False,
+               ends: bool = True) -> tuple:
         """Leg i's cells over the box: the parent's while they are final, else the atlas's (finer).
 
         ``meets(cell)``: whether an unresolved cell can hold a root of the wanted modes; at a finest
         box a leg none of whose unresolved cells it accepts is left as it is (refining it could only
         prove what no wanted mode asks).  ``eager``: such a cell is refined over the box's own image
         at any box size, not only at the finest (a search following one mode across faces: below).
+        ``ends``: unresolved cells at the ends of the curvature range are refined so at any box size too
+        (where det J follows the postures; below).
         """
         leg = self.legs[i]
         image = self.kernel.image(i, box)
@@ -418,7 +425,8 @@ class ModeProblem:
         if cells is None or (valid and _unresolved_measure(cells) > _unresolved_measure(parent)):
             cells = parent if valid else self._proven_cells(i, self.atlases[i].exact(image))
         if not finest and _unresolved_measure(cells) > 0 and (
-                ((self.pose_only or (not eager and _at_range_ends(leg, cells))) and self._no_crossing_seen(i, box, cells))
+                ((self.pose_only or (ends and not eager and _at_range_ends(leg, cells))) and
+                 self._no_crossing_seen(i, box, cells))
                 or (eager and _open_question(cells, meets))):
             # the atlas's leg box is up to four times the image: near a fold that alone can leave a
             # cell unresolved; where floats see no root count change over the box, its own image may settle
