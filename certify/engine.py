@@ -67,9 +67,14 @@ from .points import point_proof
 
 __all__ = ["ENGINE_VERSION", "MapSpec", "State", "ModeProblem", "DetSignProblem"]
 
-ENGINE_VERSION = "20"   # 20: where det J follows the postures, a box that can still be cut settles the unresolved
-#                          cells at the ends of the curvature range over its own image (below, ``_cells``): whole
-#                          maps at eps 1/32 RESULTS
+ENGINE_VERSION = "20"   # 20: in a whole map where det J follows the postures, a box that can still be cut settles
+#                          the unresolved cells at the ends of the curvature range over its own image (``_cells``):
+#                          whole maps at eps 1/32, 1 worker, side by side with engine 19: 3-RPF 90.6 s and 8,832
+#                          leaves against 319.9 s and 27,064, 3-FPR 73.7 s against 376.0, 3-FRP 103.2 s against
+#                          185.4, the same volumes but 3-FRP's (undecided 5.443 % against 5.453 %); at eps 1/16
+#                          3-FRR 70.6 s against 85.0 (undecided 5.069 % against 5.094 %), 3-RRF about 10 % slower
+#                          (12.509 % against 12.560 %).  Home scopes, 3-PRF (no such cells) and the pose-only
+#                          designs (3-RFR, 3-RFP, 3-PFR) keep engine 19's maps
 #                          19: a finest box's unresolved cells, where floats see the same roots all over it, are
 #                          cut again over the pose box itself (the pose frame, ``symbolic.frames``): the
 #                          smallest leg box holding the box's image can cross a fold the image avoids (3-RRF
@@ -306,7 +311,8 @@ class ModeProblem:
         """A box a budget did not reach: its inherited cells, modes regular where inherited, else undecided."""
         with precision(self.bits):
             ctx = WBox.of_box(node.box)
-            legs = [self._cells(i, ctx, node.state.legs[i] if node.state.legs else None, False, node.box)
+            # no refinement here: a budget that ran out wants the box's leaf now
+            legs = [self._cells(i, ctx, node.state.legs[i] if node.state.legs else None, False, node.box, ends=False)
                     for i in range(3)]
             modes, work = [], _BoxWork()
             for idx, cells in self._modes(legs):
@@ -410,8 +416,9 @@ class ModeProblem:
         box a leg none of whose unresolved cells it accepts is left as it is (refining it could only
         prove what no wanted mode asks).  ``eager``: such a cell is refined over the box's own image
         at any box size, not only at the finest (a search following one mode across faces: below).
-        ``ends``: unresolved cells at the ends of the curvature range are refined so at any box size too
-        (where det J follows the postures; below).
+        ``ends``: where det J follows the postures, a leg every one of whose unresolved cells reaches an end of
+        the curvature range has them refined so at any box size too (below; a wide cell reaching an end counts).
+        ``leaf_now`` and ``unfinished`` pass False.
         """
         leg = self.legs[i]
         image = self.kernel.image(i, box)
@@ -430,7 +437,8 @@ class ModeProblem:
                 or (eager and _open_question(cells, meets))):
             # the atlas's leg box is up to four times the image: near a fold that alone can leave a
             # cell unresolved; where floats see no root count change over the box, its own image may settle
-            # it.  Where det J follows the postures, only cells at the ends of the curvature range: there a
+            # it.  Where det J follows the postures, only a leg whose unresolved cells all reach an end of the
+            # curvature range (a wide cell reaching one counts; measured so): there a
             # root is close to its limit (the closed circle, |k| l = 2 pi, where 3-RPF's and 3-FPR's postures
             # come), and the atlas's wider leg box lets it cross; the image's own box settles it as a posture
             # or a free cell, and the box may be a leaf at once (engine 20; whole maps at eps 1/16, 1 worker,

@@ -280,8 +280,9 @@ def test_a_box_near_a_fold_is_settled_on_its_own_image_before_it_is_cut():
 
 
 def test_cells_at_the_ends_of_the_curvature_range_are_settled_on_a_boxs_own_image_before_it_is_cut():
-    """Where det J follows the postures, only unresolved cells reaching an end of the curvature range
-    (|k| = 2 pi / l, where 3-RPF's roots come close) are cut again over a coarse box's own image.
+    """Where det J follows the postures, a leg whose unresolved cells all reach an end of the curvature
+    range (|k| = 2 pi / l, where 3-RPF's roots come close) has them cut again over a coarse box's own
+    image; a search deciding its own cuts (``ends=False``) keeps the atlas's cells.
 
     The box: 3-RPF's example workspace cut six times (path aBcBca, about a quarter of X0 per axis);
     leg 3's atlas leg box leaves both end cells unresolved.  The settled cells are checked as the
@@ -303,6 +304,7 @@ def test_cells_at_the_ends_of_the_curvature_range_are_settled_on_a_boxs_own_imag
         atlas = problem.atlases[2].cells(image)
         unresolved = [c for c in atlas if c.kind == CellKind.UNRESOLVED]
         assert unresolved and all(c.lo == leg.k_lo or c.hi == leg.k_hi for c in unresolved)
+        assert _unresolved_measure(problem._cells(2, WBox.of_box(box), None, False, box, ends=False)) > 0
         cells = problem._cells(2, WBox.of_box(box), None, False, box)
         assert _unresolved_measure(cells) == 0
         for cell in cells:
