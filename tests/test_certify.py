@@ -257,7 +257,6 @@ def test_a_box_near_a_fold_is_settled_on_its_own_image_before_it_is_cut():
 
     from pcr_certify.certify.engine import MapSpec, _unresolved_measure
     from pcr_certify.certify.interval import precision
-    from pcr_certify.certify.legs import WBox, contains
     from pcr_certify.jobs import run_settings
 
     robot = reference_robot("RFR")
@@ -270,12 +269,22 @@ def test_a_box_near_a_fold_is_settled_on_its_own_image_before_it_is_cut():
     with precision(53):
         image = problem.kernel.image(1, box)
         assert _unresolved_measure(problem.atlases[1].cells(image)) > 0     # the atlas alone would cut it
-        cells = problem._cells(1, WBox.of_box(box), None, False, box)
-        assert _unresolved_measure(cells) == 0
-        for cell in cells:
-            assert contains(cell.over, image) and problem.kernel.cell(1, cell) is None
+        _assert_settled(problem, robot, 1, box)
+
+
+def _assert_settled(problem, robot, i: int, box: Box):
+    """Leg i's cells over a box that can still be cut: none unresolved, each proven by the kernel over a
+    leg box holding the box's image (as the verifier checks it), one posture cell per float root."""
+    from pcr_certify.certify.engine import _unresolved_measure
+    from pcr_certify.certify.legs import WBox, contains
+
+    image = problem.kernel.image(i, box)
+    cells = problem._cells(i, WBox.of_box(box), None, False, box)
+    assert _unresolved_measure(cells) == 0
+    for cell in cells:
+        assert contains(cell.over, image) and problem.kernel.cell(i, cell) is None
     postures = [cell for cell in cells if cell.kind == CellKind.POSTURE]
-    roots = leg_roots(robot.legs[1], box.centre)
+    roots = leg_roots(robot.legs[i], box.centre)
     assert len(postures) == len(roots) and all(any(p.lo <= k <= p.hi for p in postures) for k in roots)
 
 
@@ -291,7 +300,7 @@ def test_cells_at_the_ends_of_the_curvature_range_are_settled_on_a_boxs_own_imag
     """
     from pcr_certify.certify.engine import MapSpec, _unresolved_measure
     from pcr_certify.certify.interval import precision
-    from pcr_certify.certify.legs import WBox, contains
+    from pcr_certify.certify.legs import WBox
     from pcr_certify.jobs import run_settings
 
     robot = reference_robot("RPF")
@@ -305,13 +314,7 @@ def test_cells_at_the_ends_of_the_curvature_range_are_settled_on_a_boxs_own_imag
         unresolved = [c for c in atlas if c.kind == CellKind.UNRESOLVED]
         assert unresolved and all(c.lo == leg.k_lo or c.hi == leg.k_hi for c in unresolved)
         assert _unresolved_measure(problem._cells(2, WBox.of_box(box), None, False, box, ends=False)) > 0
-        cells = problem._cells(2, WBox.of_box(box), None, False, box)
-        assert _unresolved_measure(cells) == 0
-        for cell in cells:
-            assert contains(cell.over, image) and problem.kernel.cell(2, cell) is None
-    postures = [cell for cell in cells if cell.kind == CellKind.POSTURE]
-    roots = leg_roots(robot.legs[2], box.centre)
-    assert len(postures) == len(roots) and all(any(p.lo <= k <= p.hi for p in postures) for k in roots)
+        _assert_settled(problem, robot, 2, box)
 
 
 @pytest.mark.parametrize("word", ["RRF", "PRF", "FRR", "RFR"])
