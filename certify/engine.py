@@ -418,7 +418,7 @@ class ModeProblem:
         at any box size, not only at the finest (a search following one mode across faces: below).
         ``ends``: where det J follows the postures, a leg every one of whose unresolved cells reaches an end of
         the curvature range has them refined so at any box size too (below; a wide cell reaching an end counts).
-        ``leaf_now`` and ``unfinished`` pass False.
+        ``leaf_now`` (the only caller with ``meets`` or ``eager``) and ``unfinished`` pass False.
         """
         leg = self.legs[i]
         image = self.kernel.image(i, box)
@@ -432,24 +432,23 @@ class ModeProblem:
         if cells is None or (valid and _unresolved_measure(cells) > _unresolved_measure(parent)):
             cells = parent if valid else self._proven_cells(i, self.atlases[i].exact(image))
         if not finest and _unresolved_measure(cells) > 0 and (
-                ((self.pose_only or (ends and not eager and _at_range_ends(leg, cells))) and
-                 self._no_crossing_seen(i, box, cells))
+                ((self.pose_only or (ends and _at_range_ends(leg, cells))) and self._no_crossing_seen(i, box, cells))
                 or (eager and _open_question(cells, meets))):
             # the atlas's leg box is up to four times the image: near a fold that alone can leave a
             # cell unresolved; where floats see no root count change over the box, its own image may settle
             # it.  Where det J follows the postures, only a leg whose unresolved cells all reach an end of the
-            # curvature range (a wide cell reaching one counts; measured so): there a
-            # root is close to its limit (the closed circle, |k| l = 2 pi, where 3-RPF's and 3-FPR's postures
-            # come), and the atlas's wider leg box lets it cross; the image's own box settles it as a posture
-            # or a free cell, and the box may be a leaf at once (engine 20; whole maps at eps 1/16, 1 worker,
-            # the same volumes: 3-RPF 23.0 s and 2,064 leaves against 59.4 s and 3,910, 3-FPR 18.7 s against
-            # 53.8, 3-FRP 22.5 s against 33.1; 3-PRF has no such cells and keeps its map).  Inner cells are
-            # near folds, and there it costs more than it saves (refining every such cell: 3-RRF's whole map
-            # at eps 1/8 36.0 s against 28.8, 3-PRF's at 1/16 22.8 against 21.9).  (Engine 5, refining them
-            # all where det J follows the postures, lost part of 3-PRF's home aspect, 69 % of X0 instead of 78 % at
-            # eps 1/16: near a fold the roots are not monotone over a box, and their hulls were then
-            # wide.  With engine 6's hulls the aspect is the same, 77.89 %, with 1,773 leaves instead of
-            # 2,766, but the CPU time is not better: home scope at eps 1/16, 3-RRF 50.8 s against 39.9,
+            # curvature range (a wide cell reaching one counts; measured so): there a root is close to its limit
+            # (the closed circle, |k| l = 2 pi, where 3-RPF's and 3-FPR's postures come), and the atlas's wider
+            # leg box lets it cross; the image's own box settles it as a posture or a free cell, and the box may
+            # be a leaf at once (engine 20; whole maps at eps 1/16, 1 worker: 3-RPF 23.0 s and 2,064 leaves
+            # against 59.4 s and 3,910, 3-FPR 18.7 s against 53.8, the same volumes; 3-FRP 22.5 s against 33.1,
+            # its undecided volume 0.001 points larger (10.738 % of X0 against 10.737 %); 3-PRF has no such
+            # cells and keeps its map).  Inner cells are near folds, and there it costs more than it saves
+            # (refining every such cell: 3-RRF's whole map at eps 1/8 36.0 s against 28.8, 3-PRF's at 1/16 22.8
+            # against 21.9).  (Engine 5, refining them all where det J follows the postures, lost part of 3-PRF's
+            # home aspect, 69 % of X0 instead of 78 % at eps 1/16: near a fold the roots are not monotone over a
+            # box, and their hulls were then wide.  With engine 6's hulls the aspect is the same, 77.89 %, with
+            # 1,773 leaves instead of 2,766, but the CPU time is not better: home scope at eps 1/16, 3-RRF 50.8 s against 39.9,
             # 3-FRP 46.3 against 44.0; the 3-FRR example's whole map at eps 1/16, 125.5 s against 116.4.)
             # But a search following one mode (``eager``) cuts a box only until that mode's root has a cell
             # in it, and where the atlas leaves that root unresolved it would cut many times over (3-RRF's
