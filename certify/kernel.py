@@ -46,6 +46,19 @@ from .interval import double_below as _down
 __all__ = ["Kernel", "LegEnclosures", "PoseDetJ", "pose_only", "box_balls", "tighter", "det_range", "branch",
            "tile_root", "meets_disc", "exact_size", "zone_box", "one_coordinate_zone", "inside_leg_box"]
 
+# det J along the postures encloses each leg's closure gradient and Hessian over the pose box times the root's
+# hull T by parts of T (``LegEnclosures.over_k_parts``).  Their natural extensions over T in one piece were, on
+# the boxes whose det J enclosure was not signed (whole maps at eps 1/8, medians against the range sampled at 27
+# poses x 5 curvatures), 7.6 times too wide in g_k and 6.6-10 times in the Hessian's phi and k entries on
+# 3-RRF (6.9 and 2.5-11 on 3-FRR); over 4 parts, 3.0 and 2.0-5.1 (2.7 and 1.7-4.7), and the det J enclosures
+# of 3-RRF's boxes 3.0 times |det J| at the centre against 5.8.  Whole maps at eps 1/16, 1 worker, side by
+# side: 3-RRF 147.7 s and 7.27 % of X0 undecided (mode-averaged) against 161.1 s and 12.51 %, 3-FRR 79.3 s and
+# 3.98 % against 85.1 s and 5.07 %, 3-PRF 31.1 s and 2.46 % against 33.5 s and 2.71 %; 3-FRP's map the same.
+# Two parts gave less, eight cost more; cutting phi in two as well: 3-FRR's map at eps 1/8 20 % slower for 0.1
+# points less undecided.  The natural extension over T in one piece is still what the first test uses (the
+# rows' det3, signed for most boxes of 3-FPR and 3-PRF), so a box signed by it costs no more.
+K_PARTS = 4
+
 # Hessian entries in the generated order: xx xy xphi xk yy yphi yk phiphi phik kk
 _H = {(0, 0): 0, (0, 1): 1, (0, 2): 2, (0, 3): 3, (1, 1): 4, (1, 2): 5, (1, 3): 6, (2, 2): 7, (2, 3): 8, (3, 3): 9}
 
@@ -274,14 +287,30 @@ class LegEnclosures:
     def hessian(self, x, y, phi, k):
         return _balls(self._hess(ARB, x, y, phi, k, *self.params))
 
+    def over_k_parts(self, which: str, X, T: tuple[float, float], parts: int = K_PARTS) -> tuple[arb, ...]:
+        """The gradient (``which`` "gradient": g, g_x, g_y, g_phi, g_k) or the Hessian ("hessian") over
+        X x [T0, T1]: the union of the natural extensions over ``parts`` equal parts of [T0, T1] (each part's
+        ends exact and shared with the next, so together they are [T0, T1]).
+
+        g sees k through the link's arc, functions of l k whose natural extensions over a wide range of l k
+        lose much (see ``K_PARTS``)."""
+        fn = self.gradient if which == "gradient" else self.hessian
+        lo, hi = T
+        if parts <= 1 or not lo < hi:
+            return fn(*X, ball(lo, hi))
+        # lo + (hi - lo) (j / parts) rounds monotonically in j: the parts are in order and meet end to end
+        cuts = [lo, *(lo + (hi - lo) * (j / parts) for j in range(1, parts)), hi]
+        values = [fn(*X, ball(a, b)) for a, b in zip(cuts[:-1], cuts[1:])]
+        return tuple(_union(v) for v in zip(*values))
+
     def stroke_gradient(self, x, y, phi, k):
         return _balls(self._stroke(ARB, x, y, phi, k, *self.params))
 
     # enclosures over a box ----------------------------------------------------
-    def over(self, X, centre, deltas, K: arb, k_centre: float, natural=None) -> "Enclosure":
-        """Everything about g over X x K, computed lazily and once (``natural``: its gradient's natural extension
-        there, if already known)."""
-        return Enclosure(self, X, centre, deltas, K, k_centre, natural)
+    def over(self, X, centre, deltas, T: tuple[float, float], natural=None) -> "Enclosure":
+        """Everything about g over X x [T0, T1], computed lazily and once (``natural``: its gradient's natural
+        extension there in one piece, if already known: it is met with the one by parts)."""
+        return Enclosure(self, X, centre, deltas, T, natural)
 
     def closure_at_k(self, X, centre, deltas, k: float) -> arb:
         """g over X at one exact curvature (natural and centred)."""
@@ -292,12 +321,15 @@ class LegEnclosures:
 
 
 class Enclosure:
-    """g, its gradient and dg/dk over one box X x K: natural extensions tightened by centred forms."""
+    """g, its gradient and dg/dk over one box X x [T0, T1]: natural extensions (by parts of T) tightened by centred
+    forms."""
 
-    def __init__(self, enc: LegEnclosures, X, centre, deltas, K: arb, k_centre: float, natural=None):
-        self.enc, self.X, self.K = enc, X, K
-        self.deltas = (*deltas, K - k_centre)
-        self.natural = natural or enc.gradient(*X, K)            # g, g_x, g_y, g_phi, g_k
+    def __init__(self, enc: LegEnclosures, X, centre, deltas, T: tuple[float, float], natural=None):
+        self.enc, self.X, self.T = enc, X, T
+        k_centre = 0.5 * (T[0] + T[1])
+        self.deltas = (*deltas, ball(*T) - k_centre)
+        parts = enc.over_k_parts("gradient", X, T)               # g, g_x, g_y, g_phi, g_k
+        self.natural = parts if natural is None else tuple(tighter(a, b) for a, b in zip(parts, natural))
         self.at_centre = enc.gradient(*(arb(c) for c in centre), arb(k_centre))
         self._hessian = None
 
@@ -308,7 +340,7 @@ class Enclosure:
     @property
     def hessian(self):
         if self._hessian is None:
-            self._hessian = self.enc.hessian(*self.X, self.K)
+            self._hessian = self.enc.over_k_parts("hessian", self.X, self.T)
         return self._hessian
 
     def partial(self, z: int) -> arb:
@@ -321,6 +353,14 @@ class Enclosure:
         """d(dg/dk)/d(x, y, phi, k) over the box."""
         h = self.hessian
         return tuple(hess(h, j, 3) for j in range(4))
+
+
+def _union(balls) -> arb:
+    """One ball holding every ball given."""
+    out = balls[0]
+    for b in balls[1:]:
+        out = out.union(b)
+    return out
 
 
 def tile_root(centre, half: float) -> Box:
@@ -502,7 +542,7 @@ def branch(enc: LegEnclosures, X, centre, deltas, T: tuple[float, float], k_cent
     """Rows of J along a proven posture: over the box X x T, and at the box centre (``natural``: the closure's
     gradient over X x T, if already known)."""
     c = enc.factor
-    e = enc.over(X, centre, deltas, ball(*T), 0.5 * (T[0] + T[1]), natural)
+    e = enc.over(X, centre, deltas, T, natural)
     g = (None, *(e.partial(z) for z in range(4)))
     h = e.hessian
     dk = tuple(-g[1 + z] / g[4] for z in range(3))

@@ -849,3 +849,41 @@ def test_a_leg_image_over_a_box_holds_the_leg_coordinates_at_every_pose_of_it(wo
         for pose in poses:
             at = enc.image_at(pose)
             assert all(W.overlaps(w) for W, w in zip(image, at)), (pose, image, at)
+
+
+@pytest.mark.parametrize("word", ["RRF", "FRR", "PRF", "RPF"])
+@settings(max_examples=15, deadline=None)
+@given(data=st.data(), half=st.tuples(st.floats(1e-6, 0.02), st.floats(1e-6, 0.02), st.floats(1e-5, 0.3)),
+       k_range=st.tuples(st.floats(-60.0, 60.0), st.floats(0.0, 20.0)), parts=st.sampled_from([1, 2, 3, 4, 7]))
+def test_the_closure_gradient_and_hessian_by_parts_of_k_hold_them_at_every_point_of_the_box(word, data, half,
+                                                                                           k_range, parts):
+    """f(x) in F(X) for ``LegEnclosures.over_k_parts`` (what det J along the postures is built on): g's gradient
+    and Hessian over a pose box X times [T0, T1], as the union of the natural extensions over ``parts`` parts of
+    [T0, T1], overlap the same functions evaluated in Arb at 120 bits (balls about 1e-36 wide) at the box's
+    corners and 6 poses drawn in it, each at T0, T1, the cuts between parts and 3 curvatures drawn in [T0, T1].
+    Random robots (tests.strategies), curvatures across the links' whole range (|k| l up to 2 pi at l = 0.1)."""
+    from flint import arb
+    from pcr_certify.certify.interval import precision
+    from pcr_certify.certify.kernel import LegEnclosures, box_balls
+
+    from tests.strategies import cases
+
+    case = data.draw(cases(word))
+    box = Box(tuple(c - w for c, w in zip(case.pose, half)), tuple(c + w for c, w in zip(case.pose, half)))
+    T = (k_range[0], k_range[0] + k_range[1])
+    rng = np.random.default_rng(data.draw(st.integers(0, 2**32 - 1)))
+    poses = [tuple(c) for c in itertools.product(*zip(box.lo, box.hi))] + sample(box, 6, rng)
+    ks = [T[0], T[1], *(T[0] + (T[1] - T[0]) * (j / parts) for j in range(1, parts)),
+          *rng.uniform(T[0], T[1], 3)]
+    for leg in case.robot.legs:
+        enc = LegEnclosures(leg)
+        with precision(53):
+            X = box_balls(box.lo, box.hi)[0]
+            G, H = enc.over_k_parts("gradient", X, T, parts), enc.over_k_parts("hessian", X, T, parts)
+        with precision(120):
+            for pose in poses:
+                for k in ks:
+                    at = (*(arb(v) for v in pose), arb(float(k)))
+                    g, h = enc.gradient(*at), enc.hessian(*at)
+                    assert all(a.overlaps(b) for a, b in zip(G, g)), (pose, k, G, g)
+                    assert all(a.overlaps(b) for a, b in zip(H, h)), (pose, k, H, h)
