@@ -49,9 +49,9 @@ __all__ = ["Kernel", "LegEnclosures", "PoseDetJ", "pose_only", "box_balls", "tig
 # det J along the postures encloses each leg's closure gradient and Hessian over the pose box times the root's
 # hull T by parts of T (``LegEnclosures.over_k_parts``).  Their natural extensions over T in one piece were, on
 # the boxes whose det J enclosure was not signed (whole maps at eps 1/8, medians against the range sampled at 27
-# poses x 5 curvatures), 7.6 times too wide in g_k and 6.6-10 times in the Hessian's phi and k entries on
-# 3-RRF (6.9 and 2.5-11 on 3-FRR); over 4 parts, 3.0 and 2.0-5.1 (2.7 and 1.7-4.7), and the det J enclosures
-# of 3-RRF's boxes 3.0 times |det J| at the centre against 5.8.  Whole maps at eps 1/16, 1 worker, side by
+# poses x 5 curvatures), 7.6 times too wide in g_k and 6.6-10 times in the Hessian's phi-phi, phi-k and k-k
+# entries on 3-RRF (6.9 and 2.5-11 on 3-FRR); over 4 parts, 3.0 and 2.7-5.1 (2.7 and 1.7-4.7), and the radii of
+# the det J enclosures of 3-RRF's boxes 3.0 times |det J| at the centre against 5.8.  Whole maps at eps 1/16, 1 worker, side by
 # side: 3-RRF 147.7 s and 7.27 % of X0 undecided (mode-averaged) against 161.1 s and 12.51 %, 3-FRR 79.3 s and
 # 3.98 % against 85.1 s and 5.07 %, 3-PRF 31.1 s and 2.46 % against 33.5 s and 2.71 %; 3-FRP's map the same.
 # Two parts gave less, eight cost more; cutting phi in two as well: 3-FRR's map at eps 1/8 20 % slower for 0.1
