@@ -72,7 +72,8 @@ ENGINE_VERSION = "21"   # 21: det J along the postures encloses each leg's closu
 #                          less undecided (whole maps at eps 1/16, 1 worker, side by side with engine 20: 3-RRF
 #                          147.7 s and 7.27 % of X0 undecided against 161.1 s and 12.51 %, 3-FRR 79.3 s and 3.98 %
 #                          against 85.1 s and 5.07 %, 3-PRF 31.1 s and 2.46 % against 33.5 s and 2.71 %; 3-FRP the
-#                          same map); home scopes and zones change too
+#                          same map, 3-RPF and 3-FPR the same volumes); home scopes: other leaves, the same aspects
+#                          and undecided touching them at eps 1/32 (0.01 % of X0); zones may change too
 #                          20: in a whole map where det J follows the postures, a box that can still be cut settles
 #                          the unresolved cells at the ends of the curvature range over its own image (``_cells``):
 #                          whole maps at eps 1/32, 1 worker, side by side with engine 19: 3-RPF 90.6 s and 8,832

@@ -48,15 +48,16 @@ __all__ = ["Kernel", "LegEnclosures", "PoseDetJ", "pose_only", "box_balls", "tig
 
 # det J along the postures encloses each leg's closure gradient and Hessian over the pose box times the root's
 # hull T by parts of T (``LegEnclosures.over_k_parts``).  Their natural extensions over T in one piece were, on
-# the boxes whose det J enclosure was not signed (whole maps at eps 1/8, medians against the range sampled at 27
-# poses x 5 curvatures), 7.6 times too wide in g_k and 6.6-10 times in the Hessian's phi-phi, phi-k and k-k
-# entries on 3-RRF (6.9 and 2.5-11 on 3-FRR); over 4 parts, 3.0 and 2.7-5.1 (2.7 and 1.7-4.7), and the radii of
-# the det J enclosures of 3-RRF's boxes 3.0 times |det J| at the centre against 5.8.  Whole maps at eps 1/16, 1 worker, side by
-# side: 3-RRF 147.7 s and 7.27 % of X0 undecided (mode-averaged) against 161.1 s and 12.51 %, 3-FRR 79.3 s and
-# 3.98 % against 85.1 s and 5.07 %, 3-PRF 31.1 s and 2.46 % against 33.5 s and 2.71 %; 3-FRP's map the same.
-# Two parts gave less, eight cost more; cutting phi in two as well: 3-FRR's map at eps 1/8 20 % slower for 0.1
-# points less undecided.  The natural extension over T in one piece is still what the first test uses (the
-# rows' det3, signed for most boxes of 3-FPR and 3-PRF), so a box signed by it costs no more.
+# the boxes whose det J enclosure was not signed (whole maps at eps 1/8, medians), 7.6 times their range sampled
+# at 27 poses x 5 curvatures in g_k and 6.6-10 times in the Hessian's phi-phi, phi-k and k-k entries on 3-RRF
+# (6.9 and 2.5-11 times on 3-FRR); over 4 parts, 3.0 and 2.7-5.1 times (2.7 and 1.7-4.7), and the radii of the
+# det J enclosures of 3-RRF's boxes 3.0 times |det J| at the centre against 5.8.  Whole maps at eps 1/16, 1
+# worker, side by side: 3-RRF 147.7 s and 7.27 % of X0 undecided (mode-averaged) against 161.1 s and 12.51 %,
+# 3-FRR 79.3 s and 3.98 % against 85.1 s and 5.07 %, 3-PRF 31.1 s and 2.46 % against 33.5 s and 2.71 %; 3-FRP's
+# map the same, 3-RPF's and 3-FPR's volumes the same.  Two parts gave less, eight cost more; cutting phi in two
+# as well: 3-FRR's map at eps 1/8 20 % slower for 0.1 points less undecided.  The natural extension over T in
+# one piece is still what the first test uses (the rows' det3, signed for most boxes of 3-FPR and 3-PRF), so a
+# box signed by it costs no more.
 K_PARTS = 4
 
 # Hessian entries in the generated order: xx xy xphi xk yy yphi yk phiphi phik kk
@@ -540,7 +541,7 @@ def _branch(rows, drows, fixed, along_k, k_offset: arb, rows_centre, deltas) -> 
 
 def branch(enc: LegEnclosures, X, centre, deltas, T: tuple[float, float], k_centre: arb, natural=None) -> Branch:
     """Rows of J along a proven posture: over the box X x T, and at the box centre (``natural``: the closure's
-    gradient over X x T, if already known)."""
+    gradient over X x T in one piece, if already known; it is met with the one by parts of T)."""
     c = enc.factor
     e = enc.over(X, centre, deltas, T, natural)
     g = (None, *(e.partial(z) for z in range(4)))

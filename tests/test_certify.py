@@ -861,7 +861,9 @@ def test_the_closure_gradient_and_hessian_by_parts_of_k_hold_them_at_every_point
     and Hessian over a pose box X times [T0, T1], as the union of the natural extensions over ``parts`` parts of
     [T0, T1], overlap the same functions evaluated in Arb at 120 bits (balls about 1e-36 wide) at the box's
     corners and 6 poses drawn in it, each at T0, T1, the cuts between parts and 3 curvatures drawn in [T0, T1].
-    Random robots (tests.strategies), curvatures across the links' whole range (|k| l up to 2 pi at l = 0.1)."""
+    Random robots (tests.strategies); T0 in [-60, 60] and T1 up to 20 above it, so |k| l reaches past 2 pi (g is
+    entire in k, and the enclosures must hold wherever they are asked).  Every entry must be finite: a nan
+    would overlap anything."""
     from flint import arb
     from pcr_certify.certify.interval import precision
     from pcr_certify.certify.kernel import LegEnclosures, box_balls
@@ -880,6 +882,7 @@ def test_the_closure_gradient_and_hessian_by_parts_of_k_hold_them_at_every_point
         with precision(53):
             X = box_balls(box.lo, box.hi)[0]
             G, H = enc.over_k_parts("gradient", X, T, parts), enc.over_k_parts("hessian", X, T, parts)
+            assert all(v.is_finite() for v in (*G, *H)), (G, H)
         with precision(120):
             for pose in poses:
                 for k in ks:
