@@ -29,6 +29,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from fractions import Fraction
+from functools import reduce
 
 import numpy as np
 from flint import arb, ctx
@@ -302,7 +303,7 @@ class LegEnclosures:
         # lo + (hi - lo) (j / parts) rounds monotonically in j: the parts are in order and meet end to end
         cuts = [lo, *(lo + (hi - lo) * (j / parts) for j in range(1, parts)), hi]
         values = [fn(*X, ball(a, b)) for a, b in zip(cuts[:-1], cuts[1:])]
-        return tuple(_union(v) for v in zip(*values))
+        return tuple(reduce(arb.union, v) for v in zip(*values))
 
     def stroke_gradient(self, x, y, phi, k):
         return _balls(self._stroke(ARB, x, y, phi, k, *self.params))
@@ -354,14 +355,6 @@ class Enclosure:
         """d(dg/dk)/d(x, y, phi, k) over the box."""
         h = self.hessian
         return tuple(hess(h, j, 3) for j in range(4))
-
-
-def _union(balls) -> arb:
-    """One ball holding every ball given."""
-    out = balls[0]
-    for b in balls[1:]:
-        out = out.union(b)
-    return out
 
 
 def tile_root(centre, half: float) -> Box:
