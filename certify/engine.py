@@ -67,7 +67,14 @@ from .points import point_proof
 
 __all__ = ["ENGINE_VERSION", "MapSpec", "State", "ModeProblem", "DetSignProblem"]
 
-ENGINE_VERSION = "21"   # 21: det J along the postures encloses each leg's closure gradient and Hessian over the
+ENGINE_VERSION = "22"   # 22: det J along the postures takes each leg's root as a Taylor model over the box,
+#                          k(p) - k(c) in a . (p - c) + rest (``kernel.root_model``), in its first- and second-order
+#                          terms and the rows' variations: the cancellation between moving the pose and moving the
+#                          root with it is kept (whole maps at eps 1/16, 1 worker, side by side with engine 21:
+#                          3-RRF 103.0 s and 5.36 % of X0 undecided against 133.0 s and 7.27 %, 3-FRR 46.3 s and
+#                          3.38 % against 59.6 s and 3.98 %, 3-PRF 26.0 s and 2.43 % against 27.4 s and 2.46 %;
+#                          3-FRP the same map, 3-RPF and 3-FPR the same volumes)
+#                          21: det J along the postures encloses each leg's closure gradient and Hessian over the
 #                          box by four parts of the root's hull in k (``kernel.K_PARTS``): tighter enclosures,
 #                          less undecided (whole maps at eps 1/16, 1 worker, side by side with engine 20: 3-RRF
 #                          147.7 s and 7.27 % of X0 undecided against 161.1 s and 12.51 %, 3-FRR 79.3 s and 3.98 %

@@ -20,7 +20,8 @@ gradients come from the symbolic model, and for det J along the postures'
 roots ``D(p) = det J(p, k_1(p), k_2(p), k_3(p))`` its multilinear expansion
 about the box centre, each first-order term centred through ``k_i(p)`` by
 the implicit function theorem (``dk_i/dp = -g_i,p / g_i,k``, valid because
-the posture's proof shows ``g_i,k != 0``).
+the posture's proof shows ``g_i,k != 0``) and through a Taylor model of the
+root, ``k_i(p) - k_i(c)`` in ``a . (p - c) + rest`` (``root_model``).
 
 Nothing here searches, imports the engine, or knows about files.
 """
@@ -45,7 +46,7 @@ from .interval import double_above as _up
 from .interval import double_below as _down
 
 __all__ = ["Kernel", "LegEnclosures", "PoseDetJ", "pose_only", "box_balls", "tighter", "det_range", "branch",
-           "tile_root", "meets_disc", "exact_size", "zone_box", "one_coordinate_zone", "inside_leg_box"]
+           "root_model", "tile_root", "meets_disc", "exact_size", "zone_box", "one_coordinate_zone", "inside_leg_box"]
 
 # det J along the postures encloses each leg's closure gradient and Hessian over the pose box times the root's
 # hull T by parts of T (``LegEnclosures.over_k_parts``).  Their natural extensions over T in one piece were, on
@@ -517,19 +518,74 @@ class Branch:
     k_offset: arb                              # T - k(centre): the root's range about its centre value
     rows_centre: tuple[arb, arb, arb]          # J row at the centre, on its root
     variations: tuple[arb, arb, arb]           # row(p) - row(centre) over the box (``_branch``)
+    root_model: RootModel | None = None        # k(p) - k(centre) as a Taylor model (``root_model``)
+
+    def directions(self, deltas):
+        """(U_z, offset_z) with row(p) - row(centre) in sum_z U_z offset_z over the box: through the root's
+        Taylor model (offsets p - c and its rest) where there is one, else in (pose, k) (p - c and T - k(c))."""
+        m = self.root_model
+        if m is None:
+            return (*zip(self.drows_fixed_k, deltas), (self.drows_dk, self.k_offset))
+        along = tuple(tuple(f[j] + self.drows_dk[j] * a for j in range(3)) for f, a in zip(self.drows_fixed_k, m.slope))
+        return (*zip(along, deltas), (self.drows_dk, m.rest))
 
 
-def _branch(rows, drows, fixed, along_k, k_offset: arb, rows_centre, deltas) -> Branch:
+@dataclass
+class RootModel:
+    """A posture's root over a box as a first-order Taylor model: k(p) - k(c) in slope . (p - c) + rest for
+    every p of the box, the slope exact (doubles near dk/dp at the centre) and the rest second order."""
+
+    slope: tuple[arb, arb, arb]
+    rest: arb
+
+
+def root_model(enc: LegEnclosures, centre, deltas, T: tuple[float, float], k_centre: arb, hessian,
+               g_k: arb) -> RootModel | None:
+    """k(p) - k(c) over the box X = c + deltas along a posture whose roots there lie in T (``k_centre``: the
+    root at c; ``hessian`` and ``g_k``: the closure's Hessian and dg/dk over X x T), or None.
+
+    With m and a the doubles nearest k(c) and dk/dp(c) = -g_p / g_k, k_lin(p) = m + a . (p - c) stays in T
+    (checked), so e(p) = g(p, k_lin(p)) is enclosed by its second-order Taylor form (its Hessian
+    H_pp + H_pk a^T + a H_kp + H_kk a a^T over X x T, its gradient at c nearly 0), and
+    0 = g(p, k(p)) = e(p) + g_k(p, zeta) (k(p) - k_lin(p)) gives k(p) - k_lin(p) in -e(X) / g_k(X x T).
+    Where k(p) - k(c) is taken in T - k(c) instead, the first-order terms of det J lose the cancellation
+    between moving the pose and moving the root with it."""
+    m = arb(float(k_centre.mid()))
+    at_m = enc.gradient(*(arb(v) for v in centre), m)
+    slope = tuple(arb(float((-at_m[1 + z] / at_m[4]).mid())) for z in range(3))
+    if not all(a.is_finite() for a in slope):
+        return None
+    linear = m + centred(arb(0), slope, deltas)
+    if not (linear >= arb(T[0]) and linear <= arb(T[1])):
+        return None
+    e = at_m[0] + centred(arb(0), [at_m[1 + z] + at_m[4] * slope[z] for z in range(3)], deltas)
+    curvature = arb(0)
+    for z in range(3):
+        for w in range(z, 3):
+            h = (hess(hessian, z, w) + hess(hessian, z, 3) * slope[w] + slope[z] * hess(hessian, 3, w)
+                 + slope[z] * slope[w] * hess(hessian, 3, 3))
+            curvature += h * ARB.sqr(deltas[z]) if z == w else 2 * h * deltas[z] * deltas[w]
+    rest = -(e + curvature / 2) / g_k + (m - k_centre)
+    return RootModel(slope, rest) if rest.is_finite() else None
+
+
+def _branch(rows, drows, fixed, along_k, k_offset: arb, rows_centre, deltas, model: RootModel | None = None) -> Branch:
     """A Branch with its rows' variations over the box: the natural difference met with the centred forms
-    along the branch and in (pose, k).  They depend on the leg alone, so every mode along this posture
-    shares them (a 3-FPR map at eps 1/16: 58 regular modes a leaf on average, about 13 branches)."""
+    along the branch, in (pose, k) and through the root's Taylor model.  They depend on the leg alone, so every
+    mode along this posture shares them (a 3-FPR map at eps 1/16: 58 regular modes a leaf on average, about
+    13 branches)."""
     zero = arb(0)
     split_deltas = (*deltas, k_offset)
     variations = tuple(
         meet(meet(rows[j] - rows_centre[j], centred(zero, [drows[z][j] for z in range(3)], deltas)),
                 centred(zero, [fixed[z][j] for z in range(3)] + [along_k[j]], split_deltas))
         for j in range(3))
-    return Branch(rows, drows, fixed, along_k, k_offset, rows_centre, variations)
+    b = Branch(rows, drows, fixed, along_k, k_offset, rows_centre, variations, model)
+    if model is not None:
+        dirs = b.directions(deltas)
+        b.variations = tuple(meet(v, centred(zero, [U[j] for U, _ in dirs], [o for _, o in dirs]))
+                             for j, v in enumerate(variations))
+    return b
 
 
 def branch(enc: LegEnclosures, X, centre, deltas, T: tuple[float, float], k_centre: arb, natural=None) -> Branch:
@@ -547,7 +603,8 @@ def branch(enc: LegEnclosures, X, centre, deltas, T: tuple[float, float], k_cent
     drows = tuple(tuple(fixed[z][j] + along_k[j] * dk[z] for j in range(3)) for z in range(3))
     gc = enc.gradient(*(arb(v) for v in centre), k_centre)
     rows_centre = tuple(c * gc[1 + j] for j in range(3))
-    return _branch(rows, drows, fixed, along_k, ball(*T) - k_centre, rows_centre, deltas)
+    model = root_model(enc, centre, deltas, T, k_centre, h, g[4])
+    return _branch(rows, drows, fixed, along_k, ball(*T) - k_centre, rows_centre, deltas, model)
 
 
 def pose_branch(enc: LegEnclosures, X, centre, deltas) -> Branch:
@@ -596,6 +653,10 @@ def det_range(branches: tuple[Branch, Branch, Branch], deltas) -> tuple[arb, tup
         split_i.append(sum((w[j] * b.drows_dk[j] for j in range(3)), zero))
         lin = meet(meet(centred(zero, total_i, deltas), centred(zero, split_i, split_deltas)),
                       sum((w[j] * d[j] for j in range(3)), zero))
+        if b.root_model is not None:
+            dirs = b.directions(deltas)
+            lin = meet(lin, centred(zero, [sum((w[j] * U[j] for j in range(3)), zero) for U, _ in dirs],
+                                    [o for _, o in dirs]))
         first = first + lin
         grad = [g + t for g, t in zip(grad, total_i)]
     at_centre = _generated.det3(ARB, *flat_c)
@@ -626,21 +687,21 @@ def _second_order_naive(r, variations) -> arb:
 def _second_order(branches, r, deltas) -> arb:
     """The same second-order terms, as a quadratic form in the box offsets.
 
-    Each row's variation is d_i = sum_z A_iz dz + b_i dk_i (mean value form in
-    (pose, k_i)), so det(.., d_i, .., d_j, ..) is a sum of products of two
-    offsets with coefficients det(.., U, .., V, ..); collecting equal
-    products before enclosing them (and squares as squares) keeps the
-    correlations that plain ball products lose.
+    Each row's variation is d_i = sum_z A_iz dz + b_i e_i (``Branch.directions``:
+    e_i the rest of the root's Taylor model, or k_i - k_i(c)), so
+    det(.., d_i, .., d_j, ..) is a sum of products of two offsets with
+    coefficients det(.., U, .., V, ..); collecting equal products before
+    enclosing them (and squares as squares) keeps the correlations that plain
+    ball products lose.  Offsets 0-2 are the pose's, 3 + i leg i's own.
     """
+    directions = [b.directions(deltas) for b in branches]
     coeff: dict = {}
     for i, j in _PAIRS:
-        dirs_i = [(b, z) for z, b in enumerate(branches[i].drows_fixed_k)] + [(branches[i].drows_dk, 3 + i)]
-        dirs_j = [(b, z) for z, b in enumerate(branches[j].drows_fixed_k)] + [(branches[j].drows_dk, 3 + j)]
-        for U, a in dirs_i:
-            for V, b in dirs_j:
-                key = (a, b) if a <= b else (b, a)
+        for a, (U, _) in enumerate(directions[i]):
+            for b, (V, _) in enumerate(directions[j]):
+                key = tuple(sorted((a if a < 3 else 3 + i, b if b < 3 else 3 + j)))
                 coeff[key] = coeff.get(key, arb(0)) + _with_rows(r, {i: U, j: V})
-    offsets = (*deltas, *(b.k_offset for b in branches))
+    offsets = (*deltas, *(d[3][1] for d in directions))
     total = arb(0)
     for (a, b), c in coeff.items():
         total = total + c * (ARB.sqr(offsets[a]) if a == b else offsets[a] * offsets[b])

@@ -451,6 +451,66 @@ def test_det_j_along_the_postures_over_a_box_holds_det_j_at_every_pose_of_it(wor
             assert D.overlaps(value) and centred.overlaps(value), (pose, D, centred, value)
 
 
+
+@pytest.mark.parametrize("word", ["RRF", "PRF", "FRR", "FPR"])
+@settings(max_examples=8, deadline=None)
+@given(half=st.tuples(st.floats(1e-4, 8e-3), st.floats(1e-4, 8e-3), st.floats(1e-3, 8e-2)),
+       offset=st.tuples(st.floats(-0.01, 0.01), st.floats(-0.01, 0.01), st.floats(-0.1, 0.1)))
+def test_a_posture_roots_taylor_model_over_a_box_holds_the_root_at_every_pose_of_it(word, half, offset):
+    """f(x) in F(X) for ``kernel.root_model`` (k(p) - k(c) in slope . (p - c) + rest, what det J's first- and
+    second-order terms are built on): at the box's corners and 12 poses drawn in it, the root k(p), proven
+    inside a ball of 1e-9 relative width about the float root (``Kernel.root_at``), minus the proven root at the
+    centre, overlaps the model evaluated at p.  Both sides are enclosures of the same number, so they can only
+    miss each other if the model is wrong.  Each leg's first posture cell over boxes about home of the reference
+    robots, up to 0.016 m x 0.016 m x 0.16 rad, twice the det J test's above (where some leg has a posture cell
+    and the model is built: its linear part can leave the hull where the root bends, near a fold)."""
+    from dataclasses import replace
+
+    from flint import arb
+    from hypothesis import assume
+    from pcr_certify.certify.engine import MapSpec
+    from pcr_certify.certify.interval import precision
+    from pcr_certify.certify.kernel import box_balls, centred, root_model
+    from pcr_certify.certify.legs import WBox
+    from pcr_certify.jobs import run_settings
+
+    robot = reference_robot(word)
+    root = Box(*zip(*robot.workspace))
+    problem = MapSpec(robot, run_settings(root, tuple(w / 64 for w in root.widths)), root, None).build()
+    kernel = problem.kernel
+    centre = tuple(h + o for h, o in zip(robot.home_pose, offset))
+    box = Box(tuple(c - h for c, h in zip(centre, half)), tuple(c + h for c, h in zip(centre, half)))
+    poses = sample(box, 12, np.random.default_rng(2)) + [tuple(c) for c in itertools.product(*zip(box.lo, box.hi))]
+    built = 0
+    with precision(53):
+        X, mid, deltas = box_balls(box.lo, box.hi)
+        for i, leg in enumerate(robot.legs):
+            opens = [c for c in problem._cells(i, WBox.of_box(box), None, False, box) if c.kind == CellKind.POSTURE]
+            if not opens:
+                continue
+            hull = problem.legs[i].hull(WBox.of_balls(kernel.image(i, box)), opens[0])
+            if not kernel.hull_holds(i, opens[0], hull, box):
+                continue                  # the model is built only on a proven hull
+            at_mid = kernel.root_at(i, opens[0], problem.legs[i].root_at(box.centre, replace(opens[0], tight=hull)),
+                                    mid)
+            enc = kernel.legs[i]
+            e = enc.over(X, mid, deltas, hull)
+            model = root_model(enc, mid, deltas, hull, at_mid, e.hessian, e.partial(3))
+            if model is None:
+                continue
+            built += 1
+            for pose in poses:
+                k = root_in_cell(leg, pose, opens[0].lo, opens[0].hi)
+                assert k is not None, (i, pose)
+                pad = 1e-9 * (1 + abs(k))
+                kp = kernel.root_at(i, opens[0], (k - pad, k + pad), pose)
+                assert kp is not None, (i, pose, k)
+                offsets = [arb(v) - c for v, c in zip(pose, mid)]
+                predicted = centred(model.rest, model.slope, offsets)
+                assert (kp - at_mid).overlaps(predicted), (i, pose, kp - at_mid, predicted)
+    assume(built)
+
+
 def _tiles_exactly(box: Box, pieces) -> bool:
     """The pieces (boxes) fill the box and overlap only on faces: their volumes add up to its volume, exactly,
     and each lies inside it (so no part of the box is left out or counted twice)."""
