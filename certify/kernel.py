@@ -145,6 +145,7 @@ class LegEnclosures:
         self._g = fns.closure
         self._grad = fns.closure_gradient
         self._hess = fns.closure_hessian
+        self._jet = fns.closure_jet
         self._stroke = fns.stroke_gradient
         # g at one curvature over a leg box, and a pose's image: a posture's hull is proposed (by the engine's
         # search) and then proven (by this kernel), which evaluates the same ends over the same image twice.
@@ -290,14 +291,18 @@ class LegEnclosures:
     def hessian(self, x, y, phi, k):
         return _balls(self._hess(ARB, x, y, phi, k, *self.params))
 
+    def jet(self, x, y, phi, k):
+        """(g, g_x, g_y, g_phi, g_k, then the Hessian's ten entries) on balls, in one pass."""
+        return _balls(self._jet(ARB, x, y, phi, k, *self.params))
+
     def over_k_parts(self, which: str, X, T: tuple[float, float], parts: int = K_PARTS) -> tuple[arb, ...]:
-        """The gradient (``which`` "gradient": g, g_x, g_y, g_phi, g_k) or the Hessian ("hessian") over
-        X x [T0, T1]: the union of the natural extensions over ``parts`` equal parts of [T0, T1] (each part's
-        ends exact and shared with the next, so together they are [T0, T1]).
+        """The gradient (``which`` "gradient": g, g_x, g_y, g_phi, g_k), the Hessian ("hessian") or both
+        ("jet") over X x [T0, T1]: the union of the natural extensions over ``parts`` equal parts of [T0, T1]
+        (each part's ends exact and shared with the next, so together they are [T0, T1]).
 
         g sees k through the link's arc, functions of l k whose natural extensions over a wide range of l k
         lose much (see ``K_PARTS``)."""
-        fn = self.gradient if which == "gradient" else self.hessian
+        fn = {"gradient": self.gradient, "hessian": self.hessian, "jet": self.jet}[which]
         lo, hi = T
         if parts <= 1 or not lo < hi:
             return fn(*X, ball(lo, hi))
@@ -311,7 +316,7 @@ class LegEnclosures:
 
     # enclosures over a box ----------------------------------------------------
     def over(self, X, centre, deltas, T: tuple[float, float], natural=None) -> "Enclosure":
-        """Everything about g over X x [T0, T1], computed lazily and once (``natural``: its gradient's natural
+        """Everything about g over X x [T0, T1], computed once (``natural``: its gradient's natural
         extension there in one piece, if already known: it is met with the one by parts)."""
         return Enclosure(self, X, centre, deltas, T, natural)
 
@@ -331,20 +336,15 @@ class Enclosure:
         self.enc, self.X, self.T = enc, X, T
         k_centre = 0.5 * (T[0] + T[1])
         self.deltas = (*deltas, ball(*T) - k_centre)
-        parts = enc.over_k_parts("gradient", X, T)               # g, g_x, g_y, g_phi, g_k
+        jet = enc.over_k_parts("jet", X, T)
+        parts = jet[:5]                                          # g, g_x, g_y, g_phi, g_k
         self.natural = parts if natural is None else tuple(tighter(a, b) for a, b in zip(parts, natural))
+        self.hessian = jet[5:]
         self.at_centre = enc.gradient(*(arb(c) for c in centre), arb(k_centre))
-        self._hessian = None
 
     @property
     def g(self) -> arb:
         return tighter(self.natural[0], centred(self.at_centre[0], self.natural[1:], self.deltas))
-
-    @property
-    def hessian(self):
-        if self._hessian is None:
-            self._hessian = self.enc.over_k_parts("hessian", self.X, self.T)
-        return self._hessian
 
     def partial(self, z: int) -> arb:
         """dg/dz over the box (z = 0..3 for x, y, phi, k), centred with the Hessian."""

@@ -22,6 +22,7 @@ class LegFunctions(NamedTuple):
     closure: Callable
     closure_gradient: Callable
     closure_hessian: Callable
+    closure_jet: Callable             # (closure_gradient's outputs, closure_hessian's) in one pass
     row_entry: Callable
     row: Callable
     row_jacobian: Callable
@@ -115,6 +116,42 @@ def RFR_closure_hessian(m, x, y, phi, k, ax, ay, bx, by, l):
         2*m.sqr(t2) - 2*t2*(-ay + t2 + y) + 2*m.sqr(t5) + 2*t5*(ax - t3 + t4 - x),
         0,
         -(l * l * l * l)*(-60*t7*t8 + 3*t7*t9*m.F(3, t6) + 5*m.sqr(t8)*t9)/360,
+    )
+
+
+def RFR_closure_jet(m, x, y, phi, k, ax, ay, bx, by, l):
+    """(g, its gradient, its Hessian) in one pass: closure_gradient's outputs, then closure_hessian's, their common subexpressions evaluated once."""
+    t0 = m.sqr(l)
+    t1 = k*l/2
+    t2 = m.F(1, t1)
+    t3 = m.sin(phi)
+    t4 = m.cos(phi)
+    t5 = bx*t3 + by*t4
+    t6 = -ay + t5 + y
+    t7 = by*t3
+    t8 = bx*t4
+    t9 = ax + t7 - t8 - x
+    t10 = -t7 + t8
+    t11 = (l * l * l * l)
+    t12 = m.F(2, t1)
+    t13 = t12*t2
+    t14 = m.sqr(k)*t0
+    return (
+        -t0*m.sqr(t2) + m.sqr(t6) + m.sqr(t9),
+        -2*t9,
+        2*t6,
+        2*t10*t6 + 2*t5*t9,
+        k*t11*t13/6,
+        2,
+        0,
+        -2*t5,
+        0,
+        2,
+        2*t10,
+        0,
+        2*m.sqr(t10) + 2*t10*t9 + 2*m.sqr(t5) - 2*t5*t6,
+        0,
+        -t11*(5*m.sqr(t12)*t14 - 60*t13 + 3*t14*t2*m.F(3, t1))/360,
     )
 
 
@@ -947,6 +984,74 @@ def RRF_closure_hessian(m, x, y, phi, k, ax, ay, bx, by, l, psi, L):
     )
 
 
+def RRF_closure_jet(m, x, y, phi, k, ax, ay, bx, by, l, psi, L):
+    """(g, its gradient, its Hessian) in one pass: closure_gradient's outputs, then closure_hessian's, their common subexpressions evaluated once."""
+    t0 = m.sin(phi)
+    t1 = 2*bx
+    t2 = m.cos(phi)
+    t3 = 2*by
+    t4 = phi + psi
+    t5 = m.cos(t4)
+    t6 = k*l
+    t7 = 2*l*m.F(1, t6)
+    t8 = m.sin(t4)
+    t9 = t6/2
+    t10 = m.F(1, t9)
+    t11 = m.sqr(t10)
+    t12 = t11*t8
+    t13 = m.sqr(l)
+    t14 = k*t13
+    t15 = t0*t1 + t12*t14 + t2*t3 + t5*t7
+    t16 = -2*ay + t15 + 2*y
+    t17 = t1*t2
+    t18 = t0*t3
+    t19 = t7*t8
+    t20 = t11*t5
+    t21 = t14*t20
+    t22 = 2*ax - t17 + t18 + t19 - t21 - 2*x
+    t23 = t17 - t18 - t19 + t21
+    t24 = m.F(2, t6)
+    t25 = t24*t6
+    t26 = 4*t25
+    t27 = m.sqr(k)*t13
+    t28 = m.F(2, t9)
+    t29 = t10*t8
+    t30 = t28*t29
+    t31 = t27*t30
+    t32 = -6*t12 + t26*t5 + t31
+    t33 = t27*t5
+    t34 = t10*t28
+    t35 = t33*t34
+    t36 = 6*t20 + t26*t8 - t35
+    t37 = t13/12
+    t38 = 2*t25/3
+    t39 = (l * l * l)
+    t40 = 5*l
+    t41 = 240*t24
+    t42 = 48*m.F(3, t6)
+    t43 = (k * k * k)*t39
+    t44 = 5*m.sqr(t28)*t43
+    t45 = 180*t6
+    t46 = 3*t43*m.F(3, t9)
+    return (
+        -m.sqr(L) + m.sqr(t16)/4 + m.sqr(t22)/4,
+        -t22,
+        t16,
+        t15*t22/2 + t16*t23/2,
+        -t37*(t16*t32 + t22*t36),
+        2,
+        0,
+        -t15,
+        t13*(t20 - t35/6 + t38*t8),
+        2,
+        t23,
+        -t13*(-t12 + t31/6 + t38*t5),
+        m.sqr(t15)/2 - t15*t16/2 + t22*t23/2 + m.sqr(t23)/2,
+        -t37*(t15*t36 - t16*t36 + t22*t32 + t23*t32),
+        t39*(t16*(t29*t46 - t30*t45 + t33*t42 - t41*t5 + t44*t8)/2 - t22*(t10*t46*t5 - t27*t42*t8 - t34*t45*t5 + t41*t8 + t44*t5)/2 + m.sqr(t32)*t40 + m.sqr(t36)*t40)/360,
+    )
+
+
 def RRF_row_entry(m, x, y, phi, k, ax, ay, bx, by, l, psi, L):
     """(J_i1, J_i2, J_i3, k_i): the paper's row of J and entry of K, derived."""
     t0 = m.sin(phi)
@@ -1315,6 +1420,75 @@ def RFP_closure_hessian(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
         t1*t20/2 - t1*(-2*ay + t20 + 2*y)/2 - t2*(-t11 + t18 + t4 - t6)/2 - t2*(2*ax + t11 - t18 - t4 + t6 - 2*x)/2,
         0,
         t21*(t1*(-t15*t22 + t17*t23 + t25*t27 + t25*t29 - t28*t8) - t2*(-t15*t28 - t19*t23 + t22*t8 + t27*t30 + t29*t30))/720,
+    )
+
+
+def RFP_closure_jet(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
+    """(g, its gradient, its Hessian) in one pass: closure_gradient's outputs, then closure_hessian's, their common subexpressions evaluated once."""
+    t0 = phi + sigma
+    t1 = m.cos(t0)
+    t2 = m.sin(phi)
+    t3 = 2*bx
+    t4 = m.cos(phi)
+    t5 = 2*by
+    t6 = phi + psi
+    t7 = m.cos(t6)
+    t8 = k*l
+    t9 = 2*l*m.F(1, t8)
+    t10 = t8/2
+    t11 = m.F(1, t10)
+    t12 = m.sqr(t11)
+    t13 = k*t12
+    t14 = m.sin(t6)
+    t15 = m.sqr(l)
+    t16 = t14*t15
+    t17 = t13*t16 + t2*t3 + t4*t5 + t7*t9
+    t18 = -2*ay + t17 + 2*y
+    t19 = m.sin(t0)
+    t20 = t3*t4
+    t21 = t2*t5
+    t22 = t14*t9
+    t23 = t15*t7
+    t24 = t13*t23
+    t25 = 2*ax - t20 + t21 + t22 - t24 - 2*x
+    t26 = t1*t18 + t19*t25
+    t27 = -t19
+    t28 = t20 - t21 - t22 + t24
+    t29 = t7*t8
+    t30 = m.F(2, t8)
+    t31 = 4*t30
+    t32 = 6*t12
+    t33 = m.sqr(k)
+    t34 = t16*t33
+    t35 = m.F(2, t10)
+    t36 = t11*t35
+    t37 = t14*t8
+    t38 = t23*t33
+    t39 = (l * l * l)
+    t40 = 240*t30
+    t41 = 48*m.F(3, t8)
+    t42 = (k * k * k)*t39
+    t43 = t14*t42
+    t44 = 5*m.sqr(t35)
+    t45 = 180*t36
+    t46 = 3*t11*m.F(3, t10)
+    t47 = t42*t7
+    return (
+        t26/2,
+        t27,
+        t1,
+        t1*t25/2 + t1*t28/2 + t17*t19/2 - t18*t19/2,
+        -t15*(t1*(-t14*t32 + t29*t31 + t34*t36) + t19*(t31*t37 + t32*t7 - t36*t38))/12,
+        0,
+        0,
+        -t1,
+        0,
+        0,
+        t27,
+        0,
+        t1*t17/2 - t19*t28/2 - t26/2,
+        0,
+        t39*(t1*(-t37*t45 + t38*t41 - t40*t7 + t43*t44 + t43*t46) - t19*(t14*t40 - t29*t45 - t34*t41 + t44*t47 + t46*t47))/720,
     )
 
 
@@ -1825,6 +1999,82 @@ def RPF_closure_hessian(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     )
 
 
+def RPF_closure_jet(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
+    """(g, its gradient, its Hessian) in one pass: closure_gradient's outputs, then closure_hessian's, their common subexpressions evaluated once."""
+    t0 = k*l
+    t1 = phi + psi
+    t2 = sigma - t0 + t1
+    t3 = m.cos(t2)
+    t4 = m.sin(phi)
+    t5 = 2*bx
+    t6 = m.cos(phi)
+    t7 = 2*by
+    t8 = m.cos(t1)
+    t9 = 2*l*m.F(1, t0)
+    t10 = t0/2
+    t11 = m.F(1, t10)
+    t12 = m.sqr(t11)
+    t13 = k*t12
+    t14 = m.sin(t1)
+    t15 = m.sqr(l)
+    t16 = t14*t15
+    t17 = t13*t16 + t4*t5 + t6*t7 + t8*t9
+    t18 = -2*ay + t17 + 2*y
+    t19 = t18*t3
+    t20 = m.sin(t2)
+    t21 = t5*t6
+    t22 = t4*t7
+    t23 = t14*t9
+    t24 = t15*t8
+    t25 = t13*t24
+    t26 = 2*ax - t21 + t22 + t23 - t25 - 2*x
+    t27 = t20*t26
+    t28 = t19 + t27
+    t29 = -t20
+    t30 = t21 - t22 - t23 + t25
+    t31 = t26*t3
+    t32 = t0*t8
+    t33 = m.F(2, t0)
+    t34 = 4*t33
+    t35 = 6*t12
+    t36 = m.sqr(k)
+    t37 = t16*t36
+    t38 = m.F(2, t10)
+    t39 = t11*t38
+    t40 = -t14*t35 + t32*t34 + t37*t39
+    t41 = l*t3
+    t42 = t0*t14
+    t43 = t24*t36
+    t44 = t34*t42 + t35*t8 - t39*t43
+    t45 = l*t20
+    t46 = -t17*t3 + t20*t30 + t28
+    t47 = 240*t33
+    t48 = 48*m.F(3, t0)
+    t49 = (k * k * k)*(l * l * l)
+    t50 = t49*t8
+    t51 = 5*m.sqr(t38)
+    t52 = 180*t39
+    t53 = 3*t11*m.F(3, t10)
+    t54 = t14*t49
+    return (
+        t28/2,
+        t29,
+        t3,
+        t17*t20/2 - t18*t20/2 + t3*t30/2 + t31/2,
+        l*(6*t18*t20 - 6*t31 - t40*t41 - t44*t45)/12,
+        0,
+        0,
+        -t3,
+        t41,
+        0,
+        t29,
+        t45,
+        -t46/2,
+        l*t46/2,
+        -t15*(360*t19 + 360*t27 + 120*t40*t45 - 120*t41*t44 - t41*(-t42*t52 + t43*t48 - t47*t8 + t51*t54 + t53*t54) + t45*(t14*t47 - t32*t52 - t37*t48 + t50*t51 + t50*t53))/720,
+    )
+
+
 def RPF_row_entry(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     """(J_i1, J_i2, J_i3, k_i): the paper's row of J and entry of K, derived."""
     t0 = k*l
@@ -2205,6 +2455,67 @@ def PFR_closure_hessian(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
         -t0*(bx*t1 + by*t2) + t3*(bx*t2 - by*t1),
         0,
         -t4*(t0*(t11*t14 + t11*t17 - t16*t9 - t5*t7 + t5*t8) - t3*(t14*t18 - t16*t5 + t17*t18 + t7*t9 - t8*t9))/720,
+    )
+
+
+def PFR_closure_jet(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
+    """(g, its gradient, its Hessian) in one pass: closure_gradient's outputs, then closure_hessian's, their common subexpressions evaluated once."""
+    t0 = m.sin(sigma)
+    t1 = m.cos(phi)
+    t2 = bx*t1
+    t3 = m.sin(phi)
+    t4 = by*t3
+    t5 = m.sin(psi)
+    t6 = k*l
+    t7 = 2*l*m.F(1, t6)
+    t8 = m.cos(psi)
+    t9 = m.sqr(l)
+    t10 = t8*t9
+    t11 = t6/2
+    t12 = m.F(1, t11)
+    t13 = m.sqr(t12)
+    t14 = k*t13
+    t15 = m.cos(sigma)
+    t16 = bx*t3
+    t17 = by*t1
+    t18 = t5*t9
+    t19 = t16 + t17
+    t20 = t2 - t4
+    t21 = t6*t8
+    t22 = m.F(2, t6)
+    t23 = 4*t22
+    t24 = 6*t13
+    t25 = m.sqr(k)
+    t26 = t18*t25
+    t27 = m.F(2, t11)
+    t28 = t12*t27
+    t29 = t5*t6
+    t30 = t10*t25
+    t31 = (l * l * l)
+    t32 = 240*t22
+    t33 = 48*m.F(3, t6)
+    t34 = (k * k * k)*t31
+    t35 = t34*t5
+    t36 = 5*m.sqr(t27)
+    t37 = 180*t28
+    t38 = 3*t12*m.F(3, t11)
+    t39 = t34*t8
+    return (
+        t0*(2*ax + t10*t14 - 2*t2 + 2*t4 - t5*t7 - 2*x)/2 - t15*(2*ay + t14*t18 - 2*t16 - 2*t17 + t7*t8 - 2*y)/2,
+        -t0,
+        t15,
+        t0*t19 + t15*t20,
+        t9*(t0*(t23*t29 + t24*t8 - t28*t30) + t15*(t21*t23 - t24*t5 + t26*t28))/12,
+        0,
+        0,
+        0,
+        0,
+        0,
+        0,
+        0,
+        t0*t20 - t15*t19,
+        0,
+        -t31*(-t0*(-t21*t37 - t26*t33 + t32*t5 + t36*t39 + t38*t39) + t15*(-t29*t37 + t30*t33 - t32*t8 + t35*t36 + t35*t38))/720,
     )
 
 
@@ -2622,6 +2933,73 @@ def PRF_closure_hessian(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     )
 
 
+def PRF_closure_jet(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
+    """(g, its gradient, its Hessian) in one pass: closure_gradient's outputs, then closure_hessian's, their common subexpressions evaluated once."""
+    t0 = m.cos(sigma)
+    t1 = m.sin(phi)
+    t2 = 2*bx
+    t3 = m.cos(phi)
+    t4 = 2*by
+    t5 = phi + psi
+    t6 = m.cos(t5)
+    t7 = k*l
+    t8 = 2*l*m.F(1, t7)
+    t9 = t7/2
+    t10 = m.F(1, t9)
+    t11 = m.sqr(t10)
+    t12 = k*t11
+    t13 = m.sin(t5)
+    t14 = m.sqr(l)
+    t15 = t13*t14
+    t16 = t1*t2 + t12*t15 + t3*t4 + t6*t8
+    t17 = m.sin(sigma)
+    t18 = t2*t3
+    t19 = t1*t4
+    t20 = t13*t8
+    t21 = t14*t6
+    t22 = t12*t21
+    t23 = t18 - t19 - t20 + t22
+    t24 = t6*t7
+    t25 = m.F(2, t7)
+    t26 = 4*t25
+    t27 = 6*t11
+    t28 = m.sqr(k)
+    t29 = t15*t28
+    t30 = m.F(2, t9)
+    t31 = t10*t30
+    t32 = -t13*t27 + t24*t26 + t29*t31
+    t33 = t13*t7
+    t34 = t21*t28
+    t35 = t26*t33 + t27*t6 - t31*t34
+    t36 = t14/12
+    t37 = (l * l * l)
+    t38 = 240*t25
+    t39 = 48*m.F(3, t7)
+    t40 = (k * k * k)*t37
+    t41 = t13*t40
+    t42 = 5*m.sqr(t30)
+    t43 = 180*t31
+    t44 = 3*t10*m.F(3, t9)
+    t45 = t40*t6
+    return (
+        t0*(-2*ay + t16 + 2*y)/2 + t17*(2*ax - t18 + t19 + t20 - t22 - 2*x)/2,
+        -t17,
+        t0,
+        t0*t23/2 + t16*t17/2,
+        -t36*(t0*t32 + t17*t35),
+        0,
+        0,
+        0,
+        0,
+        0,
+        0,
+        0,
+        -t0*t16/2 + t17*t23/2,
+        -t36*(-t0*t35 + t17*t32),
+        t37*(t0*(-t33*t43 + t34*t39 - t38*t6 + t41*t42 + t41*t44) - t17*(t13*t38 - t24*t43 - t29*t39 + t42*t45 + t44*t45))/720,
+    )
+
+
 def PRF_row_entry(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     """(J_i1, J_i2, J_i3, k_i): the paper's row of J and entry of K, derived."""
     t0 = m.sin(sigma)
@@ -2982,6 +3360,76 @@ def FRR_closure_hessian(m, x, y, phi, k, ax, ay, bx, by, l, psi, L):
     )
 
 
+def FRR_closure_jet(m, x, y, phi, k, ax, ay, bx, by, l, psi, L):
+    """(g, its gradient, its Hessian) in one pass: closure_gradient's outputs, then closure_hessian's, their common subexpressions evaluated once."""
+    t0 = m.cos(phi)
+    t1 = bx*t0
+    t2 = m.sin(phi)
+    t3 = by*t2
+    t4 = m.sin(psi)
+    t5 = k*l
+    t6 = 2*l*m.F(1, t5)
+    t7 = m.cos(psi)
+    t8 = t5/2
+    t9 = m.F(1, t8)
+    t10 = m.sqr(t9)
+    t11 = t10*t7
+    t12 = m.sqr(l)
+    t13 = k*t12
+    t14 = 2*ax - 2*t1 + t11*t13 + 2*t3 - t4*t6 - 2*x
+    t15 = bx*t2
+    t16 = by*t0
+    t17 = t10*t4
+    t18 = 2*ay + t13*t17 - 2*t15 - 2*t16 + t6*t7 - 2*y
+    t19 = t15 + t16
+    t20 = t1 - t3
+    t21 = m.F(2, t5)
+    t22 = t21*t5
+    t23 = 4*t22
+    t24 = m.F(2, t8)
+    t25 = t24*t9
+    t26 = m.sqr(k)
+    t27 = t12*t26
+    t28 = t27*t4
+    t29 = -6*t17 + t23*t7 + t25*t28
+    t30 = t27*t7
+    t31 = 6*t11 + t23*t4 - t25*t30
+    t32 = 2*t22/3
+    t33 = t25*t7
+    t34 = t12/6
+    t35 = t26*t34
+    t36 = t25*t4
+    t37 = t18/2
+    t38 = t14/2
+    t39 = (l * l * l)
+    t40 = 5*l
+    t41 = 240*t21
+    t42 = 48*m.F(3, t5)
+    t43 = (k * k * k)*t39
+    t44 = t4*t43
+    t45 = 5*m.sqr(t24)
+    t46 = 180*t5
+    t47 = 3*t9*m.F(3, t8)
+    t48 = t43*t7
+    return (
+        -m.sqr(L) + m.sqr(t14)/4 + m.sqr(t18)/4,
+        -t14,
+        -t18,
+        t14*t19 - t18*t20,
+        t12*(t14*t31 - t18*t29)/12,
+        2,
+        0,
+        -2*t19,
+        -t12*(t11 + t32*t4 - t33*t35),
+        2,
+        2*t20,
+        t12*(-t17 + t32*t7 + t35*t36),
+        2*m.sqr(t19) + 2*t19*t37 + 2*m.sqr(t20) + 2*t20*t38,
+        t34*(t19*t31 + t20*t29),
+        t39*(m.sqr(t29)*t40 + m.sqr(t31)*t40 + t37*(t30*t42 - t36*t46 - t41*t7 + t44*t45 + t44*t47) + t38*(-t28*t42 - t33*t46 + t4*t41 + t45*t48 + t47*t48))/360,
+    )
+
+
 def FRR_row_entry(m, x, y, phi, k, ax, ay, bx, by, l, psi, L):
     """(J_i1, J_i2, J_i3, k_i): the paper's row of J and entry of K, derived."""
     t0 = m.sin(phi)
@@ -3322,6 +3770,76 @@ def FRP_closure_hessian(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
         t1*(t4 + t6) + t1*(2*ay + t11*t16 + t15*t19 - 2*t4 - 2*t6 - 2*y)/2 - t2*(t7 - t8) - t2*(2*ax - t11*t9 + t15*t18 - 2*t7 + 2*t8 - 2*x)/2,
         -t17*(-t1*(t16*t23 + t22*t28 - t27*t29) + t2*(t20*t22 - t23*t9 + t25*t27))/12,
         -t30*(t1*(-t16*t31 - t28*t36 + t29*t32 + t34*t35 + t34*t37) - t2*(-t20*t36 - t25*t32 + t31*t9 + t35*t38 + t37*t38))/720,
+    )
+
+
+def FRP_closure_jet(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
+    """(g, its gradient, its Hessian) in one pass: closure_gradient's outputs, then closure_hessian's, their common subexpressions evaluated once."""
+    t0 = phi + sigma
+    t1 = m.sin(t0)
+    t2 = m.cos(phi)
+    t3 = bx*t2
+    t4 = m.sin(phi)
+    t5 = by*t4
+    t6 = m.sin(psi)
+    t7 = k*l
+    t8 = 2*l*m.F(1, t7)
+    t9 = m.cos(psi)
+    t10 = m.sqr(l)
+    t11 = t10*t9
+    t12 = t7/2
+    t13 = m.F(1, t12)
+    t14 = m.sqr(t13)
+    t15 = k*t14
+    t16 = 2*ax + t11*t15 - 2*t3 + 2*t5 - t6*t8 - 2*x
+    t17 = t1*t16
+    t18 = m.cos(t0)
+    t19 = bx*t4
+    t20 = by*t2
+    t21 = t10*t6
+    t22 = 2*ay + t15*t21 - 2*t19 - 2*t20 + t8*t9 - 2*y
+    t23 = t18*t22
+    t24 = -t1
+    t25 = t19 + t20
+    t26 = t3 - t5
+    t27 = t7*t9
+    t28 = m.F(2, t7)
+    t29 = 4*t28
+    t30 = 6*t14
+    t31 = m.sqr(k)
+    t32 = t21*t31
+    t33 = m.F(2, t12)
+    t34 = t13*t33
+    t35 = t27*t29 - t30*t6 + t32*t34
+    t36 = t6*t7
+    t37 = t11*t31
+    t38 = t29*t36 + t30*t9 - t34*t37
+    t39 = t10/12
+    t40 = (l * l * l)
+    t41 = 240*t28
+    t42 = 48*m.F(3, t7)
+    t43 = (k * k * k)*t40
+    t44 = t43*t6
+    t45 = 5*m.sqr(t33)
+    t46 = 180*t34
+    t47 = 3*t13*m.F(3, t12)
+    t48 = t43*t9
+    return (
+        t17/2 - t23/2,
+        t24,
+        t18,
+        t1*t22/2 + t1*t25 + t16*t18/2 + t18*t26,
+        t39*(t1*t38 + t18*t35),
+        0,
+        0,
+        -t18,
+        0,
+        0,
+        t24,
+        0,
+        -t1*t26 - t17/2 + t18*t25 + t23/2,
+        -t39*(t1*t35 - t18*t38),
+        -t40*(-t1*(-t27*t46 - t32*t42 + t41*t6 + t45*t48 + t47*t48) + t18*(-t36*t46 + t37*t42 - t41*t9 + t44*t45 + t44*t47))/720,
     )
 
 
@@ -3710,6 +4228,76 @@ def FPR_closure_hessian(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     )
 
 
+def FPR_closure_jet(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
+    """(g, its gradient, its Hessian) in one pass: closure_gradient's outputs, then closure_hessian's, their common subexpressions evaluated once."""
+    t0 = k*l
+    t1 = psi + sigma - t0
+    t2 = m.sin(t1)
+    t3 = m.cos(phi)
+    t4 = bx*t3
+    t5 = m.sin(phi)
+    t6 = by*t5
+    t7 = m.sin(psi)
+    t8 = 2*l*m.F(1, t0)
+    t9 = m.cos(psi)
+    t10 = m.sqr(l)
+    t11 = t10*t9
+    t12 = t0/2
+    t13 = m.F(1, t12)
+    t14 = m.sqr(t13)
+    t15 = k*t14
+    t16 = 2*ax + t11*t15 - 2*t4 + 2*t6 - t7*t8 - 2*x
+    t17 = t16*t2
+    t18 = m.cos(t1)
+    t19 = bx*t5
+    t20 = by*t3
+    t21 = t10*t7
+    t22 = 2*ay + t15*t21 - 2*t19 - 2*t20 + t8*t9 - 2*y
+    t23 = t18*t22
+    t24 = t19 + t20
+    t25 = t4 - t6
+    t26 = t0*t9
+    t27 = m.F(2, t0)
+    t28 = 4*t27
+    t29 = 6*t14
+    t30 = m.sqr(k)
+    t31 = t21*t30
+    t32 = m.F(2, t12)
+    t33 = t13*t32
+    t34 = t26*t28 - t29*t7 + t31*t33
+    t35 = l*t18
+    t36 = t0*t7
+    t37 = t11*t30
+    t38 = t28*t36 + t29*t9 - t33*t37
+    t39 = l*t2
+    t40 = t18*t24 - t2*t25
+    t41 = 240*t27
+    t42 = 48*m.F(3, t0)
+    t43 = (k * k * k)*(l * l * l)
+    t44 = t43*t9
+    t45 = 5*m.sqr(t32)
+    t46 = 180*t33
+    t47 = 3*t13*m.F(3, t12)
+    t48 = t43*t7
+    return (
+        t17/2 - t23/2,
+        -t2,
+        t18,
+        t18*t25 + t2*t24,
+        l*(-6*t16*t18 - 6*t2*t22 + t34*t35 + t38*t39)/12,
+        0,
+        0,
+        0,
+        t35,
+        0,
+        0,
+        t39,
+        -t40,
+        -l*t40,
+        t10*(-360*t17 + 360*t23 + 120*t34*t39 - 120*t35*t38 - t35*(-t36*t46 + t37*t42 - t41*t9 + t45*t48 + t47*t48) + t39*(-t26*t46 - t31*t42 + t41*t7 + t44*t45 + t44*t47))/720,
+    )
+
+
 def FPR_row_entry(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
     """(J_i1, J_i2, J_i3, k_i): the paper's row of J and entry of K, derived."""
     t0 = k*l
@@ -3956,13 +4544,13 @@ def FPR_stroke_gradient(m, x, y, phi, k, ax, ay, bx, by, l, psi, sigma):
 
 
 LEGS = {
-    'RFR': LegFunctions(word='RFR', factor=RFR_FACTOR, row_uses_k=RFR_ROW_USES_K, leg_dim=RFR_LEG_DIM, leg_parameters=RFR_LEG_PARAMETERS, closure=RFR_closure, closure_gradient=RFR_closure_gradient, closure_hessian=RFR_closure_hessian, row_entry=RFR_row_entry, row=RFR_row, row_jacobian=RFR_row_jacobian, joint_points=RFR_joint_points, leg_coordinates=RFR_leg_coordinates, leg_coordinates_jacobian=RFR_leg_coordinates_jacobian, leg_coordinates_hessian=RFR_leg_coordinates_hessian, leg_closure=RFR_leg_closure, leg_closure_gradient=RFR_leg_closure_gradient, leg_closure_hessian=RFR_leg_closure_hessian, stroke_gradient=None, det_mean_value=RFR_det_mean_value, det_xy_coefficients=RFR_det_xy_coefficients),
-    'RRF': LegFunctions(word='RRF', factor=RRF_FACTOR, row_uses_k=RRF_ROW_USES_K, leg_dim=RRF_LEG_DIM, leg_parameters=RRF_LEG_PARAMETERS, closure=RRF_closure, closure_gradient=RRF_closure_gradient, closure_hessian=RRF_closure_hessian, row_entry=RRF_row_entry, row=RRF_row, row_jacobian=RRF_row_jacobian, joint_points=RRF_joint_points, leg_coordinates=RRF_leg_coordinates, leg_coordinates_jacobian=RRF_leg_coordinates_jacobian, leg_coordinates_hessian=RRF_leg_coordinates_hessian, leg_closure=RRF_leg_closure, leg_closure_gradient=RRF_leg_closure_gradient, leg_closure_hessian=RRF_leg_closure_hessian, stroke_gradient=None, det_mean_value=None, det_xy_coefficients=None),
-    'RFP': LegFunctions(word='RFP', factor=RFP_FACTOR, row_uses_k=RFP_ROW_USES_K, leg_dim=RFP_LEG_DIM, leg_parameters=RFP_LEG_PARAMETERS, closure=RFP_closure, closure_gradient=RFP_closure_gradient, closure_hessian=RFP_closure_hessian, row_entry=RFP_row_entry, row=RFP_row, row_jacobian=RFP_row_jacobian, joint_points=RFP_joint_points, leg_coordinates=RFP_leg_coordinates, leg_coordinates_jacobian=RFP_leg_coordinates_jacobian, leg_coordinates_hessian=RFP_leg_coordinates_hessian, leg_closure=RFP_leg_closure, leg_closure_gradient=RFP_leg_closure_gradient, leg_closure_hessian=RFP_leg_closure_hessian, stroke_gradient=RFP_stroke_gradient, det_mean_value=RFP_det_mean_value, det_xy_coefficients=RFP_det_xy_coefficients),
-    'RPF': LegFunctions(word='RPF', factor=RPF_FACTOR, row_uses_k=RPF_ROW_USES_K, leg_dim=RPF_LEG_DIM, leg_parameters=RPF_LEG_PARAMETERS, closure=RPF_closure, closure_gradient=RPF_closure_gradient, closure_hessian=RPF_closure_hessian, row_entry=RPF_row_entry, row=RPF_row, row_jacobian=RPF_row_jacobian, joint_points=RPF_joint_points, leg_coordinates=RPF_leg_coordinates, leg_coordinates_jacobian=RPF_leg_coordinates_jacobian, leg_coordinates_hessian=RPF_leg_coordinates_hessian, leg_closure=RPF_leg_closure, leg_closure_gradient=RPF_leg_closure_gradient, leg_closure_hessian=RPF_leg_closure_hessian, stroke_gradient=RPF_stroke_gradient, det_mean_value=None, det_xy_coefficients=None),
-    'PFR': LegFunctions(word='PFR', factor=PFR_FACTOR, row_uses_k=PFR_ROW_USES_K, leg_dim=PFR_LEG_DIM, leg_parameters=PFR_LEG_PARAMETERS, closure=PFR_closure, closure_gradient=PFR_closure_gradient, closure_hessian=PFR_closure_hessian, row_entry=PFR_row_entry, row=PFR_row, row_jacobian=PFR_row_jacobian, joint_points=PFR_joint_points, leg_coordinates=PFR_leg_coordinates, leg_coordinates_jacobian=PFR_leg_coordinates_jacobian, leg_coordinates_hessian=PFR_leg_coordinates_hessian, leg_closure=PFR_leg_closure, leg_closure_gradient=PFR_leg_closure_gradient, leg_closure_hessian=PFR_leg_closure_hessian, stroke_gradient=PFR_stroke_gradient, det_mean_value=PFR_det_mean_value, det_xy_coefficients=PFR_det_xy_coefficients),
-    'PRF': LegFunctions(word='PRF', factor=PRF_FACTOR, row_uses_k=PRF_ROW_USES_K, leg_dim=PRF_LEG_DIM, leg_parameters=PRF_LEG_PARAMETERS, closure=PRF_closure, closure_gradient=PRF_closure_gradient, closure_hessian=PRF_closure_hessian, row_entry=PRF_row_entry, row=PRF_row, row_jacobian=PRF_row_jacobian, joint_points=PRF_joint_points, leg_coordinates=PRF_leg_coordinates, leg_coordinates_jacobian=PRF_leg_coordinates_jacobian, leg_coordinates_hessian=PRF_leg_coordinates_hessian, leg_closure=PRF_leg_closure, leg_closure_gradient=PRF_leg_closure_gradient, leg_closure_hessian=PRF_leg_closure_hessian, stroke_gradient=PRF_stroke_gradient, det_mean_value=None, det_xy_coefficients=None),
-    'FRR': LegFunctions(word='FRR', factor=FRR_FACTOR, row_uses_k=FRR_ROW_USES_K, leg_dim=FRR_LEG_DIM, leg_parameters=FRR_LEG_PARAMETERS, closure=FRR_closure, closure_gradient=FRR_closure_gradient, closure_hessian=FRR_closure_hessian, row_entry=FRR_row_entry, row=FRR_row, row_jacobian=FRR_row_jacobian, joint_points=FRR_joint_points, leg_coordinates=FRR_leg_coordinates, leg_coordinates_jacobian=FRR_leg_coordinates_jacobian, leg_coordinates_hessian=FRR_leg_coordinates_hessian, leg_closure=FRR_leg_closure, leg_closure_gradient=FRR_leg_closure_gradient, leg_closure_hessian=FRR_leg_closure_hessian, stroke_gradient=None, det_mean_value=None, det_xy_coefficients=None),
-    'FRP': LegFunctions(word='FRP', factor=FRP_FACTOR, row_uses_k=FRP_ROW_USES_K, leg_dim=FRP_LEG_DIM, leg_parameters=FRP_LEG_PARAMETERS, closure=FRP_closure, closure_gradient=FRP_closure_gradient, closure_hessian=FRP_closure_hessian, row_entry=FRP_row_entry, row=FRP_row, row_jacobian=FRP_row_jacobian, joint_points=FRP_joint_points, leg_coordinates=FRP_leg_coordinates, leg_coordinates_jacobian=FRP_leg_coordinates_jacobian, leg_coordinates_hessian=FRP_leg_coordinates_hessian, leg_closure=FRP_leg_closure, leg_closure_gradient=FRP_leg_closure_gradient, leg_closure_hessian=FRP_leg_closure_hessian, stroke_gradient=FRP_stroke_gradient, det_mean_value=None, det_xy_coefficients=None),
-    'FPR': LegFunctions(word='FPR', factor=FPR_FACTOR, row_uses_k=FPR_ROW_USES_K, leg_dim=FPR_LEG_DIM, leg_parameters=FPR_LEG_PARAMETERS, closure=FPR_closure, closure_gradient=FPR_closure_gradient, closure_hessian=FPR_closure_hessian, row_entry=FPR_row_entry, row=FPR_row, row_jacobian=FPR_row_jacobian, joint_points=FPR_joint_points, leg_coordinates=FPR_leg_coordinates, leg_coordinates_jacobian=FPR_leg_coordinates_jacobian, leg_coordinates_hessian=FPR_leg_coordinates_hessian, leg_closure=FPR_leg_closure, leg_closure_gradient=FPR_leg_closure_gradient, leg_closure_hessian=FPR_leg_closure_hessian, stroke_gradient=FPR_stroke_gradient, det_mean_value=None, det_xy_coefficients=None),
+    'RFR': LegFunctions(word='RFR', factor=RFR_FACTOR, row_uses_k=RFR_ROW_USES_K, leg_dim=RFR_LEG_DIM, leg_parameters=RFR_LEG_PARAMETERS, closure=RFR_closure, closure_gradient=RFR_closure_gradient, closure_hessian=RFR_closure_hessian, closure_jet=RFR_closure_jet, row_entry=RFR_row_entry, row=RFR_row, row_jacobian=RFR_row_jacobian, joint_points=RFR_joint_points, leg_coordinates=RFR_leg_coordinates, leg_coordinates_jacobian=RFR_leg_coordinates_jacobian, leg_coordinates_hessian=RFR_leg_coordinates_hessian, leg_closure=RFR_leg_closure, leg_closure_gradient=RFR_leg_closure_gradient, leg_closure_hessian=RFR_leg_closure_hessian, stroke_gradient=None, det_mean_value=RFR_det_mean_value, det_xy_coefficients=RFR_det_xy_coefficients),
+    'RRF': LegFunctions(word='RRF', factor=RRF_FACTOR, row_uses_k=RRF_ROW_USES_K, leg_dim=RRF_LEG_DIM, leg_parameters=RRF_LEG_PARAMETERS, closure=RRF_closure, closure_gradient=RRF_closure_gradient, closure_hessian=RRF_closure_hessian, closure_jet=RRF_closure_jet, row_entry=RRF_row_entry, row=RRF_row, row_jacobian=RRF_row_jacobian, joint_points=RRF_joint_points, leg_coordinates=RRF_leg_coordinates, leg_coordinates_jacobian=RRF_leg_coordinates_jacobian, leg_coordinates_hessian=RRF_leg_coordinates_hessian, leg_closure=RRF_leg_closure, leg_closure_gradient=RRF_leg_closure_gradient, leg_closure_hessian=RRF_leg_closure_hessian, stroke_gradient=None, det_mean_value=None, det_xy_coefficients=None),
+    'RFP': LegFunctions(word='RFP', factor=RFP_FACTOR, row_uses_k=RFP_ROW_USES_K, leg_dim=RFP_LEG_DIM, leg_parameters=RFP_LEG_PARAMETERS, closure=RFP_closure, closure_gradient=RFP_closure_gradient, closure_hessian=RFP_closure_hessian, closure_jet=RFP_closure_jet, row_entry=RFP_row_entry, row=RFP_row, row_jacobian=RFP_row_jacobian, joint_points=RFP_joint_points, leg_coordinates=RFP_leg_coordinates, leg_coordinates_jacobian=RFP_leg_coordinates_jacobian, leg_coordinates_hessian=RFP_leg_coordinates_hessian, leg_closure=RFP_leg_closure, leg_closure_gradient=RFP_leg_closure_gradient, leg_closure_hessian=RFP_leg_closure_hessian, stroke_gradient=RFP_stroke_gradient, det_mean_value=RFP_det_mean_value, det_xy_coefficients=RFP_det_xy_coefficients),
+    'RPF': LegFunctions(word='RPF', factor=RPF_FACTOR, row_uses_k=RPF_ROW_USES_K, leg_dim=RPF_LEG_DIM, leg_parameters=RPF_LEG_PARAMETERS, closure=RPF_closure, closure_gradient=RPF_closure_gradient, closure_hessian=RPF_closure_hessian, closure_jet=RPF_closure_jet, row_entry=RPF_row_entry, row=RPF_row, row_jacobian=RPF_row_jacobian, joint_points=RPF_joint_points, leg_coordinates=RPF_leg_coordinates, leg_coordinates_jacobian=RPF_leg_coordinates_jacobian, leg_coordinates_hessian=RPF_leg_coordinates_hessian, leg_closure=RPF_leg_closure, leg_closure_gradient=RPF_leg_closure_gradient, leg_closure_hessian=RPF_leg_closure_hessian, stroke_gradient=RPF_stroke_gradient, det_mean_value=None, det_xy_coefficients=None),
+    'PFR': LegFunctions(word='PFR', factor=PFR_FACTOR, row_uses_k=PFR_ROW_USES_K, leg_dim=PFR_LEG_DIM, leg_parameters=PFR_LEG_PARAMETERS, closure=PFR_closure, closure_gradient=PFR_closure_gradient, closure_hessian=PFR_closure_hessian, closure_jet=PFR_closure_jet, row_entry=PFR_row_entry, row=PFR_row, row_jacobian=PFR_row_jacobian, joint_points=PFR_joint_points, leg_coordinates=PFR_leg_coordinates, leg_coordinates_jacobian=PFR_leg_coordinates_jacobian, leg_coordinates_hessian=PFR_leg_coordinates_hessian, leg_closure=PFR_leg_closure, leg_closure_gradient=PFR_leg_closure_gradient, leg_closure_hessian=PFR_leg_closure_hessian, stroke_gradient=PFR_stroke_gradient, det_mean_value=PFR_det_mean_value, det_xy_coefficients=PFR_det_xy_coefficients),
+    'PRF': LegFunctions(word='PRF', factor=PRF_FACTOR, row_uses_k=PRF_ROW_USES_K, leg_dim=PRF_LEG_DIM, leg_parameters=PRF_LEG_PARAMETERS, closure=PRF_closure, closure_gradient=PRF_closure_gradient, closure_hessian=PRF_closure_hessian, closure_jet=PRF_closure_jet, row_entry=PRF_row_entry, row=PRF_row, row_jacobian=PRF_row_jacobian, joint_points=PRF_joint_points, leg_coordinates=PRF_leg_coordinates, leg_coordinates_jacobian=PRF_leg_coordinates_jacobian, leg_coordinates_hessian=PRF_leg_coordinates_hessian, leg_closure=PRF_leg_closure, leg_closure_gradient=PRF_leg_closure_gradient, leg_closure_hessian=PRF_leg_closure_hessian, stroke_gradient=PRF_stroke_gradient, det_mean_value=None, det_xy_coefficients=None),
+    'FRR': LegFunctions(word='FRR', factor=FRR_FACTOR, row_uses_k=FRR_ROW_USES_K, leg_dim=FRR_LEG_DIM, leg_parameters=FRR_LEG_PARAMETERS, closure=FRR_closure, closure_gradient=FRR_closure_gradient, closure_hessian=FRR_closure_hessian, closure_jet=FRR_closure_jet, row_entry=FRR_row_entry, row=FRR_row, row_jacobian=FRR_row_jacobian, joint_points=FRR_joint_points, leg_coordinates=FRR_leg_coordinates, leg_coordinates_jacobian=FRR_leg_coordinates_jacobian, leg_coordinates_hessian=FRR_leg_coordinates_hessian, leg_closure=FRR_leg_closure, leg_closure_gradient=FRR_leg_closure_gradient, leg_closure_hessian=FRR_leg_closure_hessian, stroke_gradient=None, det_mean_value=None, det_xy_coefficients=None),
+    'FRP': LegFunctions(word='FRP', factor=FRP_FACTOR, row_uses_k=FRP_ROW_USES_K, leg_dim=FRP_LEG_DIM, leg_parameters=FRP_LEG_PARAMETERS, closure=FRP_closure, closure_gradient=FRP_closure_gradient, closure_hessian=FRP_closure_hessian, closure_jet=FRP_closure_jet, row_entry=FRP_row_entry, row=FRP_row, row_jacobian=FRP_row_jacobian, joint_points=FRP_joint_points, leg_coordinates=FRP_leg_coordinates, leg_coordinates_jacobian=FRP_leg_coordinates_jacobian, leg_coordinates_hessian=FRP_leg_coordinates_hessian, leg_closure=FRP_leg_closure, leg_closure_gradient=FRP_leg_closure_gradient, leg_closure_hessian=FRP_leg_closure_hessian, stroke_gradient=FRP_stroke_gradient, det_mean_value=None, det_xy_coefficients=None),
+    'FPR': LegFunctions(word='FPR', factor=FPR_FACTOR, row_uses_k=FPR_ROW_USES_K, leg_dim=FPR_LEG_DIM, leg_parameters=FPR_LEG_PARAMETERS, closure=FPR_closure, closure_gradient=FPR_closure_gradient, closure_hessian=FPR_closure_hessian, closure_jet=FPR_closure_jet, row_entry=FPR_row_entry, row=FPR_row, row_jacobian=FPR_row_jacobian, joint_points=FPR_joint_points, leg_coordinates=FPR_leg_coordinates, leg_coordinates_jacobian=FPR_leg_coordinates_jacobian, leg_coordinates_hessian=FPR_leg_coordinates_hessian, leg_closure=FPR_leg_closure, leg_closure_gradient=FPR_leg_closure_gradient, leg_closure_hessian=FPR_leg_closure_hessian, stroke_gradient=FPR_stroke_gradient, det_mean_value=None, det_xy_coefficients=None),
 }

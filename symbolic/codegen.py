@@ -201,6 +201,9 @@ def design_functions(word: str) -> list[str]:
                          "(g, dg/dx, dg/dy, dg/dphi, dg/dk)."),
         _function_source(f"{word}_closure_hessian", args, list(model.hessian),
                          "Second derivatives of g: xx xy xphi xk yy yphi yk phiphi phik kk."),
+        _function_source(f"{word}_closure_jet", args, [g, *model.gradient, *model.hessian],
+                         "(g, its gradient, its Hessian) in one pass: closure_gradient's outputs, then "
+                         "closure_hessian's, their common subexpressions evaluated once."),
         _function_source(f"{word}_row_entry", args, [*model.row, model.entry],
                          "(J_i1, J_i2, J_i3, k_i): the paper's row of J and entry of K, derived."),
         _function_source(f"{word}_row", args, list(model.row), "(J_i1, J_i2, J_i3): the row of J alone."),
@@ -261,7 +264,7 @@ def leg_coordinate_functions(word: str) -> list[str]:
 
 def leg_table(words) -> str:
     """The typed table of every design's generated functions: one lookup, not getattr by name."""
-    names = ("closure", "closure_gradient", "closure_hessian", "row_entry", "row", "row_jacobian",
+    names = ("closure", "closure_gradient", "closure_hessian", "closure_jet", "row_entry", "row", "row_jacobian",
              "joint_points", "leg_coordinates", "leg_coordinates_jacobian", "leg_coordinates_hessian", "leg_closure",
              "leg_closure_gradient", "leg_closure_hessian")
     lines = ["LEGS = {"]
@@ -290,6 +293,7 @@ TABLE_CLASS = '''class LegFunctions(NamedTuple):
     closure: Callable
     closure_gradient: Callable
     closure_hessian: Callable
+    closure_jet: Callable             # (closure_gradient's outputs, closure_hessian's) in one pass
     row_entry: Callable
     row: Callable
     row_jacobian: Callable

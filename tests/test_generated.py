@@ -33,7 +33,7 @@ from tests.bounds import Rounded, tracked
 from tests.helpers import reference_robot
 from tests.strategies import cases
 
-LEG_FUNCTIONS = ["closure", "closure_gradient", "closure_hessian", "row_entry", "joint_points"]
+LEG_FUNCTIONS = ["closure", "closure_gradient", "closure_hessian", "closure_jet", "row_entry", "joint_points"]
 
 
 def functions_of(word):
