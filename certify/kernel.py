@@ -518,16 +518,10 @@ class Branch:
     k_offset: arb                              # T - k(centre): the root's range about its centre value
     rows_centre: tuple[arb, arb, arb]          # J row at the centre, on its root
     variations: tuple[arb, arb, arb]           # row(p) - row(centre) over the box (``_branch``)
-    root_model: RootModel | None = None        # k(p) - k(centre) as a Taylor model (``root_model``)
-
-    def directions(self, deltas):
-        """(U_z, offset_z) with row(p) - row(centre) in sum_z U_z offset_z over the box: through the root's
-        Taylor model (offsets p - c and its rest) where there is one, else in (pose, k) (p - c and T - k(c))."""
-        m = self.root_model
-        if m is None:
-            return (*zip(self.drows_fixed_k, deltas), (self.drows_dk, self.k_offset))
-        along = tuple(tuple(f[j] + self.drows_dk[j] * a for j in range(3)) for f, a in zip(self.drows_fixed_k, m.slope))
-        return (*zip(along, deltas), (self.drows_dk, m.rest))
+    # (U_z, offset_z), z = 0..3, with row(p) - row(centre) in sum_z U_z offset_z over the box: through the root's
+    # Taylor model (offsets p - c and its rest) where there is one, else in (pose, k) (p - c and T - k(c))
+    directions: tuple
+    root_model: RootModel | None               # k(p) - k(centre) as a Taylor model (``root_model``)
 
 
 @dataclass
@@ -580,12 +574,14 @@ def _branch(rows, drows, fixed, along_k, k_offset: arb, rows_centre, deltas, mod
         meet(meet(rows[j] - rows_centre[j], centred(zero, [drows[z][j] for z in range(3)], deltas)),
                 centred(zero, [fixed[z][j] for z in range(3)] + [along_k[j]], split_deltas))
         for j in range(3))
-    b = Branch(rows, drows, fixed, along_k, k_offset, rows_centre, variations, model)
-    if model is not None:
-        dirs = b.directions(deltas)
-        b.variations = tuple(meet(v, centred(zero, [U[j] for U, _ in dirs], [o for _, o in dirs]))
-                             for j, v in enumerate(variations))
-    return b
+    if model is None:
+        directions = (*zip(fixed, deltas), (along_k, k_offset))
+    else:
+        along = tuple(tuple(f[j] + along_k[j] * a for j in range(3)) for f, a in zip(fixed, model.slope))
+        directions = (*zip(along, deltas), (along_k, model.rest))
+        variations = tuple(meet(v, centred(zero, [U[j] for U, _ in directions], [o for _, o in directions]))
+                           for j, v in enumerate(variations))
+    return Branch(rows, drows, fixed, along_k, k_offset, rows_centre, variations, directions, model)
 
 
 def branch(enc: LegEnclosures, X, centre, deltas, T: tuple[float, float], k_centre: arb, natural=None) -> Branch:
@@ -654,9 +650,8 @@ def det_range(branches: tuple[Branch, Branch, Branch], deltas) -> tuple[arb, tup
         lin = meet(meet(centred(zero, total_i, deltas), centred(zero, split_i, split_deltas)),
                       sum((w[j] * d[j] for j in range(3)), zero))
         if b.root_model is not None:
-            dirs = b.directions(deltas)
-            lin = meet(lin, centred(zero, [sum((w[j] * U[j] for j in range(3)), zero) for U, _ in dirs],
-                                    [o for _, o in dirs]))
+            lin = meet(lin, centred(zero, [sum((w[j] * U[j] for j in range(3)), zero) for U, _ in b.directions],
+                                    [o for _, o in b.directions]))
         first = first + lin
         grad = [g + t for g, t in zip(grad, total_i)]
     at_centre = _generated.det3(ARB, *flat_c)
@@ -694,7 +689,7 @@ def _second_order(branches, r, deltas) -> arb:
     enclosing them (and squares as squares) keeps the correlations that plain
     ball products lose.  Offsets 0-2 are the pose's, 3 + i leg i's own.
     """
-    directions = [b.directions(deltas) for b in branches]
+    directions = [b.directions for b in branches]
     coeff: dict = {}
     for i, j in _PAIRS:
         for a, (U, _) in enumerate(directions[i]):

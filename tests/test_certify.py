@@ -918,9 +918,10 @@ def test_a_leg_image_over_a_box_holds_the_leg_coordinates_at_every_pose_of_it(wo
 def test_the_closure_gradient_and_hessian_by_parts_of_k_hold_them_at_every_point_of_the_box(word, data, half,
                                                                                            k_range, parts):
     """f(x) in F(X) for ``LegEnclosures.over_k_parts`` (what det J along the postures is built on): g's gradient
-    and Hessian (each alone, and both in one pass: the jet) over a pose box X times [T0, T1], as the union of the natural extensions over ``parts`` parts of
-    [T0, T1], overlap the same functions evaluated in Arb at 120 bits (balls about 1e-36 wide) at the box's
-    corners and 6 poses drawn in it, each at T0, T1, the cuts between parts and 3 curvatures drawn in [T0, T1].
+    and Hessian (each alone, and both in one pass: the jet) over a pose box X times [T0, T1], as the union of
+    the natural extensions over ``parts`` parts of [T0, T1], overlap the same functions evaluated in Arb at 120
+    bits (balls about 1e-36 wide) at the box's corners and 6 poses drawn in it, each at T0, T1, the cuts
+    between parts and 3 curvatures drawn in [T0, T1].
     Random robots (tests.strategies); T0 in [-60, 60] and T1 up to 20 above it, so |k| l reaches past 2 pi (g is
     entire in k, and the enclosures must hold wherever they are asked).  Every entry must be finite: a nan
     would overlap anything."""
