@@ -222,9 +222,10 @@ def test_a_home_only_search_proves_the_centre_and_grows_from_it_later():
 # root about k = 11 comes close to another: the atlas's leg box, up to four times its image, leaves that
 # root unresolved (the zone search once cut boxes down to 2^-17 of X0 there); its own image resolves it.
 RRF_CORNER_BOX = "BCACBACBACBaC"
-# its parent: since engine 21 (det J's enclosures by parts of k) the corner box's followed mode is proven by the box's
-# own enclosure, its parent's still by a cover of halves
-RRF_COVER_BOX = RRF_CORNER_BOX[:-1]
+# its grandparent: since engine 21 (det J's enclosures by parts of k) the corner box's followed mode is proven by the
+# box's own enclosure, and since engine 22 (the roots as Taylor models) its parent's too; the grandparent's still needs
+# a cover of halves
+RRF_COVER_BOX = RRF_CORNER_BOX[:-2]
 
 
 class _NotEager(_SameRoots):
@@ -337,7 +338,7 @@ def test_a_cover_at_a_box_that_can_still_be_cut_is_re_proven_there_and_in_the_ha
     leaf from a pickled copy, and re-proves the half that inherits that proof (its pieces relative to the
     parent's box, which the checker cuts again from X0).  A checker cutting at 0.5 instead cuts other pieces
     and must reject the same leaf: the pieces are the parent's, not any halves.  3-RRF near a corner of X0
-    (the parent of the box of the test above), the followed mode as the home search follows it."""
+    (the grandparent of the box of the test above), the followed mode as the home search follows it."""
     import pickle
 
     from pcr_certify.certify.data import Status
