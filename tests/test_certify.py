@@ -27,7 +27,7 @@ from pcr_certify.certify.data import CellKind, Status
 from pcr_certify.symbolic.numeric import NUMPY, SCALAR, leg_function
 from pcr_certify.symbolic.postures import det_J, leg_roots
 
-from tests.helpers import certified, reference_robot
+from tests.helpers import box_about, certified, reference_robot
 
 CASES = {  # design: (half-widths of X0 around home, eps fraction)
     "RFR": ((0.012, 0.012, 0.25), 1 / 4),
@@ -389,6 +389,17 @@ def test_det_j_over_a_box_holds_det_j_and_its_partials_at_every_pose_of_it(word,
             assert grad[z].overlaps(partials[z]), (pose, z, grad[z], partials[z])
 
 
+def _about_home(word, half, offset):
+    """The reference robot of 3-<word>, its map problem at eps X0 / 64, and the box home + offset +- half."""
+    from pcr_certify.certify.engine import MapSpec
+    from pcr_certify.jobs import run_settings
+
+    robot = reference_robot(word)
+    root = Box(*zip(*robot.workspace))
+    problem = MapSpec(robot, run_settings(root, tuple(w / 64 for w in root.widths)), root, None).build()
+    return robot, problem, box_about(tuple(h + o for h, o in zip(robot.home_pose, offset)), half)
+
+
 @pytest.mark.parametrize("word", ["RRF", "PRF", "FRR", "FPR"])
 @settings(max_examples=6, deadline=None)
 @given(half=st.tuples(st.floats(1e-4, 4e-3), st.floats(1e-4, 4e-3), st.floats(1e-3, 4e-2)),
@@ -404,19 +415,13 @@ def test_det_j_along_the_postures_over_a_box_holds_det_j_at_every_pose_of_it(wor
     from dataclasses import replace
 
     from flint import arb
-    from pcr_certify.certify.engine import MapSpec
     from pcr_certify.certify.interval import ARB, precision
     from pcr_certify.certify.kernel import box_balls, branch, det_range
     from pcr_certify.certify.legs import WBox
-    from pcr_certify.jobs import run_settings
     from pcr_certify.symbolic import _generated
 
-    robot = reference_robot(word)
-    root = Box(*zip(*robot.workspace))
-    problem = MapSpec(robot, run_settings(root, tuple(w / 64 for w in root.widths)), root, None).build()
+    robot, problem, box = _about_home(word, half, offset)
     kernel = problem.kernel
-    centre = tuple(h + o for h, o in zip(robot.home_pose, offset))
-    box = Box(tuple(c - h for c, h in zip(centre, half)), tuple(c + h for c, h in zip(centre, half)))
     rng = np.random.default_rng(1)
     poses = sample(box, 24, rng) + [tuple(c) for c in itertools.product(*zip(box.lo, box.hi))]
     with precision(53):
@@ -468,18 +473,12 @@ def test_a_posture_roots_taylor_model_over_a_box_holds_the_root_at_every_pose_of
 
     from flint import arb
     from hypothesis import assume
-    from pcr_certify.certify.engine import MapSpec
     from pcr_certify.certify.interval import precision
     from pcr_certify.certify.kernel import box_balls, centred, root_model
     from pcr_certify.certify.legs import WBox
-    from pcr_certify.jobs import run_settings
 
-    robot = reference_robot(word)
-    root = Box(*zip(*robot.workspace))
-    problem = MapSpec(robot, run_settings(root, tuple(w / 64 for w in root.widths)), root, None).build()
+    robot, problem, box = _about_home(word, half, offset)
     kernel = problem.kernel
-    centre = tuple(h + o for h, o in zip(robot.home_pose, offset))
-    box = Box(tuple(c - h for c, h in zip(centre, half)), tuple(c + h for c, h in zip(centre, half)))
     poses = sample(box, 12, np.random.default_rng(2)) + [tuple(c) for c in itertools.product(*zip(box.lo, box.hi))]
     built = 0
     with precision(53):
@@ -781,8 +780,6 @@ def test_a_root_crossing_the_curvature_limit_inside_a_box_is_proven_a_limit_ther
     from pcr_certify.certify.interval import precision
     from pcr_certify.certify.legs import WBox
     from pcr_certify.jobs import run_settings
-
-    from tests.helpers import box_about
 
     base = reference_robot("RFR")
     robot = base.with_legs([replaced(leg, curvature_limits=(-12.0, 12.0)) for leg in base.legs])
