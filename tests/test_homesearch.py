@@ -222,9 +222,9 @@ def test_a_home_only_search_proves_the_centre_and_grows_from_it_later():
 # root about k = 11 comes close to another: the atlas's leg box, up to four times its image, leaves that
 # root unresolved (the zone search once cut boxes down to 2^-17 of X0 there); its own image resolves it.
 RRF_CORNER_BOX = "BCACBACBACBaC"
-# its grandparent: since engine 21 (det J's enclosures by parts of k) the corner box's followed mode is proven by the
-# box's own enclosure, and since engine 22 (the roots as Taylor models) its parent's too; the grandparent's still needs
-# a cover of halves
+# its grandparent, where a regular mode of the leaf still needs a cover of halves: since engine 21 (det J's enclosures
+# by parts of k) the corner box's mode that needed one is proven by the box's own enclosure, and since engine 22 (the
+# roots as Taylor models) its parent's too (that leaf's one regular mode: 2 pieces at engine 21, 1 at engine 22)
 RRF_COVER_BOX = RRF_CORNER_BOX[:-2]
 
 
