@@ -333,7 +333,6 @@ class Enclosure:
     forms."""
 
     def __init__(self, enc: LegEnclosures, X, centre, deltas, T: tuple[float, float], natural=None):
-        self.enc, self.X, self.T = enc, X, T
         k_centre = 0.5 * (T[0] + T[1])
         self.deltas = (*deltas, ball(*T) - k_centre)
         jet = enc.over_k_parts("jet", X, T)
@@ -527,7 +526,8 @@ class Branch:
 @dataclass
 class RootModel:
     """A posture's root over a box as a first-order Taylor model: k(p) - k(c) in slope . (p - c) + rest for
-    every p of the box, the slope exact (doubles near dk/dp at the centre) and the rest second order."""
+    every p of the box, the slope exact (doubles near dk/dp at the centre) and the rest second order in the box
+    size (plus the width of the centre root's ball)."""
 
     slope: tuple[arb, arb, arb]
     rest: arb
@@ -560,7 +560,10 @@ def root_model(enc: LegEnclosures, centre, deltas, T: tuple[float, float], k_cen
                  + slope[z] * slope[w] * hess(hessian, 3, 3))
             curvature += h * ARB.sqr(deltas[z]) if z == w else 2 * h * deltas[z] * deltas[w]
     rest = -(e + curvature / 2) / g_k + (m - k_centre)
-    return RootModel(slope, rest) if rest.is_finite() else None
+    if not rest.is_finite():
+        return None
+    # k(p) - k(c) also lies in T - k(c): on a wide box the second-order rest can be the wider of the two
+    return RootModel(slope, meet(rest, ball(*T) - k_centre - centred(arb(0), slope, deltas)))
 
 
 def _branch(rows, drows, fixed, along_k, k_offset: arb, rows_centre, deltas, model: RootModel | None = None) -> Branch:
@@ -627,11 +630,13 @@ def det_range(branches: tuple[Branch, Branch, Branch], deltas) -> tuple[arb, tup
         D = D(r) + sum_i cof(r)_i . d_i + sum_{i<j} det(.., d_i, .., d_j, ..) + det(d_1, d_2, d_3).
 
     The first-order terms are scalar functions of the pose whose weights
-    cof(r)_i are tight, so each is enclosed by its own centred form (through
-    k_i(p) by the implicit function theorem, and in (pose, k_i) with the
-    root's range T_i - k_i(c), whichever is tighter); the remaining terms are
-    second and third order in the box size.  The natural extension over
-    X x T is intersected in as well.
+    cof(r)_i are tight, so each is enclosed by centred forms, met: through
+    k_i(p) by the implicit function theorem, in (pose, k_i) with the root's
+    range T_i - k_i(c), and through the root's Taylor model (``root_model``:
+    k_i(p) - k_i(c) = a . (p - c) + rest, which keeps the cancellation between
+    moving the pose and moving the root).  The remaining terms are second and
+    third order in the box size.  The natural extension over X x T is
+    intersected in as well.
     """
     r = [b.rows_centre for b in branches]
     flat_c = [v for row in r for v in row]

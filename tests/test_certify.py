@@ -408,7 +408,10 @@ def test_det_j_along_the_postures_over_a_box_holds_det_j_at_every_pose_of_it(wor
     """f(x) in F(X) for ``Kernel.det_enclosure`` (det J along three posture roots over a pose box, given their
     hulls and their roots at the centre, as a proof's piece carries them; the natural extension over the hulls,
     and where that is not signed the centred forms) and the centred forms on their own (``det_range``, which the
-    small boxes here seldom reach through it) hold det J at 24 poses drawn in the box and at its corners.
+    small boxes here seldom reach through it) hold det J at 24 poses drawn in the box and at its corners; so do
+    the second-order terms of its expansion about the centre (``kernel._second_order``, which ``det_range``
+    asks for only where the others leave det J unsigned): sum over pairs i < j of det3 with rows i and j
+    replaced by their variations row(p) - row(c).
     There det J is Arb's det3 of the rows on each leg's root, itself proven inside a ball of 1e-9 relative width
     about the float root (``Kernel.root_at``), so an enclosure that misses that ball misses det J.  Each leg's
     first posture cell over the box; boxes about home of the reference robots, as in the hull test above."""
@@ -416,7 +419,7 @@ def test_det_j_along_the_postures_over_a_box_holds_det_j_at_every_pose_of_it(wor
 
     from flint import arb
     from pcr_certify.certify.interval import ARB, precision
-    from pcr_certify.certify.kernel import box_balls, branch, det_range
+    from pcr_certify.certify.kernel import _PAIRS, _second_order, _with_rows, box_balls, branch, det_range
     from pcr_certify.certify.legs import WBox
     from pcr_certify.symbolic import _generated
 
@@ -439,9 +442,11 @@ def test_det_j_along_the_postures_over_a_box_holds_det_j_at_every_pose_of_it(wor
         X, mid, deltas = box_balls(box.lo, box.hi)
         at_mid = [kernel.root_at(i, cells[i], roots[i], mid) for i in range(3)]
         assert None not in at_mid, (cells, roots)
-        centred, _ = det_range(tuple(branch(kernel.legs[i], X, mid, deltas, hulls[i], at_mid[i]) for i in range(3)),
-                               deltas)
-        assert D.is_finite() and centred.is_finite(), (cells, hulls, roots)
+        branches = tuple(branch(kernel.legs[i], X, mid, deltas, hulls[i], at_mid[i]) for i in range(3))
+        centred, _ = det_range(branches, deltas)
+        at_centre = [b.rows_centre for b in branches]
+        second = _second_order(branches, at_centre, deltas)
+        assert D.is_finite() and centred.is_finite() and second.is_finite(), (cells, hulls, roots)
         for pose in poses:
             rows = []
             for i, (leg, cell) in enumerate(zip(robot.legs, cells)):
@@ -454,7 +459,9 @@ def test_det_j_along_the_postures_over_a_box_holds_det_j_at_every_pose_of_it(wor
                 rows += [kernel.legs[i].factor * g[1 + j] for j in range(3)]
             value = _generated.det3(ARB, *rows)
             assert D.overlaps(value) and centred.overlaps(value), (pose, D, centred, value)
-
+            d = [[rows[3 * i + j] - at_centre[i][j] for j in range(3)] for i in range(3)]
+            pairs = sum((_with_rows(at_centre, {i: d[i], j: d[j]}) for i, j in _PAIRS), arb(0))
+            assert second.overlaps(pairs), (pose, second, pairs)
 
 
 @pytest.mark.parametrize("word", ["RRF", "PRF", "FRR", "FPR"])
