@@ -49,7 +49,7 @@ __all__ = ["Kernel", "LegEnclosures", "PoseDetJ", "pose_only", "box_balls", "tig
            "root_model", "tile_root", "meets_disc", "exact_size", "zone_box", "one_coordinate_zone", "inside_leg_box"]
 
 # det J along the postures encloses each leg's closure gradient and Hessian over the pose box times the root's
-# hull T by parts of T (``LegEnclosures.over_k_parts``).  Their natural extensions over T in one piece were, on
+# hull T by parts of T (``LegEnclosures.jet_over_k_parts``).  Their natural extensions over T in one piece were, on
 # the boxes whose det J enclosure was not signed (whole maps at eps 1/8, medians), 7.6 times their range sampled
 # at 27 poses x 5 curvatures in g_k and 6.6-10 times in the Hessian's phi-phi, phi-k and k-k entries on 3-RRF
 # (6.9 and 2.5-11 times on 3-FRR); over 4 parts, 3.0 and 2.7-5.1 times (2.7 and 1.7-4.7), and the radii of the
@@ -295,20 +295,19 @@ class LegEnclosures:
         """(g, g_x, g_y, g_phi, g_k, then the Hessian's ten entries) on balls, in one pass."""
         return _balls(self._jet(ARB, x, y, phi, k, *self.params))
 
-    def over_k_parts(self, which: str, X, T: tuple[float, float], parts: int = K_PARTS) -> tuple[arb, ...]:
-        """The gradient (``which`` "gradient": g, g_x, g_y, g_phi, g_k), the Hessian ("hessian") or both
-        ("jet") over X x [T0, T1]: the union of the natural extensions over ``parts`` equal parts of [T0, T1]
-        (each part's ends exact and shared with the next, so together they are [T0, T1]).
+    def jet_over_k_parts(self, X, T: tuple[float, float], parts: int = K_PARTS) -> tuple[arb, ...]:
+        """The jet (g, its gradient, its Hessian) over X x [T0, T1]: the union of the natural extensions over
+        ``parts`` equal parts of [T0, T1] (each part's ends exact and shared with the next, so together they
+        are [T0, T1]).
 
         g sees k through the link's arc, functions of l k whose natural extensions over a wide range of l k
         lose much (see ``K_PARTS``)."""
-        fn = {"gradient": self.gradient, "hessian": self.hessian, "jet": self.jet}[which]
         lo, hi = T
         if parts <= 1 or not lo < hi:
-            return fn(*X, ball(lo, hi))
+            return self.jet(*X, ball(lo, hi))
         # lo + (hi - lo) (j / parts) rounds monotonically in j: the parts are in order and meet end to end
         cuts = [lo, *(lo + (hi - lo) * (j / parts) for j in range(1, parts)), hi]
-        values = [fn(*X, ball(a, b)) for a, b in zip(cuts[:-1], cuts[1:])]
+        values = [self.jet(*X, ball(a, b)) for a, b in zip(cuts[:-1], cuts[1:])]
         return tuple(reduce(arb.union, v) for v in zip(*values))
 
     def stroke_gradient(self, x, y, phi, k):
@@ -335,7 +334,7 @@ class Enclosure:
     def __init__(self, enc: LegEnclosures, X, centre, deltas, T: tuple[float, float], natural=None):
         k_centre = 0.5 * (T[0] + T[1])
         self.deltas = (*deltas, ball(*T) - k_centre)
-        jet = enc.over_k_parts("jet", X, T)
+        jet = enc.jet_over_k_parts(X, T)
         parts = jet[:5]                                          # g, g_x, g_y, g_phi, g_k
         self.natural = parts if natural is None else tuple(tighter(a, b) for a, b in zip(parts, natural))
         self.hessian = jet[5:]
@@ -533,10 +532,11 @@ class RootModel:
     rest: arb
 
 
-def root_model(enc: LegEnclosures, centre, deltas, T: tuple[float, float], k_centre: arb, hessian,
+def root_model(enc: LegEnclosures, centre, deltas, T: tuple[float, float], k_centre: arb, at_root, hessian,
                g_k: arb) -> RootModel | None:
     """k(p) - k(c) over the box X = c + deltas along a posture whose roots there lie in T (``k_centre``: the
-    root at c; ``hessian`` and ``g_k``: the closure's Hessian and dg/dk over X x T), or None.
+    root at c, ``at_root`` the closure's gradient there; ``hessian`` and ``g_k``: the closure's Hessian and
+    dg/dk over X x T), or None.
 
     With m and a the doubles nearest k(c) and dk/dp(c) = -g_p / g_k, k_lin(p) = m + a . (p - c) stays in T
     (checked), so e(p) = g(p, k_lin(p)) is enclosed by its second-order Taylor form (its Hessian
@@ -545,7 +545,8 @@ def root_model(enc: LegEnclosures, centre, deltas, T: tuple[float, float], k_cen
     Where k(p) - k(c) is taken in T - k(c) instead, the first-order terms of det J lose the cancellation
     between moving the pose and moving the root with it."""
     m = arb(float(k_centre.mid()))
-    at_m = enc.gradient(*(arb(v) for v in centre), m)
+    # the gradient on the centre root's ball holds the one at m, where m lies in that ball (at 53 bits, always)
+    at_m = at_root if k_centre.contains(m) else enc.gradient(*(arb(v) for v in centre), m)
     slope = tuple(arb(float((-at_m[1 + z] / at_m[4]).mid())) for z in range(3))
     if not all(a.is_finite() for a in slope):
         return None
@@ -602,7 +603,7 @@ def branch(enc: LegEnclosures, X, centre, deltas, T: tuple[float, float], k_cent
     drows = tuple(tuple(fixed[z][j] + along_k[j] * dk[z] for j in range(3)) for z in range(3))
     gc = enc.gradient(*(arb(v) for v in centre), k_centre)
     rows_centre = tuple(c * gc[1 + j] for j in range(3))
-    model = root_model(enc, centre, deltas, T, k_centre, h, g[4])
+    model = root_model(enc, centre, deltas, T, k_centre, gc, h, g[4])
     return _branch(rows, drows, fixed, along_k, ball(*T) - k_centre, rows_centre, deltas, model)
 
 
@@ -697,9 +698,9 @@ def _second_order(branches, r, deltas) -> arb:
     directions = [b.directions for b in branches]
     coeff: dict = {}
     for i, j in _PAIRS:
-        for a, (U, _) in enumerate(directions[i]):
-            for b, (V, _) in enumerate(directions[j]):
-                key = tuple(sorted((a if a < 3 else 3 + i, b if b < 3 else 3 + j)))
+        for a, (U, _) in zip((0, 1, 2, 3 + i), directions[i]):
+            for b, (V, _) in zip((0, 1, 2, 3 + j), directions[j]):
+                key = (a, b) if a <= b else (b, a)
                 coeff[key] = coeff.get(key, arb(0)) + _with_rows(r, {i: U, j: V})
     offsets = (*deltas, *(d[3][1] for d in directions))
     total = arb(0)

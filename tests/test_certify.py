@@ -501,7 +501,8 @@ def test_a_posture_roots_taylor_model_over_a_box_holds_the_root_at_every_pose_of
                                     mid)
             enc = kernel.legs[i]
             e = enc.over(X, mid, deltas, hull)
-            model = root_model(enc, mid, deltas, hull, at_mid, e.hessian, e.partial(3))
+            at_root = enc.gradient(*(arb(v) for v in mid), at_mid)
+            model = root_model(enc, mid, deltas, hull, at_mid, at_root, e.hessian, e.partial(3))
             if model is None:
                 continue
             built += 1
@@ -921,11 +922,11 @@ def test_a_leg_image_over_a_box_holds_the_leg_coordinates_at_every_pose_of_it(wo
        k_range=st.tuples(st.floats(-60.0, 60.0), st.floats(0.0, 20.0)), parts=st.sampled_from([1, 2, 3, 4, 7]))
 def test_the_closure_gradient_and_hessian_by_parts_of_k_hold_them_at_every_point_of_the_box(word, data, half,
                                                                                            k_range, parts):
-    """f(x) in F(X) for ``LegEnclosures.over_k_parts`` (what det J along the postures is built on): g's gradient
-    and Hessian (each alone, and both in one pass: the jet) over a pose box X times [T0, T1], as the union of
-    the natural extensions over ``parts`` parts of [T0, T1], overlap the same functions evaluated in Arb at 120
-    bits (balls about 1e-36 wide) at the box's corners and 6 poses drawn in it, each at T0, T1, the cuts
-    between parts and 3 curvatures drawn in [T0, T1].
+    """f(x) in F(X) for ``LegEnclosures.jet_over_k_parts`` (what det J along the postures is built on): g, its
+    gradient and Hessian (the jet, one generated pass) over a pose box X times [T0, T1], as the union of the
+    natural extensions over ``parts`` parts of [T0, T1], overlap the gradient and the Hessian evaluated on their
+    own in Arb at 120 bits (balls about 1e-36 wide) at the box's corners and 6 poses drawn in it, each at T0, T1,
+    the cuts between parts and 3 curvatures drawn in [T0, T1].
     Random robots (tests.strategies); T0 in [-60, 60] and T1 up to 20 above it, so |k| l reaches past 2 pi (g is
     entire in k, and the enclosures must hold wherever they are asked).  Every entry must be finite: a nan
     would overlap anything."""
@@ -946,14 +947,11 @@ def test_the_closure_gradient_and_hessian_by_parts_of_k_hold_them_at_every_point
         enc = LegEnclosures(leg)
         with precision(53):
             X = box_balls(box.lo, box.hi)[0]
-            G, H = enc.over_k_parts("gradient", X, T, parts), enc.over_k_parts("hessian", X, T, parts)
-            jet = enc.over_k_parts("jet", X, T, parts)
-            assert len(jet) == len(G) + len(H) and all(v.is_finite() for v in (*G, *H, *jet)), (G, H, jet)
+            jet = enc.jet_over_k_parts(X, T, parts)
+            assert len(jet) == 15 and all(v.is_finite() for v in jet), jet
         with precision(120):
             for pose in poses:
                 for k in ks:
                     at = (*(arb(v) for v in pose), arb(float(k)))
                     g, h = enc.gradient(*at), enc.hessian(*at)
-                    assert all(a.overlaps(b) for a, b in zip(G, g)), (pose, k, G, g)
-                    assert all(a.overlaps(b) for a, b in zip(H, h)), (pose, k, H, h)
                     assert all(a.overlaps(b) for a, b in zip(jet, (*g, *h))), (pose, k, jet, g, h)
