@@ -208,7 +208,7 @@ class _BoxWork:
     batch: tuple = ()                               # each leg's posture cells whose float rows are made together
     rows: dict = field(default_factory=dict)        # the kernel's memo of each leg's rows over a (sub-)box
     pose_det: ModeResult | None = None              # designs whose det J ignores the postures: its status
-    near: bool = False                              # a proof failed narrowly: worth another go at more bits
+    near: list = field(default_factory=list)        # proofs that failed narrowly, to retry at more bits (``_NearMiss``)
     complete: bool = False                          # every leg's cells are free or posture cells
     inherited: dict | None = None                   # the parent's hulls: (leg, cell) -> hull over the parent
     proof_index: "_ProofIndex | None" = None         # the parent's proofs by each leg's cell
@@ -216,6 +216,20 @@ class _BoxWork:
     def own_hulls(self, box: Box) -> dict:
         """This box's hulls, for its halves to start from (a hull over a box holds over its parts)."""
         return {(i, c): h for (i, c, lo, hi), (h, _) in self.hulls.items() if lo == box.lo and hi == box.hi}
+
+
+@dataclass(frozen=True)
+class _NearMiss:
+    """A det J proof that failed narrowly: what to try again at more bits before the box is examined again.
+
+    ``points``: a sign change the floats saw at two poses, ((pose, wanted sign), ...) not proven there;
+    ``piece``: an enclosure over the box, bounded and of the floats' sign about its midpoint, with ``radius``.
+    """
+
+    cells: tuple
+    points: tuple = ()
+    piece: Piece | None = None
+    radius: float = 0.0
 
 
 class _ProofIndex:
@@ -339,7 +353,8 @@ class ModeProblem:
     def _examine(self, node: Node, finest: bool):
         with precision(self.bits):
             out = self._process(node, finest, self.bits)
-        if isinstance(out, Leaf) and finest and self.settings.escalate and _undecided(out) and self._near:
+        if isinstance(out, Leaf) and finest and self.settings.escalate and _undecided(out) \
+                and self._more_bits_help(node.box, self._near):
             # rounding, not overestimation, may be what hides a sign near cancellation: the direct
             # proofs once more at twice the precision (covers, which fight overestimation, are not redone)
             bits = 2 * self.bits
@@ -348,6 +363,27 @@ class ModeProblem:
             if _undecided(again) < _undecided(out):
                 out = again
         return self._validated(out) if isinstance(out, Leaf) else out
+
+    def _more_bits_help(self, box: Box, near) -> bool:
+        """Whether twice the precision wins one of the box's narrow misses when it is tried again alone
+        (steering: the box is then examined again at those bits, and only that proves anything).
+
+        Rounding hides a sign only where an enclosure is nearly as tight as the precision allows; on a box
+        of the width a map reaches its width is overestimation, which more bits do not shrink.  So each miss
+        is tried again first, alone: the point values, or the same enclosure on the same hulls, narrower by
+        half or signed.  (Whole maps at eps 1/32, 1 worker: of 1,886 boxes of 3-PRF and 3,024 of 3-FRR
+        examined again at 106 bits, none had fewer undecided modes, and they cost 9 % of the run; 3-RRF at
+        eps 1/16, 1 of 1,213.)
+        """
+        with precision(2 * self.bits):
+            for miss in near:
+                if miss.points and all(self._point_proof(miss.cells, p, want) for p, want in miss.points):
+                    return True
+                if miss.piece is not None:
+                    D, _ = self.kernel.det_enclosure(miss.cells, miss.piece.hulls, miss.piece.roots, box)
+                    if sign(D) or float(D.rad()) < miss.radius / 2:
+                        return True
+        return False
 
     def _process(self, node: Node, finest: bool, bits: int, covers: bool = True, force_leaf: bool = False,
                  wanted=None):
@@ -415,7 +451,7 @@ class ModeProblem:
             wanted = None           # one det J claim serves every mode: nothing to save, nothing to leave open
         with precision(self.bits):
             leaf, split = self._process(node, finest, self.bits, force_leaf=True, wanted=wanted)
-        if finest and self.settings.escalate and _undecided(leaf, wanted) and self._near:
+        if finest and self.settings.escalate and _undecided(leaf, wanted) and self._more_bits_help(node.box, self._near):
             with precision(2 * self.bits):
                 again, _ = self._process(node, finest, 2 * self.bits, covers=False, force_leaf=True, wanted=wanted)
             if _undecided(again, wanted) < _undecided(leaf, wanted):
@@ -665,7 +701,8 @@ class ModeProblem:
                 if all(proofs):
                     return ModeResult(idx, Status.TYPE2, witness=((pts[hi_n], 1), (pts[lo_n], -1)),
                                       proof=tuple(proofs))
-                work.near = True               # a sign change seen but not proven: rounding may be why
+                # a sign change seen but not proven: rounding may be why
+                work.near.append(_NearMiss(tuple(cells), points=((pts[hi_n], 1), (pts[lo_n], -1))))
                 return ModeResult(idx, Status.UNDECIDED)
         D, grad, piece = self._det_on(cells, box, work, inherit=True)
         s = sign(D)
@@ -675,7 +712,7 @@ class ModeProblem:
                 return ModeResult(idx, Status.REGULAR, s, proof=proof)
         bounded = _bounded(D, grad)
         if bounded and abs(float(D.mid())) > float(D.rad()) / 2:
-            work.near = True
+            work.near.append(_NearMiss(tuple(cells), piece=piece, radius=float(D.rad())))
         def undecided() -> ModeResult:
             if not finest:
                 hints.append(_variation(values))       # the box is cut: det J's variation steers the axis
