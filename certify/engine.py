@@ -245,11 +245,22 @@ class _ProofIndex:
         for n, proof in enumerate(self.proofs):
             for i, c in enumerate(proof.cells):
                 self.by_leg[i].setdefault(c, set()).add(n)
+        self._found: dict = {}
+
+    def _hits(self, i: int, c) -> set:
+        """The proofs whose leg i holds the root of the cell c (once per cell: a box's modes share its cells,
+        which live as long as the index, so the cell's identity is its key)."""
+        key = (i, id(c))
+        got = self._found.get(key)
+        if got is None or got[0] is not c:
+            got = self._found[key] = (c, set().union(*(ns for parent, ns in self.by_leg[i].items()
+                                                         if same_root(parent, c))))
+        return got[1]
 
     def first(self, cells) -> SignProof | None:
         common: set | None = None
         for i, c in enumerate(cells):
-            hits = set().union(*(ns for parent, ns in self.by_leg[i].items() if same_root(parent, c)))
+            hits = self._hits(i, c)
             common = hits if common is None else common & hits
             if not common:
                 return None
