@@ -67,7 +67,14 @@ from .points import point_proof
 
 __all__ = ["ENGINE_VERSION", "MapSpec", "State", "ModeProblem", "DetSignProblem"]
 
-ENGINE_VERSION = "22"   # 22: det J along the postures takes each leg's root as a Taylor model over the box,
+ENGINE_VERSION = "23"   # 23: a finest box is examined again at twice the precision only where its first narrow miss
+#                          of each kind, tried again alone at those bits, is won or narrowed by half
+#                          (``_more_bits_help``): the same maps but where another examination at 106 bits decided
+#                          other modes through other cells (3-RRF's whole map at eps 1/16: one mode of one box,
+#                          undecided 5.364 % of X0 against 5.361 %); whole maps at eps 1/32, 1 worker, side by
+#                          side with engine 22: 3-PRF 149.5 s against 163.3, 3-FRR 173.9 s against 184.7, the same
+#                          status hashes
+#                          22: det J along the postures takes each leg's root as a Taylor model over the box,
 #                          k(p) - k(c) in a . (p - c) + rest (``kernel.root_model``), in its first- and second-order
 #                          terms and the rows' variations: the cancellation between moving the pose and moving the
 #                          root with it is kept (whole maps at eps 1/16, 1 worker, side by side with engine 21:
@@ -380,20 +387,22 @@ class ModeProblem:
         (steering: the box is then examined again at those bits, and only that proves anything).
 
         Rounding hides a sign only where an enclosure is nearly as tight as the precision allows; on a box
-        of the width a map reaches its width is overestimation, which more bits do not shrink.  So each miss
-        is tried again first, alone: the point values, or the same enclosure on the same hulls, narrower by
-        half or signed.  (Whole maps at eps 1/32, 1 worker: of 1,886 boxes of 3-PRF and 3,024 of 3-FRR
-        examined again at 106 bits, none had fewer undecided modes, and they cost 9 % of the run; 3-RRF at
-        eps 1/16, 1 of 1,213.)
+        of the width a map reaches its width is overestimation, which more bits do not shrink.  Which of the
+        two it is belongs to the box and the precision, not to one mode, so the first miss of each kind is
+        tried again, alone: its point values, or the same enclosure on the same hulls, narrower by half or
+        signed.  (Whole maps at eps 1/32, 1 worker: of 1,886 boxes of 3-PRF and 3,024 of 3-FRR examined
+        again at 106 bits, none had fewer undecided modes, and they cost 9 % of the run; 3-RRF at eps 1/16,
+        1 of 1,213, whose other cells at 106 bits, not its enclosures, decided other modes.)
         """
+        points = next((m for m in near if m.points), None)
+        enclosure = next((m for m in near if m.piece is not None), None)
         with precision(2 * self.bits):
-            for miss in near:
-                if miss.points and all(self._point_proof(miss.cells, p, want) for p, want in miss.points):
-                    return True
-                if miss.piece is not None:
-                    D, _ = self.kernel.det_enclosure(miss.cells, miss.piece.hulls, miss.piece.roots, box)
-                    if sign(D) or float(D.rad()) < miss.radius / 2:
-                        return True
+            if points is not None and all(self._point_proof(points.cells, p, want) for p, want in points.points):
+                return True
+            if enclosure is not None:
+                piece = enclosure.piece
+                D, _ = self.kernel.det_enclosure(enclosure.cells, piece.hulls, piece.roots, box)
+                return bool(sign(D)) or float(D.rad()) < enclosure.radius / 2
         return False
 
     def _process(self, node: Node, finest: bool, bits: int, covers: bool = True, force_leaf: bool = False,
