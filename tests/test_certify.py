@@ -245,6 +245,36 @@ def test_undecided_leaves_are_retried_at_twice_the_precision_and_say_so():
     assert verify_document(high)["precision"] == 24         # re-proven at the precision each claim records
 
 
+def test_a_box_is_examined_again_at_more_bits_only_where_a_miss_tried_again_alone_wins_there(monkeypatch):
+    """At 53 bits a finest box's narrow misses are overestimation (its width), which more bits do not shrink:
+    each is tried again alone at 106 bits, and the box is examined again only if that wins (at 12 bits it does,
+    the test above).  On 3-FRR's example at eps 1/4, boxes with undecided modes and narrow misses are probed,
+    and none is examined again; every examination at 106 bits follows a probe that said so."""
+    from pcr_certify.certify import engine
+    from pcr_certify.jobs import certify_robot
+
+    robot = reference_robot("FRR")
+    box = Box(*zip(*robot.workspace))
+    probes, again = [], []
+    probe, process = engine.ModeProblem._more_bits_help, engine.ModeProblem._process
+
+    def spy_probe(self, box, near):
+        probes.append((len(near), probe(self, box, near)))
+        return probes[-1][1]
+
+    def spy_process(self, node, finest, bits, *args, **kwargs):
+        if bits > self.bits:
+            again.append(probes[-1][1] if probes else None)
+        return process(self, node, finest, bits, *args, **kwargs)
+
+    monkeypatch.setattr(engine.ModeProblem, "_more_bits_help", spy_probe)
+    monkeypatch.setattr(engine.ModeProblem, "_process", spy_process)
+    certify_robot(robot, box, tuple(w / 4 for w in box.widths))
+    assert sum(n > 0 for n, _ in probes) >= 10, "no narrow misses to try: the test would prove nothing"
+    assert not any(said for _, said in probes)
+    assert again == []
+
+
 def test_a_box_near_a_fold_is_settled_on_its_own_image_before_it_is_cut():
     """The atlas's leg box may be four times the box's image: near a fold that alone can leave a cell
     unresolved.  A box whose own image stays clear of the fold gets proven cells there, uncut.
