@@ -101,6 +101,20 @@ class Cell:
     over: LegBox | None = None                      # where it is proven (None: a legacy leaf's own box)
     cuts: tuple[float, ...] = ()                    # dg/dk's sign proven piece by piece between these
 
+    def __hash__(self) -> int:
+        # hashed by value, once: cells key the engine's memos and proofs (millions of lookups a map; hashing
+        # every field each time, the leg box and witnesses included, was 5 % of 3-FPR's whole map at eps 1/32)
+        try:
+            return self._hash
+        except AttributeError:
+            got = hash((self.lo, self.hi, self.kind, self.sign, self.tight, self.witness, self.over, self.cuts))
+            object.__setattr__(self, "_hash", got)
+            return got
+
+    def __getstate__(self) -> dict:
+        # the remembered hash is this process's (str hashes are salted per process): not sent with the cell
+        return {k: v for k, v in self.__dict__.items() if k != "_hash"}
+
     @property
     def key(self) -> tuple[float, float]:
         return (self.lo, self.hi)

@@ -232,3 +232,29 @@ def test_a_subtree_gets_the_same_leaves_whatever_the_process_examined_before():
     fresh = search_in(spec_for(robot, root, eps).build(), high)
     assert any(c.kind == "fold" for lf in fresh for cells in lf.legs for c in cells)
     assert after == fresh
+
+
+def _cell_lookup_in_this_process(pickled: bytes) -> bool:
+    """A cell sent here keys a dict as the same cell made here does (run in a fresh process)."""
+    import pickle
+
+    from pcr_certify.certify.data import Cell, CellKind, LegBox
+
+    sent = pickle.loads(pickled)
+    made = Cell(0.25, 0.5, CellKind.POSTURE, 1, (0.3, 0.4), None, LegBox((0.0,), (0.125,)))
+    return {sent: True}.get(made, False) and {made: True}.get(sent, False)
+
+
+def test_a_cell_hashed_in_one_process_keys_dicts_in_another():
+    """A cell remembers its hash, and that hash is of its process (an enum's is a salted str hash): a cell
+    sent to a worker started afresh (another salt) must hash there as a cell made there, or the worker's memos
+    and proofs miss it.  (Fails with the remembered hash pickled along.)"""
+    import multiprocessing
+    import pickle
+
+    from pcr_certify.certify.data import Cell, CellKind, LegBox
+
+    cell = Cell(0.25, 0.5, CellKind.POSTURE, 1, (0.3, 0.4), None, LegBox((0.0,), (0.125,)))
+    hash(cell)                                  # remembered before it is sent
+    with multiprocessing.get_context("spawn").Pool(1) as pool:
+        assert pool.apply(_cell_lookup_in_this_process, (pickle.dumps(cell),))
