@@ -1022,7 +1022,9 @@ def npz_mutation(draw, case: MapCase):
     log = []
     for _ in range(draw(st.integers(1, 3))):
         key = draw(st.sampled_from(sorted(arrays) + ["zzz"] + ["head"] * 6))
-        a = arrays.get(key, np.zeros(3))
+        # an array an earlier draw made a scalar is still an array to damage further (0-d: sliced as one element)
+        a = np.asarray(arrays.get(key, np.zeros(3)))
+        one_d = a.reshape(-1) if a.ndim == 0 else a
         op = draw(st.sampled_from(["drop", "dtype", "shape", "value", "value", "float column"] if key != "head"
                                   else ["drop", "dtype", "shape", "head", "head", "head"]))
         if op == "float column" and a.size and a.dtype.kind in "iub":
@@ -1040,10 +1042,10 @@ def npz_mutation(draw, case: MapCase):
             how = draw(st.sampled_from(["flat", "column", "row", "transpose", "empty", "first", "doubled", "scalar",
                                         "reversed"]))
             arrays[key] = {"flat": lambda: a.ravel(), "column": lambda: a[..., None], "row": lambda: a[None],
-                           "transpose": lambda: a.T, "empty": lambda: a[:0], "first": lambda: a[:1],
+                           "transpose": lambda: a.T, "empty": lambda: one_d[:0], "first": lambda: one_d[:1],
                            "doubled": lambda: np.concatenate([a, a]) if a.ndim else a,
                            "scalar": lambda: a.ravel()[0] if a.size else np.array(0, dtype=a.dtype),
-                           "reversed": lambda: a[::-1]}[how]()
+                           "reversed": lambda: one_d[::-1]}[how]()
             op = f"shape {how}"
         elif op == "value" and a.size and a.dtype.kind in "fiu":
             a = a.copy()
