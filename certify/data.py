@@ -102,8 +102,8 @@ class Cell:
     cuts: tuple[float, ...] = ()                    # dg/dk's sign proven piece by piece between these
 
     def __hash__(self) -> int:
-        # hashed by value, once: cells key the engine's memos and proofs (millions of lookups a map; hashing
-        # every field each time, the leg box and witnesses included, was 5 % of 3-FPR's whole map at eps 1/32)
+        # hashed by value, once: cells key the engine's memos and proofs (millions of lookups a map; dataclass
+        # hashes, mostly cells' with their leg boxes and witnesses, were 5.4 % of 3-FPR's whole map at eps 1/32)
         try:
             return self._hash
         except AttributeError:
