@@ -9,7 +9,7 @@ is its own name in JSON and compares equal to it.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from enum import StrEnum
 
 from .box import SPLIT_RATIO, Box
@@ -107,7 +107,7 @@ class Cell:
         try:
             return self._hash
         except AttributeError:
-            got = hash((self.lo, self.hi, self.kind, self.sign, self.tight, self.witness, self.over, self.cuts))
+            got = hash(tuple(getattr(self, f.name) for f in fields(self)))     # the dataclass's own hash
             object.__setattr__(self, "_hash", got)
             return got
 

@@ -607,20 +607,6 @@ def branch(enc: LegEnclosures, X, centre, deltas, T: tuple[float, float], k_cent
     return _branch(rows, drows, fixed, along_k, ball(*T) - k_centre, rows_centre, deltas, model)
 
 
-def pose_branch(enc: LegEnclosures, X, centre, deltas) -> Branch:
-    """The rows of J of a design whose rows do not depend on k (det J is then a pose function)."""
-    c = enc.factor
-    k0 = arb(0)   # any curvature: the rows do not see it
-    natural = enc.gradient(*X, k0)
-    h = enc.hessian(*X, k0)
-    at_c = enc.gradient(*(arb(v) for v in centre), k0)
-    fixed = tuple(tuple(c * hess(h, j, z) for j in range(3)) for z in range(3))
-    rows = tuple(meet(c * natural[1 + j], c * centred(at_c[1 + j], [hess(h, j, z) for z in range(3)], deltas))
-                 for j in range(3))
-    zero = (arb(0), arb(0), arb(0))
-    return _branch(rows, fixed, fixed, zero, arb(0), tuple(c * at_c[1 + j] for j in range(3)), deltas)
-
-
 def det_range(branches: tuple[Branch, Branch, Branch], deltas) -> tuple[arb, tuple[arb, arb, arb]]:
     """det J over the box along three posture branches; also its total gradient (for splitting).
 
