@@ -34,6 +34,7 @@ import math
 from dataclasses import dataclass, field, replace
 from functools import partial
 from itertools import product
+from operator import attrgetter
 
 import numpy as np
 from flint import arb
@@ -67,7 +68,11 @@ from .points import point_proof
 
 __all__ = ["ENGINE_VERSION", "MapSpec", "State", "ModeProblem", "DetSignProblem"]
 
-ENGINE_VERSION = "23"   # 23: a finest box is examined again at twice the precision only where its first narrow miss
+ENGINE_VERSION = "24"   # 24: a det J claim tries its box's own enclosure before the floats, unless the floats ruled
+#                          out a claim with the same roots in the nearest ancestor with new claims, or none had any
+#                          (``_det_claim``): a claim the floats would have ruled out for too little clearance may
+#                          now hold
+#                          23: a finest box is examined again at twice the precision only where its first narrow miss
 #                          of each kind, tried again alone at those bits, is won or narrowed by half
 #                          (``_more_bits_help``): the same maps but where another examination at 106 bits decided
 #                          other modes through other cells (3-RRF's whole map at eps 1/16: one mode of one box,
@@ -204,6 +209,8 @@ class State:
     proofs: dict | None = None            # cells of a mode -> the SignProof of an ancestor (regular modes)
     det: SignProof | None = None          # pose-only designs: det J's sign proof over an ancestor
     hulls: dict | None = None             # (leg, posture cell) -> a hull of its root over the parent box
+    ruled_out: tuple | None = None        # cells of the modes the floats ruled out in the nearest ancestor with
+                                          # new det J claims (None: no ancestor had any)
 
 
 @dataclass
@@ -218,7 +225,26 @@ class _BoxWork:
     near: list = field(default_factory=list)        # proofs that failed narrowly, to retry at more bits (``_NearMiss``)
     complete: bool = False                          # every leg's cells are free or posture cells
     inherited: dict | None = None                   # the parent's hulls: (leg, cell) -> hull over the parent
-    proof_index: "_ProofIndex | None" = None         # the parent's proofs by each leg's cell
+    proof_index: "_RootIndex | None" = None         # the parent's proofs by each leg's cell
+    ruled_before: tuple | None = None               # ``State.ruled_out`` of the box
+    claims: int = 0                                 # det J claims new in the box
+    ruled_out: list = field(default_factory=list)   # the cells of those the floats ruled out before any enclosure
+    ruled_index: "_RootIndex | None" = None         # ``ruled_before`` by each leg's cell
+
+    def ruled(self, state: State) -> tuple | None:
+        """What the box's halves inherit as ``State.ruled_out``."""
+        return tuple(self.ruled_out) if self.claims else state.ruled_out
+
+    def enclosure_first(self, cells) -> bool:
+        """Whether a claim tries the box's enclosure before the floats: the floats ruled out no claim above
+        whose postures hold the same roots (see ``ModeProblem._det_claim``)."""
+        if self.ruled_before is None:
+            return False
+        if not self.ruled_before:
+            return True
+        if self.ruled_index is None:
+            self.ruled_index = _RootIndex(self.ruled_before, cells_of=tuple)
+        return self.ruled_index.first(cells) is None
 
     def own_hulls(self, box: Box) -> dict:
         """This box's hulls, for its halves to start from (a hull over a box holds over its parts)."""
@@ -239,23 +265,24 @@ class _NearMiss:
     radius: float = 0.0
 
 
-class _ProofIndex:
-    """An ancestor's sign proofs by each leg's posture cell: the first proof whose roots a mode's cells hold.
+class _RootIndex:
+    """Items of an ancestor that name three posture cells (its sign proofs, or the cells of modes the floats
+    ruled out), by each leg's cell: the first item whose roots a mode's cells hold.
 
-    The same as trying every proof in turn with ``same_root`` on its three cells, without doing so for every
+    The same as trying every item in turn with ``same_root`` on its three cells, without doing so for every
     mode of a box (3-FPR has some twenty modes a box; its whole map at eps 1/8: 27.7 s against 28.9 s).
     """
 
-    def __init__(self, proofs: dict):
-        self.proofs = list(proofs.values())
+    def __init__(self, items, cells_of=attrgetter("cells")):
+        self.items = list(items)
         self.by_leg: list[dict] = [{}, {}, {}]
-        for n, proof in enumerate(self.proofs):
-            for i, c in enumerate(proof.cells):
+        for n, item in enumerate(self.items):
+            for i, c in enumerate(cells_of(item)):
                 self.by_leg[i].setdefault(c, set()).add(n)
         self._found: dict = {}
 
     def _hits(self, i: int, c) -> set:
-        """The proofs whose leg i holds the root of the cell c (once per cell: a box's modes share its cells,
+        """The items whose leg i holds the root of the cell c (once per cell: a box's modes share its cells,
         which live as long as the index, so the cell's identity is its key)."""
         key = (i, id(c))
         got = self._found.get(key)
@@ -264,14 +291,14 @@ class _ProofIndex:
                                                          if same_root(parent, c))))
         return got[1]
 
-    def first(self, cells) -> SignProof | None:
+    def first(self, cells):
         common: set | None = None
         for i, c in enumerate(cells):
             hits = self._hits(i, c)
             common = hits if common is None else common & hits
             if not common:
                 return None
-        return self.proofs[min(common)]
+        return self.items[min(common)]
 
 
 def _unresolved_measure(cells) -> float:
@@ -424,7 +451,7 @@ class ModeProblem:
         # one call); a search for some modes asks for a few of them
         batch = tuple(tuple(c for c in cells if c.kind == POSTURE) for cells in legs) \
             if wanted is None and self.settings.postures is None else ()
-        work = _BoxWork(inherited=state.hulls, batch=batch,
+        work = _BoxWork(inherited=state.hulls, batch=batch, ruled_before=state.ruled_out,
                         complete=all(c.kind in (FREE, POSTURE) for cells in legs for c in cells))
         modes, proofs = [], {}
         det = state.det
@@ -451,10 +478,12 @@ class ModeProblem:
             axes = [a for a in range(3) if box.depth(a) < self.depths[a]]
             split = Split(self._split_axis(box, ctx, legs, hints), State(tuple(legs), proofs,
                                                                          det if not det_open else None,
-                                                                         work.own_hulls(box))) if axes else None
+                                                                         work.own_hulls(box),
+                                                                         work.ruled(state))) if axes else None
             return leaf, split
         axis = self._split_axis(box, ctx, legs, hints)
-        return Split(axis, State(tuple(legs), proofs, det if not det_open else None, work.own_hulls(box)))
+        return Split(axis, State(tuple(legs), proofs, det if not det_open else None, work.own_hulls(box),
+                                 work.ruled(state)))
 
     def leaf_now(self, node: Node, finest: bool, wanted=None) -> tuple[Leaf, Split | None]:
         """The box as a leaf whatever is still open in it, and how it would be cut (None: it cannot be).
@@ -631,7 +660,7 @@ class ModeProblem:
             return proof
         # a leg was refined: the same roots in new cells (the box's modes share one index of the proofs)
         if work.proof_index is None:
-            work.proof_index = _ProofIndex(state.proofs)
+            work.proof_index = _RootIndex(state.proofs.values())
         return work.proof_index.first(cells)
 
     def _mode(self, idx, cells, box: Box, ctx: WBox, state: State, work: _BoxWork, finest, bits, hints,
@@ -704,14 +733,30 @@ class ModeProblem:
         enclosures along the postures seldom hold over a box whose roots move
         far over it, and its pieces, about the size of its halves, cost less
         than examining the halves).
+
+        The floats are what rule claims out; where they ruled out no claim with the same roots in the nearest
+        ancestor that had new claims (``State.ruled_out``), det J is taken to be away from 0 along these
+        postures, and the box's own enclosure is tried first: the floats are made only if it fails (steering
+        either way: only the enclosure proves).  Whole maps at eps 1/32: 3-RPF's 101,735 new claims all held
+        on that enclosure, and their floats were 10 % of the run; at eps 1/16 the floats ruled out 8,057 of
+        3-FRR's 17,720 claims, whose enclosures cost 1.5 ms each, and they stay first about those modes.
         """
         pts = _grid(box)
+        work.claims += 1
+        first = None
+        if work.enclosure_first(cells):
+            first = self._det_on(cells, box, work, inherit=True)
+            result = self._held(idx, cells, box, first, bits)
+            if result is not None:
+                return result
         values = self._float_dets(cells, box, pts, work)
         if not np.all(np.isfinite(values)):
+            work.ruled_out.append(tuple(cells))
             return ModeResult(idx, Status.UNDECIDED)
         vmin, vmax = float(values.min()), float(values.max())
         if vmin < 0 < vmax or (not finest and min(-vmin if vmax < 0 else vmin, 1e300) <
                                CLEARANCE * (vmax - vmin)):
+            work.ruled_out.append(tuple(cells))
             if not finest:
                 hints.append(_variation(values))
                 return ModeResult(idx, Status.UNDECIDED)
@@ -724,12 +769,12 @@ class ModeProblem:
                 # a sign change seen but not proven: rounding may be why
                 work.near.append(_NearMiss(tuple(cells), points=((pts[hi_n], 1), (pts[lo_n], -1))))
                 return ModeResult(idx, Status.UNDECIDED)
-        D, grad, piece = self._det_on(cells, box, work, inherit=True)
-        s = sign(D)
-        if s:
-            proof = SignProof(box.path, tuple(cells), s, (piece,), bits)
-            if self.check.sign_proof(proof, box):
-                return ModeResult(idx, Status.REGULAR, s, proof=proof)
+        if first is None:
+            first = self._det_on(cells, box, work, inherit=True)
+            result = self._held(idx, cells, box, first, bits)
+            if result is not None:
+                return result
+        D, grad, piece = first
         bounded = _bounded(D, grad)
         if bounded and abs(float(D.mid())) > float(D.rad()) / 2:
             work.near.append(_NearMiss(tuple(cells), piece=piece, radius=float(D.rad())))
@@ -760,6 +805,16 @@ class ModeProblem:
             if self.check.sign_proof(proof, box):
                 return ModeResult(idx, Status.REGULAR, want, proof=proof)
         return undecided()
+
+    def _held(self, idx, cells, box: Box, first, bits: int) -> ModeResult | None:
+        """The mode regular if det J's enclosure over the box (``_det_on``) is signed and the kernel proves it."""
+        D, _, piece = first
+        s = sign(D)
+        if s:
+            proof = SignProof(box.path, tuple(cells), s, (piece,), bits)
+            if self.check.sign_proof(proof, box):
+                return ModeResult(idx, Status.REGULAR, s, proof=proof)
+        return None
 
     def _float_dets(self, cells, box: Box, pts, work: _BoxWork) -> np.ndarray:
         """det J at the grid poses on the postures' float roots (steering only)."""

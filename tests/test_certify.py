@@ -855,11 +855,11 @@ _cell_ends = st.integers(0, 8)
                                    for _ in range(3))), min_size=1, max_size=12),
        mode=st.tuples(*(st.tuples(_cell_ends, st.integers(1, 3), st.sampled_from([-1, 1])) for _ in range(3))))
 def test_the_index_of_an_ancestors_proofs_finds_the_first_proof_holding_a_modes_roots(proofs, mode):
-    """``_ProofIndex.first`` returns what trying every proof in turn with ``same_root`` on its three cells
+    """``_RootIndex.first`` returns what trying every proof in turn with ``same_root`` on its three cells
     returns (the first such proof, or None), for posture cells on a small grid so that overlaps, shared
     ends and sign mismatches all occur.  (Failed once returning the last proof instead of the first.)"""
     from pcr_certify.certify.data import Cell, SignProof, same_root
-    from pcr_certify.certify.engine import _ProofIndex
+    from pcr_certify.certify.engine import _RootIndex
 
     def cell(lo, width, s):
         return Cell(float(lo), float(lo + width), CellKind.POSTURE, sign=s)
@@ -870,7 +870,7 @@ def test_the_index_of_an_ancestors_proofs_finds_the_first_proof_holding_a_modes_
         found[(n, cells)] = SignProof(str(n), cells, 1, (), 53)
     cells = [cell(*c) for c in mode]
     expected = next((p for p in found.values() if all(same_root(a, b) for a, b in zip(p.cells, cells))), None)
-    assert _ProofIndex(found).first(cells) is expected
+    assert _RootIndex(found.values()).first(cells) is expected
 
 
 @settings(max_examples=300, deadline=None)
@@ -985,3 +985,87 @@ def test_the_closure_gradient_and_hessian_by_parts_of_k_hold_them_at_every_point
                     at = (*(arb(v) for v in pose), arb(float(k)))
                     g, h = enc.gradient(*at), enc.hessian(*at)
                     assert all(a.overlaps(b) for a, b in zip(jet, (*g, *h))), (pose, k, jet, g, h)
+
+
+@pytest.mark.parametrize("word, fraction", [("RPF", 1 / 8), ("FRR", 1 / 8)])
+def test_det_j_floats_come_first_only_where_they_ruled_out_the_same_roots_above(monkeypatch, word, fraction):
+    """The floats only steer det J's claims: they rule a claim out before any enclosure is tried (a sign
+    change, or too little clearance).  A claim tries its box's own enclosure first, and makes the floats only
+    where that does not hold, unless the floats ruled out a claim with the same roots in the nearest ancestor
+    that had new claims (``State.ruled_out``), or no ancestor had any.
+
+    Watched from outside on the examples' whole maps (every box examined in this process): the cells of each
+    claim, which of the floats and the enclosure over the box it made first, and whether the floats ruled it
+    out (they were made last: no enclosure was tried or looked at after them).  From those logs alone, with
+    ``same_root``: each claim's order is the one its ancestors' claims call for.  On 3-FRR at eps 1/8 the
+    floats rule claims out, and both orders are exercised.  On 3-RPF, where det J is far from 0 and the
+    floats rule out nothing, the map is the one floats-first makes, with fewer float evaluations.
+    """
+    from pcr_certify.certify import engine
+    from pcr_certify.certify.data import same_root
+    from pcr_certify.jobs import certify_robot
+
+    robot = reference_robot(word)
+    box = Box(*zip(*robot.workspace))
+    eps = tuple(w * fraction for w in box.widths)
+    det_claim, floats, det_on = engine.ModeProblem._det_claim, engine.ModeProblem._float_dets, engine.ModeProblem._det_on
+    bounded = engine._bounded
+
+    def run(spied: bool):
+        claims, log = {}, []
+
+        def spy_claim(self, idx, cells, box, *args):
+            log.clear()
+            result = det_claim(self, idx, cells, box, *args)
+            claims.setdefault(box.path, []).append((tuple(cells), tuple(log)))
+            return result
+
+        def spy_floats(self, *args):
+            log.append("floats")
+            return floats(self, *args)
+
+        def spy_det_on(self, cells, sub, work, within=None, inherit=False):
+            if inherit:             # the enclosure over the box itself (covers' pieces pass ``within``)
+                log.append("enclosure")
+            return det_on(self, cells, sub, work, within, inherit)
+
+        def spy_bounded(D, grad):   # an enclosure that did not hold is looked at: the floats let it through
+            log.append("looked at")
+            return bounded(D, grad)
+
+        with monkeypatch.context() as m:
+            if spied:
+                for name, f in [("_det_claim", spy_claim), ("_float_dets", spy_floats), ("_det_on", spy_det_on)]:
+                    m.setattr(engine.ModeProblem, name, f)
+                m.setattr(engine, "_bounded", spy_bounded)
+            else:
+                m.setattr(engine._BoxWork, "enclosure_first", lambda self, cells: False)
+                m.setattr(engine.ModeProblem, "_float_dets", spy_floats)
+            leaves = certify_robot(robot, box, eps)[0].leaves
+        return claims, log, leaves
+
+    claims, _, leaves = run(spied=True)
+    ruled = {path: [cells for cells, made in got if made[-1] == "floats"] for path, got in claims.items()}
+
+    def enclosure_first(path, cells):
+        above = path[:-1]
+        while above and above not in claims:
+            above = above[:-1]
+        return above in claims and not any(all(map(same_root, r, cells)) for r in ruled[above])
+
+    orders = set()
+    for path, got in claims.items():
+        for cells, made in got:
+            first = enclosure_first(path, cells)
+            assert made[0] == ("enclosure" if first else "floats"), (path, cells, made)
+            orders.add(first)
+    assert sum(len(got) for got in claims.values()) > 100
+    if word == "FRR":
+        assert orders == {True, False} and any(ruled.values())
+    else:
+        assert True in orders and not any(ruled.values())
+        made_floats = sum("floats" in made for got in claims.values() for _, made in got)
+        _, old_floats, old_leaves = run(spied=False)
+        assert made_floats < len(old_floats)
+        assert [(lf.box.path, [(r.postures, r.status, r.sign) for r in lf.modes]) for lf in leaves] == \
+            [(lf.box.path, [(r.postures, r.status, r.sign) for r in lf.modes]) for lf in old_leaves]
