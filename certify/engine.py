@@ -737,7 +737,7 @@ class ModeProblem:
         The floats are what rule claims out; where they ruled out no claim with the same roots in the nearest
         ancestor that had new claims (``State.ruled_out``), det J is taken to be away from 0 along these
         postures, and the box's own enclosure is tried first: the floats are made only if it fails (steering
-        either way: only the enclosure proves).  Whole maps at eps 1/32: 101,735 of 3-RPF's 101,769 new claims
+        either way: only the enclosure proves).  Whole maps at eps 1/32: 101,735 of 3-RPF's 101,770 new claims
         held on that enclosure, and their floats were 10 % of the run; 3-FPR's map now makes the floats for
         5,287 of its 85,060 claims (57.5 s against 69.0, one after the other).  At eps 1/16 the floats ruled
         out 8,057 of 3-FRR's 17,720 claims, whose enclosures cost 1.5 ms each; they stay first about those

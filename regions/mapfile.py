@@ -681,6 +681,10 @@ class _Reader:
             box = box_from_path(self.head.root, path, self.head.split_ratio)
         except ValueError as exc:
             raise MapError(self.path, f"{key}[1]", f"a path that can be cut from X0 ({exc})") from None
+        if (r[2] is None) != self.head.type2_only:
+            # the readers take a leaf without cells for det J's sign alone (the home aspect follows its one mode)
+            raise MapError(self.path, f"{key}[2]", "null: a type2_only map's leaves have no leg cells"
+                           if self.head.type2_only else "a leg state: only a type2_only map's leaves have none")
         legs = [] if r[2] is None else [list(c) for c in self.ref(self.states, r[2], f"{key}[2]")]
         bits = integer(r[3], self.path, f"{key}[3]", 2, MAX_PRECISION)
         with_postures = self.head.selection is not None

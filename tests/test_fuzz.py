@@ -1176,6 +1176,10 @@ HOSTILE_MAPS = {   # name: (map, edit of (head, records), verify's exit status, 
     "a path of 20000 letters": ("frr", lambda h, r: _first(r, "F").__setitem__(1, "a" * 20000), 2, 2),
     "a type2 witness pose of two numbers": ("frr", lambda h, r: _first(r, "F")[4][1][1][0].__setitem__(0, [0, 0]),
                                             2, 2),
+    "a leaf of a full map without a leg state": ("pfr", lambda h, r: _first(r, "F").__setitem__(2, None), 2, 2),
+    # verify: REJECTED (no cells); query: the home aspect taken as a type2_only map's, a line without 'expected'
+    "a leaf of a type2_only map with a leg state": ("rfr-type2", lambda h, r: _first(r, "F").__setitem__(2, 0), 2, 2),
+    # held before: such a map has no leg states to name
 }
 
 
