@@ -802,21 +802,22 @@ class ModeProblem:
         paths = _cover_pieces(box, proven, unbounded=lambda sub: unbounded.get(sub.path, False),
                               deepest_first=not bounded and _overshoot(D) > DEEPEST_FIRST)
         if paths is not None:
-            pieces = tuple(replace(found[box.path + p], path=p) for p in paths)
-            proof = SignProof(box.path, tuple(cells), want, pieces, bits)
-            if self.check.sign_proof(proof, box):
-                return ModeResult(idx, Status.REGULAR, want, proof=proof)
+            regular = self._regular(idx, cells, box, want, tuple(replace(found[box.path + p], path=p)
+                                                                for p in paths), bits)
+            if regular is not None:
+                return regular
         return undecided()
 
     def _held(self, idx, cells, box: Box, first, bits: int) -> ModeResult | None:
         """The mode regular if det J's enclosure over the box (``_det_on``) is signed and the kernel proves it."""
         D, _, piece = first
         s = sign(D)
-        if s:
-            proof = SignProof(box.path, tuple(cells), s, (piece,), bits)
-            if self.check.sign_proof(proof, box):
-                return ModeResult(idx, Status.REGULAR, s, proof=proof)
-        return None
+        return self._regular(idx, cells, box, s, (piece,), bits) if s else None
+
+    def _regular(self, idx, cells, box: Box, s: int, pieces: tuple, bits: int) -> ModeResult | None:
+        """The mode regular of sign s on the sign proof by these pieces, if the kernel proves it (else None)."""
+        proof = SignProof(box.path, tuple(cells), s, pieces, bits)
+        return ModeResult(idx, Status.REGULAR, s, proof=proof) if self.check.sign_proof(proof, box) else None
 
     def _float_dets(self, cells, box: Box, pts, work: _BoxWork) -> np.ndarray:
         """det J at the grid poses on the postures' float roots (steering only)."""
