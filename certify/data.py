@@ -83,8 +83,9 @@ class Cell:
 
     ``over`` is the leg box over which ``kind`` is proven (``free``: g of sign ``sign``;
     ``posture``: dg/dk of sign ``sign`` and g of opposite signs at the ends, ``tight`` a
-    sub-interval whose ends have those signs too; ``fold``/``limit``: g of strict sign at the
-    ends), so the claim holds for every pose whose w lies in it.  A leg box of three coordinates is
+    sub-interval whose ends have those signs too; ``fold``: g of strict sign at the ends;
+    ``limit``: at an end of the curvature range, g of strict sign at the inner end, and dg/dk of
+    sign ``sign`` where that is not 0), so the claim holds for every pose whose w lies in it.  A leg box of three coordinates is
     a box of poses (``symbolic.frames``): the claim is proven over those poses themselves, in the pose
     frame (where the smallest leg box holding a box's image crosses a fold the image avoids).  A ``fold`` or ``limit`` cell
     also carries two ``RootCount`` witnesses at poses of its leaf.  Where dg/dk's sign was proven
@@ -95,7 +96,7 @@ class Cell:
     lo: float
     hi: float
     kind: CellKind
-    sign: int = 0                                   # free: of g; posture/limit: of dg/dk on the cell
+    sign: int = 0                                   # free: of g; posture: of dg/dk; limit: of dg/dk, or 0 (unproven)
     tight: tuple[float, float] | None = None        # posture: a sub-interval holding the root
     witness: tuple | None = None                    # fold/limit: (RootCount, RootCount) at poses of the leaf
     over: LegBox | None = None                      # where it is proven (None: a legacy leaf's own box)

@@ -1080,8 +1080,11 @@ class Kernel:
             k_lo, k_hi = leg.k_range
             at_lo, at_hi = cell.lo == k_lo, cell.hi == k_hi
             inner = cell.hi if at_lo else cell.lo
-            if at_lo == at_hi or cell.sign not in (1, -1) or monotone() != cell.sign or not at(inner):
-                return "not a monotone cell at a curvature limit with a signed inner end"
+            if at_lo == at_hi or cell.sign not in (-1, 0, 1) or not at(inner):
+                return "not a cell at a curvature limit with a signed inner end"
+            # the witnesses' counts of two parities prove the crossing (``regions.verify``); a sign says more
+            if cell.sign and monotone() != cell.sign:
+                return "dg/dk not proven of the stated sign"
             return None
         if cell.kind == CellKind.UNRESOLVED:
             return None

@@ -730,27 +730,38 @@ class LegCertifier:
         return bool(counts.min() != counts.max())
 
     def _limit(self, box: Box, cell: Cell, ctx: WBox, ends) -> Cell | None:
-        """A monotone cell at a curvature limit whose root enters the range inside the box."""
+        """A cell at a curvature limit through which a root enters the range inside the box.
+
+        Its inner end's sign is proven over the leg box, so at each pose the parity of the cell's root count
+        is fixed by g's sign at the limit: two poses of the box whose counts differ in parity (each proven by
+        ``count_at``) have g of opposite signs at the limit, and on the segment between them (inside the box)
+        g is 0 there.  dg/dk's sign on the cell (``sign``) is kept where it is proven (then the cell holds one
+        root or none: a posture entering the range); it need not be.  Where g's slope in k vanishes at the
+        limit itself, it never can be: 3-RFP's and 3-FRP's links leave their bases along the prismatic axes,
+        and at the closed circle (k l = 2 pi) dg/dk = 0 at every pose (a type I singularity there, as the paper
+        says).  Over issue 11's box at eps 1/32 the cells so left unresolved, all reaching |k| > 40 / m, were
+        4.76 points of 3-RFP's 4.97 % undecided (mode-averaged) and 3.04 of 3-FRP's 3.38 %.
+        """
         at_lo, at_hi = cell.lo == self.k_lo, cell.hi == self.k_hi
         if at_lo == at_hi:
             return None
-        s = cell.sign or self.ev.gk_sign(ctx, cell.lo, cell.hi)
         inner = ends[1] if at_lo else ends[0]
-        if not s or not inner:
+        if not inner:
             return None
-        # floats first: where they count the same roots at the centre and every corner the crossing is
-        # rarely inside the box, and each count in Arb costs; else a pose counted 0 and one counted 1 first
+        # floats first: where they count roots of one parity at the centre and every corner the crossing is
+        # rarely inside the box, and each count in Arb costs; else a pose of each parity first
         points = [box.centre, *box.corners()]
-        predicted = self.predicted_counts(points, cell.lo, cell.hi)
-        if len(set(predicted)) < 2:
+        parities = [n % 2 for n in self.predicted_counts(points, cell.lo, cell.hi)]
+        if len(set(parities)) < 2:
             return None
-        firsts = [j for j in (predicted.index(n) for n in (0, 1) if n in predicted)]
+        firsts = [parities.index(0), parities.index(1)]
         found: dict[int, RootCount] = {}
         for p in [points[j] for j in firsts] + [p for j, p in enumerate(points) if j not in firsts]:
             n = self.count_at(p, cell.lo, cell.hi, budget=16)
             if n is not None:
-                found.setdefault(n.count, n)
+                found.setdefault(n.count % 2, n)
             if 0 in found and 1 in found:
+                s = cell.sign or self.ev.gk_sign(ctx, cell.lo, cell.hi)
                 return replace(cell, kind=LIMIT, sign=s, witness=(found[0], found[1]))
         return None
 

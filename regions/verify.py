@@ -26,8 +26,9 @@ What is checked, leaf by leaf (the first failure is reported, with its leaf):
   ends and at its hull's ends; a ``fold`` has strictly signed ends and two
   witness poses of the leaf whose root counts (each a partition of the cell
   into proven pieces at that pose) differ; a ``limit`` cell touches the
-  end of the curvature range, is monotone, has a signed inner end and holds
-  one root at one witness and none at the other;
+  end of the curvature range, has a signed inner end and root counts of
+  two parities at its two witnesses (so g changes sign at the limit inside
+  the leaf), and is monotone where it states dg/dk's sign;
 * the modes are exactly the products of the legs' open cells (or the run's
   selection); ``regular`` carries a sign proof, proven over the leaf or an
   ancestor (a claim over a box holds over its sub-boxes) along posture
@@ -173,7 +174,9 @@ class Checker:
                 raise Rejection(here, f"at {list(wit.pose)} the root count is not proven to be {wit.count}",
                                 ("cell", *target))
             counts.append(n)
-        if counts[0] == counts[1] or (cell.kind == CellKind.LIMIT and sorted(counts) != [0, 1]):
+        # a fold's ends are signed: counts that differ, by two or more, mean roots met inside.  A limit cell's
+        # inner end is signed: counts of two parities mean g changes sign at the limit, so a root reaches it
+        if counts[0] == counts[1] or (cell.kind == CellKind.LIMIT and counts[0] % 2 == counts[1] % 2):
             raise Rejection(here, f"root counts {counts} do not prove a {cell.kind}", ("cell", *target))
 
     # -- modes ------------------------------------------------------------------------------

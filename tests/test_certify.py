@@ -847,6 +847,68 @@ def test_a_root_crossing_the_curvature_limit_inside_a_box_is_proven_a_limit_ther
     assert not any(c.kind == CellKind.LIMIT for c in cells((0.0, a - 1e-3, 0.0)))
 
 
+
+def test_a_root_entering_at_the_closed_circle_where_dg_dk_vanishes_is_proven_a_limit_by_the_parity_of_counts():
+    """3-RFP as shipped (curvature limits +-2 pi / l): its links leave their bases along the prismatic axes, so
+    at the closed circle dg/dk = 0 at every pose (floats: below 1e-12 of dg/dk's size at k l = pi) and no cell
+    reaching the limit can be proven monotone there.  On a segment across x, leg 1's root count within
+    [40, 2 pi / l] changes where g at the limit changes sign (float IK, bisected to 1e-10 m).  A finest box of
+    1e-5 m about that pose gets a ``limit`` cell for leg 1 at the upper end, without a dg/dk sign, whose two
+    witnesses count roots of two parities; the kernel proves the cell, the checker accepts its witnesses and
+    rejects them when both are the same pose; and floats (the closure itself, not the engine) put g at the limit
+    of opposite signs at the two witnesses, the fact the claim rests on.  A box 1e-3 m short of it gets no
+    limit cell there.  (Failed with the limit proof asking for dg/dk's sign, as in engine 24, and with the
+    checker taking equal counts.)"""
+    from dataclasses import replace as replaced
+
+    from pcr_certify.certify.engine import MapSpec
+    from pcr_certify.certify.interval import precision
+    from pcr_certify.certify.legs import WBox
+    from pcr_certify.jobs import run_settings
+    from pcr_certify.regions.verify import Checker, Rejection
+
+    robot = reference_robot("RFP")
+    leg = robot.legs[0]
+    k_lo, k_hi = leg.k_range
+    closure = leg_function(leg.word, "closure_gradient")
+    params = leg.parameters()
+    y, phi = 0.005, 0.05
+    assert abs(closure(SCALAR, 0.01, y, phi, k_hi, *params)[4]) < \
+        1e-12 * abs(closure(SCALAR, 0.01, y, phi, 0.5 * k_hi, *params)[4])
+
+    def count(x):
+        return len(leg_roots(leg, (x, y, phi), (40.0, k_hi)))
+
+    a, b = -0.02, 0.02
+    assert count(a) % 2 != count(b) % 2
+    while b - a > 1e-10:
+        m = 0.5 * (a + b)
+        a, b = (m, b) if count(m) % 2 == count(a) % 2 else (a, m)
+    root = Box(*zip(*robot.workspace))
+    problem = MapSpec(robot, run_settings(root, tuple(w / 1024 for w in root.widths)), root, None).build()
+
+    def cells(centre):
+        box = box_about(centre, (1e-5, 1e-5, 1e-5))
+        with precision(53):
+            return box, problem._cells(0, WBox.of_box(box), None, True, box)
+
+    box, found = cells((a, y, phi))
+    at_top = [c for c in found if c.kind == CellKind.LIMIT and c.hi == k_hi]
+    assert len(at_top) == 1
+    cell = at_top[0]
+    assert cell.sign == 0 and len({n.count % 2 for n in cell.witness}) == 2
+    with precision(53):
+        assert problem.kernel.cell(0, cell) is None
+        assert all(problem.kernel.cell(0, replaced(cell, sign=s)) for s in (1, -1))   # not monotone, either way
+        checker = Checker(robot, root)
+        checker._witnesses(0, box, cell, "leaf", (0, 0))
+        with pytest.raises(Rejection, match="do not prove"):
+            checker._witnesses(0, box, replaced(cell, witness=(cell.witness[0],) * 2), "leaf", (0, 0))
+    at_limit = [closure(SCALAR, *n.pose, k_hi, *params)[0] for n in cell.witness]
+    assert at_limit[0] * at_limit[1] < 0
+    assert not any(c.kind == CellKind.LIMIT and c.hi == k_hi for c in cells((a - 1e-3, y, phi))[1])
+
+
 _cell_ends = st.integers(0, 8)
 
 
