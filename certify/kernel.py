@@ -1082,7 +1082,7 @@ class Kernel:
             inner = cell.hi if at_lo else cell.lo
             if at_lo == at_hi or cell.sign not in (-1, 0, 1) or not at(inner):
                 return "not a cell at a curvature limit with a signed inner end"
-            # the witnesses' counts of two parities prove the crossing (``regions.verify``); a sign says more
+            # the witnesses' counts, one and none, prove the crossing (``regions.verify``); a sign says more
             if cell.sign and monotone() != cell.sign:
                 return "dg/dk not proven of the stated sign"
             return None

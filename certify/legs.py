@@ -732,15 +732,20 @@ class LegCertifier:
     def _limit(self, box: Box, cell: Cell, ctx: WBox, ends) -> Cell | None:
         """A cell at a curvature limit through which a root enters the range inside the box.
 
-        Its inner end's sign is proven over the leg box, so at each pose the parity of the cell's root count
-        is fixed by g's sign at the limit: two poses of the box whose counts differ in parity (each proven by
-        ``count_at``) have g of opposite signs at the limit, and on the segment between them (inside the box)
-        g is 0 there.  dg/dk's sign on the cell (``sign``) is kept where it is proven (then the cell holds one
-        root or none: a posture entering the range); it need not be.  Where g's slope in k vanishes at the
-        limit itself, it never can be: 3-RFP's and 3-FRP's links leave their bases along the prismatic axes,
-        and at the closed circle (k l = 2 pi) dg/dk = 0 at every pose (a type I singularity there, as the paper
-        says).  Over issue 11's box at eps 1/32 the cells so left unresolved, all reaching |k| > 40 / m, were
-        4.76 points of 3-RFP's 4.97 % undecided (mode-averaged) and 3.04 of 3-FRP's 3.38 %.
+        Its inner end's sign is proven over the leg box, so a pose of the box where the cell holds no root and
+        one where it holds one (each count proven by ``count_at``) have g of opposite signs at the limit: on the
+        segment between them, inside the box, a root is at the limit.  dg/dk's sign on the cell (``sign``) is
+        kept where it is proven (the cell then holds one root or none over the whole box); it need not be.
+        Where g's slope in k vanishes at the limit itself, it never can be: 3-RFP's and 3-FRP's links leave
+        their bases along the prismatic axes, and at the closed circle (k l = 2 pi) dg/dk = 0 at every pose
+        (a type I singularity there, as the paper says).  Over issue 11's box at eps 1/32 the cells so left
+        unresolved, all reaching |k| > 40 / m, were 4.76 points of 3-RFP's 4.97 % undecided (mode-averaged)
+        and 3.04 of 3-FRP's 3.38 %.
+
+        Floats steer: where they count the same roots at the centre and every corner the crossing is rarely
+        inside the box, and each count in Arb costs; where they count two roots somewhere, the cell holds
+        another posture too (the home posture of 3-RFP, k = 0, with a root entering at the limit at the home
+        pose), and it is left to be cut, so that the limit claim is not made of the posture that stays.
         """
         at_lo, at_hi = cell.lo == self.k_lo, cell.hi == self.k_hi
         if at_lo == at_hi:
@@ -748,20 +753,18 @@ class LegCertifier:
         inner = ends[1] if at_lo else ends[0]
         if not inner:
             return None
-        # floats first: where they count roots of one parity at the centre and every corner the crossing is
-        # rarely inside the box, and each count in Arb costs; else a pose of each parity first
+        s = cell.sign or self.ev.gk_sign(ctx, cell.lo, cell.hi)
         points = [box.centre, *box.corners()]
-        parities = [n % 2 for n in self.predicted_counts(points, cell.lo, cell.hi)]
-        if len(set(parities)) < 2:
+        predicted = self.predicted_counts(points, cell.lo, cell.hi)
+        if not (0 in predicted and 1 in predicted) or (not s and max(predicted) > 1):
             return None
-        firsts = [parities.index(0), parities.index(1)]
+        firsts = [predicted.index(0), predicted.index(1)]
         found: dict[int, RootCount] = {}
         for p in [points[j] for j in firsts] + [p for j, p in enumerate(points) if j not in firsts]:
             n = self.count_at(p, cell.lo, cell.hi, budget=16)
             if n is not None:
-                found.setdefault(n.count % 2, n)
+                found.setdefault(n.count, n)
             if 0 in found and 1 in found:
-                s = cell.sign or self.ev.gk_sign(ctx, cell.lo, cell.hi)
                 return replace(cell, kind=LIMIT, sign=s, witness=(found[0], found[1]))
         return None
 

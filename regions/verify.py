@@ -26,8 +26,8 @@ What is checked, leaf by leaf (the first failure is reported, with its leaf):
   ends and at its hull's ends; a ``fold`` has strictly signed ends and two
   witness poses of the leaf whose root counts (each a partition of the cell
   into proven pieces at that pose) differ; a ``limit`` cell touches the
-  end of the curvature range, has a signed inner end and root counts of
-  two parities at its two witnesses (so g changes sign at the limit inside
+  end of the curvature range, has a signed inner end, holds one root at
+  one witness and none at the other (so g changes sign at the limit inside
   the leaf), and is monotone where it states dg/dk's sign;
 * the modes are exactly the products of the legs' open cells (or the run's
   selection); ``regular`` carries a sign proof, proven over the leaf or an
@@ -175,8 +175,9 @@ class Checker:
                                 ("cell", *target))
             counts.append(n)
         # a fold's ends are signed: counts that differ, by two or more, mean roots met inside.  A limit cell's
-        # inner end is signed: counts of two parities mean g changes sign at the limit, so a root reaches it
-        if counts[0] == counts[1] or (cell.kind == CellKind.LIMIT and counts[0] % 2 == counts[1] % 2):
+        # inner end is signed: counts 0 and 1 mean g changes sign at the limit, so a root reaches it (with dg/dk
+        # unsigned the cell may hold more roots elsewhere in the leaf, as an unresolved cell may)
+        if counts[0] == counts[1] or (cell.kind == CellKind.LIMIT and sorted(counts) != [0, 1]):
             raise Rejection(here, f"root counts {counts} do not prove a {cell.kind}", ("cell", *target))
 
     # -- modes ------------------------------------------------------------------------------

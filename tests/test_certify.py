@@ -848,17 +848,17 @@ def test_a_root_crossing_the_curvature_limit_inside_a_box_is_proven_a_limit_ther
 
 
 
-def test_a_root_entering_at_the_closed_circle_where_dg_dk_vanishes_is_proven_a_limit_by_the_parity_of_counts():
+def test_a_root_entering_at_the_closed_circle_where_dg_dk_vanishes_is_proven_a_limit_by_counts_of_one_and_none():
     """3-RFP as shipped (curvature limits +-2 pi / l): its links leave their bases along the prismatic axes, so
     at the closed circle dg/dk = 0 at every pose (floats: below 1e-12 of dg/dk's size at k l = pi) and no cell
     reaching the limit can be proven monotone there.  On a segment across x, leg 1's root count within
     [40, 2 pi / l] changes where g at the limit changes sign (float IK, bisected to 1e-10 m).  A finest box of
     1e-5 m about that pose gets a ``limit`` cell for leg 1 at the upper end, without a dg/dk sign, whose two
-    witnesses count roots of two parities; the kernel proves the cell, the checker accepts its witnesses and
+    witnesses count one root and none; the kernel proves the cell, the checker accepts its witnesses and
     rejects them when both are the same pose; and floats (the closure itself, not the engine) put g at the limit
     of opposite signs at the two witnesses, the fact the claim rests on.  A box 1e-3 m short of it gets no
     limit cell there.  (Failed with the limit proof asking for dg/dk's sign, as in engine 24, and with the
-    checker taking equal counts.)"""
+    checker's count test removed.)"""
     from dataclasses import replace as replaced
 
     from pcr_certify.certify.engine import MapSpec
@@ -896,7 +896,7 @@ def test_a_root_entering_at_the_closed_circle_where_dg_dk_vanishes_is_proven_a_l
     at_top = [c for c in found if c.kind == CellKind.LIMIT and c.hi == k_hi]
     assert len(at_top) == 1
     cell = at_top[0]
-    assert cell.sign == 0 and len({n.count % 2 for n in cell.witness}) == 2
+    assert cell.sign == 0 and sorted(n.count for n in cell.witness) == [0, 1]
     with precision(53):
         assert problem.kernel.cell(0, cell) is None
         assert all(problem.kernel.cell(0, replaced(cell, sign=s)) for s in (1, -1))   # not monotone, either way
