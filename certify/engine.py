@@ -70,8 +70,8 @@ __all__ = ["ENGINE_VERSION", "MapSpec", "State", "ModeProblem", "DetSignProblem"
 
 ENGINE_VERSION = "25"   # 25: a limit cell is proven by its witnesses' root counts (one and none) and its signed inner
 #                          end, with no need of dg/dk's sign (``LegCertifier._limit``): where a root enters at the
-#                          closed circle and dg/dk vanishes there (3-RFP, 3-FRP), finest boxes are limit boxes, no
-#                          longer undecided
+#                          closed circle and dg/dk vanishes there (3-RFP) or nearly (3-FRP), finest boxes are limit
+#                          boxes, no longer undecided
 #                          24: a det J claim tries its box's own enclosure before the floats, unless the floats ruled
 #                          out a claim with the same roots in the nearest ancestor with new claims, or none had any
 #                          (``_det_claim``): a claim the floats would have ruled out for too little clearance may

@@ -736,9 +736,10 @@ class LegCertifier:
         one where it holds one (each count proven by ``count_at``) have g of opposite signs at the limit: on the
         segment between them, inside the box, a root is at the limit.  dg/dk's sign on the cell (``sign``) is
         kept where it is proven (the cell then holds one root or none over the whole box); it need not be.
-        Where g's slope in k vanishes at the limit itself, it never can be: 3-RFP's and 3-FRP's links leave
-        their bases along the prismatic axes, and at the closed circle (k l = 2 pi) dg/dk = 0 at every pose
-        (a type I singularity there, as the paper says).  Over issue 11's box at eps 1/32 the cells so left
+        Where g's slope in k vanishes at the limit itself, it never can be: at the closed circle (k l = 2 pi)
+        3-RFP's dg/dk is 0 at every pose (its links leave their bases along the prismatic axes: a type I
+        singularity there, as the paper says), and 3-FRP's at the poses sampled with phi = 0 (to 1e-19; 5e-4 at
+        phi = 0.3), so no cell of a box near them is monotone.  Over issue 11's box at eps 1/32 the cells so left
         unresolved, all reaching |k| > 40 / m, were 4.76 points of 3-RFP's 4.97 % undecided (mode-averaged)
         and 3.04 of 3-FRP's 3.38 %.
 
