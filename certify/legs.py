@@ -754,10 +754,13 @@ class LegCertifier:
         inner = ends[1] if at_lo else ends[0]
         if not inner:
             return None
-        s = cell.sign or self.ev.gk_sign(ctx, cell.lo, cell.hi)
         points = [box.centre, *box.corners()]
         predicted = self.predicted_counts(points, cell.lo, cell.hi)
-        if not (0 in predicted and 1 in predicted) or (not s and max(predicted) > 1):
+        if not (0 in predicted and 1 in predicted):
+            return None
+        # dg/dk's sign in Arb only for a cell the floats let through (most do not: no crossing in the box)
+        s = cell.sign or self.ev.gk_sign(ctx, cell.lo, cell.hi)
+        if not s and max(predicted) > 1:
             return None
         firsts = [predicted.index(0), predicted.index(1)]
         found: dict[int, RootCount] = {}
