@@ -39,6 +39,7 @@ from dataclasses import dataclass
 
 from .box import Box, depths_for
 from .data import CellKind, Leaf, Status, open_cells, same_root
+from .parallel import few_collections
 from .paver import Node, Split, built, tree_order
 
 __all__ = ["grow_home_aspect", "HomeSearch", "COARSE_FRACTION", "examine_boxes"]
@@ -178,6 +179,7 @@ def grow_home_aspect(problem, root: Box, eps, home_pose, home_curvatures, coarse
     return leaves, search.examined
 
 
+@few_collections()               # the problem's memos are long-lived: see ``parallel.COLLECT_AFTER``
 def examine_boxes(spec, items) -> list:
     """Worker side: ``leaf_now`` of each (node, finest, wanted) of the problem ``spec`` builds."""
     problem = built(spec)
@@ -217,6 +219,7 @@ class HomeSearch:
         self.members: dict[str, list] = {}      # tile path -> the followed mode's cells there
         self.walls: set[str] = set()            # members next to a tile that was not joined nor cut
 
+    @few_collections()
     def grow(self, problem, eps, relevant=None, refined=None, home_only: bool = False) -> list[Leaf]:
         """The leaves (tree order) with the aspect's edge resolved to ``eps`` where ``relevant``.
 

@@ -10,11 +10,22 @@ checker uses it too, so it must not import the engine).
 
 from __future__ import annotations
 
+import gc
 import os
 from concurrent.futures import Future, ProcessPoolExecutor
 from contextlib import contextmanager
 
-__all__ = ["Serial", "default_workers", "executor", "as_completed", "process_pool", "dask_client"]
+__all__ = ["Serial", "default_workers", "executor", "as_completed", "process_pool", "dask_client", "few_collections",
+           "COLLECT_AFTER"]
+
+# Container objects allocated (net) between two runs of the cyclic garbage collector's youngest generation,
+# while a search or a check runs: CPython's default is 700.  The engine's and the checker's memos hold millions
+# of long-lived objects, and results come back as tens of thousands of leaves; each older-generation pass walks
+# them all, and finds almost nothing (a 3-FPR map at eps 1/32 in one process: 1,057 objects in 8,302 passes).
+# The same map with 2 workers, one run after the other (2026-12-25): 39.0-47.6 s with the default, 31.3-35.4 s
+# with 100,000 (30.2-30.7 s with a million, 33.6-34.2 s with 10,000); the parent, unpickling the workers'
+# leaves, spent 12.8-15.1 s of CPU against 7.6-8.1 s, the workers 68-84 s against 59-66 s.  The same peak memory.
+COLLECT_AFTER = 100_000
 
 
 def default_workers() -> int:
@@ -40,6 +51,20 @@ class Serial:
 
     def shutdown(self, cancel_futures: bool = False) -> None:
         pass
+
+
+@contextmanager
+def few_collections(after: int = COLLECT_AFTER):
+    """Run the cyclic garbage collector rarely inside the block (``COLLECT_AFTER``); restored on exit.
+
+    Reference counting still frees everything at once; only cycles wait, a bounded number of objects.
+    """
+    old = gc.get_threshold()
+    gc.set_threshold(max(after, old[0]), *old[1:])
+    try:
+        yield
+    finally:
+        gc.set_threshold(*old)
 
 
 def process_pool(workers: int) -> ProcessPoolExecutor:

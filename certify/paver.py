@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 from .box import Box, depths_for
-from .parallel import Serial, as_completed
+from .parallel import Serial, as_completed, few_collections
 
 __all__ = ["Node", "Split", "Problem", "Paving", "Subtree", "pave", "cut_frontier", "search_subtree", "tree_order",
            "path_key", "UNITS_PER_WORKER", "MIN_UNITS"]
@@ -113,6 +113,7 @@ def cut_frontier(problem, root: Box, depths, size: int) -> tuple[list, list[Node
 BATCH = 2048   # nodes examined at once: enough for vectorised steering, few enough for memory
 
 
+@few_collections()               # the problem's memos are long-lived: see ``parallel.COLLECT_AFTER``
 def search(problem, node: Node, depths, deadline: float | None = None, max_boxes: int | None = None):
     """All leaves below ``node``, level by level; (leaves, boxes examined, why it stopped early or None)."""
     leaves: list = []
@@ -211,8 +212,9 @@ def pave(spec, root: Box, eps, *, executor=None, time_limit: float | None = None
     else:
         futures = {executor.submit(search_subtree, spec, subtrees[i].node, depths, deadline, share): i
                    for i in pending}
-        for fut in as_completed(executor, futures):
-            record(futures[fut], fut.result())
+        with few_collections():   # the workers' leaves are unpickled here, tens of thousands of objects each
+            for fut in as_completed(executor, futures):
+                record(futures[fut], fut.result())
     paving.leaves = list(leaves)
     for st in subtrees:
         paving.leaves += st.leaves

@@ -50,6 +50,7 @@ from pcr_certify.certify.box import SPLIT_RATIO, Box
 from pcr_certify.certify.data import CellKind, Leaf, SignProof, Status, open_cells, same_root
 from pcr_certify.certify.interval import precision
 from pcr_certify.certify.kernel import Kernel
+from pcr_certify.certify.parallel import few_collections
 from pcr_certify.symbolic.frames import is_pose_frame
 
 from .mapfile import MapError
@@ -325,11 +326,12 @@ def _check_chunk(spec: CheckerSpec, chunk) -> tuple[int, str, str] | None:
     if checker is None:
         _WORKER.clear()
         checker = _WORKER[spec] = spec.build()
-    for n, leaf in chunk:
-        try:
-            checker.check_leaf(leaf, f"leaf {n} (path {leaf.box.path!r})")
-        except VerifyError as exc:
-            return n, exc.where, exc.why
+    with few_collections():       # the kernel's memos are long-lived: see ``parallel.COLLECT_AFTER``
+        for n, leaf in chunk:
+            try:
+                checker.check_leaf(leaf, f"leaf {n} (path {leaf.box.path!r})")
+            except VerifyError as exc:
+                return n, exc.where, exc.why
     return None
 
 
@@ -356,33 +358,35 @@ def verify_leaves(spec: CheckerSpec, leaves, executor=None, progress=None, parti
             n_leaves = n + 1
             yield n, leaf
 
-    if executor is None or getattr(executor, "workers", 1) <= 1:
-        checker = spec.build()
-        for n, leaf in numbered():
-            try:
-                checker.check_leaf(leaf, f"leaf {n} (path {leaf.box.path!r})")
-            except VerifyError as exc:
-                failures.append((n, exc.where, exc.why))
-                break
-            if progress is not None:
-                progress(n + 1)
-    else:
-        pending, chunk = [], []
-        limit = 4 * executor.workers
-        for n, leaf in numbered():
-            chunk.append((n, leaf))
-            if len(chunk) == CHUNK:
+    # the leaves are read (and, with workers, pickled) here, and the kernel's memos are long-lived
+    with few_collections():
+        if executor is None or getattr(executor, "workers", 1) <= 1:
+            checker = spec.build()
+            for n, leaf in numbered():
+                try:
+                    checker.check_leaf(leaf, f"leaf {n} (path {leaf.box.path!r})")
+                except VerifyError as exc:
+                    failures.append((n, exc.where, exc.why))
+                    break
+                if progress is not None:
+                    progress(n + 1)
+        else:
+            pending, chunk = [], []
+            limit = 4 * executor.workers
+            for n, leaf in numbered():
+                chunk.append((n, leaf))
+                if len(chunk) == CHUNK:
+                    pending.append(executor.submit(_check_chunk, spec, chunk))
+                    chunk = []
+                while len(pending) > limit:
+                    r = pending.pop(0).result()
+                    if r is not None:
+                        failures.append(r)
+                if progress is not None:
+                    progress(n + 1)
+            if chunk:
                 pending.append(executor.submit(_check_chunk, spec, chunk))
-                chunk = []
-            while len(pending) > limit:
-                r = pending.pop(0).result()
-                if r is not None:
-                    failures.append(r)
-            if progress is not None:
-                progress(n + 1)
-        if chunk:
-            pending.append(executor.submit(_check_chunk, spec, chunk))
-        failures += [r for r in (p.result() for p in pending) if r is not None]
+            failures += [r for r in (p.result() for p in pending) if r is not None]
     if failures:
         _, where, why = min(failures)
         raise VerifyError(where, why)

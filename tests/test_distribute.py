@@ -258,3 +258,48 @@ def test_a_cell_hashed_in_one_process_keys_dicts_in_another():
     hash(cell)                                  # remembered before it is sent
     with multiprocessing.get_context("spawn").Pool(1) as pool:
         assert pool.apply(_cell_lookup_in_this_process, (pickle.dumps(cell),))
+
+
+class _ThresholdProbe:
+    """A paver problem of one box that records the collector's threshold while it is examined (and may raise)."""
+
+    def __init__(self, fail: bool = False):
+        self.fail, self.seen = fail, []
+
+    def root(self, box):
+        from pcr_certify.certify.paver import Node
+
+        return Node(box)
+
+    def examine(self, nodes, finest):
+        import gc
+
+        self.seen.append(gc.get_threshold()[0])
+        if self.fail:
+            raise RuntimeError("probe")
+        return ["leaf" for _ in nodes]
+
+
+@pytest.mark.parametrize("fail", [False, True])
+def test_a_search_runs_the_cyclic_collector_rarely_and_restores_it(fail):
+    """Inside a search (in this process or a worker's) the collector's youngest generation waits for
+    ``COLLECT_AFTER`` allocations, not CPython's 700 (its passes over the engine's long-lived memos cost a
+    quarter of a two-worker run); on the way out, normally or by an exception, the caller's threshold is back."""
+    import gc
+
+    from pcr_certify.certify.parallel import COLLECT_AFTER
+
+    before = gc.get_threshold()
+    gc.set_threshold(700, before[1], before[2])
+    try:
+        probe = _ThresholdProbe(fail)
+        root = Box((0.0, 0.0, 0.0), (1.0, 1.0, 1.0))
+        if fail:
+            with pytest.raises(RuntimeError, match="probe"):
+                search(probe, probe.root(root), (1, 1, 1))
+        else:
+            assert search(probe, probe.root(root), (1, 1, 1))[0] == ["leaf"]
+        assert probe.seen == [COLLECT_AFTER]
+        assert gc.get_threshold() == (700, before[1], before[2])
+    finally:
+        gc.set_threshold(*before)
