@@ -53,14 +53,22 @@ class Serial:
         pass
 
 
+def _collect_rarely(after: int = COLLECT_AFTER) -> tuple:
+    """Let the collector's youngest generation wait for ``after`` allocations (never fewer than it did);
+    the threshold it had.  A pool worker starts so: it runs only this package's tasks, so it collects rarely
+    for its whole life, its tasks' arguments and results (leaves) included."""
+    old = gc.get_threshold()
+    gc.set_threshold(max(after, old[0]), *old[1:])
+    return old
+
+
 @contextmanager
 def few_collections(after: int = COLLECT_AFTER):
     """Run the cyclic garbage collector rarely inside the block (``COLLECT_AFTER``); restored on exit.
 
     Reference counting still frees everything at once; only cycles wait, a bounded number of objects.
     """
-    old = gc.get_threshold()
-    gc.set_threshold(max(after, old[0]), *old[1:])
+    old = _collect_rarely(after)
     try:
         yield
     finally:
@@ -76,7 +84,7 @@ def process_pool(workers: int) -> ProcessPoolExecutor:
     import multiprocessing as mp
 
     ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
-    pool = ProcessPoolExecutor(workers, mp_context=ctx)
+    pool = ProcessPoolExecutor(workers, mp_context=ctx, initializer=_collect_rarely)
     pool.workers = workers
     return pool
 

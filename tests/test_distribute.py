@@ -303,3 +303,27 @@ def test_a_search_runs_the_cyclic_collector_rarely_and_restores_it(fail):
         assert gc.get_threshold() == (700, before[1], before[2])
     finally:
         gc.set_threshold(*before)
+
+
+def _threshold_here() -> int:
+    import gc
+
+    return gc.get_threshold()[0]
+
+
+def test_a_pool_worker_collects_rarely_for_its_whole_life():
+    """A worker of ``process_pool`` starts with the collector waiting ``COLLECT_AFTER`` allocations, whatever
+    its parent had when it forked (here CPython's 700): the tasks' arguments and results, tens of thousands of
+    leaves, are unpickled and pickled there outside any search."""
+    import gc
+
+    from pcr_certify.certify.parallel import COLLECT_AFTER, process_pool
+
+    before = gc.get_threshold()
+    gc.set_threshold(700, before[1], before[2])
+    pool = process_pool(1)
+    try:
+        assert pool.submit(_threshold_here).result() == COLLECT_AFTER
+    finally:
+        pool.shutdown()
+        gc.set_threshold(*before)
