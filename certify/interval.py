@@ -214,36 +214,16 @@ def _F_higher(m: int, v: arb) -> arb:
             r = (series(-b * b / 4) + tail).union(series(-a * a / 4) + tail)
         return r.intersection(_UNIT)
     if v.abs_lower() >= _ONE:
-        r = _upward(m, v)
+        prev, cur = v.cos(), v.sinc()
+        inv_sq = 1 / ARB.sqr(v)
+        for j in range(1, m):
+            prev, cur = cur, (2 * j + 1) * (2 * j - 1) * (cur - prev) * inv_sq
+        r = cur
     else:
         r = (-ARB.sqr(v) / 4).hypgeom_0f1(arb(2 * m + 1) / 2)
     if not r.is_finite():
         return _UNIT
     return r.intersection(_UNIT)
-
-
-_UPWARD: dict = {}    # id(v) -> (v, precision, 1 / v^2, [F(0, v), F(1, v), ...] by the recurrence, not clipped)
-UPWARD_LIMIT = 64     # balls: the generated code asks F(2, v) and F(3, v) of a few arguments at a time
-
-
-def _upward(m: int, v: arb) -> arb:
-    """F(m, v) by the upward recurrence F(j + 1) = (2j + 1)(2j - 1)(F(j) - F(j - 1)) / v^2 from cos and sinc.
-
-    A jet asks F(2, v) and then F(3, v) of the same ball (3-FRR's: of l k and l k / 2), so the sequence made
-    for one order is kept for the next, keyed by the ball object itself (held in the entry, so its id is not
-    reused while the entry lives) and the precision.  The values are those a fresh recurrence gives, bit for
-    bit: the same operations in the same order.
-    """
-    prec = ctx.prec
-    entry = _UPWARD.get(id(v))
-    if entry is None or entry[0] is not v or entry[1] != prec:
-        if len(_UPWARD) >= UPWARD_LIMIT:
-            _UPWARD.clear()
-        entry = _UPWARD[id(v)] = (v, prec, 1 / ARB.sqr(v), [v.cos(), v.sinc()])
-    inv_sq, seq = entry[2], entry[3]
-    for j in range(len(seq) - 1, m):
-        seq.append((2 * j + 1) * (2 * j - 1) * (seq[j] - seq[j - 1]) * inv_sq)
-    return seq[m]
 
 
 _SERIES: dict = {}

@@ -208,32 +208,6 @@ def test_F_remembers_each_ball_and_precision_apart(m, c, r, wider):
             assert (got.mid(), got.rad()) == (fresh.mid(), fresh.rad()), (m, X, bits)
 
 
-def _upward_afresh(m: int, v: arb) -> arb:
-    """F(m, v) for |v| >= 1 by the recurrence from cos and sinc, from scratch (the formula, for comparison)."""
-    prev, cur = v.cos(), v.sinc()
-    inv_sq = 1 / (v * v) if not v.contains(0) else None
-    for j in range(1, m):
-        prev, cur = cur, (2 * j + 1) * (2 * j - 1) * (cur - prev) * inv_sq
-    return cur.intersection(arb(0, 1))
-
-
-@settings(max_examples=100)
-@given(st.lists(st.tuples(st.integers(2, 6), st.sampled_from([53, 106])), min_size=1, max_size=8),
-       st.floats(1.0, 8.0), st.floats(0, 0.5), st.booleans())
-def test_F_shares_its_recurrence_between_orders_bit_for_bit(asks, c, r, negative):
-    """Where |v| >= 1 the orders asked of one ball share one upward recurrence (``_upward``): whatever orders
-    and precisions were asked before, and of this ball object or an equal one, each answer is the one a fresh
-    recurrence gives at that precision, midpoint and radius alike."""
-    X = ball(c, c + r) if not negative else ball(-c - r, -c)
-    assume(X.abs_lower() >= 1)        # a ball's rounded radius may reach below 1: then 0F1 serves it
-    twin = X + 0                      # an equal ball, another object
-    for m, bits in asks:
-        with precision(bits):
-            for v in (X, twin):
-                got, fresh = F_arb(m, v), _upward_afresh(m, v)
-                assert (got.mid(), got.rad()) == (fresh.mid(), fresh.rad()), (m, bits, v)
-
-
 def test_F_is_finite_and_at_most_one_on_wide_balls():
     """|F| <= 1 on the real line; as a ball its end may pass 1 by the rounding of the ball [-1, 1] it is
     intersected with (its 30-bit radius rounded up, then the intersection's: 2^-28 seen, 2^-27 allowed)."""
