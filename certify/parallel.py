@@ -19,12 +19,13 @@ __all__ = ["Serial", "default_workers", "executor", "as_completed", "process_poo
            "COLLECT_AFTER"]
 
 # Container objects allocated (net) between two runs of the cyclic garbage collector's youngest generation,
-# while a search or a check runs: CPython's default is 700.  The engine's and the checker's memos hold millions
-# of long-lived objects, and results come back as tens of thousands of leaves; each older-generation pass walks
-# them all, and finds almost nothing (a 3-FPR map at eps 1/32 in one process: 1,057 objects in 8,302 passes).
-# The same map with 2 workers, one run after the other (2026-12-25): 39.0-47.6 s with the default, 31.3-35.4 s
-# with 100,000 (30.2-30.7 s with a million, 33.6-34.2 s with 10,000); the parent, unpickling the workers'
-# leaves, spent 12.8-15.1 s of CPU against 7.6-8.1 s, the workers 68-84 s against 59-66 s.  The same peak memory.
+# while a search or a check runs, or a map file is written or read: CPython's default is 700.  The engine's and
+# the checker's memos hold millions of long-lived objects, and results come back as tens of thousands of leaves;
+# each older-generation pass walks them all, and finds almost nothing (a 3-FPR map at eps 1/32 in one process:
+# 1,057 objects in 8,302 passes).  That map with 2 workers, the two in turn (2026-12-25, 08:00-08:20): six runs
+# with the default took 39.0-48.5 s, six with 100,000 31.3-41.1 s (a million: 30.2 and 30.7 s; 10,000: 33.6 and
+# 34.2 s); the parent, unpickling the workers' leaves, spent 12.8-15.1 s of CPU against 5.8-8.5 s, the workers
+# 68-86 s against 59-78 s.  The same leaves and peak memory.
 COLLECT_AFTER = 100_000
 
 

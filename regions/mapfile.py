@@ -48,6 +48,7 @@ from pcr_certify.certify.data import (
     SignProof,
     Status,
 )
+from pcr_certify.certify.parallel import few_collections
 from pcr_certify.symbolic._generated import LEGS
 from pcr_certify.symbolic.frames import POSE_DIM, is_pose_frame
 from pcr_certify.symbolic.robot import Leg, Robot
@@ -466,6 +467,7 @@ def _line(record) -> bytes:
     return json.dumps(record, separators=(",", ":"), allow_nan=False).encode() + b"\n"
 
 
+@few_collections()               # tens of thousands of leaves made into records: see ``parallel.COLLECT_AFTER``
 def write_map(path, m: RegionMap) -> None:
     """Write the map atomically: ``.npz`` by its suffix (columnar, compressed), else JSON lines."""
     if str(path).endswith(".npz"):
@@ -809,6 +811,7 @@ def _sniff_schema(path) -> str | None:
     return m.group(1).decode(errors="replace") if m else None
 
 
+@few_collections()               # and read back into objects
 def load_map(path) -> RegionMap:
     """Read a map file into memory (MapError, one line, if it is not a valid map)."""
     head, leaves = stream_map(path)
