@@ -5,7 +5,8 @@ of leaves are all independent tasks whose results are put back in a fixed
 order, so every caller gets the same answer for any number of workers.
 Executors share one interface, ``submit(fn, *args) -> future``; a future
 has ``result()``.  This module knows nothing of what the tasks compute (the
-checker uses it too, so it must not import the engine).
+checker uses it too, so it must not import the engine), only how a process
+running them treats the cyclic garbage collector (``few_collections``).
 """
 
 from __future__ import annotations
@@ -55,9 +56,9 @@ class Serial:
 
 
 def _collect_rarely(after: int = COLLECT_AFTER) -> tuple:
-    """Let the collector's youngest generation wait for ``after`` allocations (never fewer than it did);
-    the threshold it had.  A pool worker starts so: it runs only this package's tasks, so it collects rarely
-    for its whole life, its tasks' arguments and results (leaves) included."""
+    """Let the collector's youngest generation wait for ``after`` allocations (never fewer than it did), and
+    return the threshold it had.  A pool worker starts so: it runs only this package's tasks, so it collects
+    rarely for its whole life, its tasks' arguments and results (leaves) included."""
     old = gc.get_threshold()
     gc.set_threshold(max(after, old[0]), *old[1:])
     return old
@@ -68,6 +69,8 @@ def few_collections(after: int = COLLECT_AFTER):
     """Run the cyclic garbage collector rarely inside the block (``COLLECT_AFTER``); restored on exit.
 
     Reference counting still frees everything at once; only cycles wait, a bounded number of objects.
+    The threshold is the process's: blocks in two threads at once would restore it for each other (only
+    speed would suffer).  Usable as a decorator too.
     """
     old = _collect_rarely(after)
     try:

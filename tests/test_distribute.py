@@ -283,8 +283,8 @@ class _ThresholdProbe:
 @pytest.mark.parametrize("fail", [False, True])
 def test_a_search_runs_the_cyclic_collector_rarely_and_restores_it(fail):
     """Inside a search (in this process or a worker's) the collector's youngest generation waits for
-    ``COLLECT_AFTER`` allocations, not CPython's 700 (its passes over the engine's long-lived memos cost a
-    quarter of a two-worker run); on the way out, normally or by an exception, the caller's threshold is back."""
+    ``COLLECT_AFTER`` allocations, not CPython's 700 (its passes over the engine's long-lived memos cost about a
+    fifth of a two-worker run); on the way out, normally or by an exception, the caller's threshold is back."""
     import gc
 
     from pcr_certify.certify.parallel import COLLECT_AFTER
