@@ -55,24 +55,24 @@ class Serial:
         pass
 
 
-def _collect_rarely(after: int = COLLECT_AFTER) -> tuple:
-    """Let the collector's youngest generation wait for ``after`` allocations (never fewer than it did), and
+def _collect_rarely() -> tuple:
+    """Let the collector's youngest generation wait for ``COLLECT_AFTER`` allocations (never fewer than it did), and
     return the threshold it had.  A pool worker starts so: it runs only this package's tasks, so it collects
     rarely for its whole life, its tasks' arguments and results (leaves) included."""
     old = gc.get_threshold()
-    gc.set_threshold(max(after, old[0]), *old[1:])
+    gc.set_threshold(max(COLLECT_AFTER, old[0]), *old[1:])
     return old
 
 
 @contextmanager
-def few_collections(after: int = COLLECT_AFTER):
+def few_collections():
     """Run the cyclic garbage collector rarely inside the block (``COLLECT_AFTER``); restored on exit.
 
     Reference counting still frees everything at once; only cycles wait, a bounded number of objects.
     The threshold is the process's: blocks in two threads at once would restore it for each other (only
     speed would suffer).  Usable as a decorator too.
     """
-    old = _collect_rarely(after)
+    old = _collect_rarely()
     try:
         yield
     finally:

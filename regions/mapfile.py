@@ -335,7 +335,7 @@ def _cell_record(leg: int, c: Cell, t: Tables) -> list:
 
 
 def _proof_record(p: SignProof, t: Tables) -> list:
-    cells = None if p.cells is None else [t.cell(i, c) for i, c in enumerate(p.cells)]     # by identity: no hash
+    cells = None if p.cells is None else [t.cells[(i, c)] for i, c in enumerate(p.cells)]
     pieces = [[q.path, None if q.hulls is None else [list(h) for h in q.hulls],
                None if q.roots is None else [list(r) for r in q.roots]] for q in p.pieces]
     return ["P", p.path, cells, p.sign, p.precision, pieces]
