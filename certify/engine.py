@@ -371,6 +371,7 @@ class ModeProblem:
         self.legs = [LegCertifier(leg, enc=enc) for leg, enc in zip(spec.robot.legs, self.kernel.legs)]
         self.pose_legs = [LegCertifier(leg, enc=enc) for leg, enc in zip(spec.robot.legs, self.kernel.pose_legs)]
         self.pose_only = pose_only(spec.robot)
+        self.stroke_limited = any(leg.stroke_limits is not None for leg in spec.robot.legs)
         self.floats = PoseDetFloats(spec.robot) if self.pose_only else None
         self._validated_cells: dict = {}
         self._posed: dict = {}          # (leg, box, cells, precision) -> its cells cut over the pose box
@@ -669,13 +670,16 @@ class ModeProblem:
 
     def _mode(self, idx, cells, box: Box, ctx: WBox, state: State, work: _BoxWork, finest, bits, hints,
               covers: bool) -> ModeResult:
-        if any(c.kind in (FOLD, LIMIT, UNRESOLVED) for c in cells):
+        # asked of every mode (58 a leaf on 3-FPR): a box whose cells are all final has no fold, limit or
+        # unresolved cell to look for, and a robot with no stroke limit no stroke to enclose
+        if not work.complete and any(c.kind in (FOLD, LIMIT, UNRESOLVED) for c in cells):
             return _unexamined(idx, cells)
-        limits = [self._stroke(i, c, box) for i, c in enumerate(cells)]
-        if Status.UNREACHABLE in limits:
-            return ModeResult(idx, Status.UNREACHABLE)
-        if Status.UNDECIDED in limits:
-            return ModeResult(idx, Status.UNDECIDED)
+        if self.stroke_limited:
+            limits = [self._stroke(i, c, box) for i, c in enumerate(cells)]
+            if Status.UNREACHABLE in limits:
+                return ModeResult(idx, Status.UNREACHABLE)
+            if Status.UNDECIDED in limits:
+                return ModeResult(idx, Status.UNDECIDED)
         proof = self._inherited(state, cells, work)
         if proof is not None:
             return ModeResult(idx, Status.REGULAR, proof.sign, proof=proof)
