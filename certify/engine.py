@@ -68,7 +68,11 @@ from .points import point_proof
 
 __all__ = ["ENGINE_VERSION", "MapSpec", "State", "ModeProblem", "DetSignProblem"]
 
-ENGINE_VERSION = "25"   # 25: a limit cell is proven by its witnesses' root counts (one and none) and its signed inner
+ENGINE_VERSION = "26"   # 26: a regular mode's posture is within its stroke limits on its posture cell's hull or on
+#                          the hulls of its sign proof's pieces (``Kernel.stroke_inside_along``), and a mode whose
+#                          strokes the cells leave open gets its det J claim: with stroke limits, modes that stayed
+#                          undecided are regular (no example has stroke limits: their maps are engine 25's)
+#                          25: a limit cell is proven by its witnesses' root counts (one and none) and its signed inner
 #                          end, with no need of dg/dk's sign (``LegCertifier._limit``): where a root enters at the
 #                          closed circle and dg/dk vanishes there (3-RFP) or nearly (3-FRP), finest boxes are limit
 #                          boxes, no longer undecided
@@ -674,20 +678,30 @@ class ModeProblem:
         # unresolved cell to look for, and a robot with no stroke limit no stroke to enclose
         if not work.complete and any(c.kind in (FOLD, LIMIT, UNRESOLVED) for c in cells):
             return _unexamined(idx, cells)
+        open_strokes = ()
         if self.stroke_limited:
             limits = [self._stroke(i, c, box) for i, c in enumerate(cells)]
             if Status.UNREACHABLE in limits:
                 return ModeResult(idx, Status.UNREACHABLE)
-            if Status.UNDECIDED in limits:
+            open_strokes = [i for i, status in enumerate(limits) if status == Status.UNDECIDED]
+            if open_strokes and self.pose_only:        # its sign proofs carry no hulls to enclose a stroke on
                 return ModeResult(idx, Status.UNDECIDED)
+
+        def strokes_inside(proof) -> bool:
+            # the cells' hulls are the cells' leg boxes': the proof's, over pieces of the box, are narrower
+            return all(self.kernel.stroke_inside_along(proof, i) for i in open_strokes)
+
         proof = self._inherited(state, cells, work)
-        if proof is not None:
+        if proof is not None and strokes_inside(proof):
             return ModeResult(idx, Status.REGULAR, proof.sign, proof=proof)
         if self.pose_only:
             if work.pose_det is None:
                 work.pose_det = self._pose_det_claim(box, finest, bits, hints, covers)
             return replace(work.pose_det, postures=idx)
-        return self._det_claim(idx, cells, box, ctx, work, finest, bits, hints, covers)
+        result = self._det_claim(idx, cells, box, ctx, work, finest, bits, hints, covers)
+        if open_strokes and not (result.status == Status.REGULAR and strokes_inside(result.proof)):
+            return ModeResult(idx, Status.UNDECIDED)
+        return result
 
     # -- det J ---------------------------------------------------------------------------------
     def _pose_det_claim(self, box: Box, finest: bool, bits: int, hints, covers: bool) -> ModeResult:

@@ -1137,6 +1137,40 @@ class Kernel:
         s = leg.stroke_gradient(*X, ball(*(cell.tight or (cell.lo, cell.hi))))[0]
         return bool(s > arb(limits[0]) and s < arb(limits[1]))
 
+    def stroke_inside_along(self, proof, i: int) -> bool:
+        """Leg i's stroke inside its limits at every pose of a sign proof's box, on the root of the proof's
+        posture: over each cover piece along that root's hull there (the hull proven to hold it,
+        ``hull_holds``).  Where the posture cell's own hull, proven over the cell's leg box (up to four times
+        the box's image), is too wide for ``stroke_inside``: 3-PRF about home with its slider limited 20 mm
+        past its stroke, every mode stayed undecided on the cells' hulls.  False where the proof has no hulls
+        (det J ignores the postures).  Remembered by the proof object, as ``sign_proof`` is."""
+        key = ("stroke", i, id(proof))
+        cached = self._proofs.get(key)
+        if cached is not None and cached[0] is proof:
+            return cached[1]
+        with precision(proof.precision):
+            got = self._stroke_inside_along(proof, i)
+        self._proofs[key] = (proof, got)
+        return got
+
+    def _stroke_inside_along(self, proof, i: int) -> bool:
+        limits = self.legs[i].leg.stroke_limits
+        if limits is None:
+            return True
+        if proof.cells is None or any(p.hulls is None or len(p.hulls) != 3 for p in proof.pieces):
+            return False
+        box, cell = self.box(proof.path), proof.cells[i]
+        for piece in proof.pieces:
+            sub = box_from_path(box, piece.path, self.ratio) if piece.path else box
+            hull = piece.hulls[i]
+            if not self.hull_holds(i, cell, hull, sub):
+                return False
+            X, _, _ = box_balls(sub.lo, sub.hi)
+            s = self.legs[i].stroke_gradient(*X, ball(*hull))[0]
+            if not (s > arb(limits[0]) and s < arb(limits[1])):
+                return False
+        return True
+
     # -- det J ---------------------------------------------------------------------------------
     def hull_holds(self, i: int, cell, hull, box: Box) -> bool:
         """[lo, hi] inside the posture cell holds leg i's root at every pose of the box (ends signed there)."""

@@ -212,9 +212,11 @@ class Checker:
             elif m.status == Status.REGULAR:
                 if kinds != {CellKind.POSTURE} or m.sign not in (1, -1):
                     raise Rejection(here, "a regular mode needs three proven postures and a sign", target)
-                if not all(self.kernel.stroke_inside(i, leaf.box, c) for i, c in enumerate(cells)):
-                    raise Rejection(here, "a posture not proven inside its stroke limits", target)
                 self._regular(leaf, cells, m, here, target)
+                # on the posture cell's hull, or on the sign proof's hulls of the same root (proven above)
+                if not all(self.kernel.stroke_inside(i, leaf.box, c) or self.kernel.stroke_inside_along(m.proof, i)
+                           for i, c in enumerate(cells)):
+                    raise Rejection(here, "a posture not proven inside its stroke limits", target)
             elif m.status == Status.TYPE2:
                 if kinds != {CellKind.POSTURE}:
                     raise Rejection(here, "a type2 claim needs three proven postures", target)

@@ -848,6 +848,51 @@ def test_a_root_crossing_the_curvature_limit_inside_a_box_is_proven_a_limit_ther
 
 
 
+def test_stroke_limits_make_a_mode_unreachable_only_where_a_posture_leaves_them_and_the_checker_agrees():
+    """3-PRF about home (+- 4 mm, +- 0.04 rad, eps a quarter of the box) with leg 1's slider limited to
+    [0, 0.2] m and leg 2's to [-0.2, 0] m.  At home each leg's two postures have strokes +-0.0846 m (float
+    IK), so only modes (0, 1, *) can be reached.  Every ``unreachable`` mode has, at the leaf's centre and
+    corners, a posture whose float stroke lies outside its limits; every ``regular`` one has all three inside,
+    and every mode (0, 1, *) is regular; the checker accepts the map.  The strokes move over the box by
+    about its size (a few mm), far less than their 85 mm distance to the limits, so the floats need no
+    tolerance.  Verified against limits that leave leg 2's posture 1 outside ([-0.2, -0.1] m), the map is
+    rejected.  (Before engine 26 every mode (0, 1, *) stayed undecided: the strokes were enclosed on the
+    posture cells' hulls over their leg boxes, [-0.19, 0.05] m for leg 2's posture 1.)"""
+    from dataclasses import replace
+
+    from pcr_certify.jobs import certify_robot
+    from pcr_certify.regions.verify import VerifyError, verify_document
+    from pcr_certify.symbolic.postures import leg_postures
+
+    def limited(limits):
+        base = reference_robot("PRF")
+        return base.with_legs([replace(leg, stroke_limits=lim) for leg, lim in zip(base.legs, limits)])
+
+    robot = limited([(0.0, 0.2), (-0.2, 0.0), None])
+    box = box_about(robot.home_pose, (0.004, 0.004, 0.04))
+    m, _ = certify_robot(robot, box, tuple(w / 4 for w in box.widths))
+    verify_document(m)
+    seen = set()
+    for leaf in m.leaves:
+        opens = [open_cells(leg) for leg in leaf.legs]
+        for pose in (leaf.box.centre, *leaf.box.corners()):
+            postures = [leg_postures(leg, pose) for leg in robot.legs]
+            for mode in leaf.modes:
+                assert (mode.status == Status.REGULAR) == (tuple(mode.postures[:2]) == (0, 1)), mode
+                if mode.status not in (Status.UNREACHABLE, Status.REGULAR):
+                    continue
+                seen.add(mode.status)
+                inside = []
+                for leg, cells, j, found in zip(robot.legs, opens, mode.postures, postures):
+                    (p,) = [q for q in found if cells[j].lo <= q.kappa <= cells[j].hi]
+                    lim = leg.stroke_limits
+                    inside.append(lim is None or lim[0] <= p.stroke <= lim[1])
+                assert all(inside) == (mode.status == Status.REGULAR), (leaf.box.path, mode.postures, inside)
+    assert seen == {Status.UNREACHABLE, Status.REGULAR}
+    with pytest.raises(VerifyError, match="stroke limits"):
+        verify_document(replace(m, robot=limited([(0.0, 0.2), (-0.2, -0.1), None])))
+
+
 def test_a_root_entering_at_the_closed_circle_where_dg_dk_vanishes_is_proven_a_limit_by_counts_of_one_and_none():
     """3-RFP as shipped (curvature limits +-2 pi / l): its links leave their bases along the prismatic axes, so
     at the closed circle dg/dk = 0 at every pose (floats: below 1e-12 of dg/dk's size at k l = pi) and no cell
