@@ -17,8 +17,8 @@ from .box import SPLIT_RATIO, Box
 SCOPES = ("all", "home")   # what a map resolves to eps: every working mode, or the home aspect's edge
 
 __all__ = ["SCOPES", "Status", "CellKind", "STATUSES", "FINAL", "SEVERITY", "KINDS", "LegBox", "RootCount", "Cell", "Piece",
-           "SignProof", "PointProof", "ModeResult", "Leaf", "Settings", "RunStats", "open_cells", "same_root", "NO_MODE",
-           "Join", "LegDisc", "LegFold", "LegSegment"]
+           "SignProof", "PointProof", "StrokeProof", "ModeResult", "Leaf", "Settings", "RunStats", "open_cells",
+           "same_root", "NO_MODE", "Join", "LegDisc", "LegFold", "LegSegment"]
 
 
 class Status(StrEnum):
@@ -199,13 +199,24 @@ class PointProof:
     roots: tuple[tuple[float, float], ...] | None = None    # k-dependent designs
 
 
+@dataclass(frozen=True)
+class StrokeProof:
+    """Leg ``leg``'s stroke proven outside its limits over the leaf box on its posture's root, which the
+    interval ``hull`` (inside the posture cell) holds at every pose of the box: the certificate of
+    ``unreachable`` where the cell's own hull, over its leg box, is too wide to prove it."""
+
+    leg: int
+    hull: tuple[float, float]
+
+
 @dataclass
 class ModeResult:
     postures: tuple[int, int, int] | None   # 0-based, into each leg's open cells of the leaf; None: every mode
     status: Status
     sign: int = 0                           # regular: the sign of det J
     witness: tuple | None = None            # type2: ((pose, +1), (pose, -1))
-    proof: SignProof | tuple[PointProof, PointProof] | None = None   # regular / type2: the certificate
+    # regular / type2 / unreachable: the certificate (an unreachable mode proven on its cells' hulls has none)
+    proof: SignProof | tuple[PointProof, PointProof] | StrokeProof | None = None
 
 
 @dataclass

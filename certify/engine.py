@@ -57,6 +57,7 @@ from .data import (
     Settings,
     SignProof,
     Status,
+    StrokeProof,
     open_cells,
     same_root,
 )
@@ -70,8 +71,9 @@ __all__ = ["ENGINE_VERSION", "MapSpec", "State", "ModeProblem", "DetSignProblem"
 
 ENGINE_VERSION = "26"   # 26: a regular mode's posture is within its stroke limits on its posture cell's hull or on
 #                          the hulls of its sign proof's pieces (``Kernel.stroke_inside_along``), and a mode whose
-#                          strokes the cells leave open gets its det J claim: with stroke limits, modes that stayed
-#                          undecided are regular (no example has stroke limits: their maps are engine 25's)
+#                          strokes the cells leave open gets its det J claim; an unreachable one may carry the hull
+#                          of its root over the leaf (``StrokeProof``): with stroke limits, modes that stayed
+#                          undecided are decided (no example has stroke limits: their maps are engine 25's)
 #                          25: a limit cell is proven by its witnesses' root counts (one and none) and its signed inner
 #                          end, with no need of dg/dk's sign (``LegCertifier._limit``): where a root enters at the
 #                          closed circle and dg/dk vanishes there (3-RFP) or nearly (3-FRP), finest boxes are limit
@@ -684,6 +686,11 @@ class ModeProblem:
             if Status.UNREACHABLE in limits:
                 return ModeResult(idx, Status.UNREACHABLE)
             open_strokes = [i for i, status in enumerate(limits) if status == Status.UNDECIDED]
+            for i in open_strokes:
+                # the cell's hull is the root's over the cell's leg box: the root's over this box is narrower
+                outside = StrokeProof(i, tuple(self._hull(i, cells[i], box, work)[0]))
+                if self.kernel.stroke_outside_on(outside, box, cells):
+                    return ModeResult(idx, Status.UNREACHABLE, proof=outside)
             if open_strokes and self.pose_only:        # its sign proofs carry no hulls to enclose a stroke on
                 return ModeResult(idx, Status.UNDECIDED)
 

@@ -1137,6 +1137,20 @@ class Kernel:
         s = leg.stroke_gradient(*X, ball(*(cell.tight or (cell.lo, cell.hi))))[0]
         return bool(s > arb(limits[0]) and s < arb(limits[1]))
 
+    def stroke_outside_on(self, proof, box: Box, cells) -> bool:
+        """A StrokeProof's leg has its stroke outside its limits at every pose of the box: its hull lies in the
+        leg's posture cell and holds the root over the box (``hull_holds``), and the stroke over the box along
+        the hull is outside the limits."""
+        i, hull = proof.leg, proof.hull
+        if not (type(i) is int and 0 <= i < 3) or cells[i].kind != CellKind.POSTURE:
+            return False
+        limits = self.legs[i].leg.stroke_limits
+        if limits is None or self.legs[i]._stroke is None or not self.hull_holds(i, cells[i], hull, box):
+            return False
+        X, _, _ = box_balls(box.lo, box.hi)
+        s = self.legs[i].stroke_gradient(*X, ball(*hull))[0]
+        return bool(s < arb(limits[0]) or s > arb(limits[1]))
+
     def stroke_inside_along(self, proof, i: int) -> bool:
         """Leg i's stroke inside its limits at every pose of a sign proof's box, on the root of the proof's
         posture: over each cover piece along that root's hull there (the hull proven to hold it,

@@ -47,6 +47,7 @@ from pcr_certify.certify.data import (
     RootCount,
     SignProof,
     Status,
+    StrokeProof,
 )
 from pcr_certify.certify.parallel import few_collections
 from pcr_certify.symbolic._generated import LEGS
@@ -347,6 +348,8 @@ def _mode_record(m: ModeResult, t: Tables, with_postures: bool) -> list:
     elif m.status == Status.TYPE2:
         out = [str(m.status), [[list(p.pose), p.sign, None if p.roots is None else [list(r) for r in p.roots]]
                                for p in m.proof]]
+    elif m.status == Status.UNREACHABLE and m.proof is not None:
+        out = [str(m.status), m.proof.leg, list(m.proof.hull)]
     else:
         out = [str(m.status)]
     return [list(m.postures), *out] if with_postures else out
@@ -735,6 +738,10 @@ class _Reader:
                 proofs.append(PointProof(pose(p, self.path, f"{here}[0]"), integer(s, self.path, f"{here}[1]", -1, 1),
                                          self._pairs(roots, f"{here}[2]")))
             return ModeResult(idx, status, witness=tuple((p.pose, p.sign) for p in proofs), proof=tuple(proofs))
+        if status == Status.UNREACHABLE and len(e) != 1:
+            _array(e, self.path, key, 3, "entries [status] or [status, leg, hull]")
+            leg = integer(e[1], self.path, f"{key}[1]", 0, 2)
+            return ModeResult(idx, status, proof=StrokeProof(leg, interval(e[2], self.path, f"{key}[2]")))
         _array(e, self.path, key, 1, "entries [status]")
         return ModeResult(idx, status)
 
@@ -906,6 +913,11 @@ def write_npz(path, m: RegionMap) -> None:
     arrays["point_pose"] = np.array([p.pose for _, p in points], dtype=float).reshape(-1, 3)
     arrays["point_sign"] = np.array([p.sign for _, p in points], dtype=np.int8)
     arrays["point_roots"] = _nan_pairs([p.roots for _, p in points], 3)
+    strokes = [(n, md.proof) for n, (_, md) in enumerate(modes) if md.status == Status.UNREACHABLE and md.proof]
+    if strokes:     # maps with no unreachable mode proven on a hull of its own have none
+        arrays["stroke_mode"] = np.array([n for n, _ in strokes], dtype=np.int32)
+        arrays["stroke_leg"] = np.array([p.leg for _, p in strokes], dtype=np.int8)
+        arrays["stroke_hull"] = np.array([p.hull for _, p in strokes], dtype=float).reshape(-1, 2)
 
     def write(fh):
         np.savez_compressed(fh, **arrays)
@@ -925,7 +937,7 @@ def _string(buf, offsets, i) -> str:
 
 _FLOAT_ARRAYS = frozenset({"legbox_lo", "legbox_hi", "posebox_lo", "posebox_hi",
                            "cell_k", "cell_hull", "cell_cuts", "witness_pose", "witness_cuts",
-                           "piece_hulls", "piece_roots", "point_pose", "point_roots"})
+                           "piece_hulls", "piece_roots", "point_pose", "point_roots", "stroke_hull"})
 
 
 def stream_npz(path):
@@ -1016,6 +1028,11 @@ def stream_npz(path):
         for n in range(len(pm)):
             points.setdefault(int(pm[n]), []).append([[f(v) for v in ppose[n]], int(psign[n]),
                                                       _listed(pairs(proots[n]))])
+        strokes: dict = {}
+        if "stroke_mode" in a or "stroke_leg" in a or "stroke_hull" in a:
+            sm, sl, sh = get("stroke_mode"), get("stroke_leg"), get("stroke_hull")
+            for n in range(len(sm)):
+                strokes[int(sm[n])] = [int(sl[n]), [f(v) for v in sh[n]]]
         for n in range(len(get("leaf_state"))):
             modes = []
             for j in range(int(mo[n]), int(mo[n + 1])):
@@ -1024,7 +1041,7 @@ def stream_npz(path):
                     raise MapError(path, f"mode_status[{j}]", f"a status code below {len(STATUSES)}")
                 s = STATUSES[code]
                 e = [str(s), int(msign[j]), int(mproof[j])] if s == Status.REGULAR else \
-                    [str(s), points.get(j, [])] if s == Status.TYPE2 else [str(s)]
+                    [str(s), points.get(j, [])] if s == Status.TYPE2 else [str(s), *strokes.get(j, ())]
                 modes.append([[int(v) for v in postures[j]], *e] if postures is not None else e)
             state = int(get("leaf_state")[n])
             yield ["F", _string(lp, lpo, n), None if state < 0 else state, int(get("leaf_precision")[n]), modes]

@@ -47,7 +47,7 @@ from itertools import product
 from math import prod
 
 from pcr_certify.certify.box import SPLIT_RATIO, Box
-from pcr_certify.certify.data import CellKind, Leaf, SignProof, Status, open_cells, same_root
+from pcr_certify.certify.data import CellKind, Leaf, SignProof, Status, StrokeProof, open_cells, same_root
 from pcr_certify.certify.interval import precision
 from pcr_certify.certify.kernel import Kernel
 from pcr_certify.certify.parallel import few_collections
@@ -206,8 +206,11 @@ class Checker:
                 if CellKind.LIMIT not in kinds:
                     raise Rejection(here, "no proven limit crossing among its postures", target)
             elif m.status == Status.UNREACHABLE:
-                if kinds != {CellKind.POSTURE} or not any(self.kernel.stroke_outside(i, leaf.box, c)
-                                                          for i, c in enumerate(cells)):
+                # on a posture cell's hull, or on the hull the mode's StrokeProof gives of one leg's root
+                if kinds != {CellKind.POSTURE} or not (
+                        any(self.kernel.stroke_outside(i, leaf.box, c) for i, c in enumerate(cells))
+                        or (isinstance(m.proof, StrokeProof) and self.kernel.stroke_outside_on(m.proof, leaf.box,
+                                                                                              cells))):
                     raise Rejection(here, "no posture proven outside its stroke limits", target)
             elif m.status == Status.REGULAR:
                 if kinds != {CellKind.POSTURE} or m.sign not in (1, -1):

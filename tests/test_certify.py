@@ -856,10 +856,13 @@ def test_stroke_limits_make_a_mode_unreachable_only_where_a_posture_leaves_them_
     and every mode (0, 1, *) is regular; the checker accepts the map.  The strokes move over the box by
     about its size (a few mm), far less than their 85 mm distance to the limits, so the floats need no
     tolerance.  Verified against limits that leave leg 2's posture 1 outside ([-0.2, -0.1] m), the map is
-    rejected.  (Before engine 26 every mode (0, 1, *) stayed undecided: the strokes were enclosed on the
-    posture cells' hulls over their leg boxes, [-0.19, 0.05] m for leg 2's posture 1.)"""
+    rejected, and so it is where an unreachable mode's stroke proof names another leg, or a hull that does
+    not hold the root (the part of the posture cell below it, where the stroke is outside too).
+    (Before engine 26 every mode (0, 1, *) and most others stayed undecided: the strokes were enclosed on
+    the posture cells' hulls over their leg boxes, [-0.19, 0.05] m for leg 2's posture 1.)"""
     from dataclasses import replace
 
+    from pcr_certify.certify.data import StrokeProof
     from pcr_certify.jobs import certify_robot
     from pcr_certify.regions.verify import VerifyError, verify_document
     from pcr_certify.symbolic.postures import leg_postures
@@ -891,6 +894,16 @@ def test_stroke_limits_make_a_mode_unreachable_only_where_a_posture_leaves_them_
     assert seen == {Status.UNREACHABLE, Status.REGULAR}
     with pytest.raises(VerifyError, match="stroke limits"):
         verify_document(replace(m, robot=limited([(0.0, 0.2), (-0.2, -0.1), None])))
+    proven = [(lf, n) for lf in m.leaves for n, md in enumerate(lf.modes) if isinstance(md.proof, StrokeProof)]
+    assert proven
+    lf, n = proven[0]
+    md = lf.modes[n]
+    cell = open_cells(lf.legs[md.proof.leg])[md.postures[md.proof.leg]]
+    # another leg, and the part of the posture cell below the hull: a hull that does not hold the root
+    for wrong in (replace(md.proof, leg=2), replace(md.proof, hull=(cell.lo, md.proof.hull[0]))):
+        lf.modes[n] = replace(md, proof=wrong)
+        with pytest.raises(VerifyError, match="outside its stroke limits"):
+            verify_document(m)
 
 
 def test_a_root_entering_at_the_closed_circle_where_dg_dk_vanishes_is_proven_a_limit_by_counts_of_one_and_none():

@@ -36,7 +36,7 @@ import os
 import tomllib
 import warnings
 import zipfile
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from fractions import Fraction
 from itertools import product
 
@@ -332,8 +332,11 @@ MAP_SPECS = {
     "frr": ("3-FRR", Box((-0.0255, -0.0155, 0.29), (-0.02, -0.01, 0.4)), (1, 1, 0.5), {}),
     # 3-RFR across its folds: four leaves, four leg states, fold cells with root-count witnesses, type1 modes
     "rfr-fold": ("3-RFR", Box((0.015, 0.015, -0.05), (0.03, 0.03, 0.05)), (0.5, 0.5, 1), {}),
-    # 3-PFR about home with a selection of modes (their postures written in every mode) and stroke limits
+    # 3-PFR about home with a selection of modes (their postures written in every mode)
     "pfr": ("3-PFR", None, (0.25, 0.25, 0.25), {"postures": [(0, 0, 0), (1, 1, 1)]}),
+    # 3-PRF about home with two sliders limited (one leaf): unreachable modes with stroke proofs, regular ones whose
+    # strokes are proven on their sign proofs' hulls
+    "prf-stroke": ("3-PRF", None, (0.25, 0.25, 0.25), {"stroke_limits": [(0.0, 0.2), (-0.2, 0.0), None]}),
     # a type2_only map of 3-RFR over its workspace: no legs, one mode a leaf, sign proofs without cells
     "rfr-type2": ("3-RFR", "workspace", (0.5, 0.5, 0.5), {"type2_only": True}),
 }
@@ -368,6 +371,10 @@ def maps(tmp_path_factory):
     folder = tmp_path_factory.mktemp("fuzz-maps")
     for name, (design, where, fractions, options) in MAP_SPECS.items():
         robot = load_robot(EXAMPLES / f"{design}.toml")
+        options = dict(options)
+        if "stroke_limits" in options:
+            robot = robot.with_legs([replace(leg, stroke_limits=lim)
+                                     for leg, lim in zip(robot.legs, options.pop("stroke_limits"))])
         box = _box_for(robot, where)
         m, _ = certify_robot(robot, box, tuple(w * f for w, f in zip(box.widths, fractions)), **options)
         path, npz = folder / f"{name}.json", folder / f"{name}.npz"
@@ -425,6 +432,10 @@ def _det(robot, pose, kappas) -> tuple[float, float]:
 # of the rows' norms (which bounds |det J|) is no evidence of its sign.
 ROOT_TOL = 1e-9
 DET_TOL = 1e-9
+# a stroke is a sum of a few products of lengths below 1 m with sines and cosines, each to ~1e-16, and moves by
+# |ds/dk| < 1 m times the root's error (ROOT_TOL of a range below 130 1/m): within 1e-6 m of a limit it is no
+# evidence of a side
+STROKE_TOL = 1e-6
 
 
 def float_contradiction(m) -> str | None:
@@ -478,9 +489,19 @@ def float_contradiction(m) -> str | None:
                         roots_at[(i, id(c), pose)] = near[0]
         opens = [open_cells(cells) for cells in lf.legs]
         for md in lf.modes:
-            if md.status not in (Status.REGULAR, Status.TYPE2):
+            if md.status not in (Status.REGULAR, Status.TYPE2, Status.UNREACHABLE):
                 continue
             cells = [opens[i][j] for i, j in enumerate(md.postures)]
+            if md.status in (Status.REGULAR, Status.UNREACHABLE) and any(leg.stroke_limits for leg in robot.legs):
+                for pose in _poses(lf.box):
+                    strokes = [_stroke_within(leg, pose, roots_at[(i, id(c), pose)])
+                               for i, (leg, c) in enumerate(zip(robot.legs, cells))]
+                    if md.status == Status.REGULAR and False in strokes:
+                        return f"{where} mode {md.postures}: a stroke outside its limits at {pose}, claimed regular"
+                    if md.status == Status.UNREACHABLE and all(strokes):
+                        return f"{where} mode {md.postures}: every stroke within its limits at {pose}, claimed unreachable"
+            if md.status == Status.UNREACHABLE:
+                continue
             if md.status == Status.REGULAR:
                 for pose in _poses(lf.box):
                     d, scale = _det(robot, pose, [roots_at[(i, id(c), pose)] for i, c in enumerate(cells)])
@@ -499,6 +520,18 @@ def float_contradiction(m) -> str | None:
                     if abs(d) > DET_TOL * scale and (d > 0) != (s > 0):
                         return f"{where} mode {md.postures}: det J = {d} at witness {pose}, claimed sign {s}"
     return None
+
+
+def _stroke_within(leg, pose, k) -> bool | None:
+    """The leg's float stroke at the pose and root k inside its limits (None: within STROKE_TOL of one, no
+    evidence either way)."""
+    if leg.stroke_limits is None:
+        return True
+    s = float(leg_function(leg.word, "stroke_gradient")(NUMPY, *pose, k, *leg.parameters())[0])
+    lo, hi = leg.stroke_limits
+    if min(abs(s - lo), abs(s - hi)) <= STROKE_TOL:
+        return None
+    return lo < s < hi
 
 
 # -- the CLI on a map file ----------------------------------------------------------------------
@@ -578,7 +611,11 @@ def test_the_fuzzed_maps_verify_and_the_oracle_agrees(maps, tmp_path, capsys, mo
     tags = {r[0] for case in maps.values() for r in case.records}
     assert tags == set(TAGS)
     statuses = {md.status for case in maps.values() for lf in load_map_bytes(case, tmp_path).leaves for md in lf.modes}
-    assert {Status.REGULAR, Status.TYPE2, Status.TYPE1, Status.UNDECIDED} <= statuses
+    assert {Status.REGULAR, Status.TYPE2, Status.TYPE1, Status.UNDECIDED, Status.UNREACHABLE} <= statuses
+    assert any(r[0] == "F" and any(e[0] == "unreachable" and len(e) == 3 for e in r[4])
+               for case in maps.values() for r in case.records), "no unreachable mode with a stroke proof"
+    assert any(m.status == Status.REGULAR for lf in load_map_bytes(maps["prf-stroke"], tmp_path).leaves
+               for m in lf.modes), "no regular mode with stroke limits"
     kinds = {c.kind for case in maps.values() for lf in load_map_bytes(case, tmp_path).leaves
              for cells in lf.legs for c in cells}
     assert {CellKind.FREE, CellKind.POSTURE, CellKind.FOLD} <= kinds
@@ -591,7 +628,8 @@ def load_map_bytes(case, tmp_path):
 
 
 def test_the_oracle_finds_false_claims(maps, tmp_path):
-    """The oracle is not blind: a regular mode's sign flipped, a free cell called a posture, a leaf moved."""
+    """The oracle is not blind: a regular mode's sign flipped, a free cell called a posture, a leaf moved, a
+    regular mode called unreachable and an unreachable one regular."""
     for name in ("frr", "pfr", "rfr-type2"):
         m = load_map_bytes(maps[name], tmp_path)
         md = next(md for lf in m.leaves for md in lf.modes if md.status == Status.REGULAR)
@@ -608,6 +646,11 @@ def test_the_oracle_finds_false_claims(maps, tmp_path):
     assert "overlap" in float_contradiction(m)
     m.leaves.remove(b)
     assert "do not add up" in float_contradiction(m)
+    for claimed, told in ((Status.REGULAR, "claimed unreachable"), (Status.UNREACHABLE, "claimed regular")):
+        m = load_map_bytes(maps["prf-stroke"], tmp_path)
+        md = next(md for lf in m.leaves for md in lf.modes if md.status == claimed)
+        md.status = Status.UNREACHABLE if claimed == Status.REGULAR else Status.REGULAR
+        assert told in float_contradiction(m)
 
 
 # -- JSON lines: writing mutated records back ---------------------------------------------------
