@@ -693,22 +693,22 @@ class ModeProblem:
                     return ModeResult(idx, Status.UNREACHABLE, proof=outside)
             if open_strokes and self.pose_only:        # its sign proofs carry no hulls to enclose a stroke on
                 return ModeResult(idx, Status.UNDECIDED)
-
-        def strokes_inside(proof) -> bool:
-            # the cells' hulls are the cells' leg boxes': the proof's, over pieces of the box, are narrower
-            return all(self.kernel.stroke_inside_along(proof, i) for i in open_strokes)
-
         proof = self._inherited(state, cells, work)
-        if proof is not None and strokes_inside(proof):
+        if proof is not None and (not open_strokes or self._strokes_inside(proof, open_strokes)):
             return ModeResult(idx, Status.REGULAR, proof.sign, proof=proof)
         if self.pose_only:
             if work.pose_det is None:
                 work.pose_det = self._pose_det_claim(box, finest, bits, hints, covers)
             return replace(work.pose_det, postures=idx)
         result = self._det_claim(idx, cells, box, ctx, work, finest, bits, hints, covers)
-        if open_strokes and not (result.status == Status.REGULAR and strokes_inside(result.proof)):
+        if open_strokes and not (result.status == Status.REGULAR and self._strokes_inside(result.proof, open_strokes)):
             return ModeResult(idx, Status.UNDECIDED)
         return result
+
+    def _strokes_inside(self, proof: SignProof, legs) -> bool:
+        """These legs' strokes inside their limits on the sign proof's hulls (the cells' hulls, over the cells' leg
+        boxes, could not show it: the proof's, over pieces of the box, are narrower)."""
+        return all(self.kernel.stroke_inside_along(proof, i) for i in legs)
 
     # -- det J ---------------------------------------------------------------------------------
     def _pose_det_claim(self, box: Box, finest: bool, bits: int, hints, covers: bool) -> ModeResult:
