@@ -72,8 +72,10 @@ __all__ = ["ENGINE_VERSION", "MapSpec", "State", "ModeProblem", "DetSignProblem"
 ENGINE_VERSION = "26"   # 26: a regular mode's posture is within its stroke limits on its posture cell's hull or on
 #                          the hulls of its sign proof's pieces (``Kernel.stroke_inside_along``), and a mode whose
 #                          strokes the cells leave open gets its det J claim; an unreachable one may carry the hull
-#                          of its root over the leaf (``StrokeProof``): with stroke limits, modes that stayed
-#                          undecided are decided (no example has stroke limits: their maps are engine 25's)
+#                          of its root over the leaf (``StrokeProof``); where det J ignores the postures, a leg
+#                          whose strokes its cells leave open has cells over the box's own image
+#                          (``_stroke_cells``): with stroke limits, modes that stayed undecided are decided (no
+#                          example has stroke limits: their maps are engine 25's)
 #                          25: a limit cell is proven by its witnesses' root counts (one and none) and its signed inner
 #                          end, with no need of dg/dk's sign (``LegCertifier._limit``): where a root enters at the
 #                          closed circle and dg/dk vanishes there (3-RFP) or nearly (3-FRP), finest boxes are limit
@@ -455,6 +457,8 @@ class ModeProblem:
         legs = [self._cells(i, ctx, state.legs[i] if state.legs else None, finest, box,
                             None if meets is None else partial(meets, i), eager, ends=not force_leaf)
                 for i in range(3)]
+        if self.stroke_limited and self.pose_only:
+            legs = [self._stroke_cells(i, box, cells) for i, cells in enumerate(legs)]
         if any(not open_cells(cells) for cells in legs):          # some leg closes nowhere in the box
             leaf = Leaf(box, [list(c) for c in legs], [], bits)
             return (leaf, None) if force_leaf else leaf
@@ -594,6 +598,20 @@ class ModeProblem:
                 # undecided touching it, against 84.21 % and 0.034 % without)
                 cells = self._over_pose_box(i, box, cells)
         return tuple(cells)
+
+    def _stroke_cells(self, i: int, box: Box, cells: tuple) -> tuple:
+        """Leg i's cells, over the box's own image where a posture's stroke is open on its cell's hull.
+
+        A design whose det J ignores the postures has sign proofs without hulls, so its strokes are proven on the
+        cells' hulls alone, and those hold over the cells' leg boxes, up to four times the image: 3-PFR about
+        home with its sliders limited 85 mm past their strokes kept every reachable mode undecided.  Over the
+        image's own box the hulls are about as narrow as the box; kept where nothing more is left unresolved.
+        """
+        if self.robot.legs[i].stroke_limits is None or not any(
+                c.kind == POSTURE and self._stroke(i, c, box) == Status.UNDECIDED for c in cells):
+            return cells
+        own = self._proven_cells(i, self.atlases[i].exact(self.kernel.image(i, box)))
+        return own if _unresolved_measure(own) <= _unresolved_measure(cells) else cells
 
     def _over_pose_box(self, i: int, box: Box, cells) -> tuple:
         """The unresolved cells cut again over the pose box itself (``symbolic.frames``), where floats see the

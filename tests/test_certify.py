@@ -848,18 +848,21 @@ def test_a_root_crossing_the_curvature_limit_inside_a_box_is_proven_a_limit_ther
 
 
 
-def test_stroke_limits_make_a_mode_unreachable_only_where_a_posture_leaves_them_and_the_checker_agrees():
-    """3-PRF about home (+- 4 mm, +- 0.04 rad, eps a quarter of the box) with leg 1's slider limited to
-    [0, 0.2] m and leg 2's to [-0.2, 0] m.  At home each leg's two postures have strokes +-0.0846 m (float
-    IK), so only modes (0, 1, *) can be reached.  Every ``unreachable`` mode has, at the leaf's centre and
+@pytest.mark.parametrize("word", ["PRF", "PFR"])
+def test_stroke_limits_make_a_mode_unreachable_only_where_a_posture_leaves_them_and_the_checker_agrees(word):
+    """3-PRF (and 3-PFR, whose det J ignores the postures) about home (+- 4 mm, +- 0.04 rad, eps a quarter of
+    the box) with leg 1's slider limited to [0, 0.2] m and leg 2's to [-0.2, 0] m.  At home each leg's two
+    postures have strokes +-0.0846 m (3-PFR: 0.092 and -0.075 m; float IK), so only modes (0, 1, *) can be
+    reached.  Every ``unreachable`` mode has, at the leaf's centre and
     corners, a posture whose float stroke lies outside its limits; every ``regular`` one has all three inside,
     and every mode (0, 1, *) is regular; the checker accepts the map.  The strokes move over the box by
-    about its size (a few mm), far less than their 85 mm distance to the limits, so the floats need no
+    about its size (a few mm), far less than their 75 mm distance to the limits, so the floats need no
     tolerance.  Verified against limits that leave leg 2's posture 1 outside ([-0.2, -0.1] m), the map is
     rejected, and so it is where an unreachable mode's stroke proof names another leg, or a hull that does
     not hold the root (the part of the posture cell below it, where the stroke is outside too).
     (Before engine 26 every mode (0, 1, *) and most others stayed undecided: the strokes were enclosed on
-    the posture cells' hulls over their leg boxes, [-0.19, 0.05] m for leg 2's posture 1.)"""
+    the posture cells' hulls over their leg boxes, [-0.19, 0.05] m for 3-PRF's leg 2's posture 1; failed
+    so for 3-PFR once on purpose without its cells over the box's own image.)"""
     from dataclasses import replace
 
     from pcr_certify.certify.data import StrokeProof
@@ -868,7 +871,7 @@ def test_stroke_limits_make_a_mode_unreachable_only_where_a_posture_leaves_them_
     from pcr_certify.symbolic.postures import leg_postures
 
     def limited(limits):
-        base = reference_robot("PRF")
+        base = reference_robot(word)
         return base.with_legs([replace(leg, stroke_limits=lim) for leg, lim in zip(base.legs, limits)])
 
     robot = limited([(0.0, 0.2), (-0.2, 0.0), None])
@@ -895,15 +898,16 @@ def test_stroke_limits_make_a_mode_unreachable_only_where_a_posture_leaves_them_
     with pytest.raises(VerifyError, match="stroke limits"):
         verify_document(replace(m, robot=limited([(0.0, 0.2), (-0.2, -0.1), None])))
     proven = [(lf, n) for lf in m.leaves for n, md in enumerate(lf.modes) if isinstance(md.proof, StrokeProof)]
-    assert proven
-    lf, n = proven[0]
-    md = lf.modes[n]
-    cell = open_cells(lf.legs[md.proof.leg])[md.postures[md.proof.leg]]
-    # another leg, and the part of the posture cell below the hull: a hull that does not hold the root
-    for wrong in (replace(md.proof, leg=2), replace(md.proof, hull=(cell.lo, md.proof.hull[0]))):
-        lf.modes[n] = replace(md, proof=wrong)
-        with pytest.raises(VerifyError, match="outside its stroke limits"):
-            verify_document(m)
+    # 3-PFR's leg cells are made over the box's own image, and their hulls prove it (its sign proofs have none)
+    assert bool(proven) == (word == "PRF")
+    for lf, n in proven[:1]:
+        md = lf.modes[n]
+        cell = open_cells(lf.legs[md.proof.leg])[md.postures[md.proof.leg]]
+        # another leg, and the part of the posture cell below the hull: a hull that does not hold the root
+        for wrong in (replace(md.proof, leg=2), replace(md.proof, hull=(cell.lo, md.proof.hull[0]))):
+            lf.modes[n] = replace(md, proof=wrong)
+            with pytest.raises(VerifyError, match="outside its stroke limits"):
+                verify_document(m)
 
 
 def test_a_root_entering_at_the_closed_circle_where_dg_dk_vanishes_is_proven_a_limit_by_counts_of_one_and_none():
