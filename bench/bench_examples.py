@@ -1,14 +1,16 @@
 """Benchmark: the nine example robots over their own workspace, one after another, each on N workers.
 
     python bench/bench_examples.py [--eps FRACTION] [--workers N] [--scope all|home] [--box XLO XHI YLO YHI PHILO PHIHI]
-                                   [DESIGN ...]
+                                   [--stroke LEG LO HI ...] [DESIGN ...]
 
 Per design: wall seconds, boxes, leaves, the volume of X0 left undecided
 (as leaves with any undecided mode, and averaged over each leaf's modes),
 the home aspect's volume and the undecided volume touching it (its error
 bar), and the verifier's time on the map.  Then the total.  ``--box`` runs
 every design over the same box instead of its own workspace (the issue's
-3-FRR box: --box -0.06 0.06 -0.06 0.06 -0.5236 0.5236).
+3-FRR box: --box -0.06 0.06 -0.06 0.06 -0.5236 0.5236).  ``--stroke LEG LO HI``
+limits leg LEG's (1-3) slider to [LO, HI] m, for the designs with one (engine
+26's figures: --stroke 1 0 0.2 --stroke 2 -0.2 0 --eps 0.0625 --workers 1 PRF).
 
 The machine is shared and noisy: the figures are wall seconds of this one run.
 """
@@ -27,7 +29,7 @@ ROOT = Path(__file__).resolve().parent.parent
 DESIGNS = ["RFR", "RRF", "RFP", "RPF", "PFR", "PRF", "FRR", "FRP", "FPR"]
 
 
-def one(word: str, eps_fraction: float, workers: int, scope: str, box=None) -> dict:
+def one(word: str, eps_fraction: float, workers: int, scope: str, box=None, strokes=None) -> dict:
     from pcr_certify.certify.box import Box
     from pcr_certify.certify.parallel import executor
     from pcr_certify.jobs import certify_robot
@@ -37,6 +39,10 @@ def one(word: str, eps_fraction: float, workers: int, scope: str, box=None) -> d
     from pcr_certify.regions.verify import verify_document
 
     robot = load_robot(ROOT / "examples" / f"3-{word}.toml")
+    if strokes:
+        from dataclasses import replace
+        robot = robot.with_legs([replace(leg, stroke_limits=strokes.get(i, leg.stroke_limits))
+                                 for i, leg in enumerate(robot.legs)])
     root = Box(*zip(*(box or robot.workspace)))
     t = time.perf_counter()
     m, stats = certify_robot(robot, root, tuple(w * eps_fraction for w in root.widths), workers=workers, scope=scope)
@@ -61,7 +67,19 @@ def main(argv=None) -> int:
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     p.add_argument("--scope", choices=["all", "home"], default="all")
     p.add_argument("--box", nargs=6, type=float, help="one box for every design (default: each one's workspace)")
+    p.add_argument("--stroke", nargs=3, action="append", metavar=("LEG", "LO", "HI"), default=[],
+                   help="limit leg LEG's (1-3) slider to [LO, HI] m (prismatic designs only)")
     args = p.parse_args(argv)
+    strokes = {}
+    for leg, lo, hi in args.stroke:
+        if leg not in ("1", "2", "3"):
+            p.error(f"--stroke: a leg 1, 2 or 3, got {leg!r}")
+        try:
+            strokes[int(leg) - 1] = (float(lo), float(hi))
+        except ValueError:
+            p.error(f"--stroke: numbers LO HI, got {lo!r} {hi!r}")
+    if strokes and any(w in ("RFR", "FRR", "RRF") for w in args.designs):
+        p.error("--stroke: the designs without a slider (RFR, FRR, RRF) have no stroke to limit")
     box = None if args.box is None else [(args.box[2 * i], args.box[2 * i + 1]) for i in range(3)]
     print(f"# python bench/bench_examples.py {' '.join(sys.argv[1:])}   (cpus: {os.cpu_count()}, "
           f"workers: {args.workers}, load: {os.getloadavg()[0]:.1f})")
@@ -69,7 +87,7 @@ def main(argv=None) -> int:
           f"{'aspect':>7} {'+-':>6} {'verify s':>8}")
     t = time.perf_counter()
     for word in args.designs:
-        r = one(word, args.eps, args.workers, args.scope, box)
+        r = one(word, args.eps, args.workers, args.scope, box, strokes)
         print(f"{r['design']:<7} {r['seconds']:>8.1f} {r['boxes']:>7} {r['leaves']:>7} {r['undecided_leaves']:>10.2%} "
               f"{r['undecided_modes']:>10.2%} {r['aspect']:>7.1%} {r['aspect_error']:>6.2%} {r['verify']:>8.1f}",
               flush=True)
