@@ -3,7 +3,8 @@
     python bench/bench_examples.py [--eps FRACTION] [--workers N] [--scope all|home] [--box XLO XHI YLO YHI PHILO PHIHI]
                                    [--stroke LEG LO HI ...] [DESIGN ...]
 
-Per design: wall seconds, boxes, leaves, the volume of X0 left undecided
+Per design: wall seconds, CPU seconds (the run's process and its workers),
+boxes, leaves, the volume of X0 left undecided
 (as leaves with any undecided mode, and averaged over each leaf's modes),
 the home aspect's volume and the undecided volume touching it (its error
 bar), and the verifier's time on the map.  Then the total.  ``--box`` runs
@@ -12,7 +13,12 @@ every design over the same box instead of its own workspace (the issue's
 limits leg LEG's (1-3) slider to [LO, HI] m, for the designs with one (engine
 26's figures: --stroke 1 0 0.2 --stroke 2 -0.2 0 --eps 0.0625 --workers 1 PRF).
 
-The machine is shared and noisy: the figures are wall seconds of this one run.
+The machine is shared and noisy: the figures are those of this one run.  CPU
+seconds are noisy too: one serial map (3-FRR over the quarter x, y < 0 of the
+issue's box at eps side/16, side/16, side/32) took 79.4 s to 102.4 s of CPU in
+four runs of the same computation (2026-12-25), so a difference under about
+25 % between single runs says nothing; compare work counted (boxes, leaves,
+enclosures evaluated) or many runs in turn.
 """
 
 from __future__ import annotations
@@ -27,6 +33,13 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 
 DESIGNS = ["RFR", "RRF", "RFP", "RPF", "PFR", "PRF", "FRR", "FRP", "FPR"]
+
+
+def cpu_seconds() -> float:
+    """CPU seconds of this process and of its children that have ended (a run's pool is shut down, and its
+    workers waited for, before ``certify_robot`` returns)."""
+    own, children = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
 
 
 def one(word: str, eps_fraction: float, workers: int, scope: str, box=None, strokes=None) -> dict:
@@ -44,16 +57,16 @@ def one(word: str, eps_fraction: float, workers: int, scope: str, box=None, stro
         robot = robot.with_legs([replace(leg, stroke_limits=strokes.get(i, leg.stroke_limits))
                                  for i, leg in enumerate(robot.legs)])
     root = Box(*zip(*(box or robot.workspace)))
-    t = time.perf_counter()
+    t, c = time.perf_counter(), cpu_seconds()
     m, stats = certify_robot(robot, root, tuple(w * eps_fraction for w in root.widths), workers=workers, scope=scope)
-    seconds = time.perf_counter() - t
+    seconds, cpu = time.perf_counter() - t, cpu_seconds() - c
     v = volumes(m.leaves, root.volume())
     asp = home_aspect(robot, m.leaves, root)
     t = time.perf_counter()
     with executor(workers) as ex:
         verify_document(m, ex)
     verify_seconds = time.perf_counter() - t
-    return {"design": robot.design_name, "seconds": seconds, "boxes": stats["boxes"], "leaves": len(m.leaves),
+    return {"design": robot.design_name, "seconds": seconds, "cpu": cpu, "boxes": stats["boxes"], "leaves": len(m.leaves),
             "undecided_leaves": float(v["by_leaf"].get("undecided", 0)),
             "undecided_modes": float(v["mode_average"].get("undecided", 0)),
             "aspect": float(asp.volume) if asp else 0.0,
@@ -83,12 +96,13 @@ def main(argv=None) -> int:
     box = None if args.box is None else [(args.box[2 * i], args.box[2 * i + 1]) for i in range(3)]
     print(f"# python bench/bench_examples.py {' '.join(sys.argv[1:])}   (cpus: {os.cpu_count()}, "
           f"workers: {args.workers}, load: {os.getloadavg()[0]:.1f})")
-    print(f"{'design':<7} {'seconds':>8} {'boxes':>7} {'leaves':>7} {'undecided':>10} {'undec/mode':>10} "
+    print(f"{'design':<7} {'seconds':>8} {'cpu s':>7} {'boxes':>7} {'leaves':>7} {'undecided':>10} {'undec/mode':>10} "
           f"{'aspect':>7} {'+-':>6} {'verify s':>8}")
     t = time.perf_counter()
     for word in args.designs:
         r = one(word, args.eps, args.workers, args.scope, box, strokes)
-        print(f"{r['design']:<7} {r['seconds']:>8.1f} {r['boxes']:>7} {r['leaves']:>7} {r['undecided_leaves']:>10.2%} "
+        print(f"{r['design']:<7} {r['seconds']:>8.1f} {r['cpu']:>7.1f} {r['boxes']:>7} {r['leaves']:>7} "
+              f"{r['undecided_leaves']:>10.2%} "
               f"{r['undecided_modes']:>10.2%} {r['aspect']:>7.1%} {r['aspect_error']:>6.2%} {r['verify']:>8.1f}",
               flush=True)
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
