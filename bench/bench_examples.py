@@ -53,9 +53,7 @@ def one(word: str, eps_fraction: float, workers: int, scope: str, box=None, stro
 
     robot = load_robot(ROOT / "examples" / f"3-{word}.toml")
     if strokes:
-        from dataclasses import replace
-        robot = robot.with_legs([replace(leg, stroke_limits=strokes.get(i, leg.stroke_limits))
-                                 for i, leg in enumerate(robot.legs)])
+        robot = robot.with_stroke_limits(strokes)
     root = Box(*zip(*(box or robot.workspace)))
     t, c = time.perf_counter(), cpu_seconds()
     m, stats = certify_robot(robot, root, tuple(w * eps_fraction for w in root.widths), workers=workers, scope=scope)
@@ -91,8 +89,13 @@ def main(argv=None) -> int:
             strokes[int(leg) - 1] = (float(lo), float(hi))
         except ValueError:
             p.error(f"--stroke: numbers LO HI, got {lo!r} {hi!r}")
-    if strokes and any(w in ("RFR", "FRR", "RRF") for w in args.designs):
-        p.error("--stroke: the designs without a slider (RFR, FRR, RRF) have no stroke to limit")
+    if strokes:
+        from pcr_certify.regions.robot_file import load_robot
+        for word in args.designs:
+            try:
+                load_robot(ROOT / "examples" / f"3-{word}.toml").with_stroke_limits(strokes)
+            except ValueError as e:
+                p.error(f"--stroke: {e}")
     box = None if args.box is None else [(args.box[2 * i], args.box[2 * i + 1]) for i in range(3)]
     print(f"# python bench/bench_examples.py {' '.join(sys.argv[1:])}   (cpus: {os.cpu_count()}, "
           f"workers: {args.workers}, load: {os.getloadavg()[0]:.1f})")

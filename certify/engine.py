@@ -242,6 +242,8 @@ class _BoxWork:
     claims: int = 0                                 # det J claims new in the box
     ruled_out: list = field(default_factory=list)   # the cells of those the floats ruled out before any enclosure
     ruled_index: "_RootIndex | None" = None         # ``ruled_before`` by each leg's cell
+    strokes: dict = field(default_factory=dict)     # (leg, cell) -> its stroke's status, and the StrokeProof
+                                                    # on the root's hull over the box where the cell's left it open
 
     def ruled(self, state: State) -> tuple | None:
         """What the box's halves inherit as ``State.ruled_out``."""
@@ -700,15 +702,13 @@ class ModeProblem:
             return _unexamined(idx, cells)
         open_strokes = ()
         if self.stroke_limited:
-            limits = [self._stroke(i, c, box) for i, c in enumerate(cells)]
-            if Status.UNREACHABLE in limits:
+            limits = [self._box_stroke(i, cells, box, work) for i in range(3)]
+            if any(status == Status.UNREACHABLE and proof is None for status, proof in limits):
                 return ModeResult(idx, Status.UNREACHABLE)
-            open_strokes = [i for i, status in enumerate(limits) if status == Status.UNDECIDED]
+            open_strokes = [i for i, (status, _) in enumerate(limits) if status != Status.REGULAR]
             for i in open_strokes:
-                # the cell's hull is the root's over the cell's leg box: the root's over this box is narrower
-                outside = StrokeProof(i, tuple(self._hull(i, cells[i], box, work)[0]))
-                if self.kernel.stroke_outside_on(outside, box, cells):
-                    return ModeResult(idx, Status.UNREACHABLE, proof=outside)
+                if limits[i][1] is not None:
+                    return ModeResult(idx, Status.UNREACHABLE, proof=limits[i][1])
             if open_strokes and self.pose_only:        # its sign proofs carry no hulls to enclose a stroke on
                 return ModeResult(idx, Status.UNDECIDED)
         proof = self._inherited(state, cells, work)
@@ -722,6 +722,23 @@ class ModeProblem:
         if open_strokes and not (result.status == Status.REGULAR and self._strokes_inside(result.proof, open_strokes)):
             return ModeResult(idx, Status.UNDECIDED)
         return result
+
+    def _box_stroke(self, i: int, cells, box: Box, work: _BoxWork) -> tuple[Status, StrokeProof | None]:
+        """Leg i's stroke on a mode's posture cell over the box, once per box and cell (the box's modes share its
+        cells): regular or unreachable on the cell's hull; else unreachable on the root's hull over the box, with
+        that StrokeProof; else undecided."""
+        cell = cells[i]
+        key = (i, cell)
+        got = work.strokes.get(key)
+        if got is None:
+            status, proof = self._stroke(i, cell, box), None
+            if status == Status.UNDECIDED:
+                # the cell's hull is the root's over the cell's leg box: the root's over this box is narrower
+                outside = StrokeProof(i, tuple(self._hull(i, cell, box, work)[0]))
+                if self.kernel.stroke_outside_on(outside, box, cells):
+                    status, proof = Status.UNREACHABLE, outside
+            got = work.strokes[key] = (status, proof)
+        return got
 
     def _strokes_inside(self, proof: SignProof, legs) -> bool:
         """These legs' strokes inside their limits on the sign proof's hulls (the cells' hulls, over the cells' leg

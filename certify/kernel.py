@@ -1118,24 +1118,28 @@ class Kernel:
             return None
         return count
 
-    def stroke_outside(self, i: int, box: Box, cell) -> bool:
-        """Leg i's stroke on this posture is outside its limits over the whole box."""
-        leg = self.legs[i]
-        limits = leg.leg.stroke_limits
-        if limits is None or leg._stroke is None:
-            return False
+    def _stroke_side(self, i: int, box: Box, hull) -> int:
+        """Where leg i's stroke over the box along its root's hull [k0, k1] lies: 1 inside its limits, -1
+        outside them, 0 neither proven (the leg must have limits)."""
+        lo, hi = self.legs[i].leg.stroke_limits
         X, _, _ = box_balls(box.lo, box.hi)
-        s = leg.stroke_gradient(*X, ball(*(cell.tight or (cell.lo, cell.hi))))[0]
-        return bool(s < arb(limits[0]) or s > arb(limits[1]))
+        s = self.legs[i].stroke_gradient(*X, ball(*hull))[0]
+        if s > arb(lo) and s < arb(hi):
+            return 1
+        return -1 if s < arb(lo) or s > arb(hi) else 0
+
+    def stroke_outside(self, i: int, box: Box, cell) -> bool:
+        """Leg i's stroke on this posture is outside its limits over the whole box (on the cell's hull)."""
+        leg = self.legs[i]
+        if leg.leg.stroke_limits is None or leg._stroke is None:
+            return False
+        return self._stroke_side(i, box, cell.tight or (cell.lo, cell.hi)) == -1
 
     def stroke_inside(self, i: int, box: Box, cell) -> bool:
-        leg = self.legs[i]
-        limits = leg.leg.stroke_limits
-        if limits is None:
+        """Leg i's stroke on this posture is inside its limits over the whole box (on the cell's hull)."""
+        if self.legs[i].leg.stroke_limits is None:
             return True
-        X, _, _ = box_balls(box.lo, box.hi)
-        s = leg.stroke_gradient(*X, ball(*(cell.tight or (cell.lo, cell.hi))))[0]
-        return bool(s > arb(limits[0]) and s < arb(limits[1]))
+        return self._stroke_side(i, box, cell.tight or (cell.lo, cell.hi)) == 1
 
     def stroke_outside_on(self, proof, box: Box, cells) -> bool:
         """A StrokeProof's leg has its stroke outside its limits at every pose of the box: its hull lies in the
@@ -1144,12 +1148,10 @@ class Kernel:
         i, hull = proof.leg, proof.hull
         if not (type(i) is int and 0 <= i < 3) or cells[i].kind != CellKind.POSTURE:
             return False
-        limits = self.legs[i].leg.stroke_limits
-        if limits is None or self.legs[i]._stroke is None or not self.hull_holds(i, cells[i], hull, box):
+        if self.legs[i].leg.stroke_limits is None or self.legs[i]._stroke is None \
+                or not self.hull_holds(i, cells[i], hull, box):
             return False
-        X, _, _ = box_balls(box.lo, box.hi)
-        s = self.legs[i].stroke_gradient(*X, ball(*hull))[0]
-        return bool(s < arb(limits[0]) or s > arb(limits[1]))
+        return self._stroke_side(i, box, hull) == -1
 
     def stroke_inside_along(self, proof, i: int) -> bool:
         """Leg i's stroke inside its limits at every pose of a sign proof's box, on the root of the proof's
@@ -1168,20 +1170,14 @@ class Kernel:
         return got
 
     def _stroke_inside_along(self, proof, i: int) -> bool:
-        limits = self.legs[i].leg.stroke_limits
-        if limits is None:
+        if self.legs[i].leg.stroke_limits is None:
             return True
         if proof.cells is None or any(p.hulls is None or len(p.hulls) != 3 for p in proof.pieces):
             return False
         box, cell = self.box(proof.path), proof.cells[i]
         for piece in proof.pieces:
             sub = box_from_path(box, piece.path, self.ratio) if piece.path else box
-            hull = piece.hulls[i]
-            if not self.hull_holds(i, cell, hull, sub):
-                return False
-            X, _, _ = box_balls(sub.lo, sub.hi)
-            s = self.legs[i].stroke_gradient(*X, ball(*hull))[0]
-            if not (s > arb(limits[0]) and s < arb(limits[1])):
+            if not (self.hull_holds(i, cell, piece.hulls[i], sub) and self._stroke_side(i, sub, piece.hulls[i]) == 1):
                 return False
         return True
 

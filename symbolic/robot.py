@@ -116,6 +116,15 @@ class Robot:
     def with_legs(self, legs) -> "Robot":
         return replace(self, legs=tuple(legs))
 
+    def with_stroke_limits(self, limits: dict) -> "Robot":
+        """The robot with leg i's slider limited to ``limits[i]`` = (s_min, s_max) m (None: unlimited); the legs
+        not named keep theirs.  ValueError for a leg with no prismatic joint."""
+        for i in limits:
+            if self.legs[i].design.prismatic is None:
+                raise ValueError(f"leg {i + 1} of {self.design_name} ({self.legs[i].word}) has no slider to limit")
+        return self.with_legs(replace(leg, stroke_limits=limits[i]) if i in limits else leg
+                              for i, leg in enumerate(self.legs))
+
 
 def symmetric_legs(word: str, *, base_radius: float, platform_radius: float, link_length: float,
                    leg_angles: tuple[float, float, float] = tuple(math.radians(t) for t in (90, 210, 330)),

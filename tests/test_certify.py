@@ -872,7 +872,7 @@ def test_stroke_limits_make_a_mode_unreachable_only_where_a_posture_leaves_them_
 
     def limited(limits):
         base = reference_robot(word)
-        return base.with_legs([replace(leg, stroke_limits=lim) for leg, lim in zip(base.legs, limits)])
+        return base.with_stroke_limits({i: lim for i, lim in enumerate(limits) if lim is not None})
 
     robot = limited([(0.0, 0.2), (-0.2, 0.0), None])
     box = box_about(robot.home_pose, (0.004, 0.004, 0.04))

@@ -36,7 +36,7 @@ import os
 import tomllib
 import warnings
 import zipfile
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from fractions import Fraction
 from itertools import product
 
@@ -336,7 +336,7 @@ MAP_SPECS = {
     "pfr": ("3-PFR", None, (0.25, 0.25, 0.25), {"postures": [(0, 0, 0), (1, 1, 1)]}),
     # 3-PRF about home with two sliders limited (one leaf): unreachable modes with stroke proofs, regular ones whose
     # strokes are proven on their sign proofs' hulls
-    "prf-stroke": ("3-PRF", None, (0.25, 0.25, 0.25), {"stroke_limits": [(0.0, 0.2), (-0.2, 0.0), None]}),
+    "prf-stroke": ("3-PRF", None, (0.25, 0.25, 0.25), {"stroke_limits": {0: (0.0, 0.2), 1: (-0.2, 0.0)}}),
     # a type2_only map of 3-RFR over its workspace: no legs, one mode a leaf, sign proofs without cells
     "rfr-type2": ("3-RFR", "workspace", (0.5, 0.5, 0.5), {"type2_only": True}),
 }
@@ -373,8 +373,7 @@ def maps(tmp_path_factory):
         robot = load_robot(EXAMPLES / f"{design}.toml")
         options = dict(options)
         if "stroke_limits" in options:
-            robot = robot.with_legs([replace(leg, stroke_limits=lim)
-                                     for leg, lim in zip(robot.legs, options.pop("stroke_limits"))])
+            robot = robot.with_stroke_limits(options.pop("stroke_limits"))
         box = _box_for(robot, where)
         m, _ = certify_robot(robot, box, tuple(w * f for w, f in zip(box.widths, fractions)), **options)
         path, npz = folder / f"{name}.json", folder / f"{name}.npz"

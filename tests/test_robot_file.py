@@ -149,3 +149,18 @@ def test_the_closed_circle_limit_is_the_largest_double_within_it_at_any_precisio
     with mpmath.workdps(60):
         two_pi = 2 * mpmath.pi
         assert mpmath.mpf(k) * mpmath.mpf(link) <= two_pi < mpmath.mpf(math.nextafter(k, math.inf)) * mpmath.mpf(link)
+
+
+@pytest.mark.parametrize("word", ["RFR", "RRF", "RFP", "RPF", "PFR", "PRF", "FRR", "FRP", "FPR"])
+def test_stroke_limits_go_to_the_legs_named_and_only_to_legs_with_a_slider(word):
+    """``Robot.with_stroke_limits``: the legs named get those limits and the others keep theirs (None in the
+    examples); a design whose legs have no prismatic joint (3-RFR, 3-RRF, 3-FRR) refuses them, naming the leg."""
+    robot = reference_robot(word)
+    if DESIGNS[word].prismatic is None:
+        with pytest.raises(ValueError, match=f"leg 2 of 3-{word}"):
+            robot.with_stroke_limits({1: (-0.1, 0.1)})
+        return
+    limited = robot.with_stroke_limits({1: (-0.1, 0.1)})
+    assert [leg.stroke_limits for leg in limited.legs] == [None, (-0.1, 0.1), None]
+    assert limited.with_stroke_limits({0: (0.0, 0.2)}).legs[1].stroke_limits == (-0.1, 0.1)
+    assert robot.legs[1].stroke_limits is None      # the robot itself is unchanged
